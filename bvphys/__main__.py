@@ -1,0 +1,7 @@
+"""``python -m bvphys``."""
+
+import sys
+
+from bvphys.cli import main
+
+sys.exit(main())

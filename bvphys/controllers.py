@@ -1,0 +1,254 @@
+"""Connection functions v = F(s) from a sensor reading to its own (ipsilateral) wheel.
+
+* :class:`LinearController` — ``F(s) = a (s0 - s)``; ``a = 1, s0 = 4`` is the paper's
+  naive controller ``F(s) = 4 - s`` (Section III-C).
+* :class:`RBFController` — eq. (6): ``F(s) = sum_i w_i exp(-(s - c_i)^2 / (2 width^2))``
+  with N = 11 centres equally spaced on ``[0, S(0)] = [0, 4]`` and ``width`` = spacing
+  (MODEL.md). ``F'`` and ``F''`` are analytic.
+
+All methods take an array ``s`` of any shape (stimulus units) and return that shape
+(speed units). Wheels never turn backwards: :meth:`speed` is ``max(F(s), 0)``.
+
+Controller files are JSON: ``{"type": "naive"}``, ``{"type": "line", "a": 1.0,
+"s0": 4.0}`` or ``{"type": "rbf", "centres": [...], "width": 0.4, "weights": [...]}``;
+extra keys ``scenario``, ``seed``, ``meta`` are kept as provenance and ignored.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+from bvphys.fileio import read_json
+
+FloatArray = NDArray[np.float64]
+
+#: Paper RBF: 11 neurons on [0, 4] (Section III).
+PAPER_NEURONS = 11
+PAPER_S_MAX = 4.0
+
+
+@dataclass(frozen=True)
+class LinearController:
+    """``F(s) = a (s0 - s)``. The default is the paper's naive line ``4 - s``."""
+
+    a: float = 1.0
+    s0: float = 4.0
+
+    kind = "line"
+
+    def F(self, s: FloatArray) -> FloatArray:
+        """Wheel speed command before clipping."""
+        return self.a * (self.s0 - s)
+
+    def dF(self, s: FloatArray) -> FloatArray:
+        """``F'(s) = -a``."""
+        return np.full_like(np.asarray(s, dtype=float), -self.a)
+
+    def d2F(self, s: FloatArray) -> FloatArray:
+        """``F''(s) = 0``."""
+        return np.zeros_like(np.asarray(s, dtype=float))
+
+    def speed(self, s: FloatArray) -> FloatArray:
+        """``max(F(s), 0)``: the wheel never turns backwards."""
+        return np.maximum(self.a * (self.s0 - s), 0.0)
+
+    @property
+    def name(self) -> str:
+        return "naive" if (self.a, self.s0) == (1.0, 4.0) else f"line(a={self.a:g})"
+
+    def to_json(self) -> dict[str, Any]:
+        if (self.a, self.s0) == (1.0, 4.0):
+            return {"type": "naive"}
+        return {"type": "line", "a": self.a, "s0": self.s0}
+
+
+@dataclass(frozen=True)
+class RBFController:
+    """The RBF network of eq. (6).
+
+    Attributes:
+        centres: ``(N,)`` centres ``c_i`` (stimulus units).
+        width: kernel width ``w`` in ``exp(-(s - c)^2 / (2 w^2))`` (stimulus units).
+        weights: ``(N,)`` weights ``w_i`` (speed units).
+        meta: provenance (scenario, seed, ...), not part of the function.
+    """
+
+    centres: tuple[float, ...]
+    width: float
+    weights: tuple[float, ...]
+    meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    kind = "rbf"
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.centres, dtype=float)
+        w = np.asarray(self.weights, dtype=float)
+        if c.ndim != 1 or c.size == 0:
+            raise BvphysError("RBF centres must be a non-empty list of numbers")
+        if w.shape != c.shape:
+            raise BvphysError(
+                f"RBF weights must have one entry per centre: {w.size} weights, {c.size} centres"
+            )
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(w))):
+            raise BvphysError("RBF centres and weights must be finite numbers")
+        if not (math.isfinite(self.width) and self.width > 0):
+            raise BvphysError(f"RBF width must be > 0, got {self.width}")
+        object.__setattr__(self, "centres", tuple(float(x) for x in c))
+        object.__setattr__(self, "weights", tuple(float(x) for x in w))
+
+    # -- constructors ---------------------------------------------------------------
+    @staticmethod
+    def grid(n: int = PAPER_NEURONS, s_max: float = PAPER_S_MAX) -> tuple[FloatArray, float]:
+        """``n`` equally spaced centres on ``[0, s_max]`` and the width (= spacing)."""
+        if n < 2:
+            raise BvphysError(f"an RBF needs at least 2 neurons, got {n}")
+        centres = np.linspace(0.0, s_max, n)
+        return centres, float(centres[1] - centres[0])
+
+    @classmethod
+    def fit_line(
+        cls,
+        n: int = PAPER_NEURONS,
+        s_max: float = PAPER_S_MAX,
+        line: LinearController | None = None,
+    ) -> RBFController:
+        """The least-squares fit of the RBF to a line on ``[0, s_max]`` (MODEL.md's
+        initial weights; the default line is the naive ``4 - s``)."""
+        line = line or LinearController()
+        centres, width = cls.grid(n, s_max)
+        s = np.linspace(0.0, s_max, 401)
+        phi = np.exp(-((s[:, None] - centres[None, :]) ** 2) / (2 * width**2))
+        w, *_ = np.linalg.lstsq(phi, line.F(s), rcond=None)
+        return cls(tuple(centres), width, tuple(w))
+
+    def with_weights(self, weights: FloatArray) -> RBFController:
+        """Same centres and width, new weights ``(N,)``."""
+        return RBFController(self.centres, self.width, tuple(np.asarray(weights, float)))
+
+    # -- evaluation ----------------------------------------------------------------
+    @property
+    def centres_array(self) -> FloatArray:
+        return np.asarray(self.centres)
+
+    @property
+    def weights_array(self) -> FloatArray:
+        return np.asarray(self.weights)
+
+    @property
+    def n(self) -> int:
+        return len(self.centres)
+
+    def basis(self, s: FloatArray) -> FloatArray:
+        """``phi_i(s)``, shape ``s.shape + (N,)``."""
+        z = (np.asarray(s, dtype=float)[..., None] - self.centres_array) / self.width
+        return np.exp(-0.5 * z * z)
+
+    def F(self, s: FloatArray) -> FloatArray:
+        """Eq. (6)."""
+        return self.basis(s) @ self.weights_array
+
+    def dF(self, s: FloatArray) -> FloatArray:
+        """``F'(s) = -sum_i w_i phi_i (s - c_i) / w^2``."""
+        d = np.asarray(s, dtype=float)[..., None] - self.centres_array
+        phi = np.exp(-0.5 * (d / self.width) ** 2)
+        return (phi * (-d / self.width**2)) @ self.weights_array
+
+    def d2F(self, s: FloatArray) -> FloatArray:
+        """``F''(s) = sum_i w_i phi_i ((s - c_i)^2 / w^4 - 1 / w^2)``."""
+        d = np.asarray(s, dtype=float)[..., None] - self.centres_array
+        w2 = self.width**2
+        phi = np.exp(-0.5 * d * d / w2)
+        return (phi * (d * d / (w2 * w2) - 1.0 / w2)) @ self.weights_array
+
+    def speed(self, s: FloatArray) -> FloatArray:
+        """``max(F(s), 0)``."""
+        return np.maximum(self.F(s), 0.0)
+
+    @property
+    def name(self) -> str:
+        return "rbf"
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "type": "rbf",
+            "centres": list(self.centres),
+            "width": self.width,
+            "weights": list(self.weights),
+        }
+        out.update({k: v for k, v in self.meta.items() if k not in out})
+        return out
+
+
+Controller = LinearController | RBFController
+
+_PROVENANCE = {"scenario", "seed", "meta", "preset", "sigma", "created"}
+
+
+def controller_from_json(data: Any, source: str = "controller") -> Controller:
+    """Build a controller from its JSON form; reject anything else with a clear message."""
+    if not isinstance(data, dict) or "type" not in data:
+        raise BvphysError(
+            f'{source}: a controller must be a JSON object with "type": "naive", "line" or "rbf"'
+        )
+    kind = data["type"]
+    allowed = {
+        "naive": {"type"},
+        "line": {"type", "a", "s0"},
+        "rbf": {"type", "centres", "width", "weights"},
+    }
+    if kind not in allowed:
+        raise BvphysError(
+            f'{source}: unknown controller type {kind!r}; use "naive", "line" or "rbf"'
+        )
+    extra = sorted(set(data) - allowed[kind] - _PROVENANCE)
+    if extra:
+        raise BvphysError(f"{source}: unknown key {extra[0]!r} for a {kind} controller")
+    try:
+        if kind == "naive":
+            return LinearController()
+        if kind == "line":
+            return LinearController(float(data.get("a", 1.0)), float(data.get("s0", 4.0)))
+        for key in ("centres", "width", "weights"):
+            if key not in data:
+                raise BvphysError(f'{source}: an rbf controller needs "{key}"')
+        if not isinstance(data["centres"], list) or not isinstance(data["weights"], list):
+            raise BvphysError(f"{source}: centres and weights must be lists of numbers")
+        meta = {k: data[k] for k in data if k in _PROVENANCE}
+        return RBFController(
+            tuple(float(c) for c in data["centres"]),
+            float(data["width"]),
+            tuple(float(w) for w in data["weights"]),
+            meta,
+        )
+    except (TypeError, ValueError) as exc:
+        raise BvphysError(f"{source}: malformed controller ({exc})") from None
+
+
+def load_controller(path: str | Path) -> Controller:
+    """Read a controller JSON file (see the module docstring for the format)."""
+    return controller_from_json(read_json(path, "weights file"), str(path))
+
+
+def make_controller(kind: str, weights: str | Path | None = None) -> Controller:
+    """``naive`` -> the paper's line; ``rbf`` -> the file ``weights`` (or the initial fit)."""
+    if kind == "naive":
+        return LinearController()
+    if kind == "rbf":
+        if weights is None:
+            return RBFController.fit_line()
+        ctrl = load_controller(weights)
+        if not isinstance(ctrl, RBFController):
+            raise BvphysError(f"{weights} holds a {ctrl.kind} controller, not an rbf one")
+        return ctrl
+    if kind == "line":
+        if weights is None:
+            return LinearController()
+        return load_controller(weights)
+    raise BvphysError(f"unknown controller {kind!r}; use naive or rbf")

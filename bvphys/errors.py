@@ -1,0 +1,9 @@
+"""The one exception type for bad user input.
+
+The CLI turns a :class:`BvphysError` into a single line on stderr and exit code 2;
+anything else is a bug and keeps its traceback.
+"""
+
+
+class BvphysError(Exception):
+    """A problem with the user's input (scenario, file, flag), with the fix in the message."""

@@ -1,0 +1,114 @@
+"""Shared pieces of the experiment runners: results, tables, controllers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bvphys.controllers import Controller, LinearController, load_controller
+from bvphys.errors import BvphysError
+from bvphys.fileio import write_csv, write_json
+from bvphys.scenario import Scenario
+
+
+@dataclass
+class Table:
+    """A printable table: ``columns`` names and ``rows`` of values (floats, str)."""
+
+    title: str
+    columns: list[str]
+    rows: list[list[Any]]
+    note: str = ""
+
+    def format(self) -> str:
+        def cell(v: Any) -> str:
+            if isinstance(v, float):
+                return f"{v:.3f}"
+            return str(v)
+
+        cells = [[cell(v) for v in row] for row in self.rows]
+        widths = [max([len(c)] + [len(r[i]) for r in cells]) for i, c in enumerate(self.columns)]
+        line = "  ".join(c.rjust(w) for c, w in zip(self.columns, widths))
+        out = [self.title, line, "-" * len(line)]
+        out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells]
+        if self.note:
+            out.append(self.note)
+        return "\n".join(out)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"title": self.title, "columns": self.columns, "rows": self.rows,
+                "note": self.note}  # fmt: skip
+
+
+@dataclass
+class Result:
+    """What an experiment produced: tables, raw data, figure files, claims."""
+
+    scenario: str
+    kind: str
+    tables: list[Table] = field(default_factory=list)
+    data: dict[str, Any] = field(default_factory=dict)
+    figures: list[str] = field(default_factory=list)
+    claims: list[dict[str, Any]] = field(default_factory=list)
+
+    def to_dict(self, seed: int) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "kind": self.kind,
+            "seed": seed,
+            "tables": [t.to_dict() for t in self.tables],
+            "claims": self.claims,
+            "figures": self.figures,
+            "data": self.data,
+        }
+
+    def write(self, out: Path, seed: int) -> None:
+        """``out/results.json`` and ``out/results.csv`` (all tables stacked), atomically."""
+        write_json(out / "results.json", self.to_dict(seed))
+        rows: list[list[Any]] = []
+        width = max((len(t.columns) for t in self.tables), default=0)
+        for t in self.tables:
+            rows.append([t.title] + t.columns + [""] * (width - len(t.columns)))
+            rows += [[t.title] + list(r) + [""] * (width - len(r)) for r in t.rows]
+        write_csv(out / "results.csv", ["table"] + [f"c{i}" for i in range(width)], rows)
+
+
+def paper_column(scenario: Scenario, key: str, n: int) -> list[float | str]:
+    """The scenario's published numbers under ``[paper] key``, or blanks."""
+    values = scenario.paper.get(key)
+    if values is None:
+        return [""] * n
+    if len(values) != n:
+        raise BvphysError(
+            f"{scenario.path}: paper.{key} has {len(values)} values for {n} sigmas; "
+            "give one per sigma"
+        )
+    return list(values)
+
+
+def get_controller(
+    scenario: Scenario, name: str, out: Path, seed: int, **train_kw: Any
+) -> Controller:
+    """Controller ``name`` of the scenario: built in, loaded from a file, or trained.
+
+    A controller with ``train = "..."`` is trained with that scenario into
+    ``out/controllers/NAME/`` (reused if already there).
+    """
+    spec = scenario.controllers.get(name)
+    if spec is None:
+        if name == "naive":
+            return LinearController()
+        raise BvphysError(f"no [controllers.{name}] in {scenario.path}")
+    if spec.type == "naive":
+        return LinearController()
+    if spec.type == "line":
+        return LinearController(spec.a, spec.s0)
+    if spec.file:
+        return load_controller(scenario.resolve(spec.file))
+    from bvphys.scenario import load_scenario
+    from bvphys.train import train_or_load
+
+    train_path = scenario.resolve(spec.train)
+    ref: str | Path = train_path if train_path.is_file() else spec.train
+    return train_or_load(load_scenario(ref), out / "controllers" / name, seed, **train_kw)

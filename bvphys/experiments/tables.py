@@ -1,0 +1,109 @@
+"""Tables I and II (Section III-C): evaluate controllers over sigma, side by side with
+the paper's numbers.
+
+* ``table1``: ``trajectories`` vehicles per sigma from ``start``; the stimulus at the
+  mean final position (the paper's figure) and the mean final stimulus, per duration.
+* ``table2``: success rates (final true stimulus >= ``threshold``) over ``trials`` (the
+  paper's 50) and ``trials_large`` vehicles with Wilson 95% intervals, per duration.
+
+Paper columns come from ``[paper] naive = [...]`` / ``rbf = [...]`` (same order as sigmas).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bvphys.evaluate import evaluate
+from bvphys.experiments.common import Result, Table, get_controller, paper_column
+from bvphys.progress import bar
+from bvphys.scenario import Scenario
+
+
+def _stages(scenario: Scenario) -> list[tuple[str, float]]:
+    ex = scenario.experiment
+    return [(c, d) for c in ex.controllers for d in ex.durations]
+
+
+def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path) -> Result:
+    ex = scenario.experiment
+    kind = ex.kind
+    result = Result(scenario.name, kind)
+    stages = _stages(scenario)
+    seeds = ss.spawn(2 * len(stages) + 1)
+    ctrl_seed = int(seeds[-1].generate_state(1)[0])
+    controllers = {c: get_controller(scenario, c, out, ctrl_seed) for c in ex.controllers}
+    evals: dict[str, Any] = {}
+    for i, (name, dur) in enumerate(bar(stages, f"{scenario.name}: evaluating")):
+        key = f"{name}@{dur:g}s"
+        entry: dict[str, Any] = {}
+        if kind in ("table1", "evaluate"):
+            entry["table1"] = evaluate(
+                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trajectories, dur,
+                scenario.sim.h, np.random.default_rng(seeds[2 * i]),
+                backend=scenario.sim.backend, threshold=ex.threshold,
+            )  # fmt: skip
+        if kind in ("table2", "evaluate"):
+            rng = np.random.default_rng(seeds[2 * i + 1])
+            small = evaluate(
+                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trials, dur,
+                scenario.sim.h, rng, backend=scenario.sim.backend, threshold=ex.threshold,
+            )  # fmt: skip
+            large = evaluate(
+                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trials_large, dur,
+                scenario.sim.h, rng, backend=scenario.sim.backend, threshold=ex.threshold,
+            )  # fmt: skip
+            entry["table2"] = {"paper_size": small, "large": large}
+        evals[key] = entry
+    result.data = {"evaluations": evals, "sigmas": list(ex.sigmas), "start": list(ex.start),
+                   "backend": scenario.sim.backend}  # fmt: skip
+    for name, dur in stages:
+        entry = evals[f"{name}@{dur:g}s"]
+        if "table1" in entry:
+            result.tables.append(table1(scenario, name, dur, entry["table1"]))
+        if "table2" in entry:
+            result.tables.append(table2(scenario, name, dur, entry["table2"]))
+    return result
+
+
+def table1(scenario: Scenario, name: str, dur: float, rows: list[dict[str, Any]]) -> Table:
+    """Table I layout for one controller and duration."""
+    paper = paper_column(scenario, name, len(rows))
+    out = []
+    for p, r in zip(paper, rows):
+        ours = r["stimulus_at_mean_final_position"]
+        diff: float | str = ours - p if isinstance(p, float) else ""
+        out.append([r["sigma"], p, ours, diff, 2 * r["stimulus_at_mean_final_position_se"],
+                    r["mean_final_stimulus"], r["lost_fraction"]])  # fmt: skip
+    diffs = [row[3] for row in out if isinstance(row[3], float)]
+    note = ""
+    if diffs:
+        rmse = float(np.sqrt(np.mean(np.square(diffs))))
+        note = f"RMSE vs paper {rmse:.3f}; max |diff| {max(abs(d) for d in diffs):.3f}"
+    return Table(
+        f"Table I — {name}, {dur:g} s, {rows[0]['trajectories']} trajectories, "
+        f"stimulus at the mean final position",
+        ["sigma", "paper", "ours", "diff", "±2se", "mean S_final", "lost"],
+        out,
+        note,
+    )
+
+
+def table2(scenario: Scenario, name: str, dur: float, t2: dict[str, Any]) -> Table:
+    """Table II layout for one controller and duration (success rates in %)."""
+    small, large = t2["paper_size"], t2["large"]
+    paper = paper_column(scenario, name, len(small))
+    out = []
+    for p, a, b in zip(paper, small, large):
+        lo, hi = b["success_ci95"]
+        diff: float | str = 100 * b["success_rate"] - p if isinstance(p, float) else ""
+        out.append([a["sigma"], p, 100 * a["success_rate"], 100 * b["success_rate"],
+                    f"[{100 * lo:.1f}, {100 * hi:.1f}]", diff])  # fmt: skip
+    n_small, n_large = small[0]["trajectories"], large[0]["trajectories"]
+    return Table(
+        f"Table II — {name}, {dur:g} s, success (%) = final S >= {scenario.experiment.threshold}",
+        ["sigma", "paper", f"ours n={n_small}", f"ours n={n_large}", "95% CI", "diff"],
+        out,
+    )

@@ -1,0 +1,240 @@
+"""One ``simulate`` for every backend, returning a :class:`Rollout`.
+
+``simulate(world, controller, poses0 (B, 3), t_f, h, rng, backend=...)`` integrates B
+vehicles for ``T = round(t_f / h)`` steps. The noise of one step is one array of
+standard normals ``(B, 2)`` (left, right) drawn from ``rng``; every backend turns it
+into sensor noise (kinematic, physics) or Wiener increments ``sqrt(h) eps`` (sde), so
+the same seed gives the same draws on any backend and trajectories can be compared
+one by one.
+
+Episode logic (Section II-A, MODEL.md): a vehicle is *lost* once its heading deviates
+more than 90 degrees from the direction of the stimulus gradient (for the paper's
+single isotropic source: the direction to the source), i.e. ``e_h . grad S < 0``.
+``alive[t]`` is false from the first lost pose on. With ``terminate=True`` (training
+episodes) a lost vehicle stops there and earns no more reward; otherwise (evaluation)
+it drives on and ``lost`` records that it ever lost the source. The reward of a step
+is eq. (11): the sum of the two noisy readings times ``h``, counted while the vehicle
+is alive and moves forward (``v > 0``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.config import BACKENDS, NoiseParams, VehicleParams, steps_for
+from bvphys.controllers import Controller
+from bvphys.errors import BvphysError
+from bvphys.kinematic import kinematic_step
+from bvphys.obstacles import Obstacle, PhysicsParams
+from bvphys.sde import sde_step
+from bvphys.sensors import add_noise, true_readings
+from bvphys.stimulus import Stimulus
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: ``step(poses (B,3), eps (B,2)) -> (new_poses (B,3), readings (B,2), wheels (B,2))``
+Stepper = Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
+
+#: Largest block of standard normals drawn at once (values); the stream is the same.
+_NOISE_BLOCK = 1 << 21
+
+
+@dataclass(frozen=True)
+class World:
+    """Everything about the environment and the vehicle body, apart from the controller."""
+
+    stimulus: Stimulus = field(default_factory=Stimulus)
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    noise: NoiseParams = field(default_factory=NoiseParams)
+    obstacles: tuple[Obstacle, ...] = ()
+    physics: PhysicsParams = field(default_factory=PhysicsParams)
+
+
+@dataclass
+class Rollout:
+    """The result of :func:`simulate` for B vehicles over T steps.
+
+    Attributes:
+        times: ``(T+1,)`` (or ``(2,)`` when not recorded), time units.
+        poses: ``(T+1, B, 3)`` poses ``(x, y, theta)``; ``(2, B, 3)`` (start, end) when
+            ``record=False``.
+        readings: ``(T, B, 2)`` noisy readings (left, right); ``(0, B, 2)`` if not recorded.
+        wheel_speeds: ``(T, B, 2)`` commanded wheel speeds; ``(0, B, 2)`` if not recorded.
+        alive: ``(T+1, B)`` not yet lost; ``(2, B)`` if not recorded.
+        lost: ``(B,)`` ever lost the source.
+        returns: ``(B,)`` total reward of eq. (11) (alive, forward steps only).
+        contacts: ``(B,)`` control steps spent touching an obstacle (physics backend).
+    """
+
+    times: FloatArray
+    poses: FloatArray
+    readings: FloatArray
+    wheel_speeds: FloatArray
+    alive: BoolArray
+    lost: BoolArray
+    returns: FloatArray
+    contacts: NDArray[np.int64]
+
+    @property
+    def final_poses(self) -> FloatArray:
+        """``(B, 3)``."""
+        return self.poses[-1]
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.poses.shape[1])
+
+
+def _sigma_array(sigma: FloatArray | float | None, noise: NoiseParams, b: int) -> FloatArray:
+    sig = np.broadcast_to(np.asarray(noise.sigma if sigma is None else sigma, float), (b,))
+    if np.any(~np.isfinite(sig)) or np.any(sig < 0):
+        raise BvphysError("sigma must be >= 0 (noise intensity); got a negative value")
+    return np.ascontiguousarray(sig)
+
+
+def check_poses(poses0: FloatArray) -> FloatArray:
+    """Validate start poses ``(B, 3)``; returns a float copy."""
+    p = np.array(poses0, dtype=float)
+    if p.ndim == 1 and p.shape == (3,):
+        p = p[None, :]
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] == 0:
+        raise BvphysError(f"start poses must have shape (B, 3), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise BvphysError("start poses must be finite numbers")
+    return p
+
+
+def make_stepper(
+    backend: str,
+    world: World,
+    controller: Controller,
+    sigma: FloatArray,
+    h: float,
+    poses0: FloatArray,
+) -> tuple[Stepper, Callable[[], NDArray[np.int64]]]:
+    """The step function of ``backend`` and a function returning contact counts ``(B,)``."""
+    stim, veh, noise = world.stimulus, world.vehicle, world.noise
+    b = poses0.shape[0]
+
+    def no_contacts() -> NDArray[np.int64]:
+        return np.zeros(b, dtype=np.int64)
+
+    if backend == "kinematic":
+
+        def kin(p: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+            return kinematic_step(stim, controller, veh, noise, sigma, p, eps, h)
+
+        return kin, no_contacts
+    if backend == "sde":
+
+        def sde(p: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+            readings = add_noise(true_readings(stim, p, veh.delta), sigma, noise, eps, h)
+            return (
+                sde_step(stim, controller, veh, noise, sigma, p, eps, h),
+                readings,
+                controller.speed(readings),
+            )
+
+        return sde, no_contacts
+    if backend == "physics":
+        from bvphys.physics import PhysicsBatch
+
+        batch = PhysicsBatch(world, controller, sigma, h, poses0)
+        return batch.step, batch.contact_counts
+    raise BvphysError(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
+
+
+def heading_ok(stimulus: Stimulus, poses: FloatArray) -> BoolArray:
+    """``(B,)``: heading within 90 degrees of the stimulus gradient (``e_h . grad S >= 0``)."""
+    gx, gy = stimulus.grad(poses[:, 0], poses[:, 1])
+    return np.cos(poses[:, 2]) * gx + np.sin(poses[:, 2]) * gy >= 0.0
+
+
+def simulate(
+    world: World,
+    controller: Controller,
+    poses0: FloatArray,
+    t_f: float,
+    h: float,
+    rng: np.random.Generator,
+    *,
+    backend: str = "kinematic",
+    sigma: FloatArray | float | None = None,
+    terminate: bool = False,
+    record: bool = True,
+) -> Rollout:
+    """Simulate B vehicles from ``poses0 (B, 3)`` for ``t_f`` time units with step ``h``.
+
+    Args:
+        world: stimulus, vehicle geometry, noise form (and obstacles, physics constants).
+        controller: the connection function F.
+        poses0: start poses ``(B, 3)``.
+        t_f: duration (time units); ``T = round(t_f / h)`` steps.
+        h: step (time units).
+        rng: the only source of randomness: ``(B, 2)`` standard normals per step.
+        backend: ``kinematic`` | ``sde`` | ``physics``.
+        sigma: noise intensity, scalar or per vehicle ``(B,)``; default ``world.noise.sigma``.
+        terminate: stop lost vehicles (training episodes) instead of letting them drive on.
+        record: keep the whole path; if false keep only start and end (saves memory).
+    """
+    if not (np.isfinite(h) and h > 0):
+        raise BvphysError(f"the time step h must be > 0, got {h}")
+    if not (np.isfinite(t_f) and t_f > 0):
+        raise BvphysError(f"the duration must be > 0, got {t_f}")
+    poses = check_poses(poses0)
+    b = poses.shape[0]
+    n = steps_for(t_f, h)
+    sig = _sigma_array(sigma, world.noise, b)
+    step, contacts = make_stepper(backend, world, controller, sig, h, poses)
+
+    alive = np.ones(b, dtype=bool)
+    lost = np.zeros(b, dtype=bool)
+    returns = np.zeros(b)
+    if record:
+        path = np.empty((n + 1, b, 3))
+        path[0] = poses
+        read_path = np.empty((n, b, 2))
+        wheel_path = np.empty((n, b, 2))
+        alive_path = np.empty((n + 1, b), dtype=bool)
+        alive_path[0] = alive
+    start = poses.copy()
+    block = max(1, min(n, _NOISE_BLOCK // (2 * b)))
+    eps_block = np.empty((0, b, 2))
+    for k in range(n):
+        j = k % block
+        if j == 0:
+            eps_block = rng.standard_normal((min(block, n - k), b, 2))
+        new, readings, wheels = step(poses, eps_block[j])
+        moving = wheels[:, 0] + wheels[:, 1] > 0.0
+        returns += np.where(alive & moving, (readings[:, 0] + readings[:, 1]) * h, 0.0)
+        if terminate:
+            new = np.where(alive[:, None], new, poses)
+        ok = heading_ok(world.stimulus, new)
+        lost |= ~ok
+        alive = alive & ok
+        poses = new
+        if record:
+            path[k + 1] = poses
+            read_path[k] = readings
+            wheel_path[k] = wheels
+            alive_path[k + 1] = alive
+    if record:
+        return Rollout(
+            np.arange(n + 1, dtype=np.float64) * h, path, read_path, wheel_path, alive_path,
+            lost, returns, contacts(),
+        )  # fmt: skip
+    return Rollout(
+        np.array([0.0, n * h]),
+        np.stack([start, poses]),
+        np.empty((0, b, 2)),
+        np.empty((0, b, 2)),
+        np.stack([np.ones(b, dtype=bool), alive]),
+        lost,
+        returns,
+        contacts(),
+    )

@@ -1,0 +1,205 @@
+"""SPSA gradient estimates (eqs. 8-9), Adam (eq. 10), and the training settings.
+
+SPSA (Spall 1992). At iteration k (from 1) draw P perturbations
+``Delta_j = c_k * delta_j``, ``delta_j`` i.i.d. +-1 (Bernoulli 1/2), ``c_k = C0 / k^gamma``,
+and measure ``dR_j = R(Phi + Delta_j) - R(Phi - Delta_j)`` (eq. 8). Since
+``dR ~= 2 Delta . grad R``, eq. (9) is the least-squares regression
+
+    grad R = (Delta^T Delta)^-1 Delta^T dR / 2
+
+used when ``P >= N`` (enough perturbations to pin down all N weights). For ``P < N``
+the matrix ``Delta^T Delta`` is singular; we replace it by its expectation ``P c_k^2 I``,
+which gives the classical SPSA average ``mean_j dR_j / (2 Delta_j)``: unbiased on a
+quadratic, with an ``O(c_k^2)`` bias otherwise.
+
+Adam (Kingma & Ba) then *ascends* R (eq. 10):
+``Phi_{k+1} = Phi_k + alpha m_hat / (sqrt(v_hat) + eps)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.config import BACKENDS, from_mapping, non_negative, positive
+from bvphys.errors import BvphysError
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TrainParams:
+    """``[training]``: SPSA + Adam settings. Defaults are the paper's recipe (Section III).
+
+    ==================  ========  =====================================================
+    key                 default   meaning
+    ==================  ========  =====================================================
+    preset              paper     name of the recipe these values came from
+    neurons             11        RBF neurons N on [0, s_max]
+    s_max               4.0       top of the RBF range = S(0)
+    iterations          500       SPSA iterations
+    episodes            330       episodes per evaluation of R (each of + and -)
+    perturbations       1         SPSA perturbations P per iteration
+    c0                  0.7       C0 in c_k = C0 / k^gamma
+    gamma               0.101     gamma (Spall's value; not printed in the paper)
+    alpha               0.001     Adam step size
+    alpha_final         0.0       if > 0: alpha decays geometrically to this by the end
+    beta1, beta2        0.9 .999  Adam moment decay rates
+    adam_eps            1e-8      Adam epsilon
+    t_f                 8.0       episode length (time units)
+    start_half_width    3.0       starts uniform in [-w, w]^2
+    heading_spread      pi/2      theta_0 uniform in theta_t +- spread
+    sigma_low/high      -1        if both >= 0: each episode's sigma ~ U[low, high]
+                                  (else the scenario's noise.sigma)
+    terminate           true      end an episode when the heading is > 90 deg off
+    backend             kinematic simulator of the episodes
+    checkpoint_every    25        iterations between checkpoints
+    ==================  ========  =====================================================
+    """
+
+    preset: str = "paper"
+    neurons: int = 11
+    s_max: float = 4.0
+    iterations: int = 500
+    episodes: int = 330
+    perturbations: int = 1
+    c0: float = 0.7
+    gamma: float = 0.101
+    alpha: float = 0.001
+    alpha_final: float = 0.0
+    beta1: float = 0.9
+    beta2: float = 0.999
+    adam_eps: float = 1e-8
+    t_f: float = 8.0
+    start_half_width: float = 3.0
+    heading_spread: float = math.pi / 2
+    sigma_low: float = -1.0
+    sigma_high: float = -1.0
+    terminate: bool = True
+    backend: str = "kinematic"
+    checkpoint_every: int = 25
+
+    def __post_init__(self) -> None:
+        for key in ("neurons", "iterations", "episodes", "perturbations", "checkpoint_every"):
+            if getattr(self, key) < 1:
+                raise BvphysError(f"training.{key} must be >= 1, got {getattr(self, key)}")
+        for key in ("s_max", "c0", "alpha", "t_f", "start_half_width", "heading_spread"):
+            positive(f"training.{key}", getattr(self, key))
+        non_negative("training.gamma", self.gamma)
+        non_negative("training.alpha_final", self.alpha_final)
+        if not (0 <= self.beta1 < 1 and 0 <= self.beta2 < 1):
+            raise BvphysError("training.beta1 and beta2 must be in [0, 1)")
+        if self.backend not in BACKENDS:
+            raise BvphysError(f"training.backend must be one of {', '.join(BACKENDS)}")
+        if self.sigma_range is not None and self.sigma_high < self.sigma_low:
+            raise BvphysError("training.sigma_high must be >= sigma_low")
+
+    @property
+    def sigma_range(self) -> tuple[float, float] | None:
+        """``(low, high)`` when training over a range of sigma, else None."""
+        if self.sigma_low >= 0 and self.sigma_high >= 0:
+            return (self.sigma_low, self.sigma_high)
+        return None
+
+    def c_k(self, k: int) -> float:
+        """Perturbation size at iteration ``k >= 1``."""
+        return self.c0 / k**self.gamma
+
+    def alpha_k(self, k: int) -> float:
+        """Adam step size at iteration ``k >= 1`` (constant unless ``alpha_final > 0``)."""
+        if self.alpha_final <= 0 or self.iterations == 1:
+            return self.alpha
+        frac = (k - 1) / (self.iterations - 1)
+        return self.alpha * (self.alpha_final / self.alpha) ** frac
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+#: Named recipes. ``paper`` is exactly Section III; the others are ours (README, docs).
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    # Better: more perturbations per iteration (a full regression, eq. 9, with P >= N),
+    # a larger step that decays, and training over a band of sigma around the target.
+    "best": {
+        "perturbations": 12,
+        "episodes": 64,
+        "alpha": 0.02,
+        "alpha_final": 0.002,
+        "iterations": 300,
+    },
+    # A short run for tests and --quick reproductions.
+    "quick": {"iterations": 40, "episodes": 64, "perturbations": 4, "alpha": 0.02},
+}
+
+
+def train_params(table: dict[str, Any] | None, preset: str | None = None) -> TrainParams:
+    """Settings of preset ``preset`` (default: the table's ``preset`` or ``paper``),
+    overridden by the explicit keys of the scenario's ``[training]`` table."""
+    table = dict(table or {})
+    name = preset or table.get("preset", "paper")
+    if name not in PRESETS:
+        raise BvphysError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
+    merged: dict[str, Any] = dict(PRESETS[name])
+    if preset is None or preset == table.get("preset", preset):
+        merged.update(table)
+    else:  # an explicit --preset replaces the scenario's preset but keeps other keys
+        merged.update({k: v for k, v in table.items() if k not in PRESETS[name]})
+    merged["preset"] = name
+    return from_mapping(TrainParams, merged, "training")
+
+
+def override(params: TrainParams, **changes: Any) -> TrainParams:
+    """``params`` with the non-None ``changes`` applied."""
+    names = {f.name for f in fields(TrainParams)}
+    return replace(params, **{k: v for k, v in changes.items() if v is not None and k in names})
+
+
+def perturbations(rng: np.random.Generator, p: int, n: int, c_k: float) -> FloatArray:
+    """``(P, N)`` perturbations ``c_k * (+-1)``."""
+    return c_k * (2.0 * rng.integers(0, 2, size=(p, n)) - 1.0)
+
+
+def spsa_gradient(deltas: FloatArray, dR: FloatArray) -> FloatArray:
+    """Gradient estimate ``(N,)`` from perturbations ``(P, N)`` and ``dR (P,)`` (eq. 9)."""
+    p, n = deltas.shape
+    if p >= n:
+        g, *_ = np.linalg.lstsq(2.0 * deltas, dR, rcond=None)
+        return np.asarray(g, dtype=np.float64)
+    return np.asarray((dR[:, None] / (2.0 * deltas)).mean(axis=0), dtype=np.float64)
+
+
+@dataclass
+class Adam:
+    """Adam state for ascent (eq. 10). ``m``, ``v``: ``(N,)`` moment estimates; ``k``: steps."""
+
+    beta1: float = 0.9
+    beta2: float = 0.999
+    eps: float = 1e-8
+    m: FloatArray = field(default_factory=lambda: np.zeros(0))
+    v: FloatArray = field(default_factory=lambda: np.zeros(0))
+    k: int = 0
+
+    def step(self, phi: FloatArray, grad: FloatArray, alpha: float) -> FloatArray:
+        """Return ``phi`` moved uphill along ``grad`` by one Adam step of size ``alpha``."""
+        if self.m.shape != grad.shape:
+            self.m = np.zeros_like(grad)
+            self.v = np.zeros_like(grad)
+        self.k += 1
+        self.m = self.beta1 * self.m + (1 - self.beta1) * grad
+        self.v = self.beta2 * self.v + (1 - self.beta2) * grad * grad
+        m_hat = self.m / (1 - self.beta1**self.k)
+        v_hat = self.v / (1 - self.beta2**self.k)
+        return phi + alpha * m_hat / (np.sqrt(v_hat) + self.eps)
+
+    def state(self) -> dict[str, Any]:
+        return {"m": self.m.tolist(), "v": self.v.tolist(), "k": self.k}
+
+    def load(self, state: dict[str, Any]) -> None:
+        self.m = np.asarray(state["m"], dtype=float)
+        self.v = np.asarray(state["v"], dtype=float)
+        self.k = int(state["k"])
