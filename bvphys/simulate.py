@@ -155,6 +155,19 @@ def heading_ok(stimulus: Stimulus, poses: FloatArray) -> BoolArray:
     return np.cos(poses[:, 2]) * gx + np.sin(poses[:, 2]) * gy >= 0.0
 
 
+def _use_fast(engine: str, backend: str, controller: Controller) -> bool:
+    if engine not in ("auto", "numpy", "numba"):
+        raise BvphysError(f"engine must be auto, numpy or numba, got {engine!r}")
+    if engine == "numpy" or backend not in ("kinematic", "sde"):
+        return False
+    from bvphys import fast
+
+    ok = fast.supported(controller)
+    if engine == "numba" and not ok:
+        raise BvphysError(f"the numba engine does not support {type(controller).__name__}")
+    return ok
+
+
 def simulate(
     world: World,
     controller: Controller,
@@ -167,6 +180,8 @@ def simulate(
     sigma: FloatArray | float | None = None,
     terminate: bool = False,
     record: bool = True,
+    engine: str = "auto",
+    threads: int = 1,
 ) -> Rollout:
     """Simulate B vehicles from ``poses0 (B, 3)`` for ``t_f`` time units with step ``h``.
 
@@ -181,6 +196,10 @@ def simulate(
         sigma: noise intensity, scalar or per vehicle ``(B,)``; default ``world.noise.sigma``.
         terminate: stop lost vehicles (training episodes) instead of letting them drive on.
         record: keep the whole path; if false keep only start and end (saves memory).
+        engine: ``numpy`` (the reference), ``numba`` (compiled kernels, same numbers to
+            rounding) or ``auto`` (numba where the backend and controller allow it).
+        threads: threads for the compiled kernels (vehicles are independent, so the
+            result does not depend on it).
     """
     if not (np.isfinite(h) and h > 0):
         raise BvphysError(f"the time step h must be > 0, got {h}")
@@ -190,7 +209,18 @@ def simulate(
     b = poses.shape[0]
     n = steps_for(t_f, h)
     sig = _sigma_array(sigma, world.noise, b)
-    step, contacts = make_stepper(backend, world, controller, sig, h, poses)
+    use_fast = _use_fast(engine, backend, controller)
+    if not use_fast:
+        step, contacts = make_stepper(backend, world, controller, sig, h, poses)
+    else:
+        from bvphys.fast import FastRunner
+
+        runner = FastRunner(backend, world.stimulus, controller, world.vehicle.delta,
+                            world.vehicle.wheelbase, world.noise.coefficients, sig, h,
+                            terminate, threads)  # fmt: skip
+
+        def contacts() -> NDArray[np.int64]:
+            return np.zeros(b, dtype=np.int64)
 
     alive = np.ones(b, dtype=bool)
     lost = np.zeros(b, dtype=bool)
@@ -204,25 +234,32 @@ def simulate(
         alive_path[0] = alive
     start = poses.copy()
     block = max(1, min(n, _NOISE_BLOCK // (2 * b)))
-    eps_block = np.empty((0, b, 2))
-    for k in range(n):
-        j = k % block
-        if j == 0:
-            eps_block = rng.standard_normal((min(block, n - k), b, 2))
-        new, readings, wheels = step(poses, eps_block[j])
-        moving = wheels[:, 0] + wheels[:, 1] > 0.0
-        returns += np.where(alive & moving, (readings[:, 0] + readings[:, 1]) * h, 0.0)
-        if terminate:
-            new = np.where(alive[:, None], new, poses)
-        ok = heading_ok(world.stimulus, new)
-        lost |= ~ok
-        alive = alive & ok
-        poses = new
-        if record:
-            path[k + 1] = poses
-            read_path[k] = readings
-            wheel_path[k] = wheels
-            alive_path[k + 1] = alive
+    for k0 in range(0, n, block):
+        nb = min(block, n - k0)
+        eps_block = rng.standard_normal((nb, b, 2))
+        if use_fast:
+            rec = None
+            if record:
+                rec = (path[k0 + 1 : k0 + 1 + nb], read_path[k0 : k0 + nb],
+                       wheel_path[k0 : k0 + nb], alive_path[k0 + 1 : k0 + 1 + nb])  # fmt: skip
+            runner.run(poses, alive, lost, returns, eps_block, rec)
+            continue
+        for j in range(nb):
+            new, readings, wheels = step(poses, eps_block[j])
+            moving = wheels[:, 0] + wheels[:, 1] > 0.0
+            returns += np.where(alive & moving, (readings[:, 0] + readings[:, 1]) * h, 0.0)
+            if terminate:
+                new = np.where(alive[:, None], new, poses)
+            ok = heading_ok(world.stimulus, new)
+            lost |= ~ok
+            alive = alive & ok
+            poses = new
+            if record:
+                k = k0 + j
+                path[k + 1] = poses
+                read_path[k] = readings
+                wheel_path[k] = wheels
+                alive_path[k + 1] = alive
     if record:
         return Rollout(
             np.arange(n + 1, dtype=np.float64) * h, path, read_path, wheel_path, alive_path,

@@ -161,7 +161,8 @@ def override(params: TrainParams, **changes: Any) -> TrainParams:
 
 def perturbations(rng: np.random.Generator, p: int, n: int, c_k: float) -> FloatArray:
     """``(P, N)`` perturbations ``c_k * (+-1)``."""
-    return c_k * (2.0 * rng.integers(0, 2, size=(p, n)) - 1.0)
+    signs = 2.0 * rng.integers(0, 2, size=(p, n)).astype(np.float64) - 1.0
+    return np.asarray(c_k * signs, dtype=np.float64)
 
 
 def spsa_gradient(deltas: FloatArray, dR: FloatArray) -> FloatArray:
@@ -194,7 +195,7 @@ class Adam:
         self.v = self.beta2 * self.v + (1 - self.beta2) * grad * grad
         m_hat = self.m / (1 - self.beta1**self.k)
         v_hat = self.v / (1 - self.beta2**self.k)
-        return phi + alpha * m_hat / (np.sqrt(v_hat) + self.eps)
+        return np.asarray(phi + alpha * m_hat / (np.sqrt(v_hat) + self.eps), dtype=np.float64)
 
     def state(self) -> dict[str, Any]:
         return {"m": self.m.tolist(), "v": self.v.tolist(), "k": self.k}

@@ -37,8 +37,9 @@ def test_evaluate_with_weights_file(tmp_path):
 
     w = tmp_path / "c.json"
     write_json(w, RBFController.fit_line().to_json())
-    code = main(["evaluate", "--controller", "rbf", "--weights", str(w), "--sigma", "0.1",
-                 "--trajectories", "20", "--json", str(tmp_path / "o.json"), "--quiet"])  # fmt: skip
+    args = ["evaluate", "--controller", "rbf", "--weights", str(w), "--sigma", "0.1",
+            "--trajectories", "20", "--json", str(tmp_path / "o.json"), "--quiet"]  # fmt: skip
+    code = main(args)
     assert code == 0
 
 
@@ -61,8 +62,10 @@ BAD = [
     (["evaluate", "--sigma", "0.1", "--start", "1,2"], "--start must be X,Y,THETA"),
     (["evaluate", "--sigma", "0.1", "--start", "a,b,c"], "--start must be X,Y,THETA"),
     (["evaluate", "--sigma", "0.1", "--h", "0"], "--h must be > 0"),
-    (["evaluate", "--controller", "rbf", "--weights", "missing.json", "--sigma", "0.1"],
-     "not found"),
+    (
+        ["evaluate", "--controller", "rbf", "--weights", "missing.json", "--sigma", "0.1"],
+        "not found",
+    ),
     (["evaluate", "--sigma", "0.1", "--bogus"], "unrecognized arguments"),
     (["evaluate"], "required: --sigma"),
 ]

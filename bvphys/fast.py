@@ -1,0 +1,327 @@
+"""Compiled (numba) kernels for the kinematic and SDE backends.
+
+The numpy code in :mod:`bvphys.kinematic` and :mod:`bvphys.sde` is the reference;
+these kernels compute the same steps vehicle by vehicle in compiled loops, with the
+noise still drawn by numpy's Generator in blocks (so a seed gives the same draws).
+They agree with the reference to rounding (tested to 1e-9 in every pose).
+
+The RBF of eq. (6) has equally spaced centres ``c_i = c_0 + i Delta``; with
+``z = (s - c_0) / w`` and ``kappa = Delta / w`` the basis obeys
+``phi_{i+1} / phi_i = exp(kappa (z - i kappa) - kappa^2 / 2)``, so starting from the
+centre nearest ``s`` and stepping outwards with a running ratio costs two exponentials
+per reading instead of N; the ratios are exact identities, so the only error is
+rounding (a few ulps; tested against the direct sum).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.controllers import Controller, LinearController, RBFController
+from bvphys.stimulus import Stimulus
+
+try:  # numba is a dependency, but keep the reference path usable without it
+    import numba
+    from numba import njit, prange
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+FloatArray = NDArray[np.float64]
+
+LINE, RBF = 0, 1
+
+
+def controller_code(controller: Controller) -> tuple[int, FloatArray] | None:
+    """``(kind, params)`` for the kernels, or None if the controller is not supported.
+
+    Line: ``[a, s0]``. RBF: ``[c0, spacing, width, w_0 ... w_{N-1}, exp(-kappa^2)]``
+    (uniform centres only).
+    """
+    if isinstance(controller, LinearController):
+        return LINE, np.array([controller.a, controller.s0])
+    if isinstance(controller, RBFController):
+        c = controller.centres_array
+        if c.size < 2:
+            return None
+        d = np.diff(c)
+        if not np.allclose(d, d[0], rtol=1e-12, atol=1e-12) or d[0] <= 0:
+            return None
+        kappa = d[0] / controller.width
+        return RBF, np.concatenate(
+            [[c[0], d[0], controller.width], controller.weights_array, [math.exp(-kappa * kappa)]]
+        )
+    return None
+
+
+def supported(controller: Controller) -> bool:
+    return HAVE_NUMBA and controller_code(controller) is not None
+
+
+if HAVE_NUMBA:
+
+    @njit(cache=True, inline="always")
+    def _stim(st: Any, x: float, y: float) -> float:
+        out = 0.0
+        for k in range(st.shape[0]):
+            dx = x - st[k, 0]
+            dy = y - st[k, 1]
+            q = st[k, 4] * dx * dx + 2.0 * st[k, 5] * dx * dy + st[k, 6] * dy * dy
+            out += st[k, 2] / (1.0 + st[k, 3] * q)
+        return out
+
+    @njit(cache=True, inline="always")
+    def _stim_grad(st: Any, x: float, y: float) -> tuple[float, float, float]:
+        s = 0.0
+        gx = 0.0
+        gy = 0.0
+        for k in range(st.shape[0]):
+            dx = x - st[k, 0]
+            dy = y - st[k, 1]
+            ax = st[k, 4] * dx + st[k, 5] * dy
+            ay = st[k, 5] * dx + st[k, 6] * dy
+            den = 1.0 + st[k, 3] * (dx * ax + dy * ay)
+            s += st[k, 2] / den
+            kk = -2.0 * st[k, 2] * st[k, 3] / (den * den)
+            gx += kk * ax
+            gy += kk * ay
+        return s, gx, gy
+
+    @njit(cache=True)
+    def _rbf(cp: Any, s: float, deriv: bool) -> tuple[float, float, float]:
+        """F, F', F'' of the uniform-centre RBF (F' and F'' only if ``deriv``)."""
+        c0, dc, w = cp[0], cp[1], cp[2]
+        n = cp.shape[0] - 4
+        kappa = dc / w
+        z = (s - c0) / w
+        i0 = int(math.floor(z / kappa + 0.5))
+        if i0 < 0:
+            i0 = 0
+        elif i0 > n - 1:
+            i0 = n - 1
+        e = z - i0 * kappa
+        phi0 = math.exp(-0.5 * e * e)
+        q = cp[-1]  # exp(-kappa^2), precomputed
+        up = math.exp(kappa * e - 0.5 * kappa * kappa)
+        down = q / up
+        inv_w = 1.0 / w
+        f = cp[3 + i0] * phi0
+        f1 = 0.0
+        f2 = 0.0
+        if deriv:
+            f1 = cp[3 + i0] * phi0 * (-e * inv_w)
+            f2 = cp[3 + i0] * phi0 * (e * e - 1.0) * inv_w * inv_w
+        phi = phi0
+        r = up
+        for i in range(i0 + 1, n):
+            phi *= r
+            r *= q
+            f += cp[3 + i] * phi
+            if deriv:
+                zi = z - i * kappa
+                f1 += cp[3 + i] * phi * (-zi * inv_w)
+                f2 += cp[3 + i] * phi * (zi * zi - 1.0) * inv_w * inv_w
+        phi = phi0
+        r = down
+        for i in range(i0 - 1, -1, -1):
+            phi *= r
+            r *= q
+            f += cp[3 + i] * phi
+            if deriv:
+                zi = z - i * kappa
+                f1 += cp[3 + i] * phi * (-zi * inv_w)
+                f2 += cp[3 + i] * phi * (zi * zi - 1.0) * inv_w * inv_w
+        return f, f1, f2
+
+    @njit(cache=True, inline="always")
+    def _F(kind: int, cp: Any, s: float) -> float:
+        if kind == 0:
+            return cp[0] * (cp[1] - s)
+        return _rbf(cp, s, False)[0]
+
+    @njit(cache=True, inline="always")
+    def _F012(kind: int, cp: Any, s: float) -> tuple[float, float, float]:
+        if kind == 0:
+            return cp[0] * (cp[1] - s), -cp[0], 0.0
+        return _rbf(cp, s, True)
+
+    @njit(cache=True)
+    def _chunk(
+        b0: int, b1: int, sde: bool, poses: Any, alive: Any, lost: Any, returns: Any,
+        eps: Any, sigma: Any, st: Any, kind: int, cp: Any, nc0: float, nc1: float,
+        delta: float, d: float, h: float, terminate: bool, record: bool, rp: Any, rr: Any,
+        rw: Any, ra: Any,
+    ) -> None:  # fmt: skip
+        """Vehicles ``b0 .. b1-1`` through the block's steps. The inner loop runs over
+        vehicles so that their independent dependency chains (trig, divisions) overlap."""
+        half = 0.5 * delta
+        sqrt_h = math.sqrt(h)
+        inv_sqrt_h = 1.0 / sqrt_h
+        cth = np.empty(b1 - b0)
+        sth = np.empty(b1 - b0)
+        for b in range(b0, b1):
+            cth[b - b0] = math.cos(poses[b, 2])
+            sth[b - b0] = math.sin(poses[b, 2])
+        for t in range(eps.shape[0]):
+            for b in range(b0, b1):
+                x = poses[b, 0]
+                y = poses[b, 1]
+                th = poses[b, 2]
+                c = cth[b - b0]
+                s = sth[b - b0]
+                al = alive[b]
+                scale = sigma[b] * inv_sqrt_h
+                sl = _stim(st, x - half * s, y + half * c)
+                sr = _stim(st, x + half * s, y - half * c)
+                el = eps[t, b, 0]
+                er = eps[t, b, 1]
+                rl = sl + scale * (nc0 + nc1 * sl) * el
+                rrd = sr + scale * (nc0 + nc1 * sr) * er
+                vl = max(_F(kind, cp, rl), 0.0)
+                vr = max(_F(kind, cp, rrd), 0.0)
+                if sde:
+                    sm, gx, gy = _stim_grad(st, x, y)
+                    gp = -s * gx + c * gy
+                    f0, f1, f2 = _F012(kind, cp, sm)
+                    sg = sigma[b] * (nc0 + nc1 * sm)
+                    dsg = sigma[b] * nc1
+                    d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
+                    d2 = 0.5 * delta * gp * (f1 * dsg + f2 * sg)
+                    dwl = sqrt_h * el
+                    dwr = sqrt_h * er
+                    dp = d1 + d2
+                    dm = d1 - d2
+                    disp = f0 * h + 0.5 * (dp * dwl + dm * dwr)
+                    if disp < 0.0:
+                        disp = 0.0
+                    nx = x + disp * c
+                    ny = y + disp * s
+                    nth = th + (-(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d)
+                else:
+                    v = 0.5 * (vl + vr)
+                    om = (vr - vl) / d
+                    nx = x + v * c * h
+                    ny = y + v * s * h
+                    nth = th + om * h
+                if al and vl + vr > 0.0:
+                    returns[b] += (rl + rrd) * h
+                if al or not terminate:
+                    x = nx
+                    y = ny
+                    th = nth
+                    c = math.cos(th)
+                    s = math.sin(th)
+                    poses[b, 0] = x
+                    poses[b, 1] = y
+                    poses[b, 2] = th
+                    cth[b - b0] = c
+                    sth[b - b0] = s
+                _, gx2, gy2 = _stim_grad(st, x, y)
+                if c * gx2 + s * gy2 < 0.0:
+                    lost[b] = True
+                    al = False
+                    alive[b] = False
+                if record:
+                    rp[t, b, 0] = x
+                    rp[t, b, 1] = y
+                    rp[t, b, 2] = th
+                    rr[t, b, 0] = rl
+                    rr[t, b, 1] = rrd
+                    rw[t, b, 0] = vl
+                    rw[t, b, 1] = vr
+                    ra[t, b] = al
+
+    CHUNK = 256
+
+    @njit(cache=True)
+    def _block_serial(sde, poses, alive, lost, returns, eps, sigma, st, kind, cp, nc0, nc1,
+                      delta, d, h, terminate, record, rp, rr, rw, ra):  # fmt: skip
+        n = poses.shape[0]
+        for b0 in range(0, n, CHUNK):
+            _chunk(b0, min(b0 + CHUNK, n), sde, poses, alive, lost, returns, eps, sigma, st,
+                   kind, cp, nc0, nc1, delta, d, h, terminate, record, rp, rr, rw, ra)  # fmt: skip
+
+    @njit(cache=True, parallel=True)
+    def _block_parallel(sde, poses, alive, lost, returns, eps, sigma, st, kind, cp, nc0, nc1,
+                        delta, d, h, terminate, record, rp, rr, rw, ra):  # fmt: skip
+        n = poses.shape[0]
+        nchunks = (n + CHUNK - 1) // CHUNK
+        for k in prange(nchunks):
+            b0 = k * CHUNK
+            _chunk(b0, min(b0 + CHUNK, n), sde, poses, alive, lost, returns, eps, sigma, st,
+                   kind, cp, nc0, nc1, delta, d, h, terminate, record, rp, rr, rw, ra)  # fmt: skip
+
+    @njit(cache=True)
+    def rbf_values(cp: Any, s: Any) -> Any:
+        """``(n, 3)``: F, F', F'' of the uniform RBF at readings ``s (n,)`` (for tests)."""
+        out = np.empty((s.shape[0], 3))
+        for i in range(s.shape[0]):
+            f, f1, f2 = _rbf(cp, s[i], True)
+            out[i, 0] = f
+            out[i, 1] = f1
+            out[i, 2] = f2
+        return out
+
+
+class FastRunner:
+    """Runs blocks of steps of the kinematic or sde backend in compiled code.
+
+    State arrays are updated in place: ``poses (B, 3)``, ``alive, lost (B,)``,
+    ``returns (B,)``; with ``record`` the block's poses, readings, wheel speeds and alive
+    flags are written to the given ``(nb, B, .)`` slices.
+    """
+
+    def __init__(
+        self,
+        backend: str,
+        stimulus: Stimulus,
+        controller: Controller,
+        delta: float,
+        wheelbase: float,
+        noise_coefficients: tuple[float, float],
+        sigma: FloatArray,
+        h: float,
+        terminate: bool,
+        threads: int = 1,
+    ) -> None:
+        code = controller_code(controller)
+        if code is None or not HAVE_NUMBA:
+            raise ValueError("controller not supported by the compiled kernels")
+        self.sde = backend == "sde"
+        self.kind, self.cp = code
+        self.st = stimulus.params_array()
+        self.nc0, self.nc1 = noise_coefficients
+        self.delta, self.d, self.h = delta, wheelbase, h
+        self.sigma = np.ascontiguousarray(sigma, dtype=np.float64)
+        self.terminate = terminate
+        self.threads = threads
+
+    def run(
+        self,
+        poses: FloatArray,
+        alive: NDArray[np.bool_],
+        lost: NDArray[np.bool_],
+        returns: FloatArray,
+        eps: FloatArray,
+        rec: tuple[Any, Any, Any, Any] | None = None,
+    ) -> None:
+        record = rec is not None
+        if rec is None:
+            z3 = np.empty((0, 0, 3))
+            z2 = np.empty((0, 0, 2))
+            rec = (z3, z2, z2, np.empty((0, 0), dtype=np.bool_))
+        fn = _block_serial
+        if self.threads > 1:
+            fn = _block_parallel
+            limit = int(getattr(numba.config, "NUMBA_NUM_THREADS", self.threads))
+            numba.set_num_threads(min(self.threads, limit))
+        fn(
+            self.sde, poses, alive, lost, returns, eps, self.sigma, self.st, self.kind,
+            self.cp, self.nc0, self.nc1, self.delta, self.d, self.h, self.terminate, record,
+            *rec,
+        )  # fmt: skip
