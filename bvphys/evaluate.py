@@ -50,8 +50,10 @@ def summarize(
     final_poses: FloatArray,
     lost: NDArray[np.bool_],
     threshold: float = SUCCESS_THRESHOLD,
+    contacts: NDArray[np.int64] | None = None,
 ) -> dict[str, Any]:
-    """Table I / II figures of one group of final poses ``(n, 3)`` and lost flags ``(n,)``."""
+    """Table I / II figures of one group of final poses ``(n, 3)`` and lost flags ``(n,)``
+    (and, with obstacles, the fraction of vehicles that touched one: ``contact_fraction``)."""
     n = final_poses.shape[0]
     xy = final_poses[:, :2]
     mean_xy = xy.mean(axis=0)
@@ -74,6 +76,7 @@ def summarize(
         "trajectories": n,
         "mean_final_pose": [float(v) for v in final_poses.mean(axis=0)],
         "lost_fraction": float(np.mean(lost)),
+        "contact_fraction": float(np.mean(contacts > 0)) if contacts is not None else 0.0,
     }
 
 
@@ -112,9 +115,10 @@ def evaluate(
     )  # fmt: skip
     final = roll.final_poses.reshape(sig.size, trajectories, 3)
     lost = roll.lost.reshape(sig.size, trajectories)
+    contacts = roll.contacts.reshape(sig.size, trajectories)
     out = []
     for i, s in enumerate(sig):
         row = {"sigma": float(s), "duration": float(duration), "backend": backend}
-        row.update(summarize(world, final[i], lost[i], threshold))
+        row.update(summarize(world, final[i], lost[i], threshold, contacts[i]))
         out.append(row)
     return out

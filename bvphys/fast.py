@@ -257,6 +257,29 @@ if HAVE_NUMBA:
                    kind, cp, nc0, nc1, delta, d, h, terminate, record, rp, rr, rw, ra)  # fmt: skip
 
     @njit(cache=True)
+    def wheel_forces(
+        st: Any, v_cmd: Any, half_d: float, k: float, k_lat: float, max_drive: float,
+        friction_limit: float, out: Any,
+    ) -> None:  # fmt: skip
+        """Force and torque ``out (B, 3)`` of the physics backend's drive servo and lateral
+        friction, from the state ``st (B, 6)`` = x, y, theta, vx, vy, omega (see physics)."""
+        for b in range(st.shape[0]):
+            c = math.cos(st[b, 2])
+            s = math.sin(st[b, 2])
+            v_long = st[b, 3] * c + st[b, 4] * s
+            v_lat = -st[b, 3] * s + st[b, 4] * c
+            fl = k * (v_cmd[b, 0] - (v_long - st[b, 5] * half_d))
+            fr = k * (v_cmd[b, 1] - (v_long + st[b, 5] * half_d))
+            fl = min(max(fl, -max_drive), max_drive)
+            fr = min(max(fr, -max_drive), max_drive)
+            g = min(max(-k_lat * v_lat, -friction_limit), friction_limit)
+            f_long = fl + fr
+            f_lat = 2.0 * g
+            out[b, 0] = f_long * c - f_lat * s
+            out[b, 1] = f_long * s + f_lat * c
+            out[b, 2] = half_d * (fr - fl)
+
+    @njit(cache=True)
     def rbf_values(cp: Any, s: Any) -> Any:
         """``(n, 3)``: F, F', F'' of the uniform RBF at readings ``s (n,)`` (for tests)."""
         out = np.empty((s.shape[0], 3))

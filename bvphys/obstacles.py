@@ -168,6 +168,8 @@ class PhysicsParams:
                                    gain; cancels the wheel's sideways velocity
     elasticity          0.0        restitution of chassis-obstacle contacts
     contact_friction    0.5        Coulomb friction of chassis-obstacle contacts
+    start_at_rest       false      start from rest instead of rolling at the first
+                                   commanded speeds (the kinematic model's start)
     ==================  =========  ==============================================
 
     The moment of inertia is ``m (d/2)^2`` (mass at the wheels): with it the same
@@ -183,6 +185,7 @@ class PhysicsParams:
     lateral_gain: float = 1.0
     elasticity: float = 0.0
     contact_friction: float = 0.5
+    start_at_rest: bool = False
 
     def __post_init__(self) -> None:
         positive("physics.mass", self.mass)

@@ -47,6 +47,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from bvphys.config import (
     NoiseParams,
     SimParams,
@@ -266,6 +268,14 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
     name = convert(data.get("name", path.stem if path else "scenario"), str, "name")
     desc = convert(data.get("description", ""), str, "description")
     world = World(stim, vehicle, noise, tuple(obstacles), physics)
+    if obstacles:
+        from bvphys.physics import start_inside_obstacle
+
+        if start_inside_obstacle(world.obstacles, np.array([experiment.start]), physics.radius):
+            raise BvphysError(
+                f"experiment.start {list(experiment.start)} is inside an obstacle; "
+                "move the start or the obstacle"
+            )
     return Scenario(name, desc, path, world, sim, experiment, controllers, training, paper, data)
 
 

@@ -116,6 +116,7 @@ def make_stepper(
     sigma: FloatArray,
     h: float,
     poses0: FloatArray,
+    t_f: float = 60.0,
 ) -> tuple[Stepper, Callable[[], NDArray[np.int64]]]:
     """The step function of ``backend`` and a function returning contact counts ``(B,)``."""
     stim, veh, noise = world.stimulus, world.vehicle, world.noise
@@ -144,7 +145,7 @@ def make_stepper(
     if backend == "physics":
         from bvphys.physics import PhysicsBatch
 
-        batch = PhysicsBatch(world, controller, sigma, h, poses0)
+        batch = PhysicsBatch(world, controller, sigma, h, poses0, t_f)
         return batch.step, batch.contact_counts
     raise BvphysError(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
 
@@ -211,7 +212,7 @@ def simulate(
     sig = _sigma_array(sigma, world.noise, b)
     use_fast = _use_fast(engine, backend, controller)
     if not use_fast:
-        step, contacts = make_stepper(backend, world, controller, sig, h, poses)
+        step, contacts = make_stepper(backend, world, controller, sig, h, poses, t_f)
     else:
         from bvphys.fast import FastRunner
 

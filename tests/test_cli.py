@@ -88,6 +88,14 @@ def test_bad_input_one_line_exit_2(tmp_path, args, fragment):
         ("[noise]\nsigma = -0.5\n", "noise.sigma must be >= 0"),
         ("[sim]\nh = -0.05\n", "sim.h must be a positive"),
         ("format_version = 7\n", "newer than this bvphys"),
+        ('[[obstacles]]\ntype = "circle"\ncentre = [0, 0]\nradius = 0\n', "degenerate circle"),
+        ("[physics]\nmass = -1.0\n", "physics.mass must be a positive"),
+        (
+            '[sim]\nbackend = "physics"\n[[obstacles]]\ntype = "circle"\ncentre = [-2.8, 0]\n'
+            'radius = 0.3\n[experiment]\nkind = "table1"\nsigmas = [0.0]\ntrajectories = 2\n'
+            "durations = [1.0]\n",
+            "inside an obstacle",
+        ),
     ],
 )
 def test_bad_scenario_one_line_exit_2(tmp_path, text, fragment):

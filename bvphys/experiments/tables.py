@@ -39,13 +39,19 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path) -> Result:
     for i, (name, dur) in enumerate(bar(stages, f"{scenario.name}: evaluating")):
         key = f"{name}@{dur:g}s"
         entry: dict[str, Any] = {}
-        if kind in ("table1", "evaluate"):
+        if kind == "evaluate":
+            entry["evaluate"] = evaluate(
+                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trajectories, dur,
+                scenario.sim.h, np.random.default_rng(seeds[2 * i]),
+                backend=scenario.sim.backend, threshold=ex.threshold,
+            )  # fmt: skip
+        if kind == "table1":
             entry["table1"] = evaluate(
                 scenario.world, controllers[name], ex.sigmas, ex.start, ex.trajectories, dur,
                 scenario.sim.h, np.random.default_rng(seeds[2 * i]),
                 backend=scenario.sim.backend, threshold=ex.threshold,
             )  # fmt: skip
-        if kind in ("table2", "evaluate"):
+        if kind == "table2":
             rng = np.random.default_rng(seeds[2 * i + 1])
             small = evaluate(
                 scenario.world, controllers[name], ex.sigmas, ex.start, ex.trials, dur,
@@ -61,6 +67,8 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path) -> Result:
                    "backend": scenario.sim.backend}  # fmt: skip
     for name, dur in stages:
         entry = evals[f"{name}@{dur:g}s"]
+        if "evaluate" in entry:
+            result.tables.append(summary_table(scenario, name, dur, entry["evaluate"]))
         if "table1" in entry:
             result.tables.append(table1(scenario, name, dur, entry["table1"]))
         if "table2" in entry:
@@ -105,5 +113,21 @@ def table2(scenario: Scenario, name: str, dur: float, t2: dict[str, Any]) -> Tab
     return Table(
         f"Table II — {name}, {dur:g} s, success (%) = final S >= {scenario.experiment.threshold}",
         ["sigma", "paper", f"ours n={n_small}", f"ours n={n_large}", "95% CI", "diff"],
+        out,
+    )
+
+
+def summary_table(scenario: Scenario, name: str, dur: float, rows: list[dict[str, Any]]) -> Table:
+    """All figures of one evaluation (kind = "evaluate"), one row per sigma."""
+    out = []
+    for r in rows:
+        lo, hi = r["success_ci95"]
+        out.append([r["sigma"], r["stimulus_at_mean_final_position"], r["mean_final_stimulus"],
+                    100 * r["success_rate"], f"[{100 * lo:.1f}, {100 * hi:.1f}]",
+                    r["lost_fraction"], r["contact_fraction"]])  # fmt: skip
+    return Table(
+        f"{scenario.name} — {name}, {dur:g} s, {rows[0]['trajectories']} trajectories from "
+        f"{tuple(scenario.experiment.start)}, backend {scenario.sim.backend}",
+        ["sigma", "S(mean pos)", "mean S_final", "success %", "95% CI", "lost", "touched"],
         out,
     )
