@@ -6,7 +6,8 @@ sigma = 0.02, 4000 vehicles from the paper's Table I start, first 2 s. Tolerance
   x for what even the second-order mean equation misses (measured 0.0024 at 2 s; the
   plain linear mean is off by 0.022 there), plus, for the physics backend, 0.01 in x:
   its wheels turn the heading *during* each control step (an arc) where the Euler step
-  moves along the chord, which shortens each noisy step by ``v h (omega h)^2 / 6``: about 0.005 over 2 s at this noise (O(sigma^2 h), measured).
+  moves along the chord, which shortens each noisy step by ``v h (omega h)^2 / 6``:
+  about 0.005 over 2 s at this noise (O(sigma^2 h), measured).
 * variances of y and theta: 4 standard errors of a sample variance (var * sqrt(2/(n-1)))
   plus 12% for the nonlinear growth beyond the linear approximation (measured: up to 9%
   for y at 2 s; the LNA is first order in the noise). The variance of x is not compared:
