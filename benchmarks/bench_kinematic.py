@@ -23,8 +23,7 @@ def rate(backend: str, controller, b: int, steps: int) -> float:
     h = 0.05
     simulate(World(), controller, p0, 2 * h, h, rng, backend=backend, sigma=0.05, record=False)
     t = time.perf_counter()
-    simulate(World(), controller, p0, steps * h, h, rng, backend=backend, sigma=0.05,
-             record=False)  # fmt: skip
+    simulate(World(), controller, p0, steps * h, h, rng, backend=backend, sigma=0.05, record=False)
     return b * steps / (time.perf_counter() - t)
 
 
@@ -40,12 +39,16 @@ def main() -> None:
             print(f"{backend:9s} {name:5s} B={args.batch:6d}: {r / 1e6:6.2f} M vehicle-steps/s")
     sig = [0.01 * i for i in range(11)]
     t = time.perf_counter()
-    evaluate(World(), LinearController(), sig, (-2.8, 0, 0), 4000, 8.0, 0.05,
-             np.random.default_rng(1))  # fmt: skip
-    evaluate(World(), LinearController(), sig, (-2.8, 1.2, 0), 2000, 8.0, 0.05,
-             np.random.default_rng(2))  # fmt: skip
-    print(f"Table I + Table II evaluation (11x4000 + 11x2000 vehicles, 8 s): "
-          f"{time.perf_counter() - t:.2f} s")  # fmt: skip
+    evaluate(
+        World(), LinearController(), sig, (-2.8, 0, 0), 4000, 8.0, 0.05, np.random.default_rng(1)
+    )
+    evaluate(
+        World(), LinearController(), sig, (-2.8, 1.2, 0), 2000, 8.0, 0.05, np.random.default_rng(2)
+    )
+    print(
+        f"Table I + Table II evaluation (11x4000 + 11x2000 vehicles, 8 s): "
+        f"{time.perf_counter() - t:.2f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -76,15 +76,19 @@ def plain_rate(b: int, steps: int) -> float:
 def main() -> None:
     fast = batched_rate(1000, 100)
     plain = plain_rate(1000, 10)
-    print(f"B=1000, 10 sub-steps: batched {fast / 1e6:.2f} M control-steps/s, "
-          f"plain loop {plain / 1e6:.3f} M/s, speed-up {fast / plain:.1f}x")  # fmt: skip
+    print(
+        f"B=1000, 10 sub-steps: batched {fast / 1e6:.2f} M control-steps/s, "
+        f"plain loop {plain / 1e6:.3f} M/s, speed-up {fast / plain:.1f}x"
+    )
     base = None
     for b in (100, 1000, 10_000):
         r = batched_rate(b, max(10, 20_000 // b))
         cost = 1e6 / r  # microseconds per vehicle-step
         base = base or cost
-        print(f"B={b:6d}: {r / 1e6:.2f} M control-steps/s, {cost:.2f} us per vehicle-step "
-              f"({cost / base:.2f}x the B=100 cost per vehicle)")  # fmt: skip
+        print(
+            f"B={b:6d}: {r / 1e6:.2f} M control-steps/s, {cost:.2f} us per vehicle-step "
+            f"({cost / base:.2f}x the B=100 cost per vehicle)"
+        )
 
 
 if __name__ == "__main__":

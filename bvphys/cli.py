@@ -67,7 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from bvphys.controllers import make_controller
+    from bvphys.controllers import LinearController, RBFController, make_controller
     from bvphys.evaluate import evaluate
     from bvphys.fileio import atomic_open, to_json_text
     from bvphys.scenario import load_scenario
@@ -86,10 +86,20 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.controller == "rbf" and args.weights is None:
         raise BvphysError("--controller rbf needs --weights FILE.json")
     world = load_scenario(args.scenario).world if args.scenario else World()
-    controller = make_controller(args.controller, args.weights)
+    controller: LinearController | RBFController = make_controller(args.controller, args.weights)
     rng = np.random.default_rng(np.random.SeedSequence(_seed(args)))
-    rows = evaluate(world, controller, sigmas, start, args.trajectories, args.duration, args.h,
-                    rng, backend=args.backend, threshold=args.threshold)  # fmt: skip
+    rows = evaluate(
+        world,
+        controller,
+        sigmas,
+        start,
+        args.trajectories,
+        args.duration,
+        args.h,
+        rng,
+        backend=args.backend,
+        threshold=args.threshold,
+    )
     doc: dict[str, Any] = {
         "controller": controller.to_json(),
         "backend": args.backend,
@@ -148,12 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p)
     p.set_defaults(func=cmd_evaluate)
 
-    for register in _EXTRA_COMMANDS:
-        register(sub)
+    from bvphys import commands
+
+    commands.register(sub)
     return parser
-
-
-_EXTRA_COMMANDS: list[Any] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:

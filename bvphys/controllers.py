@@ -186,12 +186,69 @@ class RBFController:
         return out
 
 
-Controller = LinearController | RBFController
+@dataclass(frozen=True)
+class RBFBatch:
+    """B RBF networks with shared centres and width and their own weights ``(B, N)``:
+    vehicle b uses row b. Lets one ``simulate`` call run the SPSA plus and minus
+    perturbations side by side. Methods take ``s`` of shape ``(B, ...)``."""
+
+    centres: tuple[float, ...]
+    width: float
+    weights: NDArray[np.float64] = field(compare=False)
+
+    kind = "rbf"
+
+    @classmethod
+    def stack(cls, base: RBFController, weights: FloatArray) -> RBFBatch:
+        w = np.ascontiguousarray(weights, dtype=np.float64)
+        if w.ndim != 2 or w.shape[1] != base.n:
+            raise BvphysError(f"batch weights must be (B, {base.n}), got {w.shape}")
+        return cls(base.centres, base.width, w)
+
+    @property
+    def centres_array(self) -> FloatArray:
+        return np.asarray(self.centres)
+
+    @property
+    def n(self) -> int:
+        return len(self.centres)
+
+    def _w(self, s: FloatArray) -> FloatArray:
+        b = self.weights.shape[0]
+        return self.weights.reshape((b,) + (1,) * (np.ndim(s) - 1) + (self.n,))
+
+    def _d(self, s: FloatArray) -> FloatArray:
+        return np.asarray(s, dtype=float)[..., None] - self.centres_array
+
+    def F(self, s: FloatArray) -> FloatArray:
+        d = self._d(s)
+        return np.sum(np.exp(-0.5 * (d / self.width) ** 2) * self._w(s), axis=-1)
+
+    def dF(self, s: FloatArray) -> FloatArray:
+        d = self._d(s)
+        phi = np.exp(-0.5 * (d / self.width) ** 2)
+        return np.sum(phi * (-d / self.width**2) * self._w(s), axis=-1)
+
+    def d2F(self, s: FloatArray) -> FloatArray:
+        d = self._d(s)
+        w2 = self.width**2
+        phi = np.exp(-0.5 * d * d / w2)
+        return np.sum(phi * (d * d / (w2 * w2) - 1.0 / w2) * self._w(s), axis=-1)
+
+    def speed(self, s: FloatArray) -> FloatArray:
+        return np.maximum(self.F(s), 0.0)
+
+    @property
+    def name(self) -> str:
+        return "rbf-batch"
+
+
+Controller = LinearController | RBFController | RBFBatch
 
 _PROVENANCE = {"scenario", "seed", "meta", "preset", "sigma", "created"}
 
 
-def controller_from_json(data: Any, source: str = "controller") -> Controller:
+def controller_from_json(data: Any, source: str = "controller") -> LinearController | RBFController:
     """Build a controller from its JSON form; reject anything else with a clear message."""
     if not isinstance(data, dict) or "type" not in data:
         raise BvphysError(
@@ -231,12 +288,14 @@ def controller_from_json(data: Any, source: str = "controller") -> Controller:
         raise BvphysError(f"{source}: malformed controller ({exc})") from None
 
 
-def load_controller(path: str | Path) -> Controller:
+def load_controller(path: str | Path) -> LinearController | RBFController:
     """Read a controller JSON file (see the module docstring for the format)."""
     return controller_from_json(read_json(path, "weights file"), str(path))
 
 
-def make_controller(kind: str, weights: str | Path | None = None) -> Controller:
+def make_controller(
+    kind: str, weights: str | Path | None = None
+) -> LinearController | RBFController:
     """``naive`` -> the paper's line; ``rbf`` -> the file ``weights`` (or the initial fit)."""
     if kind == "naive":
         return LinearController()

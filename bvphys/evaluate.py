@@ -110,9 +110,16 @@ def evaluate(
     b = trajectories * sig.size
     poses0 = np.tile(np.asarray(start, dtype=float), (b, 1))
     roll = simulate(
-        world, controller, poses0, duration, h, rng,
-        backend=backend, sigma=np.repeat(sig, trajectories), record=False,
-    )  # fmt: skip
+        world,
+        controller,
+        poses0,
+        duration,
+        h,
+        rng,
+        backend=backend,
+        sigma=np.repeat(sig, trajectories),
+        record=False,
+    )
     final = roll.final_poses.reshape(sig.size, trajectories, 3)
     lost = roll.lost.reshape(sig.size, trajectories)
     contacts = roll.contacts.reshape(sig.size, trajectories)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.controllers import Controller, LinearController, RBFController
+from bvphys.controllers import Controller, LinearController, RBFBatch, RBFController
 from bvphys.stimulus import Stimulus
 
 try:  # numba is a dependency, but keep the reference path usable without it
@@ -38,14 +38,15 @@ LINE, RBF = 0, 1
 
 
 def controller_code(controller: Controller) -> tuple[int, FloatArray] | None:
-    """``(kind, params)`` for the kernels, or None if the controller is not supported.
+    """``(kind, params (R, P))`` for the kernels, or None if the controller is not supported.
 
-    Line: ``[a, s0]``. RBF: ``[c0, spacing, width, w_0 ... w_{N-1}, exp(-kappa^2)]``
-    (uniform centres only).
+    One row (R = 1) is shared by all vehicles; an :class:`RBFBatch` gives one row per
+    vehicle. Line: ``[a, s0]``. RBF: ``[c0, spacing, width, w_0 ... w_{N-1},
+    exp(-kappa^2)]`` (uniform centres only).
     """
     if isinstance(controller, LinearController):
-        return LINE, np.array([controller.a, controller.s0])
-    if isinstance(controller, RBFController):
+        return LINE, np.array([[controller.a, controller.s0]])
+    if isinstance(controller, RBFController | RBFBatch):
         c = controller.centres_array
         if c.size < 2:
             return None
@@ -53,9 +54,11 @@ def controller_code(controller: Controller) -> tuple[int, FloatArray] | None:
         if not np.allclose(d, d[0], rtol=1e-12, atol=1e-12) or d[0] <= 0:
             return None
         kappa = d[0] / controller.width
-        return RBF, np.concatenate(
-            [[c[0], d[0], controller.width], controller.weights_array, [math.exp(-kappa * kappa)]]
-        )
+        w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))
+        r = w.shape[0]
+        head = np.tile([c[0], d[0], controller.width], (r, 1))
+        tail = np.full((r, 1), math.exp(-kappa * kappa))
+        return RBF, np.ascontiguousarray(np.hstack([head, w, tail]))
     return None
 
 
@@ -152,11 +155,31 @@ if HAVE_NUMBA:
 
     @njit(cache=True)
     def _chunk(
-        b0: int, b1: int, sde: bool, poses: Any, alive: Any, lost: Any, returns: Any,
-        eps: Any, sigma: Any, st: Any, kind: int, cp: Any, nc0: float, nc1: float,
-        delta: float, d: float, h: float, terminate: bool, record: bool, rp: Any, rr: Any,
-        rw: Any, ra: Any,
-    ) -> None:  # fmt: skip
+        b0: int,
+        b1: int,
+        sde: bool,
+        poses: Any,
+        alive: Any,
+        lost: Any,
+        returns: Any,
+        eps: Any,
+        sigma: Any,
+        st: Any,
+        kind: int,
+        cps: Any,
+        nc0: float,
+        nc1: float,
+        delta: float,
+        d: float,
+        h: float,
+        terminate: bool,
+        record: bool,
+        rp: Any,
+        rr: Any,
+        rw: Any,
+        ra: Any,
+        moving_only: bool,
+    ) -> None:
         """Vehicles ``b0 .. b1-1`` through the block's steps. The inner loop runs over
         vehicles so that their independent dependency chains (trig, divisions) overlap."""
         half = 0.5 * delta
@@ -164,17 +187,21 @@ if HAVE_NUMBA:
         inv_sqrt_h = 1.0 / sqrt_h
         cth = np.empty(b1 - b0)
         sth = np.empty(b1 - b0)
+        shared = cps.shape[0] == 1
         for b in range(b0, b1):
             cth[b - b0] = math.cos(poses[b, 2])
             sth[b - b0] = math.sin(poses[b, 2])
         for t in range(eps.shape[0]):
             for b in range(b0, b1):
+                al = alive[b]
+                if terminate and not al and not record:
+                    continue  # a finished episode: frozen, no reward, nothing to record
+                cp = cps[0] if shared else cps[b]
                 x = poses[b, 0]
                 y = poses[b, 1]
                 th = poses[b, 2]
                 c = cth[b - b0]
                 s = sth[b - b0]
-                al = alive[b]
                 scale = sigma[b] * inv_sqrt_h
                 sl = _stim(st, x - half * s, y + half * c)
                 sr = _stim(st, x + half * s, y - half * c)
@@ -208,7 +235,7 @@ if HAVE_NUMBA:
                     nx = x + v * c * h
                     ny = y + v * s * h
                     nth = th + om * h
-                if al and vl + vr > 0.0:
+                if al and (vl + vr > 0.0 or not moving_only):
                     returns[b] += (rl + rrd) * h
                 if al or not terminate:
                     x = nx
@@ -239,28 +266,126 @@ if HAVE_NUMBA:
     CHUNK = 256
 
     @njit(cache=True)
-    def _block_serial(sde, poses, alive, lost, returns, eps, sigma, st, kind, cp, nc0, nc1,
-                      delta, d, h, terminate, record, rp, rr, rw, ra):  # fmt: skip
+    def _block_serial(
+        sde,
+        poses,
+        alive,
+        lost,
+        returns,
+        eps,
+        sigma,
+        st,
+        kind,
+        cp,
+        nc0,
+        nc1,
+        delta,
+        d,
+        h,
+        terminate,
+        record,
+        rp,
+        rr,
+        rw,
+        ra,
+        moving_only,
+    ):
         n = poses.shape[0]
         for b0 in range(0, n, CHUNK):
-            _chunk(b0, min(b0 + CHUNK, n), sde, poses, alive, lost, returns, eps, sigma, st,
-                   kind, cp, nc0, nc1, delta, d, h, terminate, record, rp, rr, rw, ra)  # fmt: skip
+            _chunk(
+                b0,
+                min(b0 + CHUNK, n),
+                sde,
+                poses,
+                alive,
+                lost,
+                returns,
+                eps,
+                sigma,
+                st,
+                kind,
+                cp,
+                nc0,
+                nc1,
+                delta,
+                d,
+                h,
+                terminate,
+                record,
+                rp,
+                rr,
+                rw,
+                ra,
+                moving_only,
+            )
 
     @njit(cache=True, parallel=True)
-    def _block_parallel(sde, poses, alive, lost, returns, eps, sigma, st, kind, cp, nc0, nc1,
-                        delta, d, h, terminate, record, rp, rr, rw, ra):  # fmt: skip
+    def _block_parallel(
+        sde,
+        poses,
+        alive,
+        lost,
+        returns,
+        eps,
+        sigma,
+        st,
+        kind,
+        cp,
+        nc0,
+        nc1,
+        delta,
+        d,
+        h,
+        terminate,
+        record,
+        rp,
+        rr,
+        rw,
+        ra,
+        moving_only,
+    ):
         n = poses.shape[0]
         nchunks = (n + CHUNK - 1) // CHUNK
         for k in prange(nchunks):
             b0 = k * CHUNK
-            _chunk(b0, min(b0 + CHUNK, n), sde, poses, alive, lost, returns, eps, sigma, st,
-                   kind, cp, nc0, nc1, delta, d, h, terminate, record, rp, rr, rw, ra)  # fmt: skip
+            _chunk(
+                b0,
+                min(b0 + CHUNK, n),
+                sde,
+                poses,
+                alive,
+                lost,
+                returns,
+                eps,
+                sigma,
+                st,
+                kind,
+                cp,
+                nc0,
+                nc1,
+                delta,
+                d,
+                h,
+                terminate,
+                record,
+                rp,
+                rr,
+                rw,
+                ra,
+                moving_only,
+            )
 
     @njit(cache=True)
     def wheel_forces(
-        st: Any, v_cmd: Any, half_d: float, k: float, k_lat: float, max_drive: float,
-        friction_limit: float, out: Any,
-    ) -> None:  # fmt: skip
+        st: Any,
+        v_cmd: Any,
+        half_d: float,
+        k: float,
+        k_lat: float,
+        max_drive: float,
+        friction_limit: float,
+        out: Any,
+    ) -> None:
         """Force and torque ``out (B, 3)`` of the physics backend's drive servo and lateral
         friction, from the state ``st (B, 6)`` = x, y, theta, vx, vy, omega (see physics)."""
         for b in range(st.shape[0]):
@@ -284,11 +409,26 @@ if HAVE_NUMBA:
         """``(n, 3)``: F, F', F'' of the uniform RBF at readings ``s (n,)`` (for tests)."""
         out = np.empty((s.shape[0], 3))
         for i in range(s.shape[0]):
-            f, f1, f2 = _rbf(cp, s[i], True)
+            f, f1, f2 = _rbf(cp[0], s[i], True)
             out[i, 0] = f
             out[i, 1] = f1
             out[i, 2] = f2
         return out
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) the serial kernels in this process.
+
+    Called before a pool of worker processes starts, so the workers find a finished
+    cache instead of all compiling, and writing it, at once."""
+    if not HAVE_NUMBA:
+        return
+    runner = FastRunner(
+        "kinematic", Stimulus(), LinearController(), 0.1, 0.045, (1.0, 0.0), np.zeros(1), 0.05, True
+    )
+    state = (np.zeros((1, 3)), np.ones(1, bool), np.zeros(1, bool), np.zeros(1))
+    runner.run(*state, np.zeros((1, 1, 2)))
+    wheel_forces(np.zeros((1, 6)), np.zeros((1, 2)), 0.02, 1.0, 1.0, 1.0, 1.0, np.zeros((1, 3)))
 
 
 class FastRunner:
@@ -311,6 +451,7 @@ class FastRunner:
         h: float,
         terminate: bool,
         threads: int = 1,
+        moving_only: bool = True,
     ) -> None:
         code = controller_code(controller)
         if code is None or not HAVE_NUMBA:
@@ -323,6 +464,7 @@ class FastRunner:
         self.sigma = np.ascontiguousarray(sigma, dtype=np.float64)
         self.terminate = terminate
         self.threads = threads
+        self.moving_only = moving_only
 
     def run(
         self,
@@ -338,13 +480,29 @@ class FastRunner:
             z3 = np.empty((0, 0, 3))
             z2 = np.empty((0, 0, 2))
             rec = (z3, z2, z2, np.empty((0, 0), dtype=np.bool_))
-        fn = _block_serial
+        fn: Any = _block_serial
         if self.threads > 1:
             fn = _block_parallel
             limit = int(getattr(numba.config, "NUMBA_NUM_THREADS", self.threads))
             numba.set_num_threads(min(self.threads, limit))
         fn(
-            self.sde, poses, alive, lost, returns, eps, self.sigma, self.st, self.kind,
-            self.cp, self.nc0, self.nc1, self.delta, self.d, self.h, self.terminate, record,
+            self.sde,
+            poses,
+            alive,
+            lost,
+            returns,
+            eps,
+            self.sigma,
+            self.st,
+            self.kind,
+            self.cp,
+            self.nc0,
+            self.nc1,
+            self.delta,
+            self.d,
+            self.h,
+            self.terminate,
+            record,
             *rec,
-        )  # fmt: skip
+            self.moving_only,
+        )

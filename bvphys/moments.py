@@ -51,24 +51,29 @@ def drift_jacobian(world: World, controller: Controller, pose: FloatArray) -> Fl
         [
             [F1 * sx * c, F1 * sy * c, -F * s],
             [F1 * sx * s, F1 * sy * s, F * c],
-            [k * (F2 * sx * gp + F1 * (-s * hxx + c * hxy)),
-             k * (F2 * sy * gp + F1 * (-s * hxy + c * hyy)),
-             k * F1 * (-gh)],
+            [
+                k * (F2 * sx * gp + F1 * (-s * hxx + c * hxy)),
+                k * (F2 * sy * gp + F1 * (-s * hxy + c * hyy)),
+                k * F1 * (-gh),
+            ],
         ],
         dtype=float,
-    )  # fmt: skip
+    )
 
 
-def drift_curvature(world: World, controller: Controller, pose: FloatArray, P: FloatArray,
-                    eps: float = 1e-5) -> FloatArray:  # fmt: skip
+def drift_curvature(
+    world: World, controller: Controller, pose: FloatArray, P: FloatArray, eps: float = 1e-5
+) -> FloatArray:
     """``(1/2) sum_jk d^2 f_i / dy_j dy_k P_jk`` (3,): the second-order correction of the
     mean, from central differences of the analytic Jacobian (error O(eps^2))."""
     out = np.zeros(3)
     for k in range(3):
         e = np.zeros(3)
         e[k] = eps
-        dJ = (drift_jacobian(world, controller, pose + e)
-              - drift_jacobian(world, controller, pose - e)) / (2 * eps)  # fmt: skip
+        dJ = (
+            drift_jacobian(world, controller, pose + e)
+            - drift_jacobian(world, controller, pose - e)
+        ) / (2 * eps)
         out += 0.5 * dJ @ P[:, k]  # dJ[i, j] = d^2 f_i / dy_j dy_k
     return out
 
@@ -76,8 +81,9 @@ def drift_curvature(world: World, controller: Controller, pose: FloatArray, P: F
 def _fG(
     world: World, controller: Controller, sigma: float, m: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    f, G = vehicle_coefficients(world.stimulus, controller, world.vehicle, world.noise, sigma,
-                                m[None, :])  # fmt: skip
+    f, G = vehicle_coefficients(
+        world.stimulus, controller, world.vehicle, world.noise, sigma, m[None, :]
+    )
     return f[0], G[0]
 
 
@@ -135,8 +141,15 @@ def moments(
             dP = J @ P + P @ J.T + G @ G.T
             return np.concatenate([f, dP.ravel()])
 
-        sol = solve_ivp(rhs, (0.0, times[-1]), np.concatenate([m0, P0.ravel()]),
-                        t_eval=times, rtol=1e-9, atol=1e-12, method="RK45")  # fmt: skip
+        sol = solve_ivp(
+            rhs,
+            (0.0, times[-1]),
+            np.concatenate([m0, P0.ravel()]),
+            t_eval=times,
+            rtol=1e-9,
+            atol=1e-12,
+            method="RK45",
+        )
         if not sol.success:  # pragma: no cover
             raise RuntimeError(f"moment equations failed: {sol.message}")
         z = sol.y.T

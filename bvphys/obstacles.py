@@ -64,8 +64,10 @@ class Box:
         w, h = self.size[0] / 2, self.size[1] / 2
         c, s = math.cos(self.angle), math.sin(self.angle)
         cx, cy = self.centre
-        return [(cx + c * px - s * py, cy + s * px + c * py) for px, py in
-                ((-w, -h), (w, -h), (w, h), (-w, h))]  # fmt: skip
+        return [
+            (cx + c * px - s * py, cy + s * px + c * py)
+            for px, py in ((-w, -h), (w, -h), (w, h), (-w, h))
+        ]
 
 
 @dataclass(frozen=True)
@@ -93,8 +95,9 @@ class Polygon:
         pts = np.asarray(self.points, dtype=float)
         if pts.ndim != 2 or pts.shape[0] < 3:
             raise BvphysError("degenerate polygon: it needs at least 3 points")
-        area = 0.5 * abs(np.dot(pts[:, 0], np.roll(pts[:, 1], -1))
-                         - np.dot(pts[:, 1], np.roll(pts[:, 0], -1)))  # fmt: skip
+        area = 0.5 * abs(
+            np.dot(pts[:, 0], np.roll(pts[:, 1], -1)) - np.dot(pts[:, 1], np.roll(pts[:, 0], -1))
+        )
         if area < 1e-9:
             raise BvphysError("degenerate polygon: its points are collinear (zero area)")
         d = np.roll(pts, -1, axis=0) - pts
@@ -108,8 +111,12 @@ class Polygon:
 
 Obstacle = Segment | Box | Circle | Polygon
 
-_TYPES: dict[str, type[Any]] = {"segment": Segment, "box": Box, "circle": Circle,
-                               "polygon": Polygon}  # fmt: skip
+_TYPES: dict[str, type[Any]] = {
+    "segment": Segment,
+    "box": Box,
+    "circle": Circle,
+    "polygon": Polygon,
+}
 
 
 def obstacle_from_mapping(table: Any, where: str) -> Obstacle:
@@ -193,8 +200,9 @@ class PhysicsParams:
         if self.substeps < 1:
             raise BvphysError(f"physics.substeps must be >= 1, got {self.substeps}")
         if not 0 < self.servo_gain <= 2:
-            raise BvphysError(f"physics.servo_gain must be in (0, 2] (stability), got "
-                              f"{self.servo_gain}")  # fmt: skip
+            raise BvphysError(
+                f"physics.servo_gain must be in (0, 2] (stability), got {self.servo_gain}"
+            )
         if not 0 <= self.lateral_gain <= 2:
             raise BvphysError(f"physics.lateral_gain must be in [0, 2], got {self.lateral_gain}")
         non_negative("physics.friction_limit", min(self.friction_limit, 1e300))

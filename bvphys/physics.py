@@ -63,8 +63,11 @@ VEHICLE_GROUP = 1
 def _shapes(ob: Obstacle, body: pymunk.Body, off: tuple[float, float]) -> list[pymunk.Shape]:
     ox, oy = off
     if isinstance(ob, Segment):
-        return [pymunk.Segment(body, (ob.a[0] + ox, ob.a[1] + oy),
-                               (ob.b[0] + ox, ob.b[1] + oy), ob.radius)]  # fmt: skip
+        return [
+            pymunk.Segment(
+                body, (ob.a[0] + ox, ob.a[1] + oy), (ob.b[0] + ox, ob.b[1] + oy), ob.radius
+            )
+        ]
     if isinstance(ob, Circle):
         return [pymunk.Circle(body, ob.radius, (ob.centre[0] + ox, ob.centre[1] + oy))]
     if isinstance(ob, Box | Polygon):
@@ -213,8 +216,16 @@ class PhysicsBatch:
         if self._fast:
             from bvphys.fast import wheel_forces
 
-            wheel_forces(st, v_cmd, self.half_d, self.k, self.k_lat, self.max_drive,
-                         self.friction_limit, self._forces)  # fmt: skip
+            wheel_forces(
+                st,
+                v_cmd,
+                self.half_d,
+                self.k,
+                self.k_lat,
+                self.max_drive,
+                self.friction_limit,
+                self._forces,
+            )
         else:
             self._forces[:] = self._forces_numpy(st, v_cmd)
         if not self._prefix:
@@ -239,8 +250,9 @@ class PhysicsBatch:
 
     def _touching(self) -> NDArray[np.bool_]:
         buf = pb.Buffer()
-        pb.get_space_arbiters(self.space, pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID,
-                              buf)  # fmt: skip
+        pb.get_space_arbiters(
+            self.space, pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID, buf
+        )
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
         hit = np.zeros(self.b, dtype=bool)
         if ids.size:

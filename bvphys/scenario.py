@@ -67,9 +67,19 @@ from bvphys.stimulus import Source, Stimulus
 FORMAT_VERSION = 1
 
 EXPERIMENT_KINDS = (
-    "evaluate", "table1", "table2", "train", "sweep", "baseline",
-    "fig2", "fig3", "fig4", "fig5", "reproduce", "suite",
-)  # fmt: skip
+    "evaluate",
+    "table1",
+    "table2",
+    "train",
+    "sweep",
+    "baseline",
+    "fig2",
+    "fig3",
+    "fig4",
+    "fig5",
+    "reproduce",
+    "suite",
+)
 
 
 @dataclass(frozen=True)
@@ -151,8 +161,9 @@ class ExperimentParams:
 
     def __post_init__(self) -> None:
         if self.kind not in EXPERIMENT_KINDS:
-            raise BvphysError(f"kind must be one of {', '.join(EXPERIMENT_KINDS)}, "
-                              f"got {self.kind!r}")  # fmt: skip
+            raise BvphysError(
+                f"kind must be one of {', '.join(EXPERIMENT_KINDS)}, got {self.kind!r}"
+            )
         for s in self.sigmas:
             if not (math.isfinite(s) and s >= 0):
                 raise BvphysError(f"sigmas must be >= 0 (noise intensity), got {s}")
@@ -191,14 +202,27 @@ class Scenario:
 
     def with_sigma(self, sigma: float) -> Scenario:
         """The same scenario with ``noise.sigma`` replaced."""
-        return replace(self, world=replace(self.world, noise=replace(self.world.noise,
-                                                                   sigma=sigma)))  # fmt: skip
+        return replace(
+            self, world=replace(self.world, noise=replace(self.world.noise, sigma=sigma))
+        )
 
 
 _TOP_KEYS = {
-    "format_version", "name", "description", "stimulus", "vehicle", "noise", "sim",
-    "physics", "arena", "obstacles", "controllers", "experiment", "training", "paper",
-}  # fmt: skip
+    "format_version",
+    "name",
+    "description",
+    "stimulus",
+    "vehicle",
+    "noise",
+    "sim",
+    "physics",
+    "arena",
+    "obstacles",
+    "controllers",
+    "experiment",
+    "training",
+    "paper",
+}
 
 
 def builtin_dir() -> Path:
@@ -218,7 +242,7 @@ def find_scenario(ref: str | Path) -> Path:
         return p
     if p.exists():
         raise BvphysError(f"scenario {p} is not a file; give a .toml file")
-    for cand in (builtin_dir() / p, builtin_dir() / p.with_suffix(".toml")):
+    for cand in (builtin_dir() / p, builtin_dir() / f"{p}.toml"):
         if cand.is_file():
             return cand
     raise BvphysError(

@@ -183,6 +183,8 @@ def simulate(
     record: bool = True,
     engine: str = "auto",
     threads: int = 1,
+    noise_index: NDArray[np.intp] | None = None,
+    reward_moving_only: bool = True,
 ) -> Rollout:
     """Simulate B vehicles from ``poses0 (B, 3)`` for ``t_f`` time units with step ``h``.
 
@@ -201,6 +203,11 @@ def simulate(
             rounding) or ``auto`` (numba where the backend and controller allow it).
         threads: threads for the compiled kernels (vehicles are independent, so the
             result does not depend on it).
+        noise_index: ``(B,)`` column of the noise each vehicle uses: vehicles with the same
+            index share their draws (common random numbers, e.g. SPSA's plus and minus
+            runs). Each step then draws ``(max(noise_index) + 1, 2)`` normals.
+        reward_moving_only: count the reward only while ``v > 0`` (the paper); if false,
+            at every alive step.
     """
     if not (np.isfinite(h) and h > 0):
         raise BvphysError(f"the time step h must be > 0, got {h}")
@@ -216,9 +223,19 @@ def simulate(
     else:
         from bvphys.fast import FastRunner
 
-        runner = FastRunner(backend, world.stimulus, controller, world.vehicle.delta,
-                            world.vehicle.wheelbase, world.noise.coefficients, sig, h,
-                            terminate, threads)  # fmt: skip
+        runner = FastRunner(
+            backend,
+            world.stimulus,
+            controller,
+            world.vehicle.delta,
+            world.vehicle.wheelbase,
+            world.noise.coefficients,
+            sig,
+            h,
+            terminate,
+            threads,
+            reward_moving_only,
+        )
 
         def contacts() -> NDArray[np.int64]:
             return np.zeros(b, dtype=np.int64)
@@ -234,20 +251,32 @@ def simulate(
         alive_path = np.empty((n + 1, b), dtype=bool)
         alive_path[0] = alive
     start = poses.copy()
+    n_noise = b
+    if noise_index is not None:
+        noise_index = np.asarray(noise_index, dtype=np.intp)
+        if noise_index.shape != (b,) or noise_index.min() < 0:
+            raise BvphysError(f"noise_index must be (B,) = ({b},) non-negative integers")
+        n_noise = int(noise_index.max()) + 1
     block = max(1, min(n, _NOISE_BLOCK // (2 * b)))
     for k0 in range(0, n, block):
         nb = min(block, n - k0)
-        eps_block = rng.standard_normal((nb, b, 2))
+        eps_block = rng.standard_normal((nb, n_noise, 2))
+        if noise_index is not None:
+            eps_block = eps_block[:, noise_index]
         if use_fast:
             rec = None
             if record:
-                rec = (path[k0 + 1 : k0 + 1 + nb], read_path[k0 : k0 + nb],
-                       wheel_path[k0 : k0 + nb], alive_path[k0 + 1 : k0 + 1 + nb])  # fmt: skip
+                rec = (
+                    path[k0 + 1 : k0 + 1 + nb],
+                    read_path[k0 : k0 + nb],
+                    wheel_path[k0 : k0 + nb],
+                    alive_path[k0 + 1 : k0 + 1 + nb],
+                )
             runner.run(poses, alive, lost, returns, eps_block, rec)
             continue
         for j in range(nb):
             new, readings, wheels = step(poses, eps_block[j])
-            moving = wheels[:, 0] + wheels[:, 1] > 0.0
+            moving = wheels[:, 0] + wheels[:, 1] > 0.0 if reward_moving_only else True
             returns += np.where(alive & moving, (readings[:, 0] + readings[:, 1]) * h, 0.0)
             if terminate:
                 new = np.where(alive[:, None], new, poses)
@@ -263,9 +292,15 @@ def simulate(
                 alive_path[k + 1] = alive
     if record:
         return Rollout(
-            np.arange(n + 1, dtype=np.float64) * h, path, read_path, wheel_path, alive_path,
-            lost, returns, contacts(),
-        )  # fmt: skip
+            np.arange(n + 1, dtype=np.float64) * h,
+            path,
+            read_path,
+            wheel_path,
+            alive_path,
+            lost,
+            returns,
+            contacts(),
+        )
     return Rollout(
         np.array([0.0, n * h]),
         np.stack([start, poses]),

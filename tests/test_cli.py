@@ -13,21 +13,46 @@ from bvphys.cli import main
 def run_cli(*args, cwd=None):
     """Run ``python -m bvphys`` in a subprocess; returns (code, stdout, stderr)."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    p = subprocess.run([sys.executable, "-m", "bvphys", *args], capture_output=True, text=True,
-                       cwd=cwd, env=env, timeout=300)  # fmt: skip
+    p = subprocess.run(
+        [sys.executable, "-m", "bvphys", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+    )
     return p.returncode, p.stdout, p.stderr
 
 
 def test_evaluate_json(tmp_path, capsys):
     out = tmp_path / "e.json"
-    code = main(["evaluate", "--controller", "naive", "--sigma", "0", "0.05", "--trajectories",
-                 "50", "--json", str(out), "--quiet"])  # fmt: skip
+    code = main(
+        [
+            "evaluate",
+            "--controller",
+            "naive",
+            "--sigma",
+            "0",
+            "0.05",
+            "--trajectories",
+            "50",
+            "--json",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert code == 0
     doc = json.loads(out.read_text())
     assert json.loads(capsys.readouterr().out) == doc
     assert [r["sigma"] for r in doc["results"]] == [0.0, 0.05]
-    for key in ("stimulus_at_mean_final_position", "mean_final_stimulus", "success_rate",
-                "success_ci95", "mean_final_pose", "lost_fraction"):  # fmt: skip
+    for key in (
+        "stimulus_at_mean_final_position",
+        "mean_final_stimulus",
+        "success_rate",
+        "success_ci95",
+        "mean_final_pose",
+        "lost_fraction",
+    ):
         assert key in doc["results"][0]
 
 
@@ -37,8 +62,20 @@ def test_evaluate_with_weights_file(tmp_path):
 
     w = tmp_path / "c.json"
     write_json(w, RBFController.fit_line().to_json())
-    args = ["evaluate", "--controller", "rbf", "--weights", str(w), "--sigma", "0.1",
-            "--trajectories", "20", "--json", str(tmp_path / "o.json"), "--quiet"]  # fmt: skip
+    args = [
+        "evaluate",
+        "--controller",
+        "rbf",
+        "--weights",
+        str(w),
+        "--sigma",
+        "0.1",
+        "--trajectories",
+        "20",
+        "--json",
+        str(tmp_path / "o.json"),
+        "--quiet",
+    ]
     code = main(args)
     assert code == 0
 

@@ -33,11 +33,25 @@ def test_summarize_synthetic():
 
 
 def test_evaluate_keys_and_noise_free_determinism():
-    rows = evaluate(World(), LinearController(), [0.0, 0.05], (-2.8, 0.0, 0.0), 20, 8.0, 0.05,
-                    np.random.default_rng(0))  # fmt: skip
+    rows = evaluate(
+        World(),
+        LinearController(),
+        [0.0, 0.05],
+        (-2.8, 0.0, 0.0),
+        20,
+        8.0,
+        0.05,
+        np.random.default_rng(0),
+    )
     assert [r["sigma"] for r in rows] == [0.0, 0.05]
-    for key in ("stimulus_at_mean_final_position", "mean_final_stimulus", "success_rate",
-                "success_ci95", "mean_final_pose", "lost_fraction"):  # fmt: skip
+    for key in (
+        "stimulus_at_mean_final_position",
+        "mean_final_stimulus",
+        "success_rate",
+        "success_ci95",
+        "mean_final_pose",
+        "lost_fraction",
+    ):
         assert key in rows[0]
     # sigma = 0: all 20 identical, so the two Table I figures coincide
     assert rows[0]["stimulus_at_mean_final_position"] == pytest.approx(

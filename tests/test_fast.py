@@ -52,8 +52,10 @@ def test_numba_engine_agrees_with_numpy(backend, ctrl, terminate):
 def test_threads_do_not_change_numbers():
     ctrl = perturbed_rbf(2)
     p0 = np.tile([-2.8, 0.0, 0.0], (1000, 1))
-    one = simulate(World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), sigma=0.1,
-                   engine="numba", threads=1)  # fmt: skip
-    two = simulate(World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), sigma=0.1,
-                   engine="numba", threads=2)  # fmt: skip
+    one = simulate(
+        World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), sigma=0.1, engine="numba", threads=1
+    )
+    two = simulate(
+        World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), sigma=0.1, engine="numba", threads=2
+    )
     np.testing.assert_array_equal(one.poses, two.poses)

@@ -33,8 +33,17 @@ def test_jacobian_matches_finite_differences():
 def test_sigma_zero_mean_is_the_noise_free_trajectory(ctrl):
     p0 = np.array([-2.8, 1.2, 0.0])
     t, m, P = moments(W, ctrl, p0, 0.0, 8.0, 0.05)
-    r = simulate(W, ctrl, p0[None], 8.0, 0.05, np.random.default_rng(0), sigma=0.0,
-                 backend="sde", engine="numpy")  # fmt: skip
+    r = simulate(
+        W,
+        ctrl,
+        p0[None],
+        8.0,
+        0.05,
+        np.random.default_rng(0),
+        sigma=0.0,
+        backend="sde",
+        engine="numpy",
+    )
     np.testing.assert_allclose(m, r.poses[:, 0], atol=1e-10)
     assert np.all(P == 0)
     # the continuous version converges to it as h -> 0 (Euler's O(h) error)

@@ -15,8 +15,11 @@ DARK = Stimulus((Source(g0=1e-6),))
 
 
 def wall_world(**physics):
-    return World(stimulus=DARK, obstacles=(Segment((-1.0, -1.0), (-1.0, 1.0), 0.02),),
-                 physics=PhysicsParams(**physics))  # fmt: skip
+    return World(
+        stimulus=DARK,
+        obstacles=(Segment((-1.0, -1.0), (-1.0, 1.0), 0.02),),
+        physics=PhysicsParams(**physics),
+    )
 
 
 def test_wall_stops_the_vehicle_at_top_speed_without_tunnelling():
@@ -40,8 +43,9 @@ def test_contacts_only_for_vehicles_that_touch_and_no_vehicle_interaction():
     assert r.contacts[0] > 0 and r.contacts[1] == 0
     # two vehicles at the same start do not collide with each other: identical paths
     np.testing.assert_array_equal(r.poses[:, 0], r.poses[:, 2])
-    single = simulate(w, LinearController(), p0[:1], 2.0, 0.05, np.random.default_rng(0),
-                      backend="physics")  # fmt: skip
+    single = simulate(
+        w, LinearController(), p0[:1], 2.0, 0.05, np.random.default_rng(0), backend="physics"
+    )
     np.testing.assert_allclose(single.poses[:, 0], r.poses[:, 0], atol=1e-9)
 
 
@@ -82,8 +86,15 @@ def test_bad_physics_input():
         PhysicsParams(substeps=0)
     w = World(obstacles=(Circle((-2.0, 0.0), 0.3),))
     with pytest.raises(BvphysError, match="inside an obstacle"):
-        simulate(w, LinearController(), np.array([[-2.1, 0.0, 0.0]]), 1.0, 0.05,
-                 np.random.default_rng(0), backend="physics")  # fmt: skip
+        simulate(
+            w,
+            LinearController(),
+            np.array([[-2.1, 0.0, 0.0]]),
+            1.0,
+            0.05,
+            np.random.default_rng(0),
+            backend="physics",
+        )
 
 
 def test_numpy_and_compiled_forces_agree():

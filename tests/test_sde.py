@@ -47,8 +47,9 @@ def test_ou_weak_order_is_one():
     errs = []
     hs = [0.2, 0.1, 0.05]
     for i, h in enumerate(hs):
-        paths = euler_maruyama(ou, np.full((n, 1), X0), h, int(round(T / h)),
-                               np.random.default_rng(100 + i))  # fmt: skip
+        paths = euler_maruyama(
+            ou, np.full((n, 1), X0), h, int(round(T / h)), np.random.default_rng(100 + i)
+        )
         errs.append(abs(paths[-1, :, 0].mean() - X0 * np.exp(-T)))
     slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
     assert slope == pytest.approx(1.0, abs=0.15)
@@ -60,8 +61,9 @@ def test_sde_matches_kinematic_step_for_the_naive_line():
     O(delta^2) sensor-offset terms."""
     rng = np.random.default_rng(5)
     b = 200
-    poses = np.column_stack([rng.uniform(-2.5, -0.5, b), rng.uniform(-1, 1, b),
-                             rng.uniform(-0.5, 0.5, b)])  # fmt: skip
+    poses = np.column_stack(
+        [rng.uniform(-2.5, -0.5, b), rng.uniform(-1, 1, b), rng.uniform(-0.5, 0.5, b)]
+    )
     eps = rng.standard_normal((b, 2))
     args = (Stimulus(), LinearController(), VehicleParams(), NoiseParams(), 0.02)
     kin, *_ = kinematic_step(*args, poses, eps, 0.05)

@@ -16,8 +16,16 @@ def starts(b, seed=0):
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
 def test_rollout_shapes(backend):
-    r = simulate(W, RBFController.fit_line(), starts(7), 1.0, 0.05, np.random.default_rng(0),
-                 backend=backend, sigma=0.05)  # fmt: skip
+    r = simulate(
+        W,
+        RBFController.fit_line(),
+        starts(7),
+        1.0,
+        0.05,
+        np.random.default_rng(0),
+        backend=backend,
+        sigma=0.05,
+    )
     assert r.poses.shape == (21, 7, 3)
     assert r.readings.shape == (20, 7, 2)
     assert r.wheel_speeds.shape == (20, 7, 2)
@@ -28,12 +36,36 @@ def test_rollout_shapes(backend):
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
 def test_same_seed_same_numbers_bit_for_bit(backend):
-    a = simulate(W, LinearController(), starts(50), 2.0, 0.05, np.random.default_rng(42),
-                 backend=backend, sigma=0.08)  # fmt: skip
-    b = simulate(W, LinearController(), starts(50), 2.0, 0.05, np.random.default_rng(42),
-                 backend=backend, sigma=0.08)  # fmt: skip
-    c = simulate(W, LinearController(), starts(50), 2.0, 0.05, np.random.default_rng(43),
-                 backend=backend, sigma=0.08)  # fmt: skip
+    a = simulate(
+        W,
+        LinearController(),
+        starts(50),
+        2.0,
+        0.05,
+        np.random.default_rng(42),
+        backend=backend,
+        sigma=0.08,
+    )
+    b = simulate(
+        W,
+        LinearController(),
+        starts(50),
+        2.0,
+        0.05,
+        np.random.default_rng(42),
+        backend=backend,
+        sigma=0.08,
+    )
+    c = simulate(
+        W,
+        LinearController(),
+        starts(50),
+        2.0,
+        0.05,
+        np.random.default_rng(43),
+        backend=backend,
+        sigma=0.08,
+    )
     np.testing.assert_array_equal(a.poses, b.poses)
     np.testing.assert_array_equal(a.returns, b.returns)
     assert not np.array_equal(a.poses, c.poses)
@@ -71,8 +103,15 @@ def test_terminate_freezes_lost_vehicles_and_stops_reward():
 
 def test_per_vehicle_sigma():
     p0 = np.tile([-2.8, 0.0, 0.0], (4, 1))
-    r = simulate(W, LinearController(), p0, 1.0, 0.05, np.random.default_rng(0),
-                 sigma=np.array([0.0, 0.0, 0.1, 0.1]))  # fmt: skip
+    r = simulate(
+        W,
+        LinearController(),
+        p0,
+        1.0,
+        0.05,
+        np.random.default_rng(0),
+        sigma=np.array([0.0, 0.0, 0.1, 0.1]),
+    )
     np.testing.assert_array_equal(r.poses[:, 0], r.poses[:, 1])  # noise-free pair identical
     assert not np.array_equal(r.poses[:, 2], r.poses[:, 3])
 
@@ -88,8 +127,14 @@ def test_per_vehicle_sigma():
     ],
 )
 def test_bad_arguments(kwargs, fragment):
-    args = {"world": W, "controller": LinearController(), "poses0": starts(3), "t_f": 1.0,
-            "h": 0.05, "rng": np.random.default_rng(0)}  # fmt: skip
+    args = {
+        "world": W,
+        "controller": LinearController(),
+        "poses0": starts(3),
+        "t_f": 1.0,
+        "h": 0.05,
+        "rng": np.random.default_rng(0),
+    }
     args.update(kwargs)
     with pytest.raises(BvphysError, match=fragment):
         simulate(**args)

@@ -11,28 +11,35 @@ from pathlib import Path
 import numpy as np
 
 from bvphys.errors import BvphysError
-from bvphys.experiments.common import Result
+from bvphys.experiments.common import Result, RunContext
 from bvphys.scenario import Scenario
 
 
-def run_experiment(scenario: Scenario, seed: int, out: Path) -> Result:
-    """Run ``scenario`` with root seed ``seed``, writing any artefacts under ``out``."""
+def run_experiment(
+    scenario: Scenario, seed: int, out: Path, ctx: RunContext | None = None
+) -> Result:
+    """Run ``scenario`` with root seed ``seed``, writing any artefacts under ``out``.
+
+    ``ctx`` is shared by the experiments of one run (trained controllers, sweep executor);
+    by default controllers are cached in ``out/controllers``.
+    """
+    ctx = ctx or RunContext(seed, out / "controllers", quick=scenario.experiment.quick)
     ss = np.random.SeedSequence(seed)
     kind = scenario.experiment.kind
     if kind in ("table1", "table2", "evaluate"):
         from bvphys.experiments import tables
 
-        return tables.run(scenario, ss, out)
+        return tables.run(scenario, ss, out, ctx)
     if kind in ("train", "sweep", "baseline", "fig2", "fig3"):
         from bvphys.experiments import learning
 
-        return learning.run(scenario, ss, out)
+        return learning.run(scenario, ss, out, ctx)
     if kind in ("fig4", "fig5"):
         from bvphys.experiments import figures
 
-        return figures.run(scenario, ss, out)
+        return figures.run(scenario, ss, out, ctx)
     if kind in ("reproduce", "suite"):
         from bvphys.experiments import reproduce
 
-        return reproduce.run(scenario, ss, out)
+        return reproduce.run(scenario, ss, out, ctx)
     raise BvphysError(f"experiment kind {kind!r} has no runner")  # pragma: no cover

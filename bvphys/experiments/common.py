@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from bvphys.controllers import Controller, LinearController, load_controller
 from bvphys.errors import BvphysError
 from bvphys.fileio import write_csv, write_json
@@ -37,8 +39,7 @@ class Table:
         return "\n".join(out)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"title": self.title, "columns": self.columns, "rows": self.rows,
-                "note": self.note}  # fmt: skip
+        return {"title": self.title, "columns": self.columns, "rows": self.rows, "note": self.note}
 
 
 @dataclass
@@ -87,13 +88,42 @@ def paper_column(scenario: Scenario, key: str, n: int) -> list[float | str]:
     return list(values)
 
 
-def get_controller(
-    scenario: Scenario, name: str, out: Path, seed: int, **train_kw: Any
-) -> Controller:
+@dataclass(frozen=True)
+class RunContext:
+    """What every runner of one ``bvphys run`` / ``reproduce`` shares.
+
+    Attributes:
+        seed: the root seed; a trained controller's seed derives from it and the training
+            scenario's name, so every experiment uses the same controller.
+        cache: where trained controllers live (``cache/TRAINING_SCENARIO_NAME/``).
+        scheduler, workers: where sweeps run (a Dask address, local processes).
+        quick: the reduced version (short training, fewer runs and vehicles).
+    """
+
+    seed: int
+    cache: Path
+    scheduler: str | None = None
+    workers: int | None = None
+    quick: bool = False
+
+    def train_seed(self, name: str) -> int:
+        import zlib
+
+        ss = np.random.SeedSequence([self.seed, zlib.crc32(name.encode())])
+        return int(ss.generate_state(1)[0])
+
+    def preset(self, preset: str) -> str:
+        """The preset to use: the quick stand-in of ``preset`` in quick mode."""
+        if not self.quick:
+            return preset
+        return "quick-best" if preset == "best" else "quick"
+
+
+def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller:
     """Controller ``name`` of the scenario: built in, loaded from a file, or trained.
 
     A controller with ``train = "..."`` is trained with that scenario into
-    ``out/controllers/NAME/`` (reused if already there).
+    ``ctx.cache/TRAINING_SCENARIO_NAME/`` (reused when already there).
     """
     spec = scenario.controllers.get(name)
     if spec is None:
@@ -107,8 +137,11 @@ def get_controller(
     if spec.file:
         return load_controller(scenario.resolve(spec.file))
     from bvphys.scenario import load_scenario
+    from bvphys.spsa import train_params
     from bvphys.train import train_or_load
 
     train_path = scenario.resolve(spec.train)
-    ref: str | Path = train_path if train_path.is_file() else spec.train
-    return train_or_load(load_scenario(ref), out / "controllers" / name, seed, **train_kw)
+    train_sc = load_scenario(train_path if train_path.is_file() else spec.train)
+    preset = ctx.preset(train_params(train_sc.raw.get("training")).preset)
+    key = train_sc.name + ("-quick" if ctx.quick else "")
+    return train_or_load(train_sc, ctx.cache / key, ctx.train_seed(train_sc.name), preset)

@@ -11,13 +11,14 @@ Paper columns come from ``[paper] naive = [...]`` / ``rbf = [...]`` (same order 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from bvphys.evaluate import evaluate
-from bvphys.experiments.common import Result, Table, get_controller, paper_column
+from bvphys.experiments.common import Result, RunContext, Table, get_controller, paper_column
 from bvphys.progress import bar
 from bvphys.scenario import Scenario
 
@@ -27,44 +28,81 @@ def _stages(scenario: Scenario) -> list[tuple[str, float]]:
     return [(c, d) for c in ex.controllers for d in ex.durations]
 
 
-def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path) -> Result:
+def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
     ex = scenario.experiment
     kind = ex.kind
     result = Result(scenario.name, kind)
     stages = _stages(scenario)
-    seeds = ss.spawn(2 * len(stages) + 1)
-    ctrl_seed = int(seeds[-1].generate_state(1)[0])
-    controllers = {c: get_controller(scenario, c, out, ctrl_seed) for c in ex.controllers}
+    seeds = ss.spawn(2 * len(stages))
+    controllers = {c: get_controller(scenario, c, ctx) for c in ex.controllers}
+    if ctx.quick:  # the reduced version: fewer vehicles
+        ex = replace(
+            ex, trajectories=min(ex.trajectories, 500), trials_large=min(ex.trials_large, 500)
+        )
     evals: dict[str, Any] = {}
     for i, (name, dur) in enumerate(bar(stages, f"{scenario.name}: evaluating")):
         key = f"{name}@{dur:g}s"
         entry: dict[str, Any] = {}
         if kind == "evaluate":
             entry["evaluate"] = evaluate(
-                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trajectories, dur,
-                scenario.sim.h, np.random.default_rng(seeds[2 * i]),
-                backend=scenario.sim.backend, threshold=ex.threshold,
-            )  # fmt: skip
+                scenario.world,
+                controllers[name],
+                ex.sigmas,
+                ex.start,
+                ex.trajectories,
+                dur,
+                scenario.sim.h,
+                np.random.default_rng(seeds[2 * i]),
+                backend=scenario.sim.backend,
+                threshold=ex.threshold,
+            )
         if kind == "table1":
             entry["table1"] = evaluate(
-                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trajectories, dur,
-                scenario.sim.h, np.random.default_rng(seeds[2 * i]),
-                backend=scenario.sim.backend, threshold=ex.threshold,
-            )  # fmt: skip
+                scenario.world,
+                controllers[name],
+                ex.sigmas,
+                ex.start,
+                ex.trajectories,
+                dur,
+                scenario.sim.h,
+                np.random.default_rng(seeds[2 * i]),
+                backend=scenario.sim.backend,
+                threshold=ex.threshold,
+            )
         if kind == "table2":
             rng = np.random.default_rng(seeds[2 * i + 1])
             small = evaluate(
-                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trials, dur,
-                scenario.sim.h, rng, backend=scenario.sim.backend, threshold=ex.threshold,
-            )  # fmt: skip
+                scenario.world,
+                controllers[name],
+                ex.sigmas,
+                ex.start,
+                ex.trials,
+                dur,
+                scenario.sim.h,
+                rng,
+                backend=scenario.sim.backend,
+                threshold=ex.threshold,
+            )
             large = evaluate(
-                scenario.world, controllers[name], ex.sigmas, ex.start, ex.trials_large, dur,
-                scenario.sim.h, rng, backend=scenario.sim.backend, threshold=ex.threshold,
-            )  # fmt: skip
+                scenario.world,
+                controllers[name],
+                ex.sigmas,
+                ex.start,
+                ex.trials_large,
+                dur,
+                scenario.sim.h,
+                rng,
+                backend=scenario.sim.backend,
+                threshold=ex.threshold,
+            )
             entry["table2"] = {"paper_size": small, "large": large}
         evals[key] = entry
-    result.data = {"evaluations": evals, "sigmas": list(ex.sigmas), "start": list(ex.start),
-                   "backend": scenario.sim.backend}  # fmt: skip
+    result.data = {
+        "evaluations": evals,
+        "sigmas": list(ex.sigmas),
+        "start": list(ex.start),
+        "backend": scenario.sim.backend,
+    }
     for name, dur in stages:
         entry = evals[f"{name}@{dur:g}s"]
         if "evaluate" in entry:
@@ -83,8 +121,17 @@ def table1(scenario: Scenario, name: str, dur: float, rows: list[dict[str, Any]]
     for p, r in zip(paper, rows):
         ours = r["stimulus_at_mean_final_position"]
         diff: float | str = ours - p if isinstance(p, float) else ""
-        out.append([r["sigma"], p, ours, diff, 2 * r["stimulus_at_mean_final_position_se"],
-                    r["mean_final_stimulus"], r["lost_fraction"]])  # fmt: skip
+        out.append(
+            [
+                r["sigma"],
+                p,
+                ours,
+                diff,
+                2 * r["stimulus_at_mean_final_position_se"],
+                r["mean_final_stimulus"],
+                r["lost_fraction"],
+            ]
+        )
     diffs = [row[3] for row in out if isinstance(row[3], float)]
     note = ""
     if diffs:
@@ -107,8 +154,16 @@ def table2(scenario: Scenario, name: str, dur: float, t2: dict[str, Any]) -> Tab
     for p, a, b in zip(paper, small, large):
         lo, hi = b["success_ci95"]
         diff: float | str = 100 * b["success_rate"] - p if isinstance(p, float) else ""
-        out.append([a["sigma"], p, 100 * a["success_rate"], 100 * b["success_rate"],
-                    f"[{100 * lo:.1f}, {100 * hi:.1f}]", diff])  # fmt: skip
+        out.append(
+            [
+                a["sigma"],
+                p,
+                100 * a["success_rate"],
+                100 * b["success_rate"],
+                f"[{100 * lo:.1f}, {100 * hi:.1f}]",
+                diff,
+            ]
+        )
     n_small, n_large = small[0]["trajectories"], large[0]["trajectories"]
     return Table(
         f"Table II — {name}, {dur:g} s, success (%) = final S >= {scenario.experiment.threshold}",
@@ -122,9 +177,17 @@ def summary_table(scenario: Scenario, name: str, dur: float, rows: list[dict[str
     out = []
     for r in rows:
         lo, hi = r["success_ci95"]
-        out.append([r["sigma"], r["stimulus_at_mean_final_position"], r["mean_final_stimulus"],
-                    100 * r["success_rate"], f"[{100 * lo:.1f}, {100 * hi:.1f}]",
-                    r["lost_fraction"], r["contact_fraction"]])  # fmt: skip
+        out.append(
+            [
+                r["sigma"],
+                r["stimulus_at_mean_final_position"],
+                r["mean_final_stimulus"],
+                100 * r["success_rate"],
+                f"[{100 * lo:.1f}, {100 * hi:.1f}]",
+                r["lost_fraction"],
+                r["contact_fraction"],
+            ]
+        )
     return Table(
         f"{scenario.name} — {name}, {dur:g} s, {rows[0]['trajectories']} trajectories from "
         f"{tuple(scenario.experiment.start)}, backend {scenario.sim.backend}",

@@ -37,8 +37,16 @@ def lna():
 )
 def test_ensemble_matches_moments(lna, backend, x_bias):
     _, m, P = lna
-    r = simulate(World(), LinearController(), np.tile(P0, (N, 1)), T, 0.05,
-                 np.random.default_rng(7), sigma=SIGMA, backend=backend)  # fmt: skip
+    r = simulate(
+        World(),
+        LinearController(),
+        np.tile(P0, (N, 1)),
+        T,
+        0.05,
+        np.random.default_rng(7),
+        sigma=SIGMA,
+        backend=backend,
+    )
     mean = r.poses.mean(axis=1)
     var = r.poses.var(axis=1, ddof=1)
     se = np.sqrt(var / N) + 1e-12

@@ -16,8 +16,17 @@ PAPER_T2 = [100, 100, 100, 100, 92, 90, 80, 68, 62, 54, 46]
 def table1():
     out = {}
     for backend in ("kinematic", "sde"):
-        out[backend] = evaluate(World(), LinearController(), SIGMAS, (-2.8, 0.0, 0.0), 4000, 8.0,
-                                0.05, np.random.default_rng(2019), backend=backend)  # fmt: skip
+        out[backend] = evaluate(
+            World(),
+            LinearController(),
+            SIGMAS,
+            (-2.8, 0.0, 0.0),
+            4000,
+            8.0,
+            0.05,
+            np.random.default_rng(2019),
+            backend=backend,
+        )
     return out
 
 
@@ -25,8 +34,17 @@ def table1():
 def table2():
     out = {}
     for backend in ("kinematic", "sde"):
-        out[backend] = evaluate(World(), LinearController(), SIGMAS, (-2.8, 1.2, 0.0), 2000, 8.0,
-                                0.05, np.random.default_rng(2020), backend=backend)  # fmt: skip
+        out[backend] = evaluate(
+            World(),
+            LinearController(),
+            SIGMAS,
+            (-2.8, 1.2, 0.0),
+            2000,
+            8.0,
+            0.05,
+            np.random.default_rng(2020),
+            backend=backend,
+        )
     return out
 
 
@@ -48,8 +66,9 @@ def test_sde_and_kinematic_agree_for_the_naive_line(table1, table2):
     ensembles (treated as independent, which over-estimates the error since they share
     draws) plus 0.01 for the deterministic O(delta^2) difference."""
     for a, b in zip(table1["kinematic"], table1["sde"]):
-        se = np.hypot(a["stimulus_at_mean_final_position_se"],
-                      b["stimulus_at_mean_final_position_se"])  # fmt: skip
+        se = np.hypot(
+            a["stimulus_at_mean_final_position_se"], b["stimulus_at_mean_final_position_se"]
+        )
         gap = abs(a["stimulus_at_mean_final_position"] - b["stimulus_at_mean_final_position"])
         assert gap < 4 * se + 0.01, (a["sigma"], gap, se)
         se = np.hypot(a["mean_final_stimulus_se"], b["mean_final_stimulus_se"])

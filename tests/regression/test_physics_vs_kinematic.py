@@ -7,16 +7,18 @@ from bvphys.controllers import LinearController
 from bvphys.evaluate import evaluate
 from bvphys.simulate import World, simulate
 
-STARTS = np.array([[-2.8, 0.0, 0.0], [-2.8, 1.2, 0.0], [2.0, -2.0, 2.0], [1.0, 2.0, -2.0],
-                   [0.0, -2.5, 1.2]])  # fmt: skip
+STARTS = np.array(
+    [[-2.8, 0.0, 0.0], [-2.8, 1.2, 0.0], [2.0, -2.0, 2.0], [1.0, 2.0, -2.0], [0.0, -2.5, 1.2]]
+)
 
 
 def test_noise_free_trajectories_agree_pose_by_pose():
     """Stiff servos, no obstacles, sigma = 0: max position error over 8 s below 0.02 from
     the paper's starts and from others heading roughly at the source."""
     a = simulate(World(), LinearController(), STARTS, 8.0, 0.05, np.random.default_rng(0))
-    b = simulate(World(), LinearController(), STARTS, 8.0, 0.05, np.random.default_rng(0),
-                 backend="physics")  # fmt: skip
+    b = simulate(
+        World(), LinearController(), STARTS, 8.0, 0.05, np.random.default_rng(0), backend="physics"
+    )
     err = np.hypot(*(a.poses[..., :2] - b.poses[..., :2]).transpose(2, 0, 1))
     assert err.max() < 0.02, err.max(axis=0)
 
@@ -30,22 +32,33 @@ def test_difference_is_the_euler_step_and_shrinks_with_h():
     errs = []
     for h in (0.05, 0.0125):
         a = simulate(World(), LinearController(), p0, 4.0, h, np.random.default_rng(0))
-        b = simulate(World(), LinearController(), p0, 4.0, h, np.random.default_rng(0),
-                     backend="physics")  # fmt: skip
+        b = simulate(
+            World(), LinearController(), p0, 4.0, h, np.random.default_rng(0), backend="physics"
+        )
         errs.append(np.median(np.hypot(*(a.poses[-1, :, :2] - b.poses[-1, :, :2]).T)))
     assert errs[1] < errs[0] / 2.5, errs
 
 
-@pytest.mark.parametrize("start, n, key", [((-2.8, 0.0, 0.0), 4000, "t1"),
-                                           ((-2.8, 1.2, 0.0), 2000, "t2")])  # fmt: skip
+@pytest.mark.parametrize(
+    "start, n, key", [((-2.8, 0.0, 0.0), 4000, "t1"), ((-2.8, 1.2, 0.0), 2000, "t2")]
+)
 def test_tables_agree_within_monte_carlo_error(start, n, key):
     """Table I / II figures for the naive line at sigma = 0.05 and 0.1, 8 s: within 4
     combined standard errors (ensembles treated as independent) plus 0.02 (Table I) or 2
     points (Table II) for the O(h) step difference above."""
     rows = {}
     for backend in ("kinematic", "physics"):
-        rows[backend] = evaluate(World(), LinearController(), [0.05, 0.1], start, n, 8.0, 0.05,
-                                 np.random.default_rng(11), backend=backend)  # fmt: skip
+        rows[backend] = evaluate(
+            World(),
+            LinearController(),
+            [0.05, 0.1],
+            start,
+            n,
+            8.0,
+            0.05,
+            np.random.default_rng(11),
+            backend=backend,
+        )
     for a, b in zip(rows["kinematic"], rows["physics"]):
         if key == "t1":
             k = "stimulus_at_mean_final_position"

@@ -1,0 +1,169 @@
+"""``bvphys reproduce``: every paper scenario in turn, then ``report.md`` and ``report.html``
+with our numbers beside the paper's and a computed verdict for each claim."""
+
+from __future__ import annotations
+
+import html
+import os
+import platform
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from bvphys.experiments.claims import all_claims
+from bvphys.experiments.common import Result, RunContext, Table
+from bvphys.fileio import write_text
+from bvphys.progress import bar, say
+from bvphys.scenario import load_scenario
+
+PAPER_SCENARIOS = (
+    "paper/table1",
+    "paper/table2",
+    "paper/fig2",
+    "paper/fig3",
+    "paper/fig4",
+    "paper/fig5",
+)
+
+
+def reproduce(out: Path, ctx: RunContext) -> Result:
+    """Run the paper scenarios into ``out/NAME`` and write the report; returns a Result."""
+    from bvphys.experiments import run_experiment
+
+    result = Result("reproduce", "reproduce")
+    data: dict[str, Any] = {}
+    timings: list[tuple[str, float]] = []
+    sections: list[tuple[str, Result]] = []
+    t_all = time.perf_counter()
+    for i, ref in enumerate(bar(PAPER_SCENARIOS, "reproduce", total=len(PAPER_SCENARIOS))):
+        sc = load_scenario(ref)
+        t0 = time.perf_counter()
+        r = run_experiment(sc, ctx.seed + i, out / sc.name, ctx)
+        dt = time.perf_counter() - t0
+        timings.append((sc.name, dt))
+        say(f"  {sc.name}: {dt:.1f} s")
+        data[sc.name] = r.data
+        sections.append((sc.name, r))
+        result.tables += r.tables
+        result.figures += r.figures
+    total = time.perf_counter() - t_all
+    result.claims = all_claims(data)
+    result.data = {"timings": dict(timings), "total_seconds": total, "quick": ctx.quick}
+    md = render_markdown(sections, result.claims, timings, total, ctx, out)
+    write_text(out / "report.md", md)
+    write_text(out / "report.html", render_html(sections, result.claims, timings, total, ctx, out))
+    result.figures.append(str(out / "report.md"))
+    return result
+
+
+def _md_table(t: Table) -> str:
+    def cell(v: Any) -> str:
+        return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+    lines = [
+        f"**{t.title}**",
+        "",
+        "| " + " | ".join(t.columns) + " |",
+        "|" + "---|" * len(t.columns),
+    ]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in t.rows]
+    if t.note:
+        lines += ["", f"_{t.note}_"]
+    return "\n".join(lines)
+
+
+def _header(ctx: RunContext, total: float) -> list[str]:
+    now = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    lines = [
+        f"Run {now} on {platform.node() or 'unknown'} ({platform.machine()}, "
+        f"{os.cpu_count()} cores), seed {ctx.seed}, {total:.0f} s in all."
+    ]
+    if ctx.quick:
+        lines.insert(
+            0,
+            "> **REDUCED RUN (`--quick`)**: short training, fewer runs and "
+            "vehicles. Its numbers show that everything works, not the paper's "
+            "figures; run `bvphys reproduce` for those.",
+        )
+    return lines
+
+
+def render_markdown(
+    sections: list[tuple[str, Result]],
+    claims: list[dict[str, Any]],
+    timings: list[tuple[str, float]],
+    total: float,
+    ctx: RunContext,
+    out: Path,
+) -> str:
+    lines = ["# bvphys: reproduction of Gillespie et al. (2019)", ""]
+    lines += _header(ctx, total) + [""]
+    lines += ["## Claims", "", "| verdict | claim | evidence |", "|---|---|---|"]
+    lines += [f"| {c['verdict']} | {c['claim']} | {c['evidence']} |" for c in claims]
+    lines += ["", "## Stages", "", "| stage | seconds |", "|---|---|"]
+    lines += [f"| {n} | {t:.1f} |" for n, t in timings]
+    for name, r in sections:
+        lines += ["", f"## {name}", ""]
+        for t in r.tables:
+            lines += [_md_table(t), ""]
+        for f in r.figures:
+            if f.endswith(".png"):
+                rel = os.path.relpath(f, out)
+                lines += [f"![{name}]({rel})", ""]
+    return "\n".join(lines) + "\n"
+
+
+def render_html(
+    sections: list[tuple[str, Result]],
+    claims: list[dict[str, Any]],
+    timings: list[tuple[str, float]],
+    total: float,
+    ctx: RunContext,
+    out: Path,
+) -> str:
+    e = html.escape
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'><title>bvphys reproduction"
+        "</title><style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
+        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
+        "padding:2px 6px;text-align:right}.supported{color:#070}"
+        ".not{color:#a00}</style></head><body>",
+        "<h1>bvphys: reproduction of Gillespie et al. (2019)</h1>",
+    ]
+    parts += [f"<p>{e(line.lstrip('> '))}</p>" for line in _header(ctx, total)]
+    parts.append("<h2>Claims</h2><table><tr><th>verdict</th><th>claim</th><th>evidence</th></tr>")
+    for c in claims:
+        cls = "supported" if c["verdict"] == "supported" else "not"
+        parts.append(
+            f"<tr><td class='{cls}'>{e(c['verdict'])}</td><td>{e(c['claim'])}</td>"
+            f"<td>{e(c['evidence'])}</td></tr>"
+        )
+    parts.append("</table><h2>Stages</h2><table>")
+    parts += [f"<tr><td>{e(n)}</td><td>{t:.1f} s</td></tr>" for n, t in timings]
+    parts.append("</table>")
+    for name, r in sections:
+        parts.append(f"<h2>{e(name)}</h2>")
+        for t in r.tables:
+            parts.append(
+                f"<p><b>{e(t.title)}</b></p><table><tr>"
+                + "".join(f"<th>{e(c)}</th>" for c in t.columns)
+                + "</tr>"
+            )
+            for row in t.rows:
+                parts.append(
+                    "<tr>"
+                    + "".join(
+                        f"<td>{v:.3f}</td>" if isinstance(v, float) else f"<td>{e(str(v))}</td>"
+                        for v in row
+                    )
+                    + "</tr>"
+                )
+            parts.append("</table>")
+            if t.note:
+                parts.append(f"<p><i>{e(t.note)}</i></p>")
+        for f in r.figures:
+            if f.endswith(".png"):
+                parts.append(f"<img src='{e(os.path.relpath(f, out))}' width='600'>")
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
