@@ -168,6 +168,38 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise BvphysError(f"--size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}") from None
+    if w < 16 or h < 16:
+        raise BvphysError(f"--size must be at least 16x16, got {text!r}")
+    return w, h
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from bvphys.scenario import load_scenario
+    from bvphys.viewer import render_to_file
+
+    scenario = load_scenario(args.scenario)
+    msg = render_to_file(
+        scenario, Path(args.out), args.vehicles, args.fps, args.seed, _size(args.size)
+    )
+    print(msg)
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from bvphys.scenario import load_scenario
+    from bvphys.viewer import view
+
+    scenario = load_scenario(args.scenario)
+    n = view(scenario, args.seed, args.vehicles, _size(args.size), args.frames)
+    print(f"closed after {n} frames")
+    return 0
+
+
 def register(sub: Any) -> None:
     """Add the learning commands to the CLI's subparsers."""
     from bvphys.cli import _common
@@ -203,6 +235,23 @@ def register(sub: Any) -> None:
     p.add_argument("--workers", type=int, help="local worker processes for the sweeps")
     _common(p)
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("render", help="render a rollout to a GIF, an MP4 or PNG frames")
+    p.add_argument("scenario")
+    p.add_argument("--out", required=True, help="FILE.gif, FILE.mp4 or DIR/ (PNG frames)")
+    p.add_argument("--vehicles", type=int, default=20)
+    p.add_argument("--fps", type=float, default=20.0)
+    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT in pixels")
+    _common(p)
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("view", help="a live window (keys: space, right, +/-, up/down, t, r, q)")
+    p.add_argument("scenario")
+    p.add_argument("--vehicles", type=int, default=20)
+    p.add_argument("--size", default="800x700")
+    p.add_argument("--frames", type=int, help="quit after this many frames")
+    _common(p)
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("baseline", help="grid search of the best line F = a (4 - s)")
     p.add_argument("--sigma", type=float, default=0.1)

@@ -45,15 +45,34 @@ def kinematic_step(
     Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2))``; column 0 is
     the left sensor / wheel, column 1 the right one.
     """
+    readings = noisy_readings(stimulus, vehicle, noise, sigma, poses, eps, h)
+    wheels = controller.speed(readings)
+    return unicycle_step(poses, wheels, vehicle.wheelbase, h), readings, wheels
+
+
+def noisy_readings(
+    stimulus: Stimulus,
+    vehicle: VehicleParams,
+    noise: NoiseParams,
+    sigma: FloatArray | float,
+    poses: FloatArray,
+    eps: FloatArray,
+    h: float,
+) -> FloatArray:
+    """The two noisy readings ``(B, 2)`` (left, right) at poses ``(B, 3)`` (eqs. 1-2)."""
     x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
     xl, yl, xr, yr = sensor_positions(x, y, th, vehicle.delta)
     s_true = np.stack([stimulus.value(xl, yl), stimulus.value(xr, yr)], axis=1)
-    readings = add_noise(s_true, sigma, noise, eps, h)
-    wheels = controller.speed(readings)
+    return add_noise(s_true, sigma, noise, eps, h)
+
+
+def unicycle_step(poses: FloatArray, wheels: FloatArray, wheelbase: float, h: float) -> FloatArray:
+    """Explicit Euler step of the unicycle with wheel speeds ``(B, 2)``; returns ``(B, 3)``."""
+    x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
     v = 0.5 * (wheels[:, 0] + wheels[:, 1])
-    omega = (wheels[:, 1] - wheels[:, 0]) / vehicle.wheelbase
+    omega = (wheels[:, 1] - wheels[:, 0]) / wheelbase
     new = np.empty_like(poses)
     new[:, 0] = x + v * np.cos(th) * h
     new[:, 1] = y + v * np.sin(th) * h
     new[:, 2] = th + omega * h
-    return new, readings, wheels
+    return new

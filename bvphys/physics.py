@@ -152,6 +152,7 @@ class PhysicsBatch:
                 shape.friction = p.contact_friction
                 shapes.append(shape)
         space.add(*bodies, *shapes)
+        self._bodies = bodies
         if world.obstacles:
             for lane in np.unique(self.offsets, axis=0):
                 for ob in world.obstacles:
@@ -271,8 +272,12 @@ class PhysicsBatch:
         s_true = true_readings(self.world.stimulus, now, self.world.vehicle.delta)
         readings = add_noise(s_true, self.sigma, self.world.noise, eps, self.h)
         wheels = self.controller.speed(readings)
+        return self.drive(wheels), readings, wheels
+
+    def drive(self, wheels: FloatArray) -> FloatArray:
+        """One control step with commanded wheel speeds ``(B, 2)``; returns poses ``(B, 3)``."""
         if self._poses is None and not self.world.physics.start_at_rest:
-            self._set_velocities(now, wheels)
+            self._set_velocities(self.poses(), wheels)
         touched = np.zeros(self.b, dtype=bool)
         for _ in range(self.world.physics.substeps):
             self._substep(wheels)
@@ -280,7 +285,22 @@ class PhysicsBatch:
                 touched |= self._touching()
         self._contacts += touched
         self._poses = self.poses()
-        return self._poses.copy(), readings, wheels
+        return self._poses.copy()
+
+    def current_poses(self) -> FloatArray:
+        """``(B, 3)`` poses now (cached after each step)."""
+        return (self._poses if self._poses is not None else self.poses()).copy()
+
+    def place(self, index: NDArray[np.intp], poses: FloatArray) -> None:
+        """Move vehicles ``index`` to ``poses (k, 3)`` at rest (resets of a few vehicles;
+        a loop over those only)."""
+        for i, p in zip(index, poses):
+            body = self._bodies[int(i)]
+            body.position = (p[0] + self.offsets[i, 0], p[1] + self.offsets[i, 1])
+            body.angle = float(p[2])
+            body.velocity = (0.0, 0.0)
+            body.angular_velocity = 0.0
+        self._poses = self.poses()
 
     def _set_velocities(self, poses: FloatArray, wheels: FloatArray) -> None:
         """Start each body rolling at its commanded speeds (as the kinematic model does)."""
