@@ -147,7 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="noise intensity; repeat or give several",
     )
-    p.add_argument("--start", default="-2.8,0,0", help="start pose X,Y,THETA (default -2.8,0,0)")
+    p.add_argument(
+        "--start",
+        default="-2.8,0,0",
+        help="start pose X,Y,THETA (default -2.8,0,0); write --start=-2.8,1.2,0 when X is negative",
+    )
     p.add_argument("--trajectories", type=int, default=4000)
     p.add_argument("--duration", type=float, default=8.0, help="time units (default 8)")
     p.add_argument("--h", type=float, default=0.05, help="time step (default 0.05)")

@@ -39,8 +39,15 @@ def naive_degrades(data: Data) -> Claim:
         return _missing(c, "Table I")
     s = {round(r["sigma"], 3): r["stimulus_at_mean_final_position"] for r in rows}
     low = [v for k, v in s.items() if k <= 0.05]
-    ok = min(low) >= 3.9 and s[0.1] < min(low) - 0.5
-    return _verdict(c, ok, f"8 s: min S for sigma <= 0.05 = {min(low):.3f}; S(0.1) = {s[0.1]:.3f}")
+    # "well": within 0.15 (about 3 of our standard errors at sigma = 0.05) of its noise-free
+    # value; "deteriorates": at sigma = 0.1 more than 0.5 below the worst of those
+    ok = min(low) >= s[0.0] - 0.15 and s[0.1] < min(low) - 0.5
+    return _verdict(
+        c,
+        ok,
+        f"8 s: S(0) = {s[0.0]:.3f}, min S for sigma <= 0.05 = {min(low):.3f}; "
+        f"S(0.1) = {s[0.1]:.3f}",
+    )
 
 
 def _beats(

@@ -1,0 +1,98 @@
+"""Speed of the reference (numpy) and compiled (numba) paths against the random-number
+ceiling, and the time of one `paper`-preset training run.
+
+``python benchmarks/bench_speed.py [--full]``. For B = 1,000, 10,000 and 100,000 vehicles
+with the RBF controller it prints vehicle-steps per second of both paths and both
+backends, the ceiling measured in the same run (the fill rate of
+``Generator.standard_normal`` into a preallocated ``(B, 2)`` array, divided by two: two
+normals per vehicle-step) and the ratios; the compiled path with 2 threads; and the wall
+time of one paper-preset training run (500 iterations x 660 episodes x 160 steps).
+``--full`` also times the 210-run Fig. 2 sweep and the full reproduction (minutes).
+Prints figures; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+os.environ.setdefault("BVPHYS_NO_PLOTS", "1")
+
+from bvphys.controllers import RBFController  # noqa: E402
+from bvphys.scenario import parse_scenario  # noqa: E402
+from bvphys.simulate import World, simulate  # noqa: E402
+from bvphys.spsa import train_params  # noqa: E402
+from bvphys.train import Trainer  # noqa: E402
+
+
+def ceiling(b: int, reps: int) -> float:
+    rng = np.random.default_rng(0)
+    out = np.empty((b, 2))
+    rng.standard_normal(out=out)
+    t = time.perf_counter()
+    for _ in range(reps):
+        rng.standard_normal(out=out)
+    return reps * b * 2 / (time.perf_counter() - t) / 2
+
+
+def rate(backend: str, engine: str, b: int, steps: int, threads: int = 1) -> float:
+    base = RBFController.fit_line()
+    ctrl = base.with_weights(base.weights_array + np.linspace(-0.2, 0.2, base.n))
+    rng = np.random.default_rng(0)
+    p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
+    kw = dict(backend=backend, sigma=0.05, record=False, engine=engine, threads=threads)
+    simulate(World(), ctrl, p0, 0.1, 0.05, rng, **kw)  # warm up / compile
+    t = time.perf_counter()
+    simulate(World(), ctrl, p0, steps * 0.05, 0.05, rng, **kw)
+    return b * steps / (time.perf_counter() - t)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--full", action="store_true")
+    args = ap.parse_args()
+    print(
+        f"{'B':>7} {'ceiling':>9} {'kin np':>8} {'kin nb':>8} {'kin nb x2':>9} {'sde np':>8} "
+        f"{'sde nb':>8} {'kin/ceil':>8} {'sde/ceil':>8} {'2thr/1':>7}   (M vehicle-steps/s)"
+    )
+    for b in (1_000, 10_000, 100_000):
+        steps = max(20, 2_000_000 // b)
+        c = ceiling(b, steps)
+        kn = rate("kinematic", "numpy", b, max(10, steps // 4))
+        kf = rate("kinematic", "numba", b, steps)
+        k2 = rate("kinematic", "numba", b, steps, threads=2)
+        sn = rate("sde", "numpy", b, max(10, steps // 4))
+        sf = rate("sde", "numba", b, steps)
+        print(
+            f"{b:7d} {c / 1e6:9.1f} {kn / 1e6:8.2f} {kf / 1e6:8.2f} {k2 / 1e6:9.2f} "
+            f"{sn / 1e6:8.2f} {sf / 1e6:8.2f} {kf / c:8.2f} {sf / c:8.2f} {k2 / kf:7.2f}"
+        )
+    sc = parse_scenario({"noise": {"sigma": 0.08}})
+    with tempfile.TemporaryDirectory() as tmp:
+        Trainer(sc, train_params({"iterations": 2}), 0, tmp).run()  # compile
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        Trainer(sc, train_params({}, "paper"), 0, tmp).run()
+        print(
+            f"one paper-preset training run (52.8 M vehicle-steps): {time.perf_counter() - t:.2f} s"
+        )
+    if args.full:
+        for cmd in (["sweep", "paper/fig2"], ["reproduce"]):
+            with tempfile.TemporaryDirectory() as tmp:
+                t = time.perf_counter()
+                subprocess.run(
+                    [sys.executable, "-m", "bvphys", *cmd, "--out", tmp, "--quiet"],
+                    check=True,
+                    stdout=subprocess.DEVNULL,
+                )
+                print(f"bvphys {' '.join(cmd)}: {time.perf_counter() - t:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
