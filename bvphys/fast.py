@@ -96,8 +96,10 @@ if HAVE_NUMBA:
         return s, gx, gy
 
     @njit(cache=True)
-    def _rbf(cp: Any, s: float, deriv: bool) -> tuple[float, float, float]:
-        """F, F', F'' of the uniform-centre RBF (F' and F'' only if ``deriv``)."""
+    def _rbf(cps: Any, row: int, s: float, deriv: bool) -> tuple[float, float, float]:
+        """F, F', F'' of the uniform-centre RBF in row ``row`` of ``cps`` (F' and F'' only
+        if ``deriv``)."""
+        cp = cps[row]
         c0, dc, w = cp[0], cp[1], cp[2]
         n = cp.shape[0] - 4
         kappa = dc / w
@@ -142,16 +144,33 @@ if HAVE_NUMBA:
         return f, f1, f2
 
     @njit(cache=True, inline="always")
-    def _F(kind: int, cp: Any, s: float) -> float:
+    def _F(kind: int, cps: Any, row: int, s: float) -> float:
         if kind == 0:
-            return cp[0] * (cp[1] - s)
-        return _rbf(cp, s, False)[0]
+            return cps[row, 0] * (cps[row, 1] - s)
+        return _rbf(cps, row, s, False)[0]
 
     @njit(cache=True, inline="always")
-    def _F012(kind: int, cp: Any, s: float) -> tuple[float, float, float]:
+    def _F012(kind: int, cps: Any, row: int, s: float) -> tuple[float, float, float]:
         if kind == 0:
-            return cp[0] * (cp[1] - s), -cp[0], 0.0
-        return _rbf(cp, s, True)
+            return cps[row, 0] * (cps[row, 1] - s), -cps[row, 0], 0.0
+        return _rbf(cps, row, s, True)
+
+    @njit(cache=True, inline="always")
+    def _stim1(
+        x: float,
+        y: float,
+        cx: float,
+        cy: float,
+        g0: float,
+        eta: float,
+        a11: float,
+        a12: float,
+        a22: float,
+    ) -> float:
+        """One source, its constants hoisted out of the loops."""
+        dx = x - cx
+        dy = y - cy
+        return g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
 
     @njit(cache=True)
     def _chunk(
@@ -188,6 +207,16 @@ if HAVE_NUMBA:
         cth = np.empty(b1 - b0)
         sth = np.empty(b1 - b0)
         shared = cps.shape[0] == 1
+        single = st.shape[0] == 1
+        cx, cy, g0, eta, a11, a12, a22 = (
+            st[0, 0],
+            st[0, 1],
+            st[0, 2],
+            st[0, 3],
+            st[0, 4],
+            st[0, 5],
+            st[0, 6],
+        )
         for b in range(b0, b1):
             cth[b - b0] = math.cos(poses[b, 2])
             sth[b - b0] = math.sin(poses[b, 2])
@@ -196,25 +225,29 @@ if HAVE_NUMBA:
                 al = alive[b]
                 if terminate and not al and not record:
                     continue  # a finished episode: frozen, no reward, nothing to record
-                cp = cps[0] if shared else cps[b]
+                row = 0 if shared else b
                 x = poses[b, 0]
                 y = poses[b, 1]
                 th = poses[b, 2]
                 c = cth[b - b0]
                 s = sth[b - b0]
                 scale = sigma[b] * inv_sqrt_h
-                sl = _stim(st, x - half * s, y + half * c)
-                sr = _stim(st, x + half * s, y - half * c)
+                if single:
+                    sl = _stim1(x - half * s, y + half * c, cx, cy, g0, eta, a11, a12, a22)
+                    sr = _stim1(x + half * s, y - half * c, cx, cy, g0, eta, a11, a12, a22)
+                else:
+                    sl = _stim(st, x - half * s, y + half * c)
+                    sr = _stim(st, x + half * s, y - half * c)
                 el = eps[t, b, 0]
                 er = eps[t, b, 1]
                 rl = sl + scale * (nc0 + nc1 * sl) * el
                 rrd = sr + scale * (nc0 + nc1 * sr) * er
-                vl = max(_F(kind, cp, rl), 0.0)
-                vr = max(_F(kind, cp, rrd), 0.0)
+                vl = max(_F(kind, cps, row, rl), 0.0)
+                vr = max(_F(kind, cps, row, rrd), 0.0)
                 if sde:
                     sm, gx, gy = _stim_grad(st, x, y)
                     gp = -s * gx + c * gy
-                    f0, f1, f2 = _F012(kind, cp, sm)
+                    f0, f1, f2 = _F012(kind, cps, row, sm)
                     sg = sigma[b] * (nc0 + nc1 * sm)
                     dsg = sigma[b] * nc1
                     d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
@@ -248,8 +281,14 @@ if HAVE_NUMBA:
                     poses[b, 2] = th
                     cth[b - b0] = c
                     sth[b - b0] = s
-                _, gx2, gy2 = _stim_grad(st, x, y)
-                if c * gx2 + s * gy2 < 0.0:
+                if single:  # grad S = -(positive) A (x - c): only the sign of A r matters
+                    dx = x - cx
+                    dy = y - cy
+                    off = c * (a11 * dx + a12 * dy) + s * (a12 * dx + a22 * dy) > 0.0
+                else:
+                    _, gx2, gy2 = _stim_grad(st, x, y)
+                    off = c * gx2 + s * gy2 < 0.0
+                if off:
                     lost[b] = True
                     al = False
                     alive[b] = False
@@ -409,7 +448,7 @@ if HAVE_NUMBA:
         """``(n, 3)``: F, F', F'' of the uniform RBF at readings ``s (n,)`` (for tests)."""
         out = np.empty((s.shape[0], 3))
         for i in range(s.shape[0]):
-            f, f1, f2 = _rbf(cp[0], s[i], True)
+            f, f1, f2 = _rbf(cp, 0, s[i], True)
             out[i, 0] = f
             out[i, 1] = f1
             out[i, 2] = f2

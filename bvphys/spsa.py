@@ -188,24 +188,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
     # Short runs for tests and `bvphys reproduce --quick`.
     "quick": {"iterations": 30, "episodes": 32, "perturbations": 4, "alpha": 0.02},
-    "quick-best": {
-        "iterations": 60,
-        "episodes": 48,
-        "perturbations": 12,
-        "c0": 0.1,
-        "alpha": 0.01,
-        "alpha_final": 0.002,
-        "t_f": 20.0,
-        "reward": "success",
-        "reward_times": (8.0, 20.0),
-        "terminate": False,
-        "start_r_min": 2.5,
-        "start_r_max": 3.2,
-        "heading_spread": 0.785,
-        "sigma_spread": 0.02,
-        "init_slope": 0.3,
-    },
+    "quick-best": {},  # filled in below: `best` made short
 }
+
+
+PRESETS["quick-best"] = {**PRESETS["best"], "iterations": 60, "episodes": 48, "alpha_final": 0.002}
 
 
 def train_params(table: dict[str, Any] | None, preset: str | None = None) -> TrainParams:

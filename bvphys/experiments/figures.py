@@ -21,8 +21,34 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     return run_fig5(scenario, ss, out, ctx)
 
 
-def _controllers(scenario: Scenario, ctx: RunContext) -> dict[str, Any]:
-    return {c: get_controller(scenario, c, ctx) for c in scenario.experiment.controllers}
+def _rollouts(
+    scenario: Scenario,
+    ss: np.random.SeedSequence,
+    ctx: RunContext,
+    n: int,
+    sigma: float,
+    dur: float,
+) -> dict[str, Any]:
+    """``name -> (controller, Rollout)``: n vehicles per controller from the start pose."""
+    p0 = np.tile(np.asarray(scenario.experiment.start, float), (n, 1))
+    names = scenario.experiment.controllers
+    out = {}
+    for name, child in zip(names, ss.spawn(len(names))):
+        ctrl = get_controller(scenario, name, ctx)
+        out[name] = (
+            ctrl,
+            simulate(
+                scenario.world,
+                ctrl,
+                p0,
+                dur,
+                scenario.sim.h,
+                np.random.default_rng(child),
+                sigma=sigma,
+                backend=scenario.sim.backend,
+            ),
+        )
+    return out
 
 
 def run_fig4(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
@@ -31,29 +57,18 @@ def run_fig4(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: Run
     if ctx.quick:
         ex = replace(ex, trajectories=min(ex.trajectories, 500))
     sigma, dur, h = ex.sigmas[0], ex.durations[-1], scenario.sim.h
-    ctrls = _controllers(scenario, ctx)
+    runs = _rollouts(scenario, ss, ctx, ex.trajectories, sigma, dur)
     means = {}
     result = Result(scenario.name, "fig4")
     rows = []
-    p0 = np.tile(np.asarray(ex.start, float), (ex.trajectories, 1))
-    for (name, ctrl), child in zip(ctrls.items(), ss.spawn(len(ctrls))):
-        r = simulate(
-            scenario.world,
-            ctrl,
-            p0,
-            dur,
-            h,
-            np.random.default_rng(child),
-            sigma=sigma,
-            backend=scenario.sim.backend,
-        )
+    for name, (_, r) in runs.items():
         m = r.poses.mean(axis=1)
         means[name] = m
         s_end = float(scenario.world.stimulus.value(m[-1, 0], m[-1, 1]))
         rows.append([name, m[-1, 0], m[-1, 1], m[-1, 2], s_end])
     t, ref, _ = moments(
         scenario.world,
-        next(iter(ctrls.values())),
+        next(iter(runs.values()))[0],
         np.asarray(ex.start, float),
         0.0,
         dur,
@@ -85,24 +100,12 @@ def run_fig4(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: Run
 def run_fig5(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
     """``trials`` single trajectories per controller at ``sigmas[0]``; successful ones drawn."""
     ex = scenario.experiment
-    sigma, dur, h = ex.sigmas[0], ex.durations[0], scenario.sim.h
-    ctrls = _controllers(scenario, ctx)
+    sigma, dur = ex.sigmas[0], ex.durations[0]
     result = Result(scenario.name, "fig5")
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
     rows = []
-    p0 = np.tile(np.asarray(ex.start, float), (ex.trials, 1))
-    for (name, ctrl), child in zip(ctrls.items(), ss.spawn(len(ctrls))):
-        r = simulate(
-            scenario.world,
-            ctrl,
-            p0,
-            dur,
-            h,
-            np.random.default_rng(child),
-            sigma=sigma,
-            backend=scenario.sim.backend,
-        )
+    for name, (_, r) in _rollouts(scenario, ss, ctx, ex.trials, sigma, dur).items():
         fp = r.final_poses
         ok = scenario.world.stimulus.value(fp[:, 0], fp[:, 1]) >= ex.threshold
         n_ok = int(ok.sum())

@@ -43,59 +43,29 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     for i, (name, dur) in enumerate(bar(stages, f"{scenario.name}: evaluating")):
         key = f"{name}@{dur:g}s"
         entry: dict[str, Any] = {}
-        if kind == "evaluate":
-            entry["evaluate"] = evaluate(
+
+        def run_n(n: int, rng: np.random.Generator, name: str = name, dur: float = dur) -> Any:
+            return evaluate(
                 scenario.world,
                 controllers[name],
                 ex.sigmas,
                 ex.start,
-                ex.trajectories,
+                n,
                 dur,
                 scenario.sim.h,
-                np.random.default_rng(seeds[2 * i]),
+                rng,
                 backend=scenario.sim.backend,
                 threshold=ex.threshold,
             )
-        if kind == "table1":
-            entry["table1"] = evaluate(
-                scenario.world,
-                controllers[name],
-                ex.sigmas,
-                ex.start,
-                ex.trajectories,
-                dur,
-                scenario.sim.h,
-                np.random.default_rng(seeds[2 * i]),
-                backend=scenario.sim.backend,
-                threshold=ex.threshold,
-            )
+
+        if kind in ("evaluate", "table1"):
+            entry[kind] = run_n(ex.trajectories, np.random.default_rng(seeds[2 * i]))
         if kind == "table2":
             rng = np.random.default_rng(seeds[2 * i + 1])
-            small = evaluate(
-                scenario.world,
-                controllers[name],
-                ex.sigmas,
-                ex.start,
-                ex.trials,
-                dur,
-                scenario.sim.h,
-                rng,
-                backend=scenario.sim.backend,
-                threshold=ex.threshold,
-            )
-            large = evaluate(
-                scenario.world,
-                controllers[name],
-                ex.sigmas,
-                ex.start,
-                ex.trials_large,
-                dur,
-                scenario.sim.h,
-                rng,
-                backend=scenario.sim.backend,
-                threshold=ex.threshold,
-            )
-            entry["table2"] = {"paper_size": small, "large": large}
+            entry["table2"] = {
+                "paper_size": run_n(ex.trials, rng),
+                "large": run_n(ex.trials_large, rng),
+            }
         evals[key] = entry
     result.data = {
         "evaluations": evals,
