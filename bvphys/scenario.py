@@ -226,8 +226,12 @@ _TOP_KEYS = {
 
 
 def builtin_dir() -> Path:
-    """The directory of the scenarios shipped with bvphys (``scenarios/`` in the repo)."""
-    return Path(str(resources.files("bvphys.scenarios")))
+    """The directory of the scenarios shipped with bvphys (``scenarios/`` in the repo,
+    installed as the data package ``bvphys.scenarios``)."""
+    try:
+        return Path(str(resources.files("bvphys.scenarios")))
+    except ModuleNotFoundError:  # running from a source checkout that is not installed
+        return Path(__file__).resolve().parent.parent / "scenarios"
 
 
 def builtin_names() -> list[str]:
