@@ -98,8 +98,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_baseline(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from bvphys.baseline import DEFAULT_GRID, grid_search
     from bvphys.experiments.common import Table
     from bvphys.fileio import write_json
@@ -136,7 +134,6 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     )
     if args.json:
         write_json(args.json, g)
-    _ = np
     return 0
 
 

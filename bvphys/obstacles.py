@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from bvphys.config import from_mapping, non_negative, positive
 from bvphys.errors import BvphysError
@@ -209,8 +208,3 @@ class PhysicsParams:
         positive("physics.max_drive_force", min(self.max_drive_force, 1e300))
         non_negative("physics.elasticity", self.elasticity)
         non_negative("physics.contact_friction", self.contact_friction)
-
-
-def as_points(values: NDArray[np.float64]) -> list[Point]:
-    """``(N, 2)`` array -> list of tuples."""
-    return [(float(a), float(b)) for a, b in np.asarray(values, float)]

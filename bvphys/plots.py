@@ -152,20 +152,3 @@ def fig5_figure(
     ax.set_title(title)
     ax.set_aspect("equal")
     return fig
-
-
-def bars_figure(
-    labels: Sequence[str], groups: dict[str, Sequence[float]], ylabel: str, title: str
-) -> Figure:
-    """Grouped bars (for tables), ``groups`` name -> one value per label."""
-    fig = _figure()
-    ax = fig.subplots()
-    x = np.arange(len(labels))
-    w = 0.8 / max(1, len(groups))
-    for i, (name, vals) in enumerate(groups.items()):
-        ax.bar(x + i * w - 0.4 + w / 2, vals, w, label=name)
-    ax.set_xticks(x, labels, rotation=45)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.legend()
-    return fig

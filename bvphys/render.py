@@ -13,7 +13,6 @@ Renderer is made: headless runs never need a display.
 
 from __future__ import annotations
 
-import math
 import os
 from typing import Any
 
@@ -218,7 +217,3 @@ def frames_of_rollout(
         renderer.draw(poses[k], w, tr, k * h, sigma)
         frames.append(renderer.rgb_array())
     return frames
-
-
-def frame_count(n_poses: int, every: int) -> int:
-    return int(math.ceil(n_poses / every))

@@ -22,7 +22,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -322,11 +321,6 @@ def train_or_load(
     return trainer.run(resume=resume, desc=f"training {scenario.name}")
 
 
-def history_returns(history: list[dict[str, Any]]) -> FloatArray:
-    """``(K,)`` the return estimate per iteration."""
-    return np.array([h["return"] for h in history], dtype=float)
-
-
 def smooth(values: FloatArray, window: int) -> FloatArray:
     """A trailing moving average (for plots)."""
     if values.size == 0:
@@ -338,7 +332,3 @@ def smooth(values: FloatArray, window: int) -> FloatArray:
     for i in range(window - 1):
         out[i] = c[i + 1] / (i + 1)
     return out
-
-
-def nan_to_none(x: float) -> float | None:
-    return None if math.isnan(x) else x

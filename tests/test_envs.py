@@ -137,3 +137,8 @@ def test_rgb_array_render():
     env.step(np.array([1.0, 1.0]))
     img = env.render()
     assert img.shape == (400, 400, 3) and img.dtype == np.uint8
+
+
+def test_make_with_the_module_prefix_needs_no_import():
+    env = gym.make("bvphys.envs:bvphys/Braitenberg3a-v0")
+    assert isinstance(env.unwrapped, BraitenbergEnv)

@@ -152,3 +152,26 @@ def test_live_window_under_a_virtual_display(tmp_path):
     finally:
         proc.terminate()
         proc.wait()
+
+
+def test_mp4_without_an_encoder_says_so(tmp_path, monkeypatch, capsys):
+    import bvphys.video as video
+
+    monkeypatch.setattr(video, "ffmpeg_executable", lambda: None)
+    sc = tmp_path / "s.toml"
+    sc.write_text("[experiment]\ndurations = [0.2]\n")
+    assert main(["render", str(sc), "--out", str(tmp_path / "a.mp4"), "--quiet"]) == 2
+    assert "MP4 needs an ffmpeg encoder" in capsys.readouterr().err
+    assert not (tmp_path / "a.mp4").exists()
+
+
+def test_mp4_with_an_encoder(tmp_path):
+    from bvphys.video import ffmpeg_executable
+
+    if ffmpeg_executable() is None:
+        pytest.skip("no ffmpeg encoder installed (install ffmpeg or imageio-ffmpeg)")
+    sc = tmp_path / "s.toml"
+    sc.write_text("[experiment]\ndurations = [0.5]\n")
+    out = tmp_path / "a.mp4"
+    assert main(["render", str(sc), "--out", str(out), "--size", "160x120", "--quiet"]) == 0
+    assert out.stat().st_size > 1000
