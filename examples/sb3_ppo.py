@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
@@ -29,21 +30,25 @@ from bvphys.fileio import write_json
 
 
 class SB3Adapter(VecEnv):
-    """Stable-Baselines3's VecEnv interface over one BraitenbergVectorEnv (one batch)."""
+    """Stable-Baselines3's VecEnv interface over one BraitenbergVectorEnv (one batch).
+
+    The policy acts in [-1, 1]^2 (SB3's advice for Box actions), mapped to wheel speeds
+    in [0, v_max]^2: an untrained policy (mean 0) drives at half speed instead of
+    standing still."""
 
     def __init__(self, env: BraitenbergVectorEnv, seed: int) -> None:
         self.env = env
         self._seed = seed
         self._actions: np.ndarray | None = None
-        super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
+        act = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        super().__init__(env.num_envs, env.single_observation_space, act)
 
     def reset(self) -> np.ndarray:
         obs, _ = self.env.reset(seed=self._seed)
         return obs.astype(np.float32)
 
     def step_async(self, actions: np.ndarray) -> None:
-        low, high = self.env.single_action_space.low, self.env.single_action_space.high
-        self._actions = np.clip(np.asarray(actions, dtype=np.float64), low, high)
+        self._actions = to_wheels(actions, self.env.params.v_max)
 
     def step_wait(self) -> Any:
         obs, rew, term, trunc, _ = self.env.step(self._actions)
@@ -75,12 +80,18 @@ class SB3Adapter(VecEnv):
         return [False] * self.num_envs
 
 
+def to_wheels(actions: np.ndarray, v_max: float) -> np.ndarray:
+    """Policy actions in [-1, 1] -> wheel speeds in [0, v_max]."""
+    a = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
+    return 0.5 * (a + 1.0) * v_max
+
+
 def distil(model: PPO) -> RBFController:
     """Fit the 11-neuron RBF to the policy's left wheel at symmetric readings (s, s)."""
     s = np.linspace(0.0, 4.0, 201)
     obs = np.stack([s, s], axis=1).astype(np.float32)
     act, _ = model.predict(obs, deterministic=True)
-    f = np.clip(np.asarray(act)[:, 0], 0.0, 4.0)
+    f = to_wheels(np.asarray(act), 4.0)[:, 0]
     base = RBFController.fit_line()
     w, *_ = np.linalg.lstsq(base.basis(s), f, rcond=None)
     return base.with_weights(w)
