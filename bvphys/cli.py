@@ -83,6 +83,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise BvphysError(f"--duration must be > 0, got {args.duration}")
     if not args.h > 0:
         raise BvphysError(f"--h must be > 0, got {args.h}")
+    if args.threads < 1:
+        raise BvphysError(f"--threads must be >= 1, got {args.threads}")
     if args.controller == "rbf" and args.weights is None:
         raise BvphysError("--controller rbf needs --weights FILE.json")
     world = load_scenario(args.scenario).world if args.scenario else World()
@@ -99,6 +101,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         rng,
         backend=args.backend,
         threshold=args.threshold,
+        threads=args.threads,
     )
     doc: dict[str, Any] = {
         "controller": controller.to_json(),
@@ -159,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=["kinematic", "sde", "physics"], default="kinematic")
     p.add_argument("--scenario", help="take the world (stimulus, vehicle, noise form) from it")
     p.add_argument("--json", type=Path, help="also write the JSON here (atomically)")
+    p.add_argument("--threads", type=int, default=1, help="threads for the compiled kernels")
     _common(p)
     p.set_defaults(func=cmd_evaluate)
 

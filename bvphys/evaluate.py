@@ -92,8 +92,10 @@ def evaluate(
     *,
     backend: str = "kinematic",
     threshold: float = SUCCESS_THRESHOLD,
+    threads: int = 1,
 ) -> list[dict[str, Any]]:
-    """Evaluate ``controller`` at each sigma from pose ``start = (x, y, theta)``.
+    """Evaluate ``controller`` at each sigma from pose ``start = (x, y, theta)``
+    (``threads`` for the compiled kernels; the numbers do not depend on it).
 
     Returns one dict per sigma (see :func:`summarize`), with ``sigma``, ``duration`` and
     ``backend`` added.
@@ -119,6 +121,7 @@ def evaluate(
         backend=backend,
         sigma=np.repeat(sig, trajectories),
         record=False,
+        threads=threads,
     )
     final = roll.final_poses.reshape(sig.size, trajectories, 3)
     lost = roll.lost.reshape(sig.size, trajectories)
