@@ -173,3 +173,12 @@ def test_bad_training_input(tmp_path, capsys):
     w.write_text(json.dumps({"type": "rbf", "centres": [0, 1, 2], "width": 0.4, "weights": [1]}))
     assert main(["evaluate", "--controller", "rbf", "--weights", str(w), "--sigma", "0.1"]) == 2
     assert "one entry per centre" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("backend", ["sde", "physics"])
+def test_training_runs_on_every_backend(tmp_path, backend):
+    sc = parse_scenario({"noise": {"sigma": 0.05}})
+    params = train_params({"iterations": 2, "episodes": 8, "backend": backend})
+    ctrl = Trainer(sc, params, 1, tmp_path).run()
+    assert ctrl.weights != RBFController.fit_line().weights
+    assert (tmp_path / "controller.json").exists()
