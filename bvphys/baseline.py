@@ -14,12 +14,11 @@ from typing import Any
 import numpy as np
 
 from bvphys.controllers import LinearController
-from bvphys.evaluate import evaluate
+from bvphys.evaluate import TABLE1_START, TABLE2_START, evaluate_tables
 from bvphys.simulate import World
 
 DEFAULT_GRID = tuple(round(0.05 * i, 2) for i in range(2, 21))  # 0.1 ... 1.0
-TABLE1_START = (-2.8, 0.0, 0.0)
-TABLE2_START = (-2.8, 1.2, 0.0)
+__all__ = ["DEFAULT_GRID", "TABLE1_START", "TABLE2_START", "grid_search"]
 
 
 def grid_search(
@@ -37,34 +36,14 @@ def grid_search(
     rows = []
     ss = np.random.SeedSequence(seed)
     for a, child in zip(a_values, ss.spawn(len(a_values))):
-        c1, c2 = child.spawn(2)
         ctrl = LinearController(a=float(a))
         row: dict[str, Any] = {"a": float(a)}
         for dur in durations:
-            t1 = evaluate(
-                world,
-                ctrl,
-                [sigma],
-                TABLE1_START,
-                trajectories,
-                dur,
-                h,
-                np.random.default_rng(c1),
-                backend=backend,
-            )[0]
-            t2 = evaluate(
-                world,
-                ctrl,
-                [sigma],
-                TABLE2_START,
-                trials,
-                dur,
-                h,
-                np.random.default_rng(c2),
-                backend=backend,
-            )[0]
-            row[f"table1@{dur:g}"] = t1
-            row[f"table2@{dur:g}"] = t2
+            t1, t2 = evaluate_tables(
+                world, ctrl, [sigma], dur, trajectories, trials, h, child, backend
+            )
+            row[f"table1@{dur:g}"] = t1[0]
+            row[f"table2@{dur:g}"] = t2[0]
         rows.append(row)
     best = {}
     for dur in durations:

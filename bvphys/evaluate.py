@@ -132,3 +132,47 @@ def evaluate(
         row.update(summarize(world, final[i], lost[i], threshold, contacts[i]))
         out.append(row)
     return out
+
+
+#: The paper's start poses: Table I (and Fig. 4) and Table II (and Fig. 5).
+TABLE1_START = (-2.8, 0.0, 0.0)
+TABLE2_START = (-2.8, 1.2, 0.0)
+
+
+def evaluate_tables(
+    world: World,
+    controller: Controller,
+    sigmas: Sequence[float],
+    duration: float,
+    trajectories: int,
+    trials: int,
+    h: float,
+    ss: np.random.SeedSequence,
+    backend: str = "kinematic",
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Table I (``trajectories`` from :data:`TABLE1_START`) and Table II (``trials`` from
+    :data:`TABLE2_START`) figures per sigma, each with its own child of ``ss``."""
+    s1, s2 = ss.spawn(2)
+    t1 = evaluate(
+        world,
+        controller,
+        sigmas,
+        TABLE1_START,
+        trajectories,
+        duration,
+        h,
+        np.random.default_rng(s1),
+        backend=backend,
+    )
+    t2 = evaluate(
+        world,
+        controller,
+        sigmas,
+        TABLE2_START,
+        trials,
+        duration,
+        h,
+        np.random.default_rng(s2),
+        backend=backend,
+    )
+    return t1, t2

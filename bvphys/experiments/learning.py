@@ -11,7 +11,7 @@ import numpy as np
 from bvphys.analysis import equilibrium
 from bvphys.baseline import grid_search
 from bvphys.controllers import LinearController, RBFController, controller_from_json
-from bvphys.evaluate import evaluate
+from bvphys.evaluate import evaluate_tables
 from bvphys.experiments.common import Result, RunContext, Table
 from bvphys.scenario import Scenario
 from bvphys.spsa import train_params
@@ -44,25 +44,15 @@ def run_train(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: Ru
     rows = []
     for dur in ex.durations:
         for name, c in (("naive", LinearController()), ("learnt", ctrl)):
-            t1 = evaluate(
+            t1, t2 = evaluate_tables(
                 scenario.world,
                 c,
                 ex.sigmas,
-                (-2.8, 0.0, 0.0),
+                dur,
                 ex.trajectories,
-                dur,
-                scenario.sim.h,
-                np.random.default_rng(ss.spawn(1)[0]),
-            )
-            t2 = evaluate(
-                scenario.world,
-                c,
-                ex.sigmas,
-                (-2.8, 1.2, 0.0),
                 ex.trials_large,
-                dur,
                 scenario.sim.h,
-                np.random.default_rng(ss.spawn(1)[0]),
+                ss.spawn(1)[0],
             )
             for a, b in zip(t1, t2):
                 rows.append(

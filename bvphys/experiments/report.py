@@ -7,6 +7,7 @@ import html
 import os
 import platform
 import time
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -50,9 +51,9 @@ def reproduce(out: Path, ctx: RunContext) -> Result:
     total = time.perf_counter() - t_all
     result.claims = all_claims(data)
     result.data = {"timings": dict(timings), "total_seconds": total, "quick": ctx.quick}
-    md = render_markdown(sections, result.claims, timings, total, ctx, out)
-    write_text(out / "report.md", md)
-    write_text(out / "report.html", render_html(sections, result.claims, timings, total, ctx, out))
+    rep = Report(sections, result.claims, timings, total, ctx, out)
+    write_text(out / "report.md", render_markdown(rep))
+    write_text(out / "report.html", render_html(rep))
     result.figures.append(str(out / "report.md"))
     return result
 
@@ -89,14 +90,27 @@ def _header(ctx: RunContext, total: float) -> list[str]:
     return lines
 
 
-def render_markdown(
-    sections: list[tuple[str, Result]],
-    claims: list[dict[str, Any]],
-    timings: list[tuple[str, float]],
-    total: float,
-    ctx: RunContext,
-    out: Path,
-) -> str:
+@dataclass(frozen=True)
+class Report:
+    """Everything a report shows: per-scenario results, claims, stage timings."""
+
+    sections: list[tuple[str, Result]]
+    claims: list[dict[str, Any]]
+    timings: list[tuple[str, float]]
+    total: float
+    ctx: RunContext
+    out: Path
+
+
+def render_markdown(rep: Report) -> str:
+    sections, claims, timings, total, ctx, out = (
+        rep.sections,
+        rep.claims,
+        rep.timings,
+        rep.total,
+        rep.ctx,
+        rep.out,
+    )
     lines = ["# bvphys: reproduction of Gillespie et al. (2019)", ""]
     lines += _header(ctx, total) + [""]
     lines += ["## Claims", "", "| verdict | claim | evidence |", "|---|---|---|"]
@@ -114,14 +128,15 @@ def render_markdown(
     return "\n".join(lines) + "\n"
 
 
-def render_html(
-    sections: list[tuple[str, Result]],
-    claims: list[dict[str, Any]],
-    timings: list[tuple[str, float]],
-    total: float,
-    ctx: RunContext,
-    out: Path,
-) -> str:
+def render_html(rep: Report) -> str:
+    sections, claims, timings, total, ctx, out = (
+        rep.sections,
+        rep.claims,
+        rep.timings,
+        rep.total,
+        rep.ctx,
+        rep.out,
+    )
     e = html.escape
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>bvphys reproduction"
