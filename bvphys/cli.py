@@ -122,7 +122,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="bvphys", description=__doc__.splitlines()[0] if __doc__ else "")
+    parser = _Parser(
+        prog="bvphys",
+        description="Simulate, train and analyse stochastic Braitenberg vehicles 3a "
+        "(Gillespie et al. 2019). See README.md.",
+    )
     from bvphys import __version__
 
     parser.add_argument("--version", action="version", version=f"bvphys {__version__}")
