@@ -98,8 +98,8 @@ def test_gif_export_has_the_requested_frames(tmp_path):
         (["--out", "a.gif", "--size", "big"], "--size"),
     ],
 )
-def test_render_bad_input(tmp_path, capsys, args, fragment):
-    os.chdir(tmp_path)
+def test_render_bad_input(tmp_path, capsys, monkeypatch, args, fragment):
+    monkeypatch.chdir(tmp_path)
     sc = tmp_path / "s.toml"
     sc.write_text("[experiment]\ndurations = [0.2]\n")
     assert main(["render", str(sc), *args, "--quiet"]) == 2
