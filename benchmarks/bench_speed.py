@@ -20,37 +20,12 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-
 os.environ.setdefault("BVPHYS_NO_PLOTS", "1")
 
-from bvphys.controllers import RBFController  # noqa: E402
+from bvphys.bench import ceiling, rate  # noqa: E402
 from bvphys.scenario import parse_scenario  # noqa: E402
-from bvphys.simulate import World, simulate  # noqa: E402
 from bvphys.spsa import train_params  # noqa: E402
 from bvphys.train import Trainer  # noqa: E402
-
-
-def ceiling(b: int, reps: int) -> float:
-    rng = np.random.default_rng(0)
-    out = np.empty((b, 2))
-    rng.standard_normal(out=out)
-    t = time.perf_counter()
-    for _ in range(reps):
-        rng.standard_normal(out=out)
-    return reps * b * 2 / (time.perf_counter() - t) / 2
-
-
-def rate(backend: str, engine: str, b: int, steps: int, threads: int = 1) -> float:
-    base = RBFController.fit_line()
-    ctrl = base.with_weights(base.weights_array + np.linspace(-0.2, 0.2, base.n))
-    rng = np.random.default_rng(0)
-    p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
-    kw = dict(backend=backend, sigma=0.05, record=False, engine=engine, threads=threads)
-    simulate(World(), ctrl, p0, 0.1, 0.05, rng, **kw)  # warm up / compile
-    t = time.perf_counter()
-    simulate(World(), ctrl, p0, steps * 0.05, 0.05, rng, **kw)
-    return b * steps / (time.perf_counter() - t)
 
 
 def main() -> None:

@@ -197,6 +197,16 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from bvphys.bench import table
+
+    if any(b < 1 for b in args.batch):
+        raise BvphysError("--batch sizes must be >= 1")
+    for line in table(tuple(args.batch), args.threads):
+        print(line, flush=True)
+    return 0
+
+
 def register(sub: Any) -> None:
     """Add the learning commands to the CLI's subparsers."""
     from bvphys.cli import _common
@@ -249,6 +259,12 @@ def register(sub: Any) -> None:
     p.add_argument("--frames", type=int, help="quit after this many frames")
     _common(p)
     p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("bench", help="vehicle-steps per second of the backends vs the ceiling")
+    p.add_argument("--batch", type=int, nargs="+", default=[10_000], help="batch sizes B")
+    p.add_argument("--threads", type=int, default=2, help="threads for the threaded column")
+    _common(p)
+    p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("baseline", help="grid search of the best line F = a (4 - s)")
     p.add_argument("--sigma", type=float, default=0.1)

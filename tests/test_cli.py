@@ -157,3 +157,11 @@ def test_unwritable_output_directory(tmp_path):
     assert code == 2
     assert "not writable" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_bench_prints_rates(capsys):
+    assert main(["bench", "--batch", "200", "--threads", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split()[:2] == ["B", "ceiling"]
+    values = [float(v) for v in out[1].split()]
+    assert values[0] == 200 and all(v > 0 for v in values)
