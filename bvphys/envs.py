@@ -41,7 +41,8 @@ from numpy.typing import NDArray
 
 from bvphys.controllers import RBFBatch, RBFController
 from bvphys.errors import BvphysError
-from bvphys.kinematic import noisy_readings, unicycle_step
+from bvphys.kinematic import unicycle_step
+from bvphys.sensors import noisy_readings
 from bvphys.simulate import World, heading_ok
 
 FloatArray = NDArray[np.float64]

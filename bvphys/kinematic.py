@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from bvphys.config import NoiseParams, VehicleParams
 from bvphys.controllers import Controller
-from bvphys.sensors import add_noise, sensor_positions
+from bvphys.sensors import noisy_readings
 from bvphys.stimulus import Stimulus
 
 FloatArray = NDArray[np.float64]
@@ -48,22 +48,6 @@ def kinematic_step(
     readings = noisy_readings(stimulus, vehicle, noise, sigma, poses, eps, h)
     wheels = controller.speed(readings)
     return unicycle_step(poses, wheels, vehicle.wheelbase, h), readings, wheels
-
-
-def noisy_readings(
-    stimulus: Stimulus,
-    vehicle: VehicleParams,
-    noise: NoiseParams,
-    sigma: FloatArray | float,
-    poses: FloatArray,
-    eps: FloatArray,
-    h: float,
-) -> FloatArray:
-    """The two noisy readings ``(B, 2)`` (left, right) at poses ``(B, 3)`` (eqs. 1-2)."""
-    x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
-    xl, yl, xr, yr = sensor_positions(x, y, th, vehicle.delta)
-    s_true = np.stack([stimulus.value(xl, yl), stimulus.value(xr, yr)], axis=1)
-    return add_noise(s_true, sigma, noise, eps, h)
 
 
 def unicycle_step(poses: FloatArray, wheels: FloatArray, wheelbase: float, h: float) -> FloatArray:

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from bvphys.controllers import Controller
 from bvphys.errors import BvphysError
 from bvphys.obstacles import Box, Circle, Obstacle, Polygon, Segment, bounds
-from bvphys.sensors import add_noise, true_readings
+from bvphys.sensors import noisy_readings
 from bvphys.simulate import World
 
 FloatArray = NDArray[np.float64]
@@ -269,8 +269,8 @@ class PhysicsBatch:
         ``poses`` is ignored: the bodies' own state is the truth.
         """
         now = self._poses if self._poses is not None else self.poses()
-        s_true = true_readings(self.world.stimulus, now, self.world.vehicle.delta)
-        readings = add_noise(s_true, self.sigma, self.world.noise, eps, self.h)
+        w = self.world
+        readings = noisy_readings(w.stimulus, w.vehicle, w.noise, self.sigma, now, eps, self.h)
         wheels = self.controller.speed(readings)
         return self.drive(wheels), readings, wheels
 

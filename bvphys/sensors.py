@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.config import NoiseParams
+from bvphys.config import NoiseParams, VehicleParams
 from bvphys.stimulus import Stimulus
 
 FloatArray = NDArray[np.float64]
@@ -60,3 +60,16 @@ def add_noise(
     if sig.ndim == 1:
         sig = sig[:, None]
     return s_true + (sig / np.sqrt(h)) * noise.shape(s_true) * eps
+
+
+def noisy_readings(
+    stimulus: Stimulus,
+    vehicle: VehicleParams,
+    noise: NoiseParams,
+    sigma: FloatArray | float,
+    poses: FloatArray,
+    eps: FloatArray,
+    h: float,
+) -> FloatArray:
+    """The two noisy readings ``(B, 2)`` (left, right) at poses ``(B, 3)`` (eqs. 1-2)."""
+    return add_noise(true_readings(stimulus, poses, vehicle.delta), sigma, noise, eps, h)

@@ -31,7 +31,7 @@ from bvphys.errors import BvphysError
 from bvphys.kinematic import kinematic_step
 from bvphys.obstacles import Obstacle, PhysicsParams
 from bvphys.sde import sde_step
-from bvphys.sensors import add_noise, true_readings
+from bvphys.sensors import noisy_readings
 from bvphys.stimulus import Stimulus
 
 FloatArray = NDArray[np.float64]
@@ -134,7 +134,7 @@ def make_stepper(
     if backend == "sde":
 
         def sde(p: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-            readings = add_noise(true_readings(stim, p, veh.delta), sigma, noise, eps, h)
+            readings = noisy_readings(stim, veh, noise, sigma, p, eps, h)
             return (
                 sde_step(stim, controller, veh, noise, sigma, p, eps, h),
                 readings,

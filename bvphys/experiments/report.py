@@ -103,40 +103,24 @@ class Report:
 
 
 def render_markdown(rep: Report) -> str:
-    sections, claims, timings, total, ctx, out = (
-        rep.sections,
-        rep.claims,
-        rep.timings,
-        rep.total,
-        rep.ctx,
-        rep.out,
-    )
     lines = ["# bvphys: reproduction of Gillespie et al. (2019)", ""]
-    lines += _header(ctx, total) + [""]
+    lines += _header(rep.ctx, rep.total) + [""]
     lines += ["## Claims", "", "| verdict | claim | evidence |", "|---|---|---|"]
-    lines += [f"| {c['verdict']} | {c['claim']} | {c['evidence']} |" for c in claims]
+    lines += [f"| {c['verdict']} | {c['claim']} | {c['evidence']} |" for c in rep.claims]
     lines += ["", "## Stages", "", "| stage | seconds |", "|---|---|"]
-    lines += [f"| {n} | {t:.1f} |" for n, t in timings]
-    for name, r in sections:
+    lines += [f"| {n} | {t:.1f} |" for n, t in rep.timings]
+    for name, r in rep.sections:
         lines += ["", f"## {name}", ""]
         for t in r.tables:
             lines += [_md_table(t), ""]
         for f in r.figures:
             if f.endswith(".png"):
-                rel = os.path.relpath(f, out)
+                rel = os.path.relpath(f, rep.out)
                 lines += [f"![{name}]({rel})", ""]
     return "\n".join(lines) + "\n"
 
 
 def render_html(rep: Report) -> str:
-    sections, claims, timings, total, ctx, out = (
-        rep.sections,
-        rep.claims,
-        rep.timings,
-        rep.total,
-        rep.ctx,
-        rep.out,
-    )
     e = html.escape
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>bvphys reproduction"
@@ -146,18 +130,18 @@ def render_html(rep: Report) -> str:
         ".not{color:#a00}</style></head><body>",
         "<h1>bvphys: reproduction of Gillespie et al. (2019)</h1>",
     ]
-    parts += [f"<p>{e(line.lstrip('> '))}</p>" for line in _header(ctx, total)]
+    parts += [f"<p>{e(line.lstrip('> '))}</p>" for line in _header(rep.ctx, rep.total)]
     parts.append("<h2>Claims</h2><table><tr><th>verdict</th><th>claim</th><th>evidence</th></tr>")
-    for c in claims:
+    for c in rep.claims:
         cls = "supported" if c["verdict"] == "supported" else "not"
         parts.append(
             f"<tr><td class='{cls}'>{e(c['verdict'])}</td><td>{e(c['claim'])}</td>"
             f"<td>{e(c['evidence'])}</td></tr>"
         )
     parts.append("</table><h2>Stages</h2><table>")
-    parts += [f"<tr><td>{e(n)}</td><td>{t:.1f} s</td></tr>" for n, t in timings]
+    parts += [f"<tr><td>{e(n)}</td><td>{t:.1f} s</td></tr>" for n, t in rep.timings]
     parts.append("</table>")
-    for name, r in sections:
+    for name, r in rep.sections:
         parts.append(f"<h2>{e(name)}</h2>")
         for t in r.tables:
             parts.append(
@@ -179,6 +163,6 @@ def render_html(rep: Report) -> str:
                 parts.append(f"<p><i>{e(t.note)}</i></p>")
         for f in r.figures:
             if f.endswith(".png"):
-                parts.append(f"<img src='{e(os.path.relpath(f, out))}' width='600'>")
+                parts.append(f"<img src='{e(os.path.relpath(f, rep.out))}' width='600'>")
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"
