@@ -16,16 +16,23 @@ import numpy as np
 from bvphys.controllers import RBFController
 from bvphys.simulate import World, simulate
 
+#: Each figure is the best of this many timed runs (the machine is shared; the best run
+#: is the one least disturbed).
+REPEATS = 3
+
 
 def ceiling(b: int, reps: int) -> float:
     """Vehicle-steps per second allowed by drawing the noise alone."""
     rng = np.random.default_rng(0)
     out = np.empty((b, 2))
     rng.standard_normal(out=out)
-    t = time.perf_counter()
-    for _ in range(reps):
-        rng.standard_normal(out=out)
-    return reps * b * 2 / (time.perf_counter() - t) / 2
+    best = np.inf
+    for _ in range(REPEATS):
+        t = time.perf_counter()
+        for _ in range(reps):
+            rng.standard_normal(out=out)
+        best = min(best, time.perf_counter() - t)
+    return reps * b * 2 / best / 2
 
 
 def rate(backend: str, engine: str, b: int, steps: int, threads: int = 1) -> float:
@@ -38,9 +45,12 @@ def rate(backend: str, engine: str, b: int, steps: int, threads: int = 1) -> flo
         backend=backend, sigma=0.05, record=False, engine=engine, threads=threads
     )
     simulate(World(), ctrl, p0, 0.1, 0.05, rng, **kw)  # warm up / compile
-    t = time.perf_counter()
-    simulate(World(), ctrl, p0, steps * 0.05, 0.05, rng, **kw)
-    return b * steps / (time.perf_counter() - t)
+    best = np.inf
+    for _ in range(REPEATS):
+        t = time.perf_counter()
+        simulate(World(), ctrl, p0, steps * 0.05, 0.05, rng, **kw)
+        best = min(best, time.perf_counter() - t)
+    return b * steps / best
 
 
 def table(batches: tuple[int, ...], threads: int = 2) -> list[str]:

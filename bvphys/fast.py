@@ -22,11 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.controllers import Controller, LinearController, RBFBatch, RBFController
-from bvphys.stimulus import Stimulus
+from bvphys.stimulus import Source, Stimulus
 
 try:  # numba is a dependency, but keep the reference path usable without it
     import numba
     from numba import njit, prange
+
+    from bvphys import simd
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
@@ -304,7 +306,7 @@ if HAVE_NUMBA:
 
     CHUNK = 256
 
-    @njit(cache=True)
+    @njit(cache=True, nogil=True)
     def _block_serial(
         sde,
         poses,
@@ -358,7 +360,7 @@ if HAVE_NUMBA:
                 moving_only,
             )
 
-    @njit(cache=True, parallel=True)
+    @njit(cache=True, nogil=True, parallel=True)
     def _block_parallel(
         sde,
         poses,
@@ -462,11 +464,13 @@ def warm_up() -> None:
     cache instead of all compiling, and writing it, at once."""
     if not HAVE_NUMBA:
         return
-    runner = FastRunner(
-        "kinematic", Stimulus(), LinearController(), 0.1, 0.045, (1.0, 0.0), np.zeros(1), 0.05, True
-    )
-    state = (np.zeros((1, 3)), np.ones(1, bool), np.zeros(1, bool), np.zeros(1))
-    runner.run(*state, np.zeros((1, 1, 2)))
+    two = Stimulus((Source(), Source(centre=(1.0, 0.0))))
+    for stim in (Stimulus(), two):  # the SIMD kernel, then the scalar one
+        runner = FastRunner(
+            "kinematic", stim, LinearController(), 0.1, 0.045, (1.0, 0.0), np.zeros(1), 0.05, True
+        )
+        state = (np.zeros((1, 3)), np.ones(1, bool), np.zeros(1, bool), np.zeros(1))
+        runner.run(*state, np.zeros((1, 1, 2)))
     wheel_forces(np.zeros((1, 6)), np.zeros((1, 2)), 0.02, 1.0, 1.0, 1.0, 1.0, np.zeros((1, 3)))
 
 
@@ -504,6 +508,25 @@ class FastRunner:
         self.terminate = terminate
         self.threads = threads
         self.moving_only = moving_only
+        # the SIMD kernels: one source, a line or uniform RBF
+        self.poly = simd.rbf_poly(controller) if self.st.shape[0] == 1 else None
+        sqrt_h = math.sqrt(h)
+        self.par = np.array([self.nc0, self.nc1, delta, wheelbase, h, sqrt_h, 1.0 / sqrt_h])
+        self._noise_key: tuple[int, bytes | None] | None = None
+        self._noise = np.zeros(0, dtype=np.uint64)
+
+    def _noise_columns(self, noise: NDArray[np.intp] | None, b: int) -> NDArray[np.uint64]:
+        key = None if noise is None else noise.tobytes()
+        if self._noise_key != (b, key):
+            cols = np.arange(b) if noise is None else noise
+            self._noise = np.ascontiguousarray(cols, dtype=np.uint64)
+            self._noise_key = (b, key)
+        return self._noise
+
+    @property
+    def vectorised(self) -> bool:
+        """Whether the blocks run in the SIMD kernels of :mod:`bvphys.simd`."""
+        return self.poly is not None
 
     def run(
         self,
@@ -513,12 +536,45 @@ class FastRunner:
         returns: FloatArray,
         eps: FloatArray,
         rec: tuple[Any, Any, Any, Any] | None = None,
+        noise: NDArray[np.intp] | None = None,
     ) -> None:
+        """Advance the state through the block's steps; ``eps (steps, n_noise, 2)``, and
+        vehicle b draws column ``noise[b]`` (default b) of it."""
         record = rec is not None
         if rec is None:
             z3 = np.empty((0, 0, 3))
             z2 = np.empty((0, 0, 2))
             rec = (z3, z2, z2, np.empty((0, 0), dtype=np.bool_))
+        if self.poly is not None:
+            kind, sc, cf = self.poly
+            vfn: Any = simd.block_serial
+            if self.threads > 2:  # one thread draws the noise (simulate.noise_blocks)
+                vfn = simd.block_parallel
+                limit = int(getattr(numba.config, "NUMBA_NUM_THREADS", self.threads))
+                numba.set_num_threads(min(self.threads - 1, limit))
+            vfn(
+                self.sde,
+                kind,
+                cf.shape[2] > 1,  # own coefficients per vehicle
+                poses,
+                alive,
+                lost,
+                returns,
+                np.ascontiguousarray(eps).reshape(eps.shape[0], -1),
+                self._noise_columns(noise, poses.shape[0]),
+                self.sigma,
+                self.st[0],
+                sc,
+                cf,
+                self.par,
+                self.terminate,
+                self.moving_only,
+                record,
+                *rec,
+            )
+            return
+        if noise is not None:
+            eps = eps[:, noise]
         fn: Any = _block_serial
         if self.threads > 1:
             fn = _block_parallel

@@ -19,7 +19,8 @@ is alive and moves forward (``v > 0``).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,8 +41,39 @@ BoolArray = NDArray[np.bool_]
 #: ``step(poses (B,3), eps (B,2)) -> (new_poses (B,3), readings (B,2), wheels (B,2))``
 Stepper = Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
 
-#: Largest block of standard normals drawn at once (values); the stream is the same.
-_NOISE_BLOCK = 1 << 21
+#: Largest block of standard normals drawn at once (values); the stream is the same
+#: whatever the block (numpy's Generator fills arrays value by value). 2^17 values (1 MiB)
+#: stay in the L2 cache between the draw and the kernel that reads them.
+_NOISE_BLOCK = 1 << 17
+#: Fewest steps per block (for very large batches the block grows past _NOISE_BLOCK).
+_MIN_BLOCK_STEPS = 4
+
+
+def noise_blocks(
+    rng: np.random.Generator, n: int, block: int, n_noise: int, ahead: bool
+) -> Iterator[tuple[int, FloatArray]]:
+    """``(k0, eps (nb, n_noise, 2))`` for the steps ``k0 .. k0+nb-1``, blocks of ``block``.
+
+    With ``ahead`` a second thread draws the next block while the caller works on this
+    one (numpy releases the GIL while it fills an array, and so do the compiled
+    kernels). The draws are the same calls on the same Generator in the same order, so
+    the numbers do not change."""
+    starts = list(range(0, n, block))
+
+    def draw(k0: int) -> FloatArray:
+        return rng.standard_normal((min(block, n - k0), n_noise, 2))
+
+    if not ahead or len(starts) < 2:
+        for k0 in starts:
+            yield k0, draw(k0)
+        return
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        nxt = pool.submit(draw, starts[0])
+        for i, k0 in enumerate(starts):
+            eps = nxt.result()
+            if i + 1 < len(starts):
+                nxt = pool.submit(draw, starts[i + 1])
+            yield k0, eps
 
 
 @dataclass(frozen=True)
@@ -201,8 +233,10 @@ def simulate(
         record: keep the whole path; if false keep only start and end (saves memory).
         engine: ``numpy`` (the reference), ``numba`` (compiled kernels, same numbers to
             rounding) or ``auto`` (numba where the backend and controller allow it).
-        threads: threads for the compiled kernels (vehicles are independent, so the
-            result does not depend on it).
+        threads: threads for the compiled kernels; with 2 or more, one of them draws
+            the next block of noise while the others step the vehicles (vehicles are
+            independent and the draws keep their order, so the result does not depend
+            on it).
         noise_index: ``(B,)`` column of the noise each vehicle uses: vehicles with the same
             index share their draws (common random numbers, e.g. SPSA's plus and minus
             runs). Each step then draws ``(max(noise_index) + 1, 2)`` normals.
@@ -257,12 +291,10 @@ def simulate(
         if noise_index.shape != (b,) or noise_index.min() < 0:
             raise BvphysError(f"noise_index must be (B,) = ({b},) non-negative integers")
         n_noise = int(noise_index.max()) + 1
-    block = max(1, min(n, _NOISE_BLOCK // (2 * b)))
-    for k0 in range(0, n, block):
-        nb = min(block, n - k0)
-        eps_block = rng.standard_normal((nb, n_noise, 2))
-        if noise_index is not None:
-            eps_block = eps_block[:, noise_index]
+    # at least a few steps per block: each kernel call loads and stores the whole state
+    block = min(n, max(_MIN_BLOCK_STEPS, _NOISE_BLOCK // (2 * b)))
+    for k0, eps_block in noise_blocks(rng, n, block, n_noise, use_fast and threads > 1):
+        nb = eps_block.shape[0]
         if use_fast:
             rec = None
             if record:
@@ -272,8 +304,10 @@ def simulate(
                     wheel_path[k0 : k0 + nb],
                     alive_path[k0 + 1 : k0 + 1 + nb],
                 )
-            runner.run(poses, alive, lost, returns, eps_block, rec)
+            runner.run(poses, alive, lost, returns, eps_block, rec, noise_index)
             continue
+        if noise_index is not None:
+            eps_block = eps_block[:, noise_index]
         for j in range(nb):
             new, readings, wheels = step(poses, eps_block[j])
             moving = wheels[:, 0] + wheels[:, 1] > 0.0 if reward_moving_only else True

@@ -1,0 +1,563 @@
+"""Vectorised (SIMD) kernels for the common case: one light source, a line or a
+uniform-centre RBF controller, no recorded path.
+
+The scalar kernels in :mod:`bvphys.fast` handle every case; these compute the same
+steps with the vehicles in structure-of-arrays form, so that LLVM turns the loop over
+vehicles into AVX/AVX-512 code: no branches (masks become selects), no libm calls
+(:mod:`bvphys.vecmath`), no loop inside the loop body. The noise is still drawn by
+numpy's Generator in blocks, so a seed gives the same draws as the numpy reference; the
+kernels agree with it to rounding (tested to 1e-9 in every pose).
+
+The RBF of eq. (6) as a polynomial
+-----------------------------------
+With centres ``c_j = c_0 + j Delta`` (``j = 0 .. N-1``), width ``w``, ``kappa = Delta /
+w``, ``z = (s - c_0) / w``, the middle index ``m = (N - 1) / 2`` and ``u = z - m kappa``,
+
+    phi_j(s) = exp(-(z - j kappa)^2 / 2) = p(u) * a_j * E^j,
+    p(u) = exp(-u^2 / 2 - m kappa u),   E = exp(kappa u),   a_j = exp(-(j - m)^2 kappa^2 / 2),
+
+(expand the square), so ``F = p(u) P_0(E)`` with ``P_k(E) = sum_j j^k w_j a_j E^j``, and
+
+    F'  = -(p / w) (z P_0 - kappa P_1),
+    F'' = (p / w^2) ((z^2 - 1) P_0 - 2 z kappa P_1 + kappa^2 P_2):
+
+two exponentials and a Horner polynomial per reading instead of N exponentials. Horner's
+rounding error is bounded by ``2N eps sum_j |w_j phi_j|``, the same bound as the direct
+sum. ``u`` is clamped to ``|u| <= m kappa + 12``: beyond that every basis function is
+below ``exp(-72) = 5e-32``, so the clamp changes F by less than ``2 N max|w_j| e^-72``;
+inside it no term overflows or underflows while ``m kappa <= 10`` (checked by
+:func:`rbf_poly`, else the scalar kernels run). The polynomial is padded to
+:data:`NMAX` coefficients (leading zeros) so that the unrolled loop has a fixed length.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+from bvphys.controllers import Controller, LinearController, RBFBatch, RBFController
+from bvphys.vecmath import FLAGS, NO_NRT, vexp, vsincos
+
+FloatArray = NDArray[np.float64]
+
+#: Most RBF centres the SIMD kernels take (the paper has 11).
+NMAX = 16
+#: Clamp margin of ``u`` beyond the outer centres, in widths (see the module docstring).
+ZPAD = 12.0
+#: Largest ``m kappa`` for which the polynomial form stays inside double range.
+MK_MAX = 10.0
+LINE, RBF = 0, 1
+# Unsigned indices: numba adds no negative-index wraparound, so addresses stay affine.
+_U0 = np.uint64(0)
+_U1 = np.uint64(1)
+#: Vehicles per chunk: a chunk's state stays in L1/L2 over a block of steps.
+CHUNK = 256
+
+
+def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | None:
+    """``(kind, scalars (6,), coefficients (3, NMAX, R))`` for the SIMD kernels, or None.
+
+    Line: scalars ``[a, s0, 0, 0, 0, 0]``, no coefficients. RBF: scalars ``[c_0, 1/w,
+    kappa, m kappa, -(m kappa + ZPAD), m kappa + ZPAD]``; coefficients ``j^k w_j a_j``
+    (k = 0, 1, 2) of the polynomials ``P_k``, one column per weight row (R = 1 shared,
+    R = B for an :class:`RBFBatch`). None if the centres are not uniform, N > NMAX or
+    ``m kappa > MK_MAX``.
+    """
+    if isinstance(controller, LinearController):
+        line = np.array([controller.a, controller.s0, 0.0, 0.0, 0.0, 0.0])
+        return LINE, line, np.zeros((3, NMAX, 1))
+    if not isinstance(controller, RBFController | RBFBatch):
+        return None
+    c = controller.centres_array
+    n = c.size
+    if n < 2 or n > NMAX:
+        return None
+    dc = np.diff(c)
+    if not np.allclose(dc, dc[0], rtol=1e-12, atol=1e-12) or dc[0] <= 0:
+        return None
+    kappa = float(dc[0] / controller.width)
+    m = 0.5 * (n - 1)
+    mk = m * kappa
+    if mk > MK_MAX:
+        return None
+    w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))  # (R, N)
+    j = np.arange(n, dtype=np.float64)
+    a = np.exp(-0.5 * ((j - m) * kappa) ** 2)
+    coef = np.zeros((3, NMAX, w.shape[0]))
+    for k in range(3):
+        coef[k, :n] = (j**k * a)[:, None] * w.T
+    scal = np.array([c[0], 1.0 / controller.width, kappa, mk, -(mk + ZPAD), mk + ZPAD])
+    return RBF, scal, coef
+
+
+def supported(controller: Controller, n_sources: int) -> bool:
+    """Whether the SIMD kernels take this controller and stimulus."""
+    return n_sources == 1 and rbf_poly(controller) is not None
+
+
+# Rows of the chunk state, CHUNK slots each (see _chunk).
+X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR = range(15)
+#: First row of a vehicle's own polynomial coefficients (an RBFBatch): 3 * NMAX rows.
+COEF = 15
+ROWS = COEF + 3 * NMAX
+
+
+@njit(inline="always", **FLAGS)
+def _horner(ca: Any, base: Any, stride: Any, k: int, e: float) -> float:
+    """``P_k(E)``; coefficient j of ``P_k`` is ``ca[base + (k NMAX + j) stride]``."""
+    p = ca[base + np.uint64(k * NMAX + NMAX - 1) * stride]
+    for j in range(NMAX - 2, -1, -1):
+        p = p * e + ca[base + np.uint64(k * NMAX + j) * stride]
+    return p
+
+
+@njit(inline="always", **FLAGS)
+def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
+    """``(z, p(u), E)`` of a reading ``s`` (u clamped)."""
+    u = min(max((s - sc[0]) * sc[1] - sc[3], sc[4]), sc[5])
+    return u + sc[3], vexp(-0.5 * u * u - sc[3] * u), vexp(sc[2] * u)
+
+
+@njit(inline="always", **FLAGS)
+def _F(rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float) -> float:
+    if not rbf:
+        return sc[0] * (sc[1] - s)
+    _, p, e = _rbf_prep(sc, s)
+    return p * _horner(ca, base, stride, 0, e)
+
+
+@njit(inline="always", **FLAGS)
+def _F012(
+    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float
+) -> tuple[float, float, float]:
+    if not rbf:
+        return sc[0] * (sc[1] - s), -sc[0], 0.0
+    z, p, e = _rbf_prep(sc, s)
+    p0 = _horner(ca, base, stride, 0, e)
+    p1 = _horner(ca, base, stride, 1, e)
+    p2 = _horner(ca, base, stride, 2, e)
+    kap = sc[2]
+    iw = sc[1]
+    f1 = -(p * iw) * (z * p0 - kap * p1)
+    f2 = (p * iw * iw) * ((z * z - 1.0) * p0 - 2.0 * z * kap * p1 + kap * kap * p2)
+    return p * p0, f1, f2
+
+
+@njit(inline="always", **FLAGS)
+def _step(
+    i: Any,
+    sde: bool,
+    rbf: bool,
+    st: Any,
+    ca: Any,
+    base: Any,
+    stride: Any,
+    src: Any,
+    sc: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+) -> None:
+    """One step of the vehicle in slot ``i`` of the chunk state ``st`` (its noise
+    already in rows EL, ER). The same arithmetic as ``fast._chunk``."""
+    cx, cy, g0, eta, a11, a12, a22 = src[0], src[1], src[2], src[3], src[4], src[5], src[6]
+    nc0, nc1, delta, d, h, sqrt_h, inv_sqrt_h = (
+        par[0],
+        par[1],
+        par[2],
+        par[3],
+        par[4],
+        par[5],
+        par[6],
+    )
+    half = 0.5 * delta
+    x = st[X * CHUNK + i]
+    y = st[Y * CHUNK + i]
+    th = st[TH * CHUNK + i]
+    c = st[COS * CHUNK + i]
+    s = st[SIN * CHUNK + i]
+    al = st[ALIVE * CHUNK + i] != 0.0
+    sig = st[SIG * CHUNK + i]
+    el = st[EL * CHUNK + i]
+    er = st[ER * CHUNK + i]
+    scale = sig * inv_sqrt_h
+    dx = x - half * s - cx
+    dy = y + half * c - cy
+    sl = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+    dx = x + half * s - cx
+    dy = y - half * c - cy
+    sr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+    rl = sl + scale * (nc0 + nc1 * sl) * el
+    rr = sr + scale * (nc0 + nc1 * sr) * er
+    vl = max(_F(rbf, sc, ca, base, stride, rl), 0.0)
+    vr = max(_F(rbf, sc, ca, base, stride, rr), 0.0)
+    if sde:
+        dx = x - cx
+        dy = y - cy
+        ax = a11 * dx + a12 * dy
+        ay = a12 * dx + a22 * dy
+        den = 1.0 + eta * (dx * ax + dy * ay)
+        sm = g0 / den
+        kk = -2.0 * g0 * eta / (den * den)
+        gp = -s * (kk * ax) + c * (kk * ay)
+        f0, f1, f2 = _F012(rbf, sc, ca, base, stride, sm)
+        sg = sig * (nc0 + nc1 * sm)
+        dsg = sig * nc1
+        d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
+        d2 = 0.5 * delta * gp * (f1 * dsg + f2 * sg)
+        dwl = sqrt_h * el
+        dwr = sqrt_h * er
+        dp = d1 + d2
+        dm = d1 - d2
+        disp = max(f0 * h + 0.5 * (dp * dwl + dm * dwr), 0.0)
+        nx = x + disp * c
+        ny = y + disp * s
+        nth = th + (-(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d)
+    else:
+        v = 0.5 * (vl + vr)
+        om = (vr - vl) / d
+        nx = x + v * c * h
+        ny = y + v * s * h
+        nth = th + om * h
+    st[RDL * CHUNK + i] = rl
+    st[RDR * CHUNK + i] = rr
+    st[VL * CHUNK + i] = vl
+    st[VR * CHUNK + i] = vr
+    gain = al and (vl + vr > 0.0 or not moving_only)
+    st[RET * CHUNK + i] += (rl + rr) * h if gain else 0.0
+    if al or not terminate:
+        ns, nc = vsincos(nth)
+        x = nx
+        y = ny
+        th = nth
+        c = nc
+        s = ns
+    st[X * CHUNK + i] = x
+    st[Y * CHUNK + i] = y
+    st[TH * CHUNK + i] = th
+    st[COS * CHUNK + i] = c
+    st[SIN * CHUNK + i] = s
+    # grad S = -(positive) A (x - c): the heading is off when it points along A r
+    dx = x - cx
+    dy = y - cy
+    off = c * (a11 * dx + a12 * dy) + s * (a12 * dx + a22 * dy) > 0.0
+    st[ALIVE * CHUNK + i] = 0.0 if off else st[ALIVE * CHUNK + i]
+    st[LOST * CHUNK + i] = 1.0 if off else st[LOST * CHUNK + i]
+
+
+@njit(inline="always", **FLAGS)
+def _steps(
+    m: int,
+    sde: bool,
+    rbf: bool,
+    own: bool,
+    st: Any,
+    cf: Any,
+    src: Any,
+    sc: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+) -> None:
+    """Slots ``0 .. m-1`` one step on; ``own``: coefficients in the state rows (RBFBatch),
+    else the shared ``cf (3 NMAX,)``. Every array access is affine in the slot, so the
+    loop vectorises."""
+    if own:
+        for k in range(m):
+            i = np.uint64(k)
+            _step(
+                i, sde, rbf, st, st, COEF * CHUNK + i, CHUNK, src, sc, par, terminate, moving_only
+            )
+    else:
+        for k in range(m):
+            i = np.uint64(k)
+            _step(i, sde, rbf, st, cf, _U0, _U1, src, sc, par, terminate, moving_only)
+
+
+@njit(inline="always", **FLAGS)
+def _load(
+    st: Any,
+    ix: Any,
+    k: int,
+    b: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    sigma: Any,
+    cf: Any,
+) -> None:
+    """Vehicle ``b`` into slot ``k`` of the chunk state."""
+    st[X * CHUNK + k] = poses[b, 0]
+    st[Y * CHUNK + k] = poses[b, 1]
+    st[TH * CHUNK + k] = poses[b, 2]
+    sn, cs = vsincos(poses[b, 2])
+    st[COS * CHUNK + k] = cs
+    st[SIN * CHUNK + k] = sn
+    st[RET * CHUNK + k] = returns[b]
+    st[ALIVE * CHUNK + k] = 1.0 if alive[b] else 0.0
+    st[LOST * CHUNK + k] = 1.0 if lost[b] else 0.0
+    st[SIG * CHUNK + k] = sigma[b]
+    if own:
+        for r in range(3 * NMAX):
+            st[(COEF + r) * CHUNK + k] = cf[r // NMAX, r % NMAX, b]
+    ix[k] = b
+
+
+@njit(inline="always", **FLAGS)
+def _store(st: Any, ix: Any, k: int, poses: Any, alive: Any, lost: Any, returns: Any) -> None:
+    """Slot ``k`` of the chunk state back to its vehicle."""
+    b = ix[k]
+    poses[b, 0] = st[X * CHUNK + k]
+    poses[b, 1] = st[Y * CHUNK + k]
+    poses[b, 2] = st[TH * CHUNK + k]
+    returns[b] = st[RET * CHUNK + k]
+    alive[b] = st[ALIVE * CHUNK + k] != 0.0
+    lost[b] = st[LOST * CHUNK + k] != 0.0
+
+
+@njit(**NO_NRT)
+def _chunk(
+    st: Any,
+    ix: Any,
+    b0: int,
+    b1: int,
+    sde: bool,
+    kind: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    eps: Any,
+    noise: Any,
+    sigma: Any,
+    src: Any,
+    sc: Any,
+    cf: Any,
+    cf0: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+    record: bool,
+    rp: Any,
+    rr: Any,
+    rw: Any,
+    ra: Any,
+) -> None:
+    """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form.
+
+    The active vehicles sit in slots ``0 .. m-1`` of the state ``st (ROWS * CHUNK,)``,
+    their indices in ``ix``. Each step first copies the slots' noise into rows EL, ER
+    (a gather through the noise columns), then runs the vectorised loop. With
+    ``terminate`` finished vehicles are frozen, so once a quarter of the slots hold
+    finished ones they are written back and the rest moved down: the loop runs over the
+    vehicles still driving (in training most episodes end within a few steps). With
+    ``record`` every vehicle stays (frozen ones are recorded too, as in the reference)
+    and each step is written to ``rp (steps, B, 3)``, ``rr, rw (steps, B, 2)``, ``ra``."""
+    skip = terminate and not record
+    m = 0
+    for b in range(b0, b1):
+        if alive[b] or not skip:
+            _load(st, ix, m, b, own, poses, alive, lost, returns, sigma, cf)
+            m += 1
+    rbf = kind == RBF
+    for t in range(eps.shape[0]):
+        if m == 0:
+            break
+        for k in range(m):
+            col = 2 * noise[ix[k]]
+            st[EL * CHUNK + k] = eps[t, col]
+            st[ER * CHUNK + k] = eps[t, col + 1]
+        # one loop per case, each with compile-time flags, so each vectorises on its own
+        if sde:
+            if not rbf:
+                _steps(m, True, False, False, st, cf0, src, sc, par, terminate, moving_only)
+            elif own:
+                _steps(m, True, True, True, st, cf0, src, sc, par, terminate, moving_only)
+            else:
+                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only)
+        elif not rbf:
+            _steps(m, False, False, False, st, cf0, src, sc, par, terminate, moving_only)
+        elif own:
+            _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only)
+        else:
+            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only)
+        if record:
+            for k in range(m):
+                b = ix[k]
+                rp[t, b, 0] = st[X * CHUNK + k]
+                rp[t, b, 1] = st[Y * CHUNK + k]
+                rp[t, b, 2] = st[TH * CHUNK + k]
+                rr[t, b, 0] = st[RDL * CHUNK + k]
+                rr[t, b, 1] = st[RDR * CHUNK + k]
+                rw[t, b, 0] = st[VL * CHUNK + k]
+                rw[t, b, 1] = st[VR * CHUNK + k]
+                ra[t, b] = st[ALIVE * CHUNK + k] != 0.0
+        if skip:
+            done = 0
+            for k in range(m):
+                done += st[ALIVE * CHUNK + k] == 0.0
+            if 4 * done > m:
+                keep = 0
+                for k in range(m):
+                    if st[ALIVE * CHUNK + k] == 0.0:
+                        _store(st, ix, k, poses, alive, lost, returns)
+                        continue
+                    if keep != k:
+                        for r in range(ROWS):
+                            st[r * CHUNK + keep] = st[r * CHUNK + k]
+                        ix[keep] = ix[k]
+                    keep += 1
+                m = keep
+    for k in range(m):
+        _store(st, ix, k, poses, alive, lost, returns)
+
+
+@njit(nogil=True, **FLAGS)
+def block_serial(
+    sde: bool,
+    kind: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    eps: Any,
+    noise: Any,
+    sigma: Any,
+    src: Any,
+    sc: Any,
+    cf: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+    record: bool,
+    rp: Any,
+    rr: Any,
+    rw: Any,
+    ra: Any,
+) -> None:
+    """All vehicles through a block of steps, chunk by chunk, on the calling thread.
+
+    ``poses (B, 3)``, ``alive, lost, returns (B,)`` are updated in place; ``eps (steps,
+    2 n_noise)`` is the block's noise (``(steps, n_noise, 2)`` reshaped), ``noise (B,)``
+    the column each vehicle draws from (common random numbers); ``sigma (B,)``; ``src (7,)``
+    the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from :func:`rbf_poly`; ``par``
+    = nc0, nc1, delta, wheelbase, h, sqrt(h), 1/sqrt(h); with ``record``, the block's
+    poses, readings, wheel speeds and alive flags go to ``rp, rr, rw, ra``.
+    """
+    n = poses.shape[0]
+    st = np.empty(ROWS * CHUNK)
+    ix = np.empty(CHUNK, dtype=np.int64)
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    for b0 in range(0, n, CHUNK):
+        b1 = min(b0 + CHUNK, n)
+        _chunk(
+            st,
+            ix,
+            b0,
+            b1,
+            sde,
+            kind,
+            own,
+            poses,
+            alive,
+            lost,
+            returns,
+            eps,
+            noise,
+            sigma,
+            src,
+            sc,
+            cf,
+            cf0,
+            par,
+            terminate,
+            moving_only,
+            record,
+            rp,
+            rr,
+            rw,
+            ra,
+        )
+
+
+@njit(nogil=True, parallel=True, **FLAGS)
+def block_parallel(
+    sde: bool,
+    kind: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    eps: Any,
+    noise: Any,
+    sigma: Any,
+    src: Any,
+    sc: Any,
+    cf: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+    record: bool,
+    rp: Any,
+    rr: Any,
+    rw: Any,
+    ra: Any,
+) -> None:
+    """:func:`block_serial` with the chunks shared among numba's threads (vehicles are
+    independent, so the numbers do not depend on the thread count)."""
+    n = poses.shape[0]
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    for k in prange((n + CHUNK - 1) // CHUNK):
+        b0 = k * CHUNK
+        b1 = min(b0 + CHUNK, n)
+        st = np.empty(ROWS * CHUNK)
+        ix = np.empty(CHUNK, dtype=np.int64)
+        _chunk(
+            st,
+            ix,
+            b0,
+            b1,
+            sde,
+            kind,
+            own,
+            poses,
+            alive,
+            lost,
+            returns,
+            eps,
+            noise,
+            sigma,
+            src,
+            sc,
+            cf,
+            cf0,
+            par,
+            terminate,
+            moving_only,
+            record,
+            rp,
+            rr,
+            rw,
+            ra,
+        )
+
+
+@njit(**FLAGS)
+def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
+    """``(n, 3)``: F, F', F'' of the polynomial form (column 0 of ``cf``) at ``s (n,)``."""
+    out = np.empty((s.shape[0], 3))
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    for i in range(s.shape[0]):
+        f0, f1, f2 = _F012(True, sc, cf0, _U0, _U1, s[i])
+        out[i, 0] = f0
+        out[i, 1] = f1
+        out[i, 2] = f2
+    return out
