@@ -58,14 +58,15 @@ def _default(obj: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
-def to_json_text(data: Any) -> str:
-    """JSON text of ``data`` (numpy arrays and scalars allowed), indented, newline-terminated."""
-    return json.dumps(data, indent=2, default=_default) + "\n"
+def to_json_text(data: Any, indent: int | None = 2) -> str:
+    """JSON text of ``data`` (numpy arrays and scalars allowed), newline-terminated;
+    ``indent=None`` gives compact text (Python's C encoder: many times faster)."""
+    return json.dumps(data, indent=indent, default=_default) + "\n"
 
 
-def write_json(path: str | os.PathLike[str], data: Any) -> None:
+def write_json(path: str | os.PathLike[str], data: Any, indent: int | None = 2) -> None:
     """Write ``data`` as JSON to ``path`` atomically."""
-    text = to_json_text(data)
+    text = to_json_text(data, indent)
     with atomic_open(path) as fh:
         fh.write(text)
 

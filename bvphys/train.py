@@ -207,6 +207,7 @@ class Trainer:
                 "adam": state.adam.state(),
                 "history": state.history,
             },
+            indent=None,  # compact: written every few iterations, and grows with the run
         )
 
     # -- one iteration --------------------------------------------------------------
