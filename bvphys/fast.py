@@ -547,12 +547,14 @@ class FastRunner:
             rec = (z3, z2, z2, np.empty((0, 0), dtype=np.bool_))
         if self.poly is not None:
             kind, sc, cf = self.poly
-            vfn: Any = simd.block_serial
+            sc_t, cf0_t = simd.as_tuples(sc, cf)
+            kernel_threads = 1
             if self.threads > 2:  # one thread draws the noise (simulate.noise_blocks)
-                vfn = simd.block_parallel
                 limit = int(getattr(numba.config, "NUMBA_NUM_THREADS", self.threads))
-                numba.set_num_threads(min(self.threads - 1, limit))
-            vfn(
+                kernel_threads = min(self.threads - 1, limit)
+                numba.set_num_threads(kernel_threads)
+            simd.run_block(
+                kernel_threads,
                 self.sde,
                 kind,
                 cf.shape[2] > 1,  # own coefficients per vehicle
@@ -562,11 +564,13 @@ class FastRunner:
                 returns,
                 np.ascontiguousarray(eps).reshape(eps.shape[0], -1),
                 self._noise_columns(noise, poses.shape[0]),
+                noise is None,
                 self.sigma,
-                self.st[0],
-                sc,
+                tuple(float(v) for v in self.st[0]),
+                sc_t,
                 cf,
-                self.par,
+                cf0_t,
+                tuple(float(v) for v in self.par),
                 self.terminate,
                 self.moving_only,
                 record,
