@@ -547,7 +547,6 @@ class FastRunner:
             rec = (z3, z2, z2, np.empty((0, 0), dtype=np.bool_))
         if self.poly is not None:
             kind, sc, cf = self.poly
-            sc_t, cf0_t = simd.as_tuples(sc, cf)
             kernel_threads = 1
             if self.threads > 2:  # one thread draws the noise (simulate.noise_blocks)
                 limit = int(getattr(numba.config, "NUMBA_NUM_THREADS", self.threads))
@@ -566,11 +565,10 @@ class FastRunner:
                 self._noise_columns(noise, poses.shape[0]),
                 noise is None,
                 self.sigma,
-                tuple(float(v) for v in self.st[0]),
-                sc_t,
+                self.st[0],
+                sc,
                 cf,
-                cf0_t,
-                tuple(float(v) for v in self.par),
+                self.par,
                 self.terminate,
                 self.moving_only,
                 record,

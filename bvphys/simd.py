@@ -104,14 +104,6 @@ def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | Non
     return RBF, scal, coef
 
 
-def as_tuples(sc: FloatArray, cf: FloatArray) -> tuple[Any, Any]:
-    """``sc`` as a tuple, and column 0 of ``cf`` as three tuples (one per polynomial):
-    what the kernels take for shared values."""
-    return tuple(float(v) for v in sc), tuple(
-        tuple(float(v) for v in cf[k, :, 0]) for k in range(3)
-    )
-
-
 def supported(controller: Controller, n_sources: int) -> bool:
     """Whether the SIMD kernels take this controller and stimulus."""
     return n_sources == 1 and rbf_poly(controller) is not None
@@ -125,38 +117,12 @@ ROWS = COEF + 3 * NMAX
 
 
 @njit(inline="always", **FLAGS)
-def _horner16(coef: Any, e: float) -> float:
-    """``sum_j c[j] E^j`` for a tuple of NMAX = 16 values, written out: a tuple indexed
-    by a variable becomes a switch, which blocks vectorisation."""
-    p = coef[15]
-    p = p * e + coef[14]
-    p = p * e + coef[13]
-    p = p * e + coef[12]
-    p = p * e + coef[11]
-    p = p * e + coef[10]
-    p = p * e + coef[9]
-    p = p * e + coef[8]
-    p = p * e + coef[7]
-    p = p * e + coef[6]
-    p = p * e + coef[5]
-    p = p * e + coef[4]
-    p = p * e + coef[3]
-    p = p * e + coef[2]
-    p = p * e + coef[1]
-    p = p * e + coef[0]
+def _horner(ca: Any, base: Any, stride: Any, k: int, e: float) -> float:
+    """``P_k(E)``; coefficient j of ``P_k`` is ``ca[base + (k NMAX + j) stride]``."""
+    p = ca[base + np.uint64(k * NMAX + NMAX - 1) * stride]
+    for j in range(NMAX - 2, -1, -1):
+        p = p * e + ca[base + np.uint64(k * NMAX + j) * stride]
     return p
-
-
-@njit(inline="always", **FLAGS)
-def _horner(own: bool, st: Any, i: Any, ck: Any, k: int, e: float) -> float:
-    """``P_k(E)``: coefficient j is ``ck[j]`` (a tuple, shared), or with ``own`` the
-    slot's row ``COEF + k NMAX + j`` of the state."""
-    if own:
-        p = st[np.uint64((COEF + k * NMAX + NMAX - 1) * CHUNK) + i]
-        for j in range(NMAX - 2, -1, -1):
-            p = p * e + st[np.uint64((COEF + k * NMAX + j) * CHUNK) + i]
-        return p
-    return _horner16(ck, e)
 
 
 @njit(inline="always", **FLAGS)
@@ -167,23 +133,23 @@ def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
 
 
 @njit(inline="always", **FLAGS)
-def _F(rbf: bool, own: bool, sc: Any, st: Any, i: Any, cf: Any, s: float) -> float:
+def _F(rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float) -> float:
     if not rbf:
         return sc[0] * (sc[1] - s)
     _, p, e = _rbf_prep(sc, s)
-    return p * _horner(own, st, i, cf[0], 0, e)
+    return p * _horner(ca, base, stride, 0, e)
 
 
 @njit(inline="always", **FLAGS)
 def _F012(
-    rbf: bool, own: bool, sc: Any, st: Any, i: Any, cf: Any, s: float
+    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float
 ) -> tuple[float, float, float]:
     if not rbf:
         return sc[0] * (sc[1] - s), -sc[0], 0.0
     z, p, e = _rbf_prep(sc, s)
-    p0 = _horner(own, st, i, cf[0], 0, e)
-    p1 = _horner(own, st, i, cf[1], 1, e)
-    p2 = _horner(own, st, i, cf[2], 2, e)
+    p0 = _horner(ca, base, stride, 0, e)
+    p1 = _horner(ca, base, stride, 1, e)
+    p2 = _horner(ca, base, stride, 2, e)
     kap = sc[2]
     iw = sc[1]
     f1 = -(p * iw) * (z * p0 - kap * p1)
@@ -196,9 +162,10 @@ def _step(
     i: Any,
     sde: bool,
     rbf: bool,
-    own: bool,
     st: Any,
-    cf: Any,
+    ca: Any,
+    base: Any,
+    stride: Any,
     src: Any,
     sc: Any,
     par: Any,
@@ -206,9 +173,7 @@ def _step(
     moving_only: bool,
 ) -> None:
     """One step of the vehicle in slot ``i`` of the chunk state ``st`` (its noise
-    already in rows EL, ER). The same arithmetic as ``fast._chunk``. ``src`` (cx, cy, g0,
-    eta, a11, a12, a22), ``sc`` and ``par`` are tuples: values, not memory, so the only
-    array the loop touches is ``st`` and LLVM needs no aliasing checks to vectorise."""
+    already in rows EL, ER). The same arithmetic as ``fast._chunk``."""
     cx, cy, g0, eta, a11, a12, a22 = src[0], src[1], src[2], src[3], src[4], src[5], src[6]
     nc0, nc1, delta, d, h, sqrt_h, inv_sqrt_h = (
         par[0],
@@ -238,8 +203,8 @@ def _step(
     sr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
     rl = sl + scale * (nc0 + nc1 * sl) * el
     rr = sr + scale * (nc0 + nc1 * sr) * er
-    vl = max(_F(rbf, own, sc, st, i, cf, rl), 0.0)
-    vr = max(_F(rbf, own, sc, st, i, cf, rr), 0.0)
+    vl = max(_F(rbf, sc, ca, base, stride, rl), 0.0)
+    vr = max(_F(rbf, sc, ca, base, stride, rr), 0.0)
     if sde:
         dx = x - cx
         dy = y - cy
@@ -249,7 +214,7 @@ def _step(
         sm = g0 / den
         kk = -2.0 * g0 * eta / (den * den)
         gp = -s * (kk * ax) + c * (kk * ay)
-        f0, f1, f2 = _F012(rbf, own, sc, st, i, cf, sm)
+        f0, f1, f2 = _F012(rbf, sc, ca, base, stride, sm)
         sg = sig * (nc0 + nc1 * sm)
         dsg = sig * nc1
         d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
@@ -309,45 +274,18 @@ def _steps(
     moving_only: bool,
 ) -> None:
     """Slots ``0 .. m-1`` one step on; ``own``: coefficients in the state rows (RBFBatch),
-    else the shared ``cf``: three tuples of NMAX values."""
+    else the shared ``cf (3 NMAX,)``. Every array access is affine in the slot, so the
+    loop vectorises."""
     if own:
         for k in range(m):
-            _step(np.uint64(k), sde, rbf, True, st, cf, src, sc, par, terminate, moving_only)
+            i = np.uint64(k)
+            _step(
+                i, sde, rbf, st, st, COEF * CHUNK + i, CHUNK, src, sc, par, terminate, moving_only
+            )
     else:
         for k in range(m):
-            _step(np.uint64(k), sde, rbf, False, st, cf, src, sc, par, terminate, moving_only)
-
-
-@njit(inline="always", **FLAGS)
-def _advance(
-    m: int,
-    sde: bool,
-    rbf: bool,
-    own: bool,
-    st: Any,
-    cf: Any,
-    src: Any,
-    sc: Any,
-    par: Any,
-    terminate: bool,
-    moving_only: bool,
-) -> None:
-    """Slots ``0 .. m-1`` one step on: one loop per case, each with compile-time flags,
-    so each vectorises on its own. (Inlined: compiled as a function of its own, LLVM
-    does not vectorise these loops.)"""
-    if sde:
-        if not rbf:
-            _steps(m, True, False, False, st, cf, src, sc, par, terminate, moving_only)
-        elif own:
-            _steps(m, True, True, True, st, cf, src, sc, par, terminate, moving_only)
-        else:
-            _steps(m, True, True, False, st, cf, src, sc, par, terminate, moving_only)
-    elif not rbf:
-        _steps(m, False, False, False, st, cf, src, sc, par, terminate, moving_only)
-    elif own:
-        _steps(m, False, True, True, st, cf, src, sc, par, terminate, moving_only)
-    else:
-        _steps(m, False, True, False, st, cf, src, sc, par, terminate, moving_only)
+            i = np.uint64(k)
+            _step(i, sde, rbf, st, cf, _U0, _U1, src, sc, par, terminate, moving_only)
 
 
 @njit(inline="always", **FLAGS)
@@ -440,6 +378,7 @@ def _chunk(
         if alive[b] or not skip:
             _load(st, ix, m, b, own, poses, alive, lost, returns, sigma, cf)
             m += 1
+    rbf = kind == RBF
     for t in range(eps.shape[0]):
         if m == 0:
             break
@@ -454,7 +393,20 @@ def _chunk(
                 col = 2 * noise[ix[k]]
                 st[EL * CHUNK + k] = eps[t, col]
                 st[ER * CHUNK + k] = eps[t, col + 1]
-        _advance(m, sde, kind == RBF, own, st, cf0, src, sc, par, terminate, moving_only)
+        # one loop per case, each with compile-time flags, so each vectorises on its own
+        if sde:
+            if not rbf:
+                _steps(m, True, False, False, st, cf0, src, sc, par, terminate, moving_only)
+            elif own:
+                _steps(m, True, True, True, st, cf0, src, sc, par, terminate, moving_only)
+            else:
+                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only)
+        elif not rbf:
+            _steps(m, False, False, False, st, cf0, src, sc, par, terminate, moving_only)
+        elif own:
+            _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only)
+        else:
+            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only)
         if record:
             for k in range(m):
                 b = ix[k]
@@ -502,7 +454,6 @@ def block_serial(
     src: Any,
     sc: Any,
     cf: Any,
-    cf0: Any,
     par: Any,
     terminate: bool,
     moving_only: bool,
@@ -518,14 +469,14 @@ def block_serial(
     2 n_noise)`` is the block's noise (``(steps, n_noise, 2)`` reshaped), ``noise (B,)``
     the column each vehicle draws from (common random numbers), ``identity`` if
     ``noise[b] == b``; ``sigma (B,)``; ``src (7,)``
-    the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from :func:`rbf_poly`, ``cf0``
-    column 0 of ``cf`` as three tuples; ``par`` = nc0, nc1, delta, wheelbase, h, sqrt(h),
-    1/sqrt(h); ``src, sc, cf0, par`` as tuples (see :func:`_step`); with ``record``, the block's
+    the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from :func:`rbf_poly`; ``par``
+    = nc0, nc1, delta, wheelbase, h, sqrt(h), 1/sqrt(h); with ``record``, the block's
     poses, readings, wheel speeds and alive flags go to ``rp, rr, rw, ra``.
     """
     n = poses.shape[0]
     st = np.empty(ROWS * CHUNK)
     ix = np.empty(CHUNK, dtype=np.int64)
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
     for b0 in range(0, n, CHUNK):
         b1 = min(b0 + CHUNK, n)
         _chunk(
@@ -575,7 +526,6 @@ def block_parallel(
     src: Any,
     sc: Any,
     cf: Any,
-    cf0: Any,
     par: Any,
     terminate: bool,
     moving_only: bool,
@@ -588,6 +538,7 @@ def block_parallel(
     """:func:`block_serial` with the chunks shared among numba's threads (vehicles are
     independent, so the numbers do not depend on the thread count)."""
     n = poses.shape[0]
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
     for k in prange((n + CHUNK - 1) // CHUNK):
         b0 = k * CHUNK
         b1 = min(b0 + CHUNK, n)
@@ -626,11 +577,11 @@ def block_parallel(
 
 @njit(**FLAGS)
 def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
-    """``(n, 3)``: F, F', F'' of the polynomial form at ``s (n,)``; ``sc`` and ``cf`` as
-    tuples (:func:`as_tuples`)."""
+    """``(n, 3)``: F, F', F'' of the polynomial form (column 0 of ``cf``) at ``s (n,)``."""
     out = np.empty((s.shape[0], 3))
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
     for i in range(s.shape[0]):
-        f0, f1, f2 = _F012(True, False, sc, out, _U0, cf, s[i])
+        f0, f1, f2 = _F012(True, sc, cf0, _U0, _U1, s[i])
         out[i, 0] = f0
         out[i, 1] = f1
         out[i, 2] = f2

@@ -92,7 +92,7 @@ _f64_bits: Any = intrinsic(_f64_bits_typer)
 _bits_f64: Any = intrinsic(_bits_f64_typer)
 
 
-@njit(inline="always", **FLAGS)
+@njit(**FLAGS)
 def vexp(x: float) -> float:
     """``e^x``, about 1 ulp, for ``x`` clamped to ``[-708, 709]``."""
     x = min(max(x, _EXP_MIN), _EXP_MAX)
@@ -117,7 +117,7 @@ def vexp(x: float) -> float:
     return p * _bits_f64((_f64_bits(t) + 1023) << 52)
 
 
-@njit(inline="always", **FLAGS)
+@njit(**FLAGS)
 def vsincos(x: float) -> tuple[float, float]:
     """``(sin x, cos x)``, about 1-2 ulp for ``|x| < 1.6e6``."""
     t = x * _2_OVER_PI + _SHIFT

@@ -69,14 +69,14 @@ def test_rbf_polynomial_form_matches_the_direct_sum():
     kind, sc, cf = fast.simd.rbf_poly(c)
     assert kind == fast.simd.RBF
     s = np.linspace(-4, 10, 4001)
-    got = fast.simd.rbf_values(*fast.simd.as_tuples(sc, cf), s)
+    got = fast.simd.rbf_values(sc, cf, s)
     scale = np.abs(c.weights_array).max()
     np.testing.assert_allclose(got[:, 0], c.F(s), rtol=0, atol=1e-13 * scale)
     np.testing.assert_allclose(got[:, 1], c.dF(s), rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(got[:, 2], c.d2F(s), rtol=0, atol=1e-11 * scale)
     # far outside, where the clamp acts, F is ~0 in both
     far = np.array([-40.0, 60.0, 1e6])
-    assert np.all(np.abs(fast.simd.rbf_values(*fast.simd.as_tuples(sc, cf), far)) < 1e-25)
+    assert np.all(np.abs(fast.simd.rbf_values(sc, cf, far)) < 1e-25)
 
 
 def test_simd_kernels_take_the_common_case_only():
