@@ -5,8 +5,9 @@ ceiling, and the time of one `paper`-preset training run.
 with the RBF controller it prints vehicle-steps per second of both paths and both
 backends, the ceiling measured in the same run (the fill rate of
 ``Generator.standard_normal`` into a preallocated ``(B, 2)`` array, divided by two: two
-normals per vehicle-step) and the ratios; the compiled path with 2 threads; and the wall
-time of one paper-preset training run (500 iterations x 660 episodes x 160 steps).
+normals per vehicle-step) and the ratios; the compiled path with 2 threads (the same
+numbers as one) and in 2 processes (independent batches, as a sweep runs); and the
+wall time of one paper-preset training run (500 iterations x 660 episodes x 160 steps).
 ``--full`` also times the 210-run Fig. 2 sweep and the full reproduction (minutes).
 Prints figures; asserts nothing.
 """
@@ -22,7 +23,7 @@ import time
 
 os.environ.setdefault("BVPHYS_NO_PLOTS", "1")
 
-from bvphys.bench import ceiling, rate  # noqa: E402
+from bvphys.bench import table  # noqa: E402
 from bvphys.scenario import parse_scenario  # noqa: E402
 from bvphys.spsa import train_params  # noqa: E402
 from bvphys.train import Trainer  # noqa: E402
@@ -32,22 +33,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--full", action="store_true")
     args = ap.parse_args()
-    print(
-        f"{'B':>7} {'ceiling':>9} {'kin np':>8} {'kin nb':>8} {'kin nb x2':>9} {'sde np':>8} "
-        f"{'sde nb':>8} {'kin/ceil':>8} {'sde/ceil':>8} {'2thr/1':>7}   (M vehicle-steps/s)"
-    )
-    for b in (1_000, 10_000, 100_000):
-        steps = max(20, 2_000_000 // b)
-        c = ceiling(b, steps)
-        kn = rate("kinematic", "numpy", b, max(10, steps // 4))
-        kf = rate("kinematic", "numba", b, steps)
-        k2 = rate("kinematic", "numba", b, steps, threads=2)
-        sn = rate("sde", "numpy", b, max(10, steps // 4))
-        sf = rate("sde", "numba", b, steps)
-        print(
-            f"{b:7d} {c / 1e6:9.1f} {kn / 1e6:8.2f} {kf / 1e6:8.2f} {k2 / 1e6:9.2f} "
-            f"{sn / 1e6:8.2f} {sf / 1e6:8.2f} {kf / c:8.2f} {sf / c:8.2f} {k2 / kf:7.2f}"
-        )
+    for line in table((1_000, 10_000, 100_000), threads=2):
+        print(line, flush=True)
     sc = parse_scenario({"noise": {"sigma": 0.08}})
     with tempfile.TemporaryDirectory() as tmp:
         Trainer(sc, train_params({"iterations": 2}), 0, tmp).run()  # compile

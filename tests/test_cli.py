@@ -162,6 +162,8 @@ def test_unwritable_output_directory(tmp_path):
 def test_bench_prints_rates(capsys):
     assert main(["bench", "--batch", "200", "--threads", "2", "--quiet"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[0].split()[:2] == ["B", "ceiling"]
-    values = [float(v) for v in out[1].split()]
-    assert values[0] == 200 and all(v > 0 for v in values)
+    for backend in ("kinematic", "sde"):
+        at = out.index(f"{backend}:")
+        assert out[at + 1].split()[:2] == ["B", "ceiling"]
+        values = [float(v) for v in out[at + 2].split()]
+        assert values[0] == 200 and len(values) == 9 and all(v > 0 for v in values)
