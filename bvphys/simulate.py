@@ -255,7 +255,7 @@ def simulate(
     if not use_fast:
         step, contacts = make_stepper(backend, world, controller, sig, h, poses, t_f)
     else:
-        from bvphys.fast import FastRunner
+        from bvphys.runner import FastRunner
 
         runner = FastRunner(
             backend,

@@ -109,9 +109,12 @@ def sweep(
     overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run (or finish) the sweep; returns and writes ``out/sweep.json``."""
-    from bvphys.fast import warm_up
+    from bvphys.fast import HAVE_NUMBA
 
-    warm_up()  # fill the compiled-kernel cache once, before the workers need it
+    if HAVE_NUMBA:  # fill the compiled-kernel cache once, before the workers need it
+        from bvphys.runner import warm_up
+
+        warm_up()
     seeds = seeds_for(seed, sigmas, runs)
     specs = [
         RunSpec(

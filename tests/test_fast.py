@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from bvphys import fast
+from bvphys import fast, rbfpoly
 from bvphys.controllers import LinearController, RBFBatch, RBFController
+from bvphys.runner import FastRunner
 from bvphys.simulate import World, simulate
 from bvphys.stimulus import Source, Stimulus
 
@@ -66,31 +67,31 @@ def test_rbf_polynomial_form_matches_the_direct_sum():
     """F, F', F'' of the SIMD kernels' polynomial form (simd module docstring) against
     eq. (6) summed directly, over readings far beyond the centres on both sides."""
     c = perturbed_rbf(3)
-    kind, sc, cf = fast.simd.rbf_poly(c)
-    assert kind == fast.simd.RBF
+    kind, sc, cf = rbfpoly.rbf_poly(c)
+    assert kind == rbfpoly.RBF
     s = np.linspace(-4, 10, 4001)
-    got = fast.simd.rbf_values(sc, cf, s)
+    got = rbfpoly.rbf_values(sc, cf, s)
     scale = np.abs(c.weights_array).max()
     np.testing.assert_allclose(got[:, 0], c.F(s), rtol=0, atol=1e-13 * scale)
     np.testing.assert_allclose(got[:, 1], c.dF(s), rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(got[:, 2], c.d2F(s), rtol=0, atol=1e-11 * scale)
     # far outside, where the clamp acts, F is ~0 in both
     far = np.array([-40.0, 60.0, 1e6])
-    assert np.all(np.abs(fast.simd.rbf_values(sc, cf, far)) < 1e-25)
+    assert np.all(np.abs(rbfpoly.rbf_values(sc, cf, far)) < 1e-25)
 
 
 def test_simd_kernels_take_the_common_case_only():
     """One source and a line or uniform-centre RBF: SIMD; otherwise the scalar kernels."""
 
-    def runner(stim, ctrl):
-        return fast.FastRunner("kinematic", stim, ctrl, 0.1, 0.045, (1, 0), np.zeros(1), 0.05, True)
+    def make(stim, ctrl):
+        return FastRunner("kinematic", stim, ctrl, 0.1, 0.045, (1, 0), np.zeros(1), 0.05, True)
 
-    assert runner(Stimulus(), LinearController()).vectorised
-    assert runner(Stimulus(), perturbed_rbf()).vectorised
+    assert make(Stimulus(), LinearController()).vectorised
+    assert make(Stimulus(), perturbed_rbf()).vectorised
     two = Stimulus((Source(), Source(centre=(2.0, 0.0))))
-    assert not runner(two, perturbed_rbf()).vectorised
+    assert not make(two, perturbed_rbf()).vectorised
     uneven = RBFController(centres=(0.0, 1.0, 3.0), width=0.4, weights=(1.0, 1.0, 1.0))
-    assert fast.simd.rbf_poly(uneven) is None
+    assert rbfpoly.rbf_poly(uneven) is None
 
 
 def rbf_batch(b, seed=4):
@@ -141,9 +142,7 @@ def test_scalar_kernels_agree_with_numpy(backend, record):
     same 1e-9 agreement."""
     world = World(stimulus=Stimulus((Source(), Source(centre=(3.0, 1.0), g0=2.0))))
     ctrl = perturbed_rbf(6)
-    runner = fast.FastRunner(
-        backend, world.stimulus, ctrl, 0.1, 0.045, (1, 0), np.zeros(1), 0.05, 1
-    )
+    runner = FastRunner(backend, world.stimulus, ctrl, 0.1, 0.045, (1, 0), np.zeros(1), 0.05, 1)
     assert not runner.vectorised
     rng = np.random.default_rng(2)
     b = 200
