@@ -130,9 +130,27 @@ def test_simd_threads_do_not_change_numbers():
     p0 = np.tile([-2.8, 0.0, 0.0], (3000, 1))  # several chunks
     kw = dict(sigma=0.1, engine="numba", record=False)
     one = simulate(World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), threads=1, **kw)
-    two = simulate(World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), threads=2, **kw)
-    np.testing.assert_array_equal(one.poses, two.poses)
-    np.testing.assert_array_equal(one.returns, two.returns)
+    for threads in (2, 3):  # noise drawn ahead; with 3 also the chunks in parallel
+        many = simulate(
+            World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), threads=threads, **kw
+        )
+        np.testing.assert_array_equal(one.poses, many.poses)
+        np.testing.assert_array_equal(one.returns, many.returns)
+
+
+def test_forced_vector_width_remarks_are_dropped_from_stderr(capfd):
+    """What LLVM prints while the kernels compile at a forced width: its "remark:" lines
+    are dropped, anything else still reaches stderr."""
+    import os
+
+    from bvphys import simd
+
+    with simd._vector_width(simd.VECTOR_WIDTH):
+        os.write(2, b"remark: <unknown>:0:0: loop not vectorized\n")
+        os.write(2, b"a real warning\n")
+    err = capfd.readouterr().err
+    assert "a real warning" in err
+    assert "remark:" not in err
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])

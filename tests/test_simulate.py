@@ -138,3 +138,13 @@ def test_bad_arguments(kwargs, fragment):
     args.update(kwargs)
     with pytest.raises(BvphysError, match=fragment):
         simulate(**args)
+
+
+def test_noise_drawn_ahead_is_the_same_stream():
+    """The second thread makes the same draws in the same order."""
+    plain = list(simmod.noise_blocks(np.random.default_rng(4), 23, 5, 7, ahead=False))
+    ahead = list(simmod.noise_blocks(np.random.default_rng(4), 23, 5, 7, ahead=True))
+    assert [k for k, _ in plain] == [k for k, _ in ahead] == [0, 5, 10, 15, 20]
+    for (_, a), (_, b) in zip(plain, ahead, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert ahead[-1][1].shape == (3, 7, 2)
