@@ -166,7 +166,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=["kinematic", "sde", "physics"], default="kinematic")
     p.add_argument("--scenario", help="take the world (stimulus, vehicle, noise form) from it")
     p.add_argument("--json", type=Path, help="also write the JSON here (atomically)")
-    p.add_argument("--threads", type=int, default=1, help="threads for the compiled kernels")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="threads for the compiled kernels (2+: one draws the noise ahead; same numbers)",
+    )
     _common(p)
     p.set_defaults(func=cmd_evaluate)
 
