@@ -52,6 +52,22 @@ _STATE = (
     | pb.BodyFields.ANGULAR_VELOCITY
 )
 _FORCES = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+
+
+def _state_columns() -> NDArray[np.intp] | None:
+    """Columns that put a ``_STATE`` record in the order x, y, theta, vx, vy, omega, or
+    None where it already is. pymunk 7.4 packs ANGLE before POSITION and says so in
+    ``get_body_layout``; earlier releases pack POSITION first and have no layout call."""
+    if not hasattr(pb, "get_body_layout"):
+        return None
+    f = pb.get_body_layout(_STATE).fields
+    pos, ang = f[pb.BodyFields.POSITION][0], f[pb.BodyFields.ANGLE][0]
+    vel, om = f[pb.BodyFields.VELOCITY][0], f[pb.BodyFields.ANGULAR_VELOCITY][0]
+    cols = np.array([pos, pos + 1, ang, vel, vel + 1, om], dtype=np.intp)
+    return None if np.array_equal(cols, np.arange(6)) else cols
+
+
+_COLS = _state_columns()
 #: Collision slop of the space (length): overlap allowed before contacts push back.
 COLLISION_SLOP = 1e-4
 #: Solver iterations per step.
@@ -175,7 +191,6 @@ class PhysicsBatch:
         self._forces_all = np.zeros((self._n_rows, 3))
         self._forces = self._forces_all[:b] if self._prefix else np.zeros((b, 3))
         self._set = pb.Buffer()
-        self._set.set_float_buf(self._forces_all.ravel())
         self._contacts = np.zeros(b, dtype=np.int64)
         self.max_drive = p.max_drive_force
         self.friction_limit = p.friction_limit
@@ -210,6 +225,8 @@ class PhysicsBatch:
         self._buf.clear()
         pb.get_space_bodies(self.space, _STATE, self._buf)
         st = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(self._n_rows, 6)
+        if _COLS is not None:
+            st = st[:, _COLS]
         return st[: self.b] if self._prefix else st[self._rows]
 
     def _substep(self, v_cmd: FloatArray) -> None:
@@ -231,6 +248,8 @@ class PhysicsBatch:
             self._forces[:] = self._forces_numpy(st, v_cmd)
         if not self._prefix:
             self._forces_all[self._rows] = self._forces
+        # handed over every sub-step: pymunk >= 7.4 copies the buffer when it is set
+        self._set.set_float_buf(self._forces_all.ravel())
         pb.set_space_bodies(self.space, _FORCES, self._set)
         self.space.step(self.dt)
 
