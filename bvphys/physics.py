@@ -248,7 +248,7 @@ class PhysicsBatch:
             self._forces[:] = self._forces_numpy(st, v_cmd)
         if not self._prefix:
             self._forces_all[self._rows] = self._forces
-        # handed over every sub-step: pymunk >= 7.4 copies the buffer when it is set
+        # handed over every sub-step rather than relying on pymunk aliasing our array
         self._set.set_float_buf(self._forces_all.ravel())
         pb.set_space_bodies(self.space, _FORCES, self._set)
         self.space.step(self.dt)
