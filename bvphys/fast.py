@@ -173,6 +173,38 @@ if HAVE_NUMBA:
         dy = y - cy
         return g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
 
+    @njit(cache=True, inline="always")
+    def sde_move(
+        f0: float,
+        f1: float,
+        f2: float,
+        sm: float,
+        gp: float,
+        sig: float,
+        nc0: float,
+        nc1: float,
+        delta: float,
+        d: float,
+        h: float,
+        sqrt_h: float,
+        el: float,
+        er: float,
+    ) -> tuple[float, float]:
+        """Euler-Maruyama step of eqs. (3)-(5) for one vehicle: ``(displacement along the
+        heading, heading change)`` from F, F', F'' at the centre reading ``sm``, the
+        gradient across the axle ``gp``, noise ``sig (nc0 + nc1 s)`` and standard normals
+        ``el, er`` (Wiener increments ``sqrt(h) e``). Shared by the scalar and SIMD kernels."""
+        sg = sig * (nc0 + nc1 * sm)
+        dsg = sig * nc1
+        d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
+        d2 = 0.5 * delta * gp * (f1 * dsg + f2 * sg)
+        dwl = sqrt_h * el
+        dwr = sqrt_h * er
+        dp = d1 + d2
+        dm = d1 - d2
+        disp = max(f0 * h + 0.5 * (dp * dwl + dm * dwr), 0.0)
+        return disp, -(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d
+
     @njit(cache=True)
     def _chunk(
         b0: int,
@@ -249,20 +281,12 @@ if HAVE_NUMBA:
                     sm, gx, gy = _stim_grad(st, x, y)
                     gp = -s * gx + c * gy
                     f0, f1, f2 = _F012(kind, cps, row, sm)
-                    sg = sigma[b] * (nc0 + nc1 * sm)
-                    dsg = sigma[b] * nc1
-                    d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
-                    d2 = 0.5 * delta * gp * (f1 * dsg + f2 * sg)
-                    dwl = sqrt_h * el
-                    dwr = sqrt_h * er
-                    dp = d1 + d2
-                    dm = d1 - d2
-                    disp = f0 * h + 0.5 * (dp * dwl + dm * dwr)
-                    if disp < 0.0:
-                        disp = 0.0
+                    disp, dth = sde_move(
+                        f0, f1, f2, sm, gp, sigma[b], nc0, nc1, delta, d, h, sqrt_h, el, er
+                    )
                     nx = x + disp * c
                     ny = y + disp * s
-                    nth = th + (-(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d)
+                    nth = th + dth
                 else:
                     v = 0.5 * (vl + vr)
                     om = (vr - vl) / d

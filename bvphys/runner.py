@@ -21,6 +21,7 @@ from bvphys.fast import (
     controller_code,
     wheel_forces,
 )
+from bvphys.rbfpoly import rbf_poly
 from bvphys.stimulus import Source, Stimulus
 
 FloatArray = NDArray[np.float64]
@@ -76,7 +77,7 @@ class FastRunner:
         self.threads = threads
         self.moving_only = moving_only
         # the SIMD kernels: one source, a line or uniform RBF
-        self.poly = simd.rbf_poly(controller) if self.st.shape[0] == 1 else None
+        self.poly = rbf_poly(controller) if self.st.shape[0] == 1 else None
         sqrt_h = math.sqrt(h)
         self.par = np.array([self.nc0, self.nc1, delta, wheelbase, h, sqrt_h, 1.0 / sqrt_h])
         self._noise_key: tuple[int, bytes | None] | None = None

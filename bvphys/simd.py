@@ -25,8 +25,8 @@ from llvmlite import binding as llvm
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from bvphys.controllers import Controller
-from bvphys.rbfpoly import NMAX, RBF, poly_F, poly_F012, rbf_poly
+from bvphys.fast import sde_move
+from bvphys.rbfpoly import NMAX, RBF, poly_F, poly_F012
 from bvphys.vecmath import FLAGS, NO_NRT, vsincos
 
 FloatArray = NDArray[np.float64]
@@ -41,11 +41,6 @@ _U2 = np.uint64(2)
 VECTOR_WIDTH = 8
 #: Vehicles per chunk: a chunk's state stays in L1/L2 over a block of steps.
 CHUNK = 256
-
-
-def supported(controller: Controller, n_sources: int) -> bool:
-    """Whether the SIMD kernels take this controller and stimulus."""
-    return n_sources == 1 and rbf_poly(controller) is not None
 
 
 # Rows of the chunk state, CHUNK slots each (see _chunk).
@@ -113,18 +108,10 @@ def _step(
         kk = -2.0 * g0 * eta / (den * den)
         gp = -s * (kk * ax) + c * (kk * ay)
         f0, f1, f2 = poly_F012(rbf, sc, ca, base, stride, sm)
-        sg = sig * (nc0 + nc1 * sm)
-        dsg = sig * nc1
-        d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
-        d2 = 0.5 * delta * gp * (f1 * dsg + f2 * sg)
-        dwl = sqrt_h * el
-        dwr = sqrt_h * er
-        dp = d1 + d2
-        dm = d1 - d2
-        disp = max(f0 * h + 0.5 * (dp * dwl + dm * dwr), 0.0)
+        disp, dth = sde_move(f0, f1, f2, sm, gp, sig, nc0, nc1, delta, d, h, sqrt_h, el, er)
         nx = x + disp * c
         ny = y + disp * s
-        nth = th + (-(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d)
+        nth = th + dth
     else:
         v = 0.5 * (vl + vr)
         om = (vr - vl) / d
@@ -367,9 +354,10 @@ def block_serial(
     2 n_noise)`` is the block's noise (``(steps, n_noise, 2)`` reshaped), ``noise (B,)``
     the column each vehicle draws from (common random numbers), ``identity`` if
     ``noise[b] == b``; ``sigma (B,)``; ``src (7,)``
-    the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from :func:`rbf_poly`; ``par``
-    = nc0, nc1, delta, wheelbase, h, sqrt(h), 1/sqrt(h); with ``record``, the block's
-    poses, readings, wheel speeds and alive flags go to ``rp, rr, rw, ra``.
+    the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from
+    :func:`bvphys.rbfpoly.rbf_poly`; ``par`` = nc0, nc1, delta, wheelbase, h, sqrt(h),
+    1/sqrt(h); with ``record``, the block's poses, readings, wheel speeds and alive
+    flags go to ``rp, rr, rw, ra``.
     """
     n = poses.shape[0]
     st = np.empty(ROWS * CHUNK)
