@@ -42,6 +42,14 @@ def warm_up() -> None:
     wheel_forces(np.zeros((1, 6)), np.zeros((1, 2)), 0.02, 1.0, 1.0, 1.0, 1.0, np.zeros((1, 3)))
 
 
+def _kernel_threads(n: int) -> int:
+    """``n`` threads for numba's parallel loops (at most NUMBA_NUM_THREADS), set; >= 1."""
+    n = max(1, min(n, int(getattr(numba.config, "NUMBA_NUM_THREADS", n))))
+    if n > 1:
+        numba.set_num_threads(n)
+    return n
+
+
 class FastRunner:
     """Runs blocks of steps of the kinematic or sde backend in compiled code.
 
@@ -115,13 +123,10 @@ class FastRunner:
             rec = (z3, z2, z2, np.empty((0, 0), dtype=np.bool_))
         if self.poly is not None:
             kind, sc, cf = self.poly
-            kernel_threads = 1
-            if self.threads > 2:  # one thread draws the noise (simulate.noise_blocks)
-                limit = int(getattr(numba.config, "NUMBA_NUM_THREADS", self.threads))
-                kernel_threads = min(self.threads - 1, limit)
-                numba.set_num_threads(kernel_threads)
+            # one thread draws the noise (simulate.noise_blocks): the kernel is about as
+            # fast as the draws, so it gets the others
             simd.run_block(
-                kernel_threads,
+                _kernel_threads(self.threads - 1),
                 self.sde,
                 kind,
                 cf.shape[2] > 1,  # own coefficients per vehicle
@@ -145,11 +150,8 @@ class FastRunner:
             return
         if noise is not None:
             eps = eps[:, noise]
-        fn: Any = _block_serial
-        if self.threads > 1:
-            fn = _block_parallel
-            limit = int(getattr(numba.config, "NUMBA_NUM_THREADS", self.threads))
-            numba.set_num_threads(min(self.threads, limit))
+        # the scalar kernel takes several times longer than the draws: all threads
+        fn: Any = _block_parallel if _kernel_threads(self.threads) > 1 else _block_serial
         fn(
             self.sde,
             poses,

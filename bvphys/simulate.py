@@ -233,10 +233,10 @@ def simulate(
         record: keep the whole path; if false keep only start and end (saves memory).
         engine: ``numpy`` (the reference), ``numba`` (compiled kernels, same numbers to
             rounding) or ``auto`` (numba where the backend and controller allow it).
-        threads: threads for the compiled kernels; with 2 or more, one of them draws
-            the next block of noise while the others step the vehicles (vehicles are
-            independent and the draws keep their order, so the result does not depend
-            on it).
+        threads: threads for the compiled kernels; with 2 or more, one more thread
+            draws the next block of noise while the kernel steps the vehicles (the SIMD
+            kernel then runs on ``threads - 1``; vehicles are independent and the draws
+            keep their order, so the result does not depend on it).
         noise_index: ``(B,)`` column of the noise each vehicle uses: vehicles with the same
             index share their draws (common random numbers, e.g. SPSA's plus and minus
             runs). Each step then draws ``(max(noise_index) + 1, 2)`` normals.
