@@ -12,9 +12,10 @@ import time
 
 import numpy as np
 
-from bvphys.controllers import LinearController, RBFController
-from bvphys.evaluate import evaluate
-from bvphys.simulate import World, simulate
+from bvphys.analysis.evaluate import evaluate
+from bvphys.model.controllers import LinearController, RBFController
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
 
 
 def rate(backend: str, controller, b: int, steps: int) -> float:

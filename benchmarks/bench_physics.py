@@ -13,9 +13,9 @@ import time
 import numpy as np
 import pymunk
 
-from bvphys.controllers import LinearController
-from bvphys.physics import PhysicsBatch
-from bvphys.simulate import World
+from bvphys.model.controllers import LinearController
+from bvphys.model.world import World
+from bvphys.sim.physics import PhysicsBatch
 
 
 def batched_rate(b: int, steps: int) -> float:

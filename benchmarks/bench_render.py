@@ -12,9 +12,10 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
 import numpy as np  # noqa: E402
 
-from bvphys.controllers import LinearController  # noqa: E402
-from bvphys.render import Renderer  # noqa: E402
-from bvphys.simulate import World, simulate  # noqa: E402
+from bvphys.model.controllers import LinearController  # noqa: E402
+from bvphys.model.world import World  # noqa: E402
+from bvphys.sim.rollout import simulate  # noqa: E402
+from bvphys.viz.render import Renderer  # noqa: E402
 
 
 def main() -> None:

@@ -15,18 +15,15 @@ Prints figures; asserts nothing.
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
 import time
 
-os.environ.setdefault("BVPHYS_NO_PLOTS", "1")
-
-from bvphys.bench import table  # noqa: E402
-from bvphys.scenario import parse_scenario  # noqa: E402
-from bvphys.spsa import train_params  # noqa: E402
-from bvphys.train import Trainer  # noqa: E402
+from bvphys.experiments.speed import table  # noqa: E402
+from bvphys.io.scenario import parse_scenario  # noqa: E402
+from bvphys.io.training import train_params  # noqa: E402
+from bvphys.learn.trainer import Trainer  # noqa: E402
 
 
 def main() -> None:

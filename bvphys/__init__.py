@@ -1,30 +1,69 @@
 """bvphys: stochastic Braitenberg vehicles 3a — simulate, train, analyse.
 
 The model is the one of Gillespie et al. (2019), "Using Reinforcement Learning to
-Attenuate for Stochasticity in Robot Navigation Controllers" (``../shared/paper``),
-with the conventions of ``MODEL.md``. Main entry points:
+Attenuate for Stochasticity in Robot Navigation Controllers", with the conventions of
+``MODEL.md``. This module is the public face; the implementation lives in layered
+subpackages, each importing only those below it (checked by ``lint-imports``)::
 
-* :func:`bvphys.simulate.simulate` — one interface over the ``kinematic``, ``sde``
-  and ``physics`` backends, returning a :class:`bvphys.simulate.Rollout`.
-* :mod:`bvphys.controllers` — the naive line ``F(s) = 4 - s`` and the RBF network (eq. 6).
-* :mod:`bvphys.evaluate` — Table I / Table II figures of a batch of rollouts.
-* :mod:`bvphys.train` — SPSA (eqs. 8-9) + Adam (eq. 10) on the return (eqs. 7, 11).
+    cli                  the command line                       (top)
+    experiments          one runner per table / figure, the report
+    learn | envs         SPSA + Adam trainer, sweeps | Gymnasium environments
+    viz                  rendering, video, plots, viewer
+    analysis             Tables I/II statistics, moments, equilibrium, baselines
+    io                   scenarios, training settings, controller files, atomic writes
+    sim                  simulate / Rollout, the backend registry, physics (pymunk)
+    kernels              all compiled (numba) code
+    model                World, stimulus, sensors, controllers, SDE coefficients
+    errors               BvphysError                            (bottom)
+
+Main entry points:
+
+* :func:`simulate` — one interface over the ``kinematic``, ``sde`` and ``physics``
+  backends, returning a :class:`Rollout` (batch-first: poses ``(T+1, B, 3)``).
+* :class:`World`, :class:`Stimulus`, :class:`VehicleParams`, :class:`NoiseParams` —
+  the model as frozen dataclasses.
+* :class:`LinearController` (the naive line ``F(s) = 4 - s``) and
+  :class:`RBFController` (eq. 6).
+* :func:`load_scenario` — a TOML scenario (a path or a built-in name).
+* :func:`evaluate` — Table I / Table II figures of a controller.
+* :class:`Trainer` — SPSA (eqs. 8-9) + Adam (eq. 10) on the return (eqs. 7, 11).
 """
 
-from bvphys.config import NoiseParams, SimParams, VehicleParams
-from bvphys.controllers import LinearController, RBFController
+from bvphys.analysis.evaluate import evaluate, evaluate_tables
+from bvphys.analysis.moments import moments
 from bvphys.errors import BvphysError
-from bvphys.stimulus import Stimulus
+from bvphys.io.controllers import build_controller, load_controller
+from bvphys.io.scenario import Scenario, load_scenario
+from bvphys.learn.trainer import Trainer
+from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
+from bvphys.model.stimulus import Source, Stimulus
+from bvphys.model.world import World
+from bvphys.sim.rollout import Rollout, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BvphysError",
+    "Controller",
     "LinearController",
     "NoiseParams",
+    "PhysicsParams",
+    "RBFBatch",
     "RBFController",
-    "SimParams",
+    "Rollout",
+    "Scenario",
+    "Source",
     "Stimulus",
+    "Trainer",
     "VehicleParams",
+    "World",
     "__version__",
+    "build_controller",
+    "evaluate",
+    "evaluate_tables",
+    "load_controller",
+    "load_scenario",
+    "moments",
+    "simulate",
 ]

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bvphys.controllers import RBFController
 from bvphys.envs import BraitenbergVectorEnv
-from bvphys.fileio import write_json
+from bvphys.io.files import write_json
+from bvphys.model.controllers import RBFController
 
 
 def episode_return(env: BraitenbergVectorEnv, w: np.ndarray, seed: int) -> float:

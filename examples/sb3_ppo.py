@@ -24,9 +24,9 @@ import numpy as np
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
 
-from bvphys.controllers import RBFController
 from bvphys.envs import BraitenbergVectorEnv
-from bvphys.fileio import write_json
+from bvphys.io.files import write_json
+from bvphys.model.controllers import RBFController
 
 
 class SB3Adapter(VecEnv):

@@ -12,7 +12,7 @@ import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.experiments.common import Result, RunContext
-from bvphys.scenario import Scenario
+from bvphys.io.scenario import Scenario
 
 
 def run_experiment(
@@ -41,5 +41,12 @@ def run_experiment(
     if kind in ("reproduce", "suite"):
         from bvphys.experiments import reproduce
 
-        return reproduce.run(scenario, ss, out, ctx)
+        return reproduce.run(scenario, ss, out, ctx, run_experiment)
     raise BvphysError(f"experiment kind {kind!r} has no runner")  # pragma: no cover
+
+
+def reproduce_paper(out: Path, ctx: RunContext) -> Result:
+    """``bvphys reproduce``: every paper scenario into ``out/NAME``, then the report."""
+    from bvphys.experiments import reproduce
+
+    return reproduce.reproduce(out, ctx, run_experiment)

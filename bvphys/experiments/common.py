@@ -8,10 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from bvphys.controllers import Controller, LinearController, load_controller
 from bvphys.errors import BvphysError
-from bvphys.fileio import write_csv, write_json
-from bvphys.scenario import Scenario
+from bvphys.io.controllers import build_controller
+from bvphys.io.files import write_csv, write_json
+from bvphys.io.scenario import Scenario, load_scenario
+from bvphys.model.controllers import Controller
+from bvphys.model.seeding import seed_of
 
 
 @dataclass
@@ -110,7 +112,7 @@ class RunContext:
         import zlib
 
         ss = np.random.SeedSequence([self.seed, zlib.crc32(name.encode())])
-        return int(ss.generate_state(1)[0])
+        return seed_of(ss)
 
     def preset(self, preset: str) -> str:
         """The preset to use: the quick stand-in of ``preset`` in quick mode."""
@@ -123,25 +125,21 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller
     """Controller ``name`` of the scenario: built in, loaded from a file, or trained.
 
     A controller with ``train = "..."`` is trained with that scenario into
-    ``ctx.cache/TRAINING_SCENARIO_NAME/`` (reused when already there).
+    ``ctx.cache/TRAINING_SCENARIO_NAME/`` (reused when already there); the others are
+    made by :func:`bvphys.io.controllers.build_controller`.
     """
     spec = scenario.controllers.get(name)
     if spec is None:
         if name == "naive":
-            return LinearController()
+            return build_controller("naive")
         raise BvphysError(f"no [controllers.{name}] in {scenario.path}")
-    if spec.type == "naive":
-        return LinearController()
-    if spec.type == "line":
-        return LinearController(spec.a, spec.s0)
-    if spec.file:
-        return load_controller(scenario.resolve(spec.file))
-    from bvphys.scenario import load_scenario
-    from bvphys.spsa import train_params
-    from bvphys.train import train_or_load
+    if not spec.train:
+        file = scenario.resolve(spec.file) if spec.file else None
+        return build_controller(spec.type, a=spec.a, s0=spec.s0, file=file)
+    from bvphys.learn.trainer import train_or_load
 
     train_path = scenario.resolve(spec.train)
     train_sc = load_scenario(train_path if train_path.is_file() else spec.train)
-    preset = ctx.preset(train_params(train_sc.raw.get("training")).preset)
+    preset = ctx.preset(train_sc.training.preset)
     key = train_sc.name + ("-quick" if ctx.quick else "")
     return train_or_load(train_sc, ctx.cache / key, ctx.train_seed(train_sc.name), preset)

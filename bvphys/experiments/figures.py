@@ -8,11 +8,11 @@ from typing import Any
 
 import numpy as np
 
+from bvphys.analysis.moments import moments
 from bvphys.experiments.common import Result, RunContext, Table, get_controller
-from bvphys.moments import moments
-from bvphys.plots import fig4_figure, fig5_figure, save_figure
-from bvphys.scenario import Scenario
-from bvphys.simulate import simulate
+from bvphys.io.scenario import Scenario
+from bvphys.sim.rollout import simulate
+from bvphys.viz.plots import fig4_figure, fig5_figure, save_figure
 
 
 def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:

@@ -8,13 +8,14 @@ from typing import Any
 
 import numpy as np
 
-from bvphys.analysis import equilibrium
-from bvphys.baseline import grid_search
-from bvphys.controllers import LinearController, RBFController, controller_from_json
-from bvphys.evaluate import evaluate_tables
+from bvphys.analysis.baseline import grid_search
+from bvphys.analysis.equilibrium import equilibrium
+from bvphys.analysis.evaluate import evaluate_tables
 from bvphys.experiments.common import Result, RunContext, Table
-from bvphys.scenario import Scenario
-from bvphys.spsa import train_params
+from bvphys.io.controllers import controller_from_json
+from bvphys.io.scenario import Scenario
+from bvphys.model.controllers import LinearController, RBFController
+from bvphys.model.seeding import seed_of
 
 
 def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
@@ -23,7 +24,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         return run_train(scenario, ss, out, ctx)
     if kind == "baseline":
         return run_baseline(scenario, ss, ctx)
-    preset = ctx.preset(train_params(scenario.raw.get("training")).preset) if ctx.quick else None
+    preset = ctx.preset(scenario.training.preset) if ctx.quick else None
     if ctx.quick:
         ex = scenario.experiment
         sig = ex.sigmas[:: max(1, len(ex.sigmas) // 5)]
@@ -33,9 +34,9 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
 
 def run_train(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
     """Train one controller, then evaluate it beside the naive line (Tables I and II)."""
-    from bvphys.train import train_or_load
+    from bvphys.learn.trainer import train_or_load
 
-    preset = ctx.preset(train_params(scenario.raw.get("training")).preset)
+    preset = ctx.preset(scenario.training.preset)
     ctrl = train_or_load(scenario, out, ctx.train_seed(scenario.name), preset)
     eq = equilibrium(ctrl)
     ex = scenario.experiment
@@ -93,7 +94,7 @@ def run_baseline(scenario: Scenario, ss: np.random.SeedSequence, ctx: RunContext
             trajectories=ex.trajectories,
             trials=ex.trials_large,
             h=scenario.sim.h,
-            seed=int(ss.generate_state(1)[0]),
+            seed=seed_of(ss),
         )
         result.data[f"sigma={sigma:g}"] = g
         rows = []
@@ -123,8 +124,8 @@ def run_sweep(
     **overrides: Any,
 ) -> Result:
     """Training runs over ``experiment.sigmas`` x ``experiment.runs``: Fig. 2 and Fig. 3."""
-    from bvphys.plots import fig2_figure, fig3_figure, save_figure
-    from bvphys.sweep import equilibrium_table, make_executor, sweep
+    from bvphys.learn.sweep import equilibrium_table, make_executor, sweep
+    from bvphys.viz.plots import fig2_figure, fig3_figure, save_figure
 
     ex = scenario.experiment
     executor, client = make_executor(scheduler, workers)
@@ -134,7 +135,7 @@ def run_sweep(
             ex.sigmas,
             ex.runs,
             out,
-            int(ss.generate_state(1)[0]),
+            seed_of(ss),
             executor,
             preset,
             overrides,

@@ -1,61 +1,18 @@
-"""``bvphys reproduce``: every paper scenario in turn, then ``report.md`` and ``report.html``
-with our numbers beside the paper's and a computed verdict for each claim."""
+"""The reproduction report: ``report.md`` and ``report.html`` with our numbers beside the
+paper's and a computed verdict for each claim (:func:`render_markdown`,
+:func:`render_html` of a :class:`Report`)."""
 
 from __future__ import annotations
 
 import html
 import os
 import platform
-import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from bvphys.experiments.claims import all_claims
 from bvphys.experiments.common import Result, RunContext, Table
-from bvphys.fileio import write_text
-from bvphys.progress import bar, say
-from bvphys.scenario import load_scenario
-
-PAPER_SCENARIOS = (
-    "paper/table1",
-    "paper/table2",
-    "paper/fig2",
-    "paper/fig3",
-    "paper/fig4",
-    "paper/fig5",
-)
-
-
-def reproduce(out: Path, ctx: RunContext) -> Result:
-    """Run the paper scenarios into ``out/NAME`` and write the report; returns a Result."""
-    from bvphys.experiments import run_experiment
-
-    result = Result("reproduce", "reproduce")
-    data: dict[str, Any] = {}
-    timings: list[tuple[str, float]] = []
-    sections: list[tuple[str, Result]] = []
-    t_all = time.perf_counter()
-    for i, ref in enumerate(bar(PAPER_SCENARIOS, "reproduce", total=len(PAPER_SCENARIOS))):
-        sc = load_scenario(ref)
-        t0 = time.perf_counter()
-        r = run_experiment(sc, ctx.seed + i, out / sc.name, ctx)
-        dt = time.perf_counter() - t0
-        timings.append((sc.name, dt))
-        say(f"  {sc.name}: {dt:.1f} s")
-        data[sc.name] = r.data
-        sections.append((sc.name, r))
-        result.tables += r.tables
-        result.figures += r.figures
-    total = time.perf_counter() - t_all
-    result.claims = all_claims(data)
-    result.data = {"timings": dict(timings), "total_seconds": total, "quick": ctx.quick}
-    rep = Report(sections, result.claims, timings, total, ctx, out)
-    write_text(out / "report.md", render_markdown(rep))
-    write_text(out / "report.html", render_html(rep))
-    result.figures.append(str(out / "report.md"))
-    return result
 
 
 def _md_table(t: Table) -> str:

@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from bvphys.evaluate import evaluate
+from bvphys.analysis.evaluate import evaluate
 from bvphys.experiments.common import Result, RunContext, Table, get_controller, paper_column
-from bvphys.progress import bar
-from bvphys.scenario import Scenario
+from bvphys.io.progress import bar
+from bvphys.io.scenario import Scenario
 
 
 def _stages(scenario: Scenario) -> list[tuple[str, float]]:

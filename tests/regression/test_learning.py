@@ -4,28 +4,20 @@ F = a (4 - s), evaluated as Tables I and II (MODEL.md). About a minute."""
 import numpy as np
 import pytest
 
-from bvphys.baseline import grid_search
-from bvphys.controllers import LinearController
-from bvphys.evaluate import evaluate
-from bvphys.scenario import load_scenario
-from bvphys.simulate import World
-from bvphys.train import train_or_load
+from bvphys.analysis.baseline import grid_search
+from bvphys.analysis.evaluate import evaluate
+from bvphys.io.scenario import load_scenario
+from bvphys.learn.trainer import train_or_load
+from bvphys.model.controllers import LinearController
+from bvphys.model.world import World
 
 SIGMAS = [0.08, 0.09, 0.1]
 
 
 @pytest.fixture(scope="module")
-def learnt(tmp_path_factory, monkeypatch_module):
-    monkeypatch_module.setenv("BVPHYS_NO_PLOTS", "1")
+def learnt(tmp_path_factory):
     sc = load_scenario("train/sigma_0.08")
     return train_or_load(sc, tmp_path_factory.mktemp("best"), seed=2019)
-
-
-@pytest.fixture(scope="module")
-def monkeypatch_module():
-    mp = pytest.MonkeyPatch()
-    yield mp
-    mp.undo()
 
 
 def tables(ctrl, seed):

@@ -19,9 +19,10 @@ sigma = 0.02, 4000 vehicles from the paper's Table I start, first 2 s. Tolerance
 import numpy as np
 import pytest
 
-from bvphys.controllers import LinearController
-from bvphys.moments import moments
-from bvphys.simulate import World, simulate
+from bvphys.analysis.moments import moments
+from bvphys.model.controllers import LinearController
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
 
 N, SIGMA, T = 4000, 0.02, 2.0
 P0 = np.array([-2.8, 0.0, 0.0])

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from bvphys.controllers import LinearController
-from bvphys.evaluate import evaluate
-from bvphys.simulate import World
+from bvphys.analysis.evaluate import evaluate
+from bvphys.model.controllers import LinearController
+from bvphys.model.world import World
 
 SIGMAS = [round(0.01 * i, 2) for i in range(11)]
 PAPER_T1 = [3.979, 3.980, 3.985, 3.991, 3.979, 3.991, 3.711, 3.647, 2.967, 2.821, 2.415]

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from bvphys.controllers import LinearController
-from bvphys.evaluate import evaluate
-from bvphys.simulate import World, simulate
+from bvphys.analysis.evaluate import evaluate
+from bvphys.model.controllers import LinearController
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
 
 STARTS = np.array(
     [[-2.8, 0.0, 0.0], [-2.8, 1.2, 0.0], [2.0, -2.0, 2.0], [1.0, 2.0, -2.0], [0.0, -2.5, 1.2]]

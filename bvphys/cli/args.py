@@ -1,0 +1,56 @@
+"""Argument helpers shared by the command modules and the parser (imports nothing of
+bvphys but its errors, so the two never import each other)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import NoReturn
+
+import numpy as np
+
+from bvphys.errors import BvphysError
+
+DEFAULT_SCENARIO = "default"
+
+
+class Parser(argparse.ArgumentParser):
+    r"""An ``ArgumentParser`` whose usage errors become one-line :class:`BvphysError`\ s."""
+
+    def error(self, message: str) -> NoReturn:
+        raise BvphysError(f"{message} (see '{self.prog} --help')")
+
+
+def parse_start(text: str) -> tuple[float, float, float]:
+    """``"X,Y,THETA"`` -> three floats."""
+    parts = text.split(",")
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        vals = ()
+    if len(vals) != 3 or not all(np.isfinite(vals)):
+        raise BvphysError(f"--start must be X,Y,THETA (three numbers), got {text!r}")
+    return vals[0], vals[1], vals[2]
+
+
+def seed_of(args: argparse.Namespace) -> int:
+    """The root seed of a command, checked."""
+    if args.seed < 0:
+        raise BvphysError(f"--seed must be >= 0, got {args.seed}")
+    return int(args.seed)
+
+
+def size_of(text: str) -> tuple[int, int]:
+    """``"WIDTHxHEIGHT"`` -> two pixel counts (at least 16 each)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise BvphysError(f"--size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}") from None
+    if w < 16 or h < 16:
+        raise BvphysError(f"--size must be at least 16x16, got {text!r}")
+    return w, h
+
+
+def add_common(p: argparse.ArgumentParser) -> None:
+    """``--seed`` and ``--quiet``, on every command."""
+    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or status lines")

@@ -1,0 +1,122 @@
+"""Speed measurements shared by ``bvphys bench`` and ``benchmarks/bench_speed.py``.
+
+:func:`ceiling` is the random-number limit: the fill rate of
+``Generator.standard_normal`` into a preallocated ``(B, 2)`` array, halved (two normals per
+vehicle-step). :func:`rate` is vehicle-steps per second of one backend and engine with
+a perturbed RBF controller from random poses (compilation excluded); with ``threads``
+the same run (same numbers) on more threads; :func:`rate_processes` runs independent
+batches (their own seeds) in several processes at once, as a sweep does.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from bvphys.model.controllers import RBFController
+from bvphys.sim.rollout import World, simulate
+
+#: Each figure is the best of this many timed runs (the machine is shared; the best run
+#: is the one least disturbed).
+REPEATS = 3
+#: Vehicle-steps per timed run (long enough for the noise drawn a block ahead to pay).
+WORK = 4_000_000
+
+
+def ceiling(b: int, reps: int) -> float:
+    """Vehicle-steps per second allowed by drawing the noise alone."""
+    rng = np.random.default_rng(0)
+    out = np.empty((b, 2))
+    rng.standard_normal(out=out)
+    best = np.inf
+    for _ in range(REPEATS):
+        t = time.perf_counter()
+        for _ in range(reps):
+            rng.standard_normal(out=out)
+        best = min(best, time.perf_counter() - t)
+    return reps * b * 2 / best / 2
+
+
+def _timed_runs(
+    backend: str, engine: str, b: int, steps: int, threads: int, seed: int, repeats: int
+) -> float:
+    """Best wall time (s) of ``repeats`` runs of B vehicles for ``steps`` steps."""
+    base = RBFController.fit_line()
+    ctrl = base.with_weights(base.weights_array + np.linspace(-0.2, 0.2, base.n))
+    rng = np.random.default_rng(seed)
+    p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
+    kw: dict[str, Any] = dict(
+        backend=backend, sigma=0.05, record=False, engine=engine, threads=threads
+    )
+    simulate(World(), ctrl, p0, 0.1, 0.05, rng, **kw)  # warm up / compile
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        simulate(World(), ctrl, p0, steps * 0.05, 0.05, rng, **kw)
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def rate(backend: str, engine: str, b: int, steps: int, threads: int = 1) -> float:
+    """Vehicle-steps per second of ``simulate`` with B vehicles for ``steps`` steps."""
+    return b * steps / _timed_runs(backend, engine, b, steps, threads, 0, REPEATS)
+
+
+def _worker(args: tuple[str, int, int, int]) -> float:
+    backend, b, steps, seed = args
+    _timed_runs(backend, "kernels", b, min(steps, 20), 1, seed, 1)  # load the kernels
+    _BARRIER.wait()  # all processes start the timed runs together
+    t = time.perf_counter()
+    _timed_runs(backend, "kernels", b, steps, 1, seed, REPEATS)
+    return time.perf_counter() - t
+
+
+_BARRIER: Any = None
+
+
+def _init(barrier: Any) -> None:
+    global _BARRIER
+    _BARRIER = barrier
+
+
+def rate_processes(backend: str, b: int, steps: int, procs: int = 2) -> float:
+    """Total vehicle-steps per second of ``procs`` processes, each running its own batch
+    of B vehicles (its own seed) on one core, started together."""
+    ctx = multiprocessing.get_context("spawn")
+    barrier = ctx.Barrier(procs)
+    with ProcessPoolExecutor(procs, mp_context=ctx, initializer=_init, initargs=(barrier,)) as ex:
+        walls = list(ex.map(_worker, [(backend, b, steps, s) for s in range(procs)]))
+    return procs * REPEATS * b * steps / max(walls)
+
+
+def table(batches: tuple[int, ...], threads: int = 2) -> list[str]:
+    """Lines of the speed table (M vehicle-steps/s) for the given batch sizes: the
+    ceiling; numpy and numba, one core; numba with ``threads`` threads (the same
+    numbers) and in ``threads`` processes (independent batches); the ratios."""
+    n = threads
+    head = ("B", "ceiling", "np", "nb", f"nb {n}thr", f"nb {n}proc", "/ceil", f"{n}thr", f"{n}proc")
+    lines = [
+        "M vehicle-steps/s; np = numpy reference, nb = compiled, one core unless stated;",
+        f"/ceil = nb / ceiling; {n}thr, {n}proc = speed-up over nb",
+    ]
+    for backend in ("kinematic", "sde"):
+        lines.append(f"{backend}:")
+        lines.append(" ".join(f"{h:>9}" for h in head))
+        for b in batches:
+            steps = max(20, WORK // b)
+            c = ceiling(b, steps)
+            npy = rate(backend, "numpy", b, max(10, steps // 8))
+            nb = rate(backend, "kernels", b, steps)
+            thr = rate(backend, "kernels", b, steps, threads=n)
+            prc = rate_processes(backend, b, steps, n)
+            vals = [c, npy, nb, thr, prc]
+            lines.append(
+                f"{b:9d} "
+                + " ".join(f"{v / 1e6:9.2f}" for v in vals)
+                + f" {nb / c:9.2f} {thr / nb:9.2f} {prc / nb:9.2f}"
+            )
+    return lines

@@ -1,0 +1,87 @@
+"""Controller files and controllers by name.
+
+Controller files are JSON: ``{"type": "naive"}``, ``{"type": "line", "a": 1.0,
+"s0": 4.0}`` or ``{"type": "rbf", "centres": [...], "width": 0.4, "weights": [...]}``;
+extra keys ``scenario``, ``seed``, ``meta``, ``preset``, ``sigma``, ``created`` are kept
+as provenance and ignored. :func:`build_controller` is the one way a controller is made
+from a name (the CLI's ``--controller``, a scenario's ``[controllers.NAME]``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from bvphys.errors import BvphysError
+from bvphys.io.files import read_json
+from bvphys.model.controllers import LinearController, RBFController
+
+#: Controller kinds by name.
+KINDS = ("naive", "line", "rbf")
+
+_PROVENANCE = {"scenario", "seed", "meta", "preset", "sigma", "created"}
+
+
+def controller_from_json(data: Any, source: str = "controller") -> LinearController | RBFController:
+    """Build a controller from its JSON form; reject anything else with a clear message."""
+    if not isinstance(data, dict) or "type" not in data:
+        raise BvphysError(
+            f'{source}: a controller must be a JSON object with "type": "naive", "line" or "rbf"'
+        )
+    kind = data["type"]
+    allowed = {
+        "naive": {"type"},
+        "line": {"type", "a", "s0"},
+        "rbf": {"type", "centres", "width", "weights"},
+    }
+    if kind not in allowed:
+        raise BvphysError(
+            f'{source}: unknown controller type {kind!r}; use "naive", "line" or "rbf"'
+        )
+    extra = sorted(set(data) - allowed[kind] - _PROVENANCE)
+    if extra:
+        raise BvphysError(f"{source}: unknown key {extra[0]!r} for a {kind} controller")
+    try:
+        if kind == "naive":
+            return LinearController()
+        if kind == "line":
+            return LinearController(float(data.get("a", 1.0)), float(data.get("s0", 4.0)))
+        for key in ("centres", "width", "weights"):
+            if key not in data:
+                raise BvphysError(f'{source}: an rbf controller needs "{key}"')
+        if not isinstance(data["centres"], list) or not isinstance(data["weights"], list):
+            raise BvphysError(f"{source}: centres and weights must be lists of numbers")
+        meta = {k: data[k] for k in data if k in _PROVENANCE}
+        return RBFController(
+            tuple(float(c) for c in data["centres"]),
+            float(data["width"]),
+            tuple(float(w) for w in data["weights"]),
+            meta,
+        )
+    except (TypeError, ValueError) as exc:
+        raise BvphysError(f"{source}: malformed controller ({exc})") from None
+
+
+def load_controller(path: str | Path) -> LinearController | RBFController:
+    """Read a controller JSON file (see the module docstring for the format)."""
+    return controller_from_json(read_json(path, "weights file"), str(path))
+
+
+def build_controller(
+    kind: str, *, a: float = 1.0, s0: float = 4.0, file: str | Path | None = None
+) -> LinearController | RBFController:
+    """The controller ``kind``: ``naive`` (the paper's ``4 - s``), ``line`` (``a (s0 - s)``,
+    or the line in ``file``) or ``rbf`` (the weights in ``file``, required)."""
+    if kind not in KINDS:
+        raise BvphysError(f"unknown controller {kind!r}; use one of {', '.join(KINDS)}")
+    if kind == "naive":
+        return LinearController()
+    if file is None:
+        if kind == "rbf":
+            raise BvphysError("an rbf controller needs a weights file (--weights FILE.json)")
+        return LinearController(a, s0)
+    ctrl = load_controller(file)
+    want = RBFController if kind == "rbf" else LinearController
+    if not isinstance(ctrl, want):
+        raise BvphysError(f"{file} holds a {ctrl.kind} controller, not a {kind} one")
+    return ctrl

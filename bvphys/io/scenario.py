@@ -1,0 +1,372 @@
+"""Scenario files: TOML (read with ``tomllib``) into frozen, validated dataclasses.
+
+A scenario is data. Every table is optional and defaults to the paper (MODEL.md)::
+
+    format_version = 1                 # files from a newer bvphys are refused
+    name = "table1_naive"
+    description = "..."
+
+    [stimulus]                         # g0 / (1 + eta (x-c)^T A (x-c))
+    g0 = 4.0
+    eta = 0.25
+    A = [[1.0, 0.0], [0.0, 1.0]]
+    centre = [0.0, 0.0]
+    # [[stimulus.sources]] ...         # several sources (each: centre, g0, eta, A)
+
+    [vehicle]    delta, wheelbase
+    [noise]      sigma, form, offset, slope
+    [sim]        h, duration, backend
+    [physics]    mass, radius, substeps, servo_gain, friction_limit, ...
+    [arena]      half_width, half_height, wall_radius
+    [[obstacles]] type = "segment" | "box" | "circle" | "polygon", ...
+
+    [controllers.NAME]                 # named controllers the experiment uses
+    type = "naive" | "line" | "rbf"
+    a = 1.0                            # line: F = a (s0 - s)
+    file = "controller.json"           # rbf: weights file, relative to the scenario
+    train = "train/sigma_0.08.toml"    # rbf: or train it with this scenario
+
+    [experiment]                       # what `bvphys run` does
+    kind = "table1" | "table2" | "fig2" | ... | "reproduce"
+    ...                                # see ExperimentParams
+
+    [training]                         # SPSA + Adam settings (bvphys.learn.spsa.TrainParams)
+    [paper]                            # published numbers to compare against
+    naive = [3.979, ...]
+
+Unknown keys, wrong types and out-of-range values are rejected with a one-line
+:class:`~bvphys.errors.BvphysError` naming the key and the file.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bvphys.errors import BvphysError
+from bvphys.io.mapping import convert, from_mapping
+from bvphys.io.training import TrainParams, train_params
+from bvphys.model.obstacles import (
+    OBSTACLE_TYPES,
+    Obstacle,
+    arena_walls,
+    start_inside_obstacle,
+)
+from bvphys.model.params import (
+    NoiseParams,
+    PhysicsParams,
+    VehicleParams,
+    non_negative,
+    positive,
+    steps_for,
+)
+from bvphys.model.stimulus import Source, Stimulus
+from bvphys.model.world import World
+from bvphys.sim.backends import check_backend
+
+FORMAT_VERSION = 1
+
+EXPERIMENT_KINDS = (
+    "evaluate",
+    "table1",
+    "table2",
+    "train",
+    "sweep",
+    "baseline",
+    "fig2",
+    "fig3",
+    "fig4",
+    "fig5",
+    "reproduce",
+    "suite",
+)
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Time stepping: step ``h`` and duration ``t_f`` (time units), and the backend."""
+
+    h: float = 0.05
+    duration: float = 8.0
+    backend: str = "kinematic"
+
+    def __post_init__(self) -> None:
+        positive("sim.h", self.h)
+        positive("sim.duration", self.duration)
+        check_backend(self.backend, "sim.backend")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps ``T = round(duration / h)``."""
+        return steps_for(self.duration, self.h)
+
+
+def obstacle_from_mapping(table: Any, where: str) -> Obstacle:
+    """One ``[[obstacles]]`` table -> an obstacle; ``type`` selects the kind."""
+    if not isinstance(table, dict) or "type" not in table:
+        raise BvphysError(f"{where} needs a type: one of {', '.join(OBSTACLE_TYPES)}")
+    kind = table["type"]
+    if kind not in OBSTACLE_TYPES:
+        raise BvphysError(f"{where}.type must be one of {', '.join(OBSTACLE_TYPES)}, got {kind!r}")
+    rest = {k: v for k, v in table.items() if k != "type"}
+    obstacle: Obstacle = from_mapping(OBSTACLE_TYPES[kind], rest, where)
+    return obstacle
+
+
+@dataclass(frozen=True)
+class StimulusSection:
+    """``[stimulus]``: one source (``g0, eta, A, centre``) or ``[[stimulus.sources]]``."""
+
+    g0: float = 4.0
+    eta: float = 0.25
+    A: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
+    centre: tuple[float, float] = (0.0, 0.0)
+    sources: tuple[Source, ...] = ()
+
+    def build(self) -> Stimulus:
+        if self.sources:
+            return Stimulus(self.sources)
+        return Stimulus((Source(self.centre, self.g0, self.eta, self.A),))
+
+
+@dataclass(frozen=True)
+class ArenaSection:
+    """``[arena]``: walls around ``[-half_width, half_width] x [-half_height, half_height]``."""
+
+    half_width: float = 4.0
+    half_height: float = 4.0
+    wall_radius: float = 0.05
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """``[controllers.NAME]``: how to get one controller."""
+
+    type: str = "naive"
+    a: float = 1.0
+    s0: float = 4.0
+    file: str = ""
+    train: str = ""
+
+    def __post_init__(self) -> None:
+        if self.type not in ("naive", "line", "rbf"):
+            raise BvphysError(f"type must be naive, line or rbf, got {self.type!r}")
+        if self.type == "rbf" and bool(self.file) == bool(self.train):
+            raise BvphysError("an rbf controller needs exactly one of file = ... or train = ...")
+
+
+@dataclass(frozen=True)
+class ExperimentParams:
+    """``[experiment]``: what ``bvphys run`` does with the scenario.
+
+    ==============  =================  ==================================================
+    key             default            meaning
+    ==============  =================  ==================================================
+    kind            table1             one of EXPERIMENT_KINDS
+    sigmas          0, 0.01 ... 0.1    noise intensities to evaluate / train at
+    start           [-2.8, 0, 0]       start pose x, y, theta
+    trajectories    4000               vehicles per sigma (Table I, Fig. 4)
+    trials          50                 vehicles per sigma (Table II, paper size)
+    trials_large    2000               vehicles per sigma (Table II, tight interval)
+    durations       [8, 20]            durations to report (time units)
+    threshold       3.3                success: final true stimulus >= threshold
+    controllers     ["naive"]          names from [controllers]
+    runs            10                 training runs (seeds) per sigma (Figs. 2-3)
+    scenarios       []                 (suite) scenario files to run in turn
+    quick           false              (reproduce) the reduced version
+    ==============  =================  ==================================================
+    """
+
+    kind: str = "table1"
+    sigmas: tuple[float, ...] = tuple(round(0.01 * i, 2) for i in range(11))
+    start: tuple[float, float, float] = (-2.8, 0.0, 0.0)
+    trajectories: int = 4000
+    trials: int = 50
+    trials_large: int = 2000
+    durations: tuple[float, ...] = (8.0, 20.0)
+    threshold: float = 3.3
+    controllers: tuple[str, ...] = ("naive",)
+    runs: int = 10
+    scenarios: tuple[str, ...] = ()
+    quick: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in EXPERIMENT_KINDS:
+            raise BvphysError(
+                f"kind must be one of {', '.join(EXPERIMENT_KINDS)}, got {self.kind!r}"
+            )
+        for s in self.sigmas:
+            if not (math.isfinite(s) and s >= 0):
+                raise BvphysError(f"sigmas must be >= 0 (noise intensity), got {s}")
+        for d in self.durations:
+            positive("durations", d)
+        for key in ("trajectories", "trials", "trials_large", "runs"):
+            if getattr(self, key) < 1:
+                raise BvphysError(f"{key} must be >= 1, got {getattr(self, key)}")
+        non_negative("threshold", self.threshold)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A loaded scenario. ``world`` and ``sim`` are ready to pass to ``simulate``."""
+
+    name: str
+    description: str
+    path: Path | None
+    world: World
+    sim: SimParams
+    experiment: ExperimentParams
+    controllers: dict[str, ControllerSpec] = field(default_factory=dict)
+    training: TrainParams = field(default_factory=TrainParams)
+    paper: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    training_table: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def training_for(self, preset: str | None = None) -> TrainParams:
+        """The training settings: :attr:`training` (the scenario's preset with its
+        ``[training]`` keys on top), or, given another ``preset``, that preset with the
+        same explicit keys on top (they always win)."""
+        if preset is None or preset == self.training.preset:
+            return self.training
+        return train_params(self.training_table, preset)
+
+    @property
+    def base_dir(self) -> Path:
+        """Directory relative paths in the scenario are resolved against."""
+        return self.path.parent if self.path is not None else Path.cwd()
+
+    def resolve(self, ref: str) -> Path:
+        """A file named in the scenario: relative to the scenario's directory."""
+        p = Path(ref)
+        return p if p.is_absolute() else self.base_dir / p
+
+    def with_sigma(self, sigma: float) -> Scenario:
+        """The same scenario with ``noise.sigma`` replaced."""
+        return replace(
+            self, world=replace(self.world, noise=replace(self.world.noise, sigma=sigma))
+        )
+
+
+_TOP_KEYS = {
+    "format_version",
+    "name",
+    "description",
+    "stimulus",
+    "vehicle",
+    "noise",
+    "sim",
+    "physics",
+    "arena",
+    "obstacles",
+    "controllers",
+    "experiment",
+    "training",
+    "paper",
+}
+
+
+def builtin_dir() -> Path:
+    """The directory of the scenarios shipped with bvphys (``scenarios/`` in the repo,
+    installed as the data package ``bvphys.scenarios``)."""
+    try:
+        return Path(str(resources.files("bvphys.scenarios")))
+    except ModuleNotFoundError:  # running from a source checkout that is not installed
+        return Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def builtin_names() -> list[str]:
+    base = builtin_dir()
+    return sorted(str(p.relative_to(base).with_suffix("")) for p in base.rglob("*.toml"))
+
+
+def find_scenario(ref: str | Path) -> Path:
+    """A scenario path as given, or a built-in name like ``paper/table1``."""
+    p = Path(ref)
+    if p.is_file():
+        return p
+    if p.exists():
+        raise BvphysError(f"scenario {p} is not a file; give a .toml file")
+    for cand in (builtin_dir() / p, builtin_dir() / f"{p}.toml"):
+        if cand.is_file():
+            return cand
+    raise BvphysError(
+        f"scenario file not found: {ref}; give a path to a .toml file or a built-in name "
+        f"(e.g. {', '.join(builtin_names()[:4])}, ...)"
+    )
+
+
+def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
+    """Validate a parsed TOML document into a :class:`Scenario`."""
+    version = data.get("format_version", FORMAT_VERSION)
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise BvphysError("format_version must be an integer")
+    if version > FORMAT_VERSION:
+        raise BvphysError(
+            f"scenario format version {version} is newer than this bvphys reads "
+            f"({FORMAT_VERSION}); upgrade bvphys"
+        )
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise BvphysError(
+            f"unknown key {unknown[0]!r}; allowed top-level keys: {', '.join(sorted(_TOP_KEYS))}"
+        )
+    stim = from_mapping(StimulusSection, data.get("stimulus", {}), "stimulus").build()
+    vehicle = from_mapping(VehicleParams, data.get("vehicle", {}), "vehicle")
+    noise = from_mapping(NoiseParams, data.get("noise", {}), "noise")
+    sim = from_mapping(SimParams, data.get("sim", {}), "sim")
+    physics = from_mapping(PhysicsParams, data.get("physics", {}), "physics")
+    obstacles_raw = data.get("obstacles", [])
+    if not isinstance(obstacles_raw, list):
+        raise BvphysError("obstacles must be an array of tables: [[obstacles]]")
+    obstacles: list[Obstacle] = [
+        obstacle_from_mapping(t, f"obstacles[{i}]") for i, t in enumerate(obstacles_raw)
+    ]
+    if "arena" in data:
+        arena = from_mapping(ArenaSection, data["arena"], "arena")
+        obstacles += arena_walls(arena.half_width, arena.half_height, arena.wall_radius)
+    controllers = convert(data.get("controllers", {}), dict[str, ControllerSpec], "controllers")
+    experiment = from_mapping(ExperimentParams, data.get("experiment", {}), "experiment")
+    for name in experiment.controllers:
+        if name not in controllers and name not in ("naive",):
+            raise BvphysError(
+                f"experiment.controllers names {name!r} but there is no [controllers.{name}]"
+            )
+    training_table = data.get("training", {})
+    if not isinstance(training_table, dict):
+        raise BvphysError(f"[training] must be a table, got {training_table!r}")
+    training = train_params(training_table)
+    paper = convert(data.get("paper", {}), dict[str, tuple[float, ...]], "paper")
+    name = convert(data.get("name", path.stem if path else "scenario"), str, "name")
+    desc = convert(data.get("description", ""), str, "description")
+    world = World(stim, vehicle, noise, tuple(obstacles), physics)
+    if obstacles:
+        if start_inside_obstacle(world.obstacles, np.array([experiment.start]), physics.radius):
+            raise BvphysError(
+                f"experiment.start {list(experiment.start)} is inside an obstacle; "
+                "move the start or the obstacle"
+            )
+    return Scenario(
+        name, desc, path, world, sim, experiment, controllers, training, paper, data, training_table
+    )
+
+
+def load_scenario(ref: str | Path) -> Scenario:
+    """Load and validate a scenario file (a path, or a built-in name like ``paper/table1``)."""
+    path = find_scenario(ref)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise BvphysError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise BvphysError(f"cannot read scenario {path}: {exc.strerror}") from None
+    try:
+        return parse_scenario(data, path)
+    except BvphysError as exc:
+        raise BvphysError(f"{path}: {exc}") from None

@@ -1,0 +1,35 @@
+"""All compiled (numba) code of bvphys, behind one entry.
+
+:func:`plan` builds the typed :class:`KernelPlan` of a run, :func:`run_block` advances a
+:class:`BlockState` through a block of steps (SIMD kernels where they apply, scalar ones
+otherwise), :func:`supported` says whether a controller can run compiled, and
+:func:`wheel_forces` is the physics backend's drive and friction kernel. The numpy code
+in :mod:`bvphys.sim` is the reference these agree with (to 1e-9, tested).
+
+Modules: ``codes`` (controller kind codes), ``scalar`` (any number of sources),
+``simd`` (one source, vectorised), ``rbfpoly`` (eq. 6 as a polynomial), ``vecmath``
+(vectorisable exp and sincos), ``runner`` (the entry).
+"""
+
+from bvphys.kernels.runner import (
+    BlockState,
+    KernelPlan,
+    Record,
+    plan,
+    run_block,
+    supported,
+    warm_up,
+)
+from bvphys.kernels.scalar import HAVE_NUMBA, wheel_forces
+
+__all__ = [
+    "HAVE_NUMBA",
+    "BlockState",
+    "KernelPlan",
+    "Record",
+    "plan",
+    "run_block",
+    "supported",
+    "warm_up",
+    "wheel_forces",
+]

@@ -1,0 +1,134 @@
+"""The RBF of eq. (6) as a polynomial, for the SIMD kernels (:mod:`bvphys.kernels.simd`).
+
+With centres ``c_j = c_0 + j Delta`` (``j = 0 .. N-1``), width ``w``, ``kappa = Delta /
+w``, ``z = (s - c_0) / w``, the middle index ``m = (N - 1) / 2`` and ``u = z - m kappa``,
+
+    phi_j(s) = exp(-(z - j kappa)^2 / 2) = p(u) * a_j * E^j,
+    p(u) = exp(-u^2 / 2 - m kappa u),   E = exp(kappa u),   a_j = exp(-(j - m)^2 kappa^2 / 2),
+
+(expand the square), so ``F = p(u) P_0(E)`` with ``P_k(E) = sum_j j^k w_j a_j E^j``, and
+
+    F'  = -(p / w) (z P_0 - kappa P_1),
+    F'' = (p / w^2) ((z^2 - 1) P_0 - 2 z kappa P_1 + kappa^2 P_2):
+
+two exponentials and a Horner polynomial per reading instead of N exponentials. Horner's
+rounding error is bounded by ``2N eps sum_j |w_j phi_j|``, the same bound as the direct
+sum. ``u`` is clamped to ``|u| <= m kappa + 12``: beyond that every basis function is
+below ``exp(-72) = 5e-32``, so the clamp changes F by less than ``2 N max|w_j| e^-72``;
+inside it no term overflows or underflows while ``m kappa <= 10`` (checked by
+:func:`rbf_poly`, else the scalar kernels run). The polynomial is padded to
+:data:`NMAX` coefficients (leading zeros) so that the unrolled loop has a fixed length.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from bvphys.kernels.codes import LINE, RBF
+from bvphys.kernels.vecmath import FLAGS, vexp
+from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+
+FloatArray = NDArray[np.float64]
+
+#: Most RBF centres the SIMD kernels take (the paper has 11).
+NMAX = 16
+#: Clamp margin of ``u`` beyond the outer centres, in widths (see the module docstring).
+ZPAD = 12.0
+#: Largest ``m kappa`` for which the polynomial form stays inside double range.
+MK_MAX = 10.0
+_U0 = np.uint64(0)
+_U1 = np.uint64(1)
+
+
+def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | None:
+    """``(kind, scalars (6,), coefficients (3, NMAX, R))`` for the SIMD kernels, or None.
+
+    Line: scalars ``[a, s0, 0, 0, 0, 0]``, no coefficients. RBF: scalars ``[c_0, 1/w,
+    kappa, m kappa, -(m kappa + ZPAD), m kappa + ZPAD]``; coefficients ``j^k w_j a_j``
+    (k = 0, 1, 2) of the polynomials ``P_k``, one column per weight row (R = 1 shared,
+    R = B for an :class:`RBFBatch`). None if the centres are not uniform, N > NMAX or
+    ``m kappa > MK_MAX``.
+    """
+    if isinstance(controller, LinearController):
+        line = np.array([controller.a, controller.s0, 0.0, 0.0, 0.0, 0.0])
+        return LINE, line, np.zeros((3, NMAX, 1))
+    if not isinstance(controller, RBFController | RBFBatch):
+        return None
+    c = controller.centres_array
+    n = c.size
+    if n < 2 or n > NMAX:
+        return None
+    dc = np.diff(c)
+    if not np.allclose(dc, dc[0], rtol=1e-12, atol=1e-12) or dc[0] <= 0:
+        return None
+    kappa = float(dc[0] / controller.width)
+    m = 0.5 * (n - 1)
+    mk = m * kappa
+    if mk > MK_MAX:
+        return None
+    w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))  # (R, N)
+    j = np.arange(n, dtype=np.float64)
+    a = np.exp(-0.5 * ((j - m) * kappa) ** 2)
+    coef = np.zeros((3, NMAX, w.shape[0]))
+    for k in range(3):
+        coef[k, :n] = (j**k * a)[:, None] * w.T
+    scal = np.array([c[0], 1.0 / controller.width, kappa, mk, -(mk + ZPAD), mk + ZPAD])
+    return RBF, scal, coef
+
+
+@njit(inline="always", **FLAGS)
+def _horner(ca: Any, base: Any, stride: Any, k: int, e: float) -> float:
+    """``P_k(E)``; coefficient j of ``P_k`` is ``ca[base + (k NMAX + j) stride]``."""
+    p = ca[base + np.uint64(k * NMAX + NMAX - 1) * stride]
+    for j in range(NMAX - 2, -1, -1):
+        p = p * e + ca[base + np.uint64(k * NMAX + j) * stride]
+    return p
+
+
+@njit(inline="always", **FLAGS)
+def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
+    """``(z, p(u), E)`` of a reading ``s`` (u clamped)."""
+    u = min(max((s - sc[0]) * sc[1] - sc[3], sc[4]), sc[5])
+    return u + sc[3], vexp(-0.5 * u * u - sc[3] * u), vexp(sc[2] * u)
+
+
+@njit(inline="always", **FLAGS)
+def poly_F(rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float) -> float:
+    if not rbf:
+        return sc[0] * (sc[1] - s)
+    _, p, e = _rbf_prep(sc, s)
+    return p * _horner(ca, base, stride, 0, e)
+
+
+@njit(inline="always", **FLAGS)
+def poly_F012(
+    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float
+) -> tuple[float, float, float]:
+    if not rbf:
+        return sc[0] * (sc[1] - s), -sc[0], 0.0
+    z, p, e = _rbf_prep(sc, s)
+    p0 = _horner(ca, base, stride, 0, e)
+    p1 = _horner(ca, base, stride, 1, e)
+    p2 = _horner(ca, base, stride, 2, e)
+    kap = sc[2]
+    iw = sc[1]
+    f1 = -(p * iw) * (z * p0 - kap * p1)
+    f2 = (p * iw * iw) * ((z * z - 1.0) * p0 - 2.0 * z * kap * p1 + kap * kap * p2)
+    return p * p0, f1, f2
+
+
+@njit(**FLAGS)
+def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
+    """``(n, 3)``: F, F', F'' of the polynomial form (column 0 of ``cf``) at ``s (n,)``."""
+    out = np.empty((s.shape[0], 3))
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    for i in range(s.shape[0]):
+        f0, f1, f2 = poly_F012(True, sc, cf0, _U0, _U1, s[i])
+        out[i, 0] = f0
+        out[i, 1] = f1
+        out[i, 2] = f2
+    return out

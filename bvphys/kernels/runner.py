@@ -1,0 +1,237 @@
+"""The one entry to the compiled code: :func:`plan` a run, then :func:`run_block` it.
+
+A :class:`KernelPlan` is the typed bundle of everything constant over a run (backend,
+controller coefficients, stimulus, noise form, geometry, step, flags), built once from
+the model's objects; :func:`run_block` advances a :class:`BlockState` through one block
+of steps, in the SIMD kernels of :mod:`bvphys.kernels.simd` where they apply (one
+source, a line or an RBF with uniform centres) and in the scalar kernels of
+:mod:`bvphys.kernels.scalar` otherwise. The positional argument lists of the numba
+functions appear only here, once per kernel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.kernels import simd
+from bvphys.kernels.rbfpoly import rbf_poly
+from bvphys.kernels.scalar import (
+    HAVE_NUMBA,
+    _block_parallel,
+    _block_serial,
+    controller_code,
+    wheel_forces,
+)
+from bvphys.model.controllers import Controller, LinearController
+from bvphys.model.world import World
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+class BlockState(NamedTuple):
+    """The state a block updates in place: ``poses (B, 3)``, ``alive, lost (B,)``,
+    ``returns (B,)`` (eq. 11 summed)."""
+
+    poses: FloatArray
+    alive: BoolArray
+    lost: BoolArray
+    returns: FloatArray
+
+
+class Record(NamedTuple):
+    """Where a recorded block writes its steps: ``poses (nb, B, 3)``, ``readings (nb, B,
+    2)``, ``wheels (nb, B, 2)``, ``alive (nb, B)`` (slices of the rollout's arrays)."""
+
+    poses: FloatArray
+    readings: FloatArray
+    wheels: FloatArray
+    alive: BoolArray
+
+
+_NO_RECORD = Record(
+    np.empty((0, 0, 3)), np.empty((0, 0, 2)), np.empty((0, 0, 2)), np.empty((0, 0), dtype=np.bool_)
+)
+
+
+def supported(controller: Controller) -> bool:
+    """Whether the compiled kernels can run ``controller`` (a line, or an RBF / RBF batch
+    with equally spaced centres)."""
+    return HAVE_NUMBA and controller_code(controller) is not None
+
+
+@dataclass
+class KernelPlan:
+    """Everything constant over a compiled run (see :func:`plan`).
+
+    Attributes:
+        sde: the sde backend (else kinematic).
+        kind, cp: the scalar kernels' controller code and coefficients ``(R, P)``.
+        poly: the SIMD kernels' ``(kind, scalars, coefficients)``, or None where they
+            do not apply.
+        st: stimulus sources ``(K, 7)``.
+        nc0, nc1: noise form ``sigma(s) = sigma (nc0 + nc1 s)``.
+        delta, d, h: sensor separation, wheelbase (length), step (time).
+        par: ``(nc0, nc1, delta, d, h, sqrt h, 1/sqrt h)`` for the SIMD kernels.
+        sigma: ``(B,)`` noise intensities.
+        terminate, moving_only, threads: as in :func:`bvphys.sim.rollout`.
+    """
+
+    sde: bool
+    kind: int
+    cp: FloatArray
+    poly: tuple[int, FloatArray, FloatArray] | None
+    st: FloatArray
+    nc0: float
+    nc1: float
+    delta: float
+    d: float
+    h: float
+    par: FloatArray
+    sigma: FloatArray
+    terminate: bool
+    moving_only: bool
+    threads: int
+    _noise_key: tuple[int, bytes | None] | None = field(default=None, repr=False)
+    _noise: NDArray[np.uint64] = field(default_factory=lambda: np.zeros(0, np.uint64), repr=False)
+
+    @property
+    def vectorised(self) -> bool:
+        """Whether the blocks run in the SIMD kernels."""
+        return self.poly is not None
+
+    def noise_columns(self, noise: NDArray[np.intp] | None, b: int) -> NDArray[np.uint64]:
+        """``(B,)`` the noise column of each vehicle as the SIMD kernels take it (cached)."""
+        key = None if noise is None else noise.tobytes()
+        if self._noise_key != (b, key):
+            cols = np.arange(b) if noise is None else noise
+            self._noise = np.ascontiguousarray(cols, dtype=np.uint64)
+            self._noise_key = (b, key)
+        return self._noise
+
+
+def plan(
+    backend: str,
+    world: World,
+    controller: Controller,
+    sigma: FloatArray,
+    h: float,
+    terminate: bool,
+    threads: int = 1,
+    moving_only: bool = True,
+) -> KernelPlan:
+    """The :class:`KernelPlan` of a run of ``backend`` (``kinematic`` or ``sde``) with
+    ``controller`` in ``world``, noise intensities ``sigma (B,)`` and step ``h``."""
+    code = controller_code(controller)
+    if code is None or not HAVE_NUMBA:
+        raise ValueError("controller not supported by the compiled kernels")
+    st = world.stimulus.params_array()
+    nc0, nc1 = world.noise.coefficients
+    delta, d = world.vehicle.delta, world.vehicle.wheelbase
+    sqrt_h = math.sqrt(h)
+    return KernelPlan(
+        sde=backend == "sde",
+        kind=code[0],
+        cp=code[1],
+        poly=rbf_poly(controller) if st.shape[0] == 1 else None,
+        st=st,
+        nc0=nc0,
+        nc1=nc1,
+        delta=delta,
+        d=d,
+        h=h,
+        par=np.array([nc0, nc1, delta, d, h, sqrt_h, 1.0 / sqrt_h]),
+        sigma=np.ascontiguousarray(sigma, dtype=np.float64),
+        terminate=terminate,
+        moving_only=moving_only,
+        threads=threads,
+    )
+
+
+def _kernel_threads(n: int) -> int:
+    """``n`` threads for numba's parallel loops (at most NUMBA_NUM_THREADS), set; >= 1."""
+    n = max(1, min(n, int(getattr(numba.config, "NUMBA_NUM_THREADS", n))))
+    if n > 1:
+        numba.set_num_threads(n)
+    return n
+
+
+def run_block(
+    p: KernelPlan,
+    state: BlockState,
+    eps: FloatArray,
+    rec: Record | None = None,
+    noise: NDArray[np.intp] | None = None,
+) -> None:
+    """Advance ``state`` in place through the block's steps; ``eps (steps, n_noise, 2)``
+    are the block's standard normals, vehicle b drawing column ``noise[b]`` (default b).
+    With ``rec`` the block's steps are written there."""
+    record = rec is not None
+    r = rec if rec is not None else _NO_RECORD
+    if p.poly is not None:
+        kind, sc, cf = p.poly
+        # one thread draws the noise (simulate.noise_blocks): the kernel is about as
+        # fast as the draws, so it gets the others
+        simd.run_block(
+            _kernel_threads(p.threads - 1),
+            p.sde,
+            kind,
+            cf.shape[2] > 1,  # own coefficients per vehicle
+            *state,
+            np.ascontiguousarray(eps).reshape(eps.shape[0], -1),
+            p.noise_columns(noise, state.poses.shape[0]),
+            noise is None,
+            p.sigma,
+            p.st[0],
+            sc,
+            cf,
+            p.par,
+            p.terminate,
+            p.moving_only,
+            record,
+            *r,
+        )
+        return
+    if noise is not None:
+        eps = eps[:, noise]
+    # the scalar kernel takes several times longer than the draws: all threads
+    fn: Any = _block_parallel if _kernel_threads(p.threads) > 1 else _block_serial
+    fn(
+        p.sde,
+        p.kind,
+        *state,
+        eps,
+        p.sigma,
+        p.st,
+        p.cp,
+        p.nc0,
+        p.nc1,
+        p.delta,
+        p.d,
+        p.h,
+        p.terminate,
+        p.moving_only,
+        record,
+        *r,
+    )
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) the serial kernels in this process.
+
+    Called before a pool of worker processes starts, so the workers find a finished
+    cache instead of all compiling, and writing it, at once."""
+    from bvphys.model.stimulus import Source, Stimulus
+
+    two = Stimulus((Source(), Source(centre=(1.0, 0.0))))
+    for stim in (Stimulus(), two):  # the SIMD kernel, then the scalar one
+        p = plan("kinematic", World(stimulus=stim), LinearController(), np.zeros(1), 0.05, True)
+        state = BlockState(np.zeros((1, 3)), np.ones(1, bool), np.zeros(1, bool), np.zeros(1))
+        run_block(p, state, np.zeros((1, 1, 2)))
+    wheel_forces(np.zeros((1, 6)), np.zeros((1, 2)), 0.02, 1.0, 1.0, 1.0, 1.0, np.zeros((1, 3)))

@@ -1,0 +1,475 @@
+"""Scalar compiled (numba) kernels for the kinematic and SDE backends, and the physics
+backend's wheel forces.
+
+The numpy code in :mod:`bvphys.sim.kinematic` and :mod:`bvphys.model.sde` is the reference;
+these kernels compute the same steps vehicle by vehicle in compiled loops, with the
+noise still drawn by numpy's Generator in blocks (so a seed gives the same draws).
+They agree with the reference to rounding (tested to 1e-9 in every pose). They take
+any number of sources; :mod:`bvphys.kernels.runner` uses the faster SIMD kernels of
+:mod:`bvphys.kernels.simd` where those apply.
+
+The RBF of eq. (6) has equally spaced centres ``c_i = c_0 + i Delta``; with
+``z = (s - c_0) / w`` and ``kappa = Delta / w`` the basis obeys
+``phi_{i+1} / phi_i = exp(kappa (z - i kappa) - kappa^2 / 2)``, so starting from the
+centre nearest ``s`` and stepping outwards with a running ratio costs two exponentials
+per reading instead of N; the ratios are exact identities, so the only error is
+rounding (a few ulps; tested against the direct sum).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.kernels.codes import LINE, RBF
+from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+
+try:  # numba is a dependency, but keep the reference path usable without it
+    from numba import njit, prange
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+FloatArray = NDArray[np.float64]
+
+
+def controller_code(controller: Controller) -> tuple[int, FloatArray] | None:
+    """``(kind, params (R, P))`` for the kernels, or None if the controller is not supported.
+
+    One row (R = 1) is shared by all vehicles; an :class:`RBFBatch` gives one row per
+    vehicle. Line: ``[a, s0]``. RBF: ``[c0, spacing, width, w_0 ... w_{N-1},
+    exp(-kappa^2)]`` (uniform centres only).
+    """
+    if isinstance(controller, LinearController):
+        return LINE, np.array([[controller.a, controller.s0]])
+    if isinstance(controller, RBFController | RBFBatch):
+        c = controller.centres_array
+        if c.size < 2:
+            return None
+        d = np.diff(c)
+        if not np.allclose(d, d[0], rtol=1e-12, atol=1e-12) or d[0] <= 0:
+            return None
+        kappa = d[0] / controller.width
+        w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))
+        r = w.shape[0]
+        head = np.tile([c[0], d[0], controller.width], (r, 1))
+        tail = np.full((r, 1), math.exp(-kappa * kappa))
+        return RBF, np.ascontiguousarray(np.hstack([head, w, tail]))
+    return None
+
+
+if HAVE_NUMBA:
+
+    @njit(cache=True, inline="always")
+    def _stim(st: Any, x: float, y: float) -> float:
+        out = 0.0
+        for k in range(st.shape[0]):
+            dx = x - st[k, 0]
+            dy = y - st[k, 1]
+            q = st[k, 4] * dx * dx + 2.0 * st[k, 5] * dx * dy + st[k, 6] * dy * dy
+            out += st[k, 2] / (1.0 + st[k, 3] * q)
+        return out
+
+    @njit(cache=True, inline="always")
+    def _stim_grad(st: Any, x: float, y: float) -> tuple[float, float, float]:
+        s = 0.0
+        gx = 0.0
+        gy = 0.0
+        for k in range(st.shape[0]):
+            dx = x - st[k, 0]
+            dy = y - st[k, 1]
+            ax = st[k, 4] * dx + st[k, 5] * dy
+            ay = st[k, 5] * dx + st[k, 6] * dy
+            den = 1.0 + st[k, 3] * (dx * ax + dy * ay)
+            s += st[k, 2] / den
+            kk = -2.0 * st[k, 2] * st[k, 3] / (den * den)
+            gx += kk * ax
+            gy += kk * ay
+        return s, gx, gy
+
+    @njit(cache=True)
+    def _rbf(cps: Any, row: int, s: float, deriv: bool) -> tuple[float, float, float]:
+        """F, F', F'' of the uniform-centre RBF in row ``row`` of ``cps`` (F' and F'' only
+        if ``deriv``)."""
+        cp = cps[row]
+        c0, dc, w = cp[0], cp[1], cp[2]
+        n = cp.shape[0] - 4
+        kappa = dc / w
+        z = (s - c0) / w
+        i0 = int(math.floor(z / kappa + 0.5))
+        if i0 < 0:
+            i0 = 0
+        elif i0 > n - 1:
+            i0 = n - 1
+        e = z - i0 * kappa
+        phi0 = math.exp(-0.5 * e * e)
+        q = cp[-1]  # exp(-kappa^2), precomputed
+        up = math.exp(kappa * e - 0.5 * kappa * kappa)
+        down = q / up
+        inv_w = 1.0 / w
+        f = cp[3 + i0] * phi0
+        f1 = 0.0
+        f2 = 0.0
+        if deriv:
+            f1 = cp[3 + i0] * phi0 * (-e * inv_w)
+            f2 = cp[3 + i0] * phi0 * (e * e - 1.0) * inv_w * inv_w
+        phi = phi0
+        r = up
+        for i in range(i0 + 1, n):
+            phi *= r
+            r *= q
+            f += cp[3 + i] * phi
+            if deriv:
+                zi = z - i * kappa
+                f1 += cp[3 + i] * phi * (-zi * inv_w)
+                f2 += cp[3 + i] * phi * (zi * zi - 1.0) * inv_w * inv_w
+        phi = phi0
+        r = down
+        for i in range(i0 - 1, -1, -1):
+            phi *= r
+            r *= q
+            f += cp[3 + i] * phi
+            if deriv:
+                zi = z - i * kappa
+                f1 += cp[3 + i] * phi * (-zi * inv_w)
+                f2 += cp[3 + i] * phi * (zi * zi - 1.0) * inv_w * inv_w
+        return f, f1, f2
+
+    @njit(cache=True, inline="always")
+    def _F(kind: int, cps: Any, row: int, s: float) -> float:
+        if kind == LINE:
+            return cps[row, 0] * (cps[row, 1] - s)
+        return _rbf(cps, row, s, False)[0]
+
+    @njit(cache=True, inline="always")
+    def _F012(kind: int, cps: Any, row: int, s: float) -> tuple[float, float, float]:
+        if kind == LINE:
+            return cps[row, 0] * (cps[row, 1] - s), -cps[row, 0], 0.0
+        return _rbf(cps, row, s, True)
+
+    @njit(cache=True, inline="always")
+    def _stim1(
+        x: float,
+        y: float,
+        cx: float,
+        cy: float,
+        g0: float,
+        eta: float,
+        a11: float,
+        a12: float,
+        a22: float,
+    ) -> float:
+        """One source, its constants hoisted out of the loops."""
+        dx = x - cx
+        dy = y - cy
+        return g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+
+    @njit(cache=True, inline="always")
+    def sde_move(
+        f0: float,
+        f1: float,
+        f2: float,
+        sm: float,
+        gp: float,
+        sig: float,
+        nc0: float,
+        nc1: float,
+        delta: float,
+        d: float,
+        h: float,
+        sqrt_h: float,
+        el: float,
+        er: float,
+    ) -> tuple[float, float]:
+        """Euler-Maruyama step of eqs. (3)-(5) for one vehicle: ``(displacement along the
+        heading, heading change)`` from F, F', F'' at the centre reading ``sm``, the
+        gradient across the axle ``gp``, noise ``sig (nc0 + nc1 s)`` and standard normals
+        ``el, er`` (Wiener increments ``sqrt(h) e``). Shared by the scalar and SIMD kernels."""
+        sg = sig * (nc0 + nc1 * sm)
+        dsg = sig * nc1
+        d1 = 0.25 * delta * delta * f2 * sg * gp * gp + f1 * sg
+        d2 = 0.5 * delta * gp * (f1 * dsg + f2 * sg)
+        dwl = sqrt_h * el
+        dwr = sqrt_h * er
+        dp = d1 + d2
+        dm = d1 - d2
+        disp = max(f0 * h + 0.5 * (dp * dwl + dm * dwr), 0.0)
+        return disp, -(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d
+
+    @njit(cache=True)
+    def _chunk(
+        b0: int,
+        b1: int,
+        sde: bool,
+        kind: int,
+        poses: Any,
+        alive: Any,
+        lost: Any,
+        returns: Any,
+        eps: Any,
+        sigma: Any,
+        st: Any,
+        cps: Any,
+        nc0: float,
+        nc1: float,
+        delta: float,
+        d: float,
+        h: float,
+        terminate: bool,
+        moving_only: bool,
+        record: bool,
+        rp: Any,
+        rr: Any,
+        rw: Any,
+        ra: Any,
+    ) -> None:
+        """Vehicles ``b0 .. b1-1`` through the block's steps. The inner loop runs over
+        vehicles so that their independent dependency chains (trig, divisions) overlap."""
+        half = 0.5 * delta
+        sqrt_h = math.sqrt(h)
+        inv_sqrt_h = 1.0 / sqrt_h
+        cth = np.empty(b1 - b0)
+        sth = np.empty(b1 - b0)
+        shared = cps.shape[0] == 1
+        single = st.shape[0] == 1
+        cx, cy, g0, eta, a11, a12, a22 = (
+            st[0, 0],
+            st[0, 1],
+            st[0, 2],
+            st[0, 3],
+            st[0, 4],
+            st[0, 5],
+            st[0, 6],
+        )
+        for b in range(b0, b1):
+            cth[b - b0] = math.cos(poses[b, 2])
+            sth[b - b0] = math.sin(poses[b, 2])
+        for t in range(eps.shape[0]):
+            for b in range(b0, b1):
+                al = alive[b]
+                if terminate and not al and not record:
+                    continue  # a finished episode: frozen, no reward, nothing to record
+                row = 0 if shared else b
+                x = poses[b, 0]
+                y = poses[b, 1]
+                th = poses[b, 2]
+                c = cth[b - b0]
+                s = sth[b - b0]
+                scale = sigma[b] * inv_sqrt_h
+                if single:
+                    sl = _stim1(x - half * s, y + half * c, cx, cy, g0, eta, a11, a12, a22)
+                    sr = _stim1(x + half * s, y - half * c, cx, cy, g0, eta, a11, a12, a22)
+                else:
+                    sl = _stim(st, x - half * s, y + half * c)
+                    sr = _stim(st, x + half * s, y - half * c)
+                el = eps[t, b, 0]
+                er = eps[t, b, 1]
+                rl = sl + scale * (nc0 + nc1 * sl) * el
+                rrd = sr + scale * (nc0 + nc1 * sr) * er
+                vl = max(_F(kind, cps, row, rl), 0.0)
+                vr = max(_F(kind, cps, row, rrd), 0.0)
+                if sde:
+                    sm, gx, gy = _stim_grad(st, x, y)
+                    gp = -s * gx + c * gy
+                    f0, f1, f2 = _F012(kind, cps, row, sm)
+                    disp, dth = sde_move(
+                        f0, f1, f2, sm, gp, sigma[b], nc0, nc1, delta, d, h, sqrt_h, el, er
+                    )
+                    nx = x + disp * c
+                    ny = y + disp * s
+                    nth = th + dth
+                else:
+                    v = 0.5 * (vl + vr)
+                    om = (vr - vl) / d
+                    nx = x + v * c * h
+                    ny = y + v * s * h
+                    nth = th + om * h
+                if al and (vl + vr > 0.0 or not moving_only):
+                    returns[b] += (rl + rrd) * h
+                if al or not terminate:
+                    x = nx
+                    y = ny
+                    th = nth
+                    c = math.cos(th)
+                    s = math.sin(th)
+                    poses[b, 0] = x
+                    poses[b, 1] = y
+                    poses[b, 2] = th
+                    cth[b - b0] = c
+                    sth[b - b0] = s
+                if single:  # grad S = -(positive) A (x - c): only the sign of A r matters
+                    dx = x - cx
+                    dy = y - cy
+                    off = c * (a11 * dx + a12 * dy) + s * (a12 * dx + a22 * dy) > 0.0
+                else:
+                    _, gx2, gy2 = _stim_grad(st, x, y)
+                    off = c * gx2 + s * gy2 < 0.0
+                if off:
+                    lost[b] = True
+                    al = False
+                    alive[b] = False
+                if record:
+                    rp[t, b, 0] = x
+                    rp[t, b, 1] = y
+                    rp[t, b, 2] = th
+                    rr[t, b, 0] = rl
+                    rr[t, b, 1] = rrd
+                    rw[t, b, 0] = vl
+                    rw[t, b, 1] = vr
+                    ra[t, b] = al
+
+    CHUNK = 256
+
+    @njit(cache=True, nogil=True)
+    def _block_serial(
+        sde,
+        kind,
+        poses,
+        alive,
+        lost,
+        returns,
+        eps,
+        sigma,
+        st,
+        cp,
+        nc0,
+        nc1,
+        delta,
+        d,
+        h,
+        terminate,
+        moving_only,
+        record,
+        rp,
+        rr,
+        rw,
+        ra,
+    ):
+        n = poses.shape[0]
+        for b0 in range(0, n, CHUNK):
+            _chunk(
+                b0,
+                min(b0 + CHUNK, n),
+                sde,
+                kind,
+                poses,
+                alive,
+                lost,
+                returns,
+                eps,
+                sigma,
+                st,
+                cp,
+                nc0,
+                nc1,
+                delta,
+                d,
+                h,
+                terminate,
+                moving_only,
+                record,
+                rp,
+                rr,
+                rw,
+                ra,
+            )
+
+    @njit(cache=True, nogil=True, parallel=True)
+    def _block_parallel(
+        sde,
+        kind,
+        poses,
+        alive,
+        lost,
+        returns,
+        eps,
+        sigma,
+        st,
+        cp,
+        nc0,
+        nc1,
+        delta,
+        d,
+        h,
+        terminate,
+        moving_only,
+        record,
+        rp,
+        rr,
+        rw,
+        ra,
+    ):
+        n = poses.shape[0]
+        nchunks = (n + CHUNK - 1) // CHUNK
+        for k in prange(nchunks):
+            b0 = k * CHUNK
+            _chunk(
+                b0,
+                min(b0 + CHUNK, n),
+                sde,
+                kind,
+                poses,
+                alive,
+                lost,
+                returns,
+                eps,
+                sigma,
+                st,
+                cp,
+                nc0,
+                nc1,
+                delta,
+                d,
+                h,
+                terminate,
+                moving_only,
+                record,
+                rp,
+                rr,
+                rw,
+                ra,
+            )
+
+    @njit(cache=True)
+    def wheel_forces(
+        st: Any,
+        v_cmd: Any,
+        half_d: float,
+        k: float,
+        k_lat: float,
+        max_drive: float,
+        friction_limit: float,
+        out: Any,
+    ) -> None:
+        """Force and torque ``out (B, 3)`` of the physics backend's drive servo and lateral
+        friction, from the state ``st (B, 6)`` = x, y, theta, vx, vy, omega (see physics)."""
+        for b in range(st.shape[0]):
+            c = math.cos(st[b, 2])
+            s = math.sin(st[b, 2])
+            v_long = st[b, 3] * c + st[b, 4] * s
+            v_lat = -st[b, 3] * s + st[b, 4] * c
+            fl = k * (v_cmd[b, 0] - (v_long - st[b, 5] * half_d))
+            fr = k * (v_cmd[b, 1] - (v_long + st[b, 5] * half_d))
+            fl = min(max(fl, -max_drive), max_drive)
+            fr = min(max(fr, -max_drive), max_drive)
+            g = min(max(-k_lat * v_lat, -friction_limit), friction_limit)
+            f_long = fl + fr
+            f_lat = 2.0 * g
+            out[b, 0] = f_long * c - f_lat * s
+            out[b, 1] = f_long * s + f_lat * c
+            out[b, 2] = half_d * (fr - fl)
+
+    @njit(cache=True)
+    def rbf_values(cp: Any, s: Any) -> Any:
+        """``(n, 3)``: F, F', F'' of the uniform RBF at readings ``s (n,)`` (for tests)."""
+        out = np.empty((s.shape[0], 3))
+        for i in range(s.shape[0]):
+            f, f1, f2 = _rbf(cp, 0, s[i], True)
+            out[i, 0] = f
+            out[i, 1] = f1
+            out[i, 2] = f2
+        return out

@@ -1,0 +1,502 @@
+"""Vectorised (SIMD) kernels for the common case: one light source, a line or a
+uniform-centre RBF controller (recorded or not).
+
+The scalar kernels in :mod:`bvphys.kernels.scalar` handle every case; these compute the same
+steps with the vehicles in structure-of-arrays form, so that LLVM turns the loop over
+vehicles into AVX/AVX-512 code: no branches (masks become selects), no libm calls
+(:mod:`bvphys.kernels.vecmath`), no loop inside the loop body. The noise is still drawn by
+numpy's Generator in blocks, so a seed gives the same draws as the numpy reference; the
+kernels agree with it to rounding (tested to 1e-9 in every pose).
+
+The RBF is evaluated in the polynomial form of :mod:`bvphys.kernels.rbfpoly`.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+from llvmlite import binding as llvm
+from numba import njit, prange
+from numpy.typing import NDArray
+
+from bvphys.kernels.codes import RBF
+from bvphys.kernels.rbfpoly import NMAX, poly_F, poly_F012
+from bvphys.kernels.scalar import sde_move
+from bvphys.kernels.vecmath import FLAGS, NO_NRT, vsincos
+
+FloatArray = NDArray[np.float64]
+
+# Unsigned indices: numba adds no negative-index wraparound, so addresses stay affine.
+_U0 = np.uint64(0)
+_U1 = np.uint64(1)
+_U2 = np.uint64(2)
+#: Doubles per vector the kernels are compiled for. LLVM's cost model for AVX-512 CPUs
+#: prefers 256-bit vectors (4 doubles); 8 measured 25-30% faster here (on a CPU with
+#: narrower vectors LLVM splits each operation in two or four).
+VECTOR_WIDTH = 8
+#: Vehicles per chunk: a chunk's state stays in L1/L2 over a block of steps.
+CHUNK = 256
+
+
+# Rows of the chunk state, CHUNK slots each (see _chunk).
+X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR = range(15)
+#: First row of a vehicle's own polynomial coefficients (an RBFBatch): 3 * NMAX rows.
+COEF = 15
+ROWS = COEF + 3 * NMAX
+
+
+@njit(inline="always", **FLAGS)
+def _step(
+    i: Any,
+    sde: bool,
+    rbf: bool,
+    st: Any,
+    ca: Any,
+    base: Any,
+    stride: Any,
+    src: Any,
+    sc: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+) -> None:
+    """One step of the vehicle in slot ``i`` of the chunk state ``st`` (its noise
+    already in rows EL, ER). The same arithmetic as ``fast._chunk``."""
+    cx, cy, g0, eta, a11, a12, a22 = src[0], src[1], src[2], src[3], src[4], src[5], src[6]
+    nc0, nc1, delta, d, h, sqrt_h, inv_sqrt_h = (
+        par[0],
+        par[1],
+        par[2],
+        par[3],
+        par[4],
+        par[5],
+        par[6],
+    )
+    half = 0.5 * delta
+    x = st[X * CHUNK + i]
+    y = st[Y * CHUNK + i]
+    th = st[TH * CHUNK + i]
+    c = st[COS * CHUNK + i]
+    s = st[SIN * CHUNK + i]
+    al = st[ALIVE * CHUNK + i] != 0.0
+    sig = st[SIG * CHUNK + i]
+    el = st[EL * CHUNK + i]
+    er = st[ER * CHUNK + i]
+    scale = sig * inv_sqrt_h
+    dx = x - half * s - cx
+    dy = y + half * c - cy
+    sl = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+    dx = x + half * s - cx
+    dy = y - half * c - cy
+    sr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+    rl = sl + scale * (nc0 + nc1 * sl) * el
+    rr = sr + scale * (nc0 + nc1 * sr) * er
+    vl = max(poly_F(rbf, sc, ca, base, stride, rl), 0.0)
+    vr = max(poly_F(rbf, sc, ca, base, stride, rr), 0.0)
+    if sde:
+        dx = x - cx
+        dy = y - cy
+        ax = a11 * dx + a12 * dy
+        ay = a12 * dx + a22 * dy
+        den = 1.0 + eta * (dx * ax + dy * ay)
+        sm = g0 / den
+        kk = -2.0 * g0 * eta / (den * den)
+        gp = -s * (kk * ax) + c * (kk * ay)
+        f0, f1, f2 = poly_F012(rbf, sc, ca, base, stride, sm)
+        disp, dth = sde_move(f0, f1, f2, sm, gp, sig, nc0, nc1, delta, d, h, sqrt_h, el, er)
+        nx = x + disp * c
+        ny = y + disp * s
+        nth = th + dth
+    else:
+        v = 0.5 * (vl + vr)
+        om = (vr - vl) / d
+        nx = x + v * c * h
+        ny = y + v * s * h
+        nth = th + om * h
+    st[RDL * CHUNK + i] = rl
+    st[RDR * CHUNK + i] = rr
+    st[VL * CHUNK + i] = vl
+    st[VR * CHUNK + i] = vr
+    gain = al and (vl + vr > 0.0 or not moving_only)
+    st[RET * CHUNK + i] += (rl + rr) * h if gain else 0.0
+    if al or not terminate:
+        ns, nc = vsincos(nth)
+        x = nx
+        y = ny
+        th = nth
+        c = nc
+        s = ns
+    st[X * CHUNK + i] = x
+    st[Y * CHUNK + i] = y
+    st[TH * CHUNK + i] = th
+    st[COS * CHUNK + i] = c
+    st[SIN * CHUNK + i] = s
+    # grad S = -(positive) A (x - c): the heading is off when it points along A r
+    dx = x - cx
+    dy = y - cy
+    off = c * (a11 * dx + a12 * dy) + s * (a12 * dx + a22 * dy) > 0.0
+    st[ALIVE * CHUNK + i] = 0.0 if off else st[ALIVE * CHUNK + i]
+    st[LOST * CHUNK + i] = 1.0 if off else st[LOST * CHUNK + i]
+
+
+@njit(inline="always", **FLAGS)
+def _steps(
+    m: int,
+    sde: bool,
+    rbf: bool,
+    own: bool,
+    st: Any,
+    cf: Any,
+    src: Any,
+    sc: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+) -> None:
+    """Slots ``0 .. m-1`` one step on; ``own``: coefficients in the state rows (RBFBatch),
+    else the shared ``cf (3 NMAX,)``. Every array access is affine in the slot, so the
+    loop vectorises."""
+    if own:
+        for k in range(m):
+            i = np.uint64(k)
+            _step(
+                i, sde, rbf, st, st, COEF * CHUNK + i, CHUNK, src, sc, par, terminate, moving_only
+            )
+    else:
+        for k in range(m):
+            i = np.uint64(k)
+            _step(i, sde, rbf, st, cf, _U0, _U1, src, sc, par, terminate, moving_only)
+
+
+@njit(inline="always", **FLAGS)
+def _load(
+    st: Any,
+    ix: Any,
+    k: int,
+    b: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    sigma: Any,
+    cf: Any,
+) -> None:
+    """Vehicle ``b`` into slot ``k`` of the chunk state."""
+    st[X * CHUNK + k] = poses[b, 0]
+    st[Y * CHUNK + k] = poses[b, 1]
+    st[TH * CHUNK + k] = poses[b, 2]
+    sn, cs = vsincos(poses[b, 2])
+    st[COS * CHUNK + k] = cs
+    st[SIN * CHUNK + k] = sn
+    st[RET * CHUNK + k] = returns[b]
+    st[ALIVE * CHUNK + k] = 1.0 if alive[b] else 0.0
+    st[LOST * CHUNK + k] = 1.0 if lost[b] else 0.0
+    st[SIG * CHUNK + k] = sigma[b]
+    if own:
+        for r in range(3 * NMAX):
+            st[(COEF + r) * CHUNK + k] = cf[r // NMAX, r % NMAX, b]
+    ix[k] = b
+
+
+@njit(inline="always", **FLAGS)
+def _store(st: Any, ix: Any, k: int, poses: Any, alive: Any, lost: Any, returns: Any) -> None:
+    """Slot ``k`` of the chunk state back to its vehicle."""
+    b = ix[k]
+    poses[b, 0] = st[X * CHUNK + k]
+    poses[b, 1] = st[Y * CHUNK + k]
+    poses[b, 2] = st[TH * CHUNK + k]
+    returns[b] = st[RET * CHUNK + k]
+    alive[b] = st[ALIVE * CHUNK + k] != 0.0
+    lost[b] = st[LOST * CHUNK + k] != 0.0
+
+
+@njit(**NO_NRT)
+def _chunk(
+    st: Any,
+    ix: Any,
+    b0: int,
+    b1: int,
+    sde: bool,
+    kind: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    eps: Any,
+    noise: Any,
+    identity: bool,
+    sigma: Any,
+    src: Any,
+    sc: Any,
+    cf: Any,
+    cf0: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+    record: bool,
+    rp: Any,
+    rr: Any,
+    rw: Any,
+    ra: Any,
+) -> None:
+    """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form.
+
+    The active vehicles sit in slots ``0 .. m-1`` of the state ``st (ROWS * CHUNK,)``,
+    their indices in ``ix``. Each step first copies the slots' noise into rows EL, ER
+    (a gather through the noise columns), then runs the vectorised loop. With
+    ``terminate`` finished vehicles are frozen, so once a quarter of the slots hold
+    finished ones they are written back and the rest moved down: the loop runs over the
+    vehicles still driving (in training most episodes end within a few steps). With
+    ``record`` every vehicle stays (frozen ones are recorded too, as in the reference)
+    and each step is written to ``rp (steps, B, 3)``, ``rr, rw (steps, B, 2)``, ``ra``."""
+    skip = terminate and not record
+    direct = identity and not skip
+    m = 0
+    for b in range(b0, b1):
+        if alive[b] or not skip:
+            _load(st, ix, m, b, own, poses, alive, lost, returns, sigma, cf)
+            m += 1
+    rbf = kind == RBF
+    for t in range(eps.shape[0]):
+        if m == 0:
+            break
+        if direct:  # slot k is vehicle b0 + k and draws column b0 + k: a plain copy
+            for k in range(m):
+                i = np.uint64(k)
+                col = _U2 * np.uint64(b0 + k)
+                st[EL * CHUNK + i] = eps[t, col]
+                st[ER * CHUNK + i] = eps[t, col + _U1]
+        else:
+            for k in range(m):
+                col = 2 * noise[ix[k]]
+                st[EL * CHUNK + k] = eps[t, col]
+                st[ER * CHUNK + k] = eps[t, col + 1]
+        # one loop per case, each with compile-time flags, so each vectorises on its own
+        if sde:
+            if not rbf:
+                _steps(m, True, False, False, st, cf0, src, sc, par, terminate, moving_only)
+            elif own:
+                _steps(m, True, True, True, st, cf0, src, sc, par, terminate, moving_only)
+            else:
+                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only)
+        elif not rbf:
+            _steps(m, False, False, False, st, cf0, src, sc, par, terminate, moving_only)
+        elif own:
+            _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only)
+        else:
+            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only)
+        if record:
+            for k in range(m):
+                b = ix[k]
+                rp[t, b, 0] = st[X * CHUNK + k]
+                rp[t, b, 1] = st[Y * CHUNK + k]
+                rp[t, b, 2] = st[TH * CHUNK + k]
+                rr[t, b, 0] = st[RDL * CHUNK + k]
+                rr[t, b, 1] = st[RDR * CHUNK + k]
+                rw[t, b, 0] = st[VL * CHUNK + k]
+                rw[t, b, 1] = st[VR * CHUNK + k]
+                ra[t, b] = st[ALIVE * CHUNK + k] != 0.0
+        if skip:
+            done = 0
+            for k in range(m):
+                done += st[ALIVE * CHUNK + k] == 0.0
+            if 4 * done > m:
+                keep = 0
+                for k in range(m):
+                    if st[ALIVE * CHUNK + k] == 0.0:
+                        _store(st, ix, k, poses, alive, lost, returns)
+                        continue
+                    if keep != k:
+                        for r in range(ROWS):
+                            st[r * CHUNK + keep] = st[r * CHUNK + k]
+                        ix[keep] = ix[k]
+                    keep += 1
+                m = keep
+    for k in range(m):
+        _store(st, ix, k, poses, alive, lost, returns)
+
+
+@njit(nogil=True, **FLAGS)
+def block_serial(
+    sde: bool,
+    kind: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    eps: Any,
+    noise: Any,
+    identity: bool,
+    sigma: Any,
+    src: Any,
+    sc: Any,
+    cf: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+    record: bool,
+    rp: Any,
+    rr: Any,
+    rw: Any,
+    ra: Any,
+) -> None:
+    """All vehicles through a block of steps, chunk by chunk, on the calling thread.
+
+    ``poses (B, 3)``, ``alive, lost, returns (B,)`` are updated in place; ``eps (steps,
+    2 n_noise)`` is the block's noise (``(steps, n_noise, 2)`` reshaped), ``noise (B,)``
+    the column each vehicle draws from (common random numbers), ``identity`` if
+    ``noise[b] == b``; ``sigma (B,)``; ``src (7,)``
+    the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from
+    :func:`bvphys.kernels.rbfpoly.rbf_poly`; ``par`` = nc0, nc1, delta, wheelbase, h, sqrt(h),
+    1/sqrt(h); with ``record``, the block's poses, readings, wheel speeds and alive
+    flags go to ``rp, rr, rw, ra``.
+    """
+    n = poses.shape[0]
+    st = np.empty(ROWS * CHUNK)
+    ix = np.empty(CHUNK, dtype=np.int64)
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    for b0 in range(0, n, CHUNK):
+        b1 = min(b0 + CHUNK, n)
+        _chunk(
+            st,
+            ix,
+            b0,
+            b1,
+            sde,
+            kind,
+            own,
+            poses,
+            alive,
+            lost,
+            returns,
+            eps,
+            noise,
+            identity,
+            sigma,
+            src,
+            sc,
+            cf,
+            cf0,
+            par,
+            terminate,
+            moving_only,
+            record,
+            rp,
+            rr,
+            rw,
+            ra,
+        )
+
+
+@njit(nogil=True, parallel=True, **FLAGS)
+def block_parallel(
+    sde: bool,
+    kind: int,
+    own: bool,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    eps: Any,
+    noise: Any,
+    identity: bool,
+    sigma: Any,
+    src: Any,
+    sc: Any,
+    cf: Any,
+    par: Any,
+    terminate: bool,
+    moving_only: bool,
+    record: bool,
+    rp: Any,
+    rr: Any,
+    rw: Any,
+    ra: Any,
+) -> None:
+    """:func:`block_serial` with the chunks shared among numba's threads (vehicles are
+    independent, so the numbers do not depend on the thread count)."""
+    n = poses.shape[0]
+    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    for k in prange((n + CHUNK - 1) // CHUNK):
+        b0 = k * CHUNK
+        b1 = min(b0 + CHUNK, n)
+        st = np.empty(ROWS * CHUNK)
+        ix = np.empty(CHUNK, dtype=np.int64)
+        _chunk(
+            st,
+            ix,
+            b0,
+            b1,
+            sde,
+            kind,
+            own,
+            poses,
+            alive,
+            lost,
+            returns,
+            eps,
+            noise,
+            identity,
+            sigma,
+            src,
+            sc,
+            cf,
+            cf0,
+            par,
+            terminate,
+            moving_only,
+            record,
+            rp,
+            rr,
+            rw,
+            ra,
+        )
+
+
+@contextmanager
+def _vector_width(width: int) -> Iterator[None]:
+    """LLVM's loop vectoriser forced to ``width`` while compiling (a process-wide LLVM
+    option, so it is set only around the kernels' first call and reset after).
+
+    With a forced width LLVM prints a "remark:" line on stderr for every loop it cannot
+    vectorise (the chunk's copy and compaction loops, which need not be): stderr is
+    caught at the file-descriptor level meanwhile and everything but those lines is
+    written back after."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        llvm.set_option("", f"-force-vector-width={width}")
+        try:
+            yield
+        finally:
+            llvm.set_option("", "-force-vector-width=0")
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            caught.seek(0)
+            lines = caught.read().decode(errors="replace").splitlines(keepends=True)
+            rest = [ln for ln in lines if not ln.startswith("remark: ")]
+            if rest:
+                sys.stderr.write("".join(rest))
+
+
+def run_block(threads: int, *args: Any) -> None:
+    """:func:`block_serial` (``threads == 1``) or :func:`block_parallel` with the given
+    arguments; the first call in a process compiles (or loads from the cache) the kernel
+    at :data:`VECTOR_WIDTH`."""
+    fn: Any = block_serial if threads == 1 else block_parallel
+    if fn.signatures:
+        fn(*args)
+        return
+    with _vector_width(VECTOR_WIDTH):
+        fn(*args)

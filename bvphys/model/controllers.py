@@ -1,0 +1,242 @@
+"""Connection functions v = F(s) from a sensor reading to its own (ipsilateral) wheel.
+
+* :class:`LinearController` — ``F(s) = a (s0 - s)``; ``a = 1, s0 = 4`` is the paper's
+  naive controller ``F(s) = 4 - s`` (Section III-C).
+* :class:`RBFController` — eq. (6): ``F(s) = sum_i w_i exp(-(s - c_i)^2 / (2 width^2))``
+  with N = 11 centres equally spaced on ``[0, S(0)] = [0, 4]`` and ``width`` = spacing
+  (MODEL.md). ``F'`` and ``F''`` are analytic.
+
+All methods take an array ``s`` of any shape (stimulus units) and return that shape
+(speed units). Wheels never turn backwards: :meth:`speed` is ``max(F(s), 0)``.
+
+Each controller has ``to_json``; files are read back by :mod:`bvphys.io.controllers`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+
+FloatArray = NDArray[np.float64]
+
+#: Paper RBF: 11 neurons on [0, 4] (Section III).
+PAPER_NEURONS = 11
+PAPER_S_MAX = 4.0
+
+
+@dataclass(frozen=True)
+class LinearController:
+    """``F(s) = a (s0 - s)``. The default is the paper's naive line ``4 - s``."""
+
+    a: float = 1.0
+    s0: float = 4.0
+
+    kind = "line"
+
+    def F(self, s: FloatArray) -> FloatArray:
+        """Wheel speed command before clipping."""
+        return self.a * (self.s0 - s)
+
+    def dF(self, s: FloatArray) -> FloatArray:
+        """``F'(s) = -a``."""
+        return np.full_like(np.asarray(s, dtype=float), -self.a)
+
+    def d2F(self, s: FloatArray) -> FloatArray:
+        """``F''(s) = 0``."""
+        return np.zeros_like(np.asarray(s, dtype=float))
+
+    def speed(self, s: FloatArray) -> FloatArray:
+        """``max(F(s), 0)``: the wheel never turns backwards."""
+        return np.maximum(self.a * (self.s0 - s), 0.0)
+
+    @property
+    def name(self) -> str:
+        return "naive" if (self.a, self.s0) == (1.0, 4.0) else f"line(a={self.a:g})"
+
+    def to_json(self) -> dict[str, Any]:
+        if (self.a, self.s0) == (1.0, 4.0):
+            return {"type": "naive"}
+        return {"type": "line", "a": self.a, "s0": self.s0}
+
+
+@dataclass(frozen=True)
+class RBFController:
+    """The RBF network of eq. (6).
+
+    Attributes:
+        centres: ``(N,)`` centres ``c_i`` (stimulus units).
+        width: kernel width ``w`` in ``exp(-(s - c)^2 / (2 w^2))`` (stimulus units).
+        weights: ``(N,)`` weights ``w_i`` (speed units).
+        meta: provenance (scenario, seed, ...), not part of the function.
+    """
+
+    centres: tuple[float, ...]
+    width: float
+    weights: tuple[float, ...]
+    meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    kind = "rbf"
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.centres, dtype=float)
+        w = np.asarray(self.weights, dtype=float)
+        if c.ndim != 1 or c.size == 0:
+            raise BvphysError("RBF centres must be a non-empty list of numbers")
+        if w.shape != c.shape:
+            raise BvphysError(
+                f"RBF weights must have one entry per centre: {w.size} weights, {c.size} centres"
+            )
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(w))):
+            raise BvphysError("RBF centres and weights must be finite numbers")
+        if not (math.isfinite(self.width) and self.width > 0):
+            raise BvphysError(f"RBF width must be > 0, got {self.width}")
+        object.__setattr__(self, "centres", tuple(float(x) for x in c))
+        object.__setattr__(self, "weights", tuple(float(x) for x in w))
+
+    # -- constructors ---------------------------------------------------------------
+    @staticmethod
+    def grid(n: int = PAPER_NEURONS, s_max: float = PAPER_S_MAX) -> tuple[FloatArray, float]:
+        """``n`` equally spaced centres on ``[0, s_max]`` and the width (= spacing)."""
+        if n < 2:
+            raise BvphysError(f"an RBF needs at least 2 neurons, got {n}")
+        centres = np.linspace(0.0, s_max, n)
+        return centres, float(centres[1] - centres[0])
+
+    @classmethod
+    def fit_line(
+        cls,
+        n: int = PAPER_NEURONS,
+        s_max: float = PAPER_S_MAX,
+        line: LinearController | None = None,
+    ) -> RBFController:
+        """The least-squares fit of the RBF to a line on ``[0, s_max]`` (MODEL.md's
+        initial weights; the default line is the naive ``4 - s``)."""
+        line = line or LinearController()
+        centres, width = cls.grid(n, s_max)
+        s = np.linspace(0.0, s_max, 401)
+        phi = np.exp(-((s[:, None] - centres[None, :]) ** 2) / (2 * width**2))
+        w, *_ = np.linalg.lstsq(phi, line.F(s), rcond=None)
+        return cls(tuple(centres), width, tuple(w))
+
+    def with_weights(self, weights: FloatArray) -> RBFController:
+        """Same centres and width, new weights ``(N,)``."""
+        return RBFController(self.centres, self.width, tuple(np.asarray(weights, float)))
+
+    # -- evaluation ----------------------------------------------------------------
+    @property
+    def centres_array(self) -> FloatArray:
+        return np.asarray(self.centres)
+
+    @property
+    def weights_array(self) -> FloatArray:
+        return np.asarray(self.weights)
+
+    @property
+    def n(self) -> int:
+        return len(self.centres)
+
+    def basis(self, s: FloatArray) -> FloatArray:
+        """``phi_i(s)``, shape ``s.shape + (N,)``."""
+        z = (np.asarray(s, dtype=float)[..., None] - self.centres_array) / self.width
+        return np.exp(-0.5 * z * z)
+
+    def F(self, s: FloatArray) -> FloatArray:
+        """Eq. (6)."""
+        return self.basis(s) @ self.weights_array
+
+    def dF(self, s: FloatArray) -> FloatArray:
+        """``F'(s) = -sum_i w_i phi_i (s - c_i) / w^2``."""
+        d = np.asarray(s, dtype=float)[..., None] - self.centres_array
+        phi = np.exp(-0.5 * (d / self.width) ** 2)
+        return (phi * (-d / self.width**2)) @ self.weights_array
+
+    def d2F(self, s: FloatArray) -> FloatArray:
+        """``F''(s) = sum_i w_i phi_i ((s - c_i)^2 / w^4 - 1 / w^2)``."""
+        d = np.asarray(s, dtype=float)[..., None] - self.centres_array
+        w2 = self.width**2
+        phi = np.exp(-0.5 * d * d / w2)
+        return (phi * (d * d / (w2 * w2) - 1.0 / w2)) @ self.weights_array
+
+    def speed(self, s: FloatArray) -> FloatArray:
+        """``max(F(s), 0)``."""
+        return np.maximum(self.F(s), 0.0)
+
+    @property
+    def name(self) -> str:
+        return "rbf"
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "type": "rbf",
+            "centres": list(self.centres),
+            "width": self.width,
+            "weights": list(self.weights),
+        }
+        out.update({k: v for k, v in self.meta.items() if k not in out})
+        return out
+
+
+@dataclass(frozen=True)
+class RBFBatch:
+    """B RBF networks with shared centres and width and their own weights ``(B, N)``:
+    vehicle b uses row b. Lets one ``simulate`` call run the SPSA plus and minus
+    perturbations side by side. Methods take ``s`` of shape ``(B, ...)``."""
+
+    centres: tuple[float, ...]
+    width: float
+    weights: NDArray[np.float64] = field(compare=False)
+
+    kind = "rbf"
+
+    @classmethod
+    def stack(cls, base: RBFController, weights: FloatArray) -> RBFBatch:
+        w = np.ascontiguousarray(weights, dtype=np.float64)
+        if w.ndim != 2 or w.shape[1] != base.n:
+            raise BvphysError(f"batch weights must be (B, {base.n}), got {w.shape}")
+        return cls(base.centres, base.width, w)
+
+    @property
+    def centres_array(self) -> FloatArray:
+        return np.asarray(self.centres)
+
+    @property
+    def n(self) -> int:
+        return len(self.centres)
+
+    def _w(self, s: FloatArray) -> FloatArray:
+        b = self.weights.shape[0]
+        return self.weights.reshape((b,) + (1,) * (np.ndim(s) - 1) + (self.n,))
+
+    def _d(self, s: FloatArray) -> FloatArray:
+        return np.asarray(s, dtype=float)[..., None] - self.centres_array
+
+    def F(self, s: FloatArray) -> FloatArray:
+        d = self._d(s)
+        return np.sum(np.exp(-0.5 * (d / self.width) ** 2) * self._w(s), axis=-1)
+
+    def dF(self, s: FloatArray) -> FloatArray:
+        d = self._d(s)
+        phi = np.exp(-0.5 * (d / self.width) ** 2)
+        return np.sum(phi * (-d / self.width**2) * self._w(s), axis=-1)
+
+    def d2F(self, s: FloatArray) -> FloatArray:
+        d = self._d(s)
+        w2 = self.width**2
+        phi = np.exp(-0.5 * d * d / w2)
+        return np.sum(phi * (d * d / (w2 * w2) - 1.0 / w2) * self._w(s), axis=-1)
+
+    def speed(self, s: FloatArray) -> FloatArray:
+        return np.maximum(self.F(s), 0.0)
+
+    @property
+    def name(self) -> str:
+        return "rbf-batch"
+
+
+Controller = LinearController | RBFController | RBFBatch

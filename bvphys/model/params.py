@@ -1,0 +1,163 @@
+"""The model's parameters as frozen dataclasses, and the step count.
+
+The paper's defaults (and ``MODEL.md``'s choices for what the paper leaves out) live
+here, once, as dataclass defaults. Scenario files override them
+(:mod:`bvphys.io.scenario`). Derived values are properties, never stored copies.
+
+============  ==========  =======  ===============================================
+section       key         default  meaning (units)
+============  ==========  =======  ===============================================
+vehicle       delta       0.1      sensor separation (length)
+vehicle       wheelbase   0.045    wheel separation d (length); MODEL.md fit
+noise         sigma       0.0      noise intensity (stimulus * sqrt(time)), eq. (1)
+noise         form        constant sigma(s) = sigma * (offset + slope * s)
+physics       mass, ...            the rigid-body backend (:class:`PhysicsParams`)
+============  ==========  =======  ===============================================
+
+The time step and duration (``[sim]``) are scenario settings
+(:class:`bvphys.io.scenario.SimParams`); :func:`steps_for` is the one step count.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+
+
+def positive(name: str, value: float) -> None:
+    """Reject a non-positive (or non-finite) value of parameter ``name``."""
+    if not (math.isfinite(value) and value > 0):
+        raise BvphysError(f"{name} must be a positive number, got {value}")
+
+
+def non_negative(name: str, value: float) -> None:
+    """Reject a negative (or non-finite) value of parameter ``name``."""
+    if not (math.isfinite(value) and value >= 0):
+        raise BvphysError(f"{name} must be >= 0, got {value}")
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Geometry of vehicle 3a (Fig. 1).
+
+    Attributes:
+        delta: distance between the two sensors (length units). Paper: 0.1.
+        wheelbase: distance d between the wheels (length units). Not printed in the
+            paper; 0.045 is MODEL.md's fit to the naive-controller tables.
+    """
+
+    delta: float = 0.1
+    wheelbase: float = 0.045
+
+    def __post_init__(self) -> None:
+        positive("vehicle.delta", self.delta)
+        positive("vehicle.wheelbase", self.wheelbase)
+
+
+@dataclass(frozen=True)
+class NoiseParams:
+    """Sensor noise intensity ``sigma(s) = sigma * (offset + slope * s)`` (eqs. 1-2).
+
+    ``form`` picks ``(offset, slope)``: ``constant`` = (1, 0) (the paper's default),
+    ``proportional`` = (0, 1), ``affine`` = the given ``offset`` and ``slope``.
+    Discretised with step h the reading is ``S + sigma(S) * eps / sqrt(h)``,
+    ``eps ~ N(0, 1)`` (MODEL.md).
+    """
+
+    sigma: float = 0.0
+    form: Literal["constant", "proportional", "affine"] = "constant"
+    offset: float = 1.0
+    slope: float = 0.0
+
+    def __post_init__(self) -> None:
+        non_negative("noise.sigma", self.sigma)
+        if self.form not in ("constant", "proportional", "affine"):
+            raise BvphysError(
+                f"noise.form must be constant, proportional or affine, got {self.form!r}"
+            )
+
+    @property
+    def coefficients(self) -> tuple[float, float]:
+        """``(offset, slope)`` of the shape ``g(s) = offset + slope * s``."""
+        if self.form == "constant":
+            return (1.0, 0.0)
+        if self.form == "proportional":
+            return (0.0, 1.0)
+        return (self.offset, self.slope)
+
+    def shape(self, s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``g(s)`` with ``sigma(s) = sigma * g(s)``; same shape as ``s``."""
+        c0, c1 = self.coefficients
+        return c0 + c1 * s
+
+    def dshape(self, s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``g'(s)``; same shape as ``s``."""
+        return np.full_like(np.asarray(s, dtype=float), self.coefficients[1])
+
+
+def steps_for(duration: float, h: float) -> int:
+    """``round(duration / h)``, at least 1."""
+    return max(1, int(round(duration / h)))
+
+
+@dataclass(frozen=True)
+class PhysicsParams:
+    """Constants of the pymunk backend (SI-like: length units, seconds, kg).
+
+    ==================  =========  ==============================================
+    key                 default    meaning
+    ==================  =========  ==============================================
+    mass                0.5        chassis mass m (kg)
+    radius              0.03       chassis disc radius (length); the collision shape
+    substeps            10         physics sub-steps per control step h
+    servo_gain          1.0        drive gain as a fraction of the dead-beat gain
+                                   ``m / (2 dt)`` (1 = stiff: the wheel reaches its
+                                   command in one sub-step); force per wheel
+                                   ``k (v_cmd - u_wheel)``
+    max_drive_force     inf        bound on each wheel's drive force (N)
+    friction_limit      inf        bound on each wheel's lateral friction force (N);
+                                   0 = no grip, the vehicle slides freely
+    lateral_gain        1.0        lateral friction as a fraction of the dead-beat
+                                   gain; cancels the wheel's sideways velocity
+    elasticity          0.0        restitution of chassis-obstacle contacts
+    contact_friction    0.5        Coulomb friction of chassis-obstacle contacts
+    start_at_rest       false      start from rest instead of rolling at the first
+                                   commanded speeds (the kinematic model's start)
+    ==================  =========  ==============================================
+
+    The moment of inertia is ``m (d/2)^2`` (mass at the wheels): with it the same
+    gain is dead-beat for both the forward and the turning mode.
+    """
+
+    mass: float = 0.5
+    radius: float = 0.03
+    substeps: int = 10
+    servo_gain: float = 1.0
+    max_drive_force: float = math.inf
+    friction_limit: float = math.inf
+    lateral_gain: float = 1.0
+    elasticity: float = 0.0
+    contact_friction: float = 0.5
+    start_at_rest: bool = False
+
+    def __post_init__(self) -> None:
+        positive("physics.mass", self.mass)
+        positive("physics.radius", self.radius)
+        if self.substeps < 1:
+            raise BvphysError(f"physics.substeps must be >= 1, got {self.substeps}")
+        if not 0 < self.servo_gain <= 2:
+            raise BvphysError(
+                f"physics.servo_gain must be in (0, 2] (stability), got {self.servo_gain}"
+            )
+        if not 0 <= self.lateral_gain <= 2:
+            raise BvphysError(f"physics.lateral_gain must be in [0, 2], got {self.lateral_gain}")
+        non_negative("physics.friction_limit", min(self.friction_limit, 1e300))
+        positive("physics.max_drive_force", min(self.max_drive_force, 1e300))
+        non_negative("physics.elasticity", self.elasticity)
+        non_negative("physics.contact_friction", self.contact_friction)

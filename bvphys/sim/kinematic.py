@@ -1,0 +1,51 @@
+"""The kinematic backend: noisy sensors driving a unicycle (the plain reference).
+
+One explicit Euler step of length ``h`` (MODEL.md):
+
+==========  ===============================================  =========
+quantity    formula                                          units
+==========  ===============================================  =========
+readings    ``s_i = S(x_i) + sigma(S(x_i)) eps_i / sqrt(h)``  stimulus
+wheels      ``v_i = max(F(s_i), 0)``                          speed
+forward     ``v = (v_l + v_r) / 2``                          speed
+turn rate   ``omega = (v_r - v_l) / d``                      rad/time
+update      ``x += v cos(theta) h``, ``y += v sin(theta) h``,
+            ``theta += omega h``
+==========  ===============================================  =========
+
+With the source on the left, ``s_l > s_r`` so ``v_l < v_r`` and ``omega > 0``: the
+vehicle turns left, towards it (vehicle 3a, positive taxis).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.model.controllers import Controller
+from bvphys.model.drive import unicycle_step
+from bvphys.model.params import NoiseParams, VehicleParams
+from bvphys.model.sensors import noisy_readings
+from bvphys.model.stimulus import Stimulus
+
+FloatArray = NDArray[np.float64]
+
+
+def kinematic_step(
+    stimulus: Stimulus,
+    controller: Controller,
+    vehicle: VehicleParams,
+    noise: NoiseParams,
+    sigma: FloatArray | float,
+    poses: FloatArray,
+    eps: FloatArray,
+    h: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Advance poses ``(B, 3)`` by one step with standard normals ``eps (B, 2)``.
+
+    Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2))``; column 0 is
+    the left sensor / wheel, column 1 the right one.
+    """
+    readings = noisy_readings(stimulus, vehicle, noise, sigma, poses, eps, h)
+    wheels = controller.speed(readings)
+    return unicycle_step(poses, wheels, vehicle.wheelbase, h), readings, wheels

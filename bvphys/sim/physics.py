@@ -1,0 +1,331 @@
+"""The physics backend: B two-wheeled rigid-body vehicles in one pymunk space.
+
+Each vehicle is a chassis body of mass ``m`` and moment of inertia ``I = m (d/2)^2``
+(mass at the wheels) with two wheels at ``+-d/2`` along its left normal ``e_p``. Per
+control step ``h`` the noisy readings give wheel commands ``v_i = max(F(s_i), 0)``; then,
+in each of ``substeps`` fixed physics sub-steps of ``dt = h / substeps``:
+
+* **drive** — each wheel gets a force along the heading ``e_h`` that servoes its ground
+  speed ``u_i . e_h`` to the command: ``f_i = k (v_i - u_i . e_h)``, clipped to
+  ``max_drive_force``. ``k = servo_gain * m / (2 dt)``; at ``servo_gain = 1`` the servo is
+  dead-beat for both the forward mode (rate ``2k/m``) and, thanks to ``I = m (d/2)^2``,
+  the turning mode (rate ``k d^2 / (2I)``): the wheel reaches its command in one sub-step.
+* **lateral friction** — each wheel gets a force along ``e_p`` cancelling its sideways
+  velocity, ``g_i = -k_lat (u_i . e_p)``, ``k_lat = lateral_gain * m / (2 dt)``, bounded by
+  ``friction_limit``: pushed hard enough (into a wall), the vehicle slides; at 0 it has no
+  grip at all.
+
+The wheel forces become one force and torque per body (``tau = (d/2)(f_r - f_l)``),
+written for all bodies with one :func:`pymunk.batch.set_space_bodies` call per sub-step;
+the state is read back with one :func:`pymunk.batch.get_space_bodies` call. There is no
+Python loop over vehicles in the step.
+
+Vehicles never collide with each other: without obstacles they have no shapes at all;
+with obstacles each vehicle lives in its own *lane*, a copy of the world shifted by a
+multiple of a pitch far larger than any path, holding its own copy of the (static)
+obstacles, so the broad phase never pairs two vehicles (cost O(B), not O(B^2)); their
+chassis discs also share a shape-filter group. Sensors are not occluded: the light passes
+through obstacles, which only stop the body.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+from bvphys.kernels import HAVE_NUMBA, wheel_forces
+from bvphys.model.controllers import Controller
+from bvphys.model.obstacles import (
+    Box,
+    Circle,
+    Obstacle,
+    Polygon,
+    Segment,
+    bounds,
+    start_inside_obstacle,
+)
+from bvphys.model.sensors import noisy_readings
+from bvphys.model.world import World
+
+FloatArray = NDArray[np.float64]
+
+_STATE = (
+    pb.BodyFields.POSITION
+    | pb.BodyFields.ANGLE
+    | pb.BodyFields.VELOCITY
+    | pb.BodyFields.ANGULAR_VELOCITY
+)
+_FORCES = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+
+
+def _state_columns() -> NDArray[np.intp] | None:
+    """Columns that put a ``_STATE`` record in the order x, y, theta, vx, vy, omega, or
+    None where it already is. pymunk 7.4 packs ANGLE before POSITION and says so in
+    ``get_body_layout``; earlier releases pack POSITION first and have no layout call."""
+    if not hasattr(pb, "get_body_layout"):
+        return None
+    f = pb.get_body_layout(_STATE).fields
+    pos, ang = f[pb.BodyFields.POSITION][0], f[pb.BodyFields.ANGLE][0]
+    vel, om = f[pb.BodyFields.VELOCITY][0], f[pb.BodyFields.ANGULAR_VELOCITY][0]
+    cols = np.array([pos, pos + 1, ang, vel, vel + 1, om], dtype=np.intp)
+    return None if np.array_equal(cols, np.arange(6)) else cols
+
+
+_COLS = _state_columns()
+#: Collision slop of the space (length): overlap allowed before contacts push back.
+COLLISION_SLOP = 1e-4
+#: Solver iterations per step.
+ITERATIONS = 20
+#: Shape-filter group shared by all chassis: shapes of one group never collide.
+VEHICLE_GROUP = 1
+
+
+def _shapes(ob: Obstacle, body: pymunk.Body, off: tuple[float, float]) -> list[pymunk.Shape]:
+    ox, oy = off
+    if isinstance(ob, Segment):
+        return [
+            pymunk.Segment(
+                body, (ob.a[0] + ox, ob.a[1] + oy), (ob.b[0] + ox, ob.b[1] + oy), ob.radius
+            )
+        ]
+    if isinstance(ob, Circle):
+        return [pymunk.Circle(body, ob.radius, (ob.centre[0] + ox, ob.centre[1] + oy))]
+    if isinstance(ob, Box | Polygon):
+        return [pymunk.Poly(body, [(x + ox, y + oy) for x, y in ob.vertices()])]
+    raise TypeError(f"unknown obstacle {ob!r}")  # pragma: no cover
+
+
+class PhysicsBatch:
+    """B vehicles in one space; :meth:`step` advances one control step of length ``h``.
+
+    Args:
+        world: stimulus, vehicle geometry, noise form, obstacles, physics constants.
+        controller: the connection function F.
+        sigma: ``(B,)`` noise intensities.
+        h: control step (time units).
+        poses0: start poses ``(B, 3)``.
+        horizon: the longest time the vehicles will drive (time units); it only sets
+            the pitch of the collision lanes, so that no vehicle can reach another
+            lane's obstacles within it.
+        kernels: compute the wheel forces in the compiled kernel of
+            :mod:`bvphys.kernels` (else the numpy reference).
+    """
+
+    def __init__(
+        self,
+        world: World,
+        controller: Controller,
+        sigma: FloatArray,
+        h: float,
+        poses0: FloatArray,
+        horizon: float = 60.0,
+        kernels: bool = True,
+    ) -> None:
+        kernels = kernels and HAVE_NUMBA
+        p = world.physics
+        self.world, self.controller, self.sigma, self.h = world, controller, sigma, h
+        self.b = b = poses0.shape[0]
+        self.dt = h / p.substeps
+        self.m = p.mass
+        self.half_d = 0.5 * world.vehicle.wheelbase
+        self.k = p.servo_gain * p.mass / (2 * self.dt)
+        self.k_lat = p.lateral_gain * p.mass / (2 * self.dt)
+        bad = start_inside_obstacle(world.obstacles, poses0, p.radius)
+        if bad is not None:
+            raise BvphysError(
+                f"start position {bad} is inside an obstacle (chassis radius {p.radius}); "
+                "move the start or the obstacle"
+            )
+        self.space = space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.damping = 1.0
+        space.collision_slop = COLLISION_SLOP
+        space.iterations = ITERATIONS
+        self.offsets = self._lane_offsets(poses0, horizon)
+        moment = p.mass * self.half_d**2
+        bodies = []
+        shapes: list[pymunk.Shape] = []
+        filt = pymunk.ShapeFilter(group=VEHICLE_GROUP)
+        for i in range(b):  # construction only; the step has no per-vehicle loop
+            body = pymunk.Body(p.mass, moment)
+            body.position = (poses0[i, 0] + self.offsets[i, 0], poses0[i, 1] + self.offsets[i, 1])
+            body.angle = float(poses0[i, 2])
+            bodies.append(body)
+            if world.obstacles:
+                shape = pymunk.Circle(body, p.radius)
+                shape.filter = filt
+                shape.elasticity = p.elasticity
+                shape.friction = p.contact_friction
+                shapes.append(shape)
+        space.add(*bodies, *shapes)
+        self._bodies = bodies
+        if world.obstacles:
+            for lane in np.unique(self.offsets, axis=0):
+                for ob in world.obstacles:
+                    for s in _shapes(ob, space.static_body, (float(lane[0]), float(lane[1]))):
+                        s.elasticity = p.elasticity
+                        s.friction = p.contact_friction
+                        space.add(s)
+        self._buf = pb.Buffer()
+        pb.get_space_bodies(space, pb.BodyFields.BODY_ID, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp).copy()
+        mine = np.array([bd.id for bd in bodies], dtype=np.uintp)
+        # The batch calls visit every body of the space (the static one too, when obstacles
+        # hang on it), in the space's order: find our rows once.
+        row_of = {int(i): r for r, i in enumerate(ids)}
+        self._rows = np.array([row_of[int(i)] for i in mine], dtype=np.intp)
+        self._n_rows = ids.size
+        self._prefix = bool(np.array_equal(self._rows, np.arange(b)))
+        self._ids_sorted = np.sort(mine)
+        self._index_of_sorted = np.argsort(mine)
+        self._forces_all = np.zeros((self._n_rows, 3))
+        self._forces = self._forces_all[:b] if self._prefix else np.zeros((b, 3))
+        self._set = pb.Buffer()
+        self._contacts = np.zeros(b, dtype=np.int64)
+        self.max_drive = p.max_drive_force
+        self.friction_limit = p.friction_limit
+        self._kernels = kernels
+        self._poses: FloatArray | None = None
+
+    def _lane_offsets(self, poses0: FloatArray, horizon: float) -> FloatArray:
+        if not self.world.obstacles:
+            return np.zeros((self.b, 2))
+        s = np.linspace(-2.0, 2 * self.world.stimulus.peak + 2.0, 201)
+        v_max = max(4.0, float(np.max(self.controller.speed(s))))
+        box = bounds(self.world.obstacles)
+        assert box is not None
+        extent = max(abs(v) for v in box + tuple(np.abs(poses0[:, :2]).max(axis=0)))
+        pitch = 2.0 * (extent + v_max * horizon) + 10.0
+        cols = int(math.ceil(math.sqrt(self.b)))
+        idx = np.arange(self.b)
+        return np.column_stack([(idx % cols) * pitch, (idx // cols) * pitch]).astype(float)
+
+    def state(self) -> FloatArray:
+        """``(B, 6)``: x, y, theta, vx, vy, omega (lane offsets removed)."""
+        st = self._raw_state().copy()
+        st[:, :2] -= self.offsets
+        return st
+
+    def poses(self) -> FloatArray:
+        return self.state()[:, :3]
+
+    def _raw_state(self) -> FloatArray:
+        """``(B, 6)`` state of the vehicles (lane offsets included): a view of the batch
+        buffer where the vehicles come first in the space, valid until the next read."""
+        self._buf.clear()
+        pb.get_space_bodies(self.space, _STATE, self._buf)
+        st = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(self._n_rows, 6)
+        if _COLS is not None:
+            st = st[:, _COLS]
+        return st[: self.b] if self._prefix else st[self._rows]
+
+    def _substep(self, v_cmd: FloatArray) -> None:
+        st = self._raw_state()
+        if self._kernels:
+            wheel_forces(
+                st,
+                v_cmd,
+                self.half_d,
+                self.k,
+                self.k_lat,
+                self.max_drive,
+                self.friction_limit,
+                self._forces,
+            )
+        else:
+            self._forces[:] = self._forces_numpy(st, v_cmd)
+        if not self._prefix:
+            self._forces_all[self._rows] = self._forces
+        # handed over every sub-step rather than relying on pymunk aliasing our array
+        self._set.set_float_buf(self._forces_all.ravel())
+        pb.set_space_bodies(self.space, _FORCES, self._set)
+        self.space.step(self.dt)
+
+    def _forces_numpy(self, st: FloatArray, v_cmd: FloatArray) -> FloatArray:
+        """The reference force computation (see the module docstring); returns ``(B, 3)``."""
+        th, vx, vy, om = st[:, 2], st[:, 3], st[:, 4], st[:, 5]
+        c, s = np.cos(th), np.sin(th)
+        v_long = vx * c + vy * s  # chassis velocity along e_h
+        v_lat = -vx * s + vy * c  # and along e_p (sideways slip: the same at both wheels)
+        u = np.stack([v_long - om * self.half_d, v_long + om * self.half_d], axis=1)
+        f = np.clip(self.k * (v_cmd - u), -self.max_drive, self.max_drive)  # (B, 2) drive
+        g = np.clip(-self.k_lat * v_lat, -self.friction_limit, self.friction_limit)  # per wheel
+        f_long = f[:, 0] + f[:, 1]
+        f_lat = 2.0 * g
+        return np.column_stack(
+            [f_long * c - f_lat * s, f_long * s + f_lat * c, self.half_d * (f[:, 1] - f[:, 0])]
+        )
+
+    def _touching(self) -> NDArray[np.bool_]:
+        buf = pb.Buffer()
+        pb.get_space_arbiters(
+            self.space, pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID, buf
+        )
+        ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
+        hit = np.zeros(self.b, dtype=bool)
+        if ids.size:
+            pos = np.searchsorted(self._ids_sorted, ids)
+            pos = np.clip(pos, 0, self.b - 1)
+            found = self._ids_sorted[pos] == ids
+            hit[self._index_of_sorted[pos[found]]] = True
+        return hit
+
+    def step(self, poses: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """One control step with standard normals ``eps (B, 2)``; see ``simulate``.
+
+        ``poses`` is ignored: the bodies' own state is the truth.
+        """
+        now = self._poses if self._poses is not None else self.poses()
+        w = self.world
+        readings = noisy_readings(w.stimulus, w.vehicle, w.noise, self.sigma, now, eps, self.h)
+        wheels = self.controller.speed(readings)
+        return self.drive(wheels), readings, wheels
+
+    def drive(self, wheels: FloatArray) -> FloatArray:
+        """One control step with commanded wheel speeds ``(B, 2)``; returns poses ``(B, 3)``."""
+        if self._poses is None and not self.world.physics.start_at_rest:
+            self._set_velocities(self.poses(), wheels)
+        touched = np.zeros(self.b, dtype=bool)
+        for _ in range(self.world.physics.substeps):
+            self._substep(wheels)
+            if self.world.obstacles:
+                touched |= self._touching()
+        self._contacts += touched
+        self._poses = self.poses()
+        return self._poses.copy()
+
+    def current_poses(self) -> FloatArray:
+        """``(B, 3)`` poses now (cached after each step)."""
+        return (self._poses if self._poses is not None else self.poses()).copy()
+
+    def place(self, index: NDArray[np.intp], poses: FloatArray) -> None:
+        """Move vehicles ``index`` to ``poses (k, 3)`` at rest (resets of a few vehicles;
+        a loop over those only)."""
+        for i, p in zip(index, poses):
+            body = self._bodies[int(i)]
+            body.position = (p[0] + self.offsets[i, 0], p[1] + self.offsets[i, 1])
+            body.angle = float(p[2])
+            body.velocity = (0.0, 0.0)
+            body.angular_velocity = 0.0
+        self._poses = self.poses()
+
+    def _set_velocities(self, poses: FloatArray, wheels: FloatArray) -> None:
+        """Start each body rolling at its commanded speeds (as the kinematic model does)."""
+        v = 0.5 * (wheels[:, 0] + wheels[:, 1])
+        om = (wheels[:, 1] - wheels[:, 0]) / (2 * self.half_d)
+        vel = np.zeros((self._n_rows, 3))
+        vel[self._rows] = np.column_stack([v * np.cos(poses[:, 2]), v * np.sin(poses[:, 2]), om])
+        buf = pb.Buffer()
+        buf.set_float_buf(vel.ravel())
+        pb.set_space_bodies(
+            self.space, pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY, buf
+        )
+
+    def contact_counts(self) -> NDArray[np.int64]:
+        """``(B,)`` control steps in which each vehicle touched an obstacle."""
+        return self._contacts.copy()

@@ -1,0 +1,154 @@
+"""Matplotlib figures (Agg, imported lazily): each function takes data and returns a Figure.
+
+Library code never calls ``plt.show()``; :func:`save_figure` writes PNG and PDF atomically.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.io.files import atomic_open
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+FloatArray = NDArray[np.float64]
+
+
+def _figure(w: float = 6.4, h: float = 4.0) -> Figure:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(w, h), dpi=100, layout="constrained")
+
+
+def save_figure(
+    fig: Figure,
+    stem: str | os.PathLike[str],
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[str]:
+    """Write ``stem.png`` and ``stem.pdf`` atomically; returns the paths."""
+    paths = []
+    for fmt in formats:
+        path = Path(f"{stem}.{fmt}")
+        with atomic_open(path, "wb") as fh:
+            fig.savefig(fh, format=fmt)
+        paths.append(str(path))
+    return paths
+
+
+def history_figure(history: list[dict[str, Any]], title: str = "") -> Figure:
+    """Return per iteration (raw and smoothed), perturbation size and gradient norm."""
+    from bvphys.analysis.smoothing import smooth
+
+    fig = _figure(7.0, 5.0)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    k = np.array([h["iteration"] for h in history])
+    r = np.array([h["return"] for h in history])
+    ax1.plot(k, r, color="0.7", lw=0.8, label="R per iteration")
+    ax1.plot(k, smooth(r, 20), color="C0", lw=1.5, label="moving average (20)")
+    ax1.set_ylabel("return R")
+    ax1.legend(loc="lower right")
+    ax1.set_title(title or "training history")
+    ax2.semilogy(k, [h["grad_norm"] + 1e-300 for h in history], color="C1", label="|grad R|")
+    ax2.semilogy(k, [h["c_k"] for h in history], color="C2", label="c_k")
+    ax2.set_xlabel("iteration")
+    ax2.legend(loc="upper right")
+    return fig
+
+
+def fig2_figure(
+    sigmas: FloatArray,
+    mean: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    paper: dict[str, float] | None = None,
+) -> Figure:
+    """Fig. 2: stimulus at the RBF zero crossing against sigma (mean, min-max band)."""
+    fig = _figure()
+    ax = fig.subplots()
+    ax.fill_between(sigmas, lo, hi, color="0.8", label="min-max over runs")
+    ax.plot(sigmas, mean, color="red", lw=1.5, label="mean")
+    ax.axhline(3.99, color="k", ls=":", lw=1, label="ideal S = 3.99")
+    if paper:
+        ax.plot(list(paper), list(paper.values()), "kx", label="paper (quoted values)")
+    ax.set_xlabel("sensor noise sigma")
+    ax.set_ylabel("S at the equilibrium (F = 0)")
+    ax.set_title("Stimulus at the RBF zero crossing (Fig. 2)")
+    ax.legend(loc="lower left")
+    return fig
+
+
+def fig3_figure(s: FloatArray, curves: dict[str, FloatArray]) -> Figure:
+    """Fig. 3: learnt RBF connection functions, one colour per group ``(runs, len(s))``."""
+    fig = _figure()
+    ax = fig.subplots()
+    colours = ["turquoise", "plum", "C0", "C1"]
+    for (label, ys), col in zip(curves.items(), colours):
+        for i, y in enumerate(np.atleast_2d(ys)):
+            ax.plot(s, y, color=col, lw=1, label=label if i == 0 else None)
+    ax.plot(s, 4 - s, "k--", lw=1, label="naive 4 - s")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("stimulus s")
+    ax.set_ylabel("wheel speed F(s)")
+    ax.set_title("Learnt connection functions (Fig. 3)")
+    ax.legend()
+    return fig
+
+
+def fig4_figure(
+    t: FloatArray, means: dict[str, FloatArray], reference: FloatArray, sigma: float
+) -> Figure:
+    """Fig. 4: mean x, y, theta over time per controller ``(T+1, 3)``, and the noise-free
+    trajectory from the moment equations (dashed)."""
+    fig = _figure(6.4, 6.4)
+    axes = fig.subplots(3, 1, sharex=True)
+    for i, (ax, name) in enumerate(zip(axes, ("x", "y", "theta"))):
+        for label, m in means.items():
+            ax.plot(t, m[:, i], lw=1.3, label=label)
+        ax.plot(t, reference[:, i], "r--", lw=1, label="noise-free (moments)")
+        ax.set_ylabel(name)
+    axes[0].legend(loc="lower right")
+    axes[0].set_title(f"Mean of the trajectories, sigma = {sigma:g} (Fig. 4)")
+    axes[-1].set_xlabel("time")
+    return fig
+
+
+def fig5_figure(
+    stimulus: Any,
+    paths: FloatArray,
+    success: NDArray[np.bool_],
+    start: Any,
+    title: str,
+    extent: float = 3.2,
+) -> Figure:
+    """Fig. 5: successful trajectories ``paths (T+1, B, 3)`` over a stimulus heat map."""
+    fig = _figure(5.5, 5.0)
+    ax = fig.subplots()
+    g = np.linspace(-extent, extent, 200)
+    X, Y = np.meshgrid(g, g)
+    im = ax.imshow(
+        stimulus.value(X, Y),
+        extent=(-extent, extent, -extent, extent),
+        origin="lower",
+        cmap="viridis",
+    )
+    fig.colorbar(im, ax=ax, label="S(x)")
+    for b in np.flatnonzero(success):
+        ax.plot(paths[:, b, 0], paths[:, b, 1], color="white", lw=0.6, alpha=0.8)
+    ax.plot([start[0]], [start[1]], marker="^", color="blue", ms=9, ls="none")
+    cx, cy = stimulus.primary_centre
+    ax.plot([cx], [cy], marker="*", color="red", ms=12, ls="none")
+    ax.set_xlim(-extent, extent)
+    ax.set_ylim(-extent, extent)
+    ax.set_title(title)
+    ax.set_aspect("equal")
+    return fig

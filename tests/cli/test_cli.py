@@ -1,0 +1,169 @@
+"""The command line: outputs, and one-line errors with exit code 2 for bad input."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from bvphys.cli import main
+
+
+def run_cli(*args, cwd=None):
+    """Run ``python -m bvphys`` in a subprocess; returns (code, stdout, stderr)."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    p = subprocess.run(
+        [sys.executable, "-m", "bvphys", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+    )
+    return p.returncode, p.stdout, p.stderr
+
+
+def test_evaluate_json(tmp_path, capsys):
+    out = tmp_path / "e.json"
+    code = main(
+        [
+            "evaluate",
+            "--controller",
+            "naive",
+            "--sigma",
+            "0",
+            "0.05",
+            "--trajectories",
+            "50",
+            "--json",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert json.loads(capsys.readouterr().out) == doc
+    assert [r["sigma"] for r in doc["results"]] == [0.0, 0.05]
+    for key in (
+        "stimulus_at_mean_final_position",
+        "mean_final_stimulus",
+        "success_rate",
+        "success_ci95",
+        "mean_final_pose",
+        "lost_fraction",
+    ):
+        assert key in doc["results"][0]
+
+
+def test_evaluate_with_weights_file(tmp_path):
+    from bvphys.io.files import write_json
+    from bvphys.model.controllers import RBFController
+
+    w = tmp_path / "c.json"
+    write_json(w, RBFController.fit_line().to_json())
+    args = [
+        "evaluate",
+        "--controller",
+        "rbf",
+        "--weights",
+        str(w),
+        "--sigma",
+        "0.1",
+        "--trajectories",
+        "20",
+        "--json",
+        str(tmp_path / "o.json"),
+        "--quiet",
+    ]
+    code = main(args)
+    assert code == 0
+
+
+def test_run_writes_results(tmp_path):
+    sc = tmp_path / "t.toml"
+    sc.write_text(
+        '[experiment]\nkind = "table1"\nsigmas = [0.0, 0.1]\ntrajectories = 30\n'
+        "durations = [2.0]\n[paper]\nnaive = [3.979, 2.415]\n"
+    )
+    code = main(["run", str(sc), "--out", str(tmp_path / "out"), "--quiet"])
+    assert code == 0
+    doc = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert doc["tables"][0]["rows"][0][1] == 3.979
+    assert (tmp_path / "out" / "results.csv").exists()
+
+
+BAD = [
+    (["run", "nonexistent.toml"], "scenario file not found"),
+    (["evaluate", "--sigma", "-0.1"], "--sigma must be >= 0"),
+    (["evaluate", "--sigma", "0.1", "--start", "1,2"], "--start must be X,Y,THETA"),
+    (["evaluate", "--sigma", "0.1", "--start", "a,b,c"], "--start must be X,Y,THETA"),
+    (["evaluate", "--sigma", "0.1", "--h", "0"], "--h must be > 0"),
+    (
+        ["evaluate", "--controller", "rbf", "--weights", "missing.json", "--sigma", "0.1"],
+        "not found",
+    ),
+    (["evaluate", "--sigma", "0.1", "--bogus"], "unrecognized arguments"),
+    (["evaluate"], "required: --sigma"),
+]
+
+
+@pytest.mark.parametrize("args, fragment", BAD)
+def test_bad_input_one_line_exit_2(tmp_path, args, fragment):
+    code, out, err = run_cli(*args, cwd=tmp_path)
+    assert code == 2
+    assert fragment in err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("bogus_key = 1\n", "unknown key 'bogus_key'"),
+        ("[noise]\nsigma = -0.5\n", "noise.sigma must be >= 0"),
+        ("[sim]\nh = -0.05\n", "sim.h must be a positive"),
+        ("format_version = 7\n", "newer than this bvphys"),
+        ('[[obstacles]]\ntype = "circle"\ncentre = [0, 0]\nradius = 0\n', "degenerate circle"),
+        ("[physics]\nmass = -1.0\n", "physics.mass must be a positive"),
+        (
+            '[sim]\nbackend = "physics"\n[[obstacles]]\ntype = "circle"\ncentre = [-2.8, 0]\n'
+            'radius = 0.3\n[experiment]\nkind = "table1"\nsigmas = [0.0]\ntrajectories = 2\n'
+            "durations = [1.0]\n",
+            "inside an obstacle",
+        ),
+    ],
+)
+def test_bad_scenario_one_line_exit_2(tmp_path, text, fragment):
+    sc = tmp_path / "bad.toml"
+    sc.write_text(text)
+    code, out, err = run_cli("run", str(sc), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert code == 2
+    assert fragment in err and "bad.toml" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_unwritable_output_directory(tmp_path):
+    if os.geteuid() == 0:
+        target = "/proc/bvphys-not-writable"  # even root cannot create files in /proc
+    else:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        target = str(ro / "out")
+    code, out, err = run_cli("run", "paper/table1_naive", "--out", target, cwd=tmp_path)
+    assert code == 2
+    assert "not writable" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_bench_prints_rates(capsys):
+    assert main(["bench", "--batch", "200", "--threads", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    for backend in ("kinematic", "sde"):
+        at = out.index(f"{backend}:")
+        assert out[at + 1].split()[:2] == ["B", "ceiling"]
+        values = [float(v) for v in out[at + 2].split()]
+        assert values[0] == 200 and len(values) == 9 and all(v > 0 for v in values)

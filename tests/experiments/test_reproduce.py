@@ -1,0 +1,45 @@
+"""`bvphys reproduce --quick` end to end: the report has every table and figure."""
+
+import json
+import re
+
+from bvphys.cli import main
+from tests.viz.test_plots import check_png
+
+
+def test_quick_reproduction(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--out", str(out), "--quiet"]) == 0
+    md = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    assert "REDUCED RUN" in md and "REDUCED RUN" in html
+    for title in ("Table I", "Table II", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5"):
+        assert title in md, title
+    # every figure is linked and exists, and looks like a figure
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert len(links) >= 6
+    for link in links:
+        check_png(out / link)
+    # the numbers parse: each Table I row has paper, ours, diff as numbers
+    doc = json.loads((out / "results.json").read_text())
+    t1 = [t for t in doc["tables"] if t["title"].startswith("Table I —")]
+    assert t1
+    for row in t1[0]["rows"]:
+        float(row[0]), float(row[1]), float(row[2]), float(row[3])
+    verdicts = {c["verdict"] for c in doc["claims"]}
+    assert verdicts <= {"supported", "not supported", "not run"}
+    assert len(doc["claims"]) >= 10
+    assert "not run" not in verdicts
+
+
+def test_reproduce_bad_output_dir(tmp_path, capsys):
+    assert main(["reproduce", "--quick", "--out", "/proc/not-writable", "--quiet"]) == 2
+    assert "not writable" in capsys.readouterr().err
+
+
+def test_newer_format_version_refused(tmp_path, capsys):
+    sc = tmp_path / "s.toml"
+    sc.write_text('format_version = 2\n[experiment]\nkind = "reproduce"\n')
+    assert main(["run", str(sc), "--out", str(tmp_path / "o")]) == 2
+    assert "newer than this bvphys" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -1,0 +1,207 @@
+"""The compiled kernels against the numpy reference."""
+
+import numpy as np
+import pytest
+
+from bvphys import kernels
+from bvphys.kernels import rbfpoly
+from bvphys.kernels import scalar as fast
+from bvphys.model.controllers import LinearController, RBFBatch, RBFController
+from bvphys.model.stimulus import Source, Stimulus
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+
+pytestmark = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+
+
+def perturbed_rbf(seed=0, scale=0.3):
+    base = RBFController.fit_line()
+    rng = np.random.default_rng(seed)
+    return base.with_weights(base.weights_array + rng.normal(0, scale, base.n))
+
+
+def test_rbf_recurrence_matches_the_direct_sum():
+    c = perturbed_rbf()
+    _, cp = fast.controller_code(c)
+    s = np.linspace(-3, 9, 2001)
+    got = fast.rbf_values(cp, s)
+    np.testing.assert_allclose(got[:, 0], c.F(s), rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(got[:, 1], c.dF(s), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got[:, 2], c.d2F(s), rtol=1e-12, atol=1e-11)
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+@pytest.mark.parametrize("ctrl", [LinearController(), perturbed_rbf(1)])
+@pytest.mark.parametrize("terminate", [False, True])
+def test_numba_engine_agrees_with_numpy(backend, ctrl, terminate):
+    """Every pose to 1e-9 over the Table II start and sigma = 0.05, 8 s; training-style
+    episodes (terminate) too. (The dynamics amplify rounding differences: over long
+    roaming runs at high noise they can grow to ~1e-8, still far below anything measured.)"""
+    rng = np.random.default_rng(0)
+    b = 300
+    p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
+    if not terminate:
+        p0 = np.tile([-2.8, 1.2, 0.0], (b, 1))
+    kw = dict(backend=backend, sigma=0.05, terminate=terminate)
+    a = simulate(World(), ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="numpy", **kw)
+    f = simulate(World(), ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="kernels", **kw)
+    np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(f.alive, a.alive)
+    np.testing.assert_array_equal(f.lost, a.lost)
+    np.testing.assert_allclose(f.returns, a.returns, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(f.readings, a.readings, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(f.wheel_speeds, a.wheel_speeds, atol=1e-9, rtol=0)
+
+
+def test_threads_do_not_change_numbers():
+    ctrl = perturbed_rbf(2)
+    p0 = np.tile([-2.8, 0.0, 0.0], (1000, 1))
+    one = simulate(
+        World(),
+        ctrl,
+        p0,
+        4.0,
+        0.05,
+        np.random.default_rng(1),
+        sigma=0.1,
+        engine="kernels",
+        threads=1,
+    )
+    two = simulate(
+        World(),
+        ctrl,
+        p0,
+        4.0,
+        0.05,
+        np.random.default_rng(1),
+        sigma=0.1,
+        engine="kernels",
+        threads=2,
+    )
+    np.testing.assert_array_equal(one.poses, two.poses)
+
+
+def test_rbf_polynomial_form_matches_the_direct_sum():
+    """F, F', F'' of the SIMD kernels' polynomial form (simd module docstring) against
+    eq. (6) summed directly, over readings far beyond the centres on both sides."""
+    c = perturbed_rbf(3)
+    kind, sc, cf = rbfpoly.rbf_poly(c)
+    assert kind == rbfpoly.RBF
+    s = np.linspace(-4, 10, 4001)
+    got = rbfpoly.rbf_values(sc, cf, s)
+    scale = np.abs(c.weights_array).max()
+    np.testing.assert_allclose(got[:, 0], c.F(s), rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(got[:, 1], c.dF(s), rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(got[:, 2], c.d2F(s), rtol=0, atol=1e-11 * scale)
+    # far outside, where the clamp acts, F is ~0 in both
+    far = np.array([-40.0, 60.0, 1e6])
+    assert np.all(np.abs(rbfpoly.rbf_values(sc, cf, far)) < 1e-25)
+
+
+def test_simd_kernels_take_the_common_case_only():
+    """One source and a line or uniform-centre RBF: SIMD; otherwise the scalar kernels."""
+
+    def make(stim, ctrl):
+        return kernels.plan("kinematic", World(stimulus=stim), ctrl, np.zeros(1), 0.05, True)
+
+    assert make(Stimulus(), LinearController()).vectorised
+    assert make(Stimulus(), perturbed_rbf()).vectorised
+    two = Stimulus((Source(), Source(centre=(2.0, 0.0))))
+    assert not make(two, perturbed_rbf()).vectorised
+    uneven = RBFController(centres=(0.0, 1.0, 3.0), width=0.4, weights=(1.0, 1.0, 1.0))
+    assert rbfpoly.rbf_poly(uneven) is None
+
+
+def rbf_batch(b, seed=4):
+    base = RBFController.fit_line()
+    rng = np.random.default_rng(seed)
+    return RBFBatch.stack(base, base.weights_array + rng.normal(0, 0.3, (b, base.n)))
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+@pytest.mark.parametrize("ctrl", ["line", "rbf", "batch"])
+@pytest.mark.parametrize("terminate", [False, True])
+def test_simd_kernels_agree_with_numpy(backend, ctrl, terminate):
+    """Unrecorded runs (the SIMD kernels): final poses, returns and flags to 1e-9 over
+    8 s at sigma = 0.05 from random starts (terminate) or the Table II start, with a
+    batch that is not a multiple of the vector width. (As for the scalar kernels, the
+    roaming dynamics amplify rounding: larger batches at higher noise reach 1e-9 to 1e-7
+    in the worst vehicle, with both kernels.)"""
+    rng = np.random.default_rng(0)
+    b = 301
+    p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
+    if not terminate:
+        p0 = np.tile([-2.8, 1.2, 0.0], (b, 1))
+    c = {"line": LinearController(), "rbf": perturbed_rbf(1), "batch": rbf_batch(b)}[ctrl]
+    sig = np.linspace(0.04, 0.06, b)
+    kw = dict(backend=backend, sigma=sig, terminate=terminate, record=False)
+    a = simulate(World(), c, p0, 8.0, 0.05, np.random.default_rng(5), engine="numpy", **kw)
+    f = simulate(World(), c, p0, 8.0, 0.05, np.random.default_rng(5), engine="kernels", **kw)
+    np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(f.alive, a.alive)
+    np.testing.assert_array_equal(f.lost, a.lost)
+    np.testing.assert_allclose(f.returns, a.returns, atol=1e-9, rtol=0)
+
+
+def test_simd_threads_do_not_change_numbers():
+    ctrl = perturbed_rbf(2)
+    p0 = np.tile([-2.8, 0.0, 0.0], (3000, 1))  # several chunks
+    kw = dict(sigma=0.1, engine="kernels", record=False)
+    one = simulate(World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), threads=1, **kw)
+    for threads in (2, 3):  # noise drawn ahead; with 3 also the chunks in parallel
+        many = simulate(
+            World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), threads=threads, **kw
+        )
+        np.testing.assert_array_equal(one.poses, many.poses)
+        np.testing.assert_array_equal(one.returns, many.returns)
+
+
+def test_forced_vector_width_remarks_are_dropped_from_stderr(capfd):
+    """What LLVM prints while the kernels compile at a forced width: its "remark:" lines
+    are dropped, anything else still reaches stderr."""
+    import os
+
+    from bvphys.kernels import simd
+
+    with simd._vector_width(simd.VECTOR_WIDTH):
+        os.write(2, b"remark: <unknown>:0:0: loop not vectorized\n")
+        os.write(2, b"a real warning\n")
+    err = capfd.readouterr().err
+    assert "a real warning" in err
+    assert "remark:" not in err
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+@pytest.mark.parametrize("record", [False, True])
+def test_scalar_kernels_agree_with_numpy(backend, record):
+    """What the SIMD kernels do not take (two sources) runs in the scalar kernels: the
+    same 1e-9 agreement."""
+    world = World(stimulus=Stimulus((Source(), Source(centre=(3.0, 1.0), g0=2.0))))
+    ctrl = perturbed_rbf(6)
+    assert not kernels.plan(backend, world, ctrl, np.zeros(1), 0.05, True).vectorised
+    rng = np.random.default_rng(2)
+    b = 200
+    p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
+    kw = dict(backend=backend, sigma=0.05, terminate=True, record=record)
+    a = simulate(world, ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="numpy", **kw)
+    f = simulate(world, ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="kernels", **kw)
+    np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(f.lost, a.lost)
+    np.testing.assert_allclose(f.returns, a.returns, atol=1e-9, rtol=0)
+
+
+def test_recording_does_not_change_numbers():
+    """The same kernel runs with and without a recorded path: bit-identical ends."""
+    rng = np.random.default_rng(0)
+    p0 = np.column_stack(
+        [rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500)]
+    )
+    for terminate in (False, True):
+        kw = dict(sigma=0.08, engine="kernels", terminate=terminate)
+        full = simulate(World(), rbf_batch(500), p0, 6.0, 0.05, np.random.default_rng(3), **kw)
+        end = simulate(
+            World(), rbf_batch(500), p0, 6.0, 0.05, np.random.default_rng(3), record=False, **kw
+        )
+        np.testing.assert_array_equal(full.final_poses, end.final_poses)
+        np.testing.assert_array_equal(full.returns, end.returns)
+        np.testing.assert_array_equal(full.lost, end.lost)

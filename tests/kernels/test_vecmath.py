@@ -1,0 +1,63 @@
+"""The vectorisable exp and sincos of the SIMD kernels against numpy (libm)."""
+
+import numpy as np
+import pytest
+
+from bvphys.kernels import scalar as fast
+
+pytestmark = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+
+
+def ulps(got, ref):
+    return np.abs(got - ref) / np.spacing(np.abs(ref))
+
+
+def test_exp_is_within_two_ulp():
+    from bvphys.kernels.vecmath import vexp_array
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-708, 709, 200_000), rng.uniform(-1, 1, 100_000), [0.0]])
+    out = np.empty_like(x)
+    vexp_array(x, out)
+    assert ulps(out, np.exp(x)).max() <= 2.0
+    assert out[-1] == 1.0
+
+
+def test_exp_clamps_outside_the_normal_range():
+    from bvphys.kernels.vecmath import vexp_array
+
+    x = np.array([-1000.0, 1000.0])
+    out = np.empty_like(x)
+    vexp_array(x, out)
+    np.testing.assert_allclose(out, np.exp([-708.0, 709.0]), rtol=4e-16)
+    assert np.all(np.isfinite(out))
+
+
+@pytest.mark.parametrize("scale", [4.0, 2000.0, 1e5])
+def test_sincos_is_within_two_ulp(scale):
+    """Headings in the simulations reach a few hundred radians; 1e5 is far beyond."""
+    from bvphys.kernels.vecmath import vsincos_array
+
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-scale, scale, 200_000)
+    s = np.empty_like(x)
+    c = np.empty_like(x)
+    vsincos_array(x, s, c)
+    # near a zero of sin or cos the relative error is not meaningful: compare in
+    # absolute terms there (a few ulp of 1)
+    for got, ref in ((s, np.sin(x)), (c, np.cos(x))):
+        big = np.abs(ref) > 1e-3
+        assert ulps(got[big], ref[big]).max() <= 2.0
+        assert np.abs(got - ref).max() <= 4.5e-16
+
+
+def test_sincos_quadrants():
+    from bvphys.kernels.vecmath import vsincos_array
+
+    k = np.arange(-8, 9)
+    x = k * (np.pi / 2)
+    s = np.empty_like(x)
+    c = np.empty_like(x)
+    vsincos_array(x, s, c)
+    np.testing.assert_allclose(s, np.sin(x), atol=1e-15)
+    np.testing.assert_allclose(c, np.cos(x), atol=1e-15)

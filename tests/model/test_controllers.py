@@ -1,0 +1,91 @@
+import json
+
+import numpy as np
+import pytest
+
+from bvphys.errors import BvphysError
+from bvphys.io.controllers import controller_from_json, load_controller
+from bvphys.model.controllers import LinearController, RBFController
+
+
+def random_rbf(seed=0):
+    rng = np.random.default_rng(seed)
+    base = RBFController.fit_line()
+    return base.with_weights(base.weights_array + rng.normal(0, 0.5, base.n))
+
+
+def test_naive_line():
+    f = LinearController()
+    s = np.array([0.0, 1.0, 4.0, 5.0])
+    np.testing.assert_allclose(f.F(s), 4 - s)
+    np.testing.assert_allclose(f.speed(s), [4, 3, 0, 0])  # clipped: never backwards
+    np.testing.assert_allclose(f.dF(s), -1.0)
+
+
+def test_rbf_grid_is_paper_layout():
+    c = RBFController.fit_line()
+    assert c.n == 11
+    np.testing.assert_allclose(c.centres, np.linspace(0, 4, 11))
+    assert c.width == pytest.approx(0.4)
+
+
+def test_initial_fit_is_the_least_squares_fit_of_the_line():
+    c = RBFController.fit_line()
+    s = np.linspace(0, 4, 401)
+    resid = c.F(s) - (4 - s)
+    # optimality: the residual is orthogonal to every basis function
+    assert np.max(np.abs(c.basis(s).T @ resid)) < 1e-8 * len(s)
+    # and it is close: width = spacing Gaussians leave an edge wiggle at s = 0 only
+    assert np.sqrt(np.mean(resid**2)) < 0.03
+    assert np.max(np.abs(resid[s >= 1])) < 0.035
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rbf_derivatives_match_finite_differences(seed):
+    c = random_rbf(seed)
+    s = np.linspace(-0.5, 4.5, 77)
+    e = 1e-5
+    np.testing.assert_allclose(c.dF(s), (c.F(s + e) - c.F(s - e)) / (2 * e), atol=1e-7)
+    np.testing.assert_allclose(c.d2F(s), (c.dF(s + e) - c.dF(s - e)) / (2 * e), atol=1e-6)
+
+
+def test_rbf_is_vectorised_over_any_shape():
+    c = random_rbf()
+    s = np.linspace(0, 4, 24).reshape(2, 3, 4)
+    assert c.F(s).shape == (2, 3, 4)
+    np.testing.assert_allclose(c.F(s).ravel(), c.F(s.ravel()))
+
+
+def test_json_round_trip(tmp_path):
+    c = random_rbf()
+    p = tmp_path / "c.json"
+    p.write_text(json.dumps(c.to_json()))
+    back = load_controller(p)
+    assert back == c
+    assert controller_from_json({"type": "naive"}) == LinearController()
+    assert controller_from_json({"type": "line", "a": 0.5}) == LinearController(0.5)
+
+
+@pytest.mark.parametrize(
+    "doc, fragment",
+    [
+        ({"type": "rbf", "centres": [0, 1], "width": 0.4, "weights": [1]}, "one entry per"),
+        ({"type": "rbf", "centres": [0, 1], "width": -1, "weights": [1, 2]}, "width"),
+        ({"type": "mlp"}, "unknown controller type"),
+        ([1, 2], "JSON object"),
+        ({"type": "rbf", "centres": [0, 1], "width": 0.4}, "weights"),
+        ({"type": "naive", "bogus": 1}, "unknown key"),
+    ],
+)
+def test_bad_controller_json(doc, fragment):
+    with pytest.raises(BvphysError, match=fragment):
+        controller_from_json(doc)
+
+
+def test_not_json_file(tmp_path):
+    p = tmp_path / "w.json"
+    p.write_text("{not json")
+    with pytest.raises(BvphysError, match="not valid JSON"):
+        load_controller(p)
+    with pytest.raises(BvphysError, match="not found"):
+        load_controller(tmp_path / "missing.json")

@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from bvphys.errors import BvphysError
+from bvphys.model.stimulus import Source, Stimulus
+
+FIELDS = [
+    Stimulus(),
+    Stimulus((Source((0.5, -0.3), 3.0, 0.4, ((2.0, 0.3), (0.3, 1.0))),)),
+    Stimulus((Source(), Source((1.0, 1.0), 2.0, 1.0))),
+]
+
+
+def test_paper_values():
+    s = Stimulus()
+    assert s.value(np.array(0.0), np.array(0.0)) == pytest.approx(4.0)
+    # S(delta / sqrt(2) (1, 1)) with delta = 0.1 is the paper's 3.99 (eq. 12).
+    d = 0.1 / np.sqrt(2)
+    assert s.value(np.array(d), np.array(d)) == pytest.approx(3.990, abs=5e-4)
+    assert s.peak == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("stim", FIELDS)
+def test_gradient_matches_finite_differences(stim):
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(-3, 3, (2, 50))
+    e = 1e-6
+    gx, gy = stim.grad(x, y)
+    fx = (stim.value(x + e, y) - stim.value(x - e, y)) / (2 * e)
+    fy = (stim.value(x, y + e) - stim.value(x, y - e)) / (2 * e)
+    np.testing.assert_allclose(gx, fx, atol=1e-8)
+    np.testing.assert_allclose(gy, fy, atol=1e-8)
+
+
+@pytest.mark.parametrize("stim", FIELDS)
+def test_hessian_matches_finite_differences(stim):
+    rng = np.random.default_rng(2)
+    x, y = rng.uniform(-3, 3, (2, 50))
+    e = 1e-6
+    hxx, hxy, hyy = stim.hessian(x, y)
+    gxp, gyp = stim.grad(x + e, y)
+    gxm, gym = stim.grad(x - e, y)
+    np.testing.assert_allclose(hxx, (gxp - gxm) / (2 * e), atol=1e-7)
+    np.testing.assert_allclose(hxy, (gyp - gym) / (2 * e), atol=1e-7)
+    gxp, gyp = stim.grad(x, y + e)
+    gxm, gym = stim.grad(x, y - e)
+    np.testing.assert_allclose(hyy, (gyp - gym) / (2 * e), atol=1e-7)
+    np.testing.assert_allclose(hxy, (gxp - gxm) / (2 * e), atol=1e-7)
+
+
+def test_points_call_and_sum_of_sources():
+    two = Stimulus((Source(), Source((1.0, 0.0))))
+    pts = np.array([[0.0, 0.0], [1.0, 0.0]])
+    one = Stimulus()
+    shifted = Stimulus((Source((1.0, 0.0)),))
+    np.testing.assert_allclose(two(pts), one(pts) + shifted(pts))
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"A": ((1.0, 2.0), (0.0, 1.0))},
+        {"A": ((-1.0, 0.0), (0.0, 1.0))},
+        {"g0": 0.0},
+        {"eta": -1.0},
+    ],
+)
+def test_bad_source_rejected(kwargs):
+    with pytest.raises(BvphysError):
+        Source(**kwargs)

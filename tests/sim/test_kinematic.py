@@ -1,0 +1,63 @@
+import numpy as np
+import pytest
+
+from bvphys.model.controllers import LinearController, RBFController
+from bvphys.model.params import NoiseParams, VehicleParams
+from bvphys.model.sensors import add_noise, sensor_positions, true_readings
+from bvphys.model.stimulus import Stimulus
+from bvphys.sim.kinematic import kinematic_step
+
+STIM = Stimulus()
+VEH = VehicleParams()
+
+
+def test_sensor_geometry():
+    # Heading +x: the left normal is +y, so the left sensor is above the centre.
+    xl, yl, xr, yr = sensor_positions(np.array(1.0), np.array(2.0), np.array(0.0), 0.1)
+    assert (xl, yl, xr, yr) == pytest.approx((1.0, 2.05, 1.0, 1.95))
+
+
+@pytest.mark.parametrize("ctrl", [LinearController(), RBFController.fit_line()])
+def test_source_on_the_left_turns_left(ctrl):
+    # Vehicle at (0, -2) heading +x: the source (origin) is on its left.
+    pose = np.array([[0.0, -2.0, 0.0]])
+    new, readings, wheels = kinematic_step(
+        STIM, ctrl, VEH, NoiseParams(), 0.0, pose, np.zeros((1, 2)), 0.05
+    )
+    assert readings[0, 0] > readings[0, 1]  # left sensor reads more
+    assert wheels[0, 0] < wheels[0, 1]  # left wheel slower
+    assert new[0, 2] > 0.0  # counter-clockwise: towards the source
+    # and mirrored: source on the right turns right
+    new, *_ = kinematic_step(
+        STIM, ctrl, VEH, NoiseParams(), 0.0, np.array([[0.0, 2.0, 0.0]]), np.zeros((1, 2)), 0.05
+    )
+    assert new[0, 2] < 0.0
+
+
+def test_noise_scaling():
+    """Readings have std sigma/sqrt(h) (MODEL.md). n = 200000 draws: the sample std has
+    relative standard error 1/sqrt(2n) = 0.16%; we allow 1% (over 6 standard errors)."""
+    rng = np.random.default_rng(7)
+    n, sigma, h = 200_000, 0.08, 0.05
+    poses = np.tile([-1.0, 0.5, 0.3], (n, 1))
+    s_true = true_readings(STIM, poses, VEH.delta)
+    r = add_noise(s_true, sigma, NoiseParams(), rng.standard_normal((n, 2)), h)
+    std = (r - s_true).std(axis=0)
+    np.testing.assert_allclose(std, sigma / np.sqrt(h), rtol=0.01)
+    # proportional noise: sigma(s) = sigma * s
+    r = add_noise(s_true, sigma, NoiseParams(form="proportional"), rng.standard_normal((n, 2)), h)
+    np.testing.assert_allclose((r - s_true).std(axis=0), sigma * s_true[0] / np.sqrt(h), rtol=0.01)
+
+
+def test_unicycle_update():
+    # No noise, both wheels equal: straight line at speed F(s).
+    ctrl = LinearController(a=0.0, s0=0.0)  # F = 0 -> does not move
+    pose = np.array([[1.0, 1.0, 0.7]])
+    new, *_ = kinematic_step(STIM, ctrl, VEH, NoiseParams(), 0.0, pose, np.zeros((1, 2)), 0.05)
+    np.testing.assert_allclose(new, pose)
+    pose = np.array([[-2.0, 0.0, 0.0]])  # on the axis: symmetric readings, no turn
+    new, readings, wheels = kinematic_step(
+        STIM, LinearController(), VEH, NoiseParams(), 0.0, pose, np.zeros((1, 2)), 0.05
+    )
+    v = wheels[0, 0]
+    np.testing.assert_allclose(new[0], [-2.0 + v * 0.05, 0.0, 0.0], atol=1e-12)

@@ -1,0 +1,112 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from bvphys.errors import BvphysError
+from bvphys.model.controllers import LinearController
+from bvphys.model.obstacles import Circle, Segment
+from bvphys.model.params import PhysicsParams
+from bvphys.model.stimulus import Source, Stimulus
+from bvphys.model.world import World
+from bvphys.sim.physics import PhysicsBatch
+from bvphys.sim.rollout import simulate
+
+#: A nearly dark world: S ~ 0, so the naive line drives at its top speed F(0) = 4.
+DARK = Stimulus((Source(g0=1e-6),))
+
+
+def wall_world(**physics):
+    return World(
+        stimulus=DARK,
+        obstacles=(Segment((-1.0, -1.0), (-1.0, 1.0), 0.02),),
+        physics=PhysicsParams(**physics),
+    )
+
+
+def test_wall_stops_the_vehicle_at_top_speed_without_tunnelling():
+    w = wall_world()
+    p0 = np.array([[-2.0, 0.0, 0.0], [-2.0, 0.5, 0.0]])
+    r = simulate(w, LinearController(), p0, 3.0, 0.05, np.random.default_rng(0), backend="physics")
+    touch = -1.0 - 0.02 - w.physics.radius  # centre of a chassis resting on the wall
+    dt = 0.05 / w.physics.substeps
+    # never through: at most one sub-step's travel (4 dt) of overlap at impact
+    assert np.all(r.poses[:, :, 0] <= touch + 4.0 * dt)
+    # and pushed back out: it rests on the wall face at the end
+    np.testing.assert_allclose(r.poses[-1, :, 0], touch, atol=2e-3)
+    assert np.all(r.contacts > 0)
+    assert np.max(r.wheel_speeds) == pytest.approx(4.0, abs=1e-5)
+
+
+def test_contacts_only_for_vehicles_that_touch_and_no_vehicle_interaction():
+    w = wall_world()
+    p0 = np.array([[-2.0, 0.0, 0.0], [-2.0, 0.0, np.pi], [-2.0, 0.0, 0.0]])
+    r = simulate(w, LinearController(), p0, 2.0, 0.05, np.random.default_rng(0), backend="physics")
+    assert r.contacts[0] > 0 and r.contacts[1] == 0
+    # two vehicles at the same start do not collide with each other: identical paths
+    np.testing.assert_array_equal(r.poses[:, 0], r.poses[:, 2])
+    single = simulate(
+        w, LinearController(), p0[:1], 2.0, 0.05, np.random.default_rng(0), backend="physics"
+    )
+    np.testing.assert_allclose(single.poses[:, 0], r.poses[:, 0], atol=1e-9)
+
+
+def test_momentum_is_conserved_without_forces():
+    """No drive (max force ~0) and no grip: the chassis keeps the speed it started with."""
+    w = World(stimulus=DARK, physics=PhysicsParams(max_drive_force=1e-300, friction_limit=0.0))
+    b = PhysicsBatch(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, 0.0, 0.3]]))
+    b.step(np.zeros((1, 3)), np.zeros((1, 2)))
+    v0 = b.state()[0, 3:5].copy()
+    for _ in range(20):
+        b.step(np.zeros((1, 3)), np.zeros((1, 2)))
+    np.testing.assert_allclose(b.state()[0, 3:5], v0, rtol=1e-12)
+    assert np.hypot(*v0) == pytest.approx(4.0, rel=1e-5)
+
+
+def lateral_slip(friction_limit):
+    """Sideways speed of a vehicle turning hard (source on its left), per unit speed."""
+    w = World(physics=PhysicsParams(friction_limit=friction_limit))
+    b = PhysicsBatch(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, -1.0, 0.0]]))
+    slips = []
+    for _ in range(10):
+        b.step(np.zeros((1, 3)), np.zeros((1, 2)))
+        st = b.state()[0]
+        c, s = np.cos(st[2]), np.sin(st[2])
+        slips.append(abs(-st[3] * s + st[4] * c) / np.hypot(st[3], st[4]))
+    return max(slips)
+
+
+def test_friction_limit():
+    assert lateral_slip(np.inf) < 0.1  # grip: the velocity follows the heading
+    assert lateral_slip(0.0) > 0.5  # no grip: the vehicle slides while it turns
+
+
+def test_bad_physics_input():
+    with pytest.raises(BvphysError, match="mass"):
+        PhysicsParams(mass=0.0)
+    with pytest.raises(BvphysError, match="substeps"):
+        PhysicsParams(substeps=0)
+    w = World(obstacles=(Circle((-2.0, 0.0), 0.3),))
+    with pytest.raises(BvphysError, match="inside an obstacle"):
+        simulate(
+            w,
+            LinearController(),
+            np.array([[-2.1, 0.0, 0.0]]),
+            1.0,
+            0.05,
+            np.random.default_rng(0),
+            backend="physics",
+        )
+
+
+def test_numpy_and_compiled_forces_agree():
+    w = dataclasses.replace(wall_world(), stimulus=Stimulus())
+    p0 = np.array([[-2.0, 0.3, 0.2], [-1.5, -0.5, 1.0]])
+    a = PhysicsBatch(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=False)
+    b = PhysicsBatch(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=True)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        eps = rng.standard_normal((2, 2))
+        pa, *_ = a.step(p0, eps)
+        pb_, *_ = b.step(p0, eps)
+    np.testing.assert_allclose(pa, pb_, atol=1e-9)

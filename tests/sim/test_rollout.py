@@ -1,0 +1,151 @@
+import numpy as np
+import pytest
+
+import bvphys.sim.rollout as simmod
+from bvphys.errors import BvphysError
+from bvphys.model.controllers import LinearController, RBFController
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+
+W = World()
+
+
+def starts(b, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+def test_rollout_shapes(backend):
+    r = simulate(
+        W,
+        RBFController.fit_line(),
+        starts(7),
+        1.0,
+        0.05,
+        np.random.default_rng(0),
+        backend=backend,
+        sigma=0.05,
+    )
+    assert r.poses.shape == (21, 7, 3)
+    assert r.readings.shape == (20, 7, 2)
+    assert r.wheel_speeds.shape == (20, 7, 2)
+    assert r.alive.shape == (21, 7)
+    assert r.lost.shape == r.returns.shape == r.contacts.shape == (7,)
+    assert np.all(r.wheel_speeds >= 0)
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+def test_same_seed_same_numbers_bit_for_bit(backend):
+    a = simulate(
+        W,
+        LinearController(),
+        starts(50),
+        2.0,
+        0.05,
+        np.random.default_rng(42),
+        backend=backend,
+        sigma=0.08,
+    )
+    b = simulate(
+        W,
+        LinearController(),
+        starts(50),
+        2.0,
+        0.05,
+        np.random.default_rng(42),
+        backend=backend,
+        sigma=0.08,
+    )
+    c = simulate(
+        W,
+        LinearController(),
+        starts(50),
+        2.0,
+        0.05,
+        np.random.default_rng(43),
+        backend=backend,
+        sigma=0.08,
+    )
+    np.testing.assert_array_equal(a.poses, b.poses)
+    np.testing.assert_array_equal(a.returns, b.returns)
+    assert not np.array_equal(a.poses, c.poses)
+
+
+def test_noise_blocks_do_not_change_the_stream(monkeypatch):
+    args = (W, LinearController(), starts(30), 3.0, 0.05)
+    ref = simulate(*args, np.random.default_rng(9), sigma=0.1)
+    monkeypatch.setattr(simmod, "_NOISE_BLOCK", 2 * 30 * 7)  # 7 steps per block
+    other = simulate(*args, np.random.default_rng(9), sigma=0.1)
+    np.testing.assert_array_equal(ref.poses, other.poses)
+
+
+def test_record_false_gives_the_same_end():
+    args = (W, LinearController(), starts(30), 3.0, 0.05)
+    full = simulate(*args, np.random.default_rng(1), sigma=0.05)
+    short = simulate(*args, np.random.default_rng(1), sigma=0.05, record=False)
+    np.testing.assert_array_equal(full.final_poses, short.final_poses)
+    np.testing.assert_array_equal(full.lost, short.lost)
+    np.testing.assert_array_equal(full.returns, short.returns)
+    assert short.poses.shape == (2, 30, 3)
+
+
+def test_terminate_freezes_lost_vehicles_and_stops_reward():
+    # heading away from the source: lost after the first step
+    p0 = np.array([[-2.0, 0.0, np.pi - 0.2], [-2.0, 0.0, 0.0]])
+    r = simulate(W, LinearController(), p0, 1.0, 0.05, np.random.default_rng(0), terminate=True)
+    assert r.lost[0] and not r.lost[1]
+    assert not r.alive[1, 0]
+    np.testing.assert_array_equal(r.poses[1, 0], r.poses[-1, 0])
+    # only the first step (taken while alive) was rewarded
+    np.testing.assert_allclose(r.returns[0], r.readings[0, 0].sum() * 0.05)
+    np.testing.assert_allclose(r.returns[1], r.readings[:, 1].sum() * 0.05)
+
+
+def test_per_vehicle_sigma():
+    p0 = np.tile([-2.8, 0.0, 0.0], (4, 1))
+    r = simulate(
+        W,
+        LinearController(),
+        p0,
+        1.0,
+        0.05,
+        np.random.default_rng(0),
+        sigma=np.array([0.0, 0.0, 0.1, 0.1]),
+    )
+    np.testing.assert_array_equal(r.poses[:, 0], r.poses[:, 1])  # noise-free pair identical
+    assert not np.array_equal(r.poses[:, 2], r.poses[:, 3])
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"sigma": -0.1}, "sigma"),
+        ({"h": 0.0}, "time step"),
+        ({"t_f": -1.0}, "duration"),
+        ({"poses0": np.zeros((3, 2))}, "shape"),
+        ({"backend": "magic"}, "unknown backend"),
+    ],
+)
+def test_bad_arguments(kwargs, fragment):
+    args = {
+        "world": W,
+        "controller": LinearController(),
+        "poses0": starts(3),
+        "t_f": 1.0,
+        "h": 0.05,
+        "rng": np.random.default_rng(0),
+    }
+    args.update(kwargs)
+    with pytest.raises(BvphysError, match=fragment):
+        simulate(**args)
+
+
+def test_noise_drawn_ahead_is_the_same_stream():
+    """The second thread makes the same draws in the same order."""
+    plain = list(simmod.noise_blocks(np.random.default_rng(4), 23, 5, 7, ahead=False))
+    ahead = list(simmod.noise_blocks(np.random.default_rng(4), 23, 5, 7, ahead=True))
+    assert [k for k, _ in plain] == [k for k, _ in ahead] == [0, 5, 10, 15, 20]
+    for (_, a), (_, b) in zip(plain, ahead, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert ahead[-1][1].shape == (3, 7, 2)

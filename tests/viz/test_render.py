@@ -1,0 +1,177 @@
+"""Rendering, headless (SDL_VIDEODRIVER=dummy from conftest)."""
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from bvphys.cli import main
+from bvphys.errors import BvphysError
+from bvphys.model.obstacles import Segment
+from bvphys.model.world import World
+from bvphys.viz.render import CHASSIS, Renderer
+
+
+def test_offscreen_frame_shape_and_dtype():
+    r = Renderer(World(), (320, 240))
+    r.draw(np.array([[0.5, 0.5, 0.0]]), np.array([[1.0, 2.0]]), None, 1.0, 0.05)
+    img = r.rgb_array()
+    assert img.shape == (240, 320, 3) and img.dtype == np.uint8
+
+
+def test_vehicle_appears_at_its_mapped_pixel():
+    r = Renderer(World(), (400, 400))
+    pose = np.array([[1.5, -1.0, 0.0]])
+    r.draw(pose)
+    img = r.rgb_array().astype(int)
+    px, py = r.to_screen(pose[0, :2])
+    radius = max(3, int(World().physics.radius * r.scale))
+    # the chassis outline (white) lies on a circle of that radius around the mapped pixel
+    ys, xs = np.nonzero(np.all(img == np.array(CHASSIS), axis=-1))
+    d = np.hypot(xs - px, ys - py)
+    assert np.any(np.abs(d - radius) <= 2)
+    assert np.min(d) <= radius + 2
+
+
+def test_heatmap_brighter_at_the_source_than_in_the_corner():
+    r = Renderer(World(), (300, 300))
+    r.draw(np.empty((0, 3)))
+    img = r.rgb_array().astype(float).sum(axis=-1)
+    cx, cy = r.to_screen(np.array([0.3, 0.3]))  # near the source, off its red marker
+    assert img[cy, cx] > img[5, 295] + 100
+
+
+def test_obstacles_are_drawn():
+    w = World(obstacles=(Segment((-1.0, -1.0), (-1.0, 1.0), 0.05),))
+    r = Renderer(w, (300, 300))
+    r.draw(np.empty((0, 3)))
+    px, py = r.to_screen(np.array([-1.0, 0.5]))
+    assert tuple(r.rgb_array()[py, px]) == (150, 150, 160)
+
+
+def test_gif_export_has_the_requested_frames(tmp_path):
+    out = tmp_path / "a.gif"
+    sc = tmp_path / "s.toml"
+    sc.write_text("[experiment]\nsigmas = [0.05]\ndurations = [1.0]\n")
+    # 1 s at h = 0.05 is 21 poses; fps 20 -> one frame per step -> 21 frames
+    assert (
+        main(
+            [
+                "render",
+                str(sc),
+                "--out",
+                str(out),
+                "--fps",
+                "20",
+                "--vehicles",
+                "3",
+                "--size",
+                "160x120",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    im = Image.open(out)
+    assert im.n_frames == 21
+    assert im.size == (160, 120)
+    frames = tmp_path / "frames"
+    assert (
+        main(
+            ["render", str(sc), "--out", f"{frames}/", "--fps", "10", "--size", "64x48", "--quiet"]
+        )
+        == 0
+    )
+    assert len(list(frames.glob("frame_*.png"))) == 11
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--out", "x.avi"], "unknown output extension"),
+        (["--out", "/proc/nope/a.gif"], "cannot write"),
+        (["--out", "a.gif", "--size", "big"], "--size"),
+    ],
+)
+def test_render_bad_input(tmp_path, capsys, monkeypatch, args, fragment):
+    monkeypatch.chdir(tmp_path)
+    sc = tmp_path / "s.toml"
+    sc.write_text("[experiment]\ndurations = [0.2]\n")
+    assert main(["render", str(sc), *args, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_view_without_display_is_a_clear_error(monkeypatch, capsys):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    with pytest.raises(BvphysError, match="no display"):
+        Renderer(World(), render_mode="human")
+    assert main(["view", "paper/fig5", "--frames", "2"]) == 2
+    assert "no display" in capsys.readouterr().err
+
+
+def test_live_window_under_a_virtual_display(tmp_path):
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        pytest.skip("Xvfb is not installed here: cannot start a virtual display")
+    disp = ":97"
+    proc = subprocess.Popen(
+        [xvfb, disp, "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        time.sleep(1.0)
+        env = {k: v for k, v in os.environ.items() if k != "SDL_VIDEODRIVER"}
+        env.update(DISPLAY=disp, SDL_AUDIODRIVER="dummy")
+        run = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "bvphys",
+                "view",
+                "paper/fig5",
+                "--frames",
+                "5",
+                "--vehicles",
+                "3",
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=tmp_path,
+        )
+        assert run.returncode == 0, run.stderr
+        assert "closed after 5 frames" in run.stdout
+    finally:
+        proc.terminate()
+        proc.wait()
+
+
+def test_mp4_without_an_encoder_says_so(tmp_path, monkeypatch, capsys):
+    import bvphys.viz.video as video
+
+    monkeypatch.setattr(video, "ffmpeg_executable", lambda: None)
+    sc = tmp_path / "s.toml"
+    sc.write_text("[experiment]\ndurations = [0.2]\n")
+    assert main(["render", str(sc), "--out", str(tmp_path / "a.mp4"), "--quiet"]) == 2
+    assert "MP4 needs an ffmpeg encoder" in capsys.readouterr().err
+    assert not (tmp_path / "a.mp4").exists()
+
+
+def test_mp4_with_an_encoder(tmp_path):
+    from bvphys.viz.video import ffmpeg_executable
+
+    if ffmpeg_executable() is None:
+        pytest.skip("no ffmpeg encoder installed (install ffmpeg or imageio-ffmpeg)")
+    sc = tmp_path / "s.toml"
+    sc.write_text("[experiment]\ndurations = [0.5]\n")
+    out = tmp_path / "a.mp4"
+    assert main(["render", str(sc), "--out", str(out), "--size", "160x120", "--quiet"]) == 0
+    assert out.stat().st_size > 1000
