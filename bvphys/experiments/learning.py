@@ -17,6 +17,9 @@ from bvphys.io.scenario import Scenario
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.seeding import seed_of
 
+#: What a sweep's table belongs to, by experiment kind.
+_FIGURE = {"fig2": "Fig. 2", "fig3": "Fig. 3 runs", "sweep": "sweep"}
+
 
 def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
     kind = scenario.experiment.kind
@@ -166,7 +169,7 @@ def run_sweep(
     note = f"failed runs: {', '.join(summary['failed'])}" if summary["failed"] else ""
     result.tables.append(
         Table(
-            f"{scenario.name}: stimulus at the RBF zero crossing (Fig. 2)",
+            f"{scenario.name}: stimulus at the RBF zero crossing ({_FIGURE.get(ex.kind, 'sweep')})",
             ["sigma", "paper", "mean", "min", "max", "with zero"],
             rows,
             note,

@@ -30,6 +30,22 @@ PAPER_NEURONS = 11
 PAPER_S_MAX = 4.0
 
 
+def rbf_terms(s: FloatArray, centres: FloatArray, width: float, order: int) -> FloatArray:
+    """The terms of eq. (6) and its derivatives before the weights, shape ``s.shape + (N,)``:
+    order 0 ``phi_i(s) = exp(-(s - c_i)^2 / (2 w^2))``, order 1 ``phi_i' = -phi_i (s - c_i)
+    / w^2``, order 2 ``phi_i'' = phi_i ((s - c_i)^2 / w^4 - 1 / w^2)``."""
+    d = np.asarray(s, dtype=float)[..., None] - centres
+    if order == 0:
+        z = d / width
+        return np.exp(-0.5 * z * z)
+    if order == 1:
+        phi = np.exp(-0.5 * (d / width) ** 2)
+        return phi * (-d / width**2)
+    w2 = width**2
+    phi = np.exp(-0.5 * d * d / w2)
+    return phi * (d * d / (w2 * w2) - 1.0 / w2)
+
+
 @dataclass(frozen=True)
 class LinearController:
     """``F(s) = a (s0 - s)``. The default is the paper's naive line ``4 - s``."""
@@ -143,25 +159,19 @@ class RBFController:
 
     def basis(self, s: FloatArray) -> FloatArray:
         """``phi_i(s)``, shape ``s.shape + (N,)``."""
-        z = (np.asarray(s, dtype=float)[..., None] - self.centres_array) / self.width
-        return np.exp(-0.5 * z * z)
+        return rbf_terms(s, self.centres_array, self.width, 0)
 
     def F(self, s: FloatArray) -> FloatArray:
         """Eq. (6)."""
-        return self.basis(s) @ self.weights_array
+        return rbf_terms(s, self.centres_array, self.width, 0) @ self.weights_array
 
     def dF(self, s: FloatArray) -> FloatArray:
         """``F'(s) = -sum_i w_i phi_i (s - c_i) / w^2``."""
-        d = np.asarray(s, dtype=float)[..., None] - self.centres_array
-        phi = np.exp(-0.5 * (d / self.width) ** 2)
-        return (phi * (-d / self.width**2)) @ self.weights_array
+        return rbf_terms(s, self.centres_array, self.width, 1) @ self.weights_array
 
     def d2F(self, s: FloatArray) -> FloatArray:
         """``F''(s) = sum_i w_i phi_i ((s - c_i)^2 / w^4 - 1 / w^2)``."""
-        d = np.asarray(s, dtype=float)[..., None] - self.centres_array
-        w2 = self.width**2
-        phi = np.exp(-0.5 * d * d / w2)
-        return (phi * (d * d / (w2 * w2) - 1.0 / w2)) @ self.weights_array
+        return rbf_terms(s, self.centres_array, self.width, 2) @ self.weights_array
 
     def speed(self, s: FloatArray) -> FloatArray:
         """``max(F(s), 0)``."""
@@ -213,23 +223,20 @@ class RBFBatch:
         b = self.weights.shape[0]
         return self.weights.reshape((b,) + (1,) * (np.ndim(s) - 1) + (self.n,))
 
-    def _d(self, s: FloatArray) -> FloatArray:
-        return np.asarray(s, dtype=float)[..., None] - self.centres_array
+    def _sum(self, s: FloatArray, order: int) -> FloatArray:
+        return np.sum(rbf_terms(s, self.centres_array, self.width, order) * self._w(s), axis=-1)
 
     def F(self, s: FloatArray) -> FloatArray:
-        d = self._d(s)
-        return np.sum(np.exp(-0.5 * (d / self.width) ** 2) * self._w(s), axis=-1)
+        """Eq. (6), vehicle b with its own weights; ``s (B, ...)``."""
+        return self._sum(s, 0)
 
     def dF(self, s: FloatArray) -> FloatArray:
-        d = self._d(s)
-        phi = np.exp(-0.5 * (d / self.width) ** 2)
-        return np.sum(phi * (-d / self.width**2) * self._w(s), axis=-1)
+        """``F'(s)`` per vehicle."""
+        return self._sum(s, 1)
 
     def d2F(self, s: FloatArray) -> FloatArray:
-        d = self._d(s)
-        w2 = self.width**2
-        phi = np.exp(-0.5 * d * d / w2)
-        return np.sum(phi * (d * d / (w2 * w2) - 1.0 / w2) * self._w(s), axis=-1)
+        """``F''(s)`` per vehicle."""
+        return self._sum(s, 2)
 
     def speed(self, s: FloatArray) -> FloatArray:
         return np.maximum(self.F(s), 0.0)
