@@ -29,19 +29,56 @@ Main entry points:
 * :class:`Trainer` — SPSA (eqs. 8-9) + Adam (eq. 10) on the return (eqs. 7, 11).
 """
 
-from bvphys.analysis.evaluate import evaluate, evaluate_tables
-from bvphys.analysis.moments import moments
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from bvphys._lazy import lazy_exports
 from bvphys.errors import BvphysError
-from bvphys.io.controllers import build_controller, load_controller
-from bvphys.io.scenario import Scenario, load_scenario
-from bvphys.learn.trainer import Trainer
-from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
-from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
-from bvphys.model.stimulus import Source, Stimulus
-from bvphys.model.world import World
-from bvphys.sim.rollout import Rollout, simulate
 
 __version__ = "0.1.0"
+
+#: Public name -> the module that defines it. Imported on first use (PEP 562), so that
+#: ``import bvphys`` and the CLI's start stay light (no numba, pymunk or scipy until a
+#: name that needs them is used).
+_EXPORTS = {
+    "Controller": "bvphys.model.controllers",
+    "LinearController": "bvphys.model.controllers",
+    "RBFBatch": "bvphys.model.controllers",
+    "RBFController": "bvphys.model.controllers",
+    "NoiseParams": "bvphys.model.params",
+    "PhysicsParams": "bvphys.model.params",
+    "VehicleParams": "bvphys.model.params",
+    "Source": "bvphys.model.stimulus",
+    "Stimulus": "bvphys.model.stimulus",
+    "World": "bvphys.model.world",
+    "Rollout": "bvphys.sim.rollout",
+    "simulate": "bvphys.sim.rollout",
+    "evaluate": "bvphys.analysis.evaluate",
+    "evaluate_tables": "bvphys.analysis.evaluate",
+    "moments": "bvphys.analysis.moments",
+    "Scenario": "bvphys.io.scenario",
+    "load_scenario": "bvphys.io.scenario",
+    "build_controller": "bvphys.io.controllers",
+    "load_controller": "bvphys.io.controllers",
+    "Trainer": "bvphys.learn.trainer",
+}
+
+if TYPE_CHECKING:
+    from bvphys.analysis.evaluate import evaluate, evaluate_tables
+    from bvphys.analysis.moments import moments
+    from bvphys.io.controllers import build_controller, load_controller
+    from bvphys.io.scenario import Scenario, load_scenario
+    from bvphys.learn.trainer import Trainer
+    from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+    from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
+    from bvphys.model.stimulus import Source, Stimulus
+    from bvphys.model.world import World
+    from bvphys.sim.rollout import Rollout, simulate
+
+
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
+
 
 __all__ = [
     "BvphysError",

@@ -4,6 +4,7 @@ bvphys but its errors, so the two never import each other)."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import NoReturn
 
 import numpy as np
@@ -54,3 +55,36 @@ def add_common(p: argparse.ArgumentParser) -> None:
     """``--seed`` and ``--quiet``, on every command."""
     p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or status lines")
+
+
+def at_least(option: str, value: int | None, low: int = 1) -> None:
+    """Refuse an integer option below ``low`` (None: not given)."""
+    if value is not None and value < low:
+        raise BvphysError(f"{option} must be >= {low}, got {value}")
+
+
+def positive(option: str, value: float | None) -> None:
+    """Refuse a non-positive or non-finite number (None: not given)."""
+    if value is not None and not (np.isfinite(value) and value > 0):
+        raise BvphysError(f"{option} must be a positive number, got {value}")
+
+
+def non_negative(option: str, values: float | list[float] | None) -> None:
+    """Refuse a negative or non-finite number, or any such in a list (None: not given)."""
+    if values is None:
+        return
+    for v in values if isinstance(values, list) else [values]:
+        if not (np.isfinite(v) and v >= 0):
+            raise BvphysError(f"{option} must be >= 0, got {v}")
+
+
+def check_file_out(option: str, path: Path | None) -> None:
+    """Refuse an output file path that is a directory or cannot be written (creates
+    nothing)."""
+    if path is None:
+        return
+    from bvphys.io.files import check_writable_dir
+
+    if path.is_dir():
+        raise BvphysError(f"{option} {path} is a directory; give a file name")
+    check_writable_dir(path.parent)

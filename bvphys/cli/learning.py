@@ -1,4 +1,8 @@
-"""``bvphys train``, ``sweep``, ``baseline`` and ``reproduce``."""
+"""``bvphys train``, ``sweep``, ``baseline`` and ``reproduce``.
+
+Each handler checks every input (options, scenario, checkpoint, scheduler) before it
+creates a directory or a file.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from bvphys.cli.args import at_least, check_file_out, non_negative, positive, seed_of
 from bvphys.errors import BvphysError
 
 
@@ -14,10 +19,18 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     for key in ("iterations", "episodes", "backend"):
         val = getattr(args, key, None)
         if val is not None:
-            if key != "backend" and val < 1:
-                raise BvphysError(f"--{key} must be >= 1, got {val}")
+            if key != "backend":
+                at_least(f"--{key}", val)
             out[key] = val
     return out
+
+
+def _check_scheduler(scheduler: str | None) -> None:
+    """Reach the Dask scheduler now, before any work (and before anything is written)."""
+    if scheduler:
+        from bvphys.learn.sweep import make_executor
+
+        make_executor(scheduler, None).close()
 
 
 def train(args: argparse.Namespace) -> int:
@@ -27,14 +40,15 @@ def train(args: argparse.Namespace) -> int:
     from bvphys.io.training import override
     from bvphys.learn.trainer import Trainer
 
+    seed = seed_of(args)
     scenario = load_scenario(args.scenario)
     params = override(scenario.training_for(args.preset), **_overrides(args))
     if args.resume is not None:
+        if args.out is not None:
+            raise BvphysError("give either --out DIR (a new run) or --resume DIR, not both")
         out = Path(args.resume)
-        if args.out is not None and Path(args.out) != out:
-            raise BvphysError("give either --out DIR or --resume DIR, not both")
-        trainer = Trainer(scenario, params, args.seed, out)
-        trainer.load()  # refuses a missing or foreign checkpoint before anything is written
+        trainer = Trainer(scenario, params, seed, out)
+        trainer.load()  # refuses a missing, corrupt or foreign checkpoint
     else:
         out = Path(args.out or Path("results") / "train" / scenario.name)
         if (out / "checkpoint.json").exists():
@@ -43,7 +57,7 @@ def train(args: argparse.Namespace) -> int:
                 f"{out} or choose another --out"
             )
         check_writable_dir(out)
-        trainer = Trainer(scenario, params, args.seed, out)
+        trainer = Trainer(scenario, params, seed, out)
     ctrl = trainer.run(resume=args.resume is not None, desc=f"training {scenario.name}")
     from bvphys.viz.plots import history_figure, save_figure
 
@@ -59,39 +73,37 @@ def train(args: argparse.Namespace) -> int:
 def sweep(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    import numpy as np
+
     from bvphys.experiments.learning import run_sweep
     from bvphys.io.files import check_writable_dir
     from bvphys.io.scenario import load_scenario
-    from bvphys.io.training import PRESETS
 
+    seed = seed_of(args)
     scenario = load_scenario(args.scenario)
-    if args.preset is not None and args.preset not in PRESETS:
-        raise BvphysError(f"unknown preset {args.preset!r}; choose one of {', '.join(PRESETS)}")
+    scenario.training_for(args.preset)  # refuses an unknown preset
+    at_least("--runs", args.runs)
+    at_least("--workers", args.workers)
+    non_negative("--sigma", args.sigma)
+    overrides = _overrides(args)
     ex = scenario.experiment
     if args.runs is not None:
-        if args.runs < 1:
-            raise BvphysError(f"--runs must be >= 1, got {args.runs}")
         ex = replace(ex, runs=args.runs)
     if args.sigma:
-        if min(args.sigma) < 0:
-            raise BvphysError("--sigma must be >= 0")
         ex = replace(ex, sigmas=tuple(args.sigma))
-    if args.workers is not None and args.workers < 1:
-        raise BvphysError(f"--workers must be >= 1, got {args.workers}")
     scenario = replace(scenario, experiment=ex)
     out = check_writable_dir(args.out or Path("results") / "sweep" / scenario.name)
-    import numpy as np
-
+    _check_scheduler(args.scheduler)
     result = run_sweep(
         scenario,
-        np.random.SeedSequence(args.seed),
+        np.random.SeedSequence(seed),
         out,
         args.scheduler,
         args.workers,
         args.preset,
-        **_overrides(args),
+        **overrides,
     )
-    result.write(out, args.seed)
+    result.write(out, seed)
     for t in result.tables:
         print(t.format())
     if result.data["failed"]:
@@ -105,10 +117,17 @@ def baseline(args: argparse.Namespace) -> int:
     from bvphys.analysis.baseline import DEFAULT_GRID, grid_search
     from bvphys.experiments.common import Table
     from bvphys.io.files import write_json
-    from bvphys.sim.rollout import World
+    from bvphys.model.world import World
 
-    if args.sigma < 0:
-        raise BvphysError(f"--sigma must be >= 0, got {args.sigma}")
+    seed = seed_of(args)
+    non_negative("--sigma", args.sigma)
+    for a in args.a or []:
+        positive("--a", a)
+    for d in args.duration:
+        positive("--duration", d)
+    at_least("--trajectories", args.trajectories)
+    at_least("--trials", args.trials)
+    check_file_out("--json", args.json)
     grid = args.a or list(DEFAULT_GRID)
     g = grid_search(
         World(),
@@ -117,7 +136,7 @@ def baseline(args: argparse.Namespace) -> int:
         tuple(args.duration),
         args.trajectories,
         args.trials,
-        seed=args.seed,
+        seed=seed,
     )
     rows = [
         [r["a"]]
@@ -146,20 +165,15 @@ def reproduce(args: argparse.Namespace) -> int:
     from bvphys.experiments.common import RunContext
     from bvphys.io.files import check_writable_dir
 
-    if args.workers is not None and args.workers < 1:
-        raise BvphysError(f"--workers must be >= 1, got {args.workers}")
+    seed = seed_of(args)
+    at_least("--workers", args.workers)
     out = check_writable_dir(
         args.out or Path("results") / ("reproduce-quick" if args.quick else "reproduce")
     )
-    if args.scheduler:
-        from bvphys.learn.sweep import make_executor
-
-        ex, client = make_executor(args.scheduler, None)  # fail early, before any work
-        ex.shutdown()
-        client.close()
-    ctx = RunContext(args.seed, out / "controllers", args.scheduler, args.workers, args.quick)
+    _check_scheduler(args.scheduler)
+    ctx = RunContext(seed, out / "controllers", args.scheduler, args.workers, args.quick)
     result = reproduce_paper(out, ctx)
-    result.write(out, args.seed)
+    result.write(out, seed)
     for c in result.claims:
         print(f"[{c['verdict']}] {c['claim']} — {c['evidence']}")
     print(

@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bvphys.cli.args import size_of
-from bvphys.errors import BvphysError
+from bvphys.cli.args import at_least, check_file_out, positive, seed_of, size_of
 
 if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario
@@ -36,13 +35,19 @@ def setup_from(scenario: Scenario, seed: int, cache: Path) -> Setup:
 
 def render(args: argparse.Namespace) -> int:
     from bvphys.io.scenario import load_scenario
+    from bvphys.viz.video import output_kind
     from bvphys.viz.viewer import render_to_file
 
+    seed = seed_of(args)
     scenario = load_scenario(args.scenario)
     out = Path(args.out)
-    st = setup_from(scenario, args.seed, out.parent / ".bvphys-controllers")
-    msg = render_to_file(scenario, st, out, args.vehicles, args.fps, args.seed, size_of(args.size))
-    print(msg)
+    output_kind(out)  # a known extension, or a directory for PNG frames
+    at_least("--vehicles", args.vehicles)
+    positive("--fps", args.fps)
+    size = size_of(args.size)
+    check_file_out("--out", None if str(args.out).endswith("/") else out)
+    st = setup_from(scenario, seed, out.parent / ".bvphys-controllers")
+    print(render_to_file(scenario, st, out, args.vehicles, args.fps, seed, size))
     return 0
 
 
@@ -50,9 +55,13 @@ def view(args: argparse.Namespace) -> int:
     from bvphys.io.scenario import load_scenario
     from bvphys.viz.viewer import view
 
+    seed = seed_of(args)
     scenario = load_scenario(args.scenario)
-    st = setup_from(scenario, args.seed, Path(".bvphys-controllers"))
-    n = view(scenario, st, args.seed, args.vehicles, size_of(args.size), args.frames)
+    at_least("--vehicles", args.vehicles)
+    at_least("--frames", args.frames)
+    size = size_of(args.size)
+    st = setup_from(scenario, seed, Path(".bvphys-controllers"))
+    n = view(scenario, st, seed, args.vehicles, size, args.frames)
     print(f"closed after {n} frames")
     return 0
 
@@ -60,8 +69,10 @@ def view(args: argparse.Namespace) -> int:
 def bench(args: argparse.Namespace) -> int:
     from bvphys.experiments.speed import table
 
-    if any(b < 1 for b in args.batch):
-        raise BvphysError("--batch sizes must be >= 1")
+    seed_of(args)
+    for b in args.batch:
+        at_least("--batch", b)
+    at_least("--threads", args.threads)
     for line in table(tuple(args.batch), args.threads):
         print(line, flush=True)
     return 0

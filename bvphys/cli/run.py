@@ -9,17 +9,18 @@ from typing import Any
 
 import numpy as np
 
-from bvphys.cli.args import parse_start, seed_of
+from bvphys.cli.args import check_file_out, non_negative, parse_start, seed_of
 from bvphys.errors import BvphysError
 
 
 def run(args: argparse.Namespace) -> int:
-    from bvphys.experiments import run_experiment
+    from bvphys.experiments import check_inputs, run_experiment
     from bvphys.io.files import check_writable_dir
     from bvphys.io.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario)
     seed = seed_of(args)
+    scenario = load_scenario(args.scenario)
+    check_inputs(scenario)
     out = check_writable_dir(args.out or Path("results") / scenario.name)
     result = run_experiment(scenario, seed, out)
     result.write(out, seed)
@@ -38,7 +39,7 @@ def evaluate(args: argparse.Namespace) -> int:
     from bvphys.io.files import atomic_open, to_json_text
     from bvphys.io.scenario import load_scenario
     from bvphys.model.controllers import LinearController, RBFController
-    from bvphys.sim.rollout import World
+    from bvphys.model.world import World
 
     start = parse_start(args.start)
     sigmas = [s for group in args.sigma for s in group]
@@ -54,6 +55,8 @@ def evaluate(args: argparse.Namespace) -> int:
         raise BvphysError(f"--threads must be >= 1, got {args.threads}")
     if args.controller == "rbf" and args.weights is None:
         raise BvphysError("--controller rbf needs --weights FILE.json")
+    non_negative("--threshold", args.threshold)
+    check_file_out("--json", args.json)
     world = load_scenario(args.scenario).world if args.scenario else World()
     controller: LinearController | RBFController = build_controller(
         args.controller, file=args.weights

@@ -50,3 +50,28 @@ def reproduce_paper(out: Path, ctx: RunContext) -> Result:
     from bvphys.experiments import reproduce
 
     return reproduce.reproduce(out, ctx, run_experiment)
+
+
+def check_inputs(scenario: Scenario) -> None:
+    """Check what a run of ``scenario`` will read before anything is written: its
+    controllers' files and training scenarios, and, for a suite or the reproduction,
+    every scenario it runs (recursively)."""
+    from bvphys.experiments.common import check_controllers
+    from bvphys.experiments.reproduce import PAPER_SCENARIOS
+    from bvphys.io.scenario import load_scenario
+
+    check_controllers(scenario)
+    kind = scenario.experiment.kind
+    refs: tuple[str, ...] = ()
+    if kind == "reproduce":
+        refs = PAPER_SCENARIOS
+    elif kind == "suite":
+        refs = scenario.experiment.scenarios
+        if not refs:
+            raise BvphysError(f"{scenario.path}: a suite needs experiment.scenarios = [...]")
+    for ref in refs:
+        path = scenario.resolve(ref)
+        sub = load_scenario(path if path.is_file() else ref)
+        if kind == "suite" and sub.experiment.kind in ("suite", "reproduce"):
+            raise BvphysError(f"{scenario.path}: a suite cannot contain another suite ({ref})")
+        check_inputs(sub)

@@ -143,3 +143,17 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller
     preset = ctx.preset(train_sc.training.preset)
     key = train_sc.name + ("-quick" if ctx.quick else "")
     return train_or_load(train_sc, ctx.cache / key, ctx.train_seed(train_sc.name), preset)
+
+
+def check_controllers(scenario: Scenario) -> None:
+    """Load every controller file and training scenario the experiment names, so that a
+    bad one is refused before the run starts (nothing is trained here)."""
+    for name in scenario.experiment.controllers:
+        spec = scenario.controllers.get(name)
+        if spec is None:
+            continue
+        if spec.file:
+            build_controller(spec.type, a=spec.a, s0=spec.s0, file=scenario.resolve(spec.file))
+        elif spec.train:
+            path = scenario.resolve(spec.train)
+            load_scenario(path if path.is_file() else spec.train)

@@ -131,7 +131,7 @@ def run_sweep(
     from bvphys.viz.plots import fig2_figure, fig3_figure, save_figure
 
     ex = scenario.experiment
-    executor, client = make_executor(scheduler, workers)
+    pool = make_executor(scheduler, workers)
     try:
         summary = sweep(
             scenario.raw,
@@ -139,14 +139,12 @@ def run_sweep(
             ex.runs,
             out,
             seed_of(ss),
-            executor,
+            pool,
             preset,
             overrides,
         )
     finally:
-        executor.shutdown(wait=True)
-        if client is not None:
-            client.close()
+        pool.close()
     result = Result(scenario.name, scenario.experiment.kind)
     eq_rows = equilibrium_table(summary)
     result.data = {"equilibria": eq_rows, "failed": summary["failed"], "runs": summary["results"]}

@@ -22,6 +22,18 @@ KINDS = ("naive", "line", "rbf")
 _PROVENANCE = {"scenario", "seed", "meta", "preset", "sigma", "created"}
 
 
+def _number(value: Any, source: str, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise BvphysError(f"{source}: {what} must be a number, got {value!r}")
+    return float(value)
+
+
+def _numbers(value: Any, source: str, what: str) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        raise BvphysError(f"{source}: {what} must be a list of numbers, got {value!r:.40}")
+    return tuple(_number(v, source, f"each of {what}") for v in value)
+
+
 def controller_from_json(data: Any, source: str = "controller") -> LinearController | RBFController:
     """Build a controller from its JSON form; reject anything else with a clear message."""
     if not isinstance(data, dict) or "type" not in data:
@@ -34,32 +46,33 @@ def controller_from_json(data: Any, source: str = "controller") -> LinearControl
         "line": {"type", "a", "s0"},
         "rbf": {"type", "centres", "width", "weights"},
     }
-    if kind not in allowed:
+    if not isinstance(kind, str) or kind not in allowed:
         raise BvphysError(
             f'{source}: unknown controller type {kind!r}; use "naive", "line" or "rbf"'
         )
-    extra = sorted(set(data) - allowed[kind] - _PROVENANCE)
+    extra = sorted(str(k) for k in set(data) - allowed[kind] - _PROVENANCE)
     if extra:
         raise BvphysError(f"{source}: unknown key {extra[0]!r} for a {kind} controller")
     try:
         if kind == "naive":
             return LinearController()
         if kind == "line":
-            return LinearController(float(data.get("a", 1.0)), float(data.get("s0", 4.0)))
+            return LinearController(
+                _number(data.get("a", 1.0), source, "a"), _number(data.get("s0", 4.0), source, "s0")
+            )
         for key in ("centres", "width", "weights"):
             if key not in data:
                 raise BvphysError(f'{source}: an rbf controller needs "{key}"')
-        if not isinstance(data["centres"], list) or not isinstance(data["weights"], list):
-            raise BvphysError(f"{source}: centres and weights must be lists of numbers")
         meta = {k: data[k] for k in data if k in _PROVENANCE}
         return RBFController(
-            tuple(float(c) for c in data["centres"]),
-            float(data["width"]),
-            tuple(float(w) for w in data["weights"]),
+            _numbers(data["centres"], source, "centres"),
+            _number(data["width"], source, "width"),
+            _numbers(data["weights"], source, "weights"),
             meta,
         )
-    except (TypeError, ValueError) as exc:
-        raise BvphysError(f"{source}: malformed controller ({exc})") from None
+    except BvphysError as exc:
+        msg = str(exc)
+        raise BvphysError(msg if msg.startswith(source) else f"{source}: {msg}") from None
 
 
 def load_controller(path: str | Path) -> LinearController | RBFController:

@@ -106,11 +106,20 @@ def read_json(path: str | os.PathLike[str], what: str = "file") -> Any:
 
 
 def check_writable_dir(path: str | os.PathLike[str]) -> Path:
-    """Create ``path`` if needed and check that files can be written in it."""
+    """Check, creating nothing, that ``path`` is (or can become) a directory files can be
+    written in: it is a directory, or does not exist and its nearest existing ancestor is
+    a directory where a file can be created (probed with a temporary file, removed at
+    once). Returns ``path``; the writers create it when they first write."""
     path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise BvphysError(f"output {path} exists and is not a directory; choose another --out")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise BvphysError(f"output {path} lies inside {probe}, which is not a directory")
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".probe.", dir=path)
+        fd, tmp = tempfile.mkstemp(prefix=".probe.", dir=probe)
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:

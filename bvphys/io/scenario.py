@@ -71,6 +71,9 @@ from bvphys.model.world import World
 from bvphys.sim.backends import check_backend
 
 FORMAT_VERSION = 1
+#: Most vehicles per sigma an experiment may ask for, and most runs (or sigmas).
+MAX_PER_SIGMA = 1_000_000
+MAX_RUNS = 10_000
 
 EXPERIMENT_KINDS = (
     "evaluate",
@@ -100,6 +103,7 @@ class SimParams:
         positive("sim.h", self.h)
         positive("sim.duration", self.duration)
         check_backend(self.backend, "sim.backend")
+        steps_for(self.duration, self.h)
 
     @property
     def n_steps(self) -> int:
@@ -206,9 +210,18 @@ class ExperimentParams:
                 raise BvphysError(f"sigmas must be >= 0 (noise intensity), got {s}")
         for d in self.durations:
             positive("durations", d)
-        for key in ("trajectories", "trials", "trials_large", "runs"):
-            if getattr(self, key) < 1:
-                raise BvphysError(f"{key} must be >= 1, got {getattr(self, key)}")
+        for key, top in (
+            ("trajectories", MAX_PER_SIGMA),
+            ("trials", MAX_PER_SIGMA),
+            ("trials_large", MAX_PER_SIGMA),
+            ("runs", MAX_RUNS),
+        ):
+            if not 1 <= getattr(self, key) <= top:
+                raise BvphysError(f"{key} must be in 1..{top}, got {getattr(self, key)}")
+        if len(self.sigmas) > MAX_RUNS:
+            raise BvphysError(f"at most {MAX_RUNS} sigmas, got {len(self.sigmas)}")
+        if not all(math.isfinite(v) for v in self.start):
+            raise BvphysError(f"start must be three finite numbers, got {list(self.start)}")
         non_negative("threshold", self.threshold)
 
 
@@ -277,7 +290,7 @@ def builtin_dir() -> Path:
     try:
         return Path(str(resources.files("bvphys.scenarios")))
     except ModuleNotFoundError:  # running from a source checkout that is not installed
-        return Path(__file__).resolve().parent.parent / "scenarios"
+        return Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def builtin_names() -> list[str]:
@@ -341,7 +354,16 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
     if not isinstance(training_table, dict):
         raise BvphysError(f"[training] must be a table, got {training_table!r}")
     training = train_params(training_table)
+    for d in (*experiment.durations, training.t_f):
+        steps_for(d, sim.h)
     paper = convert(data.get("paper", {}), dict[str, tuple[float, ...]], "paper")
+    if experiment.kind in ("table1", "table2", "evaluate"):
+        n = len(experiment.sigmas)
+        for key in experiment.controllers:
+            if key in paper and len(paper[key]) != n:
+                raise BvphysError(
+                    f"paper.{key} has {len(paper[key])} values for {n} sigmas; give one per sigma"
+                )
     name = convert(data.get("name", path.stem if path else "scenario"), str, "name")
     desc = convert(data.get("description", ""), str, "description")
     world = World(stim, vehicle, noise, tuple(obstacles), physics)

@@ -14,7 +14,7 @@ from typing import Any
 
 from bvphys.errors import BvphysError
 from bvphys.io.mapping import from_mapping
-from bvphys.model.params import non_negative, positive
+from bvphys.model.params import MAX_BATCH, non_negative, positive
 from bvphys.sim.backends import check_backend
 
 
@@ -96,6 +96,14 @@ class TrainParams:
         for key in ("neurons", "iterations", "episodes", "perturbations", "checkpoint_every"):
             if getattr(self, key) < 1:
                 raise BvphysError(f"training.{key} must be >= 1, got {getattr(self, key)}")
+        if self.neurons > 1000:
+            raise BvphysError(f"training.neurons must be at most 1000, got {self.neurons}")
+        if 2 * self.perturbations * self.episodes > MAX_BATCH:
+            raise BvphysError(
+                f"training runs 2 x perturbations x episodes = "
+                f"{2 * self.perturbations * self.episodes} vehicles at once, more than "
+                f"{MAX_BATCH}; use fewer episodes or perturbations"
+            )
         for key in ("s_max", "c0", "alpha", "t_f", "start_half_width", "heading_spread"):
             positive(f"training.{key}", getattr(self, key))
         non_negative("training.gamma", self.gamma)

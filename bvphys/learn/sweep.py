@@ -3,9 +3,11 @@
 Local processes by default (:class:`concurrent.futures.ProcessPoolExecutor`, all cores),
 or a Dask cluster: ``distributed.Client(address).get_executor()`` behaves as an Executor.
 Each run trains in ``OUT/runs/sigma_S/seed_K/`` and writes ``result.json`` there as soon
-as it finishes (atomically); a restarted sweep skips runs whose result is there. A run
-that raises is retried once, then reported in ``OUT/sweep.json`` under ``failed`` —
-never dropped silently.
+as it finishes (atomically); a restarted sweep skips runs whose result is there and
+resumes half-trained runs from their checkpoints. A run that raises is retried once,
+then reported in ``OUT/sweep.json`` under ``failed`` — never dropped silently; a worker
+that dies breaks a local pool, which is rebuilt and the lost runs retried (see
+:func:`sweep`).
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ from __future__ import annotations
 import concurrent.futures as cf
 import os
 import traceback
-from collections.abc import Sequence
+from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -72,13 +75,47 @@ def seeds_for(root: int, sigmas: Sequence[float], runs: int) -> list[list[int]]:
     return [[seed_of(children[i * runs + j]) for j in range(runs)] for i in range(len(sigmas))]
 
 
-def make_executor(
-    scheduler: str | None, workers: int | None, timeout: float = 10.0
-) -> tuple[cf.Executor, Any]:
-    """A local process pool, or a Dask client's executor (returns it and the client);
-    ``timeout`` seconds to reach the scheduler."""
+@dataclass
+class Pool:
+    """Where a sweep's runs go: an executor, how many runs it has in flight at once
+    (``slots``; None: all of them), and, for a local process pool, how to build a new one
+    when a worker dies (``rebuild``). ``client`` is the Dask client, if any."""
+
+    executor: cf.Executor
+    slots: int | None = None
+    rebuild: Callable[[], cf.Executor] | None = None
+    client: Any = None
+
+    def renew(self) -> None:
+        """Replace a broken executor by a fresh one (local pools only)."""
+        if self.rebuild is None:
+            raise BvphysError("the sweep's executor broke and cannot be rebuilt")
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        self.executor = self.rebuild()
+
+    def close(self) -> None:
+        self.executor.shutdown(wait=True)
+        if self.client is not None:
+            self.client.close()
+
+
+def local_pool(workers: int | None) -> Pool:
+    """A process pool of ``workers`` processes (default: all cores) that is rebuilt when
+    one of its workers dies."""
+    n = workers or os.cpu_count() or 1
+
+    def build() -> cf.Executor:
+        return cf.ProcessPoolExecutor(max_workers=n)
+
+    return Pool(build(), slots=n, rebuild=build)
+
+
+def make_executor(scheduler: str | None, workers: int | None, timeout: float = 10.0) -> Pool:
+    """A local process pool (:func:`local_pool`), or a Dask client's executor on the
+    scheduler at ``scheduler``; ``timeout`` seconds to reach it. Dask reschedules the
+    tasks of a dead worker itself (a task that kills several is then retried here)."""
     if scheduler is None:
-        return cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1), None
+        return local_pool(workers)
     try:
         from distributed import Client
     except ImportError:  # pragma: no cover
@@ -92,7 +129,12 @@ def make_executor(
             f"cannot reach the Dask scheduler at {scheduler} ({exc}); check the "
             "address and that the scheduler is running"
         ) from None
-    return client.get_executor(pure=False), client  # pure=False: a retry is a new task
+    # pure=False: a retry is a new task
+    return Pool(client.get_executor(pure=False), client=client)
+
+
+#: Tries of a run that raises (or that alone was running when a worker died).
+ATTEMPTS = 2
 
 
 def sweep(
@@ -101,17 +143,27 @@ def sweep(
     runs: int,
     out: Path,
     seed: int,
-    executor: cf.Executor,
+    executor: cf.Executor | Pool,
     preset: str | None = None,
     overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Run (or finish) the sweep; returns and writes ``out/sweep.json``."""
-    from bvphys.kernels.scalar import HAVE_NUMBA
+    """Run (or finish) the sweep; returns and writes ``out/sweep.json``.
+
+    Failures: a run that raises is tried :data:`ATTEMPTS` times, then reported under
+    ``failed``. A worker process that dies (killed, out of memory, ``os._exit``) breaks
+    a local pool and loses every run in flight: the pool is rebuilt and the lost runs go
+    again. Which run killed the worker is not known when several were in flight, so each
+    lost run is then retried *alone*; a run that breaks the pool while alone is blamed
+    (an attempt), so a run that always kills its worker ends under ``failed`` while the
+    innocent runs beside it finish.
+    """
+    from bvphys.kernels import HAVE_NUMBA
 
     if HAVE_NUMBA:  # fill the compiled-kernel cache once, before the workers need it
-        from bvphys.kernels.runner import warm_up
+        from bvphys.kernels import warm_up
 
         warm_up()
+    pool = executor if isinstance(executor, Pool) else Pool(executor)
     seeds = seeds_for(seed, sigmas, runs)
     specs = [
         RunSpec(
@@ -127,7 +179,7 @@ def sweep(
         for j in range(runs)
     ]
     results: dict[str, dict[str, Any]] = {}
-    todo = []
+    todo: deque[RunSpec] = deque()
     for spec in specs:
         done = Path(spec.out) / "result.json"
         if done.is_file():
@@ -139,24 +191,53 @@ def sweep(
         todo.append(spec)
     failed: dict[str, str] = {}
     attempts = {spec.key: 0 for spec in todo}
-    pending = {executor.submit(run_one, spec): spec for spec in todo}
-    for spec in todo:
-        attempts[spec.key] = 1
+    suspects: deque[RunSpec] = deque()  # lost with a dead worker among others: run alone
+    pending: dict[cf.Future[dict[str, Any]], RunSpec] = {}
     progress = iter(bar(range(len(todo)), "sweep", total=len(todo)))
-    while pending:
+
+    def submit(spec: RunSpec) -> None:
+        pending[pool.executor.submit(run_one, spec)] = spec
+
+    def give_up(spec: RunSpec, why: str) -> None:
+        failed[spec.key] = why
+        next(progress, None)
+
+    while todo or suspects or pending:
+        if suspects:
+            if not pending:
+                submit(suspects.popleft())
+        else:
+            while todo and (pool.slots is None or len(pending) < pool.slots):
+                submit(todo.popleft())
         done_set, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
+        broken = False
         for fut in done_set:
             spec = pending.pop(fut)
             try:
                 results[spec.key] = fut.result()
                 next(progress, None)
-            except Exception as exc:  # noqa: BLE001 - a worker failure of any kind
-                if attempts[spec.key] < 2:
-                    attempts[spec.key] += 1
-                    pending[executor.submit(run_one, spec)] = spec
+            except cf.BrokenExecutor:
+                broken = True
+                pending[fut] = spec  # handled with the rest of the lost runs below
+            except Exception as exc:  # noqa: BLE001 - a failure of the run itself
+                attempts[spec.key] += 1
+                if attempts[spec.key] < ATTEMPTS:
+                    todo.append(spec)
                 else:
-                    failed[spec.key] = "".join(traceback.format_exception_only(exc)).strip()
-                    next(progress, None)
+                    give_up(spec, "".join(traceback.format_exception_only(exc)).strip())
+        if broken:
+            lost = list(pending.values())
+            pending.clear()
+            pool.renew()
+            if len(lost) == 1:  # it ran alone: its own fault
+                (spec,) = lost
+                attempts[spec.key] += 1
+                if attempts[spec.key] < ATTEMPTS:
+                    suspects.append(spec)
+                else:
+                    give_up(spec, "its worker process died (killed, or out of memory)")
+            else:
+                suspects.extend(lost)
     summary = {
         "sigmas": list(sigmas),
         "runs": runs,

@@ -31,9 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.io.controllers import load_controller
 from bvphys.io.files import read_json, write_csv, write_json
-from bvphys.io.progress import bar
+from bvphys.io.progress import bar, say
 from bvphys.io.scenario import Scenario
 from bvphys.io.training import TrainParams, override
 from bvphys.learn.spsa import Adam, perturbations, spsa_gradient
@@ -186,18 +185,36 @@ class Trainer:
             raise BvphysError(
                 f"no checkpoint to resume in {self.out}; start the run without --resume"
             )
-        ck = read_json(path, "checkpoint")
-        if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-            raise BvphysError(f"{path} is not a bvphys training checkpoint")
+        ck = self._read(path)
         if ck.get("fingerprint") != self.fp:
             raise BvphysError(
                 f"{path} is from a different run (scenario {ck.get('scenario')!r}, "
                 f"preset {ck.get('preset')!r}, seed {ck.get('seed')}); resume it with the same "
                 "scenario, preset, options and seed, or use another --out"
             )
-        a = Adam(self.params.beta1, self.params.beta2, self.params.adam_eps)
-        a.load(ck["adam"])
-        return TrainState(int(ck["k"]), np.asarray(ck["phi"], float), a, list(ck["history"]))
+        return _state_of(ck, path, self.base.n, self.params)
+
+    @staticmethod
+    def _read(path: Path) -> dict[str, Any]:
+        """The checkpoint's JSON object, its format checked."""
+        ck = read_json(path, "checkpoint")
+        if not isinstance(ck, dict) or "format" not in ck:
+            raise BvphysError(f"{path} is not a bvphys training checkpoint")
+        fmt = ck["format"]
+        if isinstance(fmt, int) and not isinstance(fmt, bool) and fmt > CHECKPOINT_FORMAT:
+            raise BvphysError(
+                f"{path} has checkpoint format {fmt}, newer than this bvphys reads "
+                f"({CHECKPOINT_FORMAT}); upgrade bvphys"
+            )
+        if fmt != CHECKPOINT_FORMAT:
+            raise BvphysError(f"{path} is not a bvphys training checkpoint")
+        return ck
+
+    def has_own_checkpoint(self) -> bool:
+        """Whether ``out`` holds a checkpoint of this very run (same fingerprint); a
+        checkpoint that cannot be read is refused, not taken for someone else's."""
+        path = self.out / "checkpoint.json"
+        return path.is_file() and self._read(path).get("fingerprint") == self.fp
 
     def save(self, state: TrainState) -> None:
         write_json(
@@ -284,6 +301,45 @@ class Trainer:
         return ctrl
 
 
+def _floats(value: Any, n: int | None, what: str, path: Path) -> FloatArray:
+    """``value`` as ``n`` finite floats (any length if ``n`` is None), or a clear refusal."""
+    ok = isinstance(value, list) and all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in value
+    )
+    arr = np.asarray(value if ok else [], dtype=float)
+    if not ok or (n is not None and arr.size != n) or not np.all(np.isfinite(arr)):
+        want = "numbers" if n is None else f"{n} numbers"
+        raise BvphysError(f"{path} is corrupt: {what} must be a list of {want} (finite)")
+    return arr
+
+
+def _state_of(ck: dict[str, Any], path: Path, n: int, params: TrainParams) -> TrainState:
+    """A checkpoint's state, every field checked: a truncated or edited file is refused
+    with a line that says so, never resumed from garbage or silently restarted."""
+    k = ck.get("k")
+    if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= params.iterations:
+        raise BvphysError(f"{path} is corrupt: k must be an iteration in 0..{params.iterations}")
+    phi = _floats(ck.get("phi"), n, "phi", path)
+    adam_state = ck.get("adam")
+    if not isinstance(adam_state, dict) or adam_state.get("k") != k:
+        raise BvphysError(f"{path} is corrupt: the Adam state does not match iteration {k}")
+    m = _floats(adam_state.get("m"), n if k else None, "adam.m", path)
+    v = _floats(adam_state.get("v"), n if k else None, "adam.v", path)
+    if np.any(v < 0) or m.size != v.size:
+        raise BvphysError(f"{path} is corrupt: adam.v must be >= 0, the size of adam.m")
+    history = ck.get("history")
+    if not isinstance(history, list) or len(history) != k:
+        raise BvphysError(f"{path} is corrupt: the history must have {k} rows")
+    for row in history:
+        if not isinstance(row, dict) or any(c not in row for c in HISTORY_COLUMNS):
+            raise BvphysError(f"{path} is corrupt: a history row lacks its columns")
+        _floats([row[c] for c in HISTORY_COLUMNS], None, "history values", path)
+        _floats(row.get("weights"), n, "history weights", path)
+    adam = Adam(params.beta1, params.beta2, params.adam_eps)
+    adam.load(adam_state)
+    return TrainState(k, phi, adam, list(history))
+
+
 def _row(h: dict[str, Any]) -> list[Any]:
     return [h[c] for c in HISTORY_COLUMNS] + list(h["weights"])
 
@@ -295,26 +351,15 @@ def train_or_load(
     preset: str | None = None,
     **overrides: Any,
 ) -> RBFController:
-    """The controller trained with ``scenario`` into ``out``: reuse ``out/controller.json``
-    when it was made with the same settings, resume a checkpoint, or train from scratch."""
+    """The controller trained with ``scenario`` into ``out``: the finished run when
+    ``out`` holds one with the same settings (its checkpoint is the record), else that
+    run resumed from its checkpoint, else a run from scratch (a checkpoint of other
+    settings is replaced; one that cannot be read is refused)."""
     params = override(scenario.training_for(preset), **overrides)
     trainer = Trainer(scenario, params, seed, out)
-    done = out / "controller.json"
-    ck = out / "checkpoint.json"
-    if done.is_file() and ck.is_file():
-        try:
-            state = trainer.load()
-            if state.k >= params.iterations:
-                ctrl = load_controller(done)
-                if isinstance(ctrl, RBFController):
-                    return ctrl
-        except BvphysError:
-            pass
-    resume = False
-    if ck.is_file():
-        try:
-            trainer.load()
-            resume = True
-        except BvphysError:
-            resume = False
-    return trainer.run(resume=resume, desc=f"training {scenario.name}")
+    if trainer.has_own_checkpoint():
+        # resume (or, when it is complete, rewrite controller.json from it: no iterations)
+        return trainer.run(resume=True, desc=f"training {scenario.name}")
+    if (out / "checkpoint.json").is_file():
+        say(f"{out}: its checkpoint is from other settings; training afresh")
+    return trainer.run(resume=False, desc=f"training {scenario.name}")

@@ -55,6 +55,10 @@ class LinearController:
 
     kind = "line"
 
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.a) and math.isfinite(self.s0)):
+            raise BvphysError(f"a line needs finite a and s0, got a = {self.a}, s0 = {self.s0}")
+
     def F(self, s: FloatArray) -> FloatArray:
         """Wheel speed command before clipping."""
         return self.a * (self.s0 - s)

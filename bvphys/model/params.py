@@ -101,9 +101,21 @@ class NoiseParams:
         return np.full_like(np.asarray(s, dtype=float), self.coefficients[1])
 
 
+#: Most steps one run may take (a guard against a tiny h or a huge duration).
+MAX_STEPS = 10_000_000
+#: Most vehicles one batch may hold (memory: a few hundred MB unrecorded).
+MAX_BATCH = 10_000_000
+
+
 def steps_for(duration: float, h: float) -> int:
-    """``round(duration / h)``, at least 1."""
-    return max(1, int(round(duration / h)))
+    """``round(duration / h)``, at least 1; refuses more than :data:`MAX_STEPS`."""
+    n = duration / h
+    if not n <= MAX_STEPS:
+        raise BvphysError(
+            f"duration {duration} with step h = {h} is {n:.3g} steps, more than the "
+            f"{MAX_STEPS} one run may take; use a larger h or a shorter duration"
+        )
+    return max(1, int(round(n)))
 
 
 @dataclass(frozen=True)

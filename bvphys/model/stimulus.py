@@ -62,10 +62,10 @@ class Source:
             raise BvphysError("stimulus matrix A must be symmetric")
         if np.any(np.linalg.eigvalsh(a) <= 0):
             raise BvphysError("stimulus matrix A must be positive definite")
-        if not self.g0 > 0:
-            raise BvphysError(f"stimulus g0 must be > 0, got {self.g0}")
-        if not self.eta > 0:
-            raise BvphysError(f"stimulus eta must be > 0, got {self.eta}")
+        if not (np.isfinite(self.g0) and self.g0 > 0):
+            raise BvphysError(f"stimulus g0 must be a positive number, got {self.g0}")
+        if not (np.isfinite(self.eta) and self.eta > 0):
+            raise BvphysError(f"stimulus eta must be a positive number, got {self.eta}")
         object.__setattr__(self, "A", ((a[0, 0], a[0, 1]), (a[1, 0], a[1, 1])))
 
     @property

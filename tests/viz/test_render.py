@@ -94,7 +94,7 @@ def test_gif_export_has_the_requested_frames(tmp_path):
     "args, fragment",
     [
         (["--out", "x.avi"], "unknown output extension"),
-        (["--out", "/proc/nope/a.gif"], "cannot write"),
+        (["--out", "/proc/nope/a.gif"], "is not writable"),
         (["--out", "a.gif", "--size", "big"], "--size"),
     ],
 )

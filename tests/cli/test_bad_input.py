@@ -1,0 +1,179 @@
+"""Bad input, command by command: one line ``bvphys: error: ...``, exit code 2, no
+traceback, and the output path does not exist afterwards.
+
+Each case runs the real ``bvphys`` in a subprocess (two at a time). The matrix has at
+least one case per option of every command that takes input.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BVPHYS = shutil.which("bvphys") or str(Path(sys.executable).parent / "bvphys")
+
+GOOD_SCENARIO = '[experiment]\nkind = "table2"\nsigmas = [0.05]\ntrials = 5\ntrials_large = 5\n'
+TRAIN_SCENARIO = "[training]\niterations = 2\nepisodes = 4\nperturbations = 1\n"
+
+
+def _files(tmp: Path) -> dict[str, Path]:
+    """Input files the cases name: good ones, and one of each kind of bad one."""
+    f = {
+        "good": tmp / "good.toml",
+        "train": tmp / "train.toml",
+        "unknown_key": tmp / "unknown_key.toml",
+        "paper_len": tmp / "paper_len.toml",
+        "bad_ctrl_file": tmp / "bad_ctrl_file.toml",
+        "not_toml": tmp / "not_toml.toml",
+        "ctrl_corrupt": tmp / "ctrl_corrupt.json",
+        "ctrl_line": tmp / "ctrl_line.json",
+        "no_ckpt": tmp / "no_ckpt",
+        "bad_ckpt": tmp / "bad_ckpt",
+        "a_dir": tmp / "a_dir",
+    }
+    f["good"].write_text(GOOD_SCENARIO)
+    f["train"].write_text(TRAIN_SCENARIO)
+    f["unknown_key"].write_text(GOOD_SCENARIO + "[vehicle]\nwheelbass = 0.045\n")
+    f["paper_len"].write_text(GOOD_SCENARIO + "[paper]\nnaive = [1.0, 2.0]\n")
+    f["bad_ctrl_file"].write_text(
+        GOOD_SCENARIO.replace("sigmas = [0.05]", 'sigmas = [0.05]\ncontrollers = ["r"]')
+        + '[controllers.r]\ntype = "rbf"\nfile = "missing.json"\n'
+    )
+    f["not_toml"].write_text("[experiment\n")
+    f["ctrl_corrupt"].write_text('{"type": "rbf", "centres": [0, 1], "wid')
+    f["ctrl_line"].write_text(json.dumps({"type": "line", "a": 0.5}))
+    f["no_ckpt"].mkdir()
+    f["bad_ckpt"].mkdir()
+    (f["bad_ckpt"] / "checkpoint.json").write_text('{"format": 1, "fingerprint": "x", "k"')
+    f["a_dir"].mkdir()
+    return f
+
+
+# (command line with {name} placeholders, a fragment of the expected message)
+CASES: list[tuple[str, str]] = [
+    # run
+    ("run {tmp}/nope.toml --out {out}", "scenario file not found"),
+    ("run {unknown_key} --out {out}", "unknown key vehicle.wheelbass"),
+    ("run {not_toml} --out {out}", "not valid TOML"),
+    ("run {paper_len} --out {out}", "paper.naive has 2 values for 1 sigmas"),
+    ("run {bad_ctrl_file} --out {out}", "not found"),
+    ("run {good} --out /proc/bvphys-out", "not writable"),
+    ("run {good} --out {out} --seed -1", "--seed must be >= 0"),
+    # evaluate
+    ("evaluate --sigma -0.1 --json {out}", "--sigma must be >= 0"),
+    ("evaluate --sigma 0.1 --trajectories 0 --json {out}", "--trajectories must be >= 1"),
+    ("evaluate --sigma 0.1 --duration 0 --json {out}", "--duration must be > 0"),
+    ("evaluate --sigma 0.1 --h 0 --json {out}", "--h must be > 0"),
+    ("evaluate --sigma 0.1 --threads 0 --json {out}", "--threads must be >= 1"),
+    ("evaluate --sigma 0.1 --controller rbf --json {out}", "needs --weights"),
+    ("evaluate --sigma 0.1 --controller rbf --weights {tmp}/no.json --json {out}", "not found"),
+    (
+        "evaluate --sigma 0.1 --controller rbf --weights {ctrl_corrupt} --json {out}",
+        "not valid JSON",
+    ),
+    ("evaluate --sigma 0.1 --controller rbf --weights {ctrl_line} --json {out}", "not a rbf one"),
+    ("evaluate --sigma 0.1 --controller magic --json {out}", "invalid choice"),
+    ("evaluate --sigma 0.1 --start=1,2 --json {out}", "--start must be X,Y,THETA"),
+    ("evaluate --sigma 0.1 --backend magic --json {out}", "invalid choice"),
+    ("evaluate --sigma 0.1 --threshold -1 --json {out}", "--threshold must be >= 0"),
+    ("evaluate --sigma 0.1 --json {a_dir}", "is a directory"),
+    ("evaluate --sigma 0.1 --scenario {unknown_key} --json {out}", "unknown key"),
+    ("evaluate --sigma 0.1 --seed -3 --json {out}", "--seed must be >= 0"),
+    ("evaluate --json {out}", "the following arguments are required: --sigma"),
+    # train
+    ("train {train} --iterations 0 --out {out}", "--iterations must be >= 1"),
+    ("train {train} --episodes 0 --out {out}", "--episodes must be >= 1"),
+    ("train {train} --preset fastest --out {out}", "unknown preset 'fastest'"),
+    ("train {train} --backend magic --out {out}", "invalid choice"),
+    ("train {train} --resume {no_ckpt}", "no checkpoint to resume"),
+    ("train {train} --resume {bad_ckpt}", "not valid JSON"),
+    ("train {train} --resume {bad_ckpt} --out {out}", "not both"),
+    ("train {train} --seed -1 --out {out}", "--seed must be >= 0"),
+    ("train {tmp}/nope.toml --out {out}", "scenario file not found"),
+    ("train {train} --out /proc/bvphys-out", "not writable"),
+    # sweep
+    ("sweep {train} --runs 0 --out {out}", "--runs must be >= 1"),
+    ("sweep {train} --workers 0 --out {out}", "--workers must be >= 1"),
+    ("sweep {train} --sigma -0.1 --out {out}", "--sigma must be >= 0"),
+    ("sweep {train} --preset fastest --out {out}", "unknown preset"),
+    ("sweep {train} --iterations 0 --out {out}", "--iterations must be >= 1"),
+    ("sweep {train} --episodes 0 --out {out}", "--episodes must be >= 1"),
+    ("sweep {train} --scheduler tcp://127.0.0.1:9 --out {out}", "cannot reach the Dask"),
+    ("sweep {train} --seed -1 --out {out}", "--seed must be >= 0"),
+    ("sweep {unknown_key} --out {out}", "unknown key"),
+    # reproduce
+    ("reproduce --quick --workers 0 --out {out}", "--workers must be >= 1"),
+    ("reproduce --quick --scheduler tcp://127.0.0.1:9 --out {out}", "cannot reach the Dask"),
+    ("reproduce --quick --out /proc/bvphys-out", "not writable"),
+    ("reproduce --quick --seed -1 --out {out}", "--seed must be >= 0"),
+    # render
+    ("render {good} --out {out}.gif --vehicles 0", "--vehicles must be >= 1"),
+    ("render {good} --out {out}.gif --fps 0", "--fps must be a positive number"),
+    ("render {good} --out {out}.gif --size 8x8", "at least 16x16"),
+    ("render {good} --out {out}.gif --size big", "WIDTHxHEIGHT"),
+    ("render {good} --out {out}.avi", "avi"),
+    ("render {unknown_key} --out {out}.gif", "unknown key"),
+    ("render {good} --out {out}.gif --seed -1", "--seed must be >= 0"),
+    # view
+    ("view {good} --vehicles 0", "--vehicles must be >= 1"),
+    ("view {good} --frames 0", "--frames must be >= 1"),
+    ("view {good} --size 1x1", "at least 16x16"),
+    # bench
+    ("bench --batch 0", "--batch must be >= 1"),
+    ("bench --threads 0", "--threads must be >= 1"),
+    # baseline
+    ("baseline --sigma -1 --json {out}", "--sigma must be >= 0"),
+    ("baseline --a 0 --json {out}", "--a must be a positive number"),
+    ("baseline --duration 0 --json {out}", "--duration must be a positive number"),
+    ("baseline --trajectories 0 --json {out}", "--trajectories must be >= 1"),
+    ("baseline --trials 0 --json {out}", "--trials must be >= 1"),
+    ("baseline --json {a_dir}", "is a directory"),
+    ("baseline --seed -1 --json {out}", "--seed must be >= 0"),
+    # no command at all, an unknown one
+    ("frobnicate", "invalid choice"),
+]
+
+
+def _run(line: str, tmp: Path, files: dict[str, Path], i: int) -> tuple[str, int, str, Path]:
+    out = tmp / f"out{i}"
+    argv = line.format(tmp=tmp, out=out, **files).split()
+    res = subprocess.run(
+        [BVPHYS, *argv, "--quiet"] if argv[0] != "frobnicate" else [BVPHYS, *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp,
+    )
+    return line, res.returncode, res.stderr, out
+
+
+def test_bad_input_matrix(tmp_path: Path) -> None:
+    files = _files(tmp_path)
+    with cf.ThreadPoolExecutor(2) as pool:
+        runs = list(pool.map(lambda c: _run(c[1][0], tmp_path, files, c[0]), enumerate(CASES)))
+    problems = []
+    for (line, code, err, out), (_, fragment) in zip(runs, CASES):
+        lines = err.strip().splitlines()
+        if code != 2:
+            problems.append(f"{line}: exit {code}, stderr {err[-300:]!r}")
+        elif len(lines) != 1 or not lines[0].startswith("bvphys: error: "):
+            problems.append(f"{line}: not one error line: {err!r}")
+        elif fragment not in lines[0]:
+            problems.append(f"{line}: {lines[0]!r} lacks {fragment!r}")
+        for p in (out, out.with_suffix(".gif"), Path(f"{out}.gif"), Path(f"{out}.avi")):
+            if p.exists():
+                problems.append(f"{line}: left {p} behind")
+    assert not problems, "\n".join(problems)
+    # nothing else appeared either (results/ in the working directory, caches)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in files.values())
+
+
+@pytest.mark.parametrize("cmd", ["run", "train", "sweep", "render", "view"])
+def test_every_command_with_a_scenario_is_in_the_matrix(cmd: str) -> None:
+    assert any(line.startswith(cmd + " ") for line, _ in CASES)
