@@ -53,8 +53,8 @@ def convert(value: Any, tp: Any, where: str) -> Any:
             raise BvphysError(f"{where} must be one of {_type_name(tp)}, got {value!r}")
         return value
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise BvphysError(f"{where} must be a number, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or value != value:
+            raise BvphysError(f"{where} must be a number, got {value!r}")  # NaN too
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -98,6 +98,16 @@ def from_mapping(cls: type[T], mapping: Any, where: str) -> T:
         raise BvphysError(
             f"unknown key {where}.{unknown[0]}; allowed keys in [{where}]: "
             + ", ".join(sorted(names))
+        )
+    required = [
+        f.name
+        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    missing = [k for k in required if k not in mapping]
+    if missing:
+        raise BvphysError(
+            f"missing key {where}.{missing[0]}; [{where}] needs {', '.join(required)}"
         )
     kwargs = {k: convert(v, hints[k], f"{where}.{k}") for k, v in mapping.items()}
     try:

@@ -59,6 +59,7 @@ from bvphys.model.obstacles import (
     start_inside_obstacle,
 )
 from bvphys.model.params import (
+    MAX_SIGMA,
     NoiseParams,
     PhysicsParams,
     VehicleParams,
@@ -116,7 +117,7 @@ def obstacle_from_mapping(table: Any, where: str) -> Obstacle:
     if not isinstance(table, dict) or "type" not in table:
         raise BvphysError(f"{where} needs a type: one of {', '.join(OBSTACLE_TYPES)}")
     kind = table["type"]
-    if kind not in OBSTACLE_TYPES:
+    if not isinstance(kind, str) or kind not in OBSTACLE_TYPES:
         raise BvphysError(f"{where}.type must be one of {', '.join(OBSTACLE_TYPES)}, got {kind!r}")
     rest = {k: v for k, v in table.items() if k != "type"}
     obstacle: Obstacle = from_mapping(OBSTACLE_TYPES[kind], rest, where)
@@ -206,8 +207,10 @@ class ExperimentParams:
                 f"kind must be one of {', '.join(EXPERIMENT_KINDS)}, got {self.kind!r}"
             )
         for s in self.sigmas:
-            if not (math.isfinite(s) and s >= 0):
-                raise BvphysError(f"sigmas must be >= 0 (noise intensity), got {s}")
+            if not (math.isfinite(s) and 0 <= s <= MAX_SIGMA):
+                raise BvphysError(
+                    f"sigmas must be >= 0 and <= {MAX_SIGMA:g} (noise intensity), got {s}"
+                )
         for d in self.durations:
             positive("durations", d)
         for key, top in (
@@ -220,7 +223,7 @@ class ExperimentParams:
                 raise BvphysError(f"{key} must be in 1..{top}, got {getattr(self, key)}")
         if len(self.sigmas) > MAX_RUNS:
             raise BvphysError(f"at most {MAX_RUNS} sigmas, got {len(self.sigmas)}")
-        if not all(math.isfinite(v) for v in self.start):
+        if not all(abs(v) <= 1e6 for v in self.start):
             raise BvphysError(f"start must be three finite numbers, got {list(self.start)}")
         non_negative("threshold", self.threshold)
 

@@ -194,7 +194,7 @@ def train_params(table: dict[str, Any] | None, preset: str | None = None) -> Tra
     the explicit keys of the scenario's ``[training]`` table on top (they always win)."""
     table = dict(table or {})
     name = preset or table.get("preset", "paper")
-    if name not in PRESETS:
+    if not isinstance(name, str) or name not in PRESETS:
         raise BvphysError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
     merged: dict[str, Any] = {**PRESETS[name], **table, "preset": name}
     return from_mapping(TrainParams, merged, "training")

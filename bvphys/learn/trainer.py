@@ -36,7 +36,7 @@ from bvphys.io.progress import bar, say
 from bvphys.io.scenario import Scenario
 from bvphys.io.training import TrainParams, override
 from bvphys.learn.spsa import Adam, perturbations, spsa_gradient
-from bvphys.model.controllers import LinearController, RBFBatch, RBFController
+from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFBatch, RBFController
 from bvphys.model.world import World
 from bvphys.sim.episodes import start_poses
 from bvphys.sim.rollout import simulate
@@ -320,6 +320,8 @@ def _state_of(ck: dict[str, Any], path: Path, n: int, params: TrainParams) -> Tr
     if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= params.iterations:
         raise BvphysError(f"{path} is corrupt: k must be an iteration in 0..{params.iterations}")
     phi = _floats(ck.get("phi"), n, "phi", path)
+    if np.any(np.abs(phi) > MAX_PARAMETER):
+        raise BvphysError(f"{path} is corrupt: a weight exceeds {MAX_PARAMETER:g}")
     adam_state = ck.get("adam")
     if not isinstance(adam_state, dict) or adam_state.get("k") != k:
         raise BvphysError(f"{path} is corrupt: the Adam state does not match iteration {k}")

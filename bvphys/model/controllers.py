@@ -14,7 +14,6 @@ Each controller has ``to_json``; files are read back by :mod:`bvphys.io.controll
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,6 +24,9 @@ from bvphys.errors import BvphysError
 
 FloatArray = NDArray[np.float64]
 
+#: Largest size of a controller parameter (speeds, stimulus values): beyond it F
+#: overflows or means nothing physical.
+MAX_PARAMETER = 1e6
 #: Paper RBF: 11 neurons on [0, 4] (Section III).
 PAPER_NEURONS = 11
 PAPER_S_MAX = 4.0
@@ -56,8 +58,11 @@ class LinearController:
     kind = "line"
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.a) and math.isfinite(self.s0)):
-            raise BvphysError(f"a line needs finite a and s0, got a = {self.a}, s0 = {self.s0}")
+        if not (abs(self.a) <= MAX_PARAMETER and abs(self.s0) <= MAX_PARAMETER):
+            raise BvphysError(
+                f"a line needs finite a and s0 of at most {MAX_PARAMETER:g} in size, "
+                f"got a = {self.a}, s0 = {self.s0}"
+            )
 
     def F(self, s: FloatArray) -> FloatArray:
         """Wheel speed command before clipping."""
@@ -112,10 +117,14 @@ class RBFController:
             raise BvphysError(
                 f"RBF weights must have one entry per centre: {w.size} weights, {c.size} centres"
             )
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(w))):
-            raise BvphysError("RBF centres and weights must be finite numbers")
-        if not (math.isfinite(self.width) and self.width > 0):
-            raise BvphysError(f"RBF width must be > 0, got {self.width}")
+        if not (np.all(np.abs(c) <= MAX_PARAMETER) and np.all(np.abs(w) <= MAX_PARAMETER)):
+            raise BvphysError(
+                f"RBF centres and weights must be finite numbers of at most {MAX_PARAMETER:g}"
+            )
+        if not (1.0 / MAX_PARAMETER <= self.width <= MAX_PARAMETER):
+            raise BvphysError(
+                f"RBF width must be in [{1 / MAX_PARAMETER:g}, {MAX_PARAMETER:g}], got {self.width}"
+            )
         object.__setattr__(self, "centres", tuple(float(x) for x in c))
         object.__setattr__(self, "weights", tuple(float(x) for x in w))
 

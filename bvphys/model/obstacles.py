@@ -34,6 +34,11 @@ Point = tuple[float, float]
 FloatArray = NDArray[np.float64]
 
 
+def _finite(what: str, *values: float) -> None:
+    if not all(math.isfinite(v) for v in values):
+        raise BvphysError(f"{what} must be finite numbers, got {list(values)}")
+
+
 @dataclass(frozen=True)
 class Segment:
     """A wall from ``a`` to ``b`` with half-thickness ``radius``."""
@@ -43,6 +48,7 @@ class Segment:
     radius: float = 0.02
 
     def __post_init__(self) -> None:
+        _finite("segment ends", *self.a, *self.b)
         positive("segment radius", self.radius)
         if math.dist(self.a, self.b) < 1e-9:
             raise BvphysError(f"degenerate segment: its ends {self.a} and {self.b} coincide")
@@ -60,6 +66,7 @@ class Box:
     angle: float = 0.0
 
     def __post_init__(self) -> None:
+        _finite("box centre, size and angle", *self.centre, *self.size, self.angle)
         if not (self.size[0] > 0 and self.size[1] > 0):
             raise BvphysError(f"degenerate box: size must be positive, got {self.size}")
 
@@ -81,6 +88,7 @@ class Circle:
     radius: float
 
     def __post_init__(self) -> None:
+        _finite("circle centre and radius", *self.centre, self.radius)
         if not self.radius > 0:
             raise BvphysError(f"degenerate circle: radius must be > 0, got {self.radius}")
 
@@ -96,6 +104,8 @@ class Polygon:
 
     def __post_init__(self) -> None:
         pts = np.asarray(self.points, dtype=float)
+        if not np.all(np.isfinite(pts)):
+            raise BvphysError("polygon points must be finite numbers")
         if pts.ndim != 2 or pts.shape[0] < 3:
             raise BvphysError("degenerate polygon: it needs at least 3 points")
         area = 0.5 * abs(

@@ -29,11 +29,23 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 
+#: Largest noise intensity (and noise-form coefficient) accepted: stimulus sqrt(time).
+#: Beyond it every reading is noise and the arithmetic overflows.
+MAX_SIGMA = 1e3
+#: Largest length accepted for the vehicle's geometry (length units).
+MAX_LENGTH = 1e3
+
 
 def positive(name: str, value: float) -> None:
     """Reject a non-positive (or non-finite) value of parameter ``name``."""
     if not (math.isfinite(value) and value > 0):
         raise BvphysError(f"{name} must be a positive number, got {value}")
+
+
+def at_most(name: str, value: float, top: float) -> None:
+    """Reject a value of parameter ``name`` larger than ``top`` in size."""
+    if not abs(value) <= top:
+        raise BvphysError(f"{name} must be at most {top:g} in size, got {value}")
 
 
 def non_negative(name: str, value: float) -> None:
@@ -58,6 +70,8 @@ class VehicleParams:
     def __post_init__(self) -> None:
         positive("vehicle.delta", self.delta)
         positive("vehicle.wheelbase", self.wheelbase)
+        at_most("vehicle.delta", self.delta, MAX_LENGTH)
+        at_most("vehicle.wheelbase", self.wheelbase, MAX_LENGTH)
 
 
 @dataclass(frozen=True)
@@ -77,6 +91,9 @@ class NoiseParams:
 
     def __post_init__(self) -> None:
         non_negative("noise.sigma", self.sigma)
+        at_most("noise.sigma", self.sigma, MAX_SIGMA)
+        at_most("noise.offset", self.offset, MAX_SIGMA)
+        at_most("noise.slope", self.slope, MAX_SIGMA)
         if self.form not in ("constant", "proportional", "affine"):
             raise BvphysError(
                 f"noise.form must be constant, proportional or affine, got {self.form!r}"
@@ -127,7 +144,8 @@ class PhysicsParams:
     ==================  =========  ==============================================
     mass                0.5        chassis mass m (kg)
     radius              0.03       chassis disc radius (length); the collision shape
-    substeps            10         physics sub-steps per control step h
+    substeps            10         physics sub-steps per control step h (at least;
+                                   more among obstacles for fast controllers)
     servo_gain          1.0        drive gain as a fraction of the dead-beat gain
                                    ``m / (2 dt)`` (1 = stiff: the wheel reaches its
                                    command in one sub-step); force per wheel

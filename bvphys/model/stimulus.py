@@ -32,8 +32,8 @@ PAPER_ETA = 0.25
 
 def _as_tuple2(v: Any, name: str) -> tuple[float, float]:
     arr = np.asarray(v, dtype=float)
-    if arr.shape != (2,):
-        raise BvphysError(f"{name} must be a pair [x, y], got {v!r}")
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        raise BvphysError(f"{name} must be a pair [x, y] of finite numbers, got {v!r}")
     return (float(arr[0]), float(arr[1]))
 
 

@@ -3,7 +3,9 @@
 Each vehicle is a chassis body of mass ``m`` and moment of inertia ``I = m (d/2)^2``
 (mass at the wheels) with two wheels at ``+-d/2`` along its left normal ``e_p``. Per
 control step ``h`` the noisy readings give wheel commands ``v_i = max(F(s_i), 0)``; then,
-in each of ``substeps`` fixed physics sub-steps of ``dt = h / substeps``:
+in each of ``substeps`` fixed physics sub-steps of ``dt = h / substeps`` (with obstacles,
+more sub-steps where the controller's top speed would otherwise carry the chassis its
+own radius or further in one: see :attr:`PhysicsBatch.substeps`):
 
 * **drive** — each wheel gets a force along the heading ``e_h`` that servoes its ground
   speed ``u_i . e_h`` to the command: ``f_i = k (v_i - u_i . e_h)``, clipped to
@@ -130,7 +132,13 @@ class PhysicsBatch:
         p = world.physics
         self.world, self.controller, self.sigma, self.h = world, controller, sigma, h
         self.b = b = poses0.shape[0]
-        self.dt = h / p.substeps
+        #: sub-steps per control step: ``physics.substeps``, or more where obstacles need
+        #: them (one sub-step's travel at the top speed stays under the chassis radius, so
+        #: a contact found at the end of a sub-step cannot leave the centre inside a wall)
+        self.substeps = p.substeps
+        if world.obstacles:
+            self.substeps = max(p.substeps, math.floor(self.top_speed * h / p.radius) + 1)
+        self.dt = h / self.substeps
         self.m = p.mass
         self.half_d = 0.5 * world.vehicle.wheelbase
         self.k = p.servo_gain * p.mass / (2 * self.dt)
@@ -191,6 +199,16 @@ class PhysicsBatch:
         self.friction_limit = p.friction_limit
         self._kernels = kernels
         self._poses: FloatArray | None = None
+
+    @property
+    def top_speed(self) -> float:
+        """The largest wheel speed (speed units) the controller commands over the readings
+        it can see: the stimulus range ``[0, peak]`` widened by four noise standard
+        deviations ``4 sigma_max / sqrt(h)`` (the noise form taken at its largest)."""
+        g = np.max(np.abs(self.world.noise.shape(np.array([0.0, self.world.stimulus.peak]))))
+        spread = 4.0 * float(np.max(self.sigma, initial=0.0)) * g / math.sqrt(self.h)
+        s = np.linspace(-spread, self.world.stimulus.peak + spread, 201)
+        return float(np.max(self.controller.speed(s)))
 
     def _lane_offsets(self, poses0: FloatArray, horizon: float) -> FloatArray:
         if not self.world.obstacles:
@@ -291,7 +309,7 @@ class PhysicsBatch:
         if self._poses is None and not self.world.physics.start_at_rest:
             self._set_velocities(self.poses(), wheels)
         touched = np.zeros(self.b, dtype=bool)
-        for _ in range(self.world.physics.substeps):
+        for _ in range(self.substeps):
             self._substep(wheels)
             if self.world.obstacles:
                 touched |= self._touching()
