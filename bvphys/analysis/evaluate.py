@@ -8,10 +8,17 @@ poses we report
 * ``mean_final_stimulus`` — the mean of S at the final positions, with its standard error,
 * ``success_rate`` — the fraction whose final true stimulus is >= ``threshold`` (3.3,
   Table II), with a Wilson 95% interval ``success_ci95``,
+* ``stayed_rate`` — "arrived and stayed": the fraction whose true stimulus is >=
+  ``threshold`` at every step of the last ``stay_window`` (2 time units) of the run, with
+  its Wilson interval ``stayed_ci95``. Unlike the paper's success it cannot be earned by
+  passing through the source at t_f,
 * ``mean_final_pose`` — ``(x, y, theta)``, and ``lost_fraction`` — the fraction that ever
   had its heading more than 90 degrees off the source.
 
-All sigmas run as one batch (one ``simulate`` call), so an 11-sigma table costs one pass.
+All sigmas run as one batch, so an 11-sigma table costs one pass. The run is simulated
+in two pieces, the last ``stay_window`` recorded; the noise is drawn step by step, so the
+pieces draw what one run would and the final poses are the same to the last bit (the
+physics backend, whose bodies carry velocities, runs in one recorded piece instead).
 """
 
 from __future__ import annotations
@@ -25,12 +32,16 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
-from bvphys.sim.rollout import World, simulate
+from bvphys.model.params import steps_for
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
 
 FloatArray = NDArray[np.float64]
 
 #: Table II: success when the final true stimulus is at least this (within ~0.9 of the source).
 SUCCESS_THRESHOLD = 3.3
+#: "Arrived and stayed": S >= SUCCESS_THRESHOLD over the last this many time units.
+STAY_WINDOW = 2.0
 Z95 = 1.959963984540054
 
 
@@ -51,9 +62,12 @@ def summarize(
     lost: NDArray[np.bool_],
     threshold: float = SUCCESS_THRESHOLD,
     contacts: NDArray[np.int64] | None = None,
+    window_min: FloatArray | None = None,
 ) -> dict[str, Any]:
     """Table I / II figures of one group of final poses ``(n, 3)`` and lost flags ``(n,)``
-    (and, with obstacles, the fraction of vehicles that touched one: ``contact_fraction``)."""
+    (and, with obstacles, the fraction of vehicles that touched one: ``contact_fraction``;
+    given ``window_min (n,)``, the least true stimulus over the last steps, the
+    arrived-and-stayed rate)."""
     n = final_poses.shape[0]
     xy = final_poses[:, :2]
     mean_xy = xy.mean(axis=0)
@@ -77,7 +91,40 @@ def summarize(
         "mean_final_pose": [float(v) for v in final_poses.mean(axis=0)],
         "lost_fraction": float(np.mean(lost)),
         "contact_fraction": float(np.mean(contacts > 0)) if contacts is not None else 0.0,
-    }
+    } | (_stayed(window_min, threshold) if window_min is not None else {})
+
+
+def _stayed(window_min: FloatArray, threshold: float) -> dict[str, Any]:
+    n = window_min.size
+    k = int(np.count_nonzero(window_min >= threshold))
+    lo, hi = wilson_interval(k, n)
+    return {"stayed_rate": k / n, "stayed_ci95": [lo, hi], "stayed": k}
+
+
+def run_with_window(
+    world: World,
+    controller: Controller,
+    poses0: FloatArray,
+    duration: float,
+    h: float,
+    rng: np.random.Generator,
+    window: float = STAY_WINDOW,
+    **kw: Any,
+) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64], FloatArray]:
+    """Run B vehicles as :func:`simulate` would, unrecorded, and return the final poses
+    ``(B, 3)``, the lost flags and contact counts ``(B,)``, and the least true stimulus
+    ``(B,)`` of each vehicle over the last ``window`` (time units; all of a shorter run)."""
+    stim = world.stimulus
+    start = max(0.0, duration - window)
+    if kw.get("backend") == "physics" or start <= 0.0:
+        roll = simulate(world, controller, poses0, duration, h, rng, record=True, **kw)
+        path = roll.poses[steps_for(start, h) if start > 0 else 0 :]
+        low = stim.value(path[..., 0], path[..., 1]).min(axis=0)
+        return roll.final_poses, roll.lost, roll.contacts, low
+    head = simulate(world, controller, poses0, start, h, rng, record=False, **kw)
+    tail = simulate(world, controller, head.final_poses, duration - start, h, rng, **kw)
+    low = stim.value(tail.poses[..., 0], tail.poses[..., 1]).min(axis=0)
+    return tail.final_poses, head.lost | tail.lost, head.contacts + tail.contacts, low
 
 
 def evaluate(
@@ -93,9 +140,11 @@ def evaluate(
     backend: str = "kinematic",
     threshold: float = SUCCESS_THRESHOLD,
     threads: int = 1,
+    stay_window: float = STAY_WINDOW,
 ) -> list[dict[str, Any]]:
     """Evaluate ``controller`` at each sigma from pose ``start = (x, y, theta)``
-    (``threads`` for the compiled kernels; the numbers do not depend on it).
+    (``threads`` for the compiled kernels; the numbers do not depend on it;
+    ``stay_window`` for the arrived-and-stayed rate, time units).
 
     Returns one dict per sigma (see :func:`summarize`), with ``sigma``, ``duration`` and
     ``backend`` added.
@@ -111,25 +160,26 @@ def evaluate(
         raise BvphysError(f"the start pose must be X,Y,THETA, got {list(start)}")
     b = trajectories * sig.size
     poses0 = np.tile(np.asarray(start, dtype=float), (b, 1))
-    roll = simulate(
+    final_poses, lost_all, contacts_all, low = run_with_window(
         world,
         controller,
         poses0,
         duration,
         h,
         rng,
+        stay_window,
         backend=backend,
         sigma=np.repeat(sig, trajectories),
-        record=False,
         threads=threads,
     )
-    final = roll.final_poses.reshape(sig.size, trajectories, 3)
-    lost = roll.lost.reshape(sig.size, trajectories)
-    contacts = roll.contacts.reshape(sig.size, trajectories)
+    final = final_poses.reshape(sig.size, trajectories, 3)
+    lost = lost_all.reshape(sig.size, trajectories)
+    contacts = contacts_all.reshape(sig.size, trajectories)
+    lows = low.reshape(sig.size, trajectories)
     out = []
     for i, s in enumerate(sig):
         row = {"sigma": float(s), "duration": float(duration), "backend": backend}
-        row.update(summarize(world, final[i], lost[i], threshold, contacts[i]))
+        row.update(summarize(world, final[i], lost[i], threshold, contacts[i], lows[i]))
         out.append(row)
     return out
 

@@ -16,10 +16,10 @@ from bvphys.errors import BvphysError
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for key in ("iterations", "episodes", "backend"):
+    for key in ("iterations", "episodes", "backend", "optimizer", "parametrisation"):
         val = getattr(args, key, None)
         if val is not None:
-            if key != "backend":
+            if isinstance(val, int):
                 at_least(f"--{key}", val)
             out[key] = val
     return out

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from bvphys.cli import learning, media, run
 from bvphys.cli.args import DEFAULT_SCENARIO, Parser, add_common
+from bvphys.io.training import OPTIMIZERS, PARAMETRISATIONS
 from bvphys.sim.backends import backend_names
 
 
@@ -64,12 +65,18 @@ def build_parser() -> argparse.ArgumentParser:
     add_common(p)
     p.set_defaults(func=run.evaluate)
 
-    p = sub.add_parser("train", help="train an RBF controller with SPSA + Adam")
+    p = sub.add_parser("train", help="train an RBF controller (SPSA + Adam, or CMA-ES)")
     p.add_argument("scenario", help="training scenario (e.g. train/sigma_0.08)")
     p.add_argument("--preset", help="paper | best | quick (default: the scenario's)")
     p.add_argument("--iterations", type=int)
     p.add_argument("--episodes", type=int)
     p.add_argument("--backend", choices=backend_names())
+    p.add_argument("--optimizer", choices=OPTIMIZERS, help="spsa | cmaes (default: the scenario's)")
+    p.add_argument(
+        "--parametrisation",
+        choices=PARAMETRISATIONS,
+        help="rbf (the weights) | monotone (decreasing weights); default: the scenario's",
+    )
     p.add_argument("--out", type=Path, help="run directory (default results/train/NAME)")
     p.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
     add_common(p)

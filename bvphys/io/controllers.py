@@ -2,9 +2,10 @@
 
 Controller files are JSON: ``{"type": "naive"}``, ``{"type": "line", "a": 1.0,
 "s0": 4.0}`` or ``{"type": "rbf", "centres": [...], "width": 0.4, "weights": [...]}``;
-extra keys ``scenario``, ``seed``, ``meta``, ``preset``, ``sigma``, ``created`` are kept
-as provenance and ignored. :func:`build_controller` is the one way a controller is made
-from a name (the CLI's ``--controller``, a scenario's ``[controllers.NAME]``).
+extra keys ``scenario``, ``seed``, ``meta``, ``preset``, ``optimizer``, ``sigma`` and
+``created`` are kept as provenance and ignored. :func:`build_controller` is the one way
+a controller is made from a name (the CLI's ``--controller``, a scenario's
+``[controllers.NAME]``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from bvphys.model.controllers import LinearController, RBFController
 #: Controller kinds by name.
 KINDS = ("naive", "line", "rbf")
 
-_PROVENANCE = {"scenario", "seed", "meta", "preset", "sigma", "created"}
+_PROVENANCE = {"scenario", "seed", "meta", "preset", "sigma", "created", "optimizer"}
 
 
 def _number(value: Any, source: str, what: str) -> float:

@@ -17,15 +17,35 @@ from bvphys.io.mapping import from_mapping
 from bvphys.model.params import MAX_BATCH, non_negative, positive
 from bvphys.sim.backends import check_backend
 
+#: ``[training] reward`` choices (see :class:`TrainParams`).
+REWARDS = ("paper", "final", "success", "stayed")
+#: ``[training] optimizer`` choices.
+OPTIMIZERS = ("spsa", "cmaes")
+#: ``[training] parametrisation`` choices.
+PARAMETRISATIONS = ("rbf", "monotone")
+
+
+def _choice(key: str, value: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise BvphysError(f"unknown {key} {value!r}; choose one of {', '.join(choices)}")
+
 
 @dataclass(frozen=True)
 class TrainParams:
-    """``[training]``: SPSA + Adam settings. Defaults are the paper's recipe (Section III).
+    """``[training]``: the optimiser and its objective. Defaults are the paper's recipe
+    (Section III: SPSA + Adam on the reward of eq. 11).
 
     ==================  ========  =====================================================
     key                 default   meaning
     ==================  ========  =====================================================
     preset              paper     name of the recipe these values came from
+    optimizer           spsa      ``spsa`` (SPSA + Adam, eqs. 8-10) or ``cmaes``
+                                  (CMA-ES from the ``cmaes`` package)
+    parametrisation     rbf       ``rbf``: the weights of eq. (6) are the parameters;
+                                  ``monotone``: w_0 and log-decrements
+                                  w_i = w_{i-1} - exp(z_i), so the weights decrease
+    population          16        CMA-ES candidates per generation
+    cma_sigma0          0.3       CMA-ES initial step size (parameter units)
     neurons             11        RBF neurons N on [0, s_max]
     init_slope          1.0       initial weights: the least-squares fit of the line
                                   init_slope * (s_max - s) (1 = the naive line, MODEL.md)
@@ -44,6 +64,8 @@ class TrainParams:
     start_r_min/max     -1        ... or, if both > 0, uniform on the ring
                                   r_min <= |x| <= r_max around the source
     heading_spread      pi/2      theta_0 uniform in theta_t +- spread
+    start_pose          []        if [x, y, theta]: every episode starts there (e.g.
+                                  the Table II start), instead of the random starts
     sigma_low/high      -1        if both >= 0: each episode's sigma ~ U[low, high]
                                   (else the scenario's noise.sigma ...)
     sigma_spread        0         (... or U[sigma, sigma + spread] if > 0)
@@ -52,11 +74,15 @@ class TrainParams:
     reward              paper     ``paper``: eq. (11) summed over the episode;
                                   ``final``: the true stimulus at the final position
                                   (what Table I measures); ``success``: 1 if that is
-                                  >= success_threshold, else 0 (Table II)
-    success_threshold   3.3       for reward = success
+                                  >= success_threshold, else 0 (Table II);
+                                  ``stayed``: 1 if S >= success_threshold at every
+                                  step of the last stay_window before the time
+    success_threshold   3.3       for reward = success / stayed
+    stay_window         2.0       for reward = stayed (time units)
     reward_times        []        for final / success: average the reward over these
                                   times (e.g. [8, 20], both table durations); default
                                   [t_f]
+    reward_weights      []        weights of reward_times (normalised; default equal)
     backend             kinematic simulator of the episodes
     checkpoint_every    25        iterations between checkpoints
     ==================  ========  =====================================================
@@ -89,6 +115,13 @@ class TrainParams:
     reward: str = "paper"
     success_threshold: float = 3.3
     reward_times: tuple[float, ...] = ()
+    reward_weights: tuple[float, ...] = ()
+    start_pose: tuple[float, ...] = ()
+    stay_window: float = 2.0
+    optimizer: str = "spsa"
+    parametrisation: str = "rbf"
+    population: int = 16
+    cma_sigma0: float = 0.3
     backend: str = "kinematic"
     checkpoint_every: int = 25
 
@@ -111,19 +144,52 @@ class TrainParams:
         non_negative("training.alpha_final", self.alpha_final)
         if not (0 <= self.beta1 < 1 and 0 <= self.beta2 < 1):
             raise BvphysError("training.beta1 and beta2 must be in [0, 1)")
-        if self.reward not in ("paper", "final", "success"):
-            raise BvphysError(
-                f"training.reward must be paper, final or success, got {self.reward!r}"
-            )
+        _choice("training.reward", self.reward, REWARDS)
+        _choice("training.optimizer", self.optimizer, OPTIMIZERS)
+        _choice("training.parametrisation", self.parametrisation, PARAMETRISATIONS)
         if any(not 0 < t <= self.t_f for t in self.reward_times):
             raise BvphysError("training.reward_times must lie in (0, t_f]")
         if self.reward_times and self.reward == "paper":
-            raise BvphysError("training.reward_times needs reward = final or success")
+            raise BvphysError("training.reward_times needs reward = final, success or stayed")
+        if self.reward_weights and len(self.reward_weights) != len(self.times):
+            raise BvphysError("training.reward_weights needs one weight per reward time")
+        if any(not (w >= 0 and math.isfinite(w)) for w in self.reward_weights) or (
+            self.reward_weights and sum(self.reward_weights) <= 0
+        ):
+            raise BvphysError("training.reward_weights must be >= 0 and not all 0")
+        positive("training.stay_window", self.stay_window)
+        if self.start_pose and (
+            len(self.start_pose) != 3 or not all(abs(v) <= 1e6 for v in self.start_pose)
+        ):
+            raise BvphysError("training.start_pose must be [x, y, theta], three finite numbers")
+        positive("training.cma_sigma0", self.cma_sigma0)
+        if not 2 <= self.population <= 10_000:
+            raise BvphysError(f"training.population must be in 2..10000, got {self.population}")
+        if (self.population + 1) * self.episodes > MAX_BATCH:
+            raise BvphysError(
+                f"training runs (population + 1) x episodes = "
+                f"{(self.population + 1) * self.episodes} vehicles at once, more than "
+                f"{MAX_BATCH}; use fewer episodes or a smaller population"
+            )
         check_backend(self.backend, "training.backend")
         if self.start_ring is not None and not 0 < self.start_r_min <= self.start_r_max:
             raise BvphysError("training.start_r_min must be > 0 and <= start_r_max")
         if self.sigma_range is not None and self.sigma_high < self.sigma_low:
             raise BvphysError("training.sigma_high must be >= sigma_low")
+
+    @property
+    def times(self) -> tuple[float, ...]:
+        """The reward times, sorted (default: ``(t_f,)``)."""
+        return tuple(sorted(self.reward_times or (self.t_f,)))
+
+    @property
+    def time_weights(self) -> tuple[float, ...]:
+        """Normalised weights of :attr:`times` (equal unless ``reward_weights`` is set)."""
+        if not self.reward_weights:
+            return tuple(1.0 / len(self.times) for _ in self.times)
+        order = sorted(range(len(self.reward_times)), key=lambda i: self.reward_times[i])
+        w = [self.reward_weights[i] for i in order]
+        return tuple(x / sum(w) for x in w)
 
     @property
     def sigma_range(self) -> tuple[float, float] | None:
@@ -179,6 +245,22 @@ PRESETS: dict[str, dict[str, Any]] = {
         "heading_spread": 0.785,
         "sigma_spread": 0.02,
         "init_slope": 0.3,
+    },
+    # CMA-ES on Table II success at 8 s and 20 s (equal weights) from the Table II start:
+    # 16 candidates a generation, each on the same 800 episodes.
+    "cmaes": {
+        "optimizer": "cmaes",
+        "population": 16,
+        "cma_sigma0": 0.3,
+        "iterations": 200,
+        "episodes": 800,
+        "t_f": 20.0,
+        "reward": "success",
+        "reward_times": (8.0, 20.0),
+        "terminate": False,
+        "start_pose": (-2.8, 1.2, 0.0),
+        "init_slope": 0.3,
+        "checkpoint_every": 10,
     },
     # Short runs for tests and `bvphys reproduce --quick`.
     "quick": {"iterations": 30, "episodes": 32, "perturbations": 4, "alpha": 0.02},

@@ -1,21 +1,18 @@
-"""Learning the RBF connection function: SPSA (eqs. 8-9) + Adam (eq. 10) on the return.
+"""Learning the RBF connection function: SPSA + Adam (eqs. 8-10) or CMA-ES.
 
-The return R (eq. 7 truncated at ``t_f``) is estimated from E episodes (MODEL.md,
-Section II-A): start positions uniform in ``centre + [-w, w]^2`` (the stimulus' primary
-centre), headings uniform within ``theta_t +- spread`` of the direction to that centre;
-reward eq. (11), the sum of the two noisy readings times h while alive and moving
-forward; an episode ends once the heading is more than 90 degrees off the source.
-
-Each iteration k draws P perturbations, and runs all 2P perturbed weight vectors on the
-*same* E episodes (start poses and noise: common random numbers) as one batch of 2PE
-vehicles. Randomness of iteration k comes from ``SeedSequence(seed, spawn_key=(k,))``,
-so a resumed run draws exactly what the uninterrupted one did.
+Both optimisers work on the same objective (:mod:`bvphys.learn.objective`): at
+iteration k all the weight vectors of the step (SPSA's 2P perturbed vectors; a CMA-ES
+generation's candidates and its mean) run as one batch of vehicles on the *same* E
+episodes (start poses and noise: common random numbers). Randomness of iteration k comes
+from ``SeedSequence(seed, spawn_key=(k,))``, so a resumed run draws exactly what the
+uninterrupted one did.
 
 Files in the run directory: ``checkpoint.json`` (every ``checkpoint_every`` iterations
-and at the end, atomically: weights, Adam state, history), ``history.csv`` (one row per
-iteration, appended as it goes), ``controller.json`` (the learnt controller, with the
-scenario and seed). The trainer draws nothing: :attr:`Trainer.history` holds the rows
-after :meth:`Trainer.run`, and the caller plots them (:func:`bvphys.viz.plots.history_figure`).
+and at the end, atomically: the parameters, the optimiser's state, the history),
+``history.csv`` (one row per iteration, appended as it goes), ``controller.json`` (the
+learnt controller, with the scenario and seed). The trainer draws nothing:
+:attr:`Trainer.history` holds the rows after :meth:`Trainer.run`, and the caller plots
+them (:func:`bvphys.viz.plots.history_figure`).
 """
 
 from __future__ import annotations
@@ -35,99 +32,36 @@ from bvphys.io.files import read_json, write_csv, write_json
 from bvphys.io.progress import bar, say
 from bvphys.io.scenario import Scenario
 from bvphys.io.training import TrainParams, override
+from bvphys.learn.cma import generation, new_optimizer, replay, tell
+from bvphys.learn.objective import (
+    episode_returns,
+    episode_sigmas,
+    episode_starts,
+    start_weights,
+    theta_of,
+    weights_of,
+)
 from bvphys.learn.spsa import Adam, perturbations, spsa_gradient
-from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFBatch, RBFController
-from bvphys.model.world import World
-from bvphys.sim.episodes import start_poses
-from bvphys.sim.rollout import simulate
+from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFController
 
 FloatArray = NDArray[np.float64]
 
-HISTORY_COLUMNS = [
-    "iteration",
-    "return",
-    "return_plus",
-    "return_minus",
-    "c_k",
-    "alpha_k",
-    "grad_norm",
-    "completed",
-]
+#: history.csv columns (before the weights) of each optimiser.
+COLUMNS = {
+    "spsa": [
+        "iteration",
+        "return",
+        "return_plus",
+        "return_minus",
+        "c_k",
+        "alpha_k",
+        "grad_norm",
+        "completed",
+    ],
+    "cmaes": ["iteration", "return", "return_best", "return_candidates", "cma_sigma", "completed"],
+}
+HISTORY_COLUMNS = COLUMNS["spsa"]
 CHECKPOINT_FORMAT = 1
-
-
-def episode_starts(
-    rng: np.random.Generator, n: int, params: TrainParams, world: World
-) -> FloatArray:
-    """``(n, 3)`` random start poses of the training episodes (Section II-A), placed around
-    and aimed at the stimulus' primary centre: :func:`bvphys.sim.episodes.start_poses`
-    with the square, ring and heading spread of ``params``."""
-    return start_poses(
-        rng,
-        n,
-        world,
-        half_width=params.start_half_width,
-        ring=params.start_ring,
-        heading_spread=params.heading_spread,
-    )
-
-
-def episode_sigmas(
-    rng: np.random.Generator, n: int, params: TrainParams, sigma: float
-) -> FloatArray:
-    """``(n,)`` noise intensity of each episode: ``sigma``, or uniform over the preset's range."""
-    rng_range = params.sigma_range
-    if rng_range is None and params.sigma_spread > 0:
-        rng_range = (sigma, sigma + params.sigma_spread)
-    if rng_range is None:
-        return np.full(n, sigma)
-    return rng.uniform(rng_range[0], rng_range[1], size=n)
-
-
-def episode_returns(
-    world: World,
-    base: RBFController,
-    weights: FloatArray,
-    starts: FloatArray,
-    sigmas: FloatArray,
-    rng: np.random.Generator,
-    params: TrainParams,
-    h: float,
-) -> tuple[FloatArray, FloatArray]:
-    """Returns ``(M, E)`` of M weight vectors ``(M, N)`` on the same E episodes (shared
-    starts and noise), and the fraction ``(M,)`` of episodes that ran to ``t_f``."""
-    m, e = weights.shape[0], starts.shape[0]
-    ctrl = RBFBatch.stack(base, np.repeat(weights, e, axis=0))
-    kw: dict[str, Any] = dict(
-        backend=params.backend,
-        sigma=np.tile(sigmas, m),
-        terminate=params.terminate,
-        record=False,
-        noise_index=np.tile(np.arange(e), m),
-        reward_moving_only=params.reward_moving_only,
-    )
-    if params.reward == "paper":
-        roll = simulate(world, ctrl, np.tile(starts, (m, 1)), params.t_f, h, rng, **kw)
-        returns = roll.returns.reshape(m, e)
-        lost = roll.lost
-    else:
-        # the true stimulus (or success) at each reward time, averaged: run in segments
-        times = sorted(params.reward_times or (params.t_f,))
-        poses, t0 = np.tile(starts, (m, 1)), 0.0
-        total = np.zeros(m * e)
-        lost = np.zeros(m * e, dtype=bool)
-        for t in times:
-            if t > t0:
-                roll = simulate(world, ctrl, poses, t - t0, h, rng, **kw)
-                poses, t0 = roll.final_poses, t
-                lost |= roll.lost
-            s_final = world.stimulus.value(poses[:, 0], poses[:, 1])
-            if params.reward == "success":
-                s_final = (s_final >= params.success_threshold).astype(np.float64)
-            total += s_final
-        returns = (total / len(times)).reshape(m, e)
-    completed = (~lost).reshape(m, e).mean(axis=1)
-    return returns, completed
 
 
 @dataclass
@@ -138,6 +72,7 @@ class TrainState:
     phi: FloatArray
     adam: Adam
     history: list[dict[str, Any]] = field(default_factory=list)
+    cma: Any = None  # the CMA-ES optimiser (optimizer = cmaes)
 
 
 def fingerprint(scenario: Scenario, params: TrainParams, seed: int) -> str:
@@ -156,7 +91,8 @@ def fingerprint(scenario: Scenario, params: TrainParams, seed: int) -> str:
 
 
 class Trainer:
-    """One SPSA + Adam training run of an RBF controller on a scenario.
+    """One training run of an RBF controller on a scenario (SPSA + Adam, or CMA-ES, as
+    ``params.optimizer`` says).
 
     Args:
         scenario: the world and noise to train in (``noise.sigma``) and the settings.
@@ -169,6 +105,10 @@ class Trainer:
         self.scenario, self.params, self.seed, self.out = scenario, params, seed, Path(out)
         line = LinearController(params.init_slope, params.s_max)
         self.base = RBFController.fit_line(params.neurons, params.s_max, line)
+        #: the starting parameters (the weights of the fitted line, parametrised)
+        w0 = start_weights(self.base, line, params.parametrisation)
+        self.theta0 = theta_of(w0, params.parametrisation)
+        self.columns = COLUMNS[params.optimizer]
         self.fp = fingerprint(scenario, params, seed)
         #: the history rows (one dict per iteration) after :meth:`run`.
         self.history: list[dict[str, Any]] = []
@@ -176,7 +116,10 @@ class Trainer:
     # -- state ----------------------------------------------------------------------
     def fresh(self) -> TrainState:
         a = Adam(self.params.beta1, self.params.beta2, self.params.adam_eps)
-        return TrainState(0, self.base.weights_array.copy(), a)
+        state = TrainState(0, self.theta0.copy(), a)
+        if self.params.optimizer == "cmaes":
+            state.cma = new_optimizer(self.theta0, self.params)
+        return state
 
     def load(self) -> TrainState:
         """The state of ``out/checkpoint.json``; refuses one from another run."""
@@ -189,10 +132,14 @@ class Trainer:
         if ck.get("fingerprint") != self.fp:
             raise BvphysError(
                 f"{path} is from a different run (scenario {ck.get('scenario')!r}, "
-                f"preset {ck.get('preset')!r}, seed {ck.get('seed')}); resume it with the same "
-                "scenario, preset, options and seed, or use another --out"
+                f"optimizer {ck.get('optimizer', 'spsa')!r}, preset {ck.get('preset')!r}, "
+                f"seed {ck.get('seed')}); resume it with the same scenario, optimizer, "
+                "preset, options and seed, or use another --out"
             )
-        return _state_of(ck, path, self.base.n, self.params)
+        state = _state_of(ck, path, self.base.n, self.params, self.columns)
+        if self.params.optimizer == "cmaes":
+            state.cma = _replayed(self, state, path)
+        return state
 
     @staticmethod
     def _read(path: Path) -> dict[str, Any]:
@@ -225,9 +172,11 @@ class Trainer:
                 "scenario": self.scenario.name,
                 "preset": self.params.preset,
                 "seed": self.seed,
+                "optimizer": self.params.optimizer,
                 "k": state.k,
                 "phi": state.phi,
-                "adam": state.adam.state(),
+                # CMA-ES keeps no state here: its generations replay from the history
+                "adam": state.adam.state() if self.params.optimizer == "spsa" else None,
                 "history": state.history,
             },
             indent=None,  # compact: written every few iterations, and grows with the run
@@ -235,18 +184,33 @@ class Trainer:
 
     # -- one iteration --------------------------------------------------------------
     def iteration(self, state: TrainState) -> None:
+        """One SPSA iteration or one CMA-ES generation."""
+        if self.params.optimizer == "cmaes":
+            self._generation(state)
+        else:
+            self._spsa(state)
+
+    def _returns(
+        self, rng: np.random.Generator, theta: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Mean returns ``(M,)`` of parameters ``theta (M, N)`` on this iteration's
+        episodes, and the fraction ``(M,)`` of episodes run to the end."""
+        p, world = self.params, self.scenario.world
+        starts = episode_starts(rng, p.episodes, p, world)
+        sigmas = episode_sigmas(rng, p.episodes, p, world.noise.sigma)
+        weights = weights_of(theta, p.parametrisation)
+        returns, completed = episode_returns(
+            world, self.base, weights, starts, sigmas, rng, p, self.scenario.sim.h
+        )
+        return returns.mean(axis=1), completed
+
+    def _spsa(self, state: TrainState) -> None:
         p = self.params
         k = state.k + 1
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
         c_k = p.c_k(k)
         deltas = perturbations(rng, p.perturbations, self.base.n, c_k)
-        starts = episode_starts(rng, p.episodes, p, self.scenario.world)
-        sigmas = episode_sigmas(rng, p.episodes, p, self.scenario.world.noise.sigma)
-        weights = np.concatenate([state.phi + deltas, state.phi - deltas])
-        returns, completed = episode_returns(
-            self.scenario.world, self.base, weights, starts, sigmas, rng, p, self.scenario.sim.h
-        )
-        r = returns.mean(axis=1)
+        r, completed = self._returns(rng, np.concatenate([state.phi + deltas, state.phi - deltas]))
         dR = r[: p.perturbations] - r[p.perturbations :]
         grad = spsa_gradient(deltas, dR)
         alpha = p.alpha_k(k)
@@ -262,9 +226,38 @@ class Trainer:
                 "alpha_k": alpha,
                 "grad_norm": float(np.linalg.norm(grad)),
                 "completed": float(completed.mean()),
-                "weights": state.phi.tolist(),
+                "weights": weights_of(state.phi, p.parametrisation).tolist(),
             }
         )
+
+    def _generation(self, state: TrainState) -> None:
+        """Generation k: the candidates and the current mean on the same episodes; the
+        mean's return is the learning curve, the candidates' returns update CMA-ES."""
+        p = self.params
+        k = state.k + 1
+        cands = generation(state.cma, self.seed, k)
+        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
+        r, completed = self._returns(rng, np.vstack([state.phi[None, :], cands]))
+        fitness = [-float(v) for v in r[1:]]
+        tell(state.cma, cands, fitness)
+        state.phi = np.asarray(state.cma.mean, dtype=np.float64).copy()
+        state.k = k
+        state.history.append(
+            {
+                "iteration": k,
+                "return": float(r[0]),
+                "return_best": float(r[1:].max()),
+                "return_candidates": float(r[1:].mean()),
+                "cma_sigma": float(state.cma._sigma),  # cmaes has no public getter
+                "completed": float(completed.mean()),
+                "weights": weights_of(state.phi, p.parametrisation).tolist(),
+                "theta": state.phi.tolist(),
+                "fitness": fitness,
+            }
+        )
+
+    def _row(self, h: dict[str, Any]) -> list[Any]:
+        return [h[c] for c in self.columns] + list(h["weights"])
 
     # -- the run --------------------------------------------------------------------
     def run(self, resume: bool = False, desc: str = "training") -> RBFController:
@@ -276,23 +269,24 @@ class Trainer:
         hist_path = self.out / "history.csv"
         write_csv(
             hist_path,
-            HISTORY_COLUMNS + [f"w{i}" for i in range(self.base.n)],
-            [_row(h) for h in state.history],
+            self.columns + [f"w{i}" for i in range(self.base.n)],
+            [self._row(h) for h in state.history],
         )
         p = self.params
         with open(hist_path, "a", newline="") as fh:
             writer = csv.writer(fh)
             for _ in bar(range(state.k, p.iterations), desc, total=p.iterations - state.k):
                 self.iteration(state)
-                writer.writerow(_row(state.history[-1]))
+                writer.writerow(self._row(state.history[-1]))
                 fh.flush()
                 if state.k % p.checkpoint_every == 0 or state.k == p.iterations:
                     self.save(state)
-        ctrl = self.base.with_weights(state.phi)
+        ctrl = self.base.with_weights(weights_of(state.phi, p.parametrisation))
         meta = {
             "scenario": self.scenario.name,
             "seed": self.seed,
             "preset": p.preset,
+            "optimizer": p.optimizer,
             "sigma": self.scenario.world.noise.sigma,
         }
         ctrl = RBFController(ctrl.centres, ctrl.width, ctrl.weights, meta)
@@ -313,7 +307,9 @@ def _floats(value: Any, n: int | None, what: str, path: Path) -> FloatArray:
     return arr
 
 
-def _state_of(ck: dict[str, Any], path: Path, n: int, params: TrainParams) -> TrainState:
+def _state_of(
+    ck: dict[str, Any], path: Path, n: int, params: TrainParams, columns: list[str]
+) -> TrainState:
     """A checkpoint's state, every field checked: a truncated or edited file is refused
     with a line that says so, never resumed from garbage or silently restarted."""
     k = ck.get("k")
@@ -322,28 +318,44 @@ def _state_of(ck: dict[str, Any], path: Path, n: int, params: TrainParams) -> Tr
     phi = _floats(ck.get("phi"), n, "phi", path)
     if np.any(np.abs(phi) > MAX_PARAMETER):
         raise BvphysError(f"{path} is corrupt: a weight exceeds {MAX_PARAMETER:g}")
-    adam_state = ck.get("adam")
-    if not isinstance(adam_state, dict) or adam_state.get("k") != k:
-        raise BvphysError(f"{path} is corrupt: the Adam state does not match iteration {k}")
-    m = _floats(adam_state.get("m"), n if k else None, "adam.m", path)
-    v = _floats(adam_state.get("v"), n if k else None, "adam.v", path)
-    if np.any(v < 0) or m.size != v.size:
-        raise BvphysError(f"{path} is corrupt: adam.v must be >= 0, the size of adam.m")
+    adam = Adam(params.beta1, params.beta2, params.adam_eps)
+    if params.optimizer == "spsa":
+        adam_state = ck.get("adam")
+        if not isinstance(adam_state, dict) or adam_state.get("k") != k:
+            raise BvphysError(f"{path} is corrupt: the Adam state does not match iteration {k}")
+        m = _floats(adam_state.get("m"), n if k else None, "adam.m", path)
+        v = _floats(adam_state.get("v"), n if k else None, "adam.v", path)
+        if np.any(v < 0) or m.size != v.size:
+            raise BvphysError(f"{path} is corrupt: adam.v must be >= 0, the size of adam.m")
+        adam.load(adam_state)
     history = ck.get("history")
     if not isinstance(history, list) or len(history) != k:
         raise BvphysError(f"{path} is corrupt: the history must have {k} rows")
     for row in history:
-        if not isinstance(row, dict) or any(c not in row for c in HISTORY_COLUMNS):
+        if not isinstance(row, dict) or any(c not in row for c in columns):
             raise BvphysError(f"{path} is corrupt: a history row lacks its columns")
-        _floats([row[c] for c in HISTORY_COLUMNS], None, "history values", path)
+        _floats([row[c] for c in columns], None, "history values", path)
         _floats(row.get("weights"), n, "history weights", path)
-    adam = Adam(params.beta1, params.beta2, params.adam_eps)
-    adam.load(adam_state)
     return TrainState(k, phi, adam, list(history))
 
 
-def _row(h: dict[str, Any]) -> list[Any]:
-    return [h[c] for c in HISTORY_COLUMNS] + list(h["weights"])
+def _replayed(trainer: Trainer, state: TrainState, path: Path) -> Any:
+    """The CMA-ES rebuilt from the checkpoint's generations; refused unless it ends at
+    the stored mean (the checkpoint was edited, or made by another ``cmaes``)."""
+    p = trainer.params
+    for row in state.history:
+        _floats(row.get("fitness"), p.population, "history fitness", path)
+    try:
+        cma = replay(trainer.theta0, p, trainer.seed, state.history)
+    except Exception as exc:  # noqa: BLE001 - any failure of the replay is a refusal
+        msg = f"{path} is corrupt: its CMA-ES generations do not replay ({exc})"
+        raise BvphysError(msg) from None
+    if not np.array_equal(np.asarray(cma.mean), state.phi):
+        raise BvphysError(
+            f"{path} does not replay to its own mean (edited, or made with another cmaes "
+            "version); start the run afresh in another --out"
+        )
+    return cma
 
 
 def train_or_load(

@@ -46,7 +46,8 @@ def save_figure(
 
 
 def history_figure(history: list[dict[str, Any]], title: str = "") -> Figure:
-    """Return per iteration (raw and smoothed), perturbation size and gradient norm."""
+    """Return per iteration (raw and smoothed); below it SPSA's perturbation size and
+    gradient norm, or CMA-ES's step size and the best candidate's return."""
     from bvphys.analysis.smoothing import smooth
 
     fig = _figure(7.0, 5.0)
@@ -58,8 +59,13 @@ def history_figure(history: list[dict[str, Any]], title: str = "") -> Figure:
     ax1.set_ylabel("return R")
     ax1.legend(loc="lower right")
     ax1.set_title(title or "training history")
-    ax2.semilogy(k, [h["grad_norm"] + 1e-300 for h in history], color="C1", label="|grad R|")
-    ax2.semilogy(k, [h["c_k"] for h in history], color="C2", label="c_k")
+    if history and "cma_sigma" in history[0]:  # CMA-ES
+        ax1.plot(k, [h["return_best"] for h in history], color="C3", lw=0.8, label="best")
+        ax1.legend(loc="lower right")
+        ax2.semilogy(k, [h["cma_sigma"] for h in history], color="C2", label="CMA-ES step")
+    else:
+        ax2.semilogy(k, [h["grad_norm"] + 1e-300 for h in history], color="C1", label="|grad R|")
+        ax2.semilogy(k, [h["c_k"] for h in history], color="C2", label="c_k")
     ax2.set_xlabel("iteration")
     ax2.legend(loc="upper right")
     return fig

@@ -13,9 +13,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import bvphys.learn.trainer as trainer_mod
+import bvphys.learn.objective as objective_mod
 from bvphys.io.scenario import parse_scenario
-from bvphys.learn.trainer import Trainer, episode_starts
+from bvphys.learn.objective import episode_starts
+from bvphys.learn.trainer import Trainer
 from bvphys.model.world import World
 from bvphys.sim.episodes import start_poses
 from bvphys.sim.rollout import simulate
@@ -110,6 +111,6 @@ def test_origin_centred_starts_are_caught(tmp_path, monkeypatch: pytest.MonkeyPa
     def origin_starts(rng, n, world, **kw):
         return start_poses(rng, n, World(), **kw)
 
-    monkeypatch.setattr(trainer_mod, "start_poses", origin_starts)
+    monkeypatch.setattr(objective_mod, "start_poses", origin_starts)
     same_first, same_success, *_ = _check(tmp_path)
     assert not (same_first and same_success)

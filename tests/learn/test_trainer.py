@@ -13,7 +13,8 @@ import pytest
 from bvphys.cli import main
 from bvphys.io.scenario import parse_scenario
 from bvphys.io.training import TrainParams, train_params
-from bvphys.learn.trainer import Trainer, episode_returns, episode_starts
+from bvphys.learn.objective import episode_returns, episode_starts
+from bvphys.learn.trainer import Trainer
 from bvphys.model.controllers import RBFController
 from bvphys.model.world import World
 

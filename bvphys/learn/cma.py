@@ -1,0 +1,72 @@
+"""CMA-ES (Hansen's covariance matrix adaptation) as the second optimiser of F.
+
+The optimiser comes from the ``cmaes`` package (Optuna's maintainers; numpy only, an
+ask/tell interface, bounds, a reseedable sampler). ``pycma`` is the reference
+implementation but larger, and its state is harder to reproduce bit for bit; with
+``cmaes`` each generation's sampler is reseeded from the run's ``SeedSequence``
+(:func:`generation`), so a generation is a pure function of the optimiser's state and
+the run's seed.
+
+Resume without pickles: a checkpoint stores each generation's fitness values, and
+:func:`replay` rebuilds the exact optimiser state by asking and telling the same
+generations again (no episode is simulated). That uses only ``cmaes``'s public API and
+reproduces its state bit for bit; a replay that does not end at the stored mean (an
+edited checkpoint, another ``cmaes`` version) is refused.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from cmaes import CMA
+from numpy.typing import NDArray
+
+from bvphys.io.training import TrainParams
+from bvphys.model.seeding import seed_of
+
+FloatArray = NDArray[np.float64]
+
+#: Bounds of the parameters: RBF weights (speed units), or the monotone form's log
+#: decrements (exp(8) ~ 3000 speed units per neuron at most).
+BOUNDS = {"rbf": (-100.0, 100.0), "monotone": (-30.0, 8.0)}
+
+
+def new_optimizer(theta0: FloatArray, params: TrainParams) -> CMA:
+    """A CMA-ES at mean ``theta0 (N,)`` with step ``cma_sigma0`` and ``population``."""
+    lo, hi = BOUNDS[params.parametrisation]
+    n = theta0.size
+    bounds = np.tile([lo, hi], (n, 1)).astype(np.float64)
+    if params.parametrisation == "monotone":
+        bounds[0] = BOUNDS["rbf"]  # the first weight itself
+    mean = np.clip(theta0, bounds[:, 0] + 1e-9, bounds[:, 1] - 1e-9)
+    return CMA(
+        mean=mean,
+        sigma=params.cma_sigma0,
+        bounds=bounds,
+        population_size=params.population,
+        seed=0,  # reseeded before every generation
+    )
+
+
+def generation(cma: CMA, seed: int, k: int) -> FloatArray:
+    """The ``(P, N)`` candidates of generation ``k`` (from 1), sampled with the seed that
+    ``SeedSequence(seed, spawn_key=(k, 1))`` gives."""
+    cma.reseed_rng(seed_of(np.random.SeedSequence(seed, spawn_key=(k, 1))))
+    return np.array([cma.ask() for _ in range(cma.population_size)])
+
+
+def tell(cma: CMA, candidates: FloatArray, fitness: Sequence[float]) -> None:
+    """Update ``cma`` with the fitness (to minimise) of each candidate."""
+    cma.tell([(x, float(f)) for x, f in zip(candidates, fitness)])
+
+
+def replay(
+    theta0: FloatArray, params: TrainParams, seed: int, history: list[dict[str, Any]]
+) -> CMA:
+    """The optimiser after the generations of ``history`` (rows with ``fitness``)."""
+    cma = new_optimizer(theta0, params)
+    for k, row in enumerate(history, start=1):
+        tell(cma, generation(cma, seed, k), row["fitness"])
+    return cma

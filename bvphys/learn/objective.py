@@ -1,0 +1,160 @@
+"""The training objective, shared by both optimisers, and the parametrisations of F.
+
+The return R of a weight vector is estimated from E episodes (MODEL.md, Section II-A):
+start positions uniform in ``centre + [-w, w]^2`` (or on a ring around the stimulus'
+primary centre), headings within ``theta_t +- spread`` of the direction to it; the
+reward is eq. (11) (``paper``), or what the tables measure at the reward times: the true
+stimulus (``final``), success S >= 3.3 (``success``, Table II), or arrival that lasts
+(``stayed``: S >= 3.3 at every step of the last ``stay_window``). Several weight vectors
+(SPSA's plus and minus runs, a CMA-ES generation) run as one batch on the *same*
+episodes: the same starts and noise draws (common random numbers).
+
+A parametrisation maps the optimiser's parameters ``theta (M, N)`` to RBF weights
+``(M, N)``: ``rbf`` is the identity; ``monotone`` is ``w_0 = theta_0``,
+``w_i = w_{i-1} - exp(theta_i)``: decreasing weights, so F decreases (up to the ripple of
+the Gaussian basis) whatever the optimiser proposes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import nnls
+
+from bvphys.io.training import TrainParams
+from bvphys.model.controllers import LinearController, RBFBatch, RBFController
+from bvphys.model.world import World
+from bvphys.sim.episodes import start_poses
+from bvphys.sim.rollout import simulate
+
+FloatArray = NDArray[np.float64]
+#: Smallest decrement the monotone parametrisation starts from (speed units).
+MIN_DECREMENT = 1e-6
+
+
+def weights_of(theta: FloatArray, parametrisation: str) -> FloatArray:
+    """RBF weights ``(..., N)`` of parameters ``theta (..., N)``."""
+    if parametrisation == "rbf":
+        return theta
+    dec = np.exp(theta[..., 1:])
+    return np.concatenate([theta[..., :1], theta[..., :1] - np.cumsum(dec, axis=-1)], axis=-1)
+
+
+def theta_of(weights: FloatArray, parametrisation: str) -> FloatArray:
+    """Parameters ``(N,)`` of decreasing ``weights`` (``rbf``: the weights themselves;
+    ``monotone``: decrements below :data:`MIN_DECREMENT` are raised to it)."""
+    if parametrisation == "rbf":
+        return np.asarray(weights, dtype=np.float64).copy()
+    w = np.asarray(weights, dtype=np.float64)
+    return np.concatenate([w[:1], np.log(np.maximum(-np.diff(w), MIN_DECREMENT))])
+
+
+def start_weights(base: RBFController, line: LinearController, parametrisation: str) -> FloatArray:
+    """The starting weights ``(N,)``: ``base``'s (the least-squares fit of ``line``), or,
+    for ``monotone``, the least-squares fit of the line among decreasing weights
+    (non-negative least squares on ``w_0`` and the decrements)."""
+    if parametrisation == "rbf":
+        return base.weights_array.copy()
+    s = np.linspace(0.0, base.centres[-1], 401)
+    phi = base.basis(s)  # (S, N)
+    tails = np.cumsum(phi[:, ::-1], axis=1)[:, ::-1]  # column j: sum of phi_i, i >= j
+    total = tails[:, 0]
+    design = np.column_stack([total, -total, -tails[:, 1:]])
+    x, _ = nnls(design, line.F(s))
+    w0 = x[0] - x[1]
+    return np.asarray(np.concatenate([[w0], w0 - np.cumsum(x[2:])]), dtype=np.float64)
+
+
+def episode_starts(
+    rng: np.random.Generator, n: int, params: TrainParams, world: World
+) -> FloatArray:
+    """``(n, 3)`` start poses of the training episodes: ``params.start_pose`` for all of
+    them if it is set (no draws), else random ones (Section II-A) placed around and aimed
+    at the stimulus' primary centre: :func:`bvphys.sim.episodes.start_poses` with the
+    square, ring and heading spread of ``params``."""
+    if params.start_pose:
+        return np.tile(np.asarray(params.start_pose, dtype=np.float64), (n, 1))
+    return start_poses(
+        rng,
+        n,
+        world,
+        half_width=params.start_half_width,
+        ring=params.start_ring,
+        heading_spread=params.heading_spread,
+    )
+
+
+def episode_sigmas(
+    rng: np.random.Generator, n: int, params: TrainParams, sigma: float
+) -> FloatArray:
+    """``(n,)`` noise intensity of each episode: ``sigma``, or uniform over the preset's range."""
+    rng_range = params.sigma_range
+    if rng_range is None and params.sigma_spread > 0:
+        rng_range = (sigma, sigma + params.sigma_spread)
+    if rng_range is None:
+        return np.full(n, sigma)
+    return rng.uniform(rng_range[0], rng_range[1], size=n)
+
+
+def episode_returns(
+    world: World,
+    base: RBFController,
+    weights: FloatArray,
+    starts: FloatArray,
+    sigmas: FloatArray,
+    rng: np.random.Generator,
+    params: TrainParams,
+    h: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Returns ``(M, E)`` of M weight vectors ``(M, N)`` on the same E episodes (shared
+    starts and noise), and the fraction ``(M,)`` of episodes that ran to ``t_f``."""
+    m, e = weights.shape[0], starts.shape[0]
+    ctrl = RBFBatch.stack(base, np.repeat(weights, e, axis=0))
+    kw: dict[str, Any] = dict(
+        backend=params.backend,
+        sigma=np.tile(sigmas, m),
+        terminate=params.terminate,
+        record=False,
+        noise_index=np.tile(np.arange(e), m),
+        reward_moving_only=params.reward_moving_only,
+    )
+    if params.reward == "paper":
+        roll = simulate(world, ctrl, np.tile(starts, (m, 1)), params.t_f, h, rng, **kw)
+        returns = roll.returns.reshape(m, e)
+        lost = roll.lost
+    else:
+        # the true stimulus (success, arrival) at each reward time: run in segments (the
+        # noise stream is drawn step by step, so segments draw what one run would)
+        times = params.times
+        poses, t0 = np.tile(starts, (m, 1)), 0.0
+        total = np.zeros(m * e)
+        lost = np.zeros(m * e, dtype=bool)
+        stay_from = params.stay_window if params.reward == "stayed" else 0.0
+        for i, t in enumerate(times):
+            stayed = np.ones(m * e, dtype=bool)
+            for t_end, recorded in ((t - stay_from, False), (t, True)):
+                if t_end > t0 + 1e-12:
+                    roll = simulate(
+                        world, ctrl, poses, t_end - t0, h, rng, **(kw | {"record": recorded})
+                    )
+                    poses, t0 = roll.final_poses, t_end
+                    lost |= roll.lost
+                    if recorded and stay_from > 0:
+                        s_path = world.stimulus.value(roll.poses[..., 0], roll.poses[..., 1])
+                        stayed = np.all(s_path >= params.success_threshold, axis=0)
+            value = world.stimulus.value(poses[:, 0], poses[:, 1])
+            if params.reward == "success":
+                value = (value >= params.success_threshold).astype(np.float64)
+            elif params.reward == "stayed":
+                value = ((value >= params.success_threshold) & stayed).astype(np.float64)
+            if params.reward_weights:
+                total += params.time_weights[i] * value
+            else:
+                total += value
+        if not params.reward_weights:
+            total /= len(times)
+        returns = total.reshape(m, e)
+    completed = (~lost).reshape(m, e).mean(axis=1)
+    return returns, completed
