@@ -34,6 +34,10 @@ def run_experiment(
         from bvphys.experiments import learning
 
         return learning.run(scenario, ss, out, ctx)
+    if kind == "frontier":
+        from bvphys.experiments import frontier
+
+        return frontier.run(scenario, ss, out, ctx)
     if kind in ("fig4", "fig5"):
         from bvphys.experiments import figures
 

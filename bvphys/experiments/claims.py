@@ -166,12 +166,33 @@ def fig5_more_successes(data: Data, rbf: str) -> Claim:
     )
 
 
+def frontier_attainable(data: Data) -> Claim:
+    """The paper's Table II RBF values at sigma >= 0.07 against the best success at 8 s
+    that CMA-ES found for any F(s): supported only if none lies beyond the frontier by
+    more than its margin (two combined standard errors)."""
+    c = (
+        "Table II: the paper's RBF success at sigma >= 0.07 (84-90% at 8 s) is attainable "
+        "by some connection function F(s)"
+    )
+    rows = data.get("frontier", {}).get("verdicts")
+    if not rows:
+        return _missing(c, "frontier")
+    beyond = [r for r in rows if r["verdict@8"] == "beyond"]
+    evidence = "; ".join(
+        f"{r['sigma']:g}: paper {r['paper']:.0f}% vs best found {r['best@8']:.1f}% "
+        f"(margin {r['margin@8']:.1f}, {r['verdict@8']})"
+        for r in rows
+    )
+    return _verdict(c, not beyond, evidence)
+
+
 def all_claims(data: Data, rbfs: tuple[str, ...] = ("rbf_paper", "rbf_best")) -> list[Claim]:
     """Every claim, for each RBF variant."""
     fns: list[Callable[[Data], Claim]] = [
         naive_degrades,
         fig2_noise_lowers_equilibrium,
         fig3_slopes,
+        frontier_attainable,
     ]
     out = [f(data) for f in fns]
     for rbf in rbfs:

@@ -12,6 +12,7 @@ from bvphys.errors import BvphysError
 from bvphys.io.controllers import build_controller
 from bvphys.io.files import write_csv, write_json
 from bvphys.io.scenario import Scenario, load_scenario
+from bvphys.io.training import QUICK
 from bvphys.model.controllers import Controller
 from bvphys.model.seeding import seed_of
 
@@ -118,7 +119,7 @@ class RunContext:
         """The preset to use: the quick stand-in of ``preset`` in quick mode."""
         if not self.quick:
             return preset
-        return "quick-best" if preset == "best" else "quick"
+        return QUICK.get(preset, "quick")
 
 
 def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller:

@@ -71,6 +71,7 @@ PAPER_SCENARIOS = (
     "paper/fig3",
     "paper/fig4",
     "paper/fig5",
+    "paper/frontier",
 )
 
 

@@ -87,6 +87,7 @@ EXPERIMENT_KINDS = (
     "fig3",
     "fig4",
     "fig5",
+    "frontier",
     "reproduce",
     "suite",
 )
@@ -229,6 +230,57 @@ class ExperimentParams:
 
 
 @dataclass(frozen=True)
+class FrontierParams:
+    """``[frontier]``: the CMA-ES runs that map what any F(s) reaches (kind ``frontier``).
+
+    ==================  ====================  ===========================================
+    key                 default               meaning
+    ==================  ====================  ===========================================
+    weights             1:0 3:1 1:1 1:3 0:1   objective weights (8 s : 20 s) of Table II
+                                              success, one CMA-ES run set per pair
+    restarts            2                     runs (seeds) per sigma and weight pair
+    verdict_sigmas      [0.07, 0.09]          more sigmas, run with the extreme weights
+                                              only (for the verdicts at sigma >= 0.07)
+    generations         80                    CMA-ES generations per run
+    episodes            300                   episodes per candidate (common to all)
+    population          16                    candidates per generation
+    variants            neurons=21, monotone  other parametrisations, at the last sigma
+    variant_weights     1:0 1:1 0:1           their objective weights
+    lines               0.1 ... 1.0           slopes a of the lines a (4 - s) shown
+    ==================  ====================  ===========================================
+    """
+
+    weights: tuple[tuple[float, float], ...] = (
+        (1.0, 0.0),
+        (3.0, 1.0),
+        (1.0, 1.0),
+        (1.0, 3.0),
+        (0.0, 1.0),
+    )
+    restarts: int = 2
+    verdict_sigmas: tuple[float, ...] = (0.07, 0.09)
+    generations: int = 80
+    episodes: int = 300
+    population: int = 16
+    variants: tuple[str, ...] = ("neurons=21", "monotone")
+    variant_weights: tuple[tuple[float, float], ...] = ((1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
+    lines: tuple[float, ...] = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0)
+
+    def __post_init__(self) -> None:
+        for w in (*self.weights, *self.variant_weights):
+            if min(w) < 0 or sum(w) <= 0:
+                raise BvphysError(f"frontier weights must be >= 0 and not both 0, got {w}")
+        for key in ("restarts", "generations", "episodes", "population"):
+            if not 1 <= getattr(self, key) <= 100_000:
+                raise BvphysError(f"frontier.{key} must be in 1..100000")
+        for v in self.variants:
+            if v != "monotone" and not (v.startswith("neurons=") and v[8:].isdigit()):
+                raise BvphysError(f"frontier.variants: {v!r} is not monotone or neurons=N")
+        for a in self.lines:
+            positive("frontier.lines", a)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A loaded scenario. ``world`` and ``sim`` are ready to pass to ``simulate``."""
 
@@ -243,6 +295,7 @@ class Scenario:
     paper: dict[str, tuple[float, ...]] = field(default_factory=dict)
     raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     training_table: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    frontier: FrontierParams = field(default_factory=FrontierParams)
 
     def training_for(self, preset: str | None = None) -> TrainParams:
         """The training settings: :attr:`training` (the scenario's preset with its
@@ -284,6 +337,7 @@ _TOP_KEYS = {
     "experiment",
     "training",
     "paper",
+    "frontier",
 }
 
 
@@ -376,8 +430,20 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
                 f"experiment.start {list(experiment.start)} is inside an obstacle; "
                 "move the start or the obstacle"
             )
+    frontier = from_mapping(FrontierParams, data.get("frontier", {}), "frontier")
     return Scenario(
-        name, desc, path, world, sim, experiment, controllers, training, paper, data, training_table
+        name,
+        desc,
+        path,
+        world,
+        sim,
+        experiment,
+        controllers,
+        training,
+        paper,
+        data,
+        training_table,
+        frontier,
     )
 
 

@@ -265,10 +265,14 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Short runs for tests and `bvphys reproduce --quick`.
     "quick": {"iterations": 30, "episodes": 32, "perturbations": 4, "alpha": 0.02},
     "quick-best": {},  # filled in below: `best` made short
+    "quick-cmaes": {},  # and `cmaes`
 }
 
 
 PRESETS["quick-best"] = {**PRESETS["best"], "iterations": 60, "episodes": 48, "alpha_final": 0.002}
+PRESETS["quick-cmaes"] = {**PRESETS["cmaes"], "iterations": 20, "episodes": 100, "population": 8}
+#: The short stand-in of each preset (tests, ``bvphys reproduce --quick``).
+QUICK = {"best": "quick-best", "cmaes": "quick-cmaes"}
 
 
 def train_params(table: dict[str, Any] | None, preset: str | None = None) -> TrainParams:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,10 +62,20 @@ class VehicleParams:
         delta: distance between the two sensors (length units). Paper: 0.1.
         wheelbase: distance d between the wheels (length units). Not printed in the
             paper; 0.045 is MODEL.md's fit to the naive-controller tables.
+        clip_wheels: each wheel speed is ``max(F(s), 0)`` (and the sde backend's forward
+            displacement is clipped at 0), as MODEL.md fixes; false gives the unclipped
+            model of eq. (5), for the kinematic-vs-sde comparison (the compiled kernels
+            clip, so an unclipped run takes the numpy path).
     """
 
     delta: float = 0.1
     wheelbase: float = 0.045
+    clip_wheels: bool = True
+
+    def wheel_speeds(self, controller: Any, readings: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(B, 2)`` wheel commands of ``readings (B, 2)``: ``max(F(s), 0)`` (MODEL.md: no
+        backward motion), or ``F(s)`` itself with ``clip_wheels = false``."""
+        return controller.speed(readings) if self.clip_wheels else controller.F(readings)
 
     def __post_init__(self) -> None:
         positive("vehicle.delta", self.delta)

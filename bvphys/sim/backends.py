@@ -112,7 +112,7 @@ def _sde(
         return (
             sde_step(stim, controller, veh, noise, sigma, p, eps, h),
             readings,
-            controller.speed(readings),
+            veh.wheel_speeds(controller, readings),
         )
 
     return step, no_contacts(poses0.shape[0])

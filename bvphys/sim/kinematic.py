@@ -47,5 +47,5 @@ def kinematic_step(
     the left sensor / wheel, column 1 the right one.
     """
     readings = noisy_readings(stimulus, vehicle, noise, sigma, poses, eps, h)
-    wheels = controller.speed(readings)
+    wheels = vehicle.wheel_speeds(controller, readings)
     return unicycle_step(poses, wheels, vehicle.wheelbase, h), readings, wheels

@@ -301,7 +301,7 @@ class PhysicsBatch:
         now = self._poses if self._poses is not None else self.poses()
         w = self.world
         readings = noisy_readings(w.stimulus, w.vehicle, w.noise, self.sigma, now, eps, self.h)
-        wheels = self.controller.speed(readings)
+        wheels = w.vehicle.wheel_speeds(self.controller, readings)
         return self.drive(wheels), readings, wheels
 
     def drive(self, wheels: FloatArray) -> FloatArray:

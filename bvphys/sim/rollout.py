@@ -129,12 +129,12 @@ def check_poses(poses0: FloatArray) -> FloatArray:
     return p
 
 
-def _use_kernels(engine: str, backend: str, controller: Controller) -> bool:
+def _use_kernels(engine: str, backend: str, controller: Controller, world: World) -> bool:
     if engine not in ENGINES:
         raise BvphysError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if engine == "numpy" or backend not in COMPILED:
         return False
-    ok = kernels.supported(controller)
+    ok = kernels.supported(controller) and world.vehicle.clip_wheels
     if engine == "kernels" and not ok:
         raise BvphysError(f"the compiled kernels do not support {type(controller).__name__}")
     return ok
@@ -192,7 +192,7 @@ def simulate(
     b = poses.shape[0]
     n = steps_for(t_f, h)
     sig = _sigma_array(sigma, world.noise, b)
-    compiled = _use_kernels(engine, backend, controller)
+    compiled = _use_kernels(engine, backend, controller, world)
     if compiled:
         plan = kernels.plan(
             backend, world, controller, sig, h, terminate, threads, reward_moving_only

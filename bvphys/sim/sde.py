@@ -77,4 +77,4 @@ def sde_step(
 ) -> FloatArray:
     """One Euler–Maruyama step of eq. (5) with ``dW = sqrt(h) eps``; returns ``(B, 3)``."""
     f, G = vehicle_coefficients(stimulus, controller, vehicle, noise, sigma, poses)
-    return em_step(poses, f, G, np.sqrt(h) * eps, h, no_backward)
+    return em_step(poses, f, G, np.sqrt(h) * eps, h, no_backward if vehicle.clip_wheels else None)

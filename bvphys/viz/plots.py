@@ -158,3 +158,65 @@ def fig5_figure(
     ax.set_title(title)
     ax.set_aspect("equal")
     return fig
+
+
+def frontier_figure(
+    points: list[dict[str, Any]],
+    lines: list[dict[str, Any]],
+    refs: list[dict[str, Any]],
+    paper: float | None,
+    title: str,
+) -> Figure:
+    """Success at 8 s (x) against success at 20 s (y), in %: CMA-ES points by objective
+    weights (their upper-right hull is the frontier found), the lines a (4 - s) as a
+    curve, reference controllers as labelled markers, the paper's value as a line."""
+    fig = _figure(6.5, 5.5)
+    ax = fig.subplots()
+    weights = sorted({q["weights"] for q in points})
+    for i, w in enumerate(weights):
+        qs = [q for q in points if q["weights"] == w]
+        ax.scatter(
+            [100 * q["success@8"] for q in qs],
+            [100 * q["success@20"] for q in qs],
+            color=f"C{i}",
+            marker="o",
+            s=30,
+            label=f"CMA-ES, weights {w}",
+        )
+    xy = sorted((100 * q["success@8"], 100 * q["success@20"]) for q in points)
+    hull, best_y = [], -1.0
+    for x, y in reversed(xy):  # points not beaten on both axes
+        if y > best_y:
+            hull.append((x, y))
+            best_y = y
+    if hull:
+        hx, hy = zip(*sorted(hull))
+        ax.step(hx, hy, where="post", color="k", lw=1.2, label="frontier found")
+    if lines:
+        ax.plot(
+            [100 * ln["success@8"] for ln in lines],
+            [100 * ln["success@20"] for ln in lines],
+            color="0.5",
+            ls="--",
+            marker=".",
+            label="lines a (4 - s)",
+        )
+    for r, m in zip(refs, "sDP^v"):
+        ax.scatter(
+            [100 * r["success@8"]],
+            [100 * r["success@20"]],
+            marker=m,
+            s=70,
+            color="k",
+            facecolors="none",
+            label=r["name"],
+        )
+    if paper is not None:
+        ax.axvline(paper, color="C3", ls=":", label=f"paper's RBF ({paper:g}%, Table II)")
+    ax.set_xlabel("success at 8 s (%)")
+    ax.set_ylabel("success at 20 s (%)")
+    ax.set_xlim(0, 100)
+    ax.set_ylim(0, 100)
+    ax.set_title(title)
+    ax.legend(loc="lower left", fontsize=7)
+    return fig

@@ -13,7 +13,7 @@ def test_quick_reproduction(tmp_path, capsys):
     md = (out / "report.md").read_text()
     html = (out / "report.html").read_text()
     assert "REDUCED RUN" in md and "REDUCED RUN" in html
-    for title in ("Table I", "Table II", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5"):
+    for title in ("Table I", "Table II", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5", "Frontier"):
         assert title in md, title
     # every figure is linked and exists, and looks like a figure
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)

@@ -1,0 +1,85 @@
+"""The kinematic backend against the sde backend (eq. 5), trajectory by trajectory.
+
+Both draw the same standard normals for the same seed, so the comparison is *paired*:
+the statistic is the mean of the per-trajectory difference of the final true stimulus,
+with the standard error of that difference (5-100 times smaller than that of two
+independent ensembles). Tests fail at 4 paired standard errors (two-sided false alarm
+about 6e-5 each under a normal approximation); seeds are stated.
+
+The gap and its cause (README, "Kinematic against sde"): the kinematic backend clips each
+wheel at zero (MODEL.md), eq. (5) has no per-wheel clipping. With clipping switched off
+(``VehicleParams(clip_wheels=False)``, which also drops the sde backend's forward clip)
+the two agree to the paired error; with it, the kinematic vehicles end closer to the
+source: +0.0387 (paired SE 0.0040) in mean final S at sigma = 0.1 and +0.0156 (0.0030)
+at sigma = 0.06, measured on 16000 trajectories with seeds 101-104 (not the seeds below).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bvphys.model.controllers import LinearController
+from bvphys.model.params import VehicleParams
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+
+Z = 4.0
+N = 4000
+P0 = np.array([-2.8, 0.0, 0.0])
+#: The gap stated in the README and above (measured with seeds 101-104).
+STATED_GAP = {0.06: 0.0156, 0.1: 0.0387}
+STATED_SE = {0.06: 0.0030, 0.1: 0.0040}
+
+
+def paired_gap(
+    world_kin: World, world_sde: World, sigma: float, seed: int, h_sde: float = 0.05
+) -> tuple[float, float]:
+    """Mean and standard error of (kinematic - sde) final true stimulus, same draws."""
+    s = {}
+    for name, world, h in (("kinematic", world_kin, 0.05), ("sde", world_sde, h_sde)):
+        r = simulate(
+            world,
+            LinearController(),
+            np.tile(P0, (N, 1)),
+            8.0,
+            h,
+            np.random.default_rng(seed),
+            sigma=sigma,
+            backend=name,
+            record=False,
+        )
+        f = r.final_poses
+        s[name] = world.stimulus.value(f[:, 0], f[:, 1])
+    d = s["kinematic"] - s["sde"]
+    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
+
+
+UNCLIPPED = World(vehicle=VehicleParams(clip_wheels=False))
+
+
+@pytest.mark.parametrize("sigma", [0.06, 0.1])
+def test_unclipped_kinematic_and_sde_agree_trajectory_by_trajectory(sigma: float) -> None:
+    gap, se = paired_gap(UNCLIPPED, UNCLIPPED, sigma, seed=7)
+    assert abs(gap) <= Z * se + 1e-12, (gap, se)
+
+
+@pytest.mark.parametrize("sigma", [0.06, 0.1])
+def test_clipping_explains_the_gap_and_its_size_holds(sigma: float) -> None:
+    gap, se = paired_gap(World(), World(), sigma, seed=8)
+    assert gap > 0
+    # the same size as stated (independent seeds): 4 SE of the difference of the two
+    assert abs(gap - STATED_GAP[sigma]) <= Z * np.hypot(se, STATED_SE[sigma]), (gap, se)
+    if sigma == 0.1:
+        assert gap > Z * se  # clearly there at high noise
+
+
+def test_the_paired_check_catches_a_planted_error() -> None:
+    """Planted error: the kinematic wheels clipped while eq. (5) is not (the gap put back
+    in one backend only). The unclipped pair's agreement check must fail on it.
+
+    Errors that decorrelate the pairs (a different step h in one backend) make the paired
+    error as large as the independent one, and this mean-difference check has little
+    power against them; the moment checks are the ones for those."""
+    gap, se = paired_gap(World(), UNCLIPPED, 0.1, seed=7)
+    assert abs(gap) > Z * se, ("clipping in one backend only", gap, se)
