@@ -191,7 +191,7 @@ def frontier_figure(
             best_y = y
     if hull:
         hx, hy = zip(*sorted(hull))
-        ax.step(hx, hy, where="post", color="k", lw=1.2, label="frontier found")
+        ax.step(hx, hy, where="pre", color="k", lw=1.2, label="frontier found")
     if lines:
         ax.plot(
             [100 * ln["success@8"] for ln in lines],
