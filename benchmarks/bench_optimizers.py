@@ -49,6 +49,15 @@ def main() -> None:
             replace(cma, iterations=matched),
         ),
         f"CMA-ES, {cma.iterations} generations (as shipped)": (cma_sc, cma),
+        "SPSA best, Table II start, CMA-ES's budget": (
+            spsa_sc,
+            replace(
+                spsa,
+                start_pose=(-2.8, 1.2, 0.0),
+                sigma_spread=0.0,
+                iterations=round(steps(cma) / steps(replace(spsa, iterations=1))),
+            ),
+        ),
     }
     print(f"{'run':50s} {'Mvsteps':>8s} {'train s':>8s} {'8 s %':>12s} {'20 s %':>12s}")
     for i, (name, (sc, p)) in enumerate(runs.items()):
