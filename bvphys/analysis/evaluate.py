@@ -141,10 +141,12 @@ def evaluate(
     threshold: float = SUCCESS_THRESHOLD,
     threads: int = 1,
     stay_window: float = STAY_WINDOW,
+    engine: str = "auto",
 ) -> list[dict[str, Any]]:
     """Evaluate ``controller`` at each sigma from pose ``start = (x, y, theta)``
     (``threads`` for the compiled kernels; the numbers do not depend on it;
-    ``stay_window`` for the arrived-and-stayed rate, time units).
+    ``stay_window`` for the arrived-and-stayed rate, time units; ``engine`` as in
+    :func:`bvphys.sim.rollout.simulate`).
 
     Returns one dict per sigma (see :func:`summarize`), with ``sigma``, ``duration`` and
     ``backend`` added.
@@ -171,6 +173,7 @@ def evaluate(
         backend=backend,
         sigma=np.repeat(sig, trajectories),
         threads=threads,
+        engine=engine,
     )
     final = final_poses.reshape(sig.size, trajectories, 3)
     lost = lost_all.reshape(sig.size, trajectories)

@@ -1,0 +1,224 @@
+"""Planted errors: every cross-check run against deliberately wrong models (``-m power``).
+
+A cross-check that cannot fail guards nothing. Each check below is run on the shipped
+model (it must pass) and on six planted errors put into the simulator under test
+(kinematic; ``h doubled`` in it alone): the wheelbase 20% off, sigma 5% off, the sensor
+separation 20% off, the wheel clipping removed, the sensors swapped left for right, the
+step h doubled. Every planted error must be caught by at least one check, and the table
+of catches is printed (``pytest -m power -s``).
+
+Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 each):
+
+* ``paired_sde``: the unclipped simulator against the unclipped sde backend of the
+  shipped model, same draws: mean difference of final S within Z paired SE.
+* ``clip_gap``: the simulator against the shipped sde backend, same draws: the mean
+  difference of final S equals the stated clipping gap (+0.0387, paired SE 0.0040, at
+  sigma = 0.1; README) within Z combined SE.
+* ``moments``: 16000 vehicles from the oblique start (-2.5, 0.8, 0.6) at sigma = 0.002
+  and 0.004, at t = 1 s and 2 s, against the shipped model: the full covariance
+  (x-y, x-theta, y-theta included) against the linear-noise approximation within Z SE
+  of a sample covariance, ``sqrt((P_ii P_jj + P_ij^2) / n)``; the mean against the
+  shipped kinematic noise-free path plus the approximation's noise-induced shift, within
+  Z SE of the mean. At these noise levels the approximation's own error is below the
+  sampling error (at sigma = 0.02 the heading spreads by ~0.1 rad a step and it is not:
+  the ensemble then differs from it by tens of standard errors), so nothing is allowed
+  beyond Z SE.
+* ``naive_vs_paper``: Table I (naive, 4000 trajectories, 8 s) against the paper: the
+  RMSE at most the calibration's (0.0976, measured with seeds 1 and 2) plus Z times its
+  delta-method standard error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import bvphys.model.sensors as sensors
+from bvphys.analysis.evaluate import evaluate
+from bvphys.analysis.moments import moments
+from bvphys.io.scenario import load_scenario
+from bvphys.model.controllers import LinearController
+from bvphys.model.params import NoiseParams, VehicleParams
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+
+pytestmark = pytest.mark.power
+
+Z = 4.0
+H = 0.05
+GAP, GAP_SE = 0.0387, 0.0040  # README: the clipping gap at sigma = 0.1
+RMSE_CALIBRATED = 0.0976  # Table I naive vs paper, seeds 1 and 2 (d = 0.045)
+OBLIQUE = np.array([-2.5, 0.8, 0.6])
+
+
+class Model:
+    """The simulator under test: a world, a sigma factor, a step, sensors swapped."""
+
+    def __init__(self, world=None, sigma_factor=1.0, h=H, swapped=False):
+        self.world = world or World()
+        self.sigma_factor, self.h, self.swapped = sigma_factor, h, swapped
+
+    def run(self, p0, t, sigma, seed, backend="kinematic", record=False, world=None, mp=None):
+        w = world or self.world
+        if self.swapped and mp is not None:
+            real = sensors.sensor_positions
+
+            def swapped(x, y, th, delta):
+                xl, yl, xr, yr = real(x, y, th, delta)
+                return xr, yr, xl, yl
+
+            mp.setattr(sensors, "sensor_positions", swapped)
+        try:
+            return simulate(
+                w,
+                LinearController(),
+                p0,
+                t,
+                self.h,
+                np.random.default_rng(seed),
+                sigma=sigma * self.sigma_factor,
+                backend=backend,
+                record=record,
+                engine="numpy",
+            )
+        finally:
+            if mp is not None:
+                mp.undo()
+
+
+def _final_s(world, roll):
+    f = roll.final_poses
+    return world.stimulus.value(f[:, 0], f[:, 1])
+
+
+def paired_sde(m: Model, mp) -> bool:
+    unclipped = World(vehicle=replace(m.world.vehicle, clip_wheels=False))
+    ref = World(vehicle=VehicleParams(clip_wheels=False))
+    p0 = np.tile([-2.8, 0.0, 0.0], (4000, 1))
+    a = _final_s(ref, m.run(p0, 8.0, 0.1, 7, world=unclipped, mp=mp))
+    b = _final_s(ref, Model(ref).run(p0, 8.0, 0.1, 7, backend="sde"))
+    d = a - b
+    return abs(d.mean()) <= Z * d.std(ddof=1) / np.sqrt(d.size) + 1e-12
+
+
+def clip_gap(m: Model, mp) -> bool:
+    p0 = np.tile([-2.8, 0.0, 0.0], (4000, 1))
+    a = _final_s(World(), m.run(p0, 8.0, 0.1, 8, mp=mp))
+    b = _final_s(World(), Model().run(p0, 8.0, 0.1, 8, backend="sde"))
+    d = a - b
+    se = d.std(ddof=1) / np.sqrt(d.size)
+    return abs(d.mean() - GAP) <= Z * np.hypot(se, GAP_SE)
+
+
+def moment_check(m: Model, mp) -> bool:
+    n = 16000
+    times = (1.0, 2.0)
+    # the shipped model's noise-free kinematic path (the mean's reference: the kinematic
+    # step differs from eq. 5's drift at second order in delta, deterministically)
+    path = Model().run(OBLIQUE[None, :], 2.0, 0.0, 0, record=True).poses[:, 0]
+    for sigma, seed in ((0.002, 11), (0.004, 12)):
+        _, m1, _ = moments(World(), LinearController(), OBLIQUE, sigma, 2.0, H, order=1)
+        _, m2, cov = moments(World(), LinearController(), OBLIQUE, sigma, 2.0, H, order=2)
+        roll = m.run(np.tile(OBLIQUE, (n, 1)), 2.0, sigma, seed, record=True, mp=mp)
+        for t in times:
+            k, km = int(round(t / H)), int(round(t / m.h))
+            x = roll.poses[km]
+            mu = path[k] + (m2[k] - m1[k])  # plus the noise-induced shift of the mean
+            C, P = np.cov(x.T), cov[k]
+            if np.any(np.abs(x.mean(axis=0) - mu) > Z * np.sqrt(np.diag(C) / n)):
+                return False
+            d = np.sqrt(np.diag(P))
+            if np.any(np.abs(C - P) > Z * np.sqrt((np.outer(d, d) ** 2 + P**2) / n)):
+                return False
+    return True
+
+
+def naive_vs_paper(m: Model, mp) -> bool:
+    sc = load_scenario("paper/table1")
+    paper = np.array(sc.paper["naive"])
+    if m.swapped:
+        real = sensors.sensor_positions
+        mp.setattr(
+            sensors,
+            "sensor_positions",
+            lambda x, y, th, dl: (lambda r: (r[2], r[3], r[0], r[1]))(real(x, y, th, dl)),
+        )
+    try:
+        rows = evaluate(
+            m.world,
+            LinearController(),
+            [s * m.sigma_factor for s in sc.experiment.sigmas],
+            (-2.8, 0.0, 0.0),
+            4000,
+            8.0,
+            m.h,
+            np.random.default_rng(3),
+            engine="numpy",
+        )
+    finally:
+        mp.undo()
+    ours = np.array([r["stimulus_at_mean_final_position"] for r in rows])
+    se = np.array([r["stimulus_at_mean_final_position_se"] for r in rows])
+    diff = ours - paper
+    rmse = float(np.sqrt(np.mean(diff**2)))
+    sd = float(np.sqrt(np.sum((diff / (diff.size * rmse)) ** 2 * se**2)))
+    return rmse <= RMSE_CALIBRATED + Z * sd
+
+
+CHECKS: dict[str, Callable[[Model, pytest.MonkeyPatch], bool]] = {
+    "paired_sde": paired_sde,
+    "clip_gap": clip_gap,
+    "moments": moment_check,
+    "naive_vs_paper": naive_vs_paper,
+}
+PLANTED = {
+    "wheelbase +20%": Model(World(vehicle=VehicleParams(wheelbase=0.054))),
+    "sigma +5%": Model(sigma_factor=1.05),
+    "delta +20%": Model(World(vehicle=VehicleParams(delta=0.12))),
+    "clipping removed": Model(World(vehicle=VehicleParams(clip_wheels=False))),
+    "sensors swapped": Model(swapped=True),
+    "h doubled": Model(h=0.1),
+}
+
+
+@pytest.fixture(scope="module")
+def catches():
+    mp = pytest.MonkeyPatch()
+    table = {"shipped model": {c: fn(Model(), mp) for c, fn in CHECKS.items()}}
+    for name, model in PLANTED.items():
+        table[name] = {c: fn(model, mp) for c, fn in CHECKS.items()}
+    width = max(map(len, table)) + 2
+    print("\n" + "planted error".ljust(width) + "  ".join(c.rjust(14) for c in CHECKS))
+    for name, row in table.items():
+        cells = ["pass" if row[c] else "CAUGHT" for c in CHECKS]
+        print(name.ljust(width) + "  ".join(v.rjust(14) for v in cells))
+    return table
+
+
+def test_the_shipped_model_passes_every_check(catches):
+    assert all(catches["shipped model"].values()), catches["shipped model"]
+
+
+@pytest.mark.parametrize("planted", list(PLANTED))
+def test_every_planted_error_is_caught(catches, planted):
+    assert not all(catches[planted].values()), f"{planted} passes every check"
+
+
+def test_every_check_catches_something(catches):
+    for c in CHECKS:
+        assert any(not catches[p][c] for p in PLANTED), f"{c} catches no planted error"
+
+
+def test_the_checks_run_the_paper_noise_form():
+    """The checks above run the constant noise form of the paper (MODEL.md)."""
+    assert NoiseParams().form == "constant"
+
+
+@pytest.mark.parametrize("d", [0.035, 0.06])
+def test_naive_vs_paper_separates_the_calibrated_wheelbase(d):
+    """MODEL.md's wheelbase 0.045 passes the Table I check (above); 0.035 and 0.06 fail."""
+    mp = pytest.MonkeyPatch()
+    assert not naive_vs_paper(Model(World(vehicle=VehicleParams(wheelbase=d))), mp)
