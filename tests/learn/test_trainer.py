@@ -17,6 +17,7 @@ from bvphys.learn.objective import episode_returns, episode_starts
 from bvphys.learn.trainer import Trainer
 from bvphys.model.controllers import RBFController
 from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
 
 QUICK = {"iterations": 6, "episodes": 16, "perturbations": 2, "checkpoint_every": 2}
 
@@ -179,3 +180,37 @@ def test_training_runs_on_every_backend(tmp_path, backend):
     ctrl = Trainer(sc, params, 1, tmp_path).run()
     assert ctrl.weights != RBFController.fit_line().weights
     assert (tmp_path / "controller.json").exists()
+
+
+@pytest.mark.parametrize("backend", ["sde", "physics"])
+def test_training_on_sde_and_physics_improves_beyond_noise(tmp_path, backend):
+    """Not just weights that moved: 25 CMA-ES generations on the backend's own episodes
+    (Table II start, sigma = 0.1, success at 8 s) give a controller that beats its start
+    on fresh paired trajectories of that backend by more than 4 paired SE."""
+    training = {
+        "optimizer": "cmaes",
+        "population": 8,
+        "cma_sigma0": 0.1,
+        "iterations": 25,
+        "episodes": 200,
+        "t_f": 8.0,
+        "reward": "success",
+        "terminate": False,
+        "start_pose": [-2.8, 1.2, 0.0],
+        "init_slope": 0.3,
+        "backend": backend,
+    }
+    sc = parse_scenario({"noise": {"sigma": 0.1}, "training": training})
+    t = Trainer(sc, sc.training, 1, tmp_path)
+    learnt = t.run()
+    start = np.tile([-2.8, 1.2, 0.0], (3000, 1))
+
+    def success(ctrl):
+        roll = simulate(
+            sc.world, ctrl, start, 8.0, 0.05, np.random.default_rng(9), sigma=0.1, backend=backend
+        )
+        f = roll.final_poses
+        return (sc.world.stimulus.value(f[:, 0], f[:, 1]) >= 3.3).astype(float)
+
+    d = success(learnt) - success(t.base)
+    assert d.mean() > 4 * d.std(ddof=1) / np.sqrt(d.size), d.mean()
