@@ -35,7 +35,14 @@ def test_wall_stops_the_vehicle_at_top_speed_without_tunnelling():
     # and pushed back out: it rests on the wall face at the end
     np.testing.assert_allclose(r.poses[-1, :, 0], touch, atol=2e-3)
     assert np.all(r.contacts > 0)
-    assert np.max(r.wheel_speeds) == pytest.approx(4.0, abs=1e-5)
+    assert np.max(r.wheel_speeds) == pytest.approx(4.0, abs=1e-5)  # the command
+    # the body's own ground speed (from its path): 4 while free, ~0 against the wall
+    speed = np.hypot(*np.diff(r.poses[:, :, :2], axis=0).transpose(2, 0, 1)) / 0.05
+    np.testing.assert_allclose(speed[:4], 4.0, rtol=1e-6)  # 0.8 travelled of the 0.95 gap
+    assert np.all(speed[-10:] < 1e-3)
+    b = PhysicsBatch(w, LinearController(), np.zeros(1), 0.05, p0[:1])
+    b.step(p0[:1], np.zeros((1, 2)))
+    assert np.hypot(*b.state()[0, 3:5]) == pytest.approx(4.0, rel=1e-6)  # velocity state
 
 
 def test_contacts_only_for_vehicles_that_touch_and_no_vehicle_interaction():
