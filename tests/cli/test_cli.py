@@ -5,9 +5,11 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from bvphys.cli import main
+from bvphys.model.world import World
 
 
 def run_cli(*args, cwd=None):
@@ -78,6 +80,34 @@ def test_evaluate_with_weights_file(tmp_path):
     ]
     code = main(args)
     assert code == 0
+    doc = json.loads((tmp_path / "o.json").read_text())
+    assert doc["controller"]["weights"] == RBFController.fit_line().to_json()["weights"]
+    (row,) = doc["results"]
+    # the same numbers as the library call with the CLI's seed (SeedSequence(0)), start
+    # (-2.8, 0, 0), duration 8 and h 0.05
+    from bvphys.analysis.evaluate import evaluate
+
+    ref = evaluate(
+        World(),
+        RBFController.fit_line(),
+        [0.1],
+        (-2.8, 0.0, 0.0),
+        20,
+        8.0,
+        0.05,
+        np.random.default_rng(np.random.SeedSequence(0)),
+    )[0]
+    assert row["success_rate"] == ref["success_rate"]
+    assert row["mean_final_pose"] == ref["mean_final_pose"]
+
+
+def test_evaluate_without_json_writes_nothing(tmp_path):
+    code, out, err = run_cli(
+        "evaluate", "--sigma", "0.05", "--trajectories", "10", "--quiet", cwd=tmp_path
+    )
+    assert code == 0, err
+    assert json.loads(out)["results"][0]["trajectories"] == 10
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_run_writes_results(tmp_path):
