@@ -1,20 +1,27 @@
-"""Ensembles of the sde and physics backends against the moment equations.
+"""Ensembles against the moment equations, on quantities a wrong model would change.
 
-sigma = 0.02, 4000 vehicles from the paper's Table I start, first 2 s. Tolerances:
+From an oblique start (-2.5, 0.8, 0.6), where no mean is fixed by symmetry, at two noise
+levels (sigma = 0.002, 0.004) and two times (1 s, 2 s), 16000 vehicles: the mean
+(x, y, theta) and the full covariance (x-y, x-theta, y-theta included) against the
+linear-noise approximation with the second-order mean. Each comparison fails at
+Z = 4 standard errors (two-sided false alarm ~6e-5): ``sqrt(var / n)`` for a mean,
+``sqrt((P_ii P_jj + P_ij^2) / n)`` for a sample covariance. No other allowance: at these
+noise levels the approximation's own error (order sigma^4 in the mean) is below the
+sampling error. (At sigma = 0.02 it is not: the heading spreads ~0.1 rad a step and the
+ensemble differs from the approximation by tens of SE, which is why the old test needed
+model allowances.)
 
-* means: 4 standard errors of the ensemble mean (sample SE, sqrt(var/n)), plus 0.003 in
-  x for what even the second-order mean equation misses (measured 0.0024 at 2 s; the
-  plain linear mean is off by 0.022 there), plus, for the physics backend, 0.01 in x:
-  its wheels turn the heading *during* each control step (an arc) where the Euler step
-  moves along the chord, which shortens each noisy step by ``v h (omega h)^2 / 6``:
-  about 0.005 over 2 s at this noise (O(sigma^2 h), measured).
-* variances of y and theta: 4 standard errors of a sample variance (var * sqrt(2/(n-1)))
-  plus 12% for the nonlinear growth beyond the linear approximation (measured: up to 9%
-  for y at 2 s; the LNA is first order in the noise). The variance of x is not compared:
-  on the axis x couples to theta only at second order (cos theta ~ 1 - theta^2/2), a
-  fourth-moment effect outside any linear-noise approximation; its mean is compared with
-  the second-order (curvature-corrected) mean equation.
+* sde backend: eq. (5) itself, against the moment equations directly.
+* kinematic backend: its mean differs from eq. (5)'s drift at second order in the sensor
+  separation (exact readings at the sensors against the drift's expansion), a
+  deterministic offset, so its mean is held against its own noise-free path plus the
+  approximation's noise-induced shift; its covariance against the approximation.
+* physics backend: see ``test_physics_vs_arc.py`` (a reference integrating its arcs).
+
+A planted error (moment equations with sigma 5% off) is caught.
 """
+
+from __future__ import annotations
 
 import numpy as np
 import pytest
@@ -24,36 +31,76 @@ from bvphys.model.controllers import LinearController
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
-N, SIGMA, T = 4000, 0.02, 2.0
-P0 = np.array([-2.8, 0.0, 0.0])
+Z = 4.0
+N = 16000
+H = 0.05
+OBLIQUE = np.array([-2.5, 0.8, 0.6])
+TIMES = (1.0, 2.0)
+NOISE = ((0.002, 11), (0.004, 12))
 
 
-@pytest.fixture(scope="module")
-def lna():
-    return moments(World(), LinearController(), P0, SIGMA, T, 0.05, order=2)
+def agrees(poses: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> bool:
+    """Ensemble poses ``(n, 3)`` against a mean ``(3,)`` and covariance ``(3, 3)``."""
+    n = poses.shape[0]
+    C = np.cov(poses.T)
+    if np.any(np.abs(poses.mean(axis=0) - mean) > Z * np.sqrt(np.diag(C) / n)):
+        return False
+    d = np.sqrt(np.diag(cov))
+    return bool(np.all(np.abs(C - cov) <= Z * np.sqrt((np.outer(d, d) ** 2 + cov**2) / n)))
 
 
-@pytest.mark.parametrize(
-    "backend, x_bias", [("sde", 0.003), ("kinematic", 0.003), ("physics", 0.013)]
-)
-def test_ensemble_matches_moments(lna, backend, x_bias):
-    _, m, P = lna
-    r = simulate(
+def predicted(sigma: float, backend: str, sigma_factor: float = 1.0):
+    """``(times -> (mean, cov))`` the moment equations give for ``backend``."""
+    s = sigma * sigma_factor
+    _, m1, _ = moments(World(), LinearController(), OBLIQUE, s, 2.0, H, order=1)
+    _, m2, cov = moments(World(), LinearController(), OBLIQUE, s, 2.0, H, order=2)
+    out = {}
+    for t in TIMES:
+        k = int(round(t / H))
+        if backend == "sde":
+            out[t] = (m2[k], cov[k])
+        else:
+            path = simulate(
+                World(),
+                LinearController(),
+                OBLIQUE[None],
+                t,
+                H,
+                np.random.default_rng(0),
+                sigma=0.0,
+            ).final_poses[0]
+            out[t] = (path + (m2[k] - m1[k]), cov[k])
+    return out
+
+
+@pytest.mark.parametrize("backend", ["sde", "kinematic"])
+@pytest.mark.parametrize("sigma, seed", NOISE)
+def test_ensemble_matches_the_moment_equations(backend, sigma, seed):
+    roll = simulate(
         World(),
         LinearController(),
-        np.tile(P0, (N, 1)),
-        T,
-        0.05,
-        np.random.default_rng(7),
-        sigma=SIGMA,
+        np.tile(OBLIQUE, (N, 1)),
+        2.0,
+        H,
+        np.random.default_rng(seed),
+        sigma=sigma,
         backend=backend,
     )
-    mean = r.poses.mean(axis=1)
-    var = r.poses.var(axis=1, ddof=1)
-    se = np.sqrt(var / N) + 1e-12
-    allow = np.array([x_bias, 0.0, 0.0])
-    assert np.all(np.abs(mean - m) <= 4 * se + allow), np.max(np.abs(mean - m) / se, axis=0)
-    lna_var = np.einsum("kii->ki", P)[:, 1:]
-    tol = 4 * lna_var * np.sqrt(2 / (N - 1)) + 0.12 * lna_var + 1e-10
-    k0 = 10 if backend == "physics" else 1  # physics: from 0.5 s (arc start-up, see above)
-    assert np.all(np.abs(var[k0:, 1:] - lna_var[k0:]) <= tol[k0:])
+    for t, (mean, cov) in predicted(sigma, backend).items():
+        assert agrees(roll.poses[int(round(t / H))], mean, cov), (backend, sigma, t)
+
+
+def test_a_planted_sigma_error_is_caught():
+    sigma, seed = NOISE[1]
+    roll = simulate(
+        World(),
+        LinearController(),
+        np.tile(OBLIQUE, (N, 1)),
+        2.0,
+        H,
+        np.random.default_rng(seed),
+        sigma=sigma,
+        backend="sde",
+    )
+    wrong = predicted(sigma, "sde", sigma_factor=1.05)
+    assert not all(agrees(roll.poses[int(round(t / H))], *wrong[t]) for t in TIMES)

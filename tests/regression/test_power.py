@@ -38,12 +38,13 @@ import pytest
 
 import bvphys.model.sensors as sensors
 from bvphys.analysis.evaluate import evaluate
-from bvphys.analysis.moments import moments
 from bvphys.io.scenario import load_scenario
 from bvphys.model.controllers import LinearController
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from tests.regression.test_moments_vs_ensembles import NOISE, OBLIQUE, agrees, predicted
+from tests.regression.test_moments_vs_ensembles import N as N_MOMENTS
 
 pytestmark = pytest.mark.power
 
@@ -51,7 +52,6 @@ Z = 4.0
 H = 0.05
 GAP, GAP_SE = 0.0387, 0.0040  # README: the clipping gap at sigma = 0.1
 RMSE_CALIBRATED = 0.0976  # Table I naive vs paper, seeds 1 and 2 (d = 0.045)
-OBLIQUE = np.array([-2.5, 0.8, 0.6])
 
 
 class Model:
@@ -114,24 +114,11 @@ def clip_gap(m: Model, mp) -> bool:
 
 
 def moment_check(m: Model, mp) -> bool:
-    n = 16000
-    times = (1.0, 2.0)
-    # the shipped model's noise-free kinematic path (the mean's reference: the kinematic
-    # step differs from eq. 5's drift at second order in delta, deterministically)
-    path = Model().run(OBLIQUE[None, :], 2.0, 0.0, 0, record=True).poses[:, 0]
-    for sigma, seed in ((0.002, 11), (0.004, 12)):
-        _, m1, _ = moments(World(), LinearController(), OBLIQUE, sigma, 2.0, H, order=1)
-        _, m2, cov = moments(World(), LinearController(), OBLIQUE, sigma, 2.0, H, order=2)
-        roll = m.run(np.tile(OBLIQUE, (n, 1)), 2.0, sigma, seed, record=True, mp=mp)
-        for t in times:
-            k, km = int(round(t / H)), int(round(t / m.h))
-            x = roll.poses[km]
-            mu = path[k] + (m2[k] - m1[k])  # plus the noise-induced shift of the mean
-            C, P = np.cov(x.T), cov[k]
-            if np.any(np.abs(x.mean(axis=0) - mu) > Z * np.sqrt(np.diag(C) / n)):
-                return False
-            d = np.sqrt(np.diag(P))
-            if np.any(np.abs(C - P) > Z * np.sqrt((np.outer(d, d) ** 2 + P**2) / n)):
+    """The checks of ``test_moments_vs_ensembles`` on the simulator under test."""
+    for sigma, seed in NOISE:
+        roll = m.run(np.tile(OBLIQUE, (N_MOMENTS, 1)), 2.0, sigma, seed, record=True, mp=mp)
+        for t, (mean, cov) in predicted(sigma, "kinematic").items():
+            if not agrees(roll.poses[int(round(t / m.h))], mean, cov):
                 return False
     return True
 
