@@ -24,18 +24,32 @@ def test_offscreen_frame_shape_and_dtype():
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
 
 
-def test_vehicle_appears_at_its_mapped_pixel():
-    r = Renderer(World(), (400, 400))
-    pose = np.array([[1.5, -1.0, 0.0]])
-    r.draw(pose)
+@pytest.mark.parametrize(
+    ("size", "extent", "pose", "expected"),
+    [
+        # 400x300 showing x in [-4, 4], y in [-3, 3]: 50 px per unit, origin at (200, 150),
+        # y pointing up: (1.5, -1.0) -> (200 + 75, 150 + 50)
+        ((400, 300), (-4.0, 4.0, -3.0, 3.0), (1.5, -1.0), (275.0, 200.0)),
+        # the default view of the paper's world, [-3.2, 3.2]^2 in 400x400: 62.5 px per unit
+        ((400, 400), None, (1.5, -1.0), (200 + 1.5 * 62.5, 200 + 1.0 * 62.5)),
+        # a wide window keeps one scale: [-3.2, 3.2] in 300 px height -> 46.875 px per unit
+        ((640, 300), None, (-2.0, 2.0), (320 - 2.0 * 46.875, 150 - 2.0 * 46.875)),
+    ],
+)
+def test_vehicle_appears_at_its_mapped_pixel(size, extent, pose, expected):
+    """The expected pixel is worked out by hand from the window size and the view's
+    bounds (not from the renderer's own mapping): the chassis outline is centred there."""
+    r = Renderer(World(), size, extent=extent)
+    r.draw(np.array([[pose[0], pose[1], 0.0]]))
     img = r.rgb_array().astype(int)
-    px, py = r.to_screen(pose[0, :2])
-    radius = max(3, int(World().physics.radius * r.scale))
-    # the chassis outline (white) lies on a circle of that radius around the mapped pixel
     ys, xs = np.nonzero(np.all(img == np.array(CHASSIS), axis=-1))
-    d = np.hypot(xs - px, ys - py)
-    assert np.any(np.abs(d - radius) <= 2)
-    assert np.min(d) <= radius + 2
+    keep = ys > 24  # below the status line (white text at the top)
+    ys, xs = ys[keep], xs[keep]
+    assert xs.size > 0
+    near = np.hypot(xs - expected[0], ys - expected[1]) < 20
+    assert near.sum() > 0.9 * xs.size  # the outline is there and nowhere else
+    assert abs(xs[near].mean() - expected[0]) <= 1.5
+    assert abs(ys[near].mean() - expected[1]) <= 1.5
 
 
 def test_heatmap_brighter_at_the_source_than_in_the_corner():
