@@ -73,10 +73,9 @@ def predicted(sigma: float, backend: str, sigma_factor: float = 1.0):
     return out
 
 
-@pytest.mark.parametrize("backend", ["sde", "kinematic"])
-@pytest.mark.parametrize("sigma, seed", NOISE)
-def test_ensemble_matches_the_moment_equations(backend, sigma, seed):
-    roll = simulate(
+def ensemble(backend: str, sigma: float, seed: int):
+    """``N`` vehicles from the oblique start over 2 s, recorded: ``(T+1, N, 3)`` poses."""
+    return simulate(
         World(),
         LinearController(),
         np.tile(OBLIQUE, (N, 1)),
@@ -85,22 +84,19 @@ def test_ensemble_matches_the_moment_equations(backend, sigma, seed):
         np.random.default_rng(seed),
         sigma=sigma,
         backend=backend,
-    )
+    ).poses
+
+
+@pytest.mark.parametrize("backend", ["sde", "kinematic"])
+@pytest.mark.parametrize("sigma, seed", NOISE)
+def test_ensemble_matches_the_moment_equations(backend, sigma, seed):
+    poses = ensemble(backend, sigma, seed)
     for t, (mean, cov) in predicted(sigma, backend).items():
-        assert agrees(roll.poses[int(round(t / H))], mean, cov), (backend, sigma, t)
+        assert agrees(poses[int(round(t / H))], mean, cov), (backend, sigma, t)
 
 
 def test_a_planted_sigma_error_is_caught():
     sigma, seed = NOISE[1]
-    roll = simulate(
-        World(),
-        LinearController(),
-        np.tile(OBLIQUE, (N, 1)),
-        2.0,
-        H,
-        np.random.default_rng(seed),
-        sigma=sigma,
-        backend="sde",
-    )
+    poses = ensemble("sde", sigma, seed)
     wrong = predicted(sigma, "sde", sigma_factor=1.05)
-    assert not all(agrees(roll.poses[int(round(t / H))], *wrong[t]) for t in TIMES)
+    assert not all(agrees(poses[int(round(t / H))], *wrong[t]) for t in TIMES)
