@@ -108,7 +108,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="FILE.gif, FILE.mp4 or DIR/ (PNG frames)")
     p.add_argument("--vehicles", type=int, default=20)
     p.add_argument("--fps", type=float, default=20.0)
+    p.add_argument(
+        "--every", type=int, help="keep one simulation step in K as a frame (default: 1 / fps)"
+    )
     p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT in pixels")
+    _what_to_show(p)
     add_common(p)
     p.set_defaults(func=media.render)
 
@@ -117,6 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicles", type=int, default=20)
     p.add_argument("--size", default="800x700")
     p.add_argument("--frames", type=int, help="quit after this many frames")
+    _what_to_show(p)
     add_common(p)
     p.set_defaults(func=media.view)
 
@@ -136,3 +141,18 @@ def build_parser() -> argparse.ArgumentParser:
     add_common(p)
     p.set_defaults(func=learning.baseline)
     return parser
+
+
+def _what_to_show(p: argparse.ArgumentParser) -> None:
+    """The choice of what ``render`` and ``view`` simulate (as ``evaluate`` has it)."""
+    p.add_argument(
+        "--controller",
+        help="naive | line | rbf | a controller of the scenario (default: its first)",
+    )
+    p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
+    p.add_argument("--compare", metavar="A,B", help="two controllers side by side, same noise")
+    p.add_argument("--sigma", type=float, help="noise intensity (default: the scenario's)")
+    p.add_argument("--backend", choices=backend_names(), help="default: the scenario's")
+    p.add_argument("--start", help="start pose X,Y,THETA (write --start=-2.8,1.2,0)")
+    p.add_argument("--duration", type=float, help="time units (default: the scenario's)")
+    p.add_argument("--no-trails", action="store_true", help="do not draw trails")

@@ -1,9 +1,13 @@
 """pygame-ce rendering of vehicles over the stimulus field: offscreen or in a window.
 
-:class:`Renderer` draws one frame from poses ``(B, 3)``: the stimulus heat map (computed
-once and cached as a Surface), obstacles, trails (one ``pygame.draw.lines`` call per
-vehicle), each vehicle (chassis disc, heading, both sensors, and its two wheels coloured
-by commanded speed), the source, and a clock and sigma in the corner.
+:class:`Renderer` draws one frame from poses ``(B, 3)``: the stimulus heat map with the
+success level set ``S = threshold`` drawn on it (both computed once and cached as a
+Surface), obstacles as the physics backend has them (segments with their radius, boxes,
+circles, polygons, arena walls), trails (one ``pygame.draw.lines`` call per vehicle),
+each vehicle at a readable size (a body of at least ``MIN_BODY_PX`` pixels coloured by
+its outcome so far: reached / lost / still going, two wheels, a heading line, both
+sensors), an orange ring on vehicles touching an obstacle, the source, a title and a
+status line (time, sigma).
 
 ``render_mode="rgb_array"`` (Gymnasium's convention) draws to an offscreen
 ``pygame.Surface`` and :meth:`Renderer.rgb_array` returns ``(H, W, 3)`` uint8;
@@ -20,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.obstacles import Box, Circle, Polygon, Segment, bounds
-from bvphys.sim.rollout import World
+from bvphys.model.obstacles import Box, Circle, Polygon, Segment, bounds, distance
+from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
 
@@ -35,6 +39,15 @@ TRAIL = (120, 200, 255)
 CHASSIS = (255, 255, 255)
 SENSOR = (255, 60, 60)
 SOURCE = (255, 40, 40)
+#: Vehicle colours by outcome so far.
+REACHED = (80, 230, 110)  # true stimulus >= the success threshold now
+LOST = (255, 90, 90)  # its heading has been more than 90 degrees off the source
+GOING = (255, 255, 255)  # neither yet
+CONTACT = (255, 170, 0)  # touching an obstacle (flashed)
+SUCCESS_LINE = (235, 235, 235)  # the level set S = threshold (the success radius)
+WHEEL = (30, 30, 30)
+#: Smallest chassis radius drawn (pixels), whatever the window size.
+MIN_BODY_PX = 6
 
 
 def colormap(v: FloatArray) -> NDArray[np.uint8]:
@@ -63,11 +76,13 @@ class Renderer:
         extent: tuple[float, float, float, float] | None = None,
         render_mode: str = "rgb_array",
         caption: str = "bvphys",
+        threshold: float = 3.3,
     ) -> None:
         if render_mode not in ("rgb_array", "human"):
             raise BvphysError(f"render_mode must be rgb_array or human, got {render_mode!r}")
         self.pg = pg = _pygame()
         self.world, self.size, self.mode = world, size, render_mode
+        self.threshold = threshold
         if extent is None:
             lo, hi = -3.2, 3.2
             box = bounds(world.obstacles)
@@ -117,8 +132,13 @@ class Renderer:
         w, h = self.size
         cols, rows = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5, indexing="ij")
         xy = self.to_world(np.stack([cols, rows], axis=-1))
-        s = self.world.stimulus.value(xy[..., 0], xy[..., 1])
-        rgb = colormap(s / max(self.world.stimulus.peak, 1e-12))  # (W, H, 3)
+        stim = self.world.stimulus
+        s = stim.value(xy[..., 0], xy[..., 1])
+        rgb = colormap(s / max(stim.peak, 1e-12))  # (W, H, 3)
+        # the success level set: pixels within about one pixel's change of S of it
+        gx, gy = stim.grad(xy[..., 0], xy[..., 1])
+        line = np.abs(s - self.threshold) <= 0.75 * np.hypot(gx, gy) / self.scale
+        rgb[line] = SUCCESS_LINE
         return self.pg.surfarray.make_surface(rgb)
 
     # -- drawing --------------------------------------------------------------------
@@ -130,24 +150,40 @@ class Renderer:
         t: float = 0.0,
         sigma: float | None = None,
         v_max: float = 4.0,
+        colors: NDArray[np.uint8] | None = None,
+        title: str | None = None,
     ) -> Any:
-        """Draw one frame: poses ``(B, 3)``, wheel speeds ``(B, 2)``, trails ``(L, B, 2)``."""
+        """Draw one frame: poses ``(B, 3)``, wheel speeds ``(B, 2)``, trails ``(L, B, 2)``,
+        body colours ``(B, 3)`` (default: :data:`GOING`), a title line at the top."""
         pg, surf = self.pg, self.surface
         surf.blit(self._heat, (0, 0))
         self._draw_obstacles()
+        poses = np.atleast_2d(poses)
         if trails is not None and trails.shape[0] > 1:
             pts = self.to_screen(trails)
             for b in range(pts.shape[1]):
                 pg.draw.lines(surf, TRAIL, False, pts[:, b].tolist(), 1)
         cx, cy = self.to_screen(np.array(self.world.stimulus.primary_centre))
         pg.draw.circle(surf, SOURCE, (int(cx), int(cy)), 4)
-        self._draw_vehicles(np.atleast_2d(poses), wheels, v_max)
+        self._draw_vehicles(poses, wheels, v_max, colors)
         label = f"t = {t:5.2f}" + ("" if sigma is None else f"   sigma = {sigma:.3f}")
-        surf.blit(self.font.render(label, True, (255, 255, 255)), (8, 8))
+        y = 8
+        if title:
+            surf.blit(self.font.render(title, True, (255, 255, 255)), (8, y))
+            y += 18
+        surf.blit(self.font.render(label, True, (255, 255, 255)), (8, y))
         if self.mode == "human":
             self.window.blit(surf, (0, 0))
             pg.display.flip()
         return surf
+
+    def touching(self, poses: FloatArray) -> NDArray[np.bool_]:
+        """``(B,)``: the chassis overlaps (or touches, within 5 mm) an obstacle."""
+        if not self.world.obstacles:
+            return np.zeros(len(poses), dtype=bool)
+        xy = np.atleast_2d(poses)[:, :2]
+        gap = np.min([distance(ob, xy) for ob in self.world.obstacles], axis=0)
+        return np.asarray(gap <= self.world.physics.radius + 5e-3)
 
     def _draw_obstacles(self) -> None:
         pg, surf = self.pg, self.surface
@@ -163,31 +199,45 @@ class Renderer:
             elif isinstance(ob, Box | Polygon):
                 pg.draw.polygon(surf, OBSTACLE, self.to_screen(np.array(ob.vertices())).tolist())
 
-    def _draw_vehicles(self, poses: FloatArray, wheels: FloatArray | None, v_max: float) -> None:
+    def _draw_vehicles(
+        self,
+        poses: FloatArray,
+        wheels: FloatArray | None,
+        v_max: float,
+        colors: NDArray[np.uint8] | None,
+    ) -> None:
         pg, surf = self.pg, self.surface
         veh = self.world.vehicle
-        r_px = max(3, int(self.world.physics.radius * self.scale))
+        r_px = max(MIN_BODY_PX, int(self.world.physics.radius * self.scale))
+        r_w = r_px / self.scale  # the drawn body radius in world units
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         ep = np.stack([-s, c], axis=1)
         eh = np.stack([c, s], axis=1)
-        centre = self.to_screen(poses[:, :2])
-        look = max(veh.delta, 2.5 * r_px / self.scale)
-        nose = self.to_screen(poses[:, :2] + look * eh)
-        half = max(0.5 * veh.delta, 1.2 * r_px / self.scale)
-        s_left = self.to_screen(poses[:, :2] + half * ep + 0.5 * look * eh)
-        s_right = self.to_screen(poses[:, :2] - half * ep + 0.5 * look * eh)
-        wl = self.to_screen(poses[:, :2] + half * ep)
-        wr = self.to_screen(poses[:, :2] - half * ep)
-        if wheels is not None:
-            wc = colormap(np.clip(np.asarray(wheels) / v_max, 0, 1))
+        xy = poses[:, :2]
+        centre = self.to_screen(xy)
+        nose = self.to_screen(xy + 1.6 * r_w * eh)
+        s_left = self.to_screen(xy + max(0.5 * veh.delta, 0.7 * r_w) * ep + 0.8 * r_w * eh)
+        s_right = self.to_screen(xy - max(0.5 * veh.delta, 0.7 * r_w) * ep + 0.8 * r_w * eh)
+        wheel_ends = [
+            self.to_screen(xy + side * r_w * ep + sign * 0.55 * r_w * eh)
+            for side in (1.0, -1.0)
+            for sign in (1.0, -1.0)
+        ]
+        body = np.tile(GOING, (poses.shape[0], 1)) if colors is None else np.asarray(colors)
+        wc = None if wheels is None else colormap(np.clip(np.asarray(wheels) / v_max, 0, 1))
+        touch = self.touching(poses)
+        thick = max(2, r_px // 3)
         for b in range(poses.shape[0]):
+            for k, (a, e) in enumerate(((0, 1), (2, 3))):
+                col = WHEEL if wc is None else wc[b, k].tolist()
+                pg.draw.line(surf, col, wheel_ends[a][b].tolist(), wheel_ends[e][b].tolist(), thick)
+            pg.draw.circle(surf, body[b].tolist(), centre[b].tolist(), r_px)
             pg.draw.circle(surf, CHASSIS, centre[b].tolist(), r_px, 1)
-            pg.draw.line(surf, CHASSIS, centre[b].tolist(), nose[b].tolist(), 1)
+            pg.draw.line(surf, (20, 20, 20), centre[b].tolist(), nose[b].tolist(), 2)
             pg.draw.circle(surf, SENSOR, s_left[b].tolist(), 2)
             pg.draw.circle(surf, SENSOR, s_right[b].tolist(), 2)
-            if wheels is not None:
-                pg.draw.circle(surf, wc[b, 0].tolist(), wl[b].tolist(), 2)
-                pg.draw.circle(surf, wc[b, 1].tolist(), wr[b].tolist(), 2)
+            if touch[b]:
+                pg.draw.circle(surf, CONTACT, centre[b].tolist(), r_px + 3, 2)
 
     def rgb_array(self) -> NDArray[np.uint8]:
         """The last frame as ``(H, W, 3)`` uint8."""
@@ -198,6 +248,18 @@ class Renderer:
             self.pg.display.quit()
 
 
+def outcome_colors(world: World, poses: FloatArray, alive: NDArray[np.bool_], threshold: float):
+    """``(B, 3)`` body colours of poses ``(B, 3)``: :data:`REACHED` where the true stimulus
+    is >= ``threshold``, else :data:`LOST` where ``alive`` is false, else :data:`GOING`;
+    and the count reached."""
+    s = world.stimulus.value(poses[:, 0], poses[:, 1])
+    reached = s >= threshold
+    out = np.tile(np.array(GOING, dtype=np.uint8), (poses.shape[0], 1))
+    out[~alive] = LOST
+    out[reached] = REACHED
+    return out, int(reached.sum())
+
+
 def frames_of_rollout(
     renderer: Renderer,
     poses: FloatArray,
@@ -206,14 +268,24 @@ def frames_of_rollout(
     sigma: float | None,
     every: int = 1,
     trail: int = 100,
+    alive: NDArray[np.bool_] | None = None,
+    label: str | None = None,
 ) -> list[NDArray[np.uint8]]:
     """RGB frames ``(H, W, 3)`` of a recorded path ``poses (T+1, B, 3)``, every ``every``
-    steps, with trails of the last ``trail`` poses."""
+    steps, with trails of the last ``trail`` poses (0: none); with ``alive (T+1, B)`` the
+    bodies take their outcome colours and the title, led by ``label``, counts the vehicles
+    within the success level set."""
     frames = []
-    n = poses.shape[0]
+    n, b = poses.shape[0], poses.shape[1]
     for k in range(0, n, every):
         w = None if wheels is None or wheels.shape[0] == 0 else wheels[min(k, wheels.shape[0] - 1)]
-        tr = poses[max(0, k - trail) : k + 1, :, :2]
-        renderer.draw(poses[k], w, tr, k * h, sigma)
+        tr = poses[max(0, k - trail) : k + 1, :, :2] if trail > 0 else None
+        colors, title = None, label
+        if alive is not None:
+            colors, reached = outcome_colors(renderer.world, poses[k], alive[k], renderer.threshold)
+            title = (
+                f"{label + ': ' if label else ''}{reached}/{b} within S >= {renderer.threshold:g}"
+            )
+        renderer.draw(poses[k], w, tr, k * h, sigma, colors=colors, title=title)
         frames.append(renderer.rgb_array())
     return frames

@@ -1,7 +1,10 @@
 """``bvphys render`` (a rollout to GIF / MP4 / PNG frames) and ``bvphys view`` (live window).
 
-Both take a scenario (its world and step) and a :class:`Setup`: the controller, start
-pose, sigma, duration and backend to show (the CLI builds it from the scenario).
+Both take a scenario (its world and step) and a :class:`Setup`: one or two controllers
+(side by side, on the same starts and noise draws), the start pose, sigma, duration and
+backend to show (the CLI builds it from the scenario and its options). Vehicles are
+coloured by outcome (reached S >= 3.3 / lost / still going) and each panel's title counts
+those within the success level set, which is drawn.
 
 Keys in the live window: space pause, right arrow step (while paused), + / - speed up or
 slow down, up / down raise or lower sigma by 0.01, t toggle trails, r reset, q or Esc quit.
@@ -19,19 +22,43 @@ from bvphys.errors import BvphysError
 from bvphys.io.scenario import Scenario
 from bvphys.model.controllers import Controller
 from bvphys.sim.backends import UNBOUNDED_HORIZON, make_stepper
+from bvphys.sim.episodes import heading_ok
 from bvphys.sim.rollout import simulate
+
+#: Most frames a render writes unless ``every`` is given (a 20 s run at h = 0.05 has 400
+#: steps: 200 frames, about 2-3 MB as a 640x480 GIF).
+MAX_FRAMES = 200
+
+
+@dataclass
+class Panel:
+    """One side of the picture: a controller and its label."""
+
+    label: str
+    controller: Controller
 
 
 @dataclass
 class Setup:
-    """What to show: the controller, the start pose ``(x, y, theta)``, the noise
-    intensity sigma, the duration (time units) and the backend."""
+    """What to show: one panel per controller (two side by side to compare, on the same
+    starts and noise draws), the start pose ``(x, y, theta)``, the noise intensity sigma,
+    the duration (time units), the backend, the success threshold, trails or not."""
 
-    controller: Controller
+    panels: list[Panel]
     start: tuple[float, float, float]
     sigma: float
     duration: float
     backend: str
+    threshold: float = 3.3
+    trails: bool = True
+
+    def describe(self) -> str:
+        names = " vs ".join(p.label for p in self.panels)
+        x, y, th = self.start
+        return (
+            f"{names}, sigma = {self.sigma:g}, backend {self.backend}, start ({x:g}, {y:g}, "
+            f"{th:g}), {self.duration:g} s"
+        )
 
 
 def render_to_file(
@@ -42,8 +69,11 @@ def render_to_file(
     fps: float,
     seed: int,
     size: tuple[int, int] = (640, 480),
+    every: int | None = None,
 ) -> str:
-    """Simulate ``vehicles`` from the scenario's start and write the animation to ``out``."""
+    """Simulate ``vehicles`` per panel from the start (every panel on the same draws) and
+    write the animation to ``out``; one frame every ``every`` steps (default: the step
+    nearest ``1 / fps``). Returns a line saying what was written, and its size."""
     from bvphys.viz.render import Renderer, frames_of_rollout
     from bvphys.viz.video import output_kind, write_video
 
@@ -54,20 +84,41 @@ def render_to_file(
         raise BvphysError(f"--fps must be > 0, got {fps}")
     h = scenario.sim.h
     p0 = np.tile(np.asarray(st.start, float), (vehicles, 1))
-    roll = simulate(
-        scenario.world,
-        st.controller,
-        p0,
-        st.duration,
-        h,
-        np.random.default_rng(np.random.SeedSequence(seed)),
-        backend=st.backend,
-        sigma=st.sigma,
-    )
-    every = max(1, int(round(1.0 / (fps * h))))
-    renderer = Renderer(scenario.world, size)
-    frames = frames_of_rollout(renderer, roll.poses, roll.wheel_speeds, h, st.sigma, every)
-    return write_video(frames, out, fps)
+    n_steps = int(round(st.duration / h))
+    # one frame per 1 / fps of simulated time, but at most MAX_FRAMES frames by default
+    step = every or max(1, int(round(1.0 / (fps * h))), -(-n_steps // MAX_FRAMES))
+    width = size[0] // len(st.panels)
+    per_panel = []
+    for panel in st.panels:
+        roll = simulate(
+            scenario.world,
+            panel.controller,
+            p0,
+            st.duration,
+            h,
+            np.random.default_rng(np.random.SeedSequence(seed)),  # the same draws
+            backend=st.backend,
+            sigma=st.sigma,
+        )
+        renderer = Renderer(scenario.world, (width, size[1]), threshold=st.threshold)
+        per_panel.append(
+            frames_of_rollout(
+                renderer,
+                roll.poses,
+                roll.wheel_speeds,
+                h,
+                st.sigma,
+                step,
+                trail=100 if st.trails else 0,
+                alive=roll.alive,
+                label=panel.label,
+            )
+        )
+    frames = [np.concatenate(group, axis=1) for group in zip(*per_panel)]
+    said = write_video(frames, out, fps)
+    mb = out.stat().st_size / 1e6 if out.is_file() else 0.0
+    size_text = f", {mb:.1f} MB" if out.is_file() else ""
+    return f"{said}{size_text}, one frame per {step * h:g} s simulated: {st.describe()}"
 
 
 def view(
@@ -78,33 +129,43 @@ def view(
     size: tuple[int, int] = (800, 700),
     max_frames: int | None = None,
 ) -> int:
-    """The live window; returns the number of frames shown. Closes cleanly on quit."""
-    from bvphys.viz.render import Renderer
+    """The live window, one panel per controller side by side (the same starts and noise
+    draws); returns the number of frames shown. Closes cleanly on quit."""
+    from bvphys.viz.render import Renderer, outcome_colors
 
-    renderer = Renderer(
-        scenario.world, size, render_mode="human", caption=f"bvphys — {scenario.name}"
+    window = Renderer(
+        scenario.world, size, render_mode="human", caption=f"bvphys — {st.describe()}"
     )
-    pg = renderer.pg
+    pg = window.pg
+    width = size[0] // len(st.panels)
+    panels = [Renderer(scenario.world, (width, size[1]), threshold=st.threshold) for _ in st.panels]
     h = scenario.sim.h
     sigma = st.sigma
     rng = np.random.default_rng(np.random.SeedSequence(seed))
+    p0 = np.tile(np.asarray(st.start, float), (vehicles, 1))
 
-    def reset() -> tuple[Any, np.ndarray, list[np.ndarray], float]:
-        p0 = np.tile(np.asarray(st.start, float), (vehicles, 1))
-        step, _ = make_stepper(
-            st.backend,
-            scenario.world,
-            st.controller,
-            np.full(vehicles, sigma),
-            h,
-            p0,
-            UNBOUNDED_HORIZON,
-        )
-        return step, p0, [p0[:, :2].copy()], 0.0
+    def steppers(poses: list[np.ndarray]) -> list[Any]:
+        return [
+            make_stepper(
+                st.backend,
+                scenario.world,
+                panel.controller,
+                np.full(vehicles, sigma),
+                h,
+                p,
+                UNBOUNDED_HORIZON,
+            )[0]
+            for panel, p in zip(st.panels, poses)
+        ]
 
-    step, poses, trail, t = reset()
-    wheels = None
-    paused, show_trails, speed = False, True, 1
+    def reset() -> tuple[list[Any], list[np.ndarray], list[list[np.ndarray]], list[Any], float]:
+        poses = [p0.copy() for _ in st.panels]
+        alive = [np.ones(vehicles, dtype=bool) for _ in st.panels]
+        return steppers(poses), poses, [[p0[:, :2].copy()] for _ in st.panels], alive, 0.0
+
+    steps, poses, trails, alive, t = reset()
+    wheels: list[Any] = [None] * len(st.panels)
+    paused, show_trails, speed = False, st.trails, 1
     clock = pg.time.Clock()
     frames = 0
     running = True
@@ -127,31 +188,37 @@ def view(
                         speed = max(speed // 2, 1)
                     elif ev.key in (pg.K_UP, pg.K_DOWN):
                         sigma = max(0.0, sigma + (0.01 if ev.key == pg.K_UP else -0.01))
-                        step, _ = make_stepper(
-                            st.backend,
-                            scenario.world,
-                            st.controller,
-                            np.full(vehicles, sigma),
-                            h,
-                            poses,
-                            UNBOUNDED_HORIZON,
-                        )
+                        steps = steppers(poses)
                     elif ev.key == pg.K_t:
                         show_trails = not show_trails
                     elif ev.key == pg.K_r:
-                        step, poses, trail, t = reset()
+                        steps, poses, trails, alive, t = reset()
             if do_step:
                 for _ in range(speed):
-                    poses, _, wheels = step(poses, rng.standard_normal((vehicles, 2)))
+                    eps = rng.standard_normal((vehicles, 2))  # one draw for every panel
+                    for i, step in enumerate(steps):
+                        poses[i], _, wheels[i] = step(poses[i], eps)
+                        alive[i] &= heading_ok(scenario.world.stimulus, poses[i])
+                        trails[i].append(poses[i][:, :2].copy())
                     t += h
-                    trail.append(poses[:, :2].copy())
-                trail = trail[-300:]
-            tr = np.array(trail) if show_trails else None
-            renderer.draw(poses, wheels, tr, t, sigma)
+                trails = [tr[-300:] for tr in trails]
+            for i, (panel, r) in enumerate(zip(st.panels, panels)):
+                colors, reached = outcome_colors(scenario.world, poses[i], alive[i], st.threshold)
+                r.draw(
+                    poses[i],
+                    wheels[i],
+                    np.array(trails[i]) if show_trails else None,
+                    t,
+                    sigma,
+                    colors=colors,
+                    title=f"{panel.label}: {reached}/{vehicles} within S >= {st.threshold:g}",
+                )
+                window.window.blit(r.surface, (i * width, 0))
+            pg.display.flip()
             frames += 1
             if max_frames is not None and frames >= max_frames:
                 break
             clock.tick(30)
     finally:
-        renderer.close()
+        window.close()
     return frames

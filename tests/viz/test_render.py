@@ -14,7 +14,7 @@ from bvphys.cli import main
 from bvphys.errors import BvphysError
 from bvphys.model.obstacles import Segment
 from bvphys.model.world import World
-from bvphys.viz.render import CHASSIS, Renderer
+from bvphys.viz.render import CHASSIS, GOING, LOST, REACHED, Renderer
 
 
 def test_offscreen_frame_shape_and_dtype():
@@ -189,3 +189,94 @@ def test_mp4_with_an_encoder(tmp_path):
     out = tmp_path / "a.mp4"
     assert main(["render", str(sc), "--out", str(out), "--size", "160x120", "--quiet"]) == 0
     assert out.stat().st_size > 1000
+
+
+def _frames(out_dir):
+    return sorted(out_dir.glob("*.png"))
+
+
+def test_compare_mode_shows_both_panels_with_their_vehicles(tmp_path):
+    """`--compare naive,rbf`: two panels, each titled with its controller, each showing
+    its vehicles (bodies coloured by outcome) on the same starts and noise."""
+    from bvphys.io.files import write_json
+    from bvphys.model.controllers import RBFController
+
+    w = tmp_path / "rbf.json"
+    write_json(w, RBFController.fit_line(11, 4.0).to_json())
+    out = tmp_path / "frames/"
+    args = [
+        "render",
+        "paper/fig5",
+        "--compare",
+        "naive,rbf",
+        "--weights",
+        str(w),
+        "--out",
+        str(out) + "/",
+        "--vehicles",
+        "8",
+        "--duration",
+        "3",
+        "--size",
+        "640x320",
+        "--quiet",
+    ]
+    assert main(args) == 0
+    frames = _frames(out)
+    assert len(frames) >= 10
+    img = np.asarray(Image.open(frames[-1]).convert("RGB")).astype(int)
+    assert img.shape == (320, 640, 3)
+    colours = [np.array(c) for c in (REACHED, GOING, LOST)]
+    for half in (img[:, :320], img[:, 320:]):
+        body = np.any([np.all(half == c, axis=-1) for c in colours], axis=0)
+        body[:40] = False  # not the title and status lines
+        assert body.sum() > 8 * 20  # eight vehicles of a readable size
+
+
+def test_with_noise_the_vehicles_of_a_frame_spread_out(tmp_path):
+    out = tmp_path / "f/"
+    assert (
+        main(
+            [
+                "render",
+                "obstacles/wall",
+                "--sigma",
+                "0.1",
+                "--out",
+                str(out) + "/",
+                "--vehicles",
+                "20",
+                "--duration",
+                "4",
+                "--backend",
+                "kinematic",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    img = np.asarray(Image.open(_frames(out)[-1]).convert("RGB")).astype(int)
+    body = np.any([np.all(img == np.array(c), axis=-1) for c in (REACHED, GOING, LOST)], axis=0)
+    body[:40] = False
+    ys, xs = np.nonzero(body)
+    assert xs.std() > 15 and ys.std() > 15  # not all at one spot (the old bug: sigma 0)
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [
+        (["--compare", "naive,magic"], "unknown controller 'magic'"),
+        (["--compare", "naive,rbf"], "needs --weights"),
+        (["--compare", "naive"], "takes two controllers"),
+        (["--every", "0"], "--every must be >= 1"),
+        (["--sigma", "-1"], "--sigma must be >= 0"),
+        (["--duration", "0"], "--duration must be a positive number"),
+        (["--start=1,2"], "--start must be X,Y,THETA"),
+    ],
+)
+def test_render_choices_are_checked_before_anything_is_written(tmp_path, capsys, extra, fragment):
+    out = tmp_path / "x.gif"
+    assert main(["render", "paper/fig5", "--out", str(out), "--quiet", *extra]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and len(err.strip().splitlines()) == 1
+    assert not out.exists() and list(tmp_path.iterdir()) == []
