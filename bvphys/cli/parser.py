@@ -109,7 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicles", type=int, default=20)
     p.add_argument("--fps", type=float, default=20.0)
     p.add_argument(
-        "--every", type=int, help="keep one simulation step in K as a frame (default: 1 / fps)"
+        "--every",
+        type=int,
+        help="keep one simulation step in K as a frame (default: 1 / fps, at most 200 frames)",
     )
     p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT in pixels")
     _what_to_show(p)
