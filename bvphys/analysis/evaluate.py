@@ -32,14 +32,12 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
-from bvphys.model.params import steps_for
+from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
 FloatArray = NDArray[np.float64]
 
-#: Table II: success when the final true stimulus is at least this (within ~0.9 of the source).
-SUCCESS_THRESHOLD = 3.3
 #: "Arrived and stayed": S >= SUCCESS_THRESHOLD over the last this many time units.
 STAY_WINDOW = 2.0
 Z95 = 1.959963984540054

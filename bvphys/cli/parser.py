@@ -8,6 +8,7 @@ from pathlib import Path
 from bvphys.cli import learning, media, run
 from bvphys.cli.args import DEFAULT_SCENARIO, Parser, add_common
 from bvphys.io.training import OPTIMIZERS, PARAMETRISATIONS
+from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.sim.backends import backend_names
 
 
@@ -52,7 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trajectories", type=int, default=4000)
     p.add_argument("--duration", type=float, default=8.0, help="time units (default 8)")
     p.add_argument("--h", type=float, default=0.05, help="time step (default 0.05)")
-    p.add_argument("--threshold", type=float, default=3.3, help="success threshold on S")
+    p.add_argument(
+        "--threshold", type=float, default=SUCCESS_THRESHOLD, help="success threshold on S"
+    )
     p.add_argument("--backend", choices=backend_names(), default="kinematic")
     p.add_argument("--scenario", help="take the world (stimulus, vehicle, noise form) from it")
     p.add_argument("--json", type=Path, help="also write the JSON here (atomically)")

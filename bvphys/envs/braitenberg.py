@@ -11,7 +11,11 @@ action             ``action_mode="wheels"``: wheel speeds ``(v_l, v_r)`` in
 reward             eq. (11): ``(s_l + s_r) h`` of the observed readings, while the
                    vehicle moves forward (``v_l + v_r > 0``)
 terminated         the heading is more than 90 degrees off the source (MODEL.md)
-truncated          after ``t_f / h`` steps
+truncated          after ``t_f / h`` steps (registered as ``max_episode_steps = 160``
+                   for the default 8 s; pass another to ``gym.make`` with another t_f)
+info               ``pose``, ``stimulus`` (true S), ``lost``; at an episode's end
+                   also ``is_success`` (true S >= 3.3, Table II); the vector env
+                   gives arrays and the ``_is_success`` mask
 reset              start pose uniform in ``centre + [-3, 3]^2``, heading within +-90
                    degrees of the source (Section II-A), or ``options={"pose": (x, y, th)}``
 =================  ==============================================================
@@ -23,7 +27,9 @@ as the policy the return equals the trainer's episode return (same start and noi
 
 The vector environment steps all sub-environments as one batch (no Python loop over
 them) and autoresets in Gymnasium 1.x's ``NEXT_STEP`` mode: the step after an episode
-ends resets that sub-environment (its action is ignored, reward 0).
+ends resets that sub-environment (its action is ignored, reward 0). A list of seeds
+seeds the batch as a whole (``SeedSequence(seeds)``: every entry counts, the same list
+gives the same episodes).
 """
 
 from __future__ import annotations
@@ -42,7 +48,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import RBFBatch, RBFController
 from bvphys.model.drive import unicycle_step
-from bvphys.model.params import steps_for
+from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
 from bvphys.sim.backends import UNBOUNDED_HORIZON
@@ -88,12 +94,15 @@ class EnvParams:
 class _Batch:
     """n vehicles stepped together: the shared core of both environments."""
 
-    def __init__(self, n: int, p: EnvParams) -> None:
+    def __init__(self, n: int, p: EnvParams, limit: int | None = None) -> None:
         self.n, self.p = n, p
+        #: steps per episode: ``t_f / h``, or the time limit ``gym.make_vec`` hands over
+        self.limit = limit or p.max_steps
         self.rbf = RBFController.fit_line()
         self.poses = np.zeros((n, 3))
         self.steps = np.zeros(n, dtype=np.int64)
         self.readings = np.zeros((n, 2))
+        self.lost = np.zeros(n, dtype=bool)
         self.physics: Any = None
 
     def observation_space(self) -> spaces.Box:
@@ -118,6 +127,7 @@ class _Batch:
     def reset(self, idx: NDArray[np.intp], poses: FloatArray, rng: np.random.Generator) -> None:
         self.poses[idx] = poses
         self.steps[idx] = 0
+        self.lost[idx] = False
         if self.p.backend == "physics":
             if self.physics is None:
                 from bvphys.sim.physics import PhysicsBatch
@@ -175,8 +185,19 @@ class _Batch:
             self.p.h,
         )
         terminated = ~heading_ok(self.p.world.stimulus, self.poses)
-        truncated = (self.steps >= self.p.max_steps) & ~terminated
+        self.lost |= terminated
+        truncated = (self.steps >= self.limit) & ~terminated
         return reward, terminated, truncated
+
+    def info(self, done: NDArray[np.bool_] | None = None) -> dict[str, Any]:
+        """Per vehicle: the pose, the true stimulus, the lost flag; where ``done``,
+        ``is_success`` (the true stimulus >= the success threshold, Table II)."""
+        s = self.p.world.stimulus.value(self.poses[:, 0], self.poses[:, 1])
+        out: dict[str, Any] = {"pose": self.poses.copy(), "stimulus": s, "lost": self.lost.copy()}
+        if done is not None:
+            out["is_success"] = (s >= SUCCESS_THRESHOLD) & done
+            out["_is_success"] = done.copy()
+        return out
 
 
 def _check_action(space: Any, action: Any, shape: Any) -> FloatArray:
@@ -217,19 +238,22 @@ class BraitenbergEnv(gym.Env[FloatArray, FloatArray]):
             pose = self._b.starts(self.np_random, 1)
         self._b.reset(np.array([0]), pose, self.np_random)
         self._trail = [self._b.poses[0, :2].copy()]
-        return self._b.obs()[0], {"pose": self._b.poses[0].copy()}
+        return self._b.obs()[0], self._info(None)
+
+    def _info(self, done: bool | None) -> dict[str, Any]:
+        info = self._b.info(None if done is None else np.array([done]))
+        out = {"pose": info["pose"][0], "stimulus": float(info["stimulus"][0])}
+        out["lost"] = bool(info["lost"][0])
+        if done:
+            out["is_success"] = bool(info["is_success"][0])
+        return out
 
     def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
         a = _check_action(self.action_space, action, self.action_space.shape)
         r, term, trunc = self._b.step(a[None, :], self.np_random)
         self._trail.append(self._b.poses[0, :2].copy())
-        return (
-            self._b.obs()[0],
-            float(r[0]),
-            bool(term[0]),
-            bool(trunc[0]),
-            {"pose": self._b.poses[0].copy()},
-        )
+        done = bool(term[0] or trunc[0])
+        return self._b.obs()[0], float(r[0]), bool(term[0]), bool(trunc[0]), self._info(done)
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode != "rgb_array":
@@ -253,12 +277,16 @@ class BraitenbergVectorEnv(VectorEnv[FloatArray, FloatArray, Any]):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 16, **kwargs: Any) -> None:
+    def __init__(
+        self, num_envs: int = 16, max_episode_steps: int | None = None, **kwargs: Any
+    ) -> None:
         if num_envs < 1:
             raise BvphysError(f"num_envs must be >= 1, got {num_envs}")
+        if max_episode_steps is not None and max_episode_steps < 1:
+            raise BvphysError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
         self.params = EnvParams(**kwargs)
         self.num_envs = num_envs
-        self._b = _Batch(num_envs, self.params)
+        self._b = _Batch(num_envs, self.params, max_episode_steps)
         self.single_observation_space = self._b.observation_space()
         self.single_action_space = self._b.action_space()
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -269,9 +297,10 @@ class BraitenbergVectorEnv(VectorEnv[FloatArray, FloatArray, Any]):
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
         if seed is not None:
-            if isinstance(seed, list):
-                seed = seed[0]
-            self._np_random, _ = gym.utils.seeding.np_random(seed)
+            # a list of seeds seeds the batch as a whole: every entry counts, and the same
+            # list gives the same episodes (one stream keeps the batch vectorised)
+            entropy = list(seed) if isinstance(seed, list) else seed
+            self._np_random = np.random.Generator(np.random.PCG64(np.random.SeedSequence(entropy)))
         idx = np.arange(self.num_envs)
         if options and "pose" in options:
             poses = np.broadcast_to(np.asarray(options["pose"], float), (self.num_envs, 3))
@@ -279,7 +308,7 @@ class BraitenbergVectorEnv(VectorEnv[FloatArray, FloatArray, Any]):
             poses = self._b.starts(self.np_random, self.num_envs)
         self._b.reset(idx, np.array(poses), self.np_random)
         self._autoreset[:] = False
-        return self._b.obs(), {"pose": self._b.poses.copy()}
+        return self._b.obs(), self._b.info()
 
     def step(
         self, actions: Any
@@ -294,7 +323,11 @@ class BraitenbergVectorEnv(VectorEnv[FloatArray, FloatArray, Any]):
             term[idx] = False
             trunc[idx] = False
         self._autoreset = term | trunc
-        return self._b.obs(), reward, term, trunc, {"pose": self._b.poses.copy()}
+        info = self._b.info(self._autoreset)
+        if np.any(done_before):  # their step was the reset: nothing ended there
+            info["is_success"][idx] = False
+            info["_is_success"][idx] = False
+        return self._b.obs(), reward, term, trunc, info
 
 
 def register() -> None:
@@ -305,5 +338,7 @@ def register() -> None:
         id=ENV_ID,
         entry_point="bvphys.envs:BraitenbergEnv",
         vector_entry_point="bvphys.envs:BraitenbergVectorEnv",
-        max_episode_steps=None,
+        # the default episode, t_f / h = 8 / 0.05; pass max_episode_steps to gym.make
+        # with another t_f or h
+        max_episode_steps=EnvParams().max_steps,
     )

@@ -60,6 +60,7 @@ from bvphys.model.obstacles import (
 )
 from bvphys.model.params import (
     MAX_SIGMA,
+    SUCCESS_THRESHOLD,
     NoiseParams,
     PhysicsParams,
     VehicleParams,
@@ -196,7 +197,7 @@ class ExperimentParams:
     trials: int = 50
     trials_large: int = 2000
     durations: tuple[float, ...] = (8.0, 20.0)
-    threshold: float = 3.3
+    threshold: float = SUCCESS_THRESHOLD
     controllers: tuple[str, ...] = ("naive",)
     runs: int = 10
     scenarios: tuple[str, ...] = ()

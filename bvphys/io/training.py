@@ -14,7 +14,7 @@ from typing import Any
 
 from bvphys.errors import BvphysError
 from bvphys.io.mapping import from_mapping
-from bvphys.model.params import MAX_BATCH, non_negative, positive
+from bvphys.model.params import MAX_BATCH, SUCCESS_THRESHOLD, non_negative, positive
 from bvphys.sim.backends import check_backend
 
 #: ``[training] reward`` choices (see :class:`TrainParams`).
@@ -113,7 +113,7 @@ class TrainParams:
     terminate: bool = True
     reward_moving_only: bool = True
     reward: str = "paper"
-    success_threshold: float = 3.3
+    success_threshold: float = SUCCESS_THRESHOLD
     reward_times: tuple[float, ...] = ()
     reward_weights: tuple[float, ...] = ()
     start_pose: tuple[float, ...] = ()

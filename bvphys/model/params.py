@@ -128,6 +128,8 @@ class NoiseParams:
         return np.full_like(np.asarray(s, dtype=float), self.coefficients[1])
 
 
+#: Table II: success when the true stimulus is at least this (within ~0.9 of the source).
+SUCCESS_THRESHOLD = 3.3
 #: Most steps one run may take (a guard against a tiny h or a huge duration).
 MAX_STEPS = 10_000_000
 #: Most vehicles one batch may hold (memory: a few hundred MB unrecorded).

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.obstacles import Box, Circle, Polygon, Segment, bounds, distance
+from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
@@ -76,7 +77,7 @@ class Renderer:
         extent: tuple[float, float, float, float] | None = None,
         render_mode: str = "rgb_array",
         caption: str = "bvphys",
-        threshold: float = 3.3,
+        threshold: float = SUCCESS_THRESHOLD,
     ) -> None:
         if render_mode not in ("rgb_array", "human"):
             raise BvphysError(f"render_mode must be rgb_array or human, got {render_mode!r}")

@@ -21,6 +21,7 @@ import numpy as np
 from bvphys.errors import BvphysError
 from bvphys.io.scenario import Scenario
 from bvphys.model.controllers import Controller
+from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.sim.backends import UNBOUNDED_HORIZON, make_stepper
 from bvphys.sim.episodes import heading_ok
 from bvphys.sim.rollout import simulate
@@ -49,7 +50,7 @@ class Setup:
     sigma: float
     duration: float
     backend: str
-    threshold: float = 3.3
+    threshold: float = SUCCESS_THRESHOLD
     trails: bool = True
 
     def describe(self) -> str:

@@ -143,3 +143,46 @@ def test_rgb_array_render():
 def test_make_with_the_module_prefix_needs_no_import():
     env = gym.make("bvphys.envs:bvphys/Braitenberg3a-v0")
     assert isinstance(env.unwrapped, BraitenbergEnv)
+
+
+def test_registration_sets_the_episode_length():
+    env = gym.make(ENV_ID)
+    assert env.spec.max_episode_steps == 160  # t_f / h = 8 / 0.05
+    obs, _ = env.reset(seed=0)
+    steps, done = 0, False
+    while not done:
+        obs, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float64))  # stand still
+        steps += 1
+        done = term or trunc
+    assert steps == 160 and trunc
+    assert "is_success" in info and info["is_success"] is False  # it stood at its start
+
+
+def test_info_says_success_stimulus_and_loss_at_episode_end():
+    env = BraitenbergEnv(sigma=0.0)
+    env.reset(seed=0, options={"pose": (-0.3, 0.0, 0.0)})  # at the source, heading on
+    _, _, term, trunc, info = env.step(np.zeros(2))
+    assert "is_success" not in info and info["stimulus"] > 3.3 and info["lost"] is False
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.zeros(2))
+        if term or trunc:
+            break
+    assert info["is_success"] is True  # it stood within the success radius to the end
+
+
+def test_vector_env_info_and_a_list_of_seeds():
+    venv = BraitenbergVectorEnv(num_envs=4, sigma=0.08)
+    a, _ = venv.reset(seed=[1, 2, 3, 4])
+    b, _ = BraitenbergVectorEnv(num_envs=4, sigma=0.08).reset(seed=[1, 2, 3, 4])
+    c, _ = BraitenbergVectorEnv(num_envs=4, sigma=0.08).reset(seed=[1, 2, 3, 5])
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)  # every seed of the list counts, not only the first
+    ends = 0
+    for _ in range(200):
+        _, _, term, trunc, info = venv.step(np.full((4, 2), 1.0))
+        done = term | trunc
+        np.testing.assert_array_equal(info["_is_success"], done)
+        assert not np.any(info["is_success"] & ~done)
+        ends += int(done.sum())
+    assert ends > 0
+    assert info["stimulus"].shape == (4,) and info["lost"].dtype == bool
