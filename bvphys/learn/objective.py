@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import nnls
 
+from bvphys.analysis.evaluate import run_with_window
 from bvphys.io.training import TrainParams
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 from bvphys.model.world import World
@@ -116,34 +117,36 @@ def episode_returns(
         backend=params.backend,
         sigma=np.tile(sigmas, m),
         terminate=params.terminate,
-        record=False,
         noise_index=np.tile(np.arange(e), m),
         reward_moving_only=params.reward_moving_only,
     )
     if params.reward == "paper":
-        roll = simulate(world, ctrl, np.tile(starts, (m, 1)), params.t_f, h, rng, **kw)
+        roll = simulate(
+            world, ctrl, np.tile(starts, (m, 1)), params.t_f, h, rng, record=False, **kw
+        )
         returns = roll.returns.reshape(m, e)
         lost = roll.lost
     else:
         # the true stimulus (success, arrival) at each reward time: run in segments (the
-        # noise stream is drawn step by step, so segments draw what one run would)
+        # noise stream is drawn step by step, so segments draw what one run would); for
+        # arrival, the last stay_window of each segment as evaluate has it
         times = params.times
         poses, t0 = np.tile(starts, (m, 1)), 0.0
         total = np.zeros(m * e)
         lost = np.zeros(m * e, dtype=bool)
-        stay_from = params.stay_window if params.reward == "stayed" else 0.0
         for i, t in enumerate(times):
             stayed = np.ones(m * e, dtype=bool)
-            for t_end, recorded in ((t - stay_from, False), (t, True)):
-                if t_end > t0 + 1e-12:
-                    roll = simulate(
-                        world, ctrl, poses, t_end - t0, h, rng, **(kw | {"record": recorded})
+            if t > t0 + 1e-12:
+                if params.reward == "stayed":
+                    poses, seg_lost, _, low = run_with_window(
+                        world, ctrl, poses, t - t0, h, rng, params.stay_window, **kw
                     )
-                    poses, t0 = roll.final_poses, t_end
-                    lost |= roll.lost
-                    if recorded and stay_from > 0:
-                        s_path = world.stimulus.value(roll.poses[..., 0], roll.poses[..., 1])
-                        stayed = np.all(s_path >= params.success_threshold, axis=0)
+                    stayed = low >= params.success_threshold
+                else:
+                    roll = simulate(world, ctrl, poses, t - t0, h, rng, record=False, **kw)
+                    poses, seg_lost = roll.final_poses, roll.lost
+                lost |= seg_lost
+                t0 = t
             value = world.stimulus.value(poses[:, 0], poses[:, 1])
             if params.reward == "success":
                 value = (value >= params.success_threshold).astype(np.float64)
