@@ -61,16 +61,22 @@ class Model:
         self.world = world or World()
         self.sigma_factor, self.h, self.swapped = sigma_factor, h, swapped
 
+    def plant(self, mp) -> None:
+        """Swap the left and right sensor positions (undone by ``mp.undo()``)."""
+        if not self.swapped:
+            return
+        real = sensors.sensor_positions
+
+        def swapped(x, y, th, delta):
+            xl, yl, xr, yr = real(x, y, th, delta)
+            return xr, yr, xl, yl
+
+        mp.setattr(sensors, "sensor_positions", swapped)
+
     def run(self, p0, t, sigma, seed, backend="kinematic", record=False, world=None, mp=None):
         w = world or self.world
-        if self.swapped and mp is not None:
-            real = sensors.sensor_positions
-
-            def swapped(x, y, th, delta):
-                xl, yl, xr, yr = real(x, y, th, delta)
-                return xr, yr, xl, yl
-
-            mp.setattr(sensors, "sensor_positions", swapped)
+        if mp is not None:
+            self.plant(mp)
         try:
             return simulate(
                 w,
@@ -126,13 +132,7 @@ def moment_check(m: Model, mp) -> bool:
 def naive_vs_paper(m: Model, mp) -> bool:
     sc = load_scenario("paper/table1")
     paper = np.array(sc.paper["naive"])
-    if m.swapped:
-        real = sensors.sensor_positions
-        mp.setattr(
-            sensors,
-            "sensor_positions",
-            lambda x, y, th, dl: (lambda r: (r[2], r[3], r[0], r[1]))(real(x, y, th, dl)),
-        )
+    m.plant(mp)
     try:
         rows = evaluate(
             m.world,
