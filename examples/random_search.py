@@ -2,9 +2,10 @@
 
     python examples/random_search.py --iterations 40
 
-Random search over the RBF weights with ``action_mode="rbf"``: each candidate F is the
-action of every sub-environment (one batch of episodes); keep the best, then evaluate it
-with `bvphys evaluate`.
+Random search over the RBF weights with ``action_mode="rbf"`` and the reach objective on
+raw readings (``filter_tau=0``, so F is a plain vehicle-3a connection): each candidate F
+is the action of every sub-environment (one batch of episodes, scaled to the action
+space ``[-1, 1]`` by ``w_max``); keep the best, then evaluate it with `bvphys evaluate`.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from bvphys.model.controllers import RBFController
 
 def episode_return(env: BraitenbergVectorEnv, w: np.ndarray, seed: int) -> float:
     env.reset(seed=seed)
-    act = np.tile(w, (env.num_envs, 1))
+    act = np.tile((w / env.params.w_max).astype(np.float32), (env.num_envs, 1))
     total = np.zeros(env.num_envs)
     alive = np.ones(env.num_envs, dtype=bool)
     for _ in range(env.params.max_steps):
@@ -42,7 +43,7 @@ def main() -> None:
     ap.add_argument("--sigma", type=float, default=0.08)
     ap.add_argument("--out", type=Path, default=Path("results/random_search"))
     args = ap.parse_args()
-    env = BraitenbergVectorEnv(num_envs=256, sigma=args.sigma, action_mode="rbf")
+    env = BraitenbergVectorEnv(num_envs=256, sigma=args.sigma, action_mode="rbf", filter_tau=0)
     rng = np.random.default_rng(0)
     best_w = RBFController.fit_line().weights_array
     best = episode_return(env, best_w, 0)

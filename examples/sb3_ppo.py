@@ -1,153 +1,94 @@
-"""Train PPO (Stable-Baselines3) on the batched Braitenberg environment, distil the policy
-into an RBF connection function, and evaluate that with `bvphys evaluate`.
+"""Train PPO (Stable-Baselines3) on bvphys/Braitenberg3a-v0 and judge it in the environment.
 
-    pip install '.[rl]'            # stable-baselines3 and torch (CPU is fine)
-    python examples/sb3_ppo.py --timesteps 200000 --out results/ppo
+    pip install torch==2.13.0 '.[rl]'     # SB3 and a CPU torch
+    python examples/sb3_ppo.py --sigma 0.08 --json ppo.json      # 3 minutes of training
 
-The policy sees the two noisy readings and commands the two wheel speeds. A vehicle 3a
-connection has v_l = F(s_l), v_r = F(s_r); we read F off the trained policy at symmetric
-readings (s, s), fit the paper's 11-neuron RBF to it by least squares, and hand that to
-`bvphys evaluate` (Tables I and II figures at sigma = 0.08 and 0.1).
+The environment is the default re-posed one (``objective="reach"``, ``action_mode=
+"unicycle"``, readings low-pass filtered with tau = 0.5 s and started settled, time left
+observed; 8-s episodes from ring starts 2-3.2 from the source). PPO settings (stated, not
+tuned here beyond the issue's probe): ``MlpPolicy`` (two hidden layers of 64, tanh),
+``log_std_init = -1`` (exploration noise 0.37 of the action range: the default 1.0 turns
+the vehicle at random), 64 environments x 256 steps per rollout, minibatch 2048,
+5 epochs, gamma 0.995, gae_lambda 0.95, learning rate 3e-4, clip 0.2.
+
+PPO is not monotone, so every ``--check-every`` rollouts the deterministic policy is
+validated on 500 episodes from the Table II start (its own seed) and the best one is
+kept; training stops when the wall-clock budget is spent. The kept policy is then
+evaluated on 2000 fresh episodes from the Table II start (-2.8, 1.2, 0), success = true
+S >= 3.3 at 8 s, with its Wilson 95% interval. Prints one line; ``--json OUT`` writes
+``{"algorithm", "sigma", "timesteps", "wall_s", "success_rate", "success_ci95", ...}``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
+import time
 from pathlib import Path
-from typing import Any
 
-import gymnasium as gym
-import numpy as np
+import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecEnv
 
-from bvphys.envs import BraitenbergVectorEnv
-from bvphys.io.files import write_json
-from bvphys.model.controllers import RBFController
+from bvphys.envs.evaluation import success_in_env
+from bvphys.envs.sb3 import BudgetAndBest, SB3VecEnv, policy_of, ppo_settings
 
-
-class SB3Adapter(VecEnv):
-    """Stable-Baselines3's VecEnv interface over one BraitenbergVectorEnv (one batch).
-
-    The policy acts in [-1, 1]^2 (SB3's advice for Box actions), mapped to wheel speeds
-    in [0, v_max]^2: an untrained policy (mean 0) drives at half speed instead of
-    standing still."""
-
-    def __init__(self, env: BraitenbergVectorEnv, seed: int) -> None:
-        self.env = env
-        self._seed = seed
-        self._actions: np.ndarray | None = None
-        act = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        super().__init__(env.num_envs, env.single_observation_space, act)
-
-    def reset(self) -> np.ndarray:
-        obs, _ = self.env.reset(seed=self._seed)
-        return obs.astype(np.float32)
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = to_wheels(actions, self.env.params.v_max)
-
-    def step_wait(self) -> Any:
-        obs, rew, term, trunc, _ = self.env.step(self._actions)
-        done = term | trunc
-        # SB3 expects the terminal observation and a reset in the same step; the
-        # environment resets on the next step (Gymnasium NEXT_STEP), so we pass the last
-        # observation as the terminal one and let the next step return the reset one.
-        infos = [
-            {"terminal_observation": o.astype(np.float32), "TimeLimit.truncated": bool(t)}
-            if d
-            else {}
-            for o, d, t in zip(obs, done, trunc)
-        ]
-        return obs.astype(np.float32), rew.astype(np.float32), done, infos
-
-    def close(self) -> None:
-        pass
-
-    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        return [getattr(self.env, attr_name)] * self.num_envs
-
-    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        setattr(self.env, attr_name, value)
-
-    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kw: Any) -> list[Any]:
-        return [getattr(self.env, method_name)(*args, **kw)]
-
-    def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
-        return [False] * self.num_envs
+FINAL_EPISODES = 2000
 
 
-def to_wheels(actions: np.ndarray, v_max: float) -> np.ndarray:
-    """Policy actions in [-1, 1] -> wheel speeds in [0, v_max]."""
-    a = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
-    return 0.5 * (a + 1.0) * v_max
-
-
-def distil(model: PPO) -> RBFController:
-    """Fit the 11-neuron RBF to the policy's left wheel at symmetric readings (s, s)."""
-    s = np.linspace(0.0, 4.0, 201)
-    obs = np.stack([s, s], axis=1).astype(np.float32)
-    act, _ = model.predict(obs, deterministic=True)
-    f = to_wheels(np.asarray(act), 4.0)[:, 0]
-    base = RBFController.fit_line()
-    w, *_ = np.linalg.lstsq(base.basis(s), f, rcond=None)
-    return base.with_weights(w)
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--timesteps", type=int, default=200_000)
-    ap.add_argument("--sigma", type=float, default=0.08)
-    ap.add_argument("--envs", type=int, default=64)
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sigma", type=float, default=0.08, help="sensor noise (default 0.08)")
+    ap.add_argument("--budget-minutes", type=float, default=3.0, help="wall clock (default 3)")
+    ap.add_argument("--envs", type=int, default=64, help="sub-environments (default 64)")
+    ap.add_argument("--check-every", type=int, default=4, help="rollouts between validations")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=Path("results/ppo"))
-    args = ap.parse_args()
-    env = SB3Adapter(BraitenbergVectorEnv(num_envs=args.envs, sigma=args.sigma), args.seed)
-    model = PPO("MlpPolicy", env, n_steps=64, batch_size=1024, seed=args.seed, verbose=0)
-    model.learn(total_timesteps=args.timesteps)
-    ctrl = distil(model)
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "controller.json"
-    write_json(
-        path,
-        {
-            **ctrl.to_json(),
-            "meta": {"algorithm": "PPO (stable-baselines3)", "timesteps": args.timesteps},
-        },
+    ap.add_argument("--json", type=Path, default=None, help="write the result here")
+    ap.add_argument("--save", type=Path, default=None, help="save the kept model (.zip)")
+    args = ap.parse_args(argv)
+    if not 0 <= args.sigma <= 1 or args.budget_minutes <= 0 or args.envs < 1:
+        print("sb3_ppo: error: need 0 <= --sigma <= 1, --budget-minutes > 0, --envs >= 1")
+        return 2
+    for path in (args.json, args.save):
+        if path is not None and not path.parent.is_dir():
+            print(f"sb3_ppo: error: folder {path.parent} does not exist; create it first")
+            return 2
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    env = SB3VecEnv(num_envs=args.envs, sigma=args.sigma)
+    model = PPO("MlpPolicy", env, seed=args.seed, verbose=0, device="cpu", **ppo_settings())
+    budget = 60.0 * args.budget_minutes
+    cb = BudgetAndBest(budget, args.check_every, {"sigma": args.sigma}, seed=args.seed)
+    model.learn(total_timesteps=10**10, callback=cb)
+    cb.validate()  # the last policy competes too
+    cb.restore_best()
+    wall = time.perf_counter() - t0
+    res = success_in_env(policy_of(model), FINAL_EPISODES, seed=[args.seed, 2], sigma=args.sigma)
+    out = {
+        "algorithm": "PPO (stable-baselines3)",
+        "sigma": args.sigma,
+        "timesteps": int(model.num_timesteps),
+        "wall_s": round(wall, 1),
+        "success_rate": res.rate,
+        "success_ci95": list(res.ci95),
+        "episodes": res.n,
+        "validation": [{"timesteps": t, "success_rate": r} for t, r in cb.history],
+        "settings": {k: v for k, v in ppo_settings().items() if k != "policy_kwargs"}
+        | {"log_std_init": -1.0, "num_envs": args.envs},
+    }
+    print(
+        f"PPO sigma {args.sigma}: {100 * res.rate:.1f}% "
+        f"[{100 * res.ci95[0]:.1f}, {100 * res.ci95[1]:.1f}] at 8 s over {res.n} episodes "
+        f"from the Table II start; {out['timesteps']} steps in {wall:.0f} s"
     )
-    print(f"distilled controller: {path}")
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "bvphys",
-            "evaluate",
-            "--controller",
-            "rbf",
-            "--weights",
-            str(path),
-            "--sigma",
-            "0.08",
-            "0.1",
-            "--start=-2.8,1.2,0",
-            "--trajectories",
-            "2000",
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    for row in json.loads(res.stdout)["results"]:
-        print(
-            f"sigma {row['sigma']:.2f}: success {100 * row['success_rate']:.1f}% "
-            f"{[round(100 * v, 1) for v in row['success_ci95']]}, "
-            f"S at mean final position {row['stimulus_at_mean_final_position']:.3f}"
-        )
+    if args.save is not None:
+        model.save(args.save)
+    if args.json is not None:
+        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
+        tmp.write_text(json.dumps(out, indent=2))
+        tmp.replace(args.json)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -8,9 +8,9 @@ from bvphys.envs.braitenberg import (
     ENV_ID,
     BraitenbergEnv,
     BraitenbergVectorEnv,
-    EnvParams,
     register,
 )
+from bvphys.envs.params import EnvParams
 
 register()
 

@@ -1,243 +1,174 @@
-"""Gymnasium environments: :class:`BraitenbergEnv` and the batched
-:class:`BraitenbergVectorEnv`, registered as ``bvphys/Braitenberg3a-v0``.
+"""Gymnasium environments of the stochastic Braitenberg vehicle 3a.
 
-=================  ==============================================================
-observation        the two noisy readings ``(s_l, s_r)`` (eqs. 1-2), float64; with
-                   ``include_pose=True`` also the true pose ``(x, y, theta)``
-action             ``action_mode="wheels"``: wheel speeds ``(v_l, v_r)`` in
-                   ``[0, v_max]^2``; ``action_mode="rbf"``: the N weights of an RBF
-                   (eq. 6) in ``[-w_max, w_max]^N``, applied to the readings, so a
-                   policy that learns a constant action learns F itself
-reward             eq. (11): ``(s_l + s_r) h`` of the observed readings, while the
-                   vehicle moves forward (``v_l + v_r > 0``)
-terminated         the heading is more than 90 degrees off the source (MODEL.md)
-truncated          after ``t_f / h`` steps (registered as ``max_episode_steps = 160``
-                   for the default 8 s; pass another to ``gym.make`` with another t_f)
-info               ``pose``, ``stimulus`` (true S), ``lost``; at an episode's end
-                   also ``is_success`` (true S >= 3.3, Table II); the vector env
-                   gives arrays and the ``_is_success`` mask
-reset              start pose uniform in ``centre + [-3, 3]^2``, heading within +-90
-                   degrees of the source (Section II-A), or ``options={"pose": (x, y, th)}``
-=================  ==============================================================
+:class:`BraitenbergEnv` (one vehicle) and :class:`BraitenbergVectorEnv` (a batch stepped
+as one array, no Python loop over sub-environments), registered as
+``bvphys/Braitenberg3a-v0`` (``gym.make`` / ``gym.make_vec``).
 
-The observation at step k is the reading at pose k with the k-th draw of noise; the
-action moves the vehicle one step ``h`` (kinematic Euler step, or the pymunk vehicle
-with ``backend="physics"``). The same seed gives the same episode; with the naive line
-as the policy the return equals the trainer's episode return (same start and noise).
+## Objectives
 
-The vector environment steps all sub-environments as one batch (no Python loop over
-them) and autoresets in Gymnasium 1.x's ``NEXT_STEP`` mode: the step after an episode
-ends resets that sub-environment (its action is ignored, reward 0). A list of seeds
-seeds the batch as a whole (``SeedSequence(seeds)``: every entry counts, the same list
-gives the same episodes).
+- ``objective="reach"`` (default): reward ``10 (S(x_{k+1}) - S(x_k))`` per step, of the
+  *true* stimulus, plus ``10`` at t_f when ``S >= 3.3``; the episode is only truncated,
+  at t_f.
+- ``objective="paper"``: eq. (11), ``(s_l + s_r) h`` of the raw noisy readings while
+  ``v_l + v_r > 0``; terminated when the heading is more than 90 degrees off the source
+  (Section II-A), truncated at t_f.
+
+Why ``reach``: the return telescopes to ``10 (S_T - S_0) + 10 [S_T >= 3.3]``, a function of
+the final position only, so its optimum is the Table II goal (be at the source at t_f);
+the per-step differences are potential-based shaping (Ng et al. 1999), which gives a
+dense signal without moving the optimum. The paper's reward is kept for reproduction:
+with its termination, creeping straight on earns more than reaching the source.
+
+## Action space
+
+``Box(-1, 1, float32)``, mapped to the vehicle:
+
+- ``action_mode="unicycle"`` (default), shape (2,): forward speed ``(a_0 + 1) v_max / 2``
+  and turn rate ``a_1 turn_max`` (rad/s), as VMAS and IR-SIM drive differential robots;
+  the wheels get ``u -+ omega d / 2``.
+- ``action_mode="wheels"``, shape (2,): wheel speeds ``(a_i + 1) v_max / 2``.
+- ``action_mode="rbf"``, shape (N,): the weights ``a w_max`` of the paper's RBF F
+  (eq. 6), applied to the (filtered) readings; a constant action is a connection
+  function.
+
+Why ``unicycle`` by default: independent exploration noise on two wheels 0.045 apart
+turns the vehicle by about 2 rad per step, so a Gaussian policy on wheels can only hold
+a straight line with both wheels saturated.
+
+An action outside the space, of the wrong shape, or not finite raises ``ValueError``.
+
+## Observation space
+
+``Box(float32)`` with finite bounds: ``m = (s~_l + s~_r) / (2 g0)`` (the mean reading over
+the peak), ``d = 5 (s~_l - s~_r)`` (the scaled left-right difference), then with
+``time_left=True`` (default) the fraction of the episode left in ``[0, 1]``, then with
+``include_pose=True`` the true pose relative to the source ``(x, y, theta / pi)``. The
+readings ``s~`` are low-pass filtered (:mod:`bvphys.model.filters`) with ``filter_tau``
+(default 0.5 s for ``reach``, raw readings for ``paper``; ``filter_start="settled"``).
+Values are clipped to ``+-100`` (never reached at the noise levels accepted).
+
+## Starts
+
+``start="ring"`` (default for reach): uniform in area at 2 to 3.2 from the source;
+``"square"`` (default for paper): uniform in ``centre + [-3, 3]^2`` (Section II-A);
+headings within +-90 degrees of the source either way. ``reset(options={"pose": (x, y,
+theta)})`` starts at a given pose (the vector env broadcasts it).
+
+## Info
+
+``pose``, ``stimulus`` (true S), ``lost`` (heading ever more than 90 degrees off); at an
+episode's end ``is_success`` (true S >= 3.3, Table II). The vector env gives arrays and
+the ``_is_success`` mask.
+
+## Episode end and time limit
+
+``t_f / h`` steps (160 for the default 8 s, registered as ``max_episode_steps`` so
+``spec`` and ``TimeLimit`` agree); with another t_f or h pass the matching
+``max_episode_steps`` to ``gym.make``.
+
+## Vector environment
+
+``autoreset_mode`` ``"next_step"`` (default; the step after an episode ends resets that
+sub-environment, its action ignored, reward 0) or ``"same_step"`` (the reset happens in
+the ending step: the returned observation starts the next episode, ``info["final_obs"]``
+and ``info["final_info"]`` hold the ended one, with masks). A list of seeds seeds the
+batch as a whole (``SeedSequence(seeds)``). ``render()`` draws the first sub-environment.
+
+The same seed gives the same episodes, bit for bit.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from bvphys.envs.core import Batch
+from bvphys.envs.params import EnvParams
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import RBFBatch, RBFController
-from bvphys.model.drive import unicycle_step
-from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
-from bvphys.model.sensors import noisy_readings
-from bvphys.model.world import World
-from bvphys.sim.backends import UNBOUNDED_HORIZON
-from bvphys.sim.episodes import heading_ok, start_poses, step_reward
 
 FloatArray = NDArray[np.float64]
+ObsArray = NDArray[np.float32]
 ENV_ID = "bvphys/Braitenberg3a-v0"
+AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+#: trail length drawn by render() (steps)
+TRAIL = 200
 
 
-@dataclass(frozen=True)
-class EnvParams:
-    """Settings of the environments (defaults: the paper's training episodes)."""
-
-    sigma: float = 0.08
-    h: float = 0.05
-    t_f: float = 8.0
-    v_max: float = 4.0
-    w_max: float = 10.0
-    action_mode: str = "wheels"
-    include_pose: bool = False
-    backend: str = "kinematic"
-    start_half_width: float = 3.0
-    heading_spread: float = math.pi / 2
-    world: World = field(default_factory=World)
-
-    def __post_init__(self) -> None:
-        if self.action_mode not in ("wheels", "rbf"):
-            raise BvphysError(f"action_mode must be wheels or rbf, got {self.action_mode!r}")
-        if self.backend not in ("kinematic", "physics"):
-            raise BvphysError(
-                "the environments run the kinematic or physics backend (the sde "
-                "model has no wheel commands)"
-            )
-        if self.sigma < 0 or not self.h > 0 or not self.t_f > 0:
-            raise BvphysError("sigma must be >= 0 and h, t_f > 0")
-
-    @property
-    def max_steps(self) -> int:
-        """Steps per episode, ``round(t_f / h)``."""
-        return steps_for(self.t_f, self.h)
-
-
-class _Batch:
-    """n vehicles stepped together: the shared core of both environments."""
-
-    def __init__(self, n: int, p: EnvParams, limit: int | None = None) -> None:
-        self.n, self.p = n, p
-        #: steps per episode: ``t_f / h``, or the time limit ``gym.make_vec`` hands over
-        self.limit = limit or p.max_steps
-        self.rbf = RBFController.fit_line()
-        self.poses = np.zeros((n, 3))
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.readings = np.zeros((n, 2))
-        self.lost = np.zeros(n, dtype=bool)
-        self.physics: Any = None
-
-    def observation_space(self) -> spaces.Box:
-        k = 5 if self.p.include_pose else 2
-        return spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float64)
-
-    def action_space(self) -> spaces.Box:
-        if self.p.action_mode == "wheels":
-            return spaces.Box(0.0, self.p.v_max, shape=(2,), dtype=np.float64)
-        n = self.rbf.n
-        return spaces.Box(-self.p.w_max, self.p.w_max, shape=(n,), dtype=np.float64)
-
-    def starts(self, rng: np.random.Generator, k: int) -> FloatArray:
-        return start_poses(
-            rng,
-            k,
-            self.p.world,
-            half_width=self.p.start_half_width,
-            heading_spread=self.p.heading_spread,
-        )
-
-    def reset(self, idx: NDArray[np.intp], poses: FloatArray, rng: np.random.Generator) -> None:
-        self.poses[idx] = poses
-        self.steps[idx] = 0
-        self.lost[idx] = False
-        if self.p.backend == "physics":
-            if self.physics is None:
-                from bvphys.sim.physics import PhysicsBatch
-
-                self.physics = PhysicsBatch(
-                    self.p.world,
-                    self.rbf,
-                    np.full(self.n, self.p.sigma),
-                    self.p.h,
-                    self.poses,
-                    horizon=UNBOUNDED_HORIZON,
-                )
-            self.physics.place(idx, poses)
-        eps = rng.standard_normal((len(idx), 2))
-        self.readings[idx] = noisy_readings(
-            self.p.world.stimulus,
-            self.p.world.vehicle,
-            self.p.world.noise,
-            self.p.sigma,
-            poses,
-            eps,
-            self.p.h,
-        )
-
-    def obs(self) -> FloatArray:
-        if self.p.include_pose:
-            return np.concatenate([self.readings, self.poses], axis=1)
-        return self.readings.copy()
-
-    def wheels(self, actions: FloatArray) -> FloatArray:
-        if self.p.action_mode == "wheels":
-            return actions
-        ctrl = RBFBatch.stack(self.rbf, actions)
-        return ctrl.speed(self.readings)
-
-    def step(
-        self, actions: FloatArray, rng: np.random.Generator
-    ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
-        """Advance all vehicles; returns reward, terminated, truncated ``(n,)``."""
-        wheels = self.wheels(actions)
-        reward = step_reward(self.readings, wheels, self.p.h)
-        if self.physics is not None:
-            self.poses = self.physics.drive(wheels)
-        else:
-            self.poses = unicycle_step(self.poses, wheels, self.p.world.vehicle.wheelbase, self.p.h)
-        self.steps += 1
-        eps = rng.standard_normal((self.n, 2))
-        self.readings = noisy_readings(
-            self.p.world.stimulus,
-            self.p.world.vehicle,
-            self.p.world.noise,
-            self.p.sigma,
-            self.poses,
-            eps,
-            self.p.h,
-        )
-        terminated = ~heading_ok(self.p.world.stimulus, self.poses)
-        self.lost |= terminated
-        truncated = (self.steps >= self.limit) & ~terminated
-        return reward, terminated, truncated
-
-    def info(self, done: NDArray[np.bool_] | None = None) -> dict[str, Any]:
-        """Per vehicle: the pose, the true stimulus, the lost flag; where ``done``,
-        ``is_success`` (the true stimulus >= the success threshold, Table II)."""
-        s = self.p.world.stimulus.value(self.poses[:, 0], self.poses[:, 1])
-        out: dict[str, Any] = {"pose": self.poses.copy(), "stimulus": s, "lost": self.lost.copy()}
-        if done is not None:
-            out["is_success"] = (s >= SUCCESS_THRESHOLD) & done
-            out["_is_success"] = done.copy()
-        return out
-
-
-def _check_action(space: Any, action: Any, shape: Any) -> FloatArray:
-    """The action as float64 ``shape``; raises ValueError if its shape is wrong or any
-    entry is outside ``space`` (no silent clipping)."""
-    a = np.asarray(action, dtype=np.float64)
+def _check_action(space: Any, action: Any, shape: tuple[int, ...] | None) -> NDArray[Any]:
+    """The action as an array of ``shape``; raises ValueError if its shape is wrong or
+    an entry is not finite or outside ``space`` (no silent clipping)."""
+    a = np.asarray(action)
     if a.shape != shape:
         raise ValueError(f"action has shape {a.shape}, expected {shape}")
-    lo, hi = np.broadcast_to(space.low, shape), np.broadcast_to(space.high, shape)
-    if not np.all(np.isfinite(a)) or np.any(a < lo) or np.any(a > hi):
+    if not np.issubdtype(a.dtype, np.number):
+        raise ValueError(f"action must be numeric, got dtype {a.dtype}")
+    if not np.all(np.isfinite(a)) or np.any(a < space.low) or np.any(a > space.high):
         raise ValueError(f"action {a.tolist()} is outside the action space {space}")
     return a
 
 
-class BraitenbergEnv(gym.Env[FloatArray, FloatArray]):
-    """One stochastic Braitenberg vehicle 3a (see the module docstring for the tables)."""
+class _Frames:
+    """The render state of one drawn vehicle: a lazily made renderer and its trail."""
+
+    def __init__(self, params: EnvParams, render_mode: str | None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise BvphysError(f"render_mode must be None or rgb_array, got {render_mode!r}")
+        self.params, self.mode = params, render_mode
+        self.renderer: Any = None
+        self.trail: list[FloatArray] = []
+
+    def record(self, xy: FloatArray, restart: bool = False) -> None:
+        if self.mode is None:
+            return
+        if restart:
+            self.trail = []
+        self.trail = [*self.trail[-(TRAIL - 1) :], xy.copy()]
+
+    def draw(self, pose: FloatArray, t: float) -> NDArray[np.uint8] | None:
+        if self.mode != "rgb_array":
+            return None
+        from bvphys.viz.render import Renderer
+
+        if self.renderer is None:
+            self.renderer = Renderer(self.params.world, (400, 400))
+        trail = np.array(self.trail)[:, None, :] if self.trail else None
+        self.renderer.draw(pose[None, :], None, trail, t, self.params.sigma)
+        return self.renderer.rgb_array()
+
+    def close(self) -> None:
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
+
+
+class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
+    """One stochastic Braitenberg vehicle 3a; the module docstring is the manual."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self.params = EnvParams(**kwargs)
-        self._b = _Batch(1, self.params)
+        self._b = Batch(1, self.params)
         self.observation_space = self._b.observation_space()  # type: ignore[assignment]
         self.action_space = self._b.action_space()  # type: ignore[assignment]
-        if render_mode not in (None, "rgb_array"):
-            raise BvphysError(f"render_mode must be None or rgb_array, got {render_mode!r}")
+        self._frames = _Frames(self.params, render_mode)
         self.render_mode = render_mode
-        self._renderer: Any = None
-        self._trail: list[FloatArray] = []
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[FloatArray, dict[str, Any]]:
+    ) -> tuple[ObsArray, dict[str, Any]]:
         super().reset(seed=seed)
         if options and "pose" in options:
             pose = np.asarray(options["pose"], dtype=float).reshape(1, 3)
         else:
             pose = self._b.starts(self.np_random, 1)
         self._b.reset(np.array([0]), pose, self.np_random)
-        self._trail = [self._b.poses[0, :2].copy()]
+        self._frames.record(self._b.poses[0, :2], restart=True)
         return self._b.obs()[0], self._info(None)
 
     def _info(self, done: bool | None) -> dict[str, Any]:
@@ -248,54 +179,63 @@ class BraitenbergEnv(gym.Env[FloatArray, FloatArray]):
             out["is_success"] = bool(info["is_success"][0])
         return out
 
-    def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[ObsArray, float, bool, bool, dict[str, Any]]:
         a = _check_action(self.action_space, action, self.action_space.shape)
         r, term, trunc = self._b.step(a[None, :], self.np_random)
-        self._trail.append(self._b.poses[0, :2].copy())
+        self._frames.record(self._b.poses[0, :2])
         done = bool(term[0] or trunc[0])
         return self._b.obs()[0], float(r[0]), bool(term[0]), bool(trunc[0]), self._info(done)
 
     def render(self) -> NDArray[np.uint8] | None:
-        if self.render_mode != "rgb_array":
-            return None
-        from bvphys.viz.render import Renderer
+        """The vehicle, its trail and the field as an ``(H, W, 3)`` uint8 frame."""
+        return self._frames.draw(self._b.poses[0], float(self._b.steps[0]) * self.params.h)
 
-        if self._renderer is None:
-            self._renderer = Renderer(self.params.world, (400, 400))
-        self._renderer.draw(
-            self._b.poses,
-            None,
-            np.array(self._trail)[-200:, None, :],
-            float(self._b.steps[0]) * self.params.h,
-            self.params.sigma,
-        )
-        return self._renderer.rgb_array()
+    def close(self) -> None:
+        self._frames.close()
 
 
-class BraitenbergVectorEnv(VectorEnv[FloatArray, FloatArray, Any]):
-    """``num_envs`` vehicles stepped as one batch; autoreset ``NEXT_STEP``."""
+class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
+    """``num_envs`` vehicles stepped as one batch; the module docstring is the manual."""
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+    }
 
     def __init__(
-        self, num_envs: int = 16, max_episode_steps: int | None = None, **kwargs: Any
+        self,
+        num_envs: int = 16,
+        max_episode_steps: int | None = None,
+        autoreset_mode: str | AutoresetMode = "next_step",
+        render_mode: str | None = None,
+        **kwargs: Any,
     ) -> None:
-        if num_envs < 1:
-            raise BvphysError(f"num_envs must be >= 1, got {num_envs}")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise BvphysError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if max_episode_steps is not None and max_episode_steps < 1:
             raise BvphysError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
+        mode = autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
+        if mode not in AUTORESET_MODES:
+            raise BvphysError(
+                f"autoreset_mode must be one of {', '.join(AUTORESET_MODES)}, got {mode!r}"
+            )
         self.params = EnvParams(**kwargs)
         self.num_envs = num_envs
-        self._b = _Batch(num_envs, self.params, max_episode_steps)
+        self.autoreset_mode = AUTORESET_MODES[mode]
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
+        self._b = Batch(num_envs, self.params, max_episode_steps)
         self.single_observation_space = self._b.observation_space()
         self.single_action_space = self._b.action_space()
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._autoreset = np.zeros(num_envs, dtype=bool)
+        self._frames = _Frames(self.params, render_mode)
+        self.render_mode = render_mode
 
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[FloatArray, dict[str, Any]]:
+    ) -> tuple[ObsArray, dict[str, Any]]:
         if seed is not None:
             # a list of seeds seeds the batch as a whole: every entry counts, and the same
             # list gives the same episodes (one stream keeps the batch vectorised)
@@ -308,26 +248,59 @@ class BraitenbergVectorEnv(VectorEnv[FloatArray, FloatArray, Any]):
             poses = self._b.starts(self.np_random, self.num_envs)
         self._b.reset(idx, np.array(poses), self.np_random)
         self._autoreset[:] = False
+        self._frames.record(self._b.poses[0, :2], restart=True)
         return self._b.obs(), self._b.info()
+
+    def _restart(self, idx: NDArray[np.intp]) -> None:
+        self._b.reset(idx, self._b.starts(self.np_random, len(idx)), self.np_random)
 
     def step(
         self, actions: Any
-    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+    ) -> tuple[ObsArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         a = _check_action(self.single_action_space, actions, self.action_space.shape)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            return self._step_same(a)
         done_before = self._autoreset.copy()
         reward, term, trunc = self._b.step(a, self.np_random)
-        if np.any(done_before):
-            idx = np.flatnonzero(done_before)
-            self._b.reset(idx, self._b.starts(self.np_random, len(idx)), self.np_random)
+        idx = np.flatnonzero(done_before)
+        if len(idx):
+            self._restart(idx)
             reward[idx] = 0.0
             term[idx] = False
             trunc[idx] = False
         self._autoreset = term | trunc
         info = self._b.info(self._autoreset)
-        if np.any(done_before):  # their step was the reset: nothing ended there
-            info["is_success"][idx] = False
-            info["_is_success"][idx] = False
+        self._frames.record(self._b.poses[0, :2], restart=bool(done_before[0]))
         return self._b.obs(), reward, term, trunc, info
+
+    def _step_same(
+        self, a: NDArray[Any]
+    ) -> tuple[ObsArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        reward, term, trunc = self._b.step(a, self.np_random)
+        done = term | trunc
+        idx = np.flatnonzero(done)
+        self._frames.record(self._b.poses[0, :2])
+        if not len(idx):
+            return self._b.obs(), reward, term, trunc, self._b.info()
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        last = self._b.obs()
+        for i in idx:  # object array of rows, as Gymnasium's own vector envs give
+            final_obs[i] = last[i]
+        final_info = self._b.info(done)
+        self._restart(idx)
+        self._frames.record(self._b.poses[0, :2], restart=bool(done[0]))
+        info = self._b.info()
+        info.update(
+            final_obs=final_obs, _final_obs=done.copy(), final_info=final_info, _final_info=done
+        )
+        return self._b.obs(), reward, term, trunc, info
+
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        """The first sub-environment as an ``(H, W, 3)`` uint8 frame (rgb_array mode)."""
+        return self._frames.draw(self._b.poses[0], float(self._b.steps[0]) * self.params.h)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._frames.close()
 
 
 def register() -> None:

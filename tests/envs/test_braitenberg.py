@@ -1,4 +1,7 @@
-"""The Gymnasium environments."""
+"""The Gymnasium environments: conventions, objectives, action modes, autoreset."""
+
+import itertools
+import math
 
 import gymnasium as gym
 import numpy as np
@@ -7,53 +10,92 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 from bvphys.envs import ENV_ID, BraitenbergEnv, BraitenbergVectorEnv
+from bvphys.envs.params import REACH_BONUS, REACH_SCALE
+from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
+MODES = list(itertools.product(["reach", "paper"], ["unicycle", "wheels", "rbf"]))
 
-@pytest.mark.filterwarnings("ignore::UserWarning")
+
+@pytest.mark.filterwarnings("error")
+@pytest.mark.parametrize(("objective", "action_mode"), MODES)
+def test_check_env_passes_with_warnings_as_errors(objective, action_mode):
+    env = gym.make(ENV_ID, objective=objective, action_mode=action_mode, render_mode="rgb_array")
+    check_env(env.unwrapped)
+
+
+@pytest.mark.filterwarnings("error")
 @pytest.mark.parametrize(
-    "kwargs", [{}, {"action_mode": "rbf"}, {"include_pose": True}, {"backend": "physics"}]
+    "kwargs",
+    [{"include_pose": True, "time_left": False}, {"backend": "physics"}, {"filter_start": "raw"}],
 )
-def test_check_env_passes(kwargs):
-    check_env(BraitenbergEnv(**kwargs), skip_render_check=True)
+def test_check_env_passes_for_the_other_options(kwargs):
+    check_env(gym.make(ENV_ID, **kwargs).unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize(("objective", "action_mode"), MODES)
+def test_spaces_are_float32_with_finite_bounds(objective, action_mode):
+    env = BraitenbergEnv(objective=objective, action_mode=action_mode, include_pose=True)
+    for space in (env.observation_space, env.action_space):
+        assert space.dtype == np.float32
+        assert np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
 
 
 def test_make_and_make_vec():
     env = gym.make(ENV_ID, sigma=0.05)
     assert isinstance(env.unwrapped, BraitenbergEnv)
+    assert env.spec.max_episode_steps == 160  # t_f / h = 8 / 0.05
     venv = gym.make_vec(ENV_ID, num_envs=3)
     assert isinstance(venv, BraitenbergVectorEnv) and venv.num_envs == 3
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    same = BraitenbergVectorEnv(2, autoreset_mode="same_step")
+    assert same.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
 
 
-def run_episode(env, seed, pose=None):
+def test_make_with_the_module_prefix_needs_no_import():
+    env = gym.make("bvphys.envs:bvphys/Braitenberg3a-v0")
+    assert isinstance(env.unwrapped, BraitenbergEnv)
+
+
+def episode(env, seed, policy, pose=None):
+    """(return, observations, last info) of one episode."""
     obs, _ = env.reset(seed=seed, options=None if pose is None else {"pose": pose})
-    total, obs_seq = 0.0, [obs]
+    total, seq = 0.0, [obs]
     for _ in range(1000):
-        obs, r, term, trunc, _ = env.step(np.clip(4.0 - obs[:2], 0.0, 4.0))
+        obs, r, term, trunc, info = env.step(policy(obs))
         total += r
-        obs_seq.append(obs)
+        seq.append(obs)
         if term or trunc:
-            break
-    return total, np.array(obs_seq)
+            return total, np.array(seq), info
+    raise AssertionError("the episode never ended")
+
+
+def naive(obs):
+    """The naive line v = 4 - s on the wheels mode (readings back from m and d)."""
+    m, half = 4.0 * float(obs[0]), float(obs[1]) / 10.0
+    v = 4.0 - np.array([m + half, m - half])
+    return np.clip(v / 2.0 - 1.0, -1.0, 1.0).astype(np.float32)
 
 
 def test_same_seed_same_episode():
     env = BraitenbergEnv(sigma=0.08)
-    a, oa = run_episode(env, 7)
-    b, ob = run_episode(env, 7)
-    c, _ = run_episode(env, 8)
+    turn = lambda obs: np.array([0.0, np.clip(-obs[1], -1, 1)], dtype=np.float32)  # noqa: E731
+    a, oa, _ = episode(env, 7, turn)
+    b, ob, _ = episode(env, 7, turn)
+    c, _, _ = episode(env, 8, turn)
     assert a == b and np.array_equal(oa, ob) and a != c
 
 
 @pytest.mark.parametrize("pose", [(-2.8, 0.0, 0.0), (1.5, -2.0, 2.0)])
-def test_naive_policy_return_equals_the_trainer_episode_return(pose):
-    """Same start, same noise stream (seed s): the env episode's return is the trainer's
-    episode return (simulate with terminate=True, reward eq. 11 while moving)."""
-    env = BraitenbergEnv(sigma=0.08)
-    total, _ = run_episode(env, 11, pose)
+def test_paper_objective_return_equals_the_trainer_episode_return(pose):
+    """Same start, same noise stream (seed 11): with the paper's objective, raw readings
+    and the naive line, the env's return is the trainer's eq. (11) return. The
+    observations are float32, so readings come back to ~1e-7: agreement to 1e-5."""
+    env = BraitenbergEnv(sigma=0.08, objective="paper", action_mode="wheels")
+    total, _, _ = episode(env, 11, naive, pose)
     roll = simulate(
         World(),
         LinearController(),
@@ -65,61 +107,137 @@ def test_naive_policy_return_equals_the_trainer_episode_return(pose):
         terminate=True,
         record=False,
     )
-    assert total == pytest.approx(roll.returns[0], rel=1e-12, abs=1e-12)
+    assert total == pytest.approx(roll.returns[0], rel=1e-5)
 
 
-def test_vector_env_contract_and_next_step_autoreset():
+def test_reach_return_telescopes_to_the_final_stimulus_and_the_bonus():
+    """The reach reward is 10 dS per step plus 10 if S >= 3.3 at t_f: the return is
+    10 (S_T - S_0) + 10 [success], whatever the policy (here random, seed 4)."""
+    env = BraitenbergEnv(sigma=0.05)
+    rng = np.random.default_rng(4)
+    for pose in [(-2.0, 0.3, 0.0), (-0.3, 0.0, 0.0)]:  # far, and at the source
+        _, info0 = env.reset(seed=4, options={"pose": pose})
+        total, done = 0.0, False
+        while not done:
+            # creeping (forward speed <= 0.02) with random turns
+            act = np.array([-1 + 0.01 * rng.uniform(), rng.uniform(-1, 1)], np.float32)
+            _, r, term, trunc, info = env.step(act)
+            total += r
+            done = term or trunc
+        assert not term and trunc  # reach never terminates early
+        expect = REACH_SCALE * (info["stimulus"] - info0["stimulus"])
+        expect += REACH_BONUS * info["is_success"]
+        assert total == pytest.approx(expect, rel=1e-9, abs=1e-9)
+    assert info["is_success"] is True  # the second start stayed at the source
+
+
+def test_unicycle_mode_maps_forward_speed_and_turn_rate():
+    env = BraitenbergEnv(sigma=0.0)
+    env.reset(seed=0, options={"pose": (-2.0, 0.0, 0.0)})
+    _, _, _, _, info = env.step(np.array([0.0, 0.5], dtype=np.float32))
+    # forward speed (0 + 1) 4 / 2 = 2, turn rate 0.5 * 3 = 1.5 rad/s, one Euler step h
+    np.testing.assert_allclose(info["pose"], [-2.0 + 2.0 * 0.05, 0.0, 1.5 * 0.05], atol=1e-12)
+
+
+def test_vector_env_next_step_autoreset():
     n = 64
-    venv = BraitenbergVectorEnv(num_envs=n, sigma=0.1)
-    obs, info = venv.reset(seed=3)
-    assert obs.shape == (n, 2) and venv.observation_space.contains(obs)
-    assert venv.action_space.shape == (n, 2)
-    assert isinstance(venv.single_action_space, gym.spaces.Box)
-    done_prev = np.zeros(n, dtype=bool)
-    seen_reset = False
+    venv = BraitenbergVectorEnv(num_envs=n, sigma=0.1, objective="paper")
+    obs, _ = venv.reset(seed=3)
+    assert obs.shape == (n, 3) and venv.observation_space.contains(obs)
+    done_prev, seen_reset = np.zeros(n, dtype=bool), False
     for _ in range(200):
-        act = venv.action_space.sample()
-        obs, r, term, trunc, info = venv.step(act)
-        assert obs.shape == (n, 2) and r.shape == (n,) and r.dtype == np.float64
-        assert term.dtype == np.bool_ and trunc.dtype == np.bool_
-        assert venv.observation_space.contains(obs)
-        # NEXT_STEP: the step after an episode ended is a reset: reward 0, not done
-        if np.any(done_prev):
+        obs, r, term, trunc, _ = venv.step(venv.action_space.sample())
+        assert obs.dtype == np.float32 and venv.observation_space.contains(obs)
+        if np.any(done_prev):  # NEXT_STEP: the step after an end is a reset
             seen_reset = True
             assert np.all(r[done_prev] == 0.0)
             assert not np.any(term[done_prev] | trunc[done_prev])
         done_prev = term | trunc
     assert seen_reset
-    # determinism of the whole batch under a seed
-    a = BraitenbergVectorEnv(num_envs=8, sigma=0.1)
-    b = BraitenbergVectorEnv(num_envs=8, sigma=0.1)
-    oa, _ = a.reset(seed=5)
-    ob, _ = b.reset(seed=5)
-    for _ in range(50):
-        act = np.clip(4.0 - oa, 0.0, 4.0)
-        oa, ra, *_ = a.step(act)
-        ob, rb, *_ = b.step(act)
-        np.testing.assert_array_equal(oa, ob)
-        np.testing.assert_array_equal(ra, rb)
 
 
-def test_vector_env_matches_single_env_for_one_sub_env():
+def test_vector_env_matches_the_single_env_in_both_autoreset_modes():
+    """One sub-environment, same seed: the same episode as the single env. SAME_STEP hands
+    the ended episode over in final_obs / final_info and returns the next episode's first
+    observation, which is the single env's next reset."""
     single = BraitenbergEnv(sigma=0.05)
-    vec = BraitenbergVectorEnv(num_envs=1, sigma=0.05)
-    o1, _ = single.reset(seed=2, options={"pose": (-2.0, 1.0, -0.3)})
-    o2, _ = vec.reset(seed=2, options={"pose": (-2.0, 1.0, -0.3)})
+    same = BraitenbergVectorEnv(num_envs=1, sigma=0.05, autoreset_mode="same_step")
+    nxt = BraitenbergVectorEnv(num_envs=1, sigma=0.05)
+    pose = {"pose": (-2.0, 1.0, -0.3)}
+    o1, _ = single.reset(seed=2, options=pose)
+    o2, _ = same.reset(seed=2, options=pose)
+    o3, _ = nxt.reset(seed=2, options=pose)
     np.testing.assert_array_equal(o1, o2[0])
-    for _ in range(160):
-        o1, r1, term, trunc, _ = single.step(np.clip(4.0 - o1, 0, 4))
-        o2, r2, *_ = vec.step(np.clip(4.0 - o2, 0, 4))
-        np.testing.assert_array_equal(o1, o2[0])
-        assert r1 == r2[0]
-        if term or trunc:  # from here the vector env autoresets, the single one stops
-            break
+    act = np.array([0.2, -0.1], dtype=np.float32)
+    for k in range(160):
+        o1, r1, term, trunc, i1 = single.step(act)
+        o2, r2, _, tr2, i2 = same.step(act[None])
+        o3, r3, *_ = nxt.step(act[None])
+        assert r1 == r2[0] == r3[0]
+        np.testing.assert_array_equal(o1, o3[0])
+        if k < 159:
+            np.testing.assert_array_equal(o1, o2[0])
+            assert "final_obs" not in i2
+    assert trunc and tr2[0] and i2["_final_obs"][0] and i2["_final_info"][0]
+    np.testing.assert_array_equal(i2["final_obs"][0], o1)
+    assert i2["final_info"]["is_success"][0] == i1["is_success"]
+    np.testing.assert_array_equal(single.reset()[0], o2[0])
+
+
+def test_vector_env_info_and_a_list_of_seeds():
+    venv = BraitenbergVectorEnv(num_envs=4, sigma=0.08, objective="paper")
+    a, _ = venv.reset(seed=[1, 2, 3, 4])
+    b, _ = BraitenbergVectorEnv(num_envs=4, sigma=0.08, objective="paper").reset(seed=[1, 2, 3, 4])
+    c, _ = BraitenbergVectorEnv(num_envs=4, sigma=0.08, objective="paper").reset(seed=[1, 2, 3, 5])
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)  # every seed of the list counts, not only the first
+    ends = 0
+    for _ in range(200):
+        _, _, term, trunc, info = venv.step(np.full((4, 2), -0.5, dtype=np.float32))
+        done = term | trunc
+        np.testing.assert_array_equal(info["_is_success"], done)
+        assert not np.any(info["is_success"] & ~done)
+        ends += int(done.sum())
+    assert ends > 0
+    assert info["stimulus"].shape == (4,) and info["lost"].dtype == bool
+
+
+def test_registration_sets_the_episode_length_and_is_success():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    steps, done = 0, False
+    while not done:  # stand still: forward speed 0, no turn
+        _, _, term, trunc, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        steps += 1
+        done = term or trunc
+    assert steps == 160 and trunc and info["is_success"] is False
+
+
+def test_filtered_observation_is_less_noisy_than_the_raw_one():
+    """Seed 0, 4000 vehicles standing still at one pose: the observed difference d has
+    the filter's stationary sd 5 sqrt(2) sigma sqrt(K / ((2 - K) h)) with tau 0.5 s, and
+    sd 5 sqrt(2) sigma / sqrt(h) raw; each within 4 SE (sd / sqrt(2 n))."""
+    out = {}
+    for tau in (0.5, 0.0):
+        venv = BraitenbergVectorEnv(4000, sigma=0.1, filter_tau=tau)
+        venv.reset(seed=0, options={"pose": (-2.0, 0.0, 0.0)})
+        obs, *_ = venv.step(np.tile(np.array([-1.0, 0.0], np.float32), (4000, 1)))
+        out[tau] = obs[:, 1].astype(float)
+    k = 0.1
+    for tau, sd in ((0.5, 0.1 * math.sqrt(k / ((2 - k) * 0.05))), (0.0, 0.1 / math.sqrt(0.05))):
+        sd *= 5 * math.sqrt(2)
+        assert abs(out[tau].std(ddof=1) - sd) <= 4 * sd / math.sqrt(2 * 3999), tau
 
 
 @pytest.mark.parametrize(
-    "bad", [np.zeros(3), np.array([5.0, 1.0]), np.array([-0.1, 1.0]), np.array([np.nan, 1.0])]
+    "bad",
+    [
+        np.zeros(3, np.float32),
+        np.array([1.5, 0.0], np.float32),
+        np.array([-1.01, 0.0]),
+        np.array([np.nan, 0.0]),
+        np.array(["a", "b"]),
+    ],
 )
 def test_bad_actions_raise(bad):
     env = BraitenbergEnv()
@@ -132,57 +250,36 @@ def test_bad_actions_raise(bad):
         venv.step(np.stack([bad, bad]) if bad.shape == (2,) else np.zeros((2, 3)))
 
 
-def test_rgb_array_render():
+@pytest.mark.parametrize(
+    ("kwargs", "choices"),
+    [
+        ({"objective": "win"}, "reach, paper"),
+        ({"action_mode": "legs"}, "unicycle, wheels, rbf"),
+        ({"start": "moon"}, "ring, square"),
+        ({"backend": "sde"}, "kinematic, physics"),
+        ({"filter_start": "cold"}, "settled, raw"),
+        ({"filter_tau": -1.0}, "tau"),
+        ({"sigma": -0.1}, "sigma"),
+    ],
+)
+def test_unknown_options_name_the_choices(kwargs, choices):
+    with pytest.raises(BvphysError, match=choices):
+        BraitenbergEnv(**kwargs)
+    with pytest.raises(BvphysError, match="next_step, same_step"):
+        BraitenbergVectorEnv(2, autoreset_mode="later")
+
+
+def test_render_and_close_single_and_vector():
     env = BraitenbergEnv(render_mode="rgb_array")
     env.reset(seed=0)
-    env.step(np.array([1.0, 1.0]))
+    env.step(np.array([1.0, 0.0], np.float32))
     img = env.render()
     assert img.shape == (400, 400, 3) and img.dtype == np.uint8
-
-
-def test_make_with_the_module_prefix_needs_no_import():
-    env = gym.make("bvphys.envs:bvphys/Braitenberg3a-v0")
-    assert isinstance(env.unwrapped, BraitenbergEnv)
-
-
-def test_registration_sets_the_episode_length():
-    env = gym.make(ENV_ID)
-    assert env.spec.max_episode_steps == 160  # t_f / h = 8 / 0.05
-    obs, _ = env.reset(seed=0)
-    steps, done = 0, False
-    while not done:
-        obs, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float64))  # stand still
-        steps += 1
-        done = term or trunc
-    assert steps == 160 and trunc
-    assert "is_success" in info and info["is_success"] is False  # it stood at its start
-
-
-def test_info_says_success_stimulus_and_loss_at_episode_end():
-    env = BraitenbergEnv(sigma=0.0)
-    env.reset(seed=0, options={"pose": (-0.3, 0.0, 0.0)})  # at the source, heading on
-    _, _, term, trunc, info = env.step(np.zeros(2))
-    assert "is_success" not in info and info["stimulus"] > 3.3 and info["lost"] is False
-    for _ in range(200):
-        _, _, term, trunc, info = env.step(np.zeros(2))
-        if term or trunc:
-            break
-    assert info["is_success"] is True  # it stood within the success radius to the end
-
-
-def test_vector_env_info_and_a_list_of_seeds():
-    venv = BraitenbergVectorEnv(num_envs=4, sigma=0.08)
-    a, _ = venv.reset(seed=[1, 2, 3, 4])
-    b, _ = BraitenbergVectorEnv(num_envs=4, sigma=0.08).reset(seed=[1, 2, 3, 4])
-    c, _ = BraitenbergVectorEnv(num_envs=4, sigma=0.08).reset(seed=[1, 2, 3, 5])
-    np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(a, c)  # every seed of the list counts, not only the first
-    ends = 0
-    for _ in range(200):
-        _, _, term, trunc, info = venv.step(np.full((4, 2), 1.0))
-        done = term | trunc
-        np.testing.assert_array_equal(info["_is_success"], done)
-        assert not np.any(info["is_success"] & ~done)
-        ends += int(done.sum())
-    assert ends > 0
-    assert info["stimulus"].shape == (4,) and info["lost"].dtype == bool
+    env.close()
+    venv = BraitenbergVectorEnv(3, render_mode="rgb_array")
+    venv.reset(seed=0)
+    venv.step(np.zeros((3, 2), np.float32))
+    frame = venv.render()
+    assert frame.shape == (400, 400, 3) and frame.std() > 0
+    venv.close()
+    assert BraitenbergVectorEnv(2).render() is None

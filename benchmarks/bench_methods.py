@@ -1,0 +1,186 @@
+"""Methods on equal wall-clock budgets: Table II success at 8 s from (-2.8, 1.2, 0).
+
+    python benchmarks/bench_methods.py [--budgets 1 5 10] [--sigmas 0.08 0.1]
+        [--methods naive line spsa cmaes ppo sac] [--out bench_methods.jsonl]
+
+Each (method, sigma, budget) trains within ``budget`` minutes of wall clock on one core
+(numba and torch limited to one thread), then is judged on 2000 fresh episodes from the
+Table II start at that sigma (seed 77, Wilson 95% interval):
+
+- ``naive``: the line v = 4 - s (no training).
+- ``line``: the best a of v = a (4 - s) on a grid (`bvphys.analysis.baseline`), chosen on
+  the Table II objective at 8 s (4000 trajectories per a), which takes seconds.
+- ``spsa``: the ``best`` preset (`train/sigma_0.1` with sigma replaced); its step
+  schedule needs the number of iterations, so a 3-iteration probe times one and the run
+  gets as many as fill 90% of the budget (capped at the preset's 300).
+- ``cmaes``: the ``cmaes`` preset (`train/sigma_0.1_cmaes`, sigma replaced), generations
+  until the budget is spent.
+- ``ppo``: `examples/sb3_ppo.py`'s settings and keep-the-best validation.
+- ``sac``: SB3's SAC, 16 environments, buffer 10^6, batch 256, learning starts 10^4,
+  one gradient step per vector step, gamma 0.995, the same keep-the-best validation
+  every 1250 vector steps (20 000 env-steps).
+
+F controllers (naive, line, spsa, cmaes) are evaluated with :func:`bvphys.analysis.
+evaluate` on the kinematic model, RL policies in the environment itself
+(:func:`bvphys.envs.evaluation.success_in_env`; the naive line agrees between the two
+within their error). Results go to ``--out`` as JSON lines, one per run, appended
+atomically; a run already there is skipped, so a killed benchmark resumes.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from bvphys.analysis.baseline import grid_search  # noqa: E402
+from bvphys.analysis.evaluate import TABLE2_START, evaluate  # noqa: E402
+from bvphys.io.scenario import Scenario, load_scenario  # noqa: E402
+from bvphys.learn.objective import weights_of  # noqa: E402
+from bvphys.learn.trainer import Trainer  # noqa: E402
+from bvphys.model.controllers import Controller, LinearController  # noqa: E402
+
+EPISODES = 2000
+METHODS = ("naive", "line", "spsa", "cmaes", "ppo", "sac")
+
+
+def with_sigma(sc: Scenario, sigma: float) -> Scenario:
+    world = replace(sc.world, noise=replace(sc.world.noise, sigma=sigma))
+    return replace(sc, world=world)
+
+
+def judge_f(ctrl: Controller, sigma: float) -> tuple[float, tuple[float, float]]:
+    rng = np.random.default_rng(np.random.SeedSequence(77))
+    row = evaluate(
+        load_scenario("paper/table2").world, ctrl, [sigma], TABLE2_START, EPISODES, 8.0, 0.05, rng
+    )[0]
+    return row["success_rate"], tuple(row["success_ci95"])  # type: ignore[return-value]
+
+
+def run_f(method: str, sigma: float, budget_s: float) -> tuple[Controller, dict[str, Any]]:
+    t0 = time.perf_counter()
+    if method == "naive":
+        return LinearController(), {}
+    if method == "line":
+        res = grid_search(
+            load_scenario("paper/table2").world,
+            sigma,
+            durations=(8.0,),
+            trajectories=4000,
+            trials=50,
+        )
+        a = float(res["best"]["table2@8"]["a"])
+        return LinearController(a=a), {"a": a}
+    name = "train/sigma_0.1" if method == "spsa" else "train/sigma_0.1_cmaes"
+    sc = with_sigma(load_scenario(name), sigma)
+    p = sc.training
+    out = Path(tempfile.mkdtemp(prefix=f"bvphys-{method}-"))
+    if method == "spsa":
+        probe = Trainer(sc, replace(p, iterations=3), 2026, out / "probe")
+        st = probe.fresh()
+        for _ in range(3):
+            probe.iteration(st)
+        per = (time.perf_counter() - t0) / 3
+        p = replace(p, iterations=max(1, min(p.iterations, int(0.9 * budget_s / per))))
+    else:
+        p = replace(p, iterations=10**6)
+    tr = Trainer(sc, p, 2026, out / "run")
+    state = tr.fresh()
+    while state.k < p.iterations and time.perf_counter() - t0 < budget_s:
+        tr.iteration(state)
+    ctrl = tr.base.with_weights(weights_of(state.phi, p.parametrisation))
+    return ctrl, {"iterations": state.k}
+
+
+def run_rl(method: str, sigma: float, budget_s: float) -> tuple[float, tuple[float, float], dict]:
+    import torch
+    from stable_baselines3 import PPO, SAC
+
+    from bvphys.envs.evaluation import success_in_env
+    from bvphys.envs.sb3 import BudgetAndBest, SB3VecEnv, policy_of, ppo_settings
+
+    torch.set_num_threads(1)
+    if method == "ppo":
+        env = SB3VecEnv(num_envs=64, sigma=sigma)
+        model: Any = PPO("MlpPolicy", env, seed=0, device="cpu", **ppo_settings())
+        cb = BudgetAndBest(budget_s, 4, {"sigma": sigma})
+    else:
+        env = SB3VecEnv(num_envs=16, sigma=sigma)
+        model = SAC(
+            "MlpPolicy",
+            env,
+            seed=0,
+            device="cpu",
+            batch_size=256,
+            gamma=0.995,
+            learning_starts=10_000,
+            train_freq=1,
+            gradient_steps=1,
+        )
+        cb = BudgetAndBest(budget_s, 1250, {"sigma": sigma}, per_step=True)
+    model.learn(total_timesteps=10**10, callback=cb)
+    cb.validate()
+    cb.restore_best()
+    res = success_in_env(policy_of(model), EPISODES, seed=77, sigma=sigma)
+    return (
+        res.rate,
+        res.ci95,
+        {"timesteps": int(model.num_timesteps), "validations": len(cb.history)},
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budgets", type=float, nargs="+", default=[1.0, 5.0, 10.0])
+    ap.add_argument("--sigmas", type=float, nargs="+", default=[0.08, 0.1])
+    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
+    ap.add_argument("--out", type=Path, default=Path("bench_methods.jsonl"))
+    args = ap.parse_args()
+    done = set()
+    if args.out.exists():
+        for line in args.out.read_text().splitlines():
+            r = json.loads(line)
+            done.add((r["method"], r["sigma"], r["budget_min"]))
+    for budget in args.budgets:
+        for sigma in args.sigmas:
+            for method in args.methods:
+                if (method, sigma, budget) in done:
+                    continue
+                t0 = time.perf_counter()
+                if method in ("ppo", "sac"):
+                    rate, ci, extra = run_rl(method, sigma, 60 * budget)
+                else:
+                    ctrl, extra = run_f(method, sigma, 60 * budget)
+                    rate, ci = judge_f(ctrl, sigma)
+                row = {
+                    "method": method,
+                    "sigma": sigma,
+                    "budget_min": budget,
+                    "wall_s": round(time.perf_counter() - t0, 1),
+                    "success_rate": rate,
+                    "success_ci95": list(ci),
+                    **extra,
+                }
+                with open(args.out, "a") as fh:  # one line per run: a torn run leaves none
+                    fh.write(json.dumps(row) + "\n")
+                print(
+                    f"{method:6s} sigma {sigma:.2f} budget {budget:4.0f} min: "
+                    f"{100 * rate:5.1f}% [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}] "
+                    f"({row['wall_s']:.0f} s) {extra}",
+                    flush=True,
+                )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,188 @@
+"""The batched core of both environments: n vehicles, their readings, filter, reward.
+
+No Python loop over vehicles: every method works on ``(n, ...)`` arrays. The two
+Gymnasium classes in :mod:`bvphys.envs.braitenberg` are thin shells around it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from bvphys.envs.params import DIFF_SCALE, OBS_LIMIT, REACH_BONUS, REACH_SCALE, RING, EnvParams
+from bvphys.model.controllers import RBFBatch, RBFController
+from bvphys.model.drive import unicycle_step
+from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.sensors import add_noise, true_readings
+from bvphys.sim.backends import UNBOUNDED_HORIZON
+from bvphys.sim.episodes import heading_ok, start_poses, step_reward
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+class Batch:
+    """n vehicles stepped together.
+
+    State (batch-first): ``poses (n, 3)``, ``raw (n, 2)`` the noisy readings at the
+    current pose, ``filtered (n, 2)`` what the observation and the rbf mode see (the
+    raw readings without a filter), ``steps (n,)``, ``lost (n,)`` (heading ever more
+    than 90 degrees off).
+    """
+
+    def __init__(self, n: int, p: EnvParams, limit: int | None = None) -> None:
+        self.n, self.p = n, p
+        #: steps per episode: ``t_f / h``, or the time limit ``gym.make_vec`` hands over
+        self.limit = limit or p.max_steps
+        self.filter = p.sensor_filter
+        self.rbf = RBFController.fit_line()
+        self.poses = np.zeros((n, 3))
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.raw = np.zeros((n, 2))
+        self.filtered = np.zeros((n, 2))
+        self.value = np.zeros(n)  # true S at the pose
+        self.lost = np.zeros(n, dtype=bool)
+        self.physics: Any = None
+        world = p.world
+        self._g0 = world.stimulus.peak
+        self._cx, self._cy = world.centre
+        self._obs_dim = 2 + int(p.time_left) + 3 * int(p.include_pose)
+
+    # ---------------------------------------------------------------- spaces
+    def observation_space(self) -> spaces.Box:
+        """float32, finite bounds: ``[m, d, (time left), (x, y, theta / pi))]``."""
+        low = np.full(self._obs_dim, -OBS_LIMIT, dtype=np.float32)
+        high = np.full(self._obs_dim, OBS_LIMIT, dtype=np.float32)
+        if self.p.time_left:
+            low[2], high[2] = 0.0, 1.0
+        if self.p.include_pose:
+            low[-1], high[-1] = -1.0, 1.0
+        return spaces.Box(low, high, dtype=np.float32)
+
+    def action_space(self) -> spaces.Box:
+        """float32 ``[-1, 1]^2`` (wheels, unicycle) or ``[-1, 1]^N`` (rbf)."""
+        k = self.rbf.n if self.p.action_mode == "rbf" else 2
+        return spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
+
+    # ---------------------------------------------------------------- episodes
+    def starts(self, rng: np.random.Generator, k: int) -> FloatArray:
+        """``(k, 3)`` start poses of the start distribution in force."""
+        ring = RING if self.p.start_kind == "ring" else None
+        return start_poses(
+            rng,
+            k,
+            self.p.world,
+            half_width=self.p.start_half_width,
+            ring=ring,
+            heading_spread=self.p.heading_spread,
+        )
+
+    def _sense(self, poses: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray]:
+        w = self.p.world
+        s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
+        return s_true, add_noise(s_true, self.p.sigma, w.noise, eps, self.p.h)
+
+    def reset(self, idx: NDArray[np.intp], poses: FloatArray, rng: np.random.Generator) -> None:
+        """Start the vehicles ``idx`` at ``poses (len(idx), 3)``. Draws: the readings'
+        normals ``(k, 2)``, then (settled filter only) the filter's ``(k, 2)``."""
+        self.poses[idx] = poses
+        self.steps[idx] = 0
+        self.lost[idx] = False
+        if self.p.backend == "physics":
+            if self.physics is None:
+                from bvphys.sim.physics import PhysicsBatch
+
+                sig = np.full(self.n, self.p.sigma)
+                self.physics = PhysicsBatch(
+                    self.p.world, self.rbf, sig, self.p.h, self.poses, horizon=UNBOUNDED_HORIZON
+                )
+            self.physics.place(idx, poses)
+        s_true, raw = self._sense(poses, rng.standard_normal((len(idx), 2)))
+        self.raw[idx] = raw
+        f = self.filter
+        if f is None:
+            self.filtered[idx] = raw
+        else:
+            eps = rng.standard_normal((len(idx), 2)) if f.start == "settled" else raw
+            noise = self.p.world.noise
+            self.filtered[idx] = f.initial(s_true, raw, self.p.sigma, noise, eps, self.p.h)
+        self.value[idx] = self.p.world.stimulus.value(poses[:, 0], poses[:, 1])
+
+    def obs(self) -> NDArray[np.float32]:
+        """``(n, obs_dim)`` float32: ``m = (s~_l + s~_r) / (2 g0)``, ``d = DIFF_SCALE
+        (s~_l - s~_r)``, then the time left ``1 - k / limit``, then the pose relative to
+        the source with ``theta / pi`` wrapped to ``[-1, 1]``; clipped to the bounds."""
+        out = np.empty((self.n, self._obs_dim), dtype=np.float32)
+        f = self.filtered
+        out[:, 0] = (f[:, 0] + f[:, 1]) * (0.5 / self._g0)
+        out[:, 1] = (f[:, 0] - f[:, 1]) * DIFF_SCALE
+        j = 2
+        if self.p.time_left:
+            out[:, 2] = 1.0 - self.steps / self.limit
+            j = 3
+        if self.p.include_pose:
+            out[:, j] = self.poses[:, 0] - self._cx
+            out[:, j + 1] = self.poses[:, 1] - self._cy
+            out[:, j + 2] = np.angle(np.exp(1j * self.poses[:, 2])) / np.pi
+        np.clip(out, -OBS_LIMIT, OBS_LIMIT, out=out)
+        return out
+
+    def wheels(self, actions: NDArray[Any]) -> FloatArray:
+        """Wheel speeds ``(n, 2)`` (speed units) for actions in ``[-1, 1]``."""
+        p = self.p
+        a = actions.astype(np.float64)
+        if p.action_mode == "wheels":
+            return (a + 1.0) * (0.5 * p.v_max)
+        if p.action_mode == "unicycle":
+            u = (a[:, 0] + 1.0) * (0.5 * p.v_max)
+            half = a[:, 1] * (p.turn_max * 0.5 * p.world.vehicle.wheelbase)
+            return np.column_stack([u - half, u + half])
+        ctrl = RBFBatch.stack(self.rbf, a * p.w_max)
+        return ctrl.speed(self.filtered)
+
+    def step(
+        self, actions: NDArray[Any], rng: np.random.Generator
+    ) -> tuple[FloatArray, BoolArray, BoolArray]:
+        """Advance all vehicles one step ``h``; returns reward, terminated, truncated
+        ``(n,)``. Draws the readings' normals ``(n, 2)``."""
+        p = self.p
+        wheels = self.wheels(actions)
+        # eq. (11) is paid on the readings the step starts from
+        paper_reward = step_reward(self.raw, wheels, p.h) if p.objective == "paper" else None
+        if self.physics is not None:
+            self.poses = self.physics.drive(wheels)
+        else:
+            self.poses = unicycle_step(self.poses, wheels, p.world.vehicle.wheelbase, p.h)
+        self.steps += 1
+        _, self.raw = self._sense(self.poses, rng.standard_normal((self.n, 2)))
+        self.filtered = (
+            self.raw if self.filter is None else self.filter.update(self.filtered, self.raw, p.h)
+        )
+        value = p.world.stimulus.value(self.poses[:, 0], self.poses[:, 1])
+        off = ~heading_ok(p.world.stimulus, self.poses)
+        self.lost |= off
+        end = self.steps >= self.limit
+        if paper_reward is not None:
+            reward, terminated = paper_reward, off
+        else:
+            reward = REACH_SCALE * (value - self.value)
+            reward += np.where(end & (value >= SUCCESS_THRESHOLD), REACH_BONUS, 0.0)
+            terminated = np.zeros(self.n, dtype=bool)
+        self.value = value
+        return reward, terminated, end & ~terminated
+
+    def info(self, done: BoolArray | None = None) -> dict[str, Any]:
+        """Per vehicle: ``pose``, ``stimulus`` (true S), ``lost``; where ``done``,
+        ``is_success`` (true S >= the success threshold, Table II) and its mask."""
+        out: dict[str, Any] = {
+            "pose": self.poses.copy(),
+            "stimulus": self.value.copy(),
+            "lost": self.lost.copy(),
+        }
+        if done is not None:
+            out["is_success"] = (self.value >= SUCCESS_THRESHOLD) & done
+            out["_is_success"] = done.copy()
+        return out

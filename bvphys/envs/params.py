@@ -1,0 +1,126 @@
+"""Settings of the Gymnasium environments, validated at construction.
+
+Every option is picked by name; an unknown value names the choices. ``None`` for
+``filter_tau`` and ``start`` means "the objective's default" (table in
+:mod:`bvphys.envs.braitenberg`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from bvphys.errors import BvphysError
+from bvphys.model.filters import FILTER_STARTS, SensorFilter, filter_of
+from bvphys.model.params import MAX_SIGMA, steps_for
+from bvphys.model.world import World
+
+OBJECTIVES = ("reach", "paper")
+ACTION_MODES = ("unicycle", "wheels", "rbf")
+STARTS = ("ring", "square")
+BACKENDS = ("kinematic", "physics")
+
+#: reach objective: reward per unit rise of the true stimulus (1 / stimulus unit)
+REACH_SCALE = 10.0
+#: reach objective: bonus at t_f when the true stimulus is >= SUCCESS_THRESHOLD
+REACH_BONUS = 10.0
+#: the objectives' default filter time constants (time units; 0 = raw readings)
+DEFAULT_TAU = {"reach": 0.5, "paper": 0.0}
+#: the objectives' default start distributions
+DEFAULT_START = {"reach": "ring", "paper": "square"}
+#: ring starts: distance from the source (length units), as in the RL probe of issue 18
+RING = (2.0, 3.2)
+#: observations are clipped to +-OBS_LIMIT (finite Box bounds; far beyond any reading)
+OBS_LIMIT = 100.0
+#: scale of the left-right difference in the observation (1 / stimulus unit)
+DIFF_SCALE = 5.0
+
+
+def _choice(name: str, value: object, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise BvphysError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class EnvParams:
+    """Settings of the environments.
+
+    Attributes:
+        sigma: sensor noise intensity (eqs. 1-2), 0 <= sigma <= MAX_SIGMA.
+        h: time step (time units); t_f: episode length (time units).
+        v_max: top wheel / forward speed (speed units); turn_max: top turn rate of the
+            unicycle mode (rad per time unit); w_max: RBF weight bound of the rbf mode.
+        objective: ``reach`` (default) or ``paper``.
+        action_mode: ``unicycle`` (default), ``wheels`` or ``rbf``.
+        filter_tau: low-pass time constant of the observed readings (time units; 0 = raw,
+            None = the objective's default: 0.5 for reach, 0 for paper).
+        filter_start: ``settled`` or ``raw`` (:mod:`bvphys.model.filters`).
+        time_left: append the fraction of the episode left to the observation.
+        include_pose: append the true pose (relative to the source, theta / pi).
+        start: ``ring`` or ``square`` (None = the objective's default).
+        backend: ``kinematic`` or ``physics``.
+        start_half_width, heading_spread: the square start (length units, radians).
+        world: the stimulus, body and noise form.
+    """
+
+    sigma: float = 0.08
+    h: float = 0.05
+    t_f: float = 8.0
+    v_max: float = 4.0
+    turn_max: float = 3.0
+    w_max: float = 10.0
+    objective: str = "reach"
+    action_mode: str = "unicycle"
+    filter_tau: float | None = None
+    filter_start: str = "settled"
+    time_left: bool = True
+    include_pose: bool = False
+    start: str | None = None
+    backend: str = "kinematic"
+    start_half_width: float = 3.0
+    heading_spread: float = math.pi / 2
+    world: World = field(default_factory=World)
+
+    def __post_init__(self) -> None:
+        _choice("objective", self.objective, OBJECTIVES)
+        _choice("action_mode", self.action_mode, ACTION_MODES)
+        _choice("filter_start", self.filter_start, FILTER_STARTS)
+        if self.start is not None:
+            _choice("start", self.start, STARTS)
+        if self.backend not in BACKENDS:
+            raise BvphysError(
+                f"backend must be one of {', '.join(BACKENDS)} (the sde model has no wheel "
+                f"commands), got {self.backend!r}"
+            )
+        for name in ("h", "t_f", "v_max", "turn_max", "w_max", "start_half_width"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise BvphysError(f"{name} must be a finite number, got {v!r}")
+            if v <= 0:
+                raise BvphysError(f"{name} must be > 0, got {v}")
+        s = self.sigma
+        if isinstance(s, bool) or not isinstance(s, int | float) or not 0 <= s <= MAX_SIGMA:
+            raise BvphysError(f"sigma must be a number in [0, {MAX_SIGMA:g}], got {s!r}")
+        if self.filter_tau is not None and self.filter_tau != 0:
+            SensorFilter(self.filter_tau)  # validates tau
+        steps_for(self.t_f, self.h)
+
+    @property
+    def max_steps(self) -> int:
+        """Steps per episode, ``round(t_f / h)``."""
+        return steps_for(self.t_f, self.h)
+
+    @property
+    def tau(self) -> float:
+        """The filter time constant in force (time units; 0 = raw readings)."""
+        return DEFAULT_TAU[self.objective] if self.filter_tau is None else self.filter_tau
+
+    @property
+    def sensor_filter(self) -> SensorFilter | None:
+        """The observation filter, or None for raw readings."""
+        return filter_of(self.tau, self.filter_start)
+
+    @property
+    def start_kind(self) -> str:
+        """The start distribution in force."""
+        return DEFAULT_START[self.objective] if self.start is None else self.start

@@ -1,0 +1,104 @@
+"""The first-order low-pass sensor filter (beyond the paper; MODEL-style conventions).
+
+Each sensor's reading is averaged in time before the connection function sees it:
+
+    s~_k = s~_{k-1} + K (s_k - s~_{k-1}),    K = min(h / tau, 1),
+
+per sensor, with ``tau`` the time constant (time units) and ``h`` the step; ``tau <= h``
+gives ``K = 1``, i.e. no filter (``s~_k = s_k``). The readings ``s_k`` carry white noise
+of standard deviation ``sigma g(S) / sqrt(h)`` (eqs. 1-2); the filter's output noise,
+once stationary, has standard deviation
+
+    sigma g(S) sqrt(K / ((2 - K) h))
+
+(an AR(1) process: ``var = K^2 v / (1 - (1 - K)^2)`` with ``v`` the reading variance).
+
+**Start.** ``start="settled"`` (the default) starts the filter as on a robot that has
+stood at its start pose for a while: ``s~_0`` is the true reading plus one draw of that
+stationary noise. ``start="raw"`` starts it from one raw reading, which carries the
+reading's full noise (``sigma / sqrt(h)``, 0.45 at sigma = 0.1, h = 0.05) into the
+first ``tau`` seconds: a vehicle then turns on that early error and can spin off (a
+probe's controller dropped from 83% to 60% success at 8 s that way).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+from bvphys.model.params import NoiseParams
+from bvphys.model.sensors import add_noise
+
+FloatArray = NDArray[np.float64]
+
+#: the ways a filter can start (see the module docstring)
+FILTER_STARTS = ("settled", "raw")
+#: largest time constant accepted (time units): beyond it the filter never moves
+MAX_TAU = 1e4
+
+
+@dataclass(frozen=True)
+class SensorFilter:
+    """A first-order low-pass filter on both sensors.
+
+    Attributes:
+        tau: time constant (time units), finite and > 0; ``tau <= h`` means no filter.
+        start: ``"settled"`` or ``"raw"`` (module docstring).
+    """
+
+    tau: float
+    start: str = "settled"
+
+    def __post_init__(self) -> None:
+        t = self.tau
+        if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t):
+            raise BvphysError(f"filter tau must be a finite number of seconds, got {t!r}")
+        if not 0 < t <= MAX_TAU:
+            raise BvphysError(f"filter tau must be > 0 and <= {MAX_TAU:g} seconds, got {t}")
+        if self.start not in FILTER_STARTS:
+            raise BvphysError(
+                f"filter start must be one of {', '.join(FILTER_STARTS)}, got {self.start!r}"
+            )
+
+    def gain(self, h: float) -> float:
+        """``K = min(h / tau, 1)`` for the step ``h`` (dimensionless)."""
+        return min(h / self.tau, 1.0)
+
+    def stationary_scale(self, h: float) -> float:
+        """``sqrt(K / (2 - K))``: the stationary output noise over the reading's noise
+        ``sigma g(S) / sqrt(h)``; 1 without a filter."""
+        k = self.gain(h)
+        return math.sqrt(k / (2.0 - k))
+
+    def initial(
+        self,
+        s_true: FloatArray,
+        raw: FloatArray,
+        sigma: FloatArray | float,
+        noise: NoiseParams,
+        eps: FloatArray,
+        h: float,
+    ) -> FloatArray:
+        """``s~_0`` ``(B, 2)``: from the true readings ``s_true`` plus stationary noise
+        drawn with the standard normals ``eps`` ``(B, 2)`` (settled), or the raw readings
+        ``raw`` (``eps`` unused); ``sigma`` scalar or ``(B,)``."""
+        if self.start == "raw":
+            return raw.copy()
+        sig = np.asarray(sigma, dtype=float) * self.stationary_scale(h)
+        return add_noise(s_true, sig, noise, eps, h)
+
+    def update(self, filtered: FloatArray, readings: FloatArray, h: float) -> FloatArray:
+        """One step ``s~ + K (s - s~)`` of the filtered readings ``(B, 2)``."""
+        return filtered + self.gain(h) * (readings - filtered)
+
+
+def filter_of(tau: float | None, start: str = "settled") -> SensorFilter | None:
+    """The filter for a time constant, or None (no filter) for ``tau`` None or 0; any
+    other value is checked by :class:`SensorFilter`."""
+    if tau is None or (not isinstance(tau, bool) and tau == 0):
+        return None
+    return SensorFilter(tau, start)

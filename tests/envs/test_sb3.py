@@ -1,0 +1,87 @@
+"""The Stable-Baselines3 adapter (needs the ``rl`` extra; skipped without it)."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.env_checker import check_env as sb3_check_env  # noqa: E402
+from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
+
+from bvphys.envs import BraitenbergEnv, BraitenbergVectorEnv  # noqa: E402
+from bvphys.envs.evaluation import line_policy, success_in_env  # noqa: E402
+from bvphys.envs.sb3 import SB3VecEnv, policy_of, ppo_settings  # noqa: E402
+from bvphys.errors import BvphysError  # noqa: E402
+
+
+@pytest.mark.filterwarnings("error")
+@pytest.mark.parametrize("action_mode", ["unicycle", "wheels", "rbf"])
+@pytest.mark.parametrize("objective", ["reach", "paper"])
+def test_sb3_check_env_passes_with_warnings_as_errors(objective, action_mode):
+    sb3_check_env(BraitenbergEnv(objective=objective, action_mode=action_mode), warn=True)
+
+
+def test_adapter_hands_over_terminal_observations_and_resets_in_the_same_step():
+    """8 sub-environments, seed 3: at t_f every episode ends in one step; the adapter's
+    terminal_observation is the vector env's last observation of the episode (same seed,
+    same stream), TimeLimit.truncated is set, and the returned observation starts the
+    next episode (time left 1)."""
+    venv = SB3VecEnv(num_envs=8, sigma=0.08)
+    ref = BraitenbergVectorEnv(8, sigma=0.08, autoreset_mode="same_step")
+    venv.seed(3)
+    obs = venv.reset()
+    ref_obs, _ = ref.reset(seed=[3 + i for i in range(8)])
+    np.testing.assert_array_equal(obs, ref_obs)
+    act = np.tile(np.array([0.0, 0.3], np.float32), (8, 1))
+    for k in range(160):
+        venv.step_async(act)
+        obs, rew, done, infos = venv.step_wait()
+        ref_obs, ref_rew, _, _, ref_info = ref.step(act)
+        assert rew.dtype == np.float32 and obs.dtype == np.float32
+        np.testing.assert_allclose(rew, ref_rew.astype(np.float32))
+        if k < 159:
+            assert not done.any() and all(i == {} for i in infos)
+    assert done.all()
+    np.testing.assert_array_equal(obs, ref_obs)
+    assert np.all(obs[:, 2] == 1.0)  # a new episode: all its time left
+    for i, info in enumerate(infos):
+        np.testing.assert_array_equal(info["terminal_observation"], ref_info["final_obs"][i])
+        assert info["TimeLimit.truncated"] is True and info["episode"]["l"] == 160
+        assert info["is_success"] == ref_info["final_info"]["is_success"][i]
+
+
+def test_sb3_wrappers_and_evaluate_policy_run_without_warnings(recwarn):
+    venv = VecNormalize(VecMonitor(SB3VecEnv(num_envs=4, sigma=0.05)))
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, seed=0, device="cpu")
+    model.learn(256)
+    mean, _ = evaluate_policy(model, venv, n_eval_episodes=4)
+    assert math.isfinite(mean)
+    assert not [w for w in recwarn.list if "bvphys" in str(w.filename) or "Monitor" in str(w)]
+
+
+def test_adapter_refuses_a_next_step_env():
+    with pytest.raises(BvphysError, match="same_step"):
+        SB3VecEnv(BraitenbergVectorEnv(2))
+
+
+def test_ppo_learns_beyond_the_naive_line():
+    """PPO with the example's settings (examples/sb3_ppo.py) for 655 360 steps (40
+    rollouts, seed 0, one torch thread: about 30 s here) against the naive line, both
+    judged in the environment on 2000 episodes from the Table II start at sigma 0.08
+    (seed [0, 2]). PPO must lead by more than 4 combined standard errors (false-alarm
+    rate ~3e-5 if they were equal; independent episodes, so unpaired)."""
+    torch.set_num_threads(1)
+    env = SB3VecEnv(num_envs=64, sigma=0.08)
+    model = PPO("MlpPolicy", env, seed=0, device="cpu", **ppo_settings())
+    model.learn(40 * 64 * 256)
+    ppo = success_in_env(policy_of(model), 2000, seed=[0, 2], sigma=0.08)
+    line = success_in_env(
+        line_policy(), 2000, seed=[0, 2], sigma=0.08, action_mode="wheels", filter_tau=0
+    )
+    se = math.sqrt(ppo.rate * (1 - ppo.rate) / ppo.n + line.rate * (1 - line.rate) / line.n)
+    assert ppo.rate - line.rate > 4 * se, (ppo, line)

@@ -1,0 +1,88 @@
+"""The first-order low-pass sensor filter: gain, stationary noise, settled and raw starts."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bvphys.errors import BvphysError
+from bvphys.model.filters import SensorFilter, filter_of
+from bvphys.model.params import NoiseParams
+
+H = 0.05
+SIGMA = 0.1
+N = 20_000
+#: false-alarm rate of the statistical checks: 4 standard errors (two-sided p ~ 6e-5)
+Z = 4.0
+
+
+def run_filter(f: SensorFilter, steps: int, seed: int) -> np.ndarray:
+    """Filtered readings ``(steps + 1, N, 2)`` of N sensors at a constant true reading 2."""
+    rng = np.random.default_rng(seed)
+    noise = NoiseParams()
+    s_true = np.full((N, 2), 2.0)
+    scale = SIGMA / math.sqrt(H)
+    raw = s_true + scale * rng.standard_normal((N, 2))
+    out = [f.initial(s_true, raw, SIGMA, noise, rng.standard_normal((N, 2)), H)]
+    for _ in range(steps):
+        raw = s_true + scale * rng.standard_normal((N, 2))
+        out.append(f.update(out[-1], raw, H))
+    return np.array(out)
+
+
+def sd_agrees(sample: np.ndarray, sd: float) -> bool:
+    """The sample's standard deviation equals ``sd`` within Z standard errors; the SE of a
+    Gaussian sample's sd is ``sd / sqrt(2 (n - 1))``."""
+    n = sample.size
+    return abs(sample.std(ddof=1) - sd) <= Z * sd / math.sqrt(2 * (n - 1))
+
+
+def test_gain_and_no_filter_below_the_step():
+    assert SensorFilter(0.5).gain(H) == pytest.approx(0.1)
+    assert SensorFilter(0.01).gain(H) == 1.0  # tau <= h: the reading itself
+    assert SensorFilter(0.01).stationary_scale(H) == 1.0
+
+
+def test_settled_start_has_the_stationary_noise_from_the_first_step():
+    """Seed 1. The AR(1) stationary sd sigma sqrt(K / ((2 - K) h)) (0.1026 for tau 0.5 s)
+    holds at step 0 (settled start) and still at step 40: the start is stationary."""
+    f = SensorFilter(0.5)
+    k = f.gain(H)
+    sd = SIGMA * math.sqrt(k / ((2 - k) * H))
+    out = run_filter(f, 40, seed=1)
+    assert sd_agrees(out[0] - 2.0, sd) and sd_agrees(out[40] - 2.0, sd)
+
+
+def test_planted_raw_start_fails_the_stationary_check():
+    """Twin of the test above (seed 1): started from one raw reading the filter carries
+    that reading's full noise sigma / sqrt(h) = 0.447, so the stationary check fails."""
+    out = run_filter(SensorFilter(0.5, start="raw"), 40, seed=1)
+    k = 0.1
+    sd = SIGMA * math.sqrt(k / ((2 - k) * H))
+    assert not sd_agrees(out[0] - 2.0, sd)
+    assert sd_agrees(out[0] - 2.0, SIGMA / math.sqrt(H))  # it is the raw reading's noise
+    assert sd_agrees(out[40] - 2.0, sd)  # 40 steps = 4 tau later it has settled
+
+
+def test_the_update_is_the_first_order_recursion():
+    f = SensorFilter(0.25)
+    prev, s = np.array([[1.0, 2.0]]), np.array([[3.0, 0.0]])
+    np.testing.assert_allclose(f.update(prev, s, H), prev + 0.2 * (s - prev), rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("tau", [-0.5, 0.0, float("nan"), float("inf"), "0.8", True, 1e9])
+def test_bad_tau_is_refused(tau):
+    with pytest.raises(BvphysError, match="tau"):
+        SensorFilter(tau)
+
+
+def test_bad_start_names_the_choices():
+    with pytest.raises(BvphysError, match="settled, raw"):
+        SensorFilter(0.5, start="cold")
+
+
+def test_filter_of_zero_or_none_is_no_filter():
+    assert filter_of(None) is None and filter_of(0) is None and filter_of(0.0) is None
+    assert filter_of(0.5) == SensorFilter(0.5)
+    with pytest.raises(BvphysError):
+        filter_of(-1.0)
