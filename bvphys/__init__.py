@@ -27,6 +27,8 @@ Main entry points:
 * :func:`load_scenario` — a TOML scenario (a path or a built-in name).
 * :func:`evaluate` — Table I / Table II figures of a controller.
 * :class:`Trainer` — SPSA (eqs. 8-9) + Adam (eq. 10) on the return (eqs. 7, 11).
+* :class:`SensorFilter` — beyond the paper: a low-pass filter of the readings any
+  controller may carry (``filter=``); :func:`filtered_moments`, the 5-D moment equations.
 """
 
 from __future__ import annotations
@@ -52,6 +54,8 @@ _EXPORTS = {
     "Source": "bvphys.model.stimulus",
     "Stimulus": "bvphys.model.stimulus",
     "World": "bvphys.model.world",
+    "SensorFilter": "bvphys.model.filters",
+    "filtered_moments": "bvphys.analysis.filtered_moments",
     "Rollout": "bvphys.sim.rollout",
     "simulate": "bvphys.sim.rollout",
     "evaluate": "bvphys.analysis.evaluate",
@@ -66,11 +70,13 @@ _EXPORTS = {
 
 if TYPE_CHECKING:
     from bvphys.analysis.evaluate import evaluate, evaluate_tables
+    from bvphys.analysis.filtered_moments import filtered_moments
     from bvphys.analysis.moments import moments
     from bvphys.io.controllers import build_controller, load_controller
     from bvphys.io.scenario import Scenario, load_scenario
     from bvphys.learn.trainer import Trainer
     from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+    from bvphys.model.filters import SensorFilter
     from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
     from bvphys.model.stimulus import Source, Stimulus
     from bvphys.model.world import World
@@ -90,6 +96,7 @@ __all__ = [
     "RBFController",
     "Rollout",
     "Scenario",
+    "SensorFilter",
     "Source",
     "Stimulus",
     "Trainer",
@@ -99,6 +106,7 @@ __all__ = [
     "build_controller",
     "evaluate",
     "evaluate_tables",
+    "filtered_moments",
     "load_controller",
     "load_scenario",
     "moments",

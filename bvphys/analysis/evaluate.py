@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -99,6 +99,16 @@ def _stayed(window_min: FloatArray, threshold: float) -> dict[str, Any]:
     return {"stayed_rate": k / n, "stayed_ci95": [lo, hi], "stayed": k}
 
 
+class Windowed(NamedTuple):
+    """What :func:`run_with_window` returns for B vehicles."""
+
+    final_poses: FloatArray  # (B, 3)
+    lost: NDArray[np.bool_]  # (B,)
+    contacts: NDArray[np.int64]  # (B,)
+    low: FloatArray  # (B,) least true stimulus over the window
+    filtered: FloatArray | None  # (B, 2) the sensor filter's state at the end, or None
+
+
 def run_with_window(
     world: World,
     controller: Controller,
@@ -108,21 +118,25 @@ def run_with_window(
     rng: np.random.Generator,
     window: float = STAY_WINDOW,
     **kw: Any,
-) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64], FloatArray]:
+) -> Windowed:
     """Run B vehicles as :func:`simulate` would, unrecorded, and return the final poses
-    ``(B, 3)``, the lost flags and contact counts ``(B,)``, and the least true stimulus
-    ``(B,)`` of each vehicle over the last ``window`` (time units; all of a shorter run)."""
+    ``(B, 3)``, the lost flags and contact counts ``(B,)``, the least true stimulus
+    ``(B,)`` of each vehicle over the last ``window`` (time units; all of a shorter run),
+    and a filtered controller's filter state (carried across the two segments)."""
     stim = world.stimulus
     start = max(0.0, duration - window)
     if kw.get("backend") == "physics" or start <= 0.0:
         roll = simulate(world, controller, poses0, duration, h, rng, record=True, **kw)
         path = roll.poses[steps_for(start, h) if start > 0 else 0 :]
         low = stim.value(path[..., 0], path[..., 1]).min(axis=0)
-        return roll.final_poses, roll.lost, roll.contacts, low
+        return Windowed(roll.final_poses, roll.lost, roll.contacts, low, roll.filtered)
     head = simulate(world, controller, poses0, start, h, rng, record=False, **kw)
+    kw["filtered0"] = head.filtered
     tail = simulate(world, controller, head.final_poses, duration - start, h, rng, **kw)
     low = stim.value(tail.poses[..., 0], tail.poses[..., 1]).min(axis=0)
-    return tail.final_poses, head.lost | tail.lost, head.contacts + tail.contacts, low
+    return Windowed(
+        tail.final_poses, head.lost | tail.lost, head.contacts + tail.contacts, low, tail.filtered
+    )
 
 
 def evaluate(
@@ -160,7 +174,7 @@ def evaluate(
         raise BvphysError(f"the start pose must be X,Y,THETA, got {list(start)}")
     b = trajectories * sig.size
     poses0 = np.tile(np.asarray(start, dtype=float), (b, 1))
-    final_poses, lost_all, contacts_all, low = run_with_window(
+    final_poses, lost_all, contacts_all, low, _ = run_with_window(
         world,
         controller,
         poses0,

@@ -136,7 +136,9 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller
         raise BvphysError(f"no [controllers.{name}] in {scenario.path}")
     if not spec.train:
         file = scenario.resolve(spec.file) if spec.file else None
-        return build_controller(spec.type, a=spec.a, s0=spec.s0, file=file)
+        return build_controller(
+            spec.type, a=spec.a, s0=spec.s0, file=file, filter_tau=spec.filter_tau
+        )
     from bvphys.learn.trainer import train_or_load
 
     train_path = scenario.resolve(spec.train)
@@ -154,7 +156,8 @@ def check_controllers(scenario: Scenario) -> None:
         if spec is None:
             continue
         if spec.file:
-            build_controller(spec.type, a=spec.a, s0=spec.s0, file=scenario.resolve(spec.file))
+            file = scenario.resolve(spec.file)
+            build_controller(spec.type, a=spec.a, s0=spec.s0, file=file, filter_tau=spec.filter_tau)
         elif spec.train:
             path = scenario.resolve(spec.train)
             load_scenario(path if path.is_file() else spec.train)

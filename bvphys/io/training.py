@@ -14,7 +14,8 @@ from typing import Any
 
 from bvphys.errors import BvphysError
 from bvphys.io.mapping import from_mapping
-from bvphys.model.params import MAX_BATCH, SUCCESS_THRESHOLD, non_negative, positive
+from bvphys.model.filters import MAX_TAU
+from bvphys.model.params import MAX_BATCH, SUCCESS_THRESHOLD, at_most, non_negative, positive
 from bvphys.sim.backends import check_backend
 
 #: ``[training] reward`` choices (see :class:`TrainParams`).
@@ -85,6 +86,11 @@ class TrainParams:
     reward_weights      []        weights of reward_times (normalised; default equal)
     backend             kinematic simulator of the episodes
     checkpoint_every    25        iterations between checkpoints
+    filter_tau          0         if > 0: F acts on readings low-pass filtered with this
+                                  time constant (seconds, started settled; beyond the
+                                  paper) ...
+    learn_tau           false     ... learnt with the weights as log tau, from
+                                  filter_tau (both optimisers)
     ==================  ========  =====================================================
     """
 
@@ -124,8 +130,16 @@ class TrainParams:
     cma_sigma0: float = 0.3
     backend: str = "kinematic"
     checkpoint_every: int = 25
+    filter_tau: float = 0.0
+    learn_tau: bool = False
 
     def __post_init__(self) -> None:
+        non_negative("training.filter_tau", self.filter_tau)
+        at_most("training.filter_tau", self.filter_tau, MAX_TAU)
+        if self.learn_tau and not self.filter_tau > 0:
+            raise BvphysError(
+                "training.learn_tau needs filter_tau > 0 (seconds): the tau to start from"
+            )
         for key in ("neurons", "iterations", "episodes", "perturbations", "checkpoint_every"):
             if getattr(self, key) < 1:
                 raise BvphysError(f"training.{key} must be >= 1, got {getattr(self, key)}")

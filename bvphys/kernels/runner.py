@@ -29,6 +29,7 @@ from bvphys.kernels.scalar import (
     wheel_forces,
 )
 from bvphys.model.controllers import Controller, LinearController
+from bvphys.model.filters import has_filter
 from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
@@ -62,8 +63,9 @@ _NO_RECORD = Record(
 
 def supported(controller: Controller) -> bool:
     """Whether the compiled kernels can run ``controller`` (a line, or an RBF / RBF batch
-    with equally spaced centres)."""
-    return HAVE_NUMBA and controller_code(controller) is not None
+    with equally spaced centres; no sensor filter: filtered controllers run on the numpy
+    engine)."""
+    return HAVE_NUMBA and not has_filter(controller) and controller_code(controller) is not None
 
 
 @dataclass

@@ -24,6 +24,7 @@ from cmaes import CMA
 from numpy.typing import NDArray
 
 from bvphys.io.training import TrainParams
+from bvphys.learn.objective import LOG_TAU_BOUNDS
 from bvphys.model.seeding import seed_of
 
 FloatArray = NDArray[np.float64]
@@ -40,6 +41,8 @@ def new_optimizer(theta0: FloatArray, params: TrainParams) -> CMA:
     bounds = np.tile([lo, hi], (n, 1)).astype(np.float64)
     if params.parametrisation == "monotone":
         bounds[0] = BOUNDS["rbf"]  # the first weight itself
+    if params.learn_tau:
+        bounds[-1] = LOG_TAU_BOUNDS  # the last parameter is log tau
     mean = np.clip(theta0, bounds[:, 0] + 1e-9, bounds[:, 1] - 1e-9)
     return CMA(
         mean=mean,

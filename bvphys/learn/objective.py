@@ -17,6 +17,7 @@ the Gaussian basis) whatever the optimiser proposes.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,22 @@ from bvphys.sim.rollout import simulate
 FloatArray = NDArray[np.float64]
 #: Smallest decrement the monotone parametrisation starts from (speed units).
 MIN_DECREMENT = 1e-6
+
+
+#: bounds of a learnt log tau (tau in seconds): 0.01 s (no filter at h = 0.05) to 20 s
+LOG_TAU_BOUNDS = (math.log(0.01), math.log(20.0))
+
+
+def split_theta(
+    theta: FloatArray, n: int, parametrisation: str, learn_tau: bool
+) -> tuple[FloatArray, FloatArray | None]:
+    """The RBF weights ``(..., n)`` and, when tau is learnt, the time constants
+    ``(...,)`` (seconds) of parameters ``theta (..., n [+ 1])``: the last entry is
+    ``log tau``, clipped to :data:`LOG_TAU_BOUNDS`."""
+    w = weights_of(theta[..., :n], parametrisation)
+    if not learn_tau:
+        return w, None
+    return w, np.exp(np.clip(theta[..., n], *LOG_TAU_BOUNDS))
 
 
 def weights_of(theta: FloatArray, parametrisation: str) -> FloatArray:
@@ -108,11 +125,14 @@ def episode_returns(
     rng: np.random.Generator,
     params: TrainParams,
     h: float,
+    taus: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Returns ``(M, E)`` of M weight vectors ``(M, N)`` on the same E episodes (shared
+    """Returns ``(M, E)`` of M weight vectors ``(M, N)`` (with their filter time
+    constants ``taus (M,)``, seconds, when tau is learnt) on the same E episodes (shared
     starts and noise), and the fraction ``(M,)`` of episodes that ran to ``t_f``."""
     m, e = weights.shape[0], starts.shape[0]
-    ctrl = RBFBatch.stack(base, np.repeat(weights, e, axis=0))
+    rows = None if taus is None else np.repeat(np.asarray(taus, dtype=np.float64), e)
+    ctrl = RBFBatch.stack(base, np.repeat(weights, e, axis=0), rows)
     kw: dict[str, Any] = dict(
         backend=params.backend,
         sigma=np.tile(sigmas, m),
@@ -133,18 +153,20 @@ def episode_returns(
         times = params.times
         poses, t0 = np.tile(starts, (m, 1)), 0.0
         total = np.zeros(m * e)
+        filt = None  # a filtered controller's state, carried from segment to segment
         lost = np.zeros(m * e, dtype=bool)
         for i, t in enumerate(times):
+            kw["filtered0"] = filt if i else None
             stayed = np.ones(m * e, dtype=bool)
             if t > t0 + 1e-12:
                 if params.reward == "stayed":
-                    poses, seg_lost, _, low = run_with_window(
+                    poses, seg_lost, _, low, filt = run_with_window(
                         world, ctrl, poses, t - t0, h, rng, params.stay_window, **kw
                     )
                     stayed = low >= params.success_threshold
                 else:
                     roll = simulate(world, ctrl, poses, t - t0, h, rng, record=False, **kw)
-                    poses, seg_lost = roll.final_poses, roll.lost
+                    poses, seg_lost, filt = roll.final_poses, roll.lost, roll.filtered
                 lost |= seg_lost
                 t0 = t
             value = world.stimulus.value(poses[:, 0], poses[:, 1])

@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,12 +38,13 @@ from bvphys.learn.objective import (
     episode_returns,
     episode_sigmas,
     episode_starts,
+    split_theta,
     start_weights,
     theta_of,
-    weights_of,
 )
 from bvphys.learn.spsa import Adam, perturbations, spsa_gradient
 from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFController
+from bvphys.model.filters import SensorFilter
 
 FloatArray = NDArray[np.float64]
 
@@ -104,11 +106,17 @@ class Trainer:
     def __init__(self, scenario: Scenario, params: TrainParams, seed: int, out: Path) -> None:
         self.scenario, self.params, self.seed, self.out = scenario, params, seed, Path(out)
         line = LinearController(params.init_slope, params.s_max)
-        self.base = RBFController.fit_line(params.neurons, params.s_max, line)
-        #: the starting parameters (the weights of the fitted line, parametrised)
+        base = RBFController.fit_line(params.neurons, params.s_max, line)
+        #: the sensor filter the controller starts with (learnt when ``learn_tau``)
+        self.filter = SensorFilter(params.filter_tau) if params.filter_tau > 0 else None
+        self.base = RBFController(base.centres, base.width, base.weights, filter=self.filter)
+        #: the starting parameters (the weights of the fitted line, parametrised, and
+        #: log tau when tau is learnt)
         w0 = start_weights(self.base, line, params.parametrisation)
         self.theta0 = theta_of(w0, params.parametrisation)
-        self.columns = COLUMNS[params.optimizer]
+        if params.learn_tau:
+            self.theta0 = np.append(self.theta0, math.log(params.filter_tau))
+        self.columns = COLUMNS[params.optimizer] + (["tau"] if self.filter else [])
         self.fp = fingerprint(scenario, params, seed)
         #: the history rows (one dict per iteration) after :meth:`run`.
         self.history: list[dict[str, Any]] = []
@@ -136,7 +144,7 @@ class Trainer:
                 f"seed {ck.get('seed')}); resume it with the same scenario, optimizer, "
                 "preset, options and seed, or use another --out"
             )
-        state = _state_of(ck, path, self.base.n, self.params, self.columns)
+        state = _state_of(ck, path, self.base.n, self.params, self.columns, self.theta0.size)
         if self.params.optimizer == "cmaes":
             state.cma = _replayed(self, state, path)
         return state
@@ -198,18 +206,37 @@ class Trainer:
         p, world = self.params, self.scenario.world
         starts = episode_starts(rng, p.episodes, p, world)
         sigmas = episode_sigmas(rng, p.episodes, p, world.noise.sigma)
-        weights = weights_of(theta, p.parametrisation)
+        weights, taus = self.split(theta)
         returns, completed = episode_returns(
-            world, self.base, weights, starts, sigmas, rng, p, self.scenario.sim.h
+            world, self.base, weights, starts, sigmas, rng, p, self.scenario.sim.h, taus
         )
         return returns.mean(axis=1), completed
+
+    def split(self, theta: FloatArray) -> tuple[FloatArray, Any]:
+        """Weights ``(..., N)`` and learnt taus ``(...,)`` (or None) of ``theta``."""
+        p = self.params
+        return split_theta(theta, self.base.n, p.parametrisation, p.learn_tau)
+
+    def controller_of(self, phi: FloatArray) -> RBFController:
+        """The controller of parameters ``phi``: weights, and the (learnt) filter."""
+        w, tau = self.split(phi)
+        filt = self.filter if tau is None else SensorFilter(float(tau))
+        return RBFController(self.base.centres, self.base.width, tuple(w), filter=filt)
+
+    def _extra(self, phi: FloatArray) -> dict[str, Any]:
+        """The history's weights (and tau) of parameters ``phi``."""
+        ctrl = self.controller_of(phi)
+        out: dict[str, Any] = {"weights": list(ctrl.weights)}
+        if ctrl.filter is not None:
+            out["tau"] = ctrl.filter.tau
+        return out
 
     def _spsa(self, state: TrainState) -> None:
         p = self.params
         k = state.k + 1
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
         c_k = p.c_k(k)
-        deltas = perturbations(rng, p.perturbations, self.base.n, c_k)
+        deltas = perturbations(rng, p.perturbations, self.theta0.size, c_k)
         r, completed = self._returns(rng, np.concatenate([state.phi + deltas, state.phi - deltas]))
         dR = r[: p.perturbations] - r[p.perturbations :]
         grad = spsa_gradient(deltas, dR)
@@ -226,14 +253,13 @@ class Trainer:
                 "alpha_k": alpha,
                 "grad_norm": float(np.linalg.norm(grad)),
                 "completed": float(completed.mean()),
-                "weights": weights_of(state.phi, p.parametrisation).tolist(),
+                **self._extra(state.phi),
             }
         )
 
     def _generation(self, state: TrainState) -> None:
         """Generation k: the candidates and the current mean on the same episodes; the
         mean's return is the learning curve, the candidates' returns update CMA-ES."""
-        p = self.params
         k = state.k + 1
         cands = generation(state.cma, self.seed, k)
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
@@ -250,7 +276,7 @@ class Trainer:
                 "return_candidates": float(r[1:].mean()),
                 "cma_sigma": float(state.cma._sigma),  # cmaes has no public getter
                 "completed": float(completed.mean()),
-                "weights": weights_of(state.phi, p.parametrisation).tolist(),
+                **self._extra(state.phi),
                 "theta": state.phi.tolist(),
                 "fitness": fitness,
             }
@@ -281,7 +307,7 @@ class Trainer:
                 fh.flush()
                 if state.k % p.checkpoint_every == 0 or state.k == p.iterations:
                     self.save(state)
-        ctrl = self.base.with_weights(weights_of(state.phi, p.parametrisation))
+        ctrl = self.controller_of(state.phi)
         meta = {
             "scenario": self.scenario.name,
             "seed": self.seed,
@@ -289,7 +315,7 @@ class Trainer:
             "optimizer": p.optimizer,
             "sigma": self.scenario.world.noise.sigma,
         }
-        ctrl = RBFController(ctrl.centres, ctrl.width, ctrl.weights, meta)
+        ctrl = RBFController(ctrl.centres, ctrl.width, ctrl.weights, meta, ctrl.filter)
         write_json(self.out / "controller.json", ctrl.to_json())
         self.history = state.history
         return ctrl
@@ -308,14 +334,20 @@ def _floats(value: Any, n: int | None, what: str, path: Path) -> FloatArray:
 
 
 def _state_of(
-    ck: dict[str, Any], path: Path, n: int, params: TrainParams, columns: list[str]
+    ck: dict[str, Any],
+    path: Path,
+    n: int,
+    params: TrainParams,
+    columns: list[str],
+    n_params: int | None = None,
 ) -> TrainState:
     """A checkpoint's state, every field checked: a truncated or edited file is refused
     with a line that says so, never resumed from garbage or silently restarted."""
     k = ck.get("k")
     if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= params.iterations:
         raise BvphysError(f"{path} is corrupt: k must be an iteration in 0..{params.iterations}")
-    phi = _floats(ck.get("phi"), n, "phi", path)
+    n_params = n if n_params is None else n_params  # the weights (+ log tau)
+    phi = _floats(ck.get("phi"), n_params, "phi", path)
     if np.any(np.abs(phi) > MAX_PARAMETER):
         raise BvphysError(f"{path} is corrupt: a weight exceeds {MAX_PARAMETER:g}")
     adam = Adam(params.beta1, params.beta2, params.adam_eps)
@@ -323,8 +355,8 @@ def _state_of(
         adam_state = ck.get("adam")
         if not isinstance(adam_state, dict) or adam_state.get("k") != k:
             raise BvphysError(f"{path} is corrupt: the Adam state does not match iteration {k}")
-        m = _floats(adam_state.get("m"), n if k else None, "adam.m", path)
-        v = _floats(adam_state.get("v"), n if k else None, "adam.v", path)
+        m = _floats(adam_state.get("m"), n_params if k else None, "adam.m", path)
+        v = _floats(adam_state.get("v"), n_params if k else None, "adam.v", path)
         if np.any(v < 0) or m.size != v.size:
             raise BvphysError(f"{path} is corrupt: adam.v must be >= 0, the size of adam.m")
         adam.load(adam_state)

@@ -10,6 +10,12 @@ All methods take an array ``s`` of any shape (stimulus units) and return that sh
 (speed units). Wheels never turn backwards: :meth:`speed` is ``max(F(s), 0)``.
 
 Each controller has ``to_json``; files are read back by :mod:`bvphys.io.controllers`.
+
+Beyond the paper, any controller may carry a sensor ``filter``
+(:class:`bvphys.model.filters.SensorFilter`): F then acts on the low-pass filtered
+readings ``s~`` instead of the raw ones; every backend keeps the filter state. In JSON
+it is the optional key ``"filter": {"tau": 0.8}`` (seconds; ``"start": "raw"`` to start
+from one raw reading instead of settled).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.filters import SensorFilter
 
 FloatArray = NDArray[np.float64]
 
@@ -54,6 +61,8 @@ class LinearController:
 
     a: float = 1.0
     s0: float = 4.0
+    #: optional low-pass filter of the readings F acts on (beyond the paper)
+    filter: SensorFilter | None = None
 
     kind = "line"
 
@@ -86,8 +95,15 @@ class LinearController:
 
     def to_json(self) -> dict[str, Any]:
         if (self.a, self.s0) == (1.0, 4.0):
-            return {"type": "naive"}
-        return {"type": "line", "a": self.a, "s0": self.s0}
+            return _with_filter({"type": "naive"}, self.filter)
+        return _with_filter({"type": "line", "a": self.a, "s0": self.s0}, self.filter)
+
+
+def _with_filter(out: dict[str, Any], f: SensorFilter | None) -> dict[str, Any]:
+    """``out`` with the ``filter`` key of a filtered controller."""
+    if f is not None:
+        out["filter"] = {"tau": f.tau} if f.start == "settled" else {"tau": f.tau, "start": f.start}
+    return out
 
 
 @dataclass(frozen=True)
@@ -99,12 +115,14 @@ class RBFController:
         width: kernel width ``w`` in ``exp(-(s - c)^2 / (2 w^2))`` (stimulus units).
         weights: ``(N,)`` weights ``w_i`` (speed units).
         meta: provenance (scenario, seed, ...), not part of the function.
+        filter: optional low-pass filter of the readings (beyond the paper).
     """
 
     centres: tuple[float, ...]
     width: float
     weights: tuple[float, ...]
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+    filter: SensorFilter | None = None
 
     kind = "rbf"
 
@@ -154,8 +172,9 @@ class RBFController:
         return cls(tuple(centres), width, tuple(w))
 
     def with_weights(self, weights: FloatArray) -> RBFController:
-        """Same centres and width, new weights ``(N,)``."""
-        return RBFController(self.centres, self.width, tuple(np.asarray(weights, float)))
+        """Same centres, width and filter, new weights ``(N,)``."""
+        w = tuple(np.asarray(weights, float))
+        return RBFController(self.centres, self.width, w, filter=self.filter)
 
     # -- evaluation ----------------------------------------------------------------
     @property
@@ -201,28 +220,43 @@ class RBFController:
             "width": self.width,
             "weights": list(self.weights),
         }
-        out.update({k: v for k, v in self.meta.items() if k not in out})
-        return out
+        out.update({k: v for k, v in self.meta.items() if k not in out and k != "filter"})
+        return _with_filter(out, self.filter)
 
 
 @dataclass(frozen=True)
 class RBFBatch:
     """B RBF networks with shared centres and width and their own weights ``(B, N)``:
     vehicle b uses row b. Lets one ``simulate`` call run the SPSA plus and minus
-    perturbations side by side. Methods take ``s`` of shape ``(B, ...)``."""
+    perturbations side by side. Methods take ``s`` of shape ``(B, ...)``. With ``taus
+    (B,)`` each vehicle filters its readings with its own time constant (seconds), all
+    started as ``filter_start`` says (a learnt tau per candidate)."""
 
     centres: tuple[float, ...]
     width: float
     weights: NDArray[np.float64] = field(compare=False)
+    taus: NDArray[np.float64] | None = field(default=None, compare=False)
+    filter_start: str = "settled"
 
     kind = "rbf"
 
     @classmethod
-    def stack(cls, base: RBFController, weights: FloatArray) -> RBFBatch:
+    def stack(
+        cls, base: RBFController, weights: FloatArray, taus: FloatArray | None = None
+    ) -> RBFBatch:
+        """Rows of ``weights (B, N)`` on ``base``'s centres; ``taus (B,)`` or, when
+        ``base`` has a filter, its tau for every row."""
         w = np.ascontiguousarray(weights, dtype=np.float64)
         if w.ndim != 2 or w.shape[1] != base.n:
             raise BvphysError(f"batch weights must be (B, {base.n}), got {w.shape}")
-        return cls(base.centres, base.width, w)
+        start = base.filter.start if base.filter is not None else "settled"
+        if taus is None and base.filter is not None:
+            taus = np.full(w.shape[0], base.filter.tau)
+        if taus is not None:
+            taus = np.ascontiguousarray(taus, dtype=np.float64)
+            if taus.shape != (w.shape[0],):
+                raise BvphysError(f"batch taus must be ({w.shape[0]},), got {taus.shape}")
+        return cls(base.centres, base.width, w, taus, start)
 
     @property
     def centres_array(self) -> FloatArray:

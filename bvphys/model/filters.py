@@ -92,8 +92,10 @@ class SensorFilter:
         return add_noise(s_true, sig, noise, eps, h)
 
     def update(self, filtered: FloatArray, readings: FloatArray, h: float) -> FloatArray:
-        """One step ``s~ + K (s - s~)`` of the filtered readings ``(B, 2)``."""
-        return filtered + self.gain(h) * (readings - filtered)
+        """One step ``s~ + K (s - s~)`` of the filtered readings ``(B, 2)``, computed as
+        ``(1 - K) s~ + K s`` (exactly the reading when ``K = 1``)."""
+        k = self.gain(h)
+        return (1.0 - k) * filtered + k * readings
 
 
 def filter_of(tau: float | None, start: str = "settled") -> SensorFilter | None:
@@ -102,3 +104,67 @@ def filter_of(tau: float | None, start: str = "settled") -> SensorFilter | None:
     if tau is None or (not isinstance(tau, bool) and tau == 0):
         return None
     return SensorFilter(tau, start)
+
+
+class FilterBank:
+    """The filter state of B vehicles, batch-first: gains ``K (B,)``, the stationary
+    noise scales ``(B,)``, the start, and the filtered readings ``value (B, 2)``.
+
+    A vehicle with ``tau <= h`` has ``K = 1``: it sees its raw reading. Build one with
+    :meth:`of`; :meth:`settle` (or the first :meth:`see` with a raw start) sets the
+    state; :meth:`see` is one step of the recursion.
+    """
+
+    def __init__(self, taus: FloatArray, h: float, start: str = "settled") -> None:
+        taus = np.asarray(taus, dtype=np.float64)
+        if taus.ndim != 1 or not np.all(np.isfinite(taus)) or np.any(taus <= 0):
+            raise BvphysError("filter time constants must be a (B,) array of numbers > 0")
+        if start not in FILTER_STARTS:
+            raise BvphysError(f"filter start must be one of {', '.join(FILTER_STARTS)}")
+        self.gains = np.minimum(h / taus, 1.0)
+        self.scales = np.sqrt(self.gains / (2.0 - self.gains))
+        self.start, self.h = start, h
+        self.value: FloatArray | None = None
+
+    @classmethod
+    def of(cls, controller: object, b: int, h: float) -> FilterBank | None:
+        """The bank of a controller's filter for B vehicles (``taus (B,)`` of a batch, or
+        its one ``filter``), or None when it has no filter."""
+        taus = getattr(controller, "taus", None)
+        f = getattr(controller, "filter", None)
+        if taus is not None:
+            t = np.broadcast_to(np.asarray(taus, dtype=np.float64), (b,))
+            return cls(t, h, getattr(controller, "filter_start", "settled"))
+        if f is None:
+            return None
+        return cls(np.full(b, f.tau), h, f.start)
+
+    def settle(
+        self,
+        s_true: FloatArray,
+        sigma: FloatArray | float,
+        noise: NoiseParams,
+        eps: FloatArray,
+    ) -> None:
+        """Start settled: the true readings ``(B, 2)`` plus stationary noise drawn with
+        ``eps (B, 2)``; ``sigma`` scalar or ``(B,)``."""
+        sig = np.broadcast_to(np.asarray(sigma, dtype=np.float64), self.gains.shape)
+        self.value = add_noise(s_true, sig * self.scales, noise, eps, self.h)
+
+    def see(self, readings: FloatArray) -> FloatArray:
+        """Filter this step's raw readings ``(B, 2)``; returns the filtered ``(B, 2)`` (a
+        raw start takes the first reading as it is)."""
+        if self.value is None:
+            self.value = np.array(readings, dtype=np.float64)
+        else:
+            g = self.gains[:, None]  # (1 - K) s~ + K s: exactly the reading when K = 1
+            self.value = (1.0 - g) * self.value + g * readings
+        return self.value
+
+
+def has_filter(controller: object) -> bool:
+    """Whether a controller filters its readings (a ``filter`` or per-vehicle ``taus``)."""
+    return (
+        getattr(controller, "filter", None) is not None
+        or getattr(controller, "taus", None) is not None
+    )

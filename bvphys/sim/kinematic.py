@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from bvphys.model.controllers import Controller
 from bvphys.model.drive import unicycle_step
+from bvphys.model.filters import FilterBank
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.stimulus import Stimulus
@@ -40,12 +41,16 @@ def kinematic_step(
     poses: FloatArray,
     eps: FloatArray,
     h: float,
+    sensor: FilterBank | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Advance poses ``(B, 3)`` by one step with standard normals ``eps (B, 2)``.
 
     Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2))``; column 0 is
-    the left sensor / wheel, column 1 the right one.
+    the left sensor / wheel, column 1 the right one. With a ``sensor`` filter the wheels
+    are ``max(F(s~_i), 0)`` of this step's filtered readings ``s~ = s~ + K (s - s~)``
+    (:mod:`bvphys.model.filters`); the raw readings are returned.
     """
     readings = noisy_readings(stimulus, vehicle, noise, sigma, poses, eps, h)
-    wheels = vehicle.wheel_speeds(controller, readings)
+    seen = readings if sensor is None else sensor.see(readings)
+    wheels = vehicle.wheel_speeds(controller, seen)
     return unicycle_step(poses, wheels, vehicle.wheelbase, h), readings, wheels

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.kernels import HAVE_NUMBA, wheel_forces
 from bvphys.model.controllers import Controller
+from bvphys.model.filters import FilterBank
 from bvphys.model.obstacles import (
     Box,
     Circle,
@@ -116,6 +117,8 @@ class PhysicsBatch:
             lane's obstacles within it.
         kernels: compute the wheel forces in the compiled kernel of
             :mod:`bvphys.kernels` (else the numpy reference).
+        sensor: the controller's sensor filter bank (its state is kept here, between
+            control steps), or None for raw readings.
     """
 
     def __init__(
@@ -127,10 +130,13 @@ class PhysicsBatch:
         poses0: FloatArray,
         horizon: float = 60.0,
         kernels: bool = True,
+        sensor: FilterBank | None = None,
     ) -> None:
         kernels = kernels and HAVE_NUMBA
         p = world.physics
         self.world, self.controller, self.sigma, self.h = world, controller, sigma, h
+        #: the controller's sensor filter (state ``(B, 2)``), or None
+        self.sensor = sensor
         self.b = b = poses0.shape[0]
         #: sub-steps per control step: ``physics.substeps``, or more where obstacles need
         #: them (one sub-step's travel at the top speed stays under the chassis radius, so
@@ -301,7 +307,8 @@ class PhysicsBatch:
         now = self._poses if self._poses is not None else self.poses()
         w = self.world
         readings = noisy_readings(w.stimulus, w.vehicle, w.noise, self.sigma, now, eps, self.h)
-        wheels = w.vehicle.wheel_speeds(self.controller, readings)
+        seen = readings if self.sensor is None else self.sensor.see(readings)
+        wheels = w.vehicle.wheel_speeds(self.controller, seen)
         return self.drive(wheels), readings, wheels
 
     def drive(self, wheels: FloatArray) -> FloatArray:

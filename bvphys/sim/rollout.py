@@ -29,7 +29,9 @@ from numpy.typing import NDArray
 from bvphys import kernels
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
+from bvphys.model.filters import FilterBank
 from bvphys.model.params import NoiseParams, steps_for
+from bvphys.model.sensors import true_readings
 from bvphys.model.world import World
 from bvphys.sim.backends import COMPILED, make_stepper, no_contacts
 from bvphys.sim.episodes import heading_ok, step_reward
@@ -89,6 +91,9 @@ class Rollout:
         lost: ``(B,)`` ever lost the source.
         returns: ``(B,)`` total reward of eq. (11) (alive, forward steps only).
         contacts: ``(B,)`` control steps spent touching an obstacle (physics backend).
+        filtered: ``(B, 2)`` the sensor filter's state at the end (filtered controllers
+            only, else None): hand it to the next :func:`simulate` as ``filtered0`` to
+            continue a run in segments.
     """
 
     times: FloatArray
@@ -99,6 +104,7 @@ class Rollout:
     lost: BoolArray
     returns: FloatArray
     contacts: NDArray[np.int64]
+    filtered: FloatArray | None = None
 
     @property
     def final_poses(self) -> FloatArray:
@@ -129,6 +135,33 @@ def check_poses(poses0: FloatArray) -> FloatArray:
     return p
 
 
+def _start_filter(
+    sensor: FilterBank,
+    world: World,
+    poses: FloatArray,
+    sigma: FloatArray,
+    rng: np.random.Generator,
+    n_noise: int,
+    noise_index: NDArray[np.intp] | None,
+    filtered0: FloatArray | None,
+) -> None:
+    """Set the filter state: ``filtered0``, or settled (one draw ``(n_noise, 2)``), or
+    left for the first reading (raw start)."""
+    b = poses.shape[0]
+    if filtered0 is not None:
+        f0 = np.array(filtered0, dtype=np.float64)
+        if f0.shape != (b, 2) or not np.all(np.isfinite(f0)):
+            raise BvphysError(f"filtered0 must be ({b}, 2) finite readings, got {f0.shape}")
+        sensor.value = f0
+    elif sensor.start == "settled" and not np.all(sensor.gains == 1.0):
+        # (tau <= h everywhere: no filter, so nothing to settle and nothing drawn)
+        eps = rng.standard_normal((n_noise, 2))
+        if noise_index is not None:
+            eps = eps[noise_index]
+        s_true = true_readings(world.stimulus, poses, world.vehicle.delta)
+        sensor.settle(s_true, sigma, world.noise, eps)
+
+
 def _use_kernels(engine: str, backend: str, controller: Controller, world: World) -> bool:
     if engine not in ENGINES:
         raise BvphysError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
@@ -156,6 +189,7 @@ def simulate(
     threads: int = 1,
     noise_index: NDArray[np.intp] | None = None,
     reward_moving_only: bool = True,
+    filtered0: FloatArray | None = None,
 ) -> Rollout:
     """Simulate B vehicles from ``poses0 (B, 3)`` for ``t_f`` time units with step ``h``.
 
@@ -183,6 +217,11 @@ def simulate(
             runs). Each step then draws ``(max(noise_index) + 1, 2)`` normals.
         reward_moving_only: count the reward only while ``v > 0`` (the paper); if false,
             at every alive step.
+        filtered0: ``(B, 2)`` the sensor filter's state to start from (a run continued
+            from :attr:`Rollout.filtered`); default: a filtered controller starts its
+            filter as its ``start`` says, ``settled`` drawing ``(B, 2)`` normals (or
+            ``(max(noise_index) + 1, 2)``) before the first step
+            (:mod:`bvphys.model.filters`). Filtered controllers run on the numpy engine.
     """
     if not (np.isfinite(h) and h > 0):
         raise BvphysError(f"the time step h must be > 0, got {h}")
@@ -193,13 +232,16 @@ def simulate(
     n = steps_for(t_f, h)
     sig = _sigma_array(sigma, world.noise, b)
     compiled = _use_kernels(engine, backend, controller, world)
+    sensor = None if compiled else FilterBank.of(controller, b, h)
     if compiled:
         plan = kernels.plan(
             backend, world, controller, sig, h, terminate, threads, reward_moving_only
         )
         contacts = no_contacts(b)
     else:
-        step, contacts = make_stepper(backend, world, controller, sig, h, poses, horizon=t_f)
+        step, contacts = make_stepper(
+            backend, world, controller, sig, h, poses, horizon=t_f, sensor=sensor
+        )
     alive = np.ones(b, dtype=bool)
     lost = np.zeros(b, dtype=bool)
     returns = np.zeros(b)
@@ -217,6 +259,8 @@ def simulate(
         if noise_index.shape != (b,) or noise_index.min() < 0:
             raise BvphysError(f"noise_index must be (B,) = ({b},) non-negative integers")
         n_noise = int(noise_index.max()) + 1
+    if sensor is not None:
+        _start_filter(sensor, world, poses, sig, rng, n_noise, noise_index, filtered0)
     # at least a few steps per block: each kernel call loads and stores the whole state
     block = min(n, max(_MIN_BLOCK_STEPS, _NOISE_BLOCK // (2 * b)))
     for k0, eps_block in noise_blocks(rng, n, block, n_noise, compiled and threads > 1):
@@ -260,6 +304,7 @@ def simulate(
             lost,
             returns,
             contacts(),
+            None if sensor is None else sensor.value,
         )
     return Rollout(
         np.array([0.0, n * h]),
@@ -270,4 +315,5 @@ def simulate(
         lost,
         returns,
         contacts(),
+        None if sensor is None else sensor.value,
     )

@@ -4,6 +4,19 @@
 batch-first coefficients ``f (B, D)``, ``G (B, D, M)`` (torchsde's convention);
 :func:`sde_step` is one step of the vehicle's SDE with the coefficients of
 :func:`bvphys.model.sde.vehicle_coefficients` and ``dW = sqrt(h) eps``.
+
+With a sensor filter (beyond the paper) the closed loop is the 5-D SDE of the pose and
+the two filtered readings ``q_i``:
+
+    dx = v cos(theta) dt,  dy = v sin(theta) dt,  dtheta = omega dt,
+    dq_i = (S(x_i) - q_i) / tau dt + sigma g(S(x_i)) / tau dW_i,
+
+with ``v, omega`` from ``F(q_l), F(q_r)``: the pose is noise-free, the readings are
+Ornstein-Uhlenbeck processes driven by the field. :func:`filtered_sde_step` integrates it
+by Lie splitting: the Euler-Maruyama step of the q-equations (which is exactly the
+filter's recursion with ``K = h / tau`` and the step's readings, ``dW = sqrt(h) eps``),
+then the Euler step of the pose with the new ``q``. The split is first order, like
+Euler-Maruyama, and shares every draw with the kinematic backend.
 """
 
 from __future__ import annotations
@@ -14,6 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.model.controllers import Controller
+from bvphys.model.drive import unicycle_step
+from bvphys.model.filters import FilterBank
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sde import no_backward, vehicle_coefficients
 from bvphys.model.stimulus import Stimulus
@@ -78,3 +93,24 @@ def sde_step(
     """One Euler–Maruyama step of eq. (5) with ``dW = sqrt(h) eps``; returns ``(B, 3)``."""
     f, G = vehicle_coefficients(stimulus, controller, vehicle, noise, sigma, poses)
     return em_step(poses, f, G, np.sqrt(h) * eps, h, no_backward if vehicle.clip_wheels else None)
+
+
+def filtered_sde_step(
+    controller: Controller,
+    vehicle: VehicleParams,
+    sensor: FilterBank,
+    poses: FloatArray,
+    readings: FloatArray,
+    h: float,
+) -> tuple[FloatArray, FloatArray]:
+    """One split step of the 5-D SDE (module docstring) from poses ``(B, 3)`` and the
+    step's noisy readings ``(B, 2)`` (``S + sigma g eps / sqrt(h)``); updates the
+    filter state and returns the new poses ``(B, 3)`` and the commands ``F(q) (B, 2)``.
+    Without backward motion (``clip_wheels``) the forward displacement is clipped at 0,
+    as in eq. (5)'s backend, not each wheel."""
+    q = sensor.see(readings)
+    wheels = controller.F(q)
+    new = unicycle_step(poses, wheels, vehicle.wheelbase, h)
+    if vehicle.clip_wheels:
+        new = poses + no_backward(poses, new - poses)
+    return new, wheels

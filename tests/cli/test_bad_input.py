@@ -36,6 +36,11 @@ def _files(tmp: Path) -> dict[str, Path]:
         "no_ckpt": tmp / "no_ckpt",
         "bad_ckpt": tmp / "bad_ckpt",
         "a_dir": tmp / "a_dir",
+        "tau_neg": tmp / "tau_neg.json",
+        "tau_zero": tmp / "tau_zero.json",
+        "tau_nan": tmp / "tau_nan.json",
+        "tau_cnn": tmp / "tau_cnn.json",
+        "tau_scenario": tmp / "tau_scenario.toml",
     }
     f["good"].write_text(GOOD_SCENARIO)
     f["train"].write_text(TRAIN_SCENARIO)
@@ -52,6 +57,15 @@ def _files(tmp: Path) -> dict[str, Path]:
     f["bad_ckpt"].mkdir()
     (f["bad_ckpt"] / "checkpoint.json").write_text('{"format": 1, "fingerprint": "x", "k"')
     f["a_dir"].mkdir()
+    line = {"type": "line", "a": 0.3}
+    f["tau_neg"].write_text(json.dumps({**line, "filter": {"tau": -0.5}}))
+    f["tau_zero"].write_text(json.dumps({**line, "filter": {"tau": 0}}))
+    f["tau_nan"].write_text('{"type": "line", "a": 0.3, "filter": {"tau": NaN}}')
+    f["tau_cnn"].write_text(json.dumps({"type": "cnn", "filter": {"tau": 0.8}}))
+    f["tau_scenario"].write_text(
+        GOOD_SCENARIO.replace("sigmas = [0.05]", 'sigmas = [0.05]\ncontrollers = ["f"]')
+        + '[controllers.f]\ntype = "line"\na = 0.3\nfilter_tau = -0.8\n'
+    )
     return f
 
 
@@ -73,6 +87,21 @@ CASES: list[tuple[str, str]] = [
     ("evaluate --sigma 0.1 --threads 0 --json {out}", "--threads must be >= 1"),
     ("evaluate --sigma 0.1 --controller rbf --json {out}", "needs --weights"),
     ("evaluate --sigma 0.1 --controller rbf --weights {tmp}/no.json --json {out}", "not found"),
+    # sensor filters (issue 17): a bad tau, a filter on an unknown controller type
+    (
+        "evaluate --sigma 0.1 --controller line --weights {tau_neg} --json {out}",
+        "filter tau must be > 0",
+    ),
+    (
+        "evaluate --sigma 0.1 --controller line --weights {tau_zero} --json {out}",
+        "filter tau must be > 0",
+    ),
+    ("evaluate --sigma 0.1 --controller line --weights {tau_nan} --json {out}", "finite number"),
+    (
+        "evaluate --sigma 0.1 --controller rbf --weights {tau_cnn} --json {out}",
+        "unknown controller type",
+    ),
+    ("run {tau_scenario} --out {out}", "filter tau must be > 0"),
     (
         "evaluate --sigma 0.1 --controller rbf --weights {ctrl_corrupt} --json {out}",
         "not valid JSON",

@@ -176,7 +176,7 @@ def test_split_evaluation_is_the_same_run() -> None:
     p0 = np.tile([-2.8, 1.2, 0.0], (500, 1))
     kw = {"sigma": 0.1}
     one = simulate(world, LinearController(), p0, 8.0, 0.05, np.random.default_rng(3), **kw)
-    final, lost, _, low = run_with_window(
+    final, lost, _, low, _ = run_with_window(
         world, LinearController(), p0, 8.0, 0.05, np.random.default_rng(3), 2.0, **kw
     )
     assert np.array_equal(final, one.final_poses) and np.array_equal(lost, one.lost)

@@ -67,7 +67,8 @@ def test_planted_raw_start_fails_the_stationary_check():
 def test_the_update_is_the_first_order_recursion():
     f = SensorFilter(0.25)
     prev, s = np.array([[1.0, 2.0]]), np.array([[3.0, 0.0]])
-    np.testing.assert_allclose(f.update(prev, s, H), prev + 0.2 * (s - prev), rtol=0, atol=0)
+    np.testing.assert_allclose(f.update(prev, s, H), prev + 0.2 * (s - prev), rtol=1e-15)
+    np.testing.assert_array_equal(SensorFilter(H).update(prev, s, H), s)  # K = 1: the reading
 
 
 @pytest.mark.parametrize("tau", [-0.5, 0.0, float("nan"), float("inf"), "0.8", True, 1e9])
