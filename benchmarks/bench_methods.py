@@ -47,7 +47,6 @@ import numpy as np  # noqa: E402
 from bvphys.analysis.baseline import grid_search  # noqa: E402
 from bvphys.analysis.evaluate import TABLE2_START, evaluate  # noqa: E402
 from bvphys.io.scenario import Scenario, load_scenario  # noqa: E402
-from bvphys.learn.objective import weights_of  # noqa: E402
 from bvphys.learn.trainer import Trainer  # noqa: E402
 from bvphys.model.controllers import Controller, LinearController  # noqa: E402
 
@@ -99,7 +98,7 @@ def run_f(method: str, sigma: float, budget_s: float) -> tuple[Controller, dict[
     state = tr.fresh()
     while state.k < p.iterations and time.perf_counter() - t0 < budget_s:
         tr.iteration(state)
-    ctrl = tr.base.with_weights(weights_of(state.phi, p.parametrisation))
+    ctrl = tr.controller_of(state.phi)
     return ctrl, {"iterations": state.k}
 
 

@@ -38,6 +38,10 @@ def run_experiment(
         from bvphys.experiments import frontier
 
         return frontier.run(scenario, ss, out, ctx)
+    if kind == "beyond":
+        from bvphys.experiments import beyond
+
+        return beyond.run(scenario, ss, out, ctx)
     if kind in ("fig4", "fig5"):
         from bvphys.experiments import figures
 

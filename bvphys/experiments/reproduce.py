@@ -72,6 +72,7 @@ PAPER_SCENARIOS = (
     "paper/fig4",
     "paper/fig5",
     "paper/frontier",
+    "paper/beyond",
 )
 
 

@@ -50,8 +50,10 @@ from typing import Any
 import numpy as np
 
 from bvphys.errors import BvphysError
+from bvphys.io.beyond import BeyondParams
 from bvphys.io.mapping import convert, from_mapping
 from bvphys.io.training import TrainParams, train_params
+from bvphys.model.filters import SensorFilter
 from bvphys.model.obstacles import (
     OBSTACLE_TYPES,
     Obstacle,
@@ -89,6 +91,7 @@ EXPERIMENT_KINDS = (
     "fig4",
     "fig5",
     "frontier",
+    "beyond",
     "reproduce",
     "suite",
 )
@@ -153,19 +156,29 @@ class ArenaSection:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """``[controllers.NAME]``: how to get one controller."""
+    """``[controllers.NAME]``: how to get one controller; ``filter_tau`` (seconds) adds a
+    low-pass filter of the readings to a built or loaded one (a trained controller's
+    filter comes from its training scenario)."""
 
     type: str = "naive"
     a: float = 1.0
     s0: float = 4.0
     file: str = ""
     train: str = ""
+    filter_tau: float | None = None
 
     def __post_init__(self) -> None:
         if self.type not in ("naive", "line", "rbf"):
             raise BvphysError(f"type must be naive, line or rbf, got {self.type!r}")
         if self.type == "rbf" and bool(self.file) == bool(self.train):
             raise BvphysError("an rbf controller needs exactly one of file = ... or train = ...")
+        if self.filter_tau is not None:
+            if self.train:
+                raise BvphysError(
+                    "filter_tau does not apply to a trained controller: set the filter in "
+                    "its training scenario ([training] learn_tau / filter_tau)"
+                )
+            SensorFilter(self.filter_tau)
 
 
 @dataclass(frozen=True)
@@ -297,6 +310,7 @@ class Scenario:
     raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     training_table: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     frontier: FrontierParams = field(default_factory=FrontierParams)
+    beyond: BeyondParams = field(default_factory=BeyondParams)
 
     def training_for(self, preset: str | None = None) -> TrainParams:
         """The training settings: :attr:`training` (the scenario's preset with its
@@ -339,6 +353,7 @@ _TOP_KEYS = {
     "training",
     "paper",
     "frontier",
+    "beyond",
 }
 
 
@@ -432,6 +447,7 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
                 "move the start or the obstacle"
             )
     frontier = from_mapping(FrontierParams, data.get("frontier", {}), "frontier")
+    beyond = from_mapping(BeyondParams, data.get("beyond", {}), "beyond")
     return Scenario(
         name,
         desc,
@@ -445,6 +461,7 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
         data,
         training_table,
         frontier,
+        beyond,
     )
 
 

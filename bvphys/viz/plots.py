@@ -220,3 +220,59 @@ def frontier_figure(
     ax.set_title(title)
     ax.legend(loc="lower left", fontsize=7)
     return fig
+
+
+def tau_figure(curves: dict[float, dict[str, Any]], title: str) -> Figure:
+    """Success at 8 s (%) against the filter's tau (s), one curve per sigma: for each
+    tau the best line ``a (4 - s~)`` of the grid, with 2-SE bars; tau = 0 is no filter.
+    ``curves[sigma] = {"taus": [...], "success": [...], "se": [...]}`` (fractions)."""
+    fig = _figure(6.4, 4.2)
+    ax = fig.subplots()
+    for i, (sigma, c) in enumerate(sorted(curves.items())):
+        y = 100 * np.asarray(c["success"])
+        ax.errorbar(
+            c["taus"],
+            y,
+            yerr=200 * np.asarray(c["se"]),
+            color=f"C{i}",
+            marker="o",
+            capsize=3,
+            label=f"sigma = {sigma:g}",
+        )
+    ax.set_xlabel("filter time constant tau (s); 0 = raw readings")
+    ax.set_ylabel("Table II success at 8 s (%)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def beyond_frontier_figure(
+    rows: list[dict[str, Any]], paper: dict[float, float], title: str
+) -> Figure:
+    """Success at 8 s (%) against sigma: the CMA-ES frontier without and with the learnt
+    filter (best over runs), the reference controllers, and the paper's RBF column.
+    ``rows``: ``{"sigma", "name", "success", "se"}`` (fractions)."""
+    fig = _figure(6.4, 4.4)
+    ax = fig.subplots()
+    names = list(dict.fromkeys(r["name"] for r in rows))
+    for i, name in enumerate(names):
+        rs = sorted((r for r in rows if r["name"] == name), key=lambda r: r["sigma"])
+        ax.errorbar(
+            [r["sigma"] for r in rs],
+            [100 * r["success"] for r in rs],
+            yerr=[200 * r["se"] for r in rs],
+            color=f"C{i}",
+            marker="o",
+            capsize=3,
+            label=name,
+        )
+    if paper:
+        xs = sorted(paper)
+        ax.plot(xs, [paper[x] for x in xs], "k*", ms=9, label="paper's RBF (Table II, 50 trials)")
+    ax.set_xlabel("sigma")
+    ax.set_ylabel("Table II success at 8 s (%)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
