@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
+from bvphys.analysis.moments import solve_moment_ode
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
 from bvphys.model.params import steps_for
@@ -171,17 +171,5 @@ def filtered_moments(
                 f = f + curvature(world, controller, tau, m, P)
             return np.concatenate([f, dP.ravel()])
 
-        sol = solve_ivp(
-            rhs,
-            (0.0, times[-1]),
-            np.concatenate([m0, P0.ravel()]),
-            t_eval=times,
-            rtol=1e-9,
-            atol=1e-12,
-        )
-        if not sol.success:  # pragma: no cover
-            raise RuntimeError(f"moment equations failed: {sol.message}")
-        zz = sol.y.T
-        cov = zz[:, 5:].reshape(-1, 5, 5)
-        return times, zz[:, :5].copy(), 0.5 * (cov + cov.transpose(0, 2, 1))
+        return (times, *solve_moment_ode(rhs, m0, P0, times))
     raise BvphysError(f"method must be discrete or ode, got {method!r}")

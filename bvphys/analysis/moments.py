@@ -21,6 +21,8 @@ the linearisation holds). Shapes: ``times (T+1,)``, ``mean (T+1, 3)``, ``cov (T+
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
@@ -87,6 +89,32 @@ def _fG(
     return f[0], G[0]
 
 
+def solve_moment_ode(
+    rhs: Callable[[float, FloatArray], FloatArray],
+    m0: FloatArray,
+    P0: FloatArray,
+    times: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Integrate ``d(m, vec P)/dt = rhs(t, z)`` from ``(m0 (D,), P0 (D, D))`` with RK45
+    (rtol 1e-9, atol 1e-12), sampled at ``times``; returns ``mean (T, D)`` and the
+    symmetrised ``cov (T, D, D)``."""
+    d = m0.size
+    sol = solve_ivp(
+        rhs,
+        (0.0, float(times[-1])),
+        np.concatenate([m0, P0.ravel()]),
+        t_eval=times,
+        rtol=1e-9,
+        atol=1e-12,
+        method="RK45",
+    )
+    if not sol.success:  # pragma: no cover
+        raise RuntimeError(f"moment equations failed: {sol.message}")
+    z = sol.y.T
+    cov = z[:, d:].reshape(-1, d, d)
+    return z[:, :d].copy(), 0.5 * (cov + cov.transpose(0, 2, 1))
+
+
 def moments(
     world: World,
     controller: Controller,
@@ -141,18 +169,5 @@ def moments(
             dP = J @ P + P @ J.T + G @ G.T
             return np.concatenate([f, dP.ravel()])
 
-        sol = solve_ivp(
-            rhs,
-            (0.0, times[-1]),
-            np.concatenate([m0, P0.ravel()]),
-            t_eval=times,
-            rtol=1e-9,
-            atol=1e-12,
-            method="RK45",
-        )
-        if not sol.success:  # pragma: no cover
-            raise RuntimeError(f"moment equations failed: {sol.message}")
-        z = sol.y.T
-        cov = z[:, 3:].reshape(-1, 3, 3)
-        return times, z[:, :3].copy(), 0.5 * (cov + cov.transpose(0, 2, 1))
+        return (times, *solve_moment_ode(rhs, m0, P0, times))
     raise BvphysError(f"method must be discrete or ode, got {method!r}")

@@ -21,11 +21,11 @@ class BeyondParams:
                                                 (0 = no filter)
     lines               0.15 0.2 0.3 0.45 0.6   slopes a of the filtered lines a (4 - s~)
                         1.0
-    tau_sigmas          [0.02, 0.1]             sigmas of the success-against-tau plot
+    tau_sigmas          [0.06, 0.1]             sigmas of the success-against-tau plot
     select_trajectories 2000                    trajectories per grid point (own seed)
     frontier_sigmas     [0.04, 0.06, 0.08, 0.1] sigmas of the filtered frontier
-    generations         60                      CMA-ES generations per frontier run
-    episodes            300                     episodes per candidate
+    generations         150                     CMA-ES generations per frontier run
+    episodes            500                     episodes per candidate
     population          16                      candidates per generation
     tau0                0.8                     the filtered runs' starting tau (s)
     unfiltered          cmaes_010               [controllers] name of our best unfiltered
@@ -35,11 +35,11 @@ class BeyondParams:
 
     taus: tuple[float, ...] = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0)
     lines: tuple[float, ...] = (0.15, 0.2, 0.3, 0.45, 0.6, 1.0)
-    tau_sigmas: tuple[float, ...] = (0.02, 0.1)
+    tau_sigmas: tuple[float, ...] = (0.06, 0.1)
     select_trajectories: int = 2000
     frontier_sigmas: tuple[float, ...] = (0.04, 0.06, 0.08, 0.1)
-    generations: int = 60
-    episodes: int = 300
+    generations: int = 150
+    episodes: int = 500
     population: int = 16
     tau0: float = 0.8
     unfiltered: str = "cmaes_010"

@@ -56,16 +56,25 @@ class Record(NamedTuple):
     alive: BoolArray
 
 
+_NO_FILTER = np.zeros((0, 2))
+_NO_GAINS = np.zeros(0)
 _NO_RECORD = Record(
     np.empty((0, 0, 3)), np.empty((0, 0, 2)), np.empty((0, 0, 2)), np.empty((0, 0), dtype=np.bool_)
 )
 
 
-def supported(controller: Controller) -> bool:
+def supported(
+    controller: Controller, world: World | None = None, filtered: bool | None = None
+) -> bool:
     """Whether the compiled kernels can run ``controller`` (a line, or an RBF / RBF batch
-    with equally spaced centres; no sensor filter: filtered controllers run on the numpy
-    engine)."""
-    return HAVE_NUMBA and not has_filter(controller) and controller_code(controller) is not None
+    with equally spaced centres) in ``world``. A controller with a sensor filter
+    (``filtered``, default: whether it has one) runs in the SIMD kernels only (one light
+    source); elsewhere on the numpy engine."""
+    if not HAVE_NUMBA or controller_code(controller) is None:
+        return False
+    if has_filter(controller) if filtered is None else filtered:
+        return world is not None and world.stimulus.params_array().shape[0] == 1
+    return True
 
 
 @dataclass
@@ -80,7 +89,8 @@ class KernelPlan:
         st: stimulus sources ``(K, 7)``.
         nc0, nc1: noise form ``sigma(s) = sigma (nc0 + nc1 s)``.
         delta, d, h: sensor separation, wheelbase (length), step (time).
-        par: ``(nc0, nc1, delta, d, h, sqrt h, 1/sqrt h)`` for the SIMD kernels.
+        par: ``(nc0, nc1, delta, d, h, sqrt h, 1/sqrt h, wheel floor)`` for the SIMD
+            kernels (the floor is 0, or -inf for the filtered sde split step).
         sigma: ``(B,)`` noise intensities.
         terminate, moving_only, threads: as in :func:`bvphys.sim.rollout`.
     """
@@ -100,6 +110,8 @@ class KernelPlan:
     terminate: bool
     moving_only: bool
     threads: int
+    #: per-vehicle filter gains ``K (B,)`` (filtered controllers), else None
+    gains: FloatArray | None = None
     _noise_key: tuple[int, bytes | None] | None = field(default=None, repr=False)
     _noise: NDArray[np.uint64] = field(default_factory=lambda: np.zeros(0, np.uint64), repr=False)
 
@@ -127,18 +139,26 @@ def plan(
     terminate: bool,
     threads: int = 1,
     moving_only: bool = True,
+    gains: FloatArray | None = None,
 ) -> KernelPlan:
     """The :class:`KernelPlan` of a run of ``backend`` (``kinematic`` or ``sde``) with
-    ``controller`` in ``world``, noise intensities ``sigma (B,)`` and step ``h``."""
+    ``controller`` in ``world``, noise intensities ``sigma (B,)`` and step ``h``;
+    ``gains (B,)``: the sensor filter's K per vehicle (its state goes to :func:`run_block`)."""
     code = controller_code(controller)
     if code is None or not HAVE_NUMBA:
         raise ValueError("controller not supported by the compiled kernels")
+    if gains is not None and world.stimulus.params_array().shape[0] != 1:
+        raise ValueError("filtered controllers run in the SIMD kernels only (one source)")
     st = world.stimulus.params_array()
     nc0, nc1 = world.noise.coefficients
     delta, d = world.vehicle.delta, world.vehicle.wheelbase
     sqrt_h = math.sqrt(h)
+    # a filtered sde run is the 5-D split step: the kinematic update with F(q) itself
+    # (wheel floor -inf) and the forward displacement clipped at 0
+    split = gains is not None and backend == "sde"
+    floor = -math.inf if split else 0.0
     return KernelPlan(
-        sde=backend == "sde",
+        sde=backend == "sde" and not split,
         kind=code[0],
         cp=code[1],
         poly=rbf_poly(controller) if st.shape[0] == 1 else None,
@@ -148,11 +168,12 @@ def plan(
         delta=delta,
         d=d,
         h=h,
-        par=np.array([nc0, nc1, delta, d, h, sqrt_h, 1.0 / sqrt_h]),
+        par=np.array([nc0, nc1, delta, d, h, sqrt_h, 1.0 / sqrt_h, floor]),
         sigma=np.ascontiguousarray(sigma, dtype=np.float64),
         terminate=terminate,
         moving_only=moving_only,
         threads=threads,
+        gains=None if gains is None else np.ascontiguousarray(gains, dtype=np.float64),
     )
 
 
@@ -170,11 +191,16 @@ def run_block(
     eps: FloatArray,
     rec: Record | None = None,
     noise: NDArray[np.intp] | None = None,
+    filtered: FloatArray | None = None,
 ) -> None:
     """Advance ``state`` in place through the block's steps; ``eps (steps, n_noise, 2)``
     are the block's standard normals, vehicle b drawing column ``noise[b]`` (default b).
-    With ``rec`` the block's steps are written there."""
+    With ``rec`` the block's steps are written there; with a filtered plan its state
+    ``filtered (B, 2)`` is advanced in place too."""
     record = rec is not None
+    filt = p.gains is not None
+    if filt and filtered is None:
+        raise ValueError("a filtered plan needs the filter state")
     r = rec if rec is not None else _NO_RECORD
     if p.poly is not None:
         kind, sc, cf = p.poly
@@ -198,6 +224,9 @@ def run_block(
             p.moving_only,
             record,
             *r,
+            filt,
+            filtered if filtered is not None else _NO_FILTER,
+            p.gains if p.gains is not None else _NO_GAINS,
         )
         return
     if noise is not None:

@@ -44,10 +44,11 @@ VECTOR_WIDTH = 8
 CHUNK = 256
 
 
-# Rows of the chunk state, CHUNK slots each (see _chunk).
-X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR = range(15)
+# Rows of the chunk state, CHUNK slots each (see _chunk); QL, QR, GN: the sensor
+# filter's state and gain K (filtered controllers only).
+X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR, QL, QR, GN = range(18)
 #: First row of a vehicle's own polynomial coefficients (an RBFBatch): 3 * NMAX rows.
-COEF = 15
+COEF = 18
 ROWS = COEF + 3 * NMAX
 
 
@@ -67,7 +68,15 @@ def _step(
     moving_only: bool,
 ) -> None:
     """One step of the vehicle in slot ``i`` of the chunk state ``st`` (its noise
-    already in rows EL, ER). The same arithmetic as ``fast._chunk``."""
+    already in rows EL, ER). The same arithmetic as the numpy backends.
+
+    The readings always pass the low-pass filter ``q = (1 - K) q + K s`` (rows QL, QR,
+    gain GN): an unfiltered vehicle has K = 1 and q = 0, which gives ``q = s`` exactly,
+    so no branch is needed. The wheels are ``max(F(q), floor)`` with ``floor = par[7]``:
+    0 (no backward wheel), or -inf for the filtered sde backend, whose 5-D split step
+    (:func:`bvphys.sim.sde.filtered_sde_step`) commands F(q) itself and clips the
+    forward displacement instead; that clip, ``max(v, 0)``, never binds when both wheels
+    are >= 0, so one kinematic update serves both."""
     cx, cy, g0, eta, a11, a12, a22 = src[0], src[1], src[2], src[3], src[4], src[5], src[6]
     nc0, nc1, delta, d, h, sqrt_h, inv_sqrt_h = (
         par[0],
@@ -97,8 +106,15 @@ def _step(
     sr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
     rl = sl + scale * (nc0 + nc1 * sl) * el
     rr = sr + scale * (nc0 + nc1 * sr) * er
-    vl = max(poly_F(rbf, sc, ca, base, stride, rl), 0.0)
-    vr = max(poly_F(rbf, sc, ca, base, stride, rr), 0.0)
+    g = st[GN * CHUNK + i]
+    ql = (1.0 - g) * st[QL * CHUNK + i] + g * rl
+    qr = (1.0 - g) * st[QR * CHUNK + i] + g * rr
+    keep = al or not terminate  # a stopped vehicle's filter stops with it
+    st[QL * CHUNK + i] = ql if keep else st[QL * CHUNK + i]
+    st[QR * CHUNK + i] = qr if keep else st[QR * CHUNK + i]
+    floor = par[7]
+    vl = max(poly_F(rbf, sc, ca, base, stride, ql), floor)
+    vr = max(poly_F(rbf, sc, ca, base, stride, qr), floor)
     if sde:
         dx = x - cx
         dy = y - cy
@@ -116,8 +132,9 @@ def _step(
     else:
         v = 0.5 * (vl + vr)
         om = (vr - vl) / d
-        nx = x + v * c * h
-        ny = y + v * s * h
+        fwd = max(v, 0.0)
+        nx = x + fwd * c * h
+        ny = y + fwd * s * h
         nth = th + om * h
     st[RDL * CHUNK + i] = rl
     st[RDR * CHUNK + i] = rr
@@ -166,7 +183,18 @@ def _steps(
         for k in range(m):
             i = np.uint64(k)
             _step(
-                i, sde, rbf, st, st, COEF * CHUNK + i, CHUNK, src, sc, par, terminate, moving_only
+                i,
+                sde,
+                rbf,
+                st,
+                st,
+                COEF * CHUNK + i,
+                CHUNK,
+                src,
+                sc,
+                par,
+                terminate,
+                moving_only,
             )
     else:
         for k in range(m):
@@ -187,6 +215,9 @@ def _load(
     returns: Any,
     sigma: Any,
     cf: Any,
+    filt: bool,
+    filtered: Any,
+    gains: Any,
 ) -> None:
     """Vehicle ``b`` into slot ``k`` of the chunk state."""
     st[X * CHUNK + k] = poses[b, 0]
@@ -199,6 +230,14 @@ def _load(
     st[ALIVE * CHUNK + k] = 1.0 if alive[b] else 0.0
     st[LOST * CHUNK + k] = 1.0 if lost[b] else 0.0
     st[SIG * CHUNK + k] = sigma[b]
+    if filt:
+        st[QL * CHUNK + k] = filtered[b, 0]
+        st[QR * CHUNK + k] = filtered[b, 1]
+        st[GN * CHUNK + k] = gains[b]
+    else:  # K = 1, q = 0: the filter passes the reading through exactly
+        st[QL * CHUNK + k] = 0.0
+        st[QR * CHUNK + k] = 0.0
+        st[GN * CHUNK + k] = 1.0
     if own:
         for r in range(3 * NMAX):
             st[(COEF + r) * CHUNK + k] = cf[r // NMAX, r % NMAX, b]
@@ -206,9 +245,22 @@ def _load(
 
 
 @njit(inline="always", **FLAGS)
-def _store(st: Any, ix: Any, k: int, poses: Any, alive: Any, lost: Any, returns: Any) -> None:
+def _store(
+    st: Any,
+    ix: Any,
+    k: int,
+    poses: Any,
+    alive: Any,
+    lost: Any,
+    returns: Any,
+    filt: bool,
+    filtered: Any,
+) -> None:
     """Slot ``k`` of the chunk state back to its vehicle."""
     b = ix[k]
+    if filt:
+        filtered[b, 0] = st[QL * CHUNK + k]
+        filtered[b, 1] = st[QR * CHUNK + k]
     poses[b, 0] = st[X * CHUNK + k]
     poses[b, 1] = st[Y * CHUNK + k]
     poses[b, 2] = st[TH * CHUNK + k]
@@ -246,6 +298,9 @@ def _chunk(
     rr: Any,
     rw: Any,
     ra: Any,
+    filt: bool,
+    filtered: Any,
+    gains: Any,
 ) -> None:
     """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form.
 
@@ -262,7 +317,7 @@ def _chunk(
     m = 0
     for b in range(b0, b1):
         if alive[b] or not skip:
-            _load(st, ix, m, b, own, poses, alive, lost, returns, sigma, cf)
+            _load(st, ix, m, b, own, poses, alive, lost, returns, sigma, cf, filt, filtered, gains)
             m += 1
     rbf = kind == RBF
     for t in range(eps.shape[0]):
@@ -312,7 +367,7 @@ def _chunk(
                 keep = 0
                 for k in range(m):
                     if st[ALIVE * CHUNK + k] == 0.0:
-                        _store(st, ix, k, poses, alive, lost, returns)
+                        _store(st, ix, k, poses, alive, lost, returns, filt, filtered)
                         continue
                     if keep != k:
                         for r in range(ROWS):
@@ -321,7 +376,7 @@ def _chunk(
                     keep += 1
                 m = keep
     for k in range(m):
-        _store(st, ix, k, poses, alive, lost, returns)
+        _store(st, ix, k, poses, alive, lost, returns, filt, filtered)
 
 
 @njit(nogil=True, **FLAGS)
@@ -348,6 +403,9 @@ def block_serial(
     rr: Any,
     rw: Any,
     ra: Any,
+    filt: bool,
+    filtered: Any,
+    gains: Any,
 ) -> None:
     """All vehicles through a block of steps, chunk by chunk, on the calling thread.
 
@@ -357,8 +415,10 @@ def block_serial(
     ``noise[b] == b``; ``sigma (B,)``; ``src (7,)``
     the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from
     :func:`bvphys.kernels.rbfpoly.rbf_poly`; ``par`` = nc0, nc1, delta, wheelbase, h, sqrt(h),
-    1/sqrt(h); with ``record``, the block's poses, readings, wheel speeds and alive
-    flags go to ``rp, rr, rw, ra``.
+    1/sqrt(h), the wheel floor (0, or -inf for the filtered sde step); with ``record``,
+    the block's poses, readings, wheel speeds and alive flags go to ``rp, rr, rw, ra``;
+    with ``filt`` the sensor filter's state
+    ``filtered (B, 2)`` (updated in place) and gains ``gains (B,)``.
     """
     n = poses.shape[0]
     st = np.empty(ROWS * CHUNK)
@@ -394,6 +454,9 @@ def block_serial(
             rr,
             rw,
             ra,
+            filt,
+            filtered,
+            gains,
         )
 
 
@@ -421,6 +484,9 @@ def block_parallel(
     rr: Any,
     rw: Any,
     ra: Any,
+    filt: bool,
+    filtered: Any,
+    gains: Any,
 ) -> None:
     """:func:`block_serial` with the chunks shared among numba's threads (vehicles are
     independent, so the numbers do not depend on the thread count)."""
@@ -459,6 +525,9 @@ def block_parallel(
             rr,
             rw,
             ra,
+            filt,
+            filtered,
+            gains,
         )
 
 

@@ -153,8 +153,7 @@ def _start_filter(
         if f0.shape != (b, 2) or not np.all(np.isfinite(f0)):
             raise BvphysError(f"filtered0 must be ({b}, 2) finite readings, got {f0.shape}")
         sensor.value = f0
-    elif sensor.start == "settled" and not np.all(sensor.gains == 1.0):
-        # (tau <= h everywhere: no filter, so nothing to settle and nothing drawn)
+    elif sensor.start == "settled":
         eps = rng.standard_normal((n_noise, 2))
         if noise_index is not None:
             eps = eps[noise_index]
@@ -162,12 +161,18 @@ def _start_filter(
         sensor.settle(s_true, sigma, world.noise, eps)
 
 
-def _use_kernels(engine: str, backend: str, controller: Controller, world: World) -> bool:
+def _use_kernels(
+    engine: str, backend: str, controller: Controller, world: World, sensor: FilterBank | None
+) -> bool:
     if engine not in ENGINES:
         raise BvphysError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if engine == "numpy" or backend not in COMPILED:
         return False
-    ok = kernels.supported(controller) and world.vehicle.clip_wheels
+    if sensor is None:
+        ok = kernels.supported(controller, world, filtered=False)
+    else:  # the SIMD kernels keep a filter started settled or handed over (not raw)
+        ok = kernels.supported(controller, world) and sensor.value is not None
+    ok = ok and world.vehicle.clip_wheels
     if engine == "kernels" and not ok:
         raise BvphysError(f"the compiled kernels do not support {type(controller).__name__}")
     return ok
@@ -221,7 +226,9 @@ def simulate(
             from :attr:`Rollout.filtered`); default: a filtered controller starts its
             filter as its ``start`` says, ``settled`` drawing ``(B, 2)`` normals (or
             ``(max(noise_index) + 1, 2)``) before the first step
-            (:mod:`bvphys.model.filters`). Filtered controllers run on the numpy engine.
+            (:mod:`bvphys.model.filters`). With ``terminate`` a stopped vehicle's filter
+            stops with it. Filtered controllers run in the SIMD kernels (one source, a
+            settled or handed-over filter) or on the numpy engine.
     """
     if not (np.isfinite(h) and h > 0):
         raise BvphysError(f"the time step h must be > 0, got {h}")
@@ -231,11 +238,29 @@ def simulate(
     b = poses.shape[0]
     n = steps_for(t_f, h)
     sig = _sigma_array(sigma, world.noise, b)
-    compiled = _use_kernels(engine, backend, controller, world)
-    sensor = None if compiled else FilterBank.of(controller, b, h)
+    n_noise = b
+    if noise_index is not None:
+        noise_index = np.asarray(noise_index, dtype=np.intp)
+        if noise_index.shape != (b,) or noise_index.min() < 0:
+            raise BvphysError(f"noise_index must be (B,) = ({b},) non-negative integers")
+        n_noise = int(noise_index.max()) + 1
+    sensor = FilterBank.of(controller, b, h)
+    if sensor is not None and np.all(sensor.gains == 1.0):
+        sensor = None  # tau <= h everywhere: no filter (nothing drawn, nothing kept)
+    if sensor is not None:
+        _start_filter(sensor, world, poses, sig, rng, n_noise, noise_index, filtered0)
+    compiled = _use_kernels(engine, backend, controller, world, sensor)
     if compiled:
         plan = kernels.plan(
-            backend, world, controller, sig, h, terminate, threads, reward_moving_only
+            backend,
+            world,
+            controller,
+            sig,
+            h,
+            terminate,
+            threads,
+            reward_moving_only,
+            None if sensor is None else sensor.gains,
         )
         contacts = no_contacts(b)
     else:
@@ -253,14 +278,6 @@ def simulate(
         alive_path = np.empty((n + 1, b), dtype=bool)
         alive_path[0] = alive
     start = poses.copy()
-    n_noise = b
-    if noise_index is not None:
-        noise_index = np.asarray(noise_index, dtype=np.intp)
-        if noise_index.shape != (b,) or noise_index.min() < 0:
-            raise BvphysError(f"noise_index must be (B,) = ({b},) non-negative integers")
-        n_noise = int(noise_index.max()) + 1
-    if sensor is not None:
-        _start_filter(sensor, world, poses, sig, rng, n_noise, noise_index, filtered0)
     # at least a few steps per block: each kernel call loads and stores the whole state
     block = min(n, max(_MIN_BLOCK_STEPS, _NOISE_BLOCK // (2 * b)))
     for k0, eps_block in noise_blocks(rng, n, block, n_noise, compiled and threads > 1):
@@ -275,15 +292,21 @@ def simulate(
                     alive_path[k0 + 1 : k0 + 1 + nb],
                 )
             state = kernels.BlockState(poses, alive, lost, returns)
-            kernels.run_block(plan, state, eps_block, rec, noise_index)
+            kernels.run_block(
+                plan, state, eps_block, rec, noise_index, None if sensor is None else sensor.value
+            )
             continue
         if noise_index is not None:
             eps_block = eps_block[:, noise_index]
         for j in range(nb):
+            before = None if sensor is None else sensor.value
             new, readings, wheels = step(poses, eps_block[j])
             returns += np.where(alive, step_reward(readings, wheels, h, reward_moving_only), 0.0)
             if terminate:
                 new = np.where(alive[:, None], new, poses)
+                now = None if sensor is None else sensor.value
+                if sensor is not None and now is not None and before is not None:
+                    sensor.value = np.where(alive[:, None], now, before)  # stops with it
             ok = heading_ok(world.stimulus, new)
             lost |= ~ok
             alive = alive & ok

@@ -7,6 +7,7 @@ from bvphys import kernels
 from bvphys.kernels import rbfpoly
 from bvphys.kernels import scalar as fast
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
+from bvphys.model.filters import SensorFilter
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
@@ -205,3 +206,90 @@ def test_recording_does_not_change_numbers():
         np.testing.assert_array_equal(full.final_poses, end.final_poses)
         np.testing.assert_array_equal(full.returns, end.returns)
         np.testing.assert_array_equal(full.lost, end.lost)
+
+
+_FILTER_BASE = RBFController.fit_line(line=LinearController(a=0.3))
+FILTERED = {
+    "line": LinearController(a=0.3, filter=SensorFilter(0.8)),
+    "rbf": RBFController(
+        _FILTER_BASE.centres, _FILTER_BASE.width, _FILTER_BASE.weights, filter=SensorFilter(0.6)
+    ),
+    "batch": RBFBatch.stack(
+        _FILTER_BASE,
+        np.tile(_FILTER_BASE.weights_array, (300, 1)) * np.linspace(0.8, 1.2, 300)[:, None],
+        np.linspace(0.3, 1.5, 300),
+    ),
+}
+
+
+@pytest.mark.parametrize("record", [False, True])
+@pytest.mark.parametrize("terminate", [False, True])
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+@pytest.mark.parametrize("name", list(FILTERED))
+def test_filtered_kernels_agree_with_numpy(name, backend, terminate, record):
+    """The SIMD kernels keep the sensor filter (issue 17): poses, returns, the final
+    filter state (frozen with a stopped vehicle) and the recorded wheels agree with the
+    numpy reference to 1e-9, with a tau per vehicle in a batch too."""
+    p0 = np.tile([-2.8, 1.2, 0.0], (300, 1))
+    kw = dict(sigma=0.1, backend=backend, terminate=terminate, record=record)
+    a = simulate(
+        World(), FILTERED[name], p0, 8.0, 0.05, np.random.default_rng(1), engine="numpy", **kw
+    )
+    b = simulate(
+        World(), FILTERED[name], p0, 8.0, 0.05, np.random.default_rng(1), engine="kernels", **kw
+    )
+    np.testing.assert_allclose(b.poses, a.poses, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(b.filtered, a.filtered, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(b.returns, a.returns, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(b.lost, a.lost)
+    if record:
+        np.testing.assert_allclose(b.wheel_speeds, a.wheel_speeds, atol=1e-9, rtol=0)
+
+
+def test_a_planted_filter_error_in_the_kernels_would_be_caught():
+    """Twin of the test above: the kernels with another tau than the reference differ
+    far beyond its 1e-9 (the comparison can fail)."""
+    p0 = np.tile([-2.8, 1.2, 0.0], (300, 1))
+    a = simulate(
+        World(),
+        FILTERED["line"],
+        p0,
+        8.0,
+        0.05,
+        np.random.default_rng(1),
+        sigma=0.1,
+        engine="numpy",
+        record=False,
+    )
+    wrong = LinearController(a=0.3, filter=SensorFilter(0.88))
+    b = simulate(
+        World(),
+        wrong,
+        p0,
+        8.0,
+        0.05,
+        np.random.default_rng(1),
+        sigma=0.1,
+        engine="kernels",
+        record=False,
+    )
+    assert np.abs(b.final_poses - a.final_poses).max() > 1e-3
+
+
+def test_filtered_runs_the_kernels_cannot_take_fall_back_to_numpy():
+    """A raw-started filter and a world of two sources run on the numpy engine under
+    ``auto``; ``engine="kernels"`` says it cannot."""
+    from bvphys.errors import BvphysError
+    from bvphys.model.stimulus import Source, Stimulus
+
+    raw = LinearController(a=0.3, filter=SensorFilter(0.8, start="raw"))
+    two = World(stimulus=Stimulus((Source(), Source(centre=(1.0, 0.0)))))
+    p0 = np.tile([-2.8, 1.2, 0.0], (50, 1))
+    for world, ctrl in ((World(), raw), (two, FILTERED["line"])):
+        auto = simulate(world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), sigma=0.1)
+        ref = simulate(
+            world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), sigma=0.1, engine="numpy"
+        )
+        np.testing.assert_array_equal(auto.poses, ref.poses)
+        with pytest.raises(BvphysError, match="kernels do not support"):
+            simulate(world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), engine="kernels")

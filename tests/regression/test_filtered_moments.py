@@ -25,24 +25,14 @@ from bvphys.model.controllers import LinearController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from tests.regression.test_moments_vs_ensembles import agrees  # Z = 4 SE
 
-Z = 4.0
 N = 16000
 H = 0.05
 TAU = 0.8
 OBLIQUE = np.array([-2.5, 0.8, 0.6])
 NOISE = ((0.001, 21), (0.002, 22))
 CTRL = LinearController(a=0.3, filter=SensorFilter(TAU))
-
-
-def agrees(sample: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> bool:
-    """Sample ``(n, D)`` against a mean ``(D,)`` and covariance ``(D, D)`` at Z SE."""
-    n = sample.shape[0]
-    C = np.cov(sample.T)
-    if np.any(np.abs(sample.mean(axis=0) - mean) > Z * np.sqrt(np.diag(C) / n)):
-        return False
-    d = np.sqrt(np.diag(cov))
-    return bool(np.all(np.abs(C - cov) <= Z * np.sqrt((np.outer(d, d) ** 2 + cov**2) / n)))
 
 
 def checks(backend: str, sigma: float, seed: int, tau: float = TAU) -> list[bool]:

@@ -32,11 +32,10 @@ def run(ctrl, backend="kinematic", n=200, t_f=4.0, seed=3, sigma=0.1, **kw):
     )
 
 
-def test_tau_at_most_h_is_no_filter_bit_for_bit():
-    """(On the numpy engine: unfiltered runs may take the compiled kernels, equal to
-    rounding only.)"""
-    plain = run(LinearController(a=0.3), record=False, engine="numpy")
-    same = run(LinearController(a=0.3, filter=SensorFilter(H)), record=False)
+@pytest.mark.parametrize("engine", ["numpy", "auto"])
+def test_tau_at_most_h_is_no_filter_bit_for_bit(engine):
+    plain = run(LinearController(a=0.3), record=False, engine=engine)
+    same = run(LinearController(a=0.3, filter=SensorFilter(H)), record=False, engine=engine)
     np.testing.assert_array_equal(plain.final_poses, same.final_poses)
 
 
@@ -112,14 +111,12 @@ def test_a_batch_with_a_tau_per_vehicle_matches_each_controller_alone():
         )
 
 
-def test_compiled_kernels_refuse_a_filter_and_auto_uses_numpy():
+def test_auto_engine_runs_a_filtered_controller_in_the_kernels():
+    """(Their agreement with numpy: tests/kernels/test_kernels.py.)"""
     ctrl = LinearController(a=0.3, filter=SensorFilter(0.8))
-    with pytest.raises(BvphysError, match="kernels do not support"):
-        run(ctrl, engine="kernels")
-    np.testing.assert_array_equal(
-        run(ctrl, engine="auto", record=False).final_poses,
-        run(ctrl, engine="numpy", record=False).final_poses,
-    )
+    auto = run(ctrl, engine="auto", record=False).final_poses
+    np.testing.assert_array_equal(auto, run(ctrl, engine="kernels", record=False).final_poses)
+    np.testing.assert_allclose(auto, run(ctrl, engine="numpy", record=False).final_poses, atol=1e-9)
 
 
 def test_controller_json_round_trip_with_a_filter():
