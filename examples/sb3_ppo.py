@@ -44,15 +44,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check-every", type=int, default=4, help="rollouts between validations")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path, default=None, help="write the result here")
-    ap.add_argument("--save", type=Path, default=None, help="save the kept model (.zip)")
+    ap.add_argument(
+        "--save",
+        type=Path,
+        default=Path("results/ppo/model.zip"),
+        help="where the kept model goes (default results/ppo/model.zip; load with PPO.load)",
+    )
     args = ap.parse_args(argv)
     if not 0 <= args.sigma <= 1 or args.budget_minutes <= 0 or args.envs < 1:
         print("sb3_ppo: error: need 0 <= --sigma <= 1, --budget-minutes > 0, --envs >= 1")
         return 2
-    for path in (args.json, args.save):
-        if path is not None and not path.parent.is_dir():
-            print(f"sb3_ppo: error: folder {path.parent} does not exist; create it first")
-            return 2
+    if args.json is not None and not args.json.parent.is_dir():
+        print(f"sb3_ppo: error: folder {args.json.parent} does not exist; create it first")
+        return 2
+    if args.save.exists() and args.save.is_dir():
+        print(f"sb3_ppo: error: --save {args.save} is a folder; name a .zip file")
+        return 2
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     env = SB3VecEnv(num_envs=args.envs, sigma=args.sigma)
@@ -81,8 +88,9 @@ def main(argv: list[str] | None = None) -> int:
         f"[{100 * res.ci95[0]:.1f}, {100 * res.ci95[1]:.1f}] at 8 s over {res.n} episodes "
         f"from the Table II start; {out['timesteps']} steps in {wall:.0f} s"
     )
-    if args.save is not None:
-        model.save(args.save)
+    args.save.parent.mkdir(parents=True, exist_ok=True)  # inputs checked above
+    model.save(args.save)
+    print(f"model: {args.save}")
     if args.json is not None:
         tmp = args.json.with_suffix(args.json.suffix + ".tmp")
         tmp.write_text(json.dumps(out, indent=2))

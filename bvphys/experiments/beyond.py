@@ -34,7 +34,7 @@ from bvphys.learn.sweep import make_executor, sweep
 from bvphys.model.controllers import Controller, LinearController
 from bvphys.model.filters import filter_of
 from bvphys.model.seeding import seed_of
-from bvphys.viz.plots import beyond_frontier_figure, save_figure, tau_figure
+from bvphys.viz.plots import beyond_frontier_figure, frontier_figure, save_figure, tau_figure
 
 #: verdict margin in combined standard errors (two-sided, about 5% false alarm)
 VERDICT_Z = 2.0
@@ -46,9 +46,17 @@ def _se(p: float, n: int) -> float:
     return math.sqrt(max(p * (1 - p), 0.0) / n)
 
 
-def _success(world: Any, ctrl: Controller, sigma: float, n: int, seed: int) -> float:
+def _success_at(
+    world: Any, ctrl: Controller, sigma: float, n: int, seed: int, duration: float
+) -> float:
+    """Table II success at ``duration`` from the Table II start on noise ``seed``."""
     rng = np.random.default_rng(seed)
-    return float(evaluate(world, ctrl, [sigma], TABLE2_START, n, T8, H, rng)[0]["success_rate"])
+    row = evaluate(world, ctrl, [sigma], TABLE2_START, n, duration, H, rng)[0]
+    return float(row["success_rate"])
+
+
+def _success(world: Any, ctrl: Controller, sigma: float, n: int, seed: int) -> float:
+    return _success_at(world, ctrl, sigma, n, seed, T8)
 
 
 def _line(a: float, tau: float) -> LinearController:
@@ -223,9 +231,8 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
             fseeds[q["sigma"]],
         )
         ctrl_json = q.pop("controller")
-        rows.append(
-            q | {"success": p, "se": _se(p, n2), "tau": ctrl_json.get("filter", {}).get("tau")}
-        )
+        tau = ctrl_json.get("filter", {}).get("tau")
+        rows.append(q | {"success": p, "se": _se(p, n2), "tau": tau, "controller_json": ctrl_json})
     for name in ("naive", names[-1]):
         for s in bp.frontier_sigmas:
             p = _success(scenario.world, ctrls[name], s, n2, fseeds[s])
@@ -246,6 +253,33 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
             f"{n2} trajectories per point",
         ),
         figs / "frontier_filtered",
+    )
+    # the frontier figure (8 s against 20 s) at the last sigma, the filtered runs added
+    at_last = [q for q in rows if abs(q["sigma"] - last) < 1e-9 and "controller_json" in q]
+    scatter = []
+    for q in at_last:
+        ctrl = controller_from_json(q["controller_json"])
+        p20 = _success_at(scenario.world, ctrl, last, n2, fseeds[last], 20.0)
+        scatter.append({"weights": q["name"], "success@8": q["success"], "success@20": p20})
+    for q in rows:
+        q.pop("controller_json", None)
+    refs = [
+        {
+            "name": name,
+            "success@8": t2[name][-1],
+            "success@20": _success_at(scenario.world, ctrls[name], last, n2, fseeds[last], 20.0),
+        }
+        for name in names
+    ]
+    result.figures += save_figure(
+        frontier_figure(
+            scatter,
+            [],
+            refs,
+            paper_at.get(last),
+            f"sigma = {last:g}: the CMA-ES frontier runs with and without a learnt filter",
+        ),
+        figs / f"frontier_8s_20s_sigma_{last:g}",
     )
     result.tables.append(
         Table(

@@ -85,3 +85,31 @@ def test_ppo_learns_beyond_the_naive_line():
     )
     se = math.sqrt(ppo.rate * (1 - ppo.rate) / ppo.n + line.rate * (1 - line.rate) / line.n)
     assert ppo.rate - line.rate > 4 * se, (ppo, line)
+
+
+def test_the_ppo_example_writes_its_json_and_model(tmp_path):
+    """examples/sb3_ppo.py with a 3-second budget: the JSON has the documented keys and
+    a rate inside its own interval; the model file loads back."""
+    import json
+
+    from examples.sb3_ppo import main
+
+    out, model = tmp_path / "ppo.json", tmp_path / "m" / "model.zip"
+    argv = ["--budget-minutes", "0.05", "--envs", "8", "--json", str(out), "--save", str(model)]
+    assert main(argv) == 0
+    res = json.loads(out.read_text())
+    keys = {"algorithm", "sigma", "timesteps", "wall_s", "success_rate", "success_ci95"}
+    assert keys <= set(res) and res["sigma"] == 0.08
+    lo, hi = res["success_ci95"]
+    assert lo <= res["success_rate"] <= hi
+    assert PPO.load(model).num_timesteps == res["timesteps"]
+
+
+@pytest.mark.parametrize("bad", [["--sigma", "-1"], ["--budget-minutes", "0"], ["--envs", "0"]])
+def test_the_ppo_example_refuses_bad_input_and_writes_nothing(tmp_path, bad, capsys):
+    from examples.sb3_ppo import main
+
+    out = tmp_path / "x.json"
+    assert main([*bad, "--json", str(out), "--save", str(tmp_path / "m" / "a.zip")]) == 2
+    assert "sb3_ppo: error:" in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []

@@ -75,6 +75,6 @@ def test_reduced_beyond_runs_end_to_end(tmp_path: Path) -> None:
     learnt = [r for r in res.data["frontier"] if r["name"] == "CMA-ES, F(s~) and tau"]
     assert learnt and learnt[0]["tau"] is not None
     pngs = [f for f in res.figures if f.endswith(".png")]
-    assert len(pngs) == 2
+    assert len(pngs) == 3
     for f in pngs:
         check_png(f)
