@@ -83,3 +83,42 @@ def test_the_paired_check_catches_a_planted_error() -> None:
     power against them; the moment checks are the ones for those."""
     gap, se = paired_gap(World(), UNCLIPPED, 0.1, seed=7)
     assert abs(gap) > Z * se, ("clipping in one backend only", gap, se)
+
+
+def _rbf_gap(amp: float, seed: int, n: int = 8000) -> tuple[float, float]:
+    """Paired (kinematic - sde) final S, unclipped, for the RBF fit of 0.3 (4 - s) with an
+    alternating ripple of ``amp`` (speed units) on its weights, from the Table II start."""
+    from bvphys.model.controllers import RBFController
+
+    base = RBFController.fit_line(line=LinearController(a=0.3))
+    ctrl = base.with_weights(base.weights_array + amp * (-1.0) ** np.arange(base.n))
+    s = {}
+    for name in ("kinematic", "sde"):
+        r = simulate(
+            UNCLIPPED,
+            ctrl,
+            np.tile([-2.8, 1.2, 0.0], (n, 1)),
+            8.0,
+            0.05,
+            np.random.default_rng(seed),
+            sigma=0.1,
+            backend=name,
+            record=False,
+        )
+        s[name] = UNCLIPPED.stimulus.value(r.final_poses[:, 0], r.final_poses[:, 1])
+    d = s["kinematic"] - s["sde"]
+    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
+
+
+def test_an_F_that_varies_on_the_reading_noise_scale_separates_the_models() -> None:
+    """Why controllers learnt on one backend do not match on the other (README,
+    "Learnt controllers: a second, larger gap"): eq. (5) keeps F and F' at the true
+    reading, the kinematic wheel is F of the noisy reading (noise sd sigma / sqrt(h) =
+    0.45 at sigma 0.1). For the smooth fit of a line they agree (within 4 paired SE,
+    seed 9); with a ripple of 0.6 on the weights (bumps 0.4 apart, like a learnt F's) the
+    unclipped models differ by more than 4 paired SE (seed 9; measured +0.088, SE 0.015
+    on 4000 with seed 7): the planted twin of the agreement."""
+    smooth, se0 = _rbf_gap(0.0, 9)
+    rippled, se1 = _rbf_gap(0.6, 9)
+    assert abs(smooth) <= Z * se0, (smooth, se0)
+    assert abs(rippled) > Z * se1, (rippled, se1)
