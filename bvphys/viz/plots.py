@@ -222,6 +222,28 @@ def frontier_figure(
     return fig
 
 
+def _success_curve(ax: Any, i: int, x: Any, success: Any, se: Any, label: str) -> None:
+    """One curve of success (fractions, plotted in %) with 2-SE bars, colour ``C{i}``."""
+    ax.errorbar(
+        x,
+        100 * np.asarray(success),
+        yerr=200 * np.asarray(se),
+        color=f"C{i}",
+        marker="o",
+        capsize=3,
+        label=label,
+    )
+
+
+def _success_axes(ax: Any, xlabel: str, title: str) -> None:
+    """Labels, grid and legend of a Table II success-at-8-s plot."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("Table II success at 8 s (%)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
 def tau_figure(curves: dict[float, dict[str, Any]], title: str) -> Figure:
     """Success at 8 s (%) against the filter's tau (s), one curve per sigma: for each
     tau the best line ``a (4 - s~)`` of the grid, with 2-SE bars; tau = 0 is no filter.
@@ -229,21 +251,8 @@ def tau_figure(curves: dict[float, dict[str, Any]], title: str) -> Figure:
     fig = _figure(6.4, 4.2)
     ax = fig.subplots()
     for i, (sigma, c) in enumerate(sorted(curves.items())):
-        y = 100 * np.asarray(c["success"])
-        ax.errorbar(
-            c["taus"],
-            y,
-            yerr=200 * np.asarray(c["se"]),
-            color=f"C{i}",
-            marker="o",
-            capsize=3,
-            label=f"sigma = {sigma:g}",
-        )
-    ax.set_xlabel("filter time constant tau (s); 0 = raw readings")
-    ax.set_ylabel("Table II success at 8 s (%)")
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+        _success_curve(ax, i, c["taus"], c["success"], c["se"], f"sigma = {sigma:g}")
+    _success_axes(ax, "filter time constant tau (s); 0 = raw readings", title)
     return fig
 
 
@@ -258,21 +267,10 @@ def beyond_frontier_figure(
     names = list(dict.fromkeys(r["name"] for r in rows))
     for i, name in enumerate(names):
         rs = sorted((r for r in rows if r["name"] == name), key=lambda r: r["sigma"])
-        ax.errorbar(
-            [r["sigma"] for r in rs],
-            [100 * r["success"] for r in rs],
-            yerr=[200 * r["se"] for r in rs],
-            color=f"C{i}",
-            marker="o",
-            capsize=3,
-            label=name,
-        )
+        x = [r["sigma"] for r in rs]
+        _success_curve(ax, i, x, [r["success"] for r in rs], [r["se"] for r in rs], name)
     if paper:
         xs = sorted(paper)
         ax.plot(xs, [paper[x] for x in xs], "k*", ms=9, label="paper's RBF (Table II, 50 trials)")
-    ax.set_xlabel("sigma")
-    ax.set_ylabel("Table II success at 8 s (%)")
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _success_axes(ax, "sigma", title)
     return fig
