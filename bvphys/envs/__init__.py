@@ -8,10 +8,18 @@ from bvphys.envs.braitenberg import (
     ENV_ID,
     BraitenbergEnv,
     BraitenbergVectorEnv,
+    InvalidActionError,
     register,
 )
 from bvphys.envs.params import EnvParams
 
 register()
 
-__all__ = ["ENV_ID", "BraitenbergEnv", "BraitenbergVectorEnv", "EnvParams", "register"]
+__all__ = [
+    "ENV_ID",
+    "BraitenbergEnv",
+    "BraitenbergVectorEnv",
+    "EnvParams",
+    "InvalidActionError",
+    "register",
+]

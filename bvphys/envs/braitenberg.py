@@ -35,7 +35,9 @@ Why ``unicycle`` by default: independent exploration noise on two wheels 0.045 a
 turns the vehicle by about 2 rad per step, so a Gaussian policy on wheels can only hold
 a straight line with both wheels saturated.
 
-An action outside the space, of the wrong shape, or not finite raises ``ValueError``.
+An action outside the space, of the wrong shape, or not finite raises
+:class:`InvalidActionError`, which is both Gymnasium's ``gymnasium.error.InvalidAction``
+and a ``ValueError`` (no silent clipping).
 
 ## Observation space
 
@@ -99,16 +101,21 @@ AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetM
 TRAIL = 200
 
 
+class InvalidActionError(gym.error.InvalidAction, ValueError):
+    """An action not in the action space: Gymnasium's ``InvalidAction`` (its error for
+    this case) and a ``ValueError``, so either ``except`` catches it."""
+
+
 def _check_action(space: Any, action: Any, shape: tuple[int, ...] | None) -> NDArray[Any]:
-    """The action as an array of ``shape``; raises ValueError if its shape is wrong or
-    an entry is not finite or outside ``space`` (no silent clipping)."""
+    """The action as an array of ``shape``; raises :class:`InvalidActionError` if its
+    shape is wrong or an entry is not finite or outside ``space`` (no silent clipping)."""
     a = np.asarray(action)
     if a.shape != shape:
-        raise ValueError(f"action has shape {a.shape}, expected {shape}")
+        raise InvalidActionError(f"action has shape {a.shape}, expected {shape}")
     if not np.issubdtype(a.dtype, np.number):
-        raise ValueError(f"action must be numeric, got dtype {a.dtype}")
+        raise InvalidActionError(f"action must be numeric, got dtype {a.dtype}")
     if not np.all(np.isfinite(a)) or np.any(a < space.low) or np.any(a > space.high):
-        raise ValueError(f"action {a.tolist()} is outside the action space {space}")
+        raise InvalidActionError(f"action {a.tolist()} is outside the action space {space}")
     return a
 
 

@@ -240,13 +240,16 @@ def test_filtered_observation_is_less_noisy_than_the_raw_one():
     ],
 )
 def test_bad_actions_raise(bad):
+    """Gymnasium's error for an action not in the space (``gymnasium.error.InvalidAction``),
+    which is a ValueError too."""
     env = BraitenbergEnv()
     env.reset(seed=0)
-    with pytest.raises(ValueError):
+    with pytest.raises(gym.error.InvalidAction) as err:
         env.step(bad)
+    assert isinstance(err.value, ValueError)
     venv = BraitenbergVectorEnv(num_envs=2)
     venv.reset(seed=0)
-    with pytest.raises(ValueError):
+    with pytest.raises(gym.error.InvalidAction):
         venv.step(np.stack([bad, bad]) if bad.shape == (2,) else np.zeros((2, 3)))
 
 
