@@ -21,7 +21,6 @@ what it catches is what training on eq. (5) learnt.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -33,7 +32,7 @@ from bvphys.learn.trainer import train_or_load
 from bvphys.model.controllers import Controller, LinearController, RBFController
 from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.model.world import World
-from bvphys.sim.rollout import simulate
+from tests.regression.test_kinematic_vs_sde import final_s, mean_se
 
 Z = 4.0
 N = 4000
@@ -50,37 +49,28 @@ SETTINGS = {
 }
 
 
-def _success(ctrl: Controller, backend: str) -> np.ndarray:
-    w = World()
-    r = simulate(
-        w,
-        ctrl,
-        np.tile(TABLE2_START, (N, 1)),
-        8.0,
-        0.05,
-        np.random.default_rng(5),
-        sigma=SIGMA,
-        backend=backend,
-        record=False,
-    )
-    f = r.final_poses
-    return (w.stimulus.value(f[:, 0], f[:, 1]) >= SUCCESS_THRESHOLD).astype(np.float64)
-
-
 def _gap(ctrl: Controller) -> tuple[float, float]:
     """Paired (sde - kinematic) success rate and its standard error."""
-    d = _success(ctrl, "sde") - _success(ctrl, "kinematic")
-    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
+    ok = {
+        b: (final_s(World(), ctrl, TABLE2_START, N, SIGMA, 5, b) >= SUCCESS_THRESHOLD)
+        for b in ("sde", "kinematic")
+    }
+    return mean_se(ok["sde"].astype(np.float64) - ok["kinematic"])
 
 
-def test_cmaes_on_the_sde_backend_finds_an_F_that_fails_on_the_kinematic_vehicle() -> None:
+def _fires(gap: float, se: float) -> bool:
+    """The check: sde ahead by more than 4 paired SE and by at least 20 points."""
+    return gap > max(Z * se, 0.20)
+
+
+def test_cmaes_on_the_sde_backend_finds_an_F_that_fails_on_the_kinematic_vehicle(
+    tmp_path: Path,
+) -> None:
     sc = load_scenario("train/sigma_0.1_cmaes")
     sc = replace(sc, training=replace(sc.training, backend="sde", **SETTINGS))
-    with tempfile.TemporaryDirectory() as tmp:
-        trained = train_or_load(sc, Path(tmp), seed=1)
-    gap, se = _gap(trained)
-    assert gap > max(Z * se, 0.20), (gap, se)
+    gap, se = _gap(train_or_load(sc, tmp_path, seed=1))
+    assert _fires(gap, se), (gap, se)
     # the twin: the smooth start of the same run, on the same noise
     smooth, se0 = _gap(RBFController.fit_line(line=LinearController(a=0.3)))
-    assert not smooth > max(Z * se0, 0.20), (smooth, se0)
+    assert not _fires(smooth, se0), (smooth, se0)
     assert abs(smooth) < Z * se0, (smooth, se0)

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
-from bvphys.model.controllers import LinearController
+from bvphys.model.controllers import Controller, LinearController
 from bvphys.model.params import VehicleParams
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
@@ -32,27 +33,46 @@ STATED_GAP = {0.06: 0.0156, 0.1: 0.0387}
 STATED_SE = {0.06: 0.0030, 0.1: 0.0040}
 
 
+def final_s(
+    world: World,
+    ctrl: Controller,
+    start: ArrayLike,
+    n: int,
+    sigma: float,
+    seed: int,
+    backend: str,
+    h: float = 0.05,
+) -> np.ndarray:
+    """True stimulus ``(n,)`` at the final poses of ``n`` vehicles after 8 s from
+    ``start``; the same ``seed`` gives every backend the same draws (paired)."""
+    r = simulate(
+        world,
+        ctrl,
+        np.tile(start, (n, 1)),
+        8.0,
+        h,
+        np.random.default_rng(seed),
+        sigma=sigma,
+        backend=backend,
+        record=False,
+    )
+    f = r.final_poses
+    return world.stimulus.value(f[:, 0], f[:, 1])
+
+
+def mean_se(d: np.ndarray) -> tuple[float, float]:
+    """Mean of the per-trajectory differences ``d`` and its (paired) standard error."""
+    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
+
+
 def paired_gap(
     world_kin: World, world_sde: World, sigma: float, seed: int, h_sde: float = 0.05
 ) -> tuple[float, float]:
     """Mean and standard error of (kinematic - sde) final true stimulus, same draws."""
-    s = {}
-    for name, world, h in (("kinematic", world_kin, 0.05), ("sde", world_sde, h_sde)):
-        r = simulate(
-            world,
-            LinearController(),
-            np.tile(P0, (N, 1)),
-            8.0,
-            h,
-            np.random.default_rng(seed),
-            sigma=sigma,
-            backend=name,
-            record=False,
-        )
-        f = r.final_poses
-        s[name] = world.stimulus.value(f[:, 0], f[:, 1])
-    d = s["kinematic"] - s["sde"]
-    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
+    line = LinearController()
+    kin = final_s(world_kin, line, P0, N, sigma, seed, "kinematic")
+    sde = final_s(world_sde, line, P0, N, sigma, seed, "sde", h_sde)
+    return mean_se(kin - sde)
 
 
 UNCLIPPED = World(vehicle=VehicleParams(clip_wheels=False))
@@ -92,22 +112,9 @@ def _rbf_gap(amp: float, seed: int, n: int = 8000) -> tuple[float, float]:
 
     base = RBFController.fit_line(line=LinearController(a=0.3))
     ctrl = base.with_weights(base.weights_array + amp * (-1.0) ** np.arange(base.n))
-    s = {}
-    for name in ("kinematic", "sde"):
-        r = simulate(
-            UNCLIPPED,
-            ctrl,
-            np.tile([-2.8, 1.2, 0.0], (n, 1)),
-            8.0,
-            0.05,
-            np.random.default_rng(seed),
-            sigma=0.1,
-            backend=name,
-            record=False,
-        )
-        s[name] = UNCLIPPED.stimulus.value(r.final_poses[:, 0], r.final_poses[:, 1])
-    d = s["kinematic"] - s["sde"]
-    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
+    start = [-2.8, 1.2, 0.0]
+    kin = final_s(UNCLIPPED, ctrl, start, n, 0.1, seed, "kinematic")
+    return mean_se(kin - final_s(UNCLIPPED, ctrl, start, n, 0.1, seed, "sde"))
 
 
 def test_an_F_that_varies_on_the_reading_noise_scale_separates_the_models() -> None:
