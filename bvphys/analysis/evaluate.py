@@ -35,6 +35,7 @@ from bvphys.model.controllers import Controller
 from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from bvphys.sim.state import SimState
 
 FloatArray = NDArray[np.float64]
 
@@ -109,37 +110,36 @@ class Windowed(NamedTuple):
     lost: NDArray[np.bool_]  # (B,)
     contacts: NDArray[np.int64]  # (B,)
     low: FloatArray  # (B,) least true stimulus over the window
-    filtered: FloatArray | None  # (B, 2) the sensor filter's state at the end, or None
+    state: SimState  # the state at the end (continue a run from it)
 
 
 def run_with_window(
     world: World,
     controller: Controller,
-    poses0: FloatArray,
+    poses0: FloatArray | None,
     duration: float,
     h: float,
     rng: np.random.Generator,
     window: float = STAY_WINDOW,
+    state: SimState | None = None,
     **kw: Any,
 ) -> Windowed:
-    """Run B vehicles as :func:`simulate` would, unrecorded, and return the final poses
-    ``(B, 3)``, the lost flags and contact counts ``(B,)``, the least true stimulus
-    ``(B,)`` of each vehicle over the last ``window`` (time units; all of a shorter run),
-    and a filtered controller's filter state (carried across the two segments)."""
+    """Run B vehicles as :func:`simulate` would (from ``poses0 (B, 3)`` or ``state``),
+    unrecorded, and return the final poses ``(B, 3)``, the lost flags and contact counts
+    ``(B,)``, the least true stimulus ``(B,)`` of each vehicle over the last ``window``
+    (time units; all of a shorter run), and the final state: the run is two segments, the
+    second continuing the first's state."""
     stim = world.stimulus
     start = max(0.0, duration - window)
     if kw.get("backend") == "physics" or start <= 0.0:
-        roll = simulate(world, controller, poses0, duration, h, rng, record=True, **kw)
+        roll = simulate(world, controller, poses0, duration, h, rng, state=state, **kw)
         path = roll.poses[steps_for(start, h) if start > 0 else 0 :]
         low = stim.value(path[..., 0], path[..., 1]).min(axis=0)
-        return Windowed(roll.final_poses, roll.lost, roll.contacts, low, roll.filtered)
-    head = simulate(world, controller, poses0, start, h, rng, record=False, **kw)
-    kw["filtered0"] = head.filtered
-    tail = simulate(world, controller, head.final_poses, duration - start, h, rng, **kw)
+        return Windowed(roll.final_poses, roll.lost, roll.contacts, low, roll.state)
+    head = simulate(world, controller, poses0, start, h, rng, record=False, state=state, **kw)
+    tail = simulate(world, controller, None, duration - start, h, rng, state=head.state, **kw)
     low = stim.value(tail.poses[..., 0], tail.poses[..., 1]).min(axis=0)
-    return Windowed(
-        tail.final_poses, head.lost | tail.lost, head.contacts + tail.contacts, low, tail.filtered
-    )
+    return Windowed(tail.final_poses, tail.lost, tail.contacts, low, tail.state)
 
 
 def evaluate(

@@ -153,21 +153,21 @@ def episode_returns(
         times = params.times
         poses, t0 = np.tile(starts, (m, 1)), 0.0
         total = np.zeros(m * e)
-        filt = None  # a filtered controller's state, carried from segment to segment
-        lost = np.zeros(m * e, dtype=bool)
+        state = None  # the run's state, carried from segment to segment
         for i, t in enumerate(times):
-            kw["filtered0"] = filt if i else None
             stayed = np.ones(m * e, dtype=bool)
             if t > t0 + 1e-12:
+                start = poses if state is None else None
                 if params.reward == "stayed":
-                    poses, seg_lost, _, low, filt = run_with_window(
-                        world, ctrl, poses, t - t0, h, rng, params.stay_window, **kw
+                    poses, _, _, low, state = run_with_window(
+                        world, ctrl, start, t - t0, h, rng, params.stay_window, state, **kw
                     )
                     stayed = low >= params.success_threshold
                 else:
-                    roll = simulate(world, ctrl, poses, t - t0, h, rng, record=False, **kw)
-                    poses, seg_lost, filt = roll.final_poses, roll.lost, roll.filtered
-                lost |= seg_lost
+                    roll = simulate(
+                        world, ctrl, start, t - t0, h, rng, record=False, state=state, **kw
+                    )
+                    poses, state = roll.final_poses, roll.state
                 t0 = t
             value = world.stimulus.value(poses[:, 0], poses[:, 1])
             if params.reward == "success":
@@ -181,5 +181,6 @@ def episode_returns(
         if not params.reward_weights:
             total /= len(times)
         returns = total.reshape(m, e)
+        lost = np.zeros(m * e, dtype=bool) if state is None else state.lost
     completed = (~lost).reshape(m, e).mean(axis=1)
     return returns, completed

@@ -11,15 +11,28 @@ All methods take an array ``s`` of any shape (stimulus units) and return that sh
 
 Each controller has ``to_json``; files are read back by :mod:`bvphys.io.controllers`.
 
+**Controllers are parameters plus state** (brax / gymnax shape). A controller object is
+frozen: its parameters. What it remembers between steps, its *memory* ``(B, k)`` (or None
+for a memoryless F), lives in the simulation state (:class:`bvphys.sim.state.SimState`)
+and goes through two pure methods, the protocol every backend drives:
+
+* ``init_state(s_true (B, 2), sigma (B,), noise, h, draw) -> memory | None`` from the
+  true readings at the start pose (``draw()`` gives ``(B, 2)`` standard normals from the
+  settling stream, called only if needed);
+* ``act(memory, readings (B, 2), h) -> (commands (B, 2), memory)``: the wheel commands
+  before the body clips them (speed units), and the new memory.
+
 Beyond the paper, any controller may carry a sensor ``filter``
-(:class:`bvphys.model.filters.SensorFilter`): F then acts on the low-pass filtered
-readings ``s~`` instead of the raw ones; every backend keeps the filter state. In JSON
-it is the optional key ``"filter": {"tau": 0.8}`` (seconds; ``"start": "raw"`` to start
-from one raw reading instead of settled).
+(:class:`bvphys.model.filters.SensorFilter`; an :class:`RBFBatch` per-vehicle ``taus``):
+its memory is then the filtered readings ``s~ (B, 2)`` and F acts on them instead of the
+raw ones. In JSON it is the optional key ``"filter": {"tau": 0.8}`` (seconds; ``"start":
+"raw"`` to start from one raw reading instead of settled). The analytic ``F, F', F''``
+stay for the SDE and moment code.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,7 +40,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.filters import SensorFilter
+from bvphys.model.filters import (
+    SensorFilter,
+    filter_gains,
+    filter_update,
+    raw_memory,
+    settled_memory,
+)
+from bvphys.model.params import NoiseParams
 
 FloatArray = NDArray[np.float64]
 
@@ -55,8 +75,67 @@ def rbf_terms(s: FloatArray, centres: FloatArray, width: float, order: int) -> F
     return phi * (d * d / (w2 * w2) - 1.0 / w2)
 
 
+class Connection:
+    """The state-holding protocol shared by the connection functions (module docstring):
+    a subclass gives ``F`` and its filter (``filter_taus`` and ``filter_start``)."""
+
+    def F(self, s: FloatArray) -> FloatArray:  # pragma: no cover - every subclass has one
+        raise NotImplementedError
+
+    def filter_taus(self, b: int) -> FloatArray | None:
+        """``(B,)`` the filter's time constants (seconds) for B vehicles, or None."""
+        f: SensorFilter | None = getattr(self, "filter", None)
+        return None if f is None else np.full(b, f.tau)
+
+    @property
+    def filter_start(self) -> str:
+        """How the filter starts: ``settled`` or ``raw`` (:mod:`bvphys.model.filters`)."""
+        f: SensorFilter | None = getattr(self, "filter", None)
+        return "settled" if f is None else f.start
+
+    def memory_gains(self, b: int, h: float) -> FloatArray | None:
+        """``(B,)`` the filter gains ``K``, or None when nothing is remembered (no filter,
+        or ``tau <= h`` for every vehicle: ``K = 1`` is the raw reading)."""
+        taus = self.filter_taus(b)
+        if taus is None:
+            return None
+        gains = filter_gains(taus, h)
+        return None if np.all(gains == 1.0) else gains
+
+    def init_state(
+        self,
+        s_true: FloatArray,
+        sigma: FloatArray,
+        noise: NoiseParams,
+        h: float,
+        draw: Callable[[], FloatArray],
+    ) -> FloatArray | None:
+        """The memory at the start from the true readings ``s_true (B, 2)`` and noise
+        intensities ``sigma (B,)``: None without a filter, the settled filter (one call of
+        ``draw() -> (B, 2)`` standard normals), or a raw start's NaN (no reading yet)."""
+        gains = self.memory_gains(s_true.shape[0], h)
+        if gains is None:
+            return None
+        if self.filter_start == "raw":
+            return raw_memory(s_true.shape[0])
+        return settled_memory(s_true, sigma, noise, draw(), gains, h)
+
+    def act(
+        self, memory: FloatArray | None, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, FloatArray | None]:
+        """``(commands F(s~) (B, 2), new memory)`` from this step's noisy readings ``(B,
+        2)``; without memory the commands are ``F(s)`` of the readings themselves."""
+        if memory is None:
+            return self.F(readings), None
+        gains = self.memory_gains(readings.shape[0], h)
+        if gains is None:  # pragma: no cover - a memory is only made with gains
+            raise BvphysError("this controller keeps no memory at this step size")
+        seen = filter_update(memory, readings, gains)
+        return self.F(seen), seen
+
+
 @dataclass(frozen=True)
-class LinearController:
+class LinearController(Connection):
     """``F(s) = a (s0 - s)``. The default is the paper's naive line ``4 - s``."""
 
     a: float = 1.0
@@ -107,7 +186,7 @@ def _with_filter(out: dict[str, Any], f: SensorFilter | None) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
-class RBFController:
+class RBFController(Connection):
     """The RBF network of eq. (6).
 
     Attributes:
@@ -225,18 +304,18 @@ class RBFController:
 
 
 @dataclass(frozen=True)
-class RBFBatch:
+class RBFBatch(Connection):
     """B RBF networks with shared centres and width and their own weights ``(B, N)``:
     vehicle b uses row b. Lets one ``simulate`` call run the SPSA plus and minus
     perturbations side by side. Methods take ``s`` of shape ``(B, ...)``. With ``taus
     (B,)`` each vehicle filters its readings with its own time constant (seconds), all
-    started as ``filter_start`` says (a learnt tau per candidate)."""
+    started as ``taus_start`` says (a learnt tau per candidate)."""
 
     centres: tuple[float, ...]
     width: float
     weights: NDArray[np.float64] = field(compare=False)
     taus: NDArray[np.float64] | None = field(default=None, compare=False)
-    filter_start: str = "settled"
+    taus_start: str = "settled"
 
     kind = "rbf"
 
@@ -257,6 +336,16 @@ class RBFBatch:
             if taus.shape != (w.shape[0],):
                 raise BvphysError(f"batch taus must be ({w.shape[0]},), got {taus.shape}")
         return cls(base.centres, base.width, w, taus, start)
+
+    def filter_taus(self, b: int) -> FloatArray | None:
+        """``(B,)`` each vehicle's time constant (seconds), or None."""
+        if self.taus is None:
+            return None
+        return np.broadcast_to(np.asarray(self.taus, dtype=np.float64), (b,))
+
+    @property
+    def filter_start(self) -> str:
+        return self.taus_start
 
     @property
     def centres_array(self) -> FloatArray:

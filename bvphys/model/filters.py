@@ -74,29 +74,6 @@ class SensorFilter:
         k = self.gain(h)
         return math.sqrt(k / (2.0 - k))
 
-    def initial(
-        self,
-        s_true: FloatArray,
-        raw: FloatArray,
-        sigma: FloatArray | float,
-        noise: NoiseParams,
-        eps: FloatArray,
-        h: float,
-    ) -> FloatArray:
-        """``s~_0`` ``(B, 2)``: from the true readings ``s_true`` plus stationary noise
-        drawn with the standard normals ``eps`` ``(B, 2)`` (settled), or the raw readings
-        ``raw`` (``eps`` unused); ``sigma`` scalar or ``(B,)``."""
-        if self.start == "raw":
-            return raw.copy()
-        sig = np.asarray(sigma, dtype=float) * self.stationary_scale(h)
-        return add_noise(s_true, sig, noise, eps, h)
-
-    def update(self, filtered: FloatArray, readings: FloatArray, h: float) -> FloatArray:
-        """One step ``s~ + K (s - s~)`` of the filtered readings ``(B, 2)``, computed as
-        ``(1 - K) s~ + K s`` (exactly the reading when ``K = 1``)."""
-        k = self.gain(h)
-        return (1.0 - k) * filtered + k * readings
-
 
 def filter_of(tau: float | None, start: str = "settled") -> SensorFilter | None:
     """The filter for a time constant, or None (no filter) for ``tau`` None or 0; any
@@ -106,60 +83,47 @@ def filter_of(tau: float | None, start: str = "settled") -> SensorFilter | None:
     return SensorFilter(tau, start)
 
 
-class FilterBank:
-    """The filter state of B vehicles, batch-first: gains ``K (B,)``, the stationary
-    noise scales ``(B,)``, the start, and the filtered readings ``value (B, 2)``.
+def filter_gains(taus: FloatArray, h: float) -> FloatArray:
+    """``K = min(h / tau, 1)`` per vehicle for time constants ``taus (B,)`` (seconds) and
+    the step ``h``; ``(B,)``, dimensionless."""
+    taus = np.asarray(taus, dtype=np.float64)
+    if taus.ndim != 1 or not np.all(np.isfinite(taus)) or np.any(taus <= 0):
+        raise BvphysError("filter time constants must be a (B,) array of numbers > 0")
+    return np.minimum(h / taus, 1.0)
 
-    A vehicle with ``tau <= h`` has ``K = 1``: it sees its raw reading. Build one with
-    :meth:`of`; :meth:`settle` (or the first :meth:`see` with a raw start) sets the
-    state; :meth:`see` is one step of the recursion.
-    """
 
-    def __init__(self, taus: FloatArray, h: float, start: str = "settled") -> None:
-        taus = np.asarray(taus, dtype=np.float64)
-        if taus.ndim != 1 or not np.all(np.isfinite(taus)) or np.any(taus <= 0):
-            raise BvphysError("filter time constants must be a (B,) array of numbers > 0")
-        if start not in FILTER_STARTS:
-            raise BvphysError(f"filter start must be one of {', '.join(FILTER_STARTS)}")
-        self.gains = np.minimum(h / taus, 1.0)
-        self.scales = np.sqrt(self.gains / (2.0 - self.gains))
-        self.start, self.h = start, h
-        self.value: FloatArray | None = None
+def settled_memory(
+    s_true: FloatArray,
+    sigma: FloatArray,
+    noise: NoiseParams,
+    eps: FloatArray,
+    gains: FloatArray,
+    h: float,
+) -> FloatArray:
+    """A settled start ``(B, 2)``: the true readings ``s_true (B, 2)`` plus the filter's
+    stationary noise (standard deviation ``sigma g(S) sqrt(K / ((2 - K) h))``) drawn with
+    the standard normals ``eps (B, 2)``; ``sigma, gains (B,)``."""
+    scales = np.sqrt(gains / (2.0 - gains))
+    return add_noise(s_true, np.asarray(sigma, dtype=np.float64) * scales, noise, eps, h)
 
-    @classmethod
-    def of(cls, controller: object, b: int, h: float) -> FilterBank | None:
-        """The bank of a controller's filter for B vehicles (``taus (B,)`` of a batch, or
-        its one ``filter``), or None when it has no filter."""
-        taus = getattr(controller, "taus", None)
-        f = getattr(controller, "filter", None)
-        if taus is not None:
-            t = np.broadcast_to(np.asarray(taus, dtype=np.float64), (b,))
-            return cls(t, h, getattr(controller, "filter_start", "settled"))
-        if f is None:
-            return None
-        return cls(np.full(b, f.tau), h, f.start)
 
-    def settle(
-        self,
-        s_true: FloatArray,
-        sigma: FloatArray | float,
-        noise: NoiseParams,
-        eps: FloatArray,
-    ) -> None:
-        """Start settled: the true readings ``(B, 2)`` plus stationary noise drawn with
-        ``eps (B, 2)``; ``sigma`` scalar or ``(B,)``."""
-        sig = np.broadcast_to(np.asarray(sigma, dtype=np.float64), self.gains.shape)
-        self.value = add_noise(s_true, sig * self.scales, noise, eps, self.h)
+def raw_memory(b: int) -> FloatArray:
+    """A raw start ``(B, 2)``: NaN, meaning "no reading yet": the first
+    :func:`filter_update` takes that step's reading as it is."""
+    return np.full((b, 2), np.nan)
 
-    def see(self, readings: FloatArray) -> FloatArray:
-        """Filter this step's raw readings ``(B, 2)``; returns the filtered ``(B, 2)`` (a
-        raw start takes the first reading as it is)."""
-        if self.value is None:
-            self.value = np.array(readings, dtype=np.float64)
-        else:
-            g = self.gains[:, None]  # (1 - K) s~ + K s: exactly the reading when K = 1
-            self.value = (1.0 - g) * self.value + g * readings
-        return self.value
+
+def filter_update(memory: FloatArray, readings: FloatArray, gains: FloatArray) -> FloatArray:
+    """One step ``s~ + K (s - s~)`` of the filtered readings ``memory (B, 2)`` with this
+    step's readings ``(B, 2)`` and gains ``(B,)``, computed as ``(1 - K) s~ + K s``
+    (exactly the reading when ``K = 1``); rows without a reading yet (NaN, a raw start)
+    take the reading itself."""
+    g = gains[:, None]
+    out = (1.0 - g) * memory + g * readings
+    unset = np.isnan(memory)
+    if unset.any():
+        out = np.where(unset, readings, out)
+    return out
 
 
 def has_filter(controller: object) -> bool:

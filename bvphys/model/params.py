@@ -75,7 +75,13 @@ class VehicleParams:
     def wheel_speeds(self, controller: Any, readings: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(B, 2)`` wheel commands of ``readings (B, 2)``: ``max(F(s), 0)`` (MODEL.md: no
         backward motion), or ``F(s)`` itself with ``clip_wheels = false``."""
-        return controller.speed(readings) if self.clip_wheels else controller.F(readings)
+        return self.clip(controller.F(readings))
+
+    def clip(self, commands: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The wheel speeds ``(B, 2)`` the body turns for commands ``(B, 2)`` (speed
+        units): ``max(command, 0)`` (no backward motion), or as commanded with
+        ``clip_wheels = false``."""
+        return np.maximum(commands, 0.0) if self.clip_wheels else commands
 
     def __post_init__(self) -> None:
         positive("vehicle.delta", self.delta)

@@ -1,16 +1,20 @@
-"""Simulation: :func:`simulate` and its :class:`Rollout` over the registered backends.
+"""Simulation: one state, one step, and :func:`simulate` looping over it.
 
-``rollout`` (:func:`simulate`, the one entry, and :class:`Rollout`), ``backends`` (the
-registry: kinematic, sde, physics), ``kinematic`` and ``sde`` (numpy reference steps),
-``physics`` (pymunk, imported only when the physics backend is asked for), ``episodes``
-(start poses, the reward of eq. 11, the loss criterion: shared by the trainer and the
-environments). Imports ``model`` and ``kernels`` only.
+``state`` (:class:`SimState`: poses, flags, reward, contacts, the controller's memory),
+``backends`` (the registry of ``init`` / ``step`` backends: kinematic, sde, physics; the
+one episode bookkeeping :func:`~bvphys.sim.backends.reference_block`), ``rollout``
+(:func:`simulate`, the loop and the recording, and :class:`Rollout`), ``kinematic`` and
+``sde`` (numpy reference steps), ``physics`` (pymunk, imported only when the physics
+backend is asked for), ``episodes`` (start poses, the reward of eq. 11, the loss
+criterion: shared by the trainer and the environments). Imports ``model`` and
+``kernels`` only.
 """
 
 from typing import TYPE_CHECKING
 
 from bvphys._lazy import lazy_exports
-from bvphys.sim.backends import backend_names, make_stepper, register_backend
+from bvphys.sim.backends import Backend, RunSpec, backend_names, make_backend, register_backend
+from bvphys.sim.state import SimState
 
 if TYPE_CHECKING:
     from bvphys.sim.rollout import Rollout, simulate
@@ -20,4 +24,13 @@ __getattr__, __dir__ = lazy_exports(
     __name__, globals(), {"Rollout": "bvphys.sim.rollout", "simulate": "bvphys.sim.rollout"}
 )
 
-__all__ = ["Rollout", "backend_names", "make_stepper", "register_backend", "simulate"]
+__all__ = [
+    "Backend",
+    "Rollout",
+    "RunSpec",
+    "SimState",
+    "backend_names",
+    "make_backend",
+    "register_backend",
+    "simulate",
+]

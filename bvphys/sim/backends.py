@@ -1,14 +1,14 @@
-"""The simulator backends behind one registry.
+"""The simulator backends behind one registry, each a pure ``init`` / ``step`` pair.
 
-A backend is a factory ``make(world, controller, sigma (B,), h, poses0 (B, 3), horizon,
-sensor)`` returning ``(step, contacts)``: ``step(poses (B, 3), eps (B, 2)) -> (new_poses (B, 3),
-readings (B, 2), wheels (B, 2))`` advances one control step of ``h`` with the step's
-standard normals ``eps``, and ``contacts() -> (B,)`` counts the control steps each
-vehicle spent touching an obstacle. ``horizon`` (time units) is the longest time the
-vehicles will drive; only the physics backend uses it (to space its collision lanes).
-``sensor`` is the controller's :class:`~bvphys.model.filters.FilterBank` (None without a
-filter): each step the raw readings pass through it and F acts on what comes out; the
-step still returns the raw readings.
+A run's constants are one frozen :class:`RunSpec` (world, controller, noise intensities,
+step, flags). A backend is made for it by :func:`make_backend` and has the brax / gymnax
+shape:
+
+* ``init(poses0 (B, 3), rng) -> SimState``: the start, with the controller's memory
+  (:meth:`~bvphys.model.controllers.Connection.init_state`; a settled filter draws from a
+  child stream of ``rng`` spawned for it, never from the step noise);
+* ``step(state, eps (nb, n_noise, 2), record=None) -> SimState``: ``nb`` control steps
+  with the block's standard normals; vehicle b uses column ``noise_index[b]`` (default b).
 
 =============  =============================================================
 name           model
@@ -18,47 +18,317 @@ name           model
 ``physics``    pymunk rigid bodies with wheel forces and obstacles
 =============  =============================================================
 
-:func:`register_backend` adds one; :func:`backend_names` is the one list of names
-(the CLI's choices, the scenario checks).
+The vehicle update is written once per model: :func:`bvphys.sim.kinematic.kinematic_step`
+and :func:`bvphys.sim.sde.sde_vehicle_step` (numpy, the reference), the block functions of
+:mod:`bvphys.kernels` (their compiled twin for the cases they cover, held to the
+reference at 1e-9) and :class:`bvphys.sim.physics.PhysicsBatch`. The episode bookkeeping
+around it (reward of eq. 11, loss, stopping, recording) is :func:`reference_block`, once.
+
+A backend that cannot model something a world holds refuses it: ``kinematic`` and
+``sde`` have no bodies to collide, so a world with obstacles gets one line naming the
+physics backend. :func:`register_backend` adds a backend; :func:`backend_names` is the
+one list of names (the CLI's choices, the scenario checks).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
-from bvphys.model.filters import FilterBank
-from bvphys.model.sensors import noisy_readings
-from bvphys.model.world import World
+from bvphys.model.sensors import noisy_readings, true_readings
+from bvphys.model.world import World, heading_ok
+from bvphys.sim.episodes import step_reward
 from bvphys.sim.kinematic import kinematic_step
-from bvphys.sim.sde import filtered_sde_step, sde_step
+from bvphys.sim.sde import sde_vehicle_step
+from bvphys.sim.state import SimState, keep_stopped
+
+if TYPE_CHECKING:  # the compiled kernels load with the first step that uses them
+    from bvphys import kernels
 
 FloatArray = NDArray[np.float64]
 
-#: ``step(poses (B,3), eps (B,2)) -> (new_poses (B,3), readings (B,2), wheels (B,2))``
-Stepper = Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
-#: ``contacts() -> (B,)`` control steps spent touching an obstacle.
-Contacts = Callable[[], NDArray[np.int64]]
-#: ``make(world, controller, sigma (B,), h, poses0 (B,3), horizon, sensor) -> (step, contacts)``
-BackendFactory = Callable[
-    [World, Controller, FloatArray, float, FloatArray, float, FilterBank | None],
-    tuple[Stepper, Contacts],
-]
-
 #: ``horizon`` for runs of no set length (the live viewer, the environments): time units.
 UNBOUNDED_HORIZON = 1e6
-
-_REGISTRY: dict[str, BackendFactory] = {}
+#: ``engine`` choices: the numpy reference, the compiled kernels, or kernels where they apply.
+ENGINES = ("auto", "numpy", "kernels")
 #: Backends the compiled kernels (:mod:`bvphys.kernels`) can run.
 COMPILED = ("kinematic", "sde")
 
+#: ``move(poses (B, 3), eps (B, 2), memory) -> (new poses, readings (B, 2), wheels (B, 2),
+#: new memory)``: one control step of a model, before the episode bookkeeping.
+Move = Callable[
+    [FloatArray, FloatArray, FloatArray | None],
+    tuple[FloatArray, FloatArray, FloatArray, FloatArray | None],
+]
 
-def register_backend(name: str, factory: BackendFactory) -> None:
-    """Make ``factory`` available as backend ``name``."""
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything constant over a run (the parameters passed into ``step``).
+
+    Attributes:
+        world: stimulus, body, noise form, obstacles, physics constants.
+        controller: the connection function (its parameters; its memory is state).
+        sigma: ``(B,)`` noise intensities.
+        h: control step (time units).
+        terminate: stop lost vehicles (training episodes) instead of letting them drive on.
+        moving_only: count eq. (11)'s reward only while ``v > 0`` (the paper).
+        horizon: the longest time the vehicles will drive (time units; physics lanes).
+        noise_index: ``(B,)`` the noise column of each vehicle (common random numbers), or
+            None for column b.
+        engine: ``auto`` | ``numpy`` | ``kernels`` (see :func:`bvphys.sim.simulate`).
+        threads: threads for the compiled kernels.
+    """
+
+    world: World
+    controller: Controller
+    sigma: FloatArray
+    h: float
+    terminate: bool = False
+    moving_only: bool = True
+    horizon: float = UNBOUNDED_HORIZON
+    noise_index: NDArray[np.intp] | None = None
+    engine: str = "auto"
+    threads: int = 1
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.sigma.shape[0])
+
+    @property
+    def n_noise(self) -> int:
+        """Columns of standard normals drawn per step (``max(noise_index) + 1`` or B)."""
+        if self.noise_index is None:
+            return self.batch_size
+        return int(self.noise_index.max()) + 1
+
+
+class Backend(Protocol):
+    """What every backend does (module docstring)."""
+
+    spec: RunSpec
+
+    def init(self, poses0: FloatArray, rng: np.random.Generator) -> SimState: ...
+
+    def step(
+        self, state: SimState, eps: FloatArray, record: kernels.Record | None = None
+    ) -> SimState: ...
+
+    def compiled(self, state: SimState) -> bool:
+        """Whether :meth:`step` runs in the compiled kernels for this state."""
+        ...
+
+
+def initial_state(spec: RunSpec, poses: FloatArray, rng: np.random.Generator) -> SimState:
+    """A fresh :class:`SimState` at ``poses (B, 3)`` with the controller's initial memory;
+    a settled filter draws ``(n_noise, 2)`` normals from ``rng.spawn(1)[0]`` (the
+    settling stream), so the step noise is the same with and without a filter."""
+    w = spec.world
+
+    def draw() -> FloatArray:
+        eps = rng.spawn(1)[0].standard_normal((spec.n_noise, 2))
+        return eps if spec.noise_index is None else eps[spec.noise_index]
+
+    s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
+    memory = spec.controller.init_state(s_true, spec.sigma, w.noise, spec.h, draw)
+    return SimState.start(poses, memory)
+
+
+def reference_block(
+    spec: RunSpec, state: SimState, eps: FloatArray, record: kernels.Record | None, move: Move
+) -> SimState:
+    """``nb`` steps of ``move`` with the episode bookkeeping: eq. (11)'s reward while
+    alive (and moving), the loss criterion, stopped vehicles (``terminate``) kept where
+    they are with their memory; each step written to ``record`` if given."""
+    if spec.noise_index is not None:
+        eps = eps[:, spec.noise_index]
+    poses, alive, lost, returns, memory = (
+        state.poses,
+        state.alive,
+        state.lost,
+        state.returns,
+        state.memory,
+    )
+    stim, h = spec.world.stimulus, spec.h
+    for j in range(eps.shape[0]):
+        new, readings, wheels, mem = move(poses, eps[j], memory)
+        returns = returns + np.where(alive, step_reward(readings, wheels, h, spec.moving_only), 0)
+        if spec.terminate:
+            new = keep_stopped(alive, new, poses)
+            if mem is not None and memory is not None:
+                mem = keep_stopped(alive, mem, memory)
+        ok = heading_ok(stim, new)
+        lost = lost | ~ok
+        alive = alive & ok
+        poses, memory = new, mem
+        if record is not None:
+            record.poses[j] = poses
+            record.readings[j] = readings
+            record.wheels[j] = wheels
+            record.alive[j] = alive
+    return replace(
+        state,
+        poses=poses,
+        alive=alive,
+        lost=lost,
+        returns=returns,
+        memory=memory,
+        steps=state.steps + eps.shape[0],
+    )
+
+
+class _Reference:
+    """A numpy model with a compiled twin (``kinematic``, ``sde``): the kernels run the
+    block where they cover the case (:func:`bvphys.kernels.supported`), else numpy."""
+
+    name = ""
+
+    def __init__(self, spec: RunSpec) -> None:
+        if spec.engine not in ENGINES:
+            raise BvphysError(f"engine must be one of {', '.join(ENGINES)}, got {spec.engine!r}")
+        if spec.world.obstacles:
+            raise BvphysError(
+                f"the {self.name} backend has no bodies to collide and would drive through "
+                f"this world's {len(spec.world.obstacles)} obstacle(s); use --backend physics "
+                "(or a world without obstacles)"
+            )
+        self.spec = spec
+        self._plan: kernels.KernelPlan | None = None
+
+    def init(self, poses0: FloatArray, rng: np.random.Generator) -> SimState:
+        return initial_state(self.spec, poses0, rng)
+
+    def compiled(self, state: SimState) -> bool:
+        sp = self.spec
+        if sp.engine == "numpy":
+            return False
+        from bvphys import kernels
+
+        mem = state.memory
+        if mem is None:
+            ok = kernels.supported(sp.controller, sp.world, filtered=False)
+        else:  # the SIMD kernels keep a filter started settled or handed over (not raw)
+            ok = kernels.supported(sp.controller, sp.world) and bool(np.all(np.isfinite(mem)))
+        ok = ok and sp.world.vehicle.clip_wheels
+        if sp.engine == "kernels" and not ok:
+            raise BvphysError(
+                f"the compiled kernels do not support {type(sp.controller).__name__} here"
+            )
+        return ok
+
+    def step(
+        self, state: SimState, eps: FloatArray, record: kernels.Record | None = None
+    ) -> SimState:
+        if not self.compiled(state):
+            return reference_block(self.spec, state, eps, record, self.move)
+        from bvphys import kernels
+
+        sp = self.spec
+        if self._plan is None:
+            gains = None
+            if state.memory is not None:
+                gains = sp.controller.memory_gains(state.batch_size, sp.h)
+            self._plan = kernels.plan(
+                self.name,
+                sp.world,
+                sp.controller,
+                sp.sigma,
+                sp.h,
+                sp.terminate,
+                sp.threads,
+                sp.moving_only,
+                gains,
+            )
+        block = kernels.BlockState(state.poses, state.alive, state.lost, state.returns)
+        kernels.run_block(self._plan, block, eps, record, sp.noise_index, state.memory)
+        return replace(state, steps=state.steps + eps.shape[0])
+
+    def move(
+        self, poses: FloatArray, eps: FloatArray, memory: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        raise NotImplementedError  # pragma: no cover
+
+
+class Kinematic(_Reference):
+    """Noisy readings, the controller, the clipped wheels, an Euler unicycle step."""
+
+    name = "kinematic"
+
+    def move(
+        self, poses: FloatArray, eps: FloatArray, memory: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        sp = self.spec
+        return kinematic_step(sp.world, sp.controller, sp.sigma, poses, eps, sp.h, memory)
+
+
+class Sde(_Reference):
+    """Euler–Maruyama for eqs. (3)-(5) (a filtered controller: the 5-D split step)."""
+
+    name = "sde"
+
+    def move(
+        self, poses: FloatArray, eps: FloatArray, memory: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        sp = self.spec
+        return sde_vehicle_step(sp.world, sp.controller, sp.sigma, poses, eps, sp.h, memory)
+
+
+class Physics:
+    """pymunk rigid bodies (:class:`bvphys.sim.physics.PhysicsBatch`, the engine state);
+    ``engine = "numpy"`` computes the wheel forces in numpy instead of the kernel."""
+
+    name = "physics"
+
+    def __init__(self, spec: RunSpec) -> None:
+        if spec.engine == "kernels":
+            raise BvphysError("the compiled kernels do not run the physics backend")
+        self.spec = spec
+
+    def init(self, poses0: FloatArray, rng: np.random.Generator) -> SimState:
+        from bvphys.sim.physics import PhysicsBatch  # pymunk only when asked for
+
+        sp = self.spec
+        state = initial_state(sp, poses0, rng)
+        batch = PhysicsBatch(
+            sp.world, sp.controller, sp.sigma, sp.h, poses0, sp.horizon, sp.engine != "numpy"
+        )
+        return replace(state, engine=batch)
+
+    def compiled(self, state: SimState) -> bool:
+        return False
+
+    def step(
+        self, state: SimState, eps: FloatArray, record: kernels.Record | None = None
+    ) -> SimState:
+        sp, batch = self.spec, state.engine
+        if batch is None:
+            raise BvphysError("a physics state carries its bodies: make it with init")
+        w = sp.world
+
+        def move(
+            poses: FloatArray, e: FloatArray, memory: FloatArray | None
+        ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+            now = batch.current_poses()  # the bodies' own state is the truth
+            readings = noisy_readings(w.stimulus, w.vehicle, w.noise, sp.sigma, now, e, sp.h)
+            commands, mem = sp.controller.act(memory, readings, sp.h)
+            wheels = w.vehicle.clip(commands)
+            return batch.drive(wheels), readings, wheels, mem
+
+        out = reference_block(sp, state, eps, record, move)
+        return replace(out, contacts=batch.contact_counts())
+
+
+_REGISTRY: dict[str, Callable[[RunSpec], Backend]] = {}
+
+
+def register_backend(name: str, factory: Callable[[RunSpec], Backend]) -> None:
+    """Make ``factory(spec) -> Backend`` available as backend ``name``."""
     _REGISTRY[name] = factory
 
 
@@ -74,87 +344,11 @@ def check_backend(name: str, where: str = "backend") -> str:
     return name
 
 
-def make_stepper(
-    backend: str,
-    world: World,
-    controller: Controller,
-    sigma: FloatArray,
-    h: float,
-    poses0: FloatArray,
-    horizon: float = 60.0,
-    sensor: FilterBank | None = None,
-) -> tuple[Stepper, Contacts]:
-    """The step function of ``backend`` and its contact counter (see the module docstring)."""
-    make = _REGISTRY[check_backend(backend)]
-    return make(world, controller, sigma, h, poses0, horizon, sensor)
+def make_backend(name: str, spec: RunSpec) -> Backend:
+    """The backend ``name`` bound to the run ``spec`` (refusing what it cannot model)."""
+    return _REGISTRY[check_backend(name)](spec)
 
 
-def no_contacts(b: int) -> Contacts:
-    """A contact counter that always says zero ``(B,)`` (backends without obstacles)."""
-
-    def contacts() -> NDArray[np.int64]:
-        return np.zeros(b, dtype=np.int64)
-
-    return contacts
-
-
-def _kinematic(
-    world: World,
-    controller: Controller,
-    sigma: FloatArray,
-    h: float,
-    poses0: FloatArray,
-    _: float,
-    sensor: FilterBank | None,
-) -> tuple[Stepper, Contacts]:
-    stim, veh, noise = world.stimulus, world.vehicle, world.noise
-
-    def step(p: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return kinematic_step(stim, controller, veh, noise, sigma, p, eps, h, sensor)
-
-    return step, no_contacts(poses0.shape[0])
-
-
-def _sde(
-    world: World,
-    controller: Controller,
-    sigma: FloatArray,
-    h: float,
-    poses0: FloatArray,
-    _: float,
-    sensor: FilterBank | None,
-) -> tuple[Stepper, Contacts]:
-    stim, veh, noise = world.stimulus, world.vehicle, world.noise
-
-    def step(p: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        readings = noisy_readings(stim, veh, noise, sigma, p, eps, h)
-        if sensor is not None:  # the 5-D SDE (bvphys.sim.sde.filtered_sde_step)
-            new, wheels = filtered_sde_step(controller, veh, sensor, p, readings, h)
-            return new, readings, wheels
-        return (
-            sde_step(stim, controller, veh, noise, sigma, p, eps, h),
-            readings,
-            veh.wheel_speeds(controller, readings),
-        )
-
-    return step, no_contacts(poses0.shape[0])
-
-
-def _physics(
-    world: World,
-    controller: Controller,
-    sigma: FloatArray,
-    h: float,
-    poses0: FloatArray,
-    horizon: float,
-    sensor: FilterBank | None,
-) -> tuple[Stepper, Contacts]:
-    from bvphys.sim.physics import PhysicsBatch  # pymunk only when asked for
-
-    batch = PhysicsBatch(world, controller, sigma, h, poses0, horizon=horizon, sensor=sensor)
-    return batch.step, batch.contact_counts
-
-
-register_backend("kinematic", _kinematic)
-register_backend("sde", _sde)
-register_backend("physics", _physics)
+register_backend("kinematic", Kinematic)
+register_backend("sde", Sde)
+register_backend("physics", Physics)

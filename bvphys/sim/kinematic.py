@@ -24,33 +24,31 @@ from numpy.typing import NDArray
 
 from bvphys.model.controllers import Controller
 from bvphys.model.drive import unicycle_step
-from bvphys.model.filters import FilterBank
-from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sensors import noisy_readings
-from bvphys.model.stimulus import Stimulus
+from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
 
 
 def kinematic_step(
-    stimulus: Stimulus,
+    world: World,
     controller: Controller,
-    vehicle: VehicleParams,
-    noise: NoiseParams,
     sigma: FloatArray | float,
     poses: FloatArray,
     eps: FloatArray,
     h: float,
-    sensor: FilterBank | None = None,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+    memory: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
     """Advance poses ``(B, 3)`` by one step with standard normals ``eps (B, 2)``.
 
-    Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2))``; column 0 is
-    the left sensor / wheel, column 1 the right one. With a ``sensor`` filter the wheels
-    are ``max(F(s~_i), 0)`` of this step's filtered readings ``s~ = s~ + K (s - s~)``
-    (:mod:`bvphys.model.filters`); the raw readings are returned.
+    Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2), memory)``; column
+    0 is the left sensor / wheel, column 1 the right one. The controller acts on this
+    step's readings with its ``memory`` (:meth:`~bvphys.model.controllers.Connection.act`:
+    a filtered controller's wheels are ``max(F(s~_i), 0)`` of the filtered readings
+    ``s~ = s~ + K (s - s~)``); the raw readings are returned.
     """
-    readings = noisy_readings(stimulus, vehicle, noise, sigma, poses, eps, h)
-    seen = readings if sensor is None else sensor.see(readings)
-    wheels = vehicle.wheel_speeds(controller, seen)
-    return unicycle_step(poses, wheels, vehicle.wheelbase, h), readings, wheels
+    veh = world.vehicle
+    readings = noisy_readings(world.stimulus, veh, world.noise, sigma, poses, eps, h)
+    commands, memory = controller.act(memory, readings, h)
+    wheels = veh.clip(commands)
+    return unicycle_step(poses, wheels, veh.wheelbase, h), readings, wheels, memory

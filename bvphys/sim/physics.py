@@ -42,7 +42,6 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.kernels import HAVE_NUMBA, wheel_forces
 from bvphys.model.controllers import Controller
-from bvphys.model.filters import FilterBank
 from bvphys.model.obstacles import (
     Box,
     Circle,
@@ -52,7 +51,6 @@ from bvphys.model.obstacles import (
     bounds,
     start_inside_obstacle,
 )
-from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
@@ -104,7 +102,9 @@ def _shapes(ob: Obstacle, body: pymunk.Body, off: tuple[float, float]) -> list[p
 
 
 class PhysicsBatch:
-    """B vehicles in one space; :meth:`step` advances one control step of length ``h``.
+    """B vehicles in one space; :meth:`drive` advances one control step of length ``h``
+    with commanded wheel speeds (the backend's step in :mod:`bvphys.sim.backends` reads
+    the sensors at :meth:`current_poses` and asks the controller for them).
 
     Args:
         world: stimulus, vehicle geometry, noise form, obstacles, physics constants.
@@ -117,8 +117,6 @@ class PhysicsBatch:
             lane's obstacles within it.
         kernels: compute the wheel forces in the compiled kernel of
             :mod:`bvphys.kernels` (else the numpy reference).
-        sensor: the controller's sensor filter bank (its state is kept here, between
-            control steps), or None for raw readings.
     """
 
     def __init__(
@@ -130,13 +128,10 @@ class PhysicsBatch:
         poses0: FloatArray,
         horizon: float = 60.0,
         kernels: bool = True,
-        sensor: FilterBank | None = None,
     ) -> None:
         kernels = kernels and HAVE_NUMBA
         p = world.physics
         self.world, self.controller, self.sigma, self.h = world, controller, sigma, h
-        #: the controller's sensor filter (state ``(B, 2)``), or None
-        self.sensor = sensor
         self.b = b = poses0.shape[0]
         #: sub-steps per control step: ``physics.substeps``, or more where obstacles need
         #: them (one sub-step's travel at the top speed stays under the chassis radius, so
@@ -298,18 +293,6 @@ class PhysicsBatch:
             found = self._ids_sorted[pos] == ids
             hit[self._index_of_sorted[pos[found]]] = True
         return hit
-
-    def step(self, poses: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """One control step with standard normals ``eps (B, 2)``; see ``simulate``.
-
-        ``poses`` is ignored: the bodies' own state is the truth.
-        """
-        now = self._poses if self._poses is not None else self.poses()
-        w = self.world
-        readings = noisy_readings(w.stimulus, w.vehicle, w.noise, self.sigma, now, eps, self.h)
-        seen = readings if self.sensor is None else self.sensor.see(readings)
-        wheels = w.vehicle.wheel_speeds(self.controller, seen)
-        return self.drive(wheels), readings, wheels
 
     def drive(self, wheels: FloatArray) -> FloatArray:
         """One control step with commanded wheel speeds ``(B, 2)``; returns poses ``(B, 3)``."""

@@ -1,11 +1,19 @@
-"""One ``simulate`` for every backend, returning a :class:`Rollout`.
+"""One ``simulate`` for every backend, returning a :class:`Rollout` and the final state.
 
 ``simulate(world, controller, poses0 (B, 3), t_f, h, rng, backend=...)`` integrates B
-vehicles for ``T = round(t_f / h)`` steps. The noise of one step is one array of
-standard normals ``(B, 2)`` (left, right) drawn from ``rng``; every backend turns it
-into sensor noise (kinematic, physics) or Wiener increments ``sqrt(h) eps`` (sde), so
-the same seed gives the same draws on any backend and trajectories can be compared
-one by one.
+vehicles for ``T = round(t_f / h)`` steps: the backend's ``init``, then its ``step``
+over blocks of noise, recording as it goes (:mod:`bvphys.sim.backends`). The noise of
+one step is one array of standard normals ``(B, 2)`` (left, right) drawn from ``rng``;
+every backend turns it into sensor noise (kinematic, physics) or Wiener increments
+``sqrt(h) eps`` (sde), so the same seed gives the same draws on any backend and
+trajectories can be compared one by one. A settled sensor filter draws its start from a
+child stream of ``rng`` (:func:`bvphys.sim.backends.initial_state`), so runs that differ
+only in the controller share their step noise exactly.
+
+A run continues from where another stopped by handing over its final state:
+``simulate(world, ctrl, None, t2, h, rng, state=roll.state)`` (evaluation's arrival
+window and the trainer's reward times run in segments this way); the step noise is drawn
+step by step, so the segments draw what one run would.
 
 Episode logic (Section II-A, MODEL.md): a vehicle is *lost* once its heading deviates
 more than 90 degrees from the direction of the stimulus gradient (for the paper's
@@ -29,18 +37,13 @@ from numpy.typing import NDArray
 from bvphys import kernels
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
-from bvphys.model.filters import FilterBank
 from bvphys.model.params import NoiseParams, steps_for
-from bvphys.model.sensors import true_readings
 from bvphys.model.world import World
-from bvphys.sim.backends import COMPILED, make_stepper, no_contacts
-from bvphys.sim.episodes import heading_ok, step_reward
+from bvphys.sim.backends import RunSpec, make_backend
+from bvphys.sim.state import SimState
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
-
-#: ``engine`` choices: the numpy reference, the compiled kernels, or kernels where they apply.
-ENGINES = ("auto", "numpy", "kernels")
 
 #: Largest block of standard normals drawn at once (values); the stream is the same
 #: whatever the block (numpy's Generator fills arrays value by value). 2^17 values (1 MiB)
@@ -82,18 +85,15 @@ class Rollout:
     """The result of :func:`simulate` for B vehicles over T steps.
 
     Attributes:
-        times: ``(T+1,)`` (or ``(2,)`` when not recorded), time units.
+        times: ``(T+1,)`` (or ``(2,)`` when not recorded), time units from the run's
+            start.
         poses: ``(T+1, B, 3)`` poses ``(x, y, theta)``; ``(2, B, 3)`` (start, end) when
             ``record=False``.
         readings: ``(T, B, 2)`` noisy readings (left, right); ``(0, B, 2)`` if not recorded.
         wheel_speeds: ``(T, B, 2)`` commanded wheel speeds; ``(0, B, 2)`` if not recorded.
         alive: ``(T+1, B)`` not yet lost; ``(2, B)`` if not recorded.
-        lost: ``(B,)`` ever lost the source.
-        returns: ``(B,)`` total reward of eq. (11) (alive, forward steps only).
-        contacts: ``(B,)`` control steps spent touching an obstacle (physics backend).
-        filtered: ``(B, 2)`` the sensor filter's state at the end (filtered controllers
-            only, else None): hand it to the next :func:`simulate` as ``filtered0`` to
-            continue a run in segments.
+        state: the :class:`~bvphys.sim.state.SimState` at the end: hand it to the next
+            :func:`simulate` as ``state`` to continue the run.
     """
 
     times: FloatArray
@@ -101,15 +101,27 @@ class Rollout:
     readings: FloatArray
     wheel_speeds: FloatArray
     alive: BoolArray
-    lost: BoolArray
-    returns: FloatArray
-    contacts: NDArray[np.int64]
-    filtered: FloatArray | None = None
+    state: SimState
 
     @property
     def final_poses(self) -> FloatArray:
         """``(B, 3)``."""
-        return self.poses[-1]
+        return self.state.poses
+
+    @property
+    def lost(self) -> BoolArray:
+        """``(B,)`` ever lost the source (since the state's run began)."""
+        return self.state.lost
+
+    @property
+    def returns(self) -> FloatArray:
+        """``(B,)`` total reward of eq. (11) (alive, forward steps only)."""
+        return self.state.returns
+
+    @property
+    def contacts(self) -> NDArray[np.int64]:
+        """``(B,)`` control steps spent touching an obstacle (physics backend)."""
+        return self.state.contacts
 
     @property
     def batch_size(self) -> int:
@@ -135,53 +147,35 @@ def check_poses(poses0: FloatArray) -> FloatArray:
     return p
 
 
-def _start_filter(
-    sensor: FilterBank,
-    world: World,
-    poses: FloatArray,
-    sigma: FloatArray,
-    rng: np.random.Generator,
-    n_noise: int,
-    noise_index: NDArray[np.intp] | None,
-    filtered0: FloatArray | None,
-) -> None:
-    """Set the filter state: ``filtered0``, or settled (one draw ``(n_noise, 2)``), or
-    left for the first reading (raw start)."""
-    b = poses.shape[0]
-    if filtered0 is not None:
-        f0 = np.array(filtered0, dtype=np.float64)
-        if f0.shape != (b, 2) or not np.all(np.isfinite(f0)):
-            raise BvphysError(f"filtered0 must be ({b}, 2) finite readings, got {f0.shape}")
-        sensor.value = f0
-    elif sensor.start == "settled":
-        eps = rng.standard_normal((n_noise, 2))
-        if noise_index is not None:
-            eps = eps[noise_index]
-        s_true = true_readings(world.stimulus, poses, world.vehicle.delta)
-        sensor.settle(s_true, sigma, world.noise, eps)
+def _noise_index(noise_index: NDArray[np.intp] | None, b: int) -> NDArray[np.intp] | None:
+    if noise_index is None:
+        return None
+    idx = np.asarray(noise_index, dtype=np.intp)
+    if idx.shape != (b,) or idx.min() < 0:
+        raise BvphysError(f"noise_index must be (B,) = ({b},) non-negative integers")
+    return idx
 
 
-def _use_kernels(
-    engine: str, backend: str, controller: Controller, world: World, sensor: FilterBank | None
-) -> bool:
-    if engine not in ENGINES:
-        raise BvphysError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
-    if engine == "numpy" or backend not in COMPILED:
-        return False
-    if sensor is None:
-        ok = kernels.supported(controller, world, filtered=False)
-    else:  # the SIMD kernels keep a filter started settled or handed over (not raw)
-        ok = kernels.supported(controller, world) and sensor.value is not None
-    ok = ok and world.vehicle.clip_wheels
-    if engine == "kernels" and not ok:
-        raise BvphysError(f"the compiled kernels do not support {type(controller).__name__}")
-    return ok
+def _continued(state: SimState, controller: Controller, b: int | None, h: float) -> SimState:
+    """A caller's state, checked against the controller, copied (never written to)."""
+    state.check()
+    if b is not None and b != state.batch_size:
+        raise BvphysError(f"start poses for {b} vehicles, but the state holds {state.batch_size}")
+    wants = controller.memory_gains(state.batch_size, h) is not None
+    if wants and state.memory is None:
+        raise BvphysError(
+            "this controller filters its readings but the state has no memory: continue "
+            "from a state that simulate returned for it"
+        )
+    if not wants and state.memory is not None:
+        raise BvphysError("the state holds a filter's memory, but this controller has none")
+    return state.copy()
 
 
 def simulate(
     world: World,
     controller: Controller,
-    poses0: FloatArray,
+    poses0: FloatArray | None,
     t_f: float,
     h: float,
     rng: np.random.Generator,
@@ -194,19 +188,20 @@ def simulate(
     threads: int = 1,
     noise_index: NDArray[np.intp] | None = None,
     reward_moving_only: bool = True,
-    filtered0: FloatArray | None = None,
+    state: SimState | None = None,
 ) -> Rollout:
-    """Simulate B vehicles from ``poses0 (B, 3)`` for ``t_f`` time units with step ``h``.
+    """Simulate B vehicles from ``poses0 (B, 3)`` (or ``state``) for ``t_f`` time units.
 
     Args:
         world: stimulus, vehicle geometry, noise form (and obstacles, physics constants).
-        controller: the connection function F.
-        poses0: start poses ``(B, 3)``.
+        controller: the connection function F (its parameters; its memory is state).
+        poses0: start poses ``(B, 3)``; None to continue ``state``.
         t_f: duration (time units); ``T = round(t_f / h)`` steps.
         h: step (time units).
-        rng: the only source of randomness: ``(B, 2)`` standard normals per step.
+        rng: the only source of randomness: ``(B, 2)`` standard normals per step (a
+            settled filter's start from a child stream of it).
         backend: a name of :func:`bvphys.sim.backends.backend_names`: ``kinematic`` |
-            ``sde`` | ``physics``.
+            ``sde`` | ``physics``. ``kinematic`` and ``sde`` refuse a world with obstacles.
         sigma: noise intensity, scalar or per vehicle ``(B,)``; default ``world.noise.sigma``.
         terminate: stop lost vehicles (training episodes) instead of letting them drive on.
         record: keep the whole path; if false keep only start and end (saves memory).
@@ -222,121 +217,74 @@ def simulate(
             runs). Each step then draws ``(max(noise_index) + 1, 2)`` normals.
         reward_moving_only: count the reward only while ``v > 0`` (the paper); if false,
             at every alive step.
-        filtered0: ``(B, 2)`` the sensor filter's state to start from (a run continued
-            from :attr:`Rollout.filtered`); default: a filtered controller starts its
-            filter as its ``start`` says, ``settled`` drawing ``(B, 2)`` normals (or
-            ``(max(noise_index) + 1, 2)``) before the first step
-            (:mod:`bvphys.model.filters`). With ``terminate`` a stopped vehicle's filter
-            stops with it. Filtered controllers run in the SIMD kernels (one source, a
-            settled or handed-over filter) or on the numpy engine.
+        state: a :attr:`Rollout.state` to continue from (its poses, flags, reward,
+            contacts and the controller's memory: a vehicle stopped with ``terminate``
+            stays stopped, a filter keeps its value); it is copied, never changed. Without
+            it the backend's ``init`` starts the run (a filtered controller's filter as
+            its ``start`` says, :mod:`bvphys.model.filters`).
     """
     if not (np.isfinite(h) and h > 0):
         raise BvphysError(f"the time step h must be > 0, got {h}")
     if not (np.isfinite(t_f) and t_f > 0):
         raise BvphysError(f"the duration must be > 0, got {t_f}")
-    poses = check_poses(poses0)
-    b = poses.shape[0]
+    poses = None if poses0 is None else check_poses(poses0)
+    if poses is None and state is None:
+        raise BvphysError("simulate needs start poses (B, 3) or a state to continue")
+    if poses is not None and state is not None:
+        raise BvphysError("give simulate start poses or a state to continue, not both")
+    b = poses.shape[0] if poses is not None else state.batch_size  # type: ignore[union-attr]
     n = steps_for(t_f, h)
-    sig = _sigma_array(sigma, world.noise, b)
-    n_noise = b
-    if noise_index is not None:
-        noise_index = np.asarray(noise_index, dtype=np.intp)
-        if noise_index.shape != (b,) or noise_index.min() < 0:
-            raise BvphysError(f"noise_index must be (B,) = ({b},) non-negative integers")
-        n_noise = int(noise_index.max()) + 1
-    sensor = FilterBank.of(controller, b, h)
-    if sensor is not None and np.all(sensor.gains == 1.0):
-        sensor = None  # tau <= h everywhere: no filter (nothing drawn, nothing kept)
-    if sensor is not None:
-        _start_filter(sensor, world, poses, sig, rng, n_noise, noise_index, filtered0)
-    compiled = _use_kernels(engine, backend, controller, world, sensor)
-    if compiled:
-        plan = kernels.plan(
-            backend,
-            world,
-            controller,
-            sig,
-            h,
-            terminate,
-            threads,
-            reward_moving_only,
-            None if sensor is None else sensor.gains,
-        )
-        contacts = no_contacts(b)
+    spec = RunSpec(
+        world,
+        controller,
+        _sigma_array(sigma, world.noise, b),
+        h,
+        terminate,
+        reward_moving_only,
+        t_f,
+        _noise_index(noise_index, b),
+        engine,
+        threads,
+    )
+    engine_ = make_backend(backend, spec)
+    if state is None:
+        assert poses is not None
+        st = engine_.init(poses, rng)
     else:
-        step, contacts = make_stepper(
-            backend, world, controller, sig, h, poses, horizon=t_f, sensor=sensor
-        )
-    alive = np.ones(b, dtype=bool)
-    lost = np.zeros(b, dtype=bool)
-    returns = np.zeros(b)
+        st = _continued(state, controller, None, h)
+    compiled = engine_.compiled(st)
+    start = st.poses.copy()
+    t0 = st.steps * h
     if record:
         path = np.empty((n + 1, b, 3))
-        path[0] = poses
+        path[0] = start
         read_path = np.empty((n, b, 2))
         wheel_path = np.empty((n, b, 2))
         alive_path = np.empty((n + 1, b), dtype=bool)
-        alive_path[0] = alive
-    start = poses.copy()
+        alive_path[0] = st.alive
     # at least a few steps per block: each kernel call loads and stores the whole state
     block = min(n, max(_MIN_BLOCK_STEPS, _NOISE_BLOCK // (2 * b)))
-    for k0, eps_block in noise_blocks(rng, n, block, n_noise, compiled and threads > 1):
+    for k0, eps_block in noise_blocks(rng, n, block, spec.n_noise, compiled and threads > 1):
         nb = eps_block.shape[0]
-        if compiled:
-            rec = None
-            if record:
-                rec = kernels.Record(
-                    path[k0 + 1 : k0 + 1 + nb],
-                    read_path[k0 : k0 + nb],
-                    wheel_path[k0 : k0 + nb],
-                    alive_path[k0 + 1 : k0 + 1 + nb],
-                )
-            state = kernels.BlockState(poses, alive, lost, returns)
-            kernels.run_block(
-                plan, state, eps_block, rec, noise_index, None if sensor is None else sensor.value
+        rec = None
+        if record:
+            rec = kernels.Record(
+                path[k0 + 1 : k0 + 1 + nb],
+                read_path[k0 : k0 + nb],
+                wheel_path[k0 : k0 + nb],
+                alive_path[k0 + 1 : k0 + 1 + nb],
             )
-            continue
-        if noise_index is not None:
-            eps_block = eps_block[:, noise_index]
-        for j in range(nb):
-            before = None if sensor is None else sensor.value
-            new, readings, wheels = step(poses, eps_block[j])
-            returns += np.where(alive, step_reward(readings, wheels, h, reward_moving_only), 0.0)
-            if terminate:
-                new = np.where(alive[:, None], new, poses)
-                now = None if sensor is None else sensor.value
-                if sensor is not None and now is not None and before is not None:
-                    sensor.value = np.where(alive[:, None], now, before)  # stops with it
-            ok = heading_ok(world.stimulus, new)
-            lost |= ~ok
-            alive = alive & ok
-            poses = new
-            if record:
-                k = k0 + j
-                path[k + 1] = poses
-                read_path[k] = readings
-                wheel_path[k] = wheels
-                alive_path[k + 1] = alive
+        st = engine_.step(st, eps_block, rec)
     if record:
         return Rollout(
-            np.arange(n + 1, dtype=np.float64) * h,
-            path,
-            read_path,
-            wheel_path,
-            alive_path,
-            lost,
-            returns,
-            contacts(),
-            None if sensor is None else sensor.value,
+            t0 + np.arange(n + 1, dtype=np.float64) * h, path, read_path, wheel_path, alive_path, st
         )
+    alive0 = np.ones(b, dtype=bool) if state is None else state.alive
     return Rollout(
-        np.array([0.0, n * h]),
-        np.stack([start, poses]),
+        np.array([t0, t0 + n * h]),
+        np.stack([start, st.poses]),
         np.empty((0, b, 2)),
         np.empty((0, b, 2)),
-        np.stack([np.ones(b, dtype=bool), alive]),
-        lost,
-        returns,
-        contacts(),
-        None if sensor is None else sensor.value,
+        np.stack([alive0, st.alive]),
+        st,
     )

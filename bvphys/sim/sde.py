@@ -12,7 +12,7 @@ the two filtered readings ``q_i``:
     dq_i = (S(x_i) - q_i) / tau dt + sigma g(S(x_i)) / tau dW_i,
 
 with ``v, omega`` from ``F(q_l), F(q_r)``: the pose is noise-free, the readings are
-Ornstein-Uhlenbeck processes driven by the field. :func:`filtered_sde_step` integrates it
+Ornstein-Uhlenbeck processes driven by the field. :func:`sde_vehicle_step` integrates it
 by Lie splitting: the Euler-Maruyama step of the q-equations (which is exactly the
 filter's recursion with ``K = h / tau`` and the step's readings, ``dW = sqrt(h) eps``),
 then the Euler step of the pose with the new ``q``. The split is first order, like
@@ -28,10 +28,11 @@ from numpy.typing import NDArray
 
 from bvphys.model.controllers import Controller
 from bvphys.model.drive import unicycle_step
-from bvphys.model.filters import FilterBank
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sde import no_backward, vehicle_coefficients
+from bvphys.model.sensors import noisy_readings
 from bvphys.model.stimulus import Stimulus
+from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
 
@@ -95,22 +96,32 @@ def sde_step(
     return em_step(poses, f, G, np.sqrt(h) * eps, h, no_backward if vehicle.clip_wheels else None)
 
 
-def filtered_sde_step(
+def sde_vehicle_step(
+    world: World,
     controller: Controller,
-    vehicle: VehicleParams,
-    sensor: FilterBank,
+    sigma: FloatArray | float,
     poses: FloatArray,
-    readings: FloatArray,
+    eps: FloatArray,
     h: float,
-) -> tuple[FloatArray, FloatArray]:
-    """One split step of the 5-D SDE (module docstring) from poses ``(B, 3)`` and the
-    step's noisy readings ``(B, 2)`` (``S + sigma g eps / sqrt(h)``); updates the
-    filter state and returns the new poses ``(B, 3)`` and the commands ``F(q) (B, 2)``.
-    Without backward motion (``clip_wheels``) the forward displacement is clipped at 0,
-    as in eq. (5)'s backend, not each wheel."""
-    q = sensor.see(readings)
-    wheels = controller.F(q)
-    new = unicycle_step(poses, wheels, vehicle.wheelbase, h)
-    if vehicle.clip_wheels:
+    memory: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    """One step of the sde backend from poses ``(B, 3)`` with standard normals ``eps (B,
+    2)``: ``(new poses (B, 3), readings (B, 2), wheels (B, 2), memory)``.
+
+    Without memory it is :func:`sde_step` (eq. 5; the wheels returned are the clipped
+    ``F`` of the step's readings, for the reward). With a filter's memory it is the split
+    step of the 5-D SDE (module docstring): the q-equations' Euler-Maruyama step is the
+    filter's recursion on the step's readings ``S + sigma g eps / sqrt(h)``
+    (:meth:`~bvphys.model.controllers.Connection.act`), then the Euler step of the pose
+    with the commands ``F(q)``; without backward motion (``clip_wheels``) the forward
+    displacement is clipped at 0, as in eq. (5)'s backend, not each wheel."""
+    veh = world.vehicle
+    readings = noisy_readings(world.stimulus, veh, world.noise, sigma, poses, eps, h)
+    commands, new_memory = controller.act(memory, readings, h)
+    if memory is None:
+        new = sde_step(world.stimulus, controller, veh, world.noise, sigma, poses, eps, h)
+        return new, readings, veh.clip(commands), None
+    new = unicycle_step(poses, commands, veh.wheelbase, h)
+    if veh.clip_wheels:
         new = poses + no_backward(poses, new - poses)
-    return new, wheels
+    return new, readings, commands, new_memory

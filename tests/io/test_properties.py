@@ -11,6 +11,7 @@ text truncated. The default run tries a bounded number of examples per property;
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -165,9 +166,11 @@ def _scenario_property(doc: dict[str, Any]) -> None:
         assert "\n" not in str(exc)
         return
     # accepted: it must simulate (a few vehicles, a short run) with its own settings
+    # (kinematic, which refuses obstacles: the world without them; physics is too slow here)
+    world = dataclasses.replace(sc.world, obstacles=())
     backend = sc.sim.backend if sc.sim.backend != "physics" else "kinematic"
     roll = simulate(
-        sc.world,
+        world,
         LinearController(),
         np.tile(np.asarray(sc.experiment.start), (3, 1)),
         min(sc.sim.duration, 0.5),

@@ -239,7 +239,7 @@ def test_filtered_kernels_agree_with_numpy(name, backend, terminate, record):
         World(), FILTERED[name], p0, 8.0, 0.05, np.random.default_rng(1), engine="kernels", **kw
     )
     np.testing.assert_allclose(b.poses, a.poses, atol=1e-9, rtol=0)
-    np.testing.assert_allclose(b.filtered, a.filtered, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(b.state.memory, a.state.memory, atol=1e-9, rtol=0)
     np.testing.assert_allclose(b.returns, a.returns, atol=1e-9, rtol=0)
     np.testing.assert_array_equal(b.lost, a.lost)
     if record:

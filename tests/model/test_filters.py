@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from bvphys.errors import BvphysError
-from bvphys.model.filters import SensorFilter, filter_of
+from bvphys.model.controllers import LinearController
+from bvphys.model.filters import SensorFilter, filter_of, filter_update
 from bvphys.model.params import NoiseParams
 
 H = 0.05
@@ -23,10 +24,17 @@ def run_filter(f: SensorFilter, steps: int, seed: int) -> np.ndarray:
     s_true = np.full((N, 2), 2.0)
     scale = SIGMA / math.sqrt(H)
     raw = s_true + scale * rng.standard_normal((N, 2))
-    out = [f.initial(s_true, raw, SIGMA, noise, rng.standard_normal((N, 2)), H)]
+    # through the controller protocol, as every backend drives it
+    ctrl = LinearController(filter=f)
+    mem = ctrl.init_state(s_true, np.full(N, SIGMA), noise, H, lambda: rng.standard_normal((N, 2)))
+    if f.start == "raw":  # no reading yet: the first one is taken as it is
+        assert np.all(np.isnan(mem))
+        _, mem = ctrl.act(mem, raw, H)
+    out = [mem]
     for _ in range(steps):
         raw = s_true + scale * rng.standard_normal((N, 2))
-        out.append(f.update(out[-1], raw, H))
+        _, mem = ctrl.act(mem, raw, H)
+        out.append(mem)
     return np.array(out)
 
 
@@ -65,10 +73,12 @@ def test_planted_raw_start_fails_the_stationary_check():
 
 
 def test_the_update_is_the_first_order_recursion():
-    f = SensorFilter(0.25)
-    prev, s = np.array([[1.0, 2.0]]), np.array([[3.0, 0.0]])
-    np.testing.assert_allclose(f.update(prev, s, H), prev + 0.2 * (s - prev), rtol=1e-15)
-    np.testing.assert_array_equal(SensorFilter(H).update(prev, s, H), s)  # K = 1: the reading
+    prev, s = np.array([[1.0, 2.0], [np.nan, np.nan]]), np.array([[3.0, 0.0], [5.0, 6.0]])
+    k = np.array([SensorFilter(0.25).gain(H), 0.2])
+    out = filter_update(prev, s, k)
+    np.testing.assert_allclose(out[0], prev[0] + 0.2 * (s[0] - prev[0]), rtol=1e-15)
+    np.testing.assert_array_equal(out[1], s[1])  # no reading yet (raw start): the reading
+    np.testing.assert_array_equal(filter_update(prev[:1], s[:1], np.ones(1)), s[:1])  # K = 1
 
 
 @pytest.mark.parametrize("tau", [-0.5, 0.0, float("nan"), float("inf"), "0.8", True, 1e9])

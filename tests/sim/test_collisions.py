@@ -25,6 +25,7 @@ from bvphys.model.obstacles import Box, Circle, Obstacle, Polygon, Segment, aren
 from bvphys.model.params import PhysicsParams
 from bvphys.model.world import World
 from bvphys.sim.physics import COLLISION_SLOP, PhysicsBatch
+from tests.sim.physics_steps import Stepper
 
 H = 0.05
 V_MAX = 4.0
@@ -64,7 +65,8 @@ def _run_and_check(
     ctrl: LinearController = FAST,
 ):
     b = poses0.shape[0]
-    batch = PhysicsBatch(world, ctrl, np.full(b, sigma), H, poses0, horizon=steps * H)
+    stepper = Stepper(world, ctrl, np.full(b, sigma), H, poses0, horizon=steps * H)
+    batch = stepper.batch
     rng = np.random.default_rng(seed)
     r = world.physics.radius
     poses = poses0.copy()
@@ -74,7 +76,7 @@ def _run_and_check(
     worst = 0.0
     for _ in range(steps):
         before = _clearance(world, poses[:, :2]).min(axis=0)
-        poses, _, wheels = batch.step(poses, rng.standard_normal((b, 2)))
+        poses, _, wheels = stepper.step(rng.standard_normal((b, 2)))
         tol = float(wheels.max()) * batch.dt + COLLISION_SLOP  # one sub-step's travel
         c = _clearance(world, poses[:, :2])
         closest = c.min(axis=0)

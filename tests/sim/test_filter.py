@@ -55,7 +55,7 @@ def test_kinematic_wheels_are_F_of_the_recursion_of_the_readings():
         if k:
             q = q + (H / 0.8) * (roll.readings[k] - q)
         np.testing.assert_allclose(roll.wheel_speeds[k], np.maximum(0.3 * (4 - q), 0), rtol=1e-13)
-    np.testing.assert_allclose(roll.filtered, q, rtol=1e-13)
+    np.testing.assert_allclose(roll.state.memory, q, rtol=1e-13)
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
@@ -70,7 +70,7 @@ def test_a_run_in_segments_continues_the_filter(backend):
     poses0 = np.tile(START, (n, 1))
     kw = dict(sigma=0.1, backend=backend, record=False)
     head = simulate(World(), POSITIVE, poses0, 4.0, H, rng, **kw)
-    tail = simulate(World(), POSITIVE, head.final_poses, 4.0, H, rng, filtered0=head.filtered, **kw)
+    tail = simulate(World(), POSITIVE, None, 4.0, H, rng, state=head.state, **kw)
     np.testing.assert_array_equal(tail.final_poses, whole.final_poses)
     rng2 = np.random.default_rng(3)
     head2 = simulate(World(), POSITIVE, poses0, 4.0, H, rng2, **kw)

@@ -5,6 +5,7 @@ from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sensors import add_noise, sensor_positions, true_readings
 from bvphys.model.stimulus import Stimulus
+from bvphys.model.world import World
 from bvphys.sim.kinematic import kinematic_step
 
 STIM = Stimulus()
@@ -21,15 +22,20 @@ def test_sensor_geometry():
 def test_source_on_the_left_turns_left(ctrl):
     # Vehicle at (0, -2) heading +x: the source (origin) is on its left.
     pose = np.array([[0.0, -2.0, 0.0]])
-    new, readings, wheels = kinematic_step(
-        STIM, ctrl, VEH, NoiseParams(), 0.0, pose, np.zeros((1, 2)), 0.05
+    new, readings, wheels, _ = kinematic_step(
+        World(STIM, VEH, NoiseParams()), ctrl, 0.0, pose, np.zeros((1, 2)), 0.05
     )
     assert readings[0, 0] > readings[0, 1]  # left sensor reads more
     assert wheels[0, 0] < wheels[0, 1]  # left wheel slower
     assert new[0, 2] > 0.0  # counter-clockwise: towards the source
     # and mirrored: source on the right turns right
     new, *_ = kinematic_step(
-        STIM, ctrl, VEH, NoiseParams(), 0.0, np.array([[0.0, 2.0, 0.0]]), np.zeros((1, 2)), 0.05
+        World(STIM, VEH, NoiseParams()),
+        ctrl,
+        0.0,
+        np.array([[0.0, 2.0, 0.0]]),
+        np.zeros((1, 2)),
+        0.05,
     )
     assert new[0, 2] < 0.0
 
@@ -53,11 +59,13 @@ def test_unicycle_update():
     # No noise, both wheels equal: straight line at speed F(s).
     ctrl = LinearController(a=0.0, s0=0.0)  # F = 0 -> does not move
     pose = np.array([[1.0, 1.0, 0.7]])
-    new, *_ = kinematic_step(STIM, ctrl, VEH, NoiseParams(), 0.0, pose, np.zeros((1, 2)), 0.05)
+    new, *_ = kinematic_step(
+        World(STIM, VEH, NoiseParams()), ctrl, 0.0, pose, np.zeros((1, 2)), 0.05
+    )
     np.testing.assert_allclose(new, pose)
     pose = np.array([[-2.0, 0.0, 0.0]])  # on the axis: symmetric readings, no turn
-    new, readings, wheels = kinematic_step(
-        STIM, LinearController(), VEH, NoiseParams(), 0.0, pose, np.zeros((1, 2)), 0.05
+    new, readings, wheels, _ = kinematic_step(
+        World(STIM, VEH, NoiseParams()), LinearController(), 0.0, pose, np.zeros((1, 2)), 0.05
     )
     v = wheels[0, 0]
     np.testing.assert_allclose(new[0], [-2.0 + v * 0.05, 0.0, 0.0], atol=1e-12)

@@ -9,8 +9,8 @@ from bvphys.model.obstacles import Circle, Segment
 from bvphys.model.params import PhysicsParams
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
-from bvphys.sim.physics import PhysicsBatch
 from bvphys.sim.rollout import simulate
+from tests.sim.physics_steps import Stepper
 
 #: A nearly dark world: S ~ 0, so the naive line drives at its top speed F(0) = 4.
 DARK = Stimulus((Source(g0=1e-6),))
@@ -40,9 +40,9 @@ def test_wall_stops_the_vehicle_at_top_speed_without_tunnelling():
     speed = np.hypot(*np.diff(r.poses[:, :, :2], axis=0).transpose(2, 0, 1)) / 0.05
     np.testing.assert_allclose(speed[:4], 4.0, rtol=1e-6)  # 0.8 travelled of the 0.95 gap
     assert np.all(speed[-10:] < 1e-3)
-    b = PhysicsBatch(w, LinearController(), np.zeros(1), 0.05, p0[:1])
-    b.step(p0[:1], np.zeros((1, 2)))
-    assert np.hypot(*b.state()[0, 3:5]) == pytest.approx(4.0, rel=1e-6)  # velocity state
+    s = Stepper(w, LinearController(), np.zeros(1), 0.05, p0[:1])
+    s.step(np.zeros((1, 2)))
+    assert np.hypot(*s.batch.state()[0, 3:5]) == pytest.approx(4.0, rel=1e-6)  # velocity state
 
 
 def test_contacts_only_for_vehicles_that_touch_and_no_vehicle_interaction():
@@ -61,23 +61,23 @@ def test_contacts_only_for_vehicles_that_touch_and_no_vehicle_interaction():
 def test_momentum_is_conserved_without_forces():
     """No drive (max force ~0) and no grip: the chassis keeps the speed it started with."""
     w = World(stimulus=DARK, physics=PhysicsParams(max_drive_force=1e-300, friction_limit=0.0))
-    b = PhysicsBatch(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, 0.0, 0.3]]))
-    b.step(np.zeros((1, 3)), np.zeros((1, 2)))
-    v0 = b.state()[0, 3:5].copy()
+    s = Stepper(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, 0.0, 0.3]]))
+    s.step(np.zeros((1, 2)))
+    v0 = s.batch.state()[0, 3:5].copy()
     for _ in range(20):
-        b.step(np.zeros((1, 3)), np.zeros((1, 2)))
-    np.testing.assert_allclose(b.state()[0, 3:5], v0, rtol=1e-12)
+        s.step(np.zeros((1, 2)))
+    np.testing.assert_allclose(s.batch.state()[0, 3:5], v0, rtol=1e-12)
     assert np.hypot(*v0) == pytest.approx(4.0, rel=1e-5)
 
 
 def lateral_slip(friction_limit):
     """Sideways speed of a vehicle turning hard (source on its left), per unit speed."""
     w = World(physics=PhysicsParams(friction_limit=friction_limit))
-    b = PhysicsBatch(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, -1.0, 0.0]]))
+    run = Stepper(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, -1.0, 0.0]]))
     slips = []
     for _ in range(10):
-        b.step(np.zeros((1, 3)), np.zeros((1, 2)))
-        st = b.state()[0]
+        run.step(np.zeros((1, 2)))
+        st = run.batch.state()[0]
         c, s = np.cos(st[2]), np.sin(st[2])
         slips.append(abs(-st[3] * s + st[4] * c) / np.hypot(st[3], st[4]))
     return max(slips)
@@ -109,11 +109,11 @@ def test_bad_physics_input():
 def test_numpy_and_compiled_forces_agree():
     w = dataclasses.replace(wall_world(), stimulus=Stimulus())
     p0 = np.array([[-2.0, 0.3, 0.2], [-1.5, -0.5, 1.0]])
-    a = PhysicsBatch(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=False)
-    b = PhysicsBatch(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=True)
+    a = Stepper(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=False)
+    b = Stepper(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=True)
     rng = np.random.default_rng(0)
     for _ in range(30):
         eps = rng.standard_normal((2, 2))
-        pa, *_ = a.step(p0, eps)
-        pb_, *_ = b.step(p0, eps)
+        pa, *_ = a.step(eps)
+        pb_, *_ = b.step(eps)
     np.testing.assert_allclose(pa, pb_, atol=1e-9)

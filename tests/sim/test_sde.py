@@ -5,6 +5,7 @@ from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sde import vehicle_coefficients
 from bvphys.model.stimulus import Stimulus
+from bvphys.model.world import World
 from bvphys.sim.kinematic import kinematic_step
 from bvphys.sim.sde import euler_maruyama, sde_step
 
@@ -67,7 +68,7 @@ def test_sde_matches_kinematic_step_for_the_naive_line():
     )
     eps = rng.standard_normal((b, 2))
     args = (Stimulus(), LinearController(), VehicleParams(), NoiseParams(), 0.02)
-    kin, *_ = kinematic_step(*args, poses, eps, 0.05)
+    kin, *_ = kinematic_step(World(args[0], args[2], args[3]), args[1], args[4], poses, eps, 0.05)
     sde = sde_step(*args, poses, eps, 0.05)
     np.testing.assert_allclose(sde, kin, atol=2e-3)
 
@@ -82,7 +83,9 @@ def test_sde_drift_matches_small_step_kinematics():
     poses = np.array([[-1.5, 0.7, 0.2], [1.0, -1.0, 2.5]])
     f, _ = vehicle_coefficients(Stimulus(), ctrl, veh, NoiseParams(), 0.0, poses)
     h = 1e-6
-    kin, *_ = kinematic_step(Stimulus(), ctrl, veh, NoiseParams(), 0.0, poses, np.zeros((2, 2)), h)
+    kin, *_ = kinematic_step(
+        World(Stimulus(), veh, NoiseParams()), ctrl, 0.0, poses, np.zeros((2, 2)), h
+    )
     np.testing.assert_allclose((kin - poses) / h, f, rtol=1e-3, atol=1e-5)
 
 
@@ -100,6 +103,10 @@ def test_diffusion_matches_linearised_kinematics():
     for j in range(2):
         dw = np.zeros((1, 2))
         dw[0, j] = e
-        plus, *_ = kinematic_step(Stimulus(), ctrl, veh, noise, sigma, poses, dw / np.sqrt(h), h)
-        minus, *_ = kinematic_step(Stimulus(), ctrl, veh, noise, sigma, poses, -dw / np.sqrt(h), h)
+        plus, *_ = kinematic_step(
+            World(Stimulus(), veh, noise), ctrl, sigma, poses, dw / np.sqrt(h), h
+        )
+        minus, *_ = kinematic_step(
+            World(Stimulus(), veh, noise), ctrl, sigma, poses, -dw / np.sqrt(h), h
+        )
         np.testing.assert_allclose((plus - minus)[0] / (2 * e), G[0, :, j], rtol=2e-3, atol=1e-6)

@@ -1,0 +1,102 @@
+"""The one explicit state of B simulated vehicles (brax / gymnax shape).
+
+:class:`SimState` holds, batch-first, everything a run carries from one step to the next:
+the poses, the episode flags, the summed reward, the contact counts, the controller's
+memory (the filtered readings of a filtered controller; None for a memoryless F) and,
+for the physics backend only, its rigid-body engine. A backend makes one with ``init``
+and advances it with ``step`` (:mod:`bvphys.sim.backends`); :func:`bvphys.sim.simulate`
+returns the last one, and handing it back (``simulate(..., state=...)``) continues the
+run exactly where it stopped: a vehicle stopped in one segment stays stopped, a filter
+keeps its value, the physics bodies keep their velocities.
+
+The dataclass is frozen, its arrays are not: a backend's ``step`` may reuse the arrays of
+the state it is given (as JAX's donated buffers), so :func:`bvphys.sim.simulate` hands
+it a :meth:`SimState.copy` and never touches a caller's state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class SimState:
+    """B vehicles between two steps.
+
+    Attributes:
+        poses: ``(B, 3)`` poses ``(x, y, theta)`` (length units, radians).
+        alive: ``(B,)`` not yet lost (training episodes stop where it turns false).
+        lost: ``(B,)`` ever lost the source (heading more than 90 degrees off).
+        returns: ``(B,)`` reward of eq. (11) summed so far.
+        contacts: ``(B,)`` control steps spent touching an obstacle (physics).
+        memory: ``(B, k)`` the controller's memory (a filtered controller: its filtered
+            readings ``(B, 2)``, NaN before a raw start's first reading), or None.
+        steps: control steps taken since the run began.
+        engine: a backend's own engine state (the physics backend's pymunk bodies, whose
+            velocities are state too), else None.
+    """
+
+    poses: FloatArray
+    alive: BoolArray
+    lost: BoolArray
+    returns: FloatArray
+    contacts: NDArray[np.int64]
+    memory: FloatArray | None = None
+    steps: int = 0
+    engine: Any = None
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.poses.shape[0])
+
+    @classmethod
+    def start(cls, poses: FloatArray, memory: FloatArray | None = None) -> SimState:
+        """A fresh state at ``poses (B, 3)``: alive, not lost, no reward, no contacts."""
+        b = poses.shape[0]
+        return cls(
+            np.array(poses, dtype=np.float64),
+            np.ones(b, dtype=bool),
+            np.zeros(b, dtype=bool),
+            np.zeros(b),
+            np.zeros(b, dtype=np.int64),
+            memory,
+        )
+
+    def copy(self) -> SimState:
+        """The same state in new arrays (the engine, which cannot be copied, is shared)."""
+        return replace(
+            self,
+            poses=self.poses.copy(),
+            alive=self.alive.copy(),
+            lost=self.lost.copy(),
+            returns=self.returns.copy(),
+            contacts=self.contacts.copy(),
+            memory=None if self.memory is None else self.memory.copy(),
+        )
+
+    def check(self) -> SimState:
+        """Validate shapes and values (a state handed in by a caller); returns itself."""
+        b = self.poses.shape[0] if self.poses.ndim == 2 else -1
+        if b < 1 or self.poses.shape[1] != 3 or not np.all(np.isfinite(self.poses)):
+            raise BvphysError(f"a state's poses must be finite (B, 3), got {self.poses.shape}")
+        for name in ("alive", "lost", "returns", "contacts"):
+            if getattr(self, name).shape != (b,):
+                raise BvphysError(f"a state's {name} must have shape ({b},)")
+        if self.memory is not None and self.memory.shape[0] != b:
+            raise BvphysError(f"a state's memory must have {b} rows, got {self.memory.shape}")
+        return self
+
+
+def keep_stopped(alive: BoolArray, new: FloatArray, old: FloatArray) -> FloatArray:
+    """``new`` where ``alive`` and ``old`` elsewhere, row by row (B, ...): a stopped
+    vehicle (and its memory) stays as it was."""
+    return np.where(alive.reshape((-1,) + (1,) * (new.ndim - 1)), new, old)
