@@ -204,15 +204,10 @@ def run_block(
     r = rec if rec is not None else _NO_RECORD
     if p.poly is not None:
         kind, sc, cf = p.poly
-        # one thread draws the noise (simulate.noise_blocks): the kernel is about as
-        # fast as the draws, so it gets the others
-        simd.run_block(
-            _kernel_threads(p.threads - 1),
+        cfg = (
             p.sde,
             kind,
             cf.shape[2] > 1,  # own coefficients per vehicle
-            *state,
-            np.ascontiguousarray(eps).reshape(eps.shape[0], -1),
             p.noise_columns(noise, state.poses.shape[0]),
             noise is None,
             p.sigma,
@@ -223,21 +218,27 @@ def run_block(
             p.terminate,
             p.moving_only,
             record,
-            *r,
             filt,
-            filtered if filtered is not None else _NO_FILTER,
             p.gains if p.gains is not None else _NO_GAINS,
+        )
+        mem = filtered if filtered is not None else _NO_FILTER
+        # one thread draws the noise (simulate.noise_blocks): the kernel is about as
+        # fast as the draws, so it gets the others
+        simd.run_block(
+            _kernel_threads(p.threads - 1),
+            cfg,
+            (*state, mem),
+            np.ascontiguousarray(eps).reshape(eps.shape[0], -1),
+            tuple(r),
         )
         return
     if noise is not None:
         eps = eps[:, noise]
     # the scalar kernel takes several times longer than the draws: all threads
     fn: Any = _block_parallel if _kernel_threads(p.threads) > 1 else _block_serial
-    fn(
+    bundle = (
         p.sde,
         p.kind,
-        *state,
-        eps,
         p.sigma,
         p.st,
         p.cp,
@@ -249,8 +250,8 @@ def run_block(
         p.terminate,
         p.moving_only,
         record,
-        *r,
     )
+    fn(bundle, tuple(state), eps, tuple(r))
 
 
 def warm_up() -> None:

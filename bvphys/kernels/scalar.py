@@ -201,34 +201,15 @@ if HAVE_NUMBA:
         return disp, -(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d
 
     @njit(cache=True)
-    def _chunk(
-        b0: int,
-        b1: int,
-        sde: bool,
-        kind: int,
-        poses: Any,
-        alive: Any,
-        lost: Any,
-        returns: Any,
-        eps: Any,
-        sigma: Any,
-        st: Any,
-        cps: Any,
-        nc0: float,
-        nc1: float,
-        delta: float,
-        d: float,
-        h: float,
-        terminate: bool,
-        moving_only: bool,
-        record: bool,
-        rp: Any,
-        rr: Any,
-        rw: Any,
-        ra: Any,
-    ) -> None:
-        """Vehicles ``b0 .. b1-1`` through the block's steps. The inner loop runs over
+    def _chunk(b0: int, b1: int, cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+        """Vehicles ``b0 .. b1-1`` through the block's steps: ``cfg`` the run's constants
+        (:func:`bvphys.kernels.runner.run_block` builds the bundle), ``state = (poses (B,
+        3), alive, lost, returns (B,))`` updated in place, ``eps (steps, B, 2)``, ``rec`` the
+        recording arrays (empty when not recording). The inner loop runs over
         vehicles so that their independent dependency chains (trig, divisions) overlap."""
+        sde, kind, sigma, st, cps, nc0, nc1, delta, d, h, terminate, moving_only, record = cfg
+        poses, alive, lost, returns = state
+        rp, rr, rw, ra = rec
         half = 0.5 * delta
         sqrt_h = math.sqrt(h)
         inv_sqrt_h = 1.0 / sqrt_h
@@ -324,115 +305,19 @@ if HAVE_NUMBA:
 
     CHUNK = 256
 
+    # The serial and parallel block functions: the same loop over chunks, compiled apart
+    # (numba caches one function per set of flags, so one body cannot be compiled twice).
     @njit(cache=True, nogil=True)
-    def _block_serial(
-        sde,
-        kind,
-        poses,
-        alive,
-        lost,
-        returns,
-        eps,
-        sigma,
-        st,
-        cp,
-        nc0,
-        nc1,
-        delta,
-        d,
-        h,
-        terminate,
-        moving_only,
-        record,
-        rp,
-        rr,
-        rw,
-        ra,
-    ):
-        n = poses.shape[0]
+    def _block_serial(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+        n = state[0].shape[0]
         for b0 in range(0, n, CHUNK):
-            _chunk(
-                b0,
-                min(b0 + CHUNK, n),
-                sde,
-                kind,
-                poses,
-                alive,
-                lost,
-                returns,
-                eps,
-                sigma,
-                st,
-                cp,
-                nc0,
-                nc1,
-                delta,
-                d,
-                h,
-                terminate,
-                moving_only,
-                record,
-                rp,
-                rr,
-                rw,
-                ra,
-            )
+            _chunk(b0, min(b0 + CHUNK, n), cfg, state, eps, rec)
 
     @njit(cache=True, nogil=True, parallel=True)
-    def _block_parallel(
-        sde,
-        kind,
-        poses,
-        alive,
-        lost,
-        returns,
-        eps,
-        sigma,
-        st,
-        cp,
-        nc0,
-        nc1,
-        delta,
-        d,
-        h,
-        terminate,
-        moving_only,
-        record,
-        rp,
-        rr,
-        rw,
-        ra,
-    ):
-        n = poses.shape[0]
-        nchunks = (n + CHUNK - 1) // CHUNK
-        for k in prange(nchunks):
-            b0 = k * CHUNK
-            _chunk(
-                b0,
-                min(b0 + CHUNK, n),
-                sde,
-                kind,
-                poses,
-                alive,
-                lost,
-                returns,
-                eps,
-                sigma,
-                st,
-                cp,
-                nc0,
-                nc1,
-                delta,
-                d,
-                h,
-                terminate,
-                moving_only,
-                record,
-                rp,
-                rr,
-                rw,
-                ra,
-            )
+    def _block_parallel(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+        n = state[0].shape[0]
+        for k in prange((n + CHUNK - 1) // CHUNK):
+            _chunk(k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, state, eps, rec)
 
     @njit(cache=True)
     def wheel_forces(

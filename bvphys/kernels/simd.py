@@ -271,38 +271,10 @@ def _store(
 
 @njit(**NO_NRT)
 def _chunk(
-    st: Any,
-    ix: Any,
-    b0: int,
-    b1: int,
-    sde: bool,
-    kind: int,
-    own: bool,
-    poses: Any,
-    alive: Any,
-    lost: Any,
-    returns: Any,
-    eps: Any,
-    noise: Any,
-    identity: bool,
-    sigma: Any,
-    src: Any,
-    sc: Any,
-    cf: Any,
-    cf0: Any,
-    par: Any,
-    terminate: bool,
-    moving_only: bool,
-    record: bool,
-    rp: Any,
-    rr: Any,
-    rw: Any,
-    ra: Any,
-    filt: bool,
-    filtered: Any,
-    gains: Any,
+    st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, eps: Any, rec: Any
 ) -> None:
-    """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form.
+    """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form
+    (the bundles ``cfg``, ``state``, ``rec``: :func:`block_serial`).
 
     The active vehicles sit in slots ``0 .. m-1`` of the state ``st (ROWS * CHUNK,)``,
     their indices in ``ix``. Each step first copies the slots' noise into rows EL, ER
@@ -312,6 +284,10 @@ def _chunk(
     vehicles still driving (in training most episodes end within a few steps). With
     ``record`` every vehicle stays (frozen ones are recorded too, as in the reference)
     and each step is written to ``rp (steps, B, 3)``, ``rr, rw (steps, B, 2)``, ``ra``."""
+    sde, kind, own, noise, identity, sigma, src, sc, cf, par = cfg[:10]
+    terminate, moving_only, record, filt, gains = cfg[10:]
+    poses, alive, lost, returns, filtered = state
+    rp, rr, rw, ra = rec
     skip = terminate and not record
     direct = identity and not skip
     m = 0
@@ -379,156 +355,43 @@ def _chunk(
         _store(st, ix, k, poses, alive, lost, returns, filt, filtered)
 
 
+# The serial and parallel block functions: the same loop over chunks, compiled apart
+# (numba caches one function per set of flags, so one body cannot be compiled twice).
 @njit(nogil=True, **FLAGS)
-def block_serial(
-    sde: bool,
-    kind: int,
-    own: bool,
-    poses: Any,
-    alive: Any,
-    lost: Any,
-    returns: Any,
-    eps: Any,
-    noise: Any,
-    identity: bool,
-    sigma: Any,
-    src: Any,
-    sc: Any,
-    cf: Any,
-    par: Any,
-    terminate: bool,
-    moving_only: bool,
-    record: bool,
-    rp: Any,
-    rr: Any,
-    rw: Any,
-    ra: Any,
-    filt: bool,
-    filtered: Any,
-    gains: Any,
-) -> None:
+def block_serial(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
     """All vehicles through a block of steps, chunk by chunk, on the calling thread.
 
-    ``poses (B, 3)``, ``alive, lost, returns (B,)`` are updated in place; ``eps (steps,
-    2 n_noise)`` is the block's noise (``(steps, n_noise, 2)`` reshaped), ``noise (B,)``
-    the column each vehicle draws from (common random numbers), ``identity`` if
-    ``noise[b] == b``; ``sigma (B,)``; ``src (7,)``
-    the source (cx, cy, g0, eta, a11, a12, a22); ``sc, cf`` from
-    :func:`bvphys.kernels.rbfpoly.rbf_poly`; ``par`` = nc0, nc1, delta, wheelbase, h, sqrt(h),
-    1/sqrt(h), the wheel floor (0, or -inf for the filtered sde step); with ``record``,
-    the block's poses, readings, wheel speeds and alive flags go to ``rp, rr, rw, ra``;
-    with ``filt`` the sensor filter's state
-    ``filtered (B, 2)`` (updated in place) and gains ``gains (B,)``.
+    ``cfg = (sde, kind, own, noise, identity, sigma, src, sc, cf, par, terminate,
+    moving_only, record, filt, gains)``: the backend (sde or kinematic), the controller
+    kind and whether each vehicle has its own coefficients, ``noise (B,)`` the column each
+    vehicle draws from (common random numbers) and ``identity`` if ``noise[b] == b``,
+    ``sigma (B,)``, ``src (7,)`` the source (cx, cy, g0, eta, a11, a12, a22), ``sc, cf``
+    from :func:`bvphys.kernels.rbfpoly.rbf_poly`, ``par`` = nc0, nc1, delta, wheelbase, h,
+    sqrt(h), 1/sqrt(h), the wheel floor (0, or -inf for the filtered sde step), the
+    flags, and with ``filt`` the sensor filter's gains ``(B,)``. ``state = (poses (B, 3),
+    alive, lost, returns (B,), filtered (B, 2))`` is updated in place; ``eps (steps, 2
+    n_noise)`` is the block's noise (``(steps, n_noise, 2)`` reshaped); with ``record``
+    the block's poses, readings, wheel speeds and alive flags go to ``rec = (rp, rr, rw,
+    ra)``.
     """
-    n = poses.shape[0]
+    n = state[0].shape[0]
     st = np.empty(ROWS * CHUNK)
     ix = np.empty(CHUNK, dtype=np.int64)
-    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    cf0 = np.ascontiguousarray(cfg[8][:, :, 0]).reshape(3 * NMAX)
     for b0 in range(0, n, CHUNK):
-        b1 = min(b0 + CHUNK, n)
-        _chunk(
-            st,
-            ix,
-            b0,
-            b1,
-            sde,
-            kind,
-            own,
-            poses,
-            alive,
-            lost,
-            returns,
-            eps,
-            noise,
-            identity,
-            sigma,
-            src,
-            sc,
-            cf,
-            cf0,
-            par,
-            terminate,
-            moving_only,
-            record,
-            rp,
-            rr,
-            rw,
-            ra,
-            filt,
-            filtered,
-            gains,
-        )
+        _chunk(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, eps, rec)
 
 
 @njit(nogil=True, parallel=True, **FLAGS)
-def block_parallel(
-    sde: bool,
-    kind: int,
-    own: bool,
-    poses: Any,
-    alive: Any,
-    lost: Any,
-    returns: Any,
-    eps: Any,
-    noise: Any,
-    identity: bool,
-    sigma: Any,
-    src: Any,
-    sc: Any,
-    cf: Any,
-    par: Any,
-    terminate: bool,
-    moving_only: bool,
-    record: bool,
-    rp: Any,
-    rr: Any,
-    rw: Any,
-    ra: Any,
-    filt: bool,
-    filtered: Any,
-    gains: Any,
-) -> None:
+def block_parallel(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
     """:func:`block_serial` with the chunks shared among numba's threads (vehicles are
     independent, so the numbers do not depend on the thread count)."""
-    n = poses.shape[0]
-    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    n = state[0].shape[0]
+    cf0 = np.ascontiguousarray(cfg[8][:, :, 0]).reshape(3 * NMAX)
     for k in prange((n + CHUNK - 1) // CHUNK):
-        b0 = k * CHUNK
-        b1 = min(b0 + CHUNK, n)
         st = np.empty(ROWS * CHUNK)
         ix = np.empty(CHUNK, dtype=np.int64)
-        _chunk(
-            st,
-            ix,
-            b0,
-            b1,
-            sde,
-            kind,
-            own,
-            poses,
-            alive,
-            lost,
-            returns,
-            eps,
-            noise,
-            identity,
-            sigma,
-            src,
-            sc,
-            cf,
-            cf0,
-            par,
-            terminate,
-            moving_only,
-            record,
-            rp,
-            rr,
-            rw,
-            ra,
-            filt,
-            filtered,
-            gains,
-        )
+        _chunk(st, ix, k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, cf0, state, eps, rec)
 
 
 @contextmanager
@@ -559,13 +422,13 @@ def _vector_width(width: int) -> Iterator[None]:
                 sys.stderr.write("".join(rest))
 
 
-def run_block(threads: int, *args: Any) -> None:
+def run_block(threads: int, cfg: Any, state: Any, eps: Any, rec: Any) -> None:
     """:func:`block_serial` (``threads == 1``) or :func:`block_parallel` with the given
-    arguments; the first call in a process compiles (or loads from the cache) the kernel
+    bundles; the first call in a process compiles (or loads from the cache) the kernel
     at :data:`VECTOR_WIDTH`."""
     fn: Any = block_serial if threads == 1 else block_parallel
     if fn.signatures:
-        fn(*args)
+        fn(cfg, state, eps, rec)
         return
     with _vector_width(VECTOR_WIDTH):
-        fn(*args)
+        fn(cfg, state, eps, rec)
