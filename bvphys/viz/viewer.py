@@ -20,11 +20,12 @@ import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.io.scenario import Scenario
+from bvphys.kernels import Record
 from bvphys.model.controllers import Controller
 from bvphys.model.params import SUCCESS_THRESHOLD
-from bvphys.sim.backends import UNBOUNDED_HORIZON, make_stepper
-from bvphys.sim.episodes import heading_ok
+from bvphys.sim.backends import Backend, RunSpec, make_backend
 from bvphys.sim.rollout import simulate
+from bvphys.sim.state import SimState
 
 #: Most frames a render writes unless ``every`` is given (a 20 s run at h = 0.05 has 400
 #: steps: 200 frames, about 2-3 MB as a 640x480 GIF).
@@ -122,6 +123,61 @@ def render_to_file(
     return f"{said}{size_text}, one frame per {step * h:g} s simulated: {st.describe()}"
 
 
+class LiveRun:
+    """The live window's simulation: one backend per panel, all on the same starts and
+    noise draws, advanced one control step at a time through the backends' ``step``
+    (the same step as :func:`simulate`: with the same seed the panels follow exactly
+    the vehicles a ``simulate`` call with ``default_rng(SeedSequence(seed))`` gives)."""
+
+    def __init__(self, scenario: Scenario, st: Setup, seed: int, vehicles: int) -> None:
+        self.scenario, self.setup, self.seed, self.vehicles = scenario, st, seed, vehicles
+        self.sigma = st.sigma
+        self.h = scenario.sim.h
+        self.p0 = np.tile(np.asarray(st.start, float), (vehicles, 1))
+        self._rec = Record(
+            np.empty((1, vehicles, 3)),
+            np.empty((1, vehicles, 2)),
+            np.empty((1, vehicles, 2)),
+            np.empty((1, vehicles), dtype=bool),
+        )
+        self.reset()
+
+    def _backends(self) -> list[Backend]:
+        sig = np.full(self.vehicles, self.sigma)
+        world = self.scenario.world
+        return [
+            make_backend(self.setup.backend, RunSpec(world, p.controller, sig, self.h))
+            for p in self.setup.panels
+        ]
+
+    def reset(self) -> None:
+        """Back to the start: the step noise from the seed's stream, and every panel's
+        initial state (a settled filter's draw) from its first child, as simulate does."""
+        self.rng = np.random.default_rng(np.random.SeedSequence(self.seed))
+        self.engines = self._backends()
+        self.states: list[SimState] = [
+            e.init(self.p0, np.random.default_rng(np.random.SeedSequence(self.seed)))
+            for e in self.engines
+        ]
+        self.wheels: list[Any] = [None] * len(self.engines)
+        self.trails = [[self.p0[:, :2].copy()] for _ in self.engines]
+        self.t = 0.0
+
+    def set_sigma(self, sigma: float) -> None:
+        """Drive on from the same states with another noise intensity."""
+        self.sigma = max(0.0, sigma)
+        self.engines = self._backends()
+
+    def advance(self) -> None:
+        """One control step of every panel with one draw of standard normals."""
+        eps = self.rng.standard_normal((1, self.vehicles, 2))
+        for i, engine in enumerate(self.engines):
+            self.states[i] = engine.step(self.states[i], eps, self._rec)
+            self.wheels[i] = self._rec.wheels[0].copy()
+            self.trails[i] = [*self.trails[i][-299:], self.states[i].poses[:, :2].copy()]
+        self.t += self.h
+
+
 def view(
     scenario: Scenario,
     st: Setup,
@@ -131,7 +187,7 @@ def view(
     max_frames: int | None = None,
 ) -> int:
     """The live window, one panel per controller side by side (the same starts and noise
-    draws); returns the number of frames shown. Closes cleanly on quit."""
+    draws, :class:`LiveRun`); returns the number of frames shown. Closes cleanly on quit."""
     from bvphys.viz.render import Renderer, outcome_colors
 
     window = Renderer(
@@ -140,32 +196,7 @@ def view(
     pg = window.pg
     width = size[0] // len(st.panels)
     panels = [Renderer(scenario.world, (width, size[1]), threshold=st.threshold) for _ in st.panels]
-    h = scenario.sim.h
-    sigma = st.sigma
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
-    p0 = np.tile(np.asarray(st.start, float), (vehicles, 1))
-
-    def steppers(poses: list[np.ndarray]) -> list[Any]:
-        return [
-            make_stepper(
-                st.backend,
-                scenario.world,
-                panel.controller,
-                np.full(vehicles, sigma),
-                h,
-                p,
-                UNBOUNDED_HORIZON,
-            )[0]
-            for panel, p in zip(st.panels, poses)
-        ]
-
-    def reset() -> tuple[list[Any], list[np.ndarray], list[list[np.ndarray]], list[Any], float]:
-        poses = [p0.copy() for _ in st.panels]
-        alive = [np.ones(vehicles, dtype=bool) for _ in st.panels]
-        return steppers(poses), poses, [[p0[:, :2].copy()] for _ in st.panels], alive, 0.0
-
-    steps, poses, trails, alive, t = reset()
-    wheels: list[Any] = [None] * len(st.panels)
+    live = LiveRun(scenario, st, seed, vehicles)
     paused, show_trails, speed = False, st.trails, 1
     clock = pg.time.Clock()
     frames = 0
@@ -188,29 +219,23 @@ def view(
                     elif ev.key in (pg.K_MINUS, pg.K_KP_MINUS):
                         speed = max(speed // 2, 1)
                     elif ev.key in (pg.K_UP, pg.K_DOWN):
-                        sigma = max(0.0, sigma + (0.01 if ev.key == pg.K_UP else -0.01))
-                        steps = steppers(poses)
+                        live.set_sigma(live.sigma + (0.01 if ev.key == pg.K_UP else -0.01))
                     elif ev.key == pg.K_t:
                         show_trails = not show_trails
                     elif ev.key == pg.K_r:
-                        steps, poses, trails, alive, t = reset()
+                        live.reset()
             if do_step:
                 for _ in range(speed):
-                    eps = rng.standard_normal((vehicles, 2))  # one draw for every panel
-                    for i, step in enumerate(steps):
-                        poses[i], _, wheels[i] = step(poses[i], eps)
-                        alive[i] &= heading_ok(scenario.world.stimulus, poses[i])
-                        trails[i].append(poses[i][:, :2].copy())
-                    t += h
-                trails = [tr[-300:] for tr in trails]
+                    live.advance()
             for i, (panel, r) in enumerate(zip(st.panels, panels)):
-                colors, reached = outcome_colors(scenario.world, poses[i], alive[i], st.threshold)
+                pose, alive = live.states[i].poses, live.states[i].alive
+                colors, reached = outcome_colors(scenario.world, pose, alive, st.threshold)
                 r.draw(
-                    poses[i],
-                    wheels[i],
-                    np.array(trails[i]) if show_trails else None,
-                    t,
-                    sigma,
+                    pose,
+                    live.wheels[i],
+                    np.array(live.trails[i]) if show_trails else None,
+                    live.t,
+                    live.sigma,
                     colors=colors,
                     title=f"{panel.label}: {reached}/{vehicles} within S >= {st.threshold:g}",
                 )

@@ -239,7 +239,7 @@ def test_with_noise_the_vehicles_of_a_frame_spread_out(tmp_path):
         main(
             [
                 "render",
-                "obstacles/wall",
+                "paper/fig5",  # kinematic: a world without obstacles
                 "--sigma",
                 "0.1",
                 "--out",
@@ -280,3 +280,33 @@ def test_render_choices_are_checked_before_anything_is_written(tmp_path, capsys,
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+def test_the_live_view_drives_what_simulate_drives(backend):
+    """Issue 22: on e0987ed ``bvphys view`` built its steppers without the sensor filter,
+    so a filtered controller ran unfiltered in the live window (``render`` filtered it).
+    The live run now steps the backends' own ``step``: 40 steps of it equal ``simulate``
+    with the same seed, for a filtered and a plain panel side by side; the plain
+    controller (the e0987ed behaviour for the filtered one) is far from the filtered run."""
+    from bvphys.io.scenario import parse_scenario
+    from bvphys.model.controllers import LinearController
+    from bvphys.model.filters import SensorFilter
+    from bvphys.sim.rollout import simulate
+    from bvphys.viz.viewer import LiveRun, Panel, Setup
+
+    sc = parse_scenario({})
+    filtered = LinearController(filter=SensorFilter(0.8))
+    plain = LinearController()
+    st = Setup([Panel("f", filtered), Panel("p", plain)], (-2.8, 1.2, 0.0), 0.1, 2.0, backend)
+    live = LiveRun(sc, st, seed=5, vehicles=30)
+    for _ in range(40):
+        live.advance()
+    p0 = np.tile([-2.8, 1.2, 0.0], (30, 1))
+    for i, ctrl in enumerate((filtered, plain)):
+        rng = np.random.default_rng(np.random.SeedSequence(5))
+        roll = simulate(sc.world, ctrl, p0, 2.0, sc.sim.h, rng, sigma=0.1, backend=backend)
+        np.testing.assert_allclose(live.states[i].poses, roll.final_poses, atol=1e-9)
+        np.testing.assert_array_equal(live.states[i].alive, roll.state.alive)
+    gap = np.abs(live.states[0].poses - live.states[1].poses).max()
+    assert gap > 1e-2
