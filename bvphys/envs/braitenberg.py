@@ -64,9 +64,13 @@ the ``_is_success`` mask.
 
 ## Episode end and time limit
 
-``t_f / h`` steps (160 for the default 8 s, registered as ``max_episode_steps`` so
-``spec`` and ``TimeLimit`` agree); with another t_f or h pass the matching
-``max_episode_steps`` to ``gym.make``.
+The environment truncates its own episodes after ``t_f / h`` steps (160 for the default
+8 s), so ``gym.make("bvphys/Braitenberg3a-v0", t_f=20.0)`` runs 400-step episodes and the
+"time left" observation reaches 0 exactly there. The id is registered without a
+``max_episode_steps`` (a registered number could not follow ``t_f``, and a ``TimeLimit``
+of 160 steps would cut a 20 s episode at 8 s); a ``max_episode_steps`` given to
+``gym.make`` adds a ``TimeLimit`` that ends episodes earlier, and the vector env takes it
+as its episode length.
 
 ## Vector environment
 
@@ -318,7 +322,6 @@ def register() -> None:
         id=ENV_ID,
         entry_point="bvphys.envs:BraitenbergEnv",
         vector_entry_point="bvphys.envs:BraitenbergVectorEnv",
-        # the default episode, t_f / h = 8 / 0.05; pass max_episode_steps to gym.make
-        # with another t_f or h
-        max_episode_steps=EnvParams().max_steps,
+        # no max_episode_steps: the env ends its episodes at t_f / h itself, whatever
+        # t_f gym.make passes (a registered number would override it)
     )

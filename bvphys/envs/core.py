@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from bvphys.envs.params import DIFF_SCALE, OBS_LIMIT, REACH_BONUS, REACH_SCALE, RING, EnvParams
 from bvphys.model.controllers import RBFBatch, RBFController
 from bvphys.model.drive import unicycle_step
+from bvphys.model.filters import filter_update, settled_memory
 from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.model.sensors import add_noise, true_readings
 from bvphys.sim.backends import UNBOUNDED_HORIZON
@@ -103,12 +104,14 @@ class Batch:
         s_true, raw = self._sense(poses, rng.standard_normal((len(idx), 2)))
         self.raw[idx] = raw
         f = self.filter
-        if f is None:
+        if f is None or f.start == "raw":
             self.filtered[idx] = raw
-        else:
-            eps = rng.standard_normal((len(idx), 2)) if f.start == "settled" else raw
+        else:  # settled (bvphys.model.filters): stationary noise from the env's stream
+            eps = rng.standard_normal((len(idx), 2))
+            sig = np.full(len(idx), self.p.sigma)
+            gains = np.full(len(idx), f.gain(self.p.h))
             noise = self.p.world.noise
-            self.filtered[idx] = f.initial(s_true, raw, self.p.sigma, noise, eps, self.p.h)
+            self.filtered[idx] = settled_memory(s_true, sig, noise, eps, gains, self.p.h)
         self.value[idx] = self.p.world.stimulus.value(poses[:, 0], poses[:, 1])
 
     def obs(self) -> NDArray[np.float32]:
@@ -158,9 +161,11 @@ class Batch:
             self.poses = unicycle_step(self.poses, wheels, p.world.vehicle.wheelbase, p.h)
         self.steps += 1
         _, self.raw = self._sense(self.poses, rng.standard_normal((self.n, 2)))
-        self.filtered = (
-            self.raw if self.filter is None else self.filter.update(self.filtered, self.raw, p.h)
-        )
+        if self.filter is None:
+            self.filtered = self.raw
+        else:  # the one filter recursion (bvphys.model.filters.filter_update)
+            gains = np.full(self.n, self.filter.gain(p.h))
+            self.filtered = filter_update(self.filtered, self.raw, gains)
         value = p.world.stimulus.value(self.poses[:, 0], self.poses[:, 1])
         off = ~heading_ok(p.world.stimulus, self.poses)
         self.lost |= off

@@ -47,12 +47,39 @@ def test_spaces_are_float32_with_finite_bounds(objective, action_mode):
 def test_make_and_make_vec():
     env = gym.make(ENV_ID, sigma=0.05)
     assert isinstance(env.unwrapped, BraitenbergEnv)
-    assert env.spec.max_episode_steps == 160  # t_f / h = 8 / 0.05
+    assert env.spec.max_episode_steps is None  # the env ends its episodes at t_f / h
     venv = gym.make_vec(ENV_ID, num_envs=3)
     assert isinstance(venv, BraitenbergVectorEnv) and venv.num_envs == 3
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     same = BraitenbergVectorEnv(2, autoreset_mode="same_step")
     assert same.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+
+
+def _episode_length(env, seed=0):
+    env.reset(seed=seed)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    for k in range(1, 10_000):
+        _, _, term, trunc, _ = env.step(zero)
+        if term or trunc:
+            return k, trunc
+    raise AssertionError("the episode never ended")
+
+
+@pytest.mark.parametrize("t_f, steps", [(8.0, 160), (20.0, 400), (2.0, 40)])
+def test_t_f_passed_to_make_sets_the_episode_length(t_f, steps):
+    """Issue 22: on e0987ed ``gym.make(ENV_ID, t_f=20.0)`` still ended every episode after
+    the registered 160 steps (TimeLimit). The reach objective never terminates, so the
+    episode's end is the time limit alone; the vector env agrees."""
+    env = gym.make(ENV_ID, t_f=t_f, objective="reach")
+    assert _episode_length(env) == (steps, True)
+    venv = gym.make_vec(ENV_ID, num_envs=2, t_f=t_f, objective="reach")
+    venv.reset(seed=0)
+    zero = np.zeros((2, *venv.single_action_space.shape), dtype=np.float32)
+    for k in range(1, steps + 1):
+        obs, _, term, trunc, _ = venv.step(zero)
+        if k < steps:
+            assert not trunc.any() and not term.any()
+    assert trunc.all()
 
 
 def test_make_with_the_module_prefix_needs_no_import():
