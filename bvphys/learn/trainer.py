@@ -33,7 +33,6 @@ from bvphys.io.files import read_json, write_csv, write_json
 from bvphys.io.progress import bar, say
 from bvphys.io.scenario import Scenario
 from bvphys.io.training import TrainParams, override
-from bvphys.learn.cma import generation, new_optimizer, replay, tell
 from bvphys.learn.objective import (
     episode_returns,
     episode_sigmas,
@@ -42,39 +41,27 @@ from bvphys.learn.objective import (
     start_weights,
     theta_of,
 )
-from bvphys.learn.spsa import Adam, perturbations, spsa_gradient
+from bvphys.learn.optimizers import OPTIMIZERS, Optimizer, SpsaAdam, checked_floats
 from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 
 FloatArray = NDArray[np.float64]
 
 #: history.csv columns (before the weights) of each optimiser.
-COLUMNS = {
-    "spsa": [
-        "iteration",
-        "return",
-        "return_plus",
-        "return_minus",
-        "c_k",
-        "alpha_k",
-        "grad_norm",
-        "completed",
-    ],
-    "cmaes": ["iteration", "return", "return_best", "return_candidates", "cma_sigma", "completed"],
-}
-HISTORY_COLUMNS = COLUMNS["spsa"]
+COLUMNS = {name: opt.columns for name, opt in OPTIMIZERS.items()}
+HISTORY_COLUMNS = SpsaAdam.columns
 CHECKPOINT_FORMAT = 1
 
 
 @dataclass
 class TrainState:
-    """Where a run is: ``k`` iterations done, weights ``phi (N,)``, Adam, history rows."""
+    """Where a run is: ``k`` iterations done, parameters ``phi (P,)``, the optimiser
+    (:mod:`bvphys.learn.optimizers`, its own state inside), the history rows."""
 
     k: int
     phi: FloatArray
-    adam: Adam
+    optimizer: Optimizer
     history: list[dict[str, Any]] = field(default_factory=list)
-    cma: Any = None  # the CMA-ES optimiser (optimizer = cmaes)
 
 
 def fingerprint(scenario: Scenario, params: TrainParams, seed: int) -> str:
@@ -122,12 +109,12 @@ class Trainer:
         self.history: list[dict[str, Any]] = []
 
     # -- state ----------------------------------------------------------------------
+    def new_optimizer(self) -> Optimizer:
+        """The optimiser the settings name, at the run's start."""
+        return OPTIMIZERS[self.params.optimizer](self.params, self.theta0, self.seed)
+
     def fresh(self) -> TrainState:
-        a = Adam(self.params.beta1, self.params.beta2, self.params.adam_eps)
-        state = TrainState(0, self.theta0.copy(), a)
-        if self.params.optimizer == "cmaes":
-            state.cma = new_optimizer(self.theta0, self.params)
-        return state
+        return TrainState(0, self.theta0.copy(), self.new_optimizer())
 
     def load(self) -> TrainState:
         """The state of ``out/checkpoint.json``; refuses one from another run."""
@@ -144,10 +131,12 @@ class Trainer:
                 f"seed {ck.get('seed')}); resume it with the same scenario, optimizer, "
                 "preset, options and seed, or use another --out"
             )
-        state = _state_of(ck, path, self.base.n, self.params, self.columns, self.theta0.size)
-        if self.params.optimizer == "cmaes":
-            state.cma = _replayed(self, state, path)
-        return state
+        k, phi, history = _state_of(
+            ck, path, self.base.n, self.params, self.columns, self.theta0.size
+        )
+        optimizer = self.new_optimizer()
+        optimizer.restore(ck.get("adam"), k, phi, history, path)
+        return TrainState(k, phi, optimizer, history)
 
     @staticmethod
     def _read(path: Path) -> dict[str, Any]:
@@ -183,8 +172,9 @@ class Trainer:
                 "optimizer": self.params.optimizer,
                 "k": state.k,
                 "phi": state.phi,
-                # CMA-ES keeps no state here: its generations replay from the history
-                "adam": state.adam.state() if self.params.optimizer == "spsa" else None,
+                # the optimiser's own state (SPSA's Adam; CMA-ES replays its generations
+                # from the history and stores nothing here)
+                "adam": state.optimizer.checkpoint(),
                 "history": state.history,
             },
             indent=None,  # compact: written every few iterations, and grows with the run
@@ -192,11 +182,13 @@ class Trainer:
 
     # -- one iteration --------------------------------------------------------------
     def iteration(self, state: TrainState) -> None:
-        """One SPSA iteration or one CMA-ES generation."""
-        if self.params.optimizer == "cmaes":
-            self._generation(state)
-        else:
-            self._spsa(state)
+        """One iteration of the optimiser (an SPSA step, a CMA-ES generation); its
+        randomness (perturbations, episodes) from ``SeedSequence(seed, spawn_key=(k,))``."""
+        k = state.k + 1
+        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
+        phi, row, replay = state.optimizer.step(k, state.phi, rng, self._returns)
+        state.phi, state.k = phi, k
+        state.history.append({**row, **self._extra(phi), **replay})
 
     def _returns(
         self, rng: np.random.Generator, theta: FloatArray
@@ -230,57 +222,6 @@ class Trainer:
         if ctrl.filter is not None:
             out["tau"] = ctrl.filter.tau
         return out
-
-    def _spsa(self, state: TrainState) -> None:
-        p = self.params
-        k = state.k + 1
-        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
-        c_k = p.c_k(k)
-        deltas = perturbations(rng, p.perturbations, self.theta0.size, c_k)
-        r, completed = self._returns(rng, np.concatenate([state.phi + deltas, state.phi - deltas]))
-        dR = r[: p.perturbations] - r[p.perturbations :]
-        grad = spsa_gradient(deltas, dR)
-        alpha = p.alpha_k(k)
-        state.phi = state.adam.step(state.phi, grad, alpha)
-        state.k = k
-        state.history.append(
-            {
-                "iteration": k,
-                "return": float(r.mean()),
-                "return_plus": float(r[: p.perturbations].mean()),
-                "return_minus": float(r[p.perturbations :].mean()),
-                "c_k": c_k,
-                "alpha_k": alpha,
-                "grad_norm": float(np.linalg.norm(grad)),
-                "completed": float(completed.mean()),
-                **self._extra(state.phi),
-            }
-        )
-
-    def _generation(self, state: TrainState) -> None:
-        """Generation k: the candidates and the current mean on the same episodes; the
-        mean's return is the learning curve, the candidates' returns update CMA-ES."""
-        k = state.k + 1
-        cands = generation(state.cma, self.seed, k)
-        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
-        r, completed = self._returns(rng, np.vstack([state.phi[None, :], cands]))
-        fitness = [-float(v) for v in r[1:]]
-        tell(state.cma, cands, fitness)
-        state.phi = np.asarray(state.cma.mean, dtype=np.float64).copy()
-        state.k = k
-        state.history.append(
-            {
-                "iteration": k,
-                "return": float(r[0]),
-                "return_best": float(r[1:].max()),
-                "return_candidates": float(r[1:].mean()),
-                "cma_sigma": float(state.cma._sigma),  # cmaes has no public getter
-                "completed": float(completed.mean()),
-                **self._extra(state.phi),
-                "theta": state.phi.tolist(),
-                "fitness": fitness,
-            }
-        )
 
     def _row(self, h: dict[str, Any]) -> list[Any]:
         return [h[c] for c in self.columns] + list(h["weights"])
@@ -321,18 +262,6 @@ class Trainer:
         return ctrl
 
 
-def _floats(value: Any, n: int | None, what: str, path: Path) -> FloatArray:
-    """``value`` as ``n`` finite floats (any length if ``n`` is None), or a clear refusal."""
-    ok = isinstance(value, list) and all(
-        isinstance(v, int | float) and not isinstance(v, bool) for v in value
-    )
-    arr = np.asarray(value if ok else [], dtype=float)
-    if not ok or (n is not None and arr.size != n) or not np.all(np.isfinite(arr)):
-        want = "numbers" if n is None else f"{n} numbers"
-        raise BvphysError(f"{path} is corrupt: {what} must be a list of {want} (finite)")
-    return arr
-
-
 def _state_of(
     ck: dict[str, Any],
     path: Path,
@@ -340,54 +269,26 @@ def _state_of(
     params: TrainParams,
     columns: list[str],
     n_params: int | None = None,
-) -> TrainState:
-    """A checkpoint's state, every field checked: a truncated or edited file is refused
-    with a line that says so, never resumed from garbage or silently restarted."""
+) -> tuple[int, FloatArray, list[dict[str, Any]]]:
+    """A checkpoint's iteration, parameters and history, every field checked (the
+    optimiser checks its own part): a truncated or edited file is refused with a line
+    that says so, never resumed from garbage or silently restarted."""
     k = ck.get("k")
     if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= params.iterations:
         raise BvphysError(f"{path} is corrupt: k must be an iteration in 0..{params.iterations}")
     n_params = n if n_params is None else n_params  # the weights (+ log tau)
-    phi = _floats(ck.get("phi"), n_params, "phi", path)
+    phi = checked_floats(ck.get("phi"), n_params, "phi", path)
     if np.any(np.abs(phi) > MAX_PARAMETER):
         raise BvphysError(f"{path} is corrupt: a weight exceeds {MAX_PARAMETER:g}")
-    adam = Adam(params.beta1, params.beta2, params.adam_eps)
-    if params.optimizer == "spsa":
-        adam_state = ck.get("adam")
-        if not isinstance(adam_state, dict) or adam_state.get("k") != k:
-            raise BvphysError(f"{path} is corrupt: the Adam state does not match iteration {k}")
-        m = _floats(adam_state.get("m"), n_params if k else None, "adam.m", path)
-        v = _floats(adam_state.get("v"), n_params if k else None, "adam.v", path)
-        if np.any(v < 0) or m.size != v.size:
-            raise BvphysError(f"{path} is corrupt: adam.v must be >= 0, the size of adam.m")
-        adam.load(adam_state)
     history = ck.get("history")
     if not isinstance(history, list) or len(history) != k:
         raise BvphysError(f"{path} is corrupt: the history must have {k} rows")
     for row in history:
         if not isinstance(row, dict) or any(c not in row for c in columns):
             raise BvphysError(f"{path} is corrupt: a history row lacks its columns")
-        _floats([row[c] for c in columns], None, "history values", path)
-        _floats(row.get("weights"), n, "history weights", path)
-    return TrainState(k, phi, adam, list(history))
-
-
-def _replayed(trainer: Trainer, state: TrainState, path: Path) -> Any:
-    """The CMA-ES rebuilt from the checkpoint's generations; refused unless it ends at
-    the stored mean (the checkpoint was edited, or made by another ``cmaes``)."""
-    p = trainer.params
-    for row in state.history:
-        _floats(row.get("fitness"), p.population, "history fitness", path)
-    try:
-        cma = replay(trainer.theta0, p, trainer.seed, state.history)
-    except Exception as exc:  # noqa: BLE001 - any failure of the replay is a refusal
-        msg = f"{path} is corrupt: its CMA-ES generations do not replay ({exc})"
-        raise BvphysError(msg) from None
-    if not np.array_equal(np.asarray(cma.mean), state.phi):
-        raise BvphysError(
-            f"{path} does not replay to its own mean (edited, or made with another cmaes "
-            "version); start the run afresh in another --out"
-        )
-    return cma
+        checked_floats([row[c] for c in columns], None, "history values", path)
+        checked_floats(row.get("weights"), n, "history weights", path)
+    return k, phi, list(history)
 
 
 def train_or_load(
