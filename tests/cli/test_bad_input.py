@@ -110,6 +110,16 @@ CASES: list[tuple[str, str]] = [
     ("evaluate --sigma 0.1 --controller magic --json {out}", "invalid choice"),
     ("evaluate --sigma 0.1 --start=1,2 --json {out}", "--start must be X,Y,THETA"),
     ("evaluate --sigma 0.1 --backend magic --json {out}", "invalid choice"),
+    # issue 22: on e0987ed this drove through the wall (success 0.905, contact 0), exit 0
+    (
+        "evaluate --scenario obstacles/wall --backend kinematic --controller naive "
+        "--sigma 0.05 --json {out}",
+        "use --backend physics",
+    ),
+    (
+        "evaluate --scenario obstacles/wall --backend sde --sigma 0.05 --json {out}",
+        "use --backend physics",
+    ),
     ("evaluate --sigma 0.1 --threshold -1 --json {out}", "--threshold must be >= 0"),
     ("evaluate --sigma 0.1 --json {a_dir}", "is a directory"),
     ("evaluate --sigma 0.1 --scenario {unknown_key} --json {out}", "unknown key"),
