@@ -7,11 +7,11 @@ subpackages, each importing only those below it (checked by ``lint-imports``)::
 
     cli                  the command line                       (top)
     experiments          one runner per table / figure, the report
-    learn | envs         SPSA + Adam trainer, sweeps | Gymnasium environments
+    learn | envs         optimisers (SPSA + Adam, CMA-ES), trainer, sweeps | Gymnasium
     viz                  rendering, video, plots, viewer
-    analysis             Tables I/II statistics, moments, equilibrium, baselines
     io                   scenarios, training settings, controller files, atomic writes
-    sim                  simulate / Rollout, the backend registry, physics (pymunk)
+    analysis             Tables I/II statistics, moments, equilibrium, baselines
+    sim                  SimState, init / step backends, simulate / Rollout, physics
     kernels              all compiled (numba) code
     model                World, stimulus, sensors, controllers, SDE coefficients
     errors               BvphysError                            (bottom)
@@ -19,7 +19,11 @@ subpackages, each importing only those below it (checked by ``lint-imports``)::
 Main entry points:
 
 * :func:`simulate` — one interface over the ``kinematic``, ``sde`` and ``physics``
-  backends, returning a :class:`Rollout` (batch-first: poses ``(T+1, B, 3)``).
+  backends, returning a :class:`Rollout` (batch-first: poses ``(T+1, B, 3)``) and the
+  final :class:`SimState` (``simulate(..., state=roll.state)`` continues the run).
+* :func:`make_backend` and :class:`RunSpec` — a backend's pure ``init`` / ``step`` over
+  a :class:`SimState` (poses, flags, returns, the controller's memory), for loops of
+  your own (the live viewer is one).
 * :class:`World`, :class:`Stimulus`, :class:`VehicleParams`, :class:`NoiseParams` —
   the model as frozen dataclasses.
 * :class:`LinearController` (the naive line ``F(s) = 4 - s``) and
@@ -58,6 +62,9 @@ _EXPORTS = {
     "filtered_moments": "bvphys.analysis.filtered_moments",
     "Rollout": "bvphys.sim.rollout",
     "simulate": "bvphys.sim.rollout",
+    "SimState": "bvphys.sim.state",
+    "RunSpec": "bvphys.sim.backends",
+    "make_backend": "bvphys.sim.backends",
     "evaluate": "bvphys.analysis.evaluate",
     "evaluate_tables": "bvphys.analysis.evaluate",
     "moments": "bvphys.analysis.moments",
@@ -80,7 +87,9 @@ if TYPE_CHECKING:
     from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
     from bvphys.model.stimulus import Source, Stimulus
     from bvphys.model.world import World
+    from bvphys.sim.backends import RunSpec, make_backend
     from bvphys.sim.rollout import Rollout, simulate
+    from bvphys.sim.state import SimState
 
 
 __getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
@@ -95,8 +104,10 @@ __all__ = [
     "RBFBatch",
     "RBFController",
     "Rollout",
+    "RunSpec",
     "Scenario",
     "SensorFilter",
+    "SimState",
     "Source",
     "Stimulus",
     "Trainer",
@@ -109,6 +120,7 @@ __all__ = [
     "filtered_moments",
     "load_controller",
     "load_scenario",
+    "make_backend",
     "moments",
     "simulate",
 ]

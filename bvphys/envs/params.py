@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from bvphys.errors import BvphysError
 from bvphys.model.filters import FILTER_STARTS, SensorFilter, filter_of
-from bvphys.model.params import MAX_SIGMA, steps_for
+from bvphys.model.params import MAX_SIGMA, choice, steps_for
 from bvphys.model.world import World
 
 OBJECTIVES = ("reach", "paper")
@@ -34,11 +34,6 @@ RING = (2.0, 3.2)
 OBS_LIMIT = 100.0
 #: scale of the left-right difference in the observation (1 / stimulus unit)
 DIFF_SCALE = 5.0
-
-
-def _choice(name: str, value: object, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise BvphysError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -82,11 +77,11 @@ class EnvParams:
     world: World = field(default_factory=World)
 
     def __post_init__(self) -> None:
-        _choice("objective", self.objective, OBJECTIVES)
-        _choice("action_mode", self.action_mode, ACTION_MODES)
-        _choice("filter_start", self.filter_start, FILTER_STARTS)
+        choice("objective", self.objective, OBJECTIVES)
+        choice("action_mode", self.action_mode, ACTION_MODES)
+        choice("filter_start", self.filter_start, FILTER_STARTS)
         if self.start is not None:
-            _choice("start", self.start, STARTS)
+            choice("start", self.start, STARTS)
         if self.backend not in BACKENDS:
             raise BvphysError(
                 f"backend must be one of {', '.join(BACKENDS)} (the sde model has no wheel "

@@ -15,7 +15,14 @@ from typing import Any
 from bvphys.errors import BvphysError
 from bvphys.io.mapping import from_mapping
 from bvphys.model.filters import MAX_TAU
-from bvphys.model.params import MAX_BATCH, SUCCESS_THRESHOLD, at_most, non_negative, positive
+from bvphys.model.params import (
+    MAX_BATCH,
+    SUCCESS_THRESHOLD,
+    at_most,
+    choice,
+    non_negative,
+    positive,
+)
 from bvphys.sim.backends import check_backend
 
 #: ``[training] reward`` choices (see :class:`TrainParams`).
@@ -24,11 +31,6 @@ REWARDS = ("paper", "final", "success", "stayed")
 OPTIMIZERS = ("spsa", "cmaes")
 #: ``[training] parametrisation`` choices.
 PARAMETRISATIONS = ("rbf", "monotone")
-
-
-def _choice(key: str, value: str, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise BvphysError(f"unknown {key} {value!r}; choose one of {', '.join(choices)}")
 
 
 @dataclass(frozen=True)
@@ -158,9 +160,9 @@ class TrainParams:
         non_negative("training.alpha_final", self.alpha_final)
         if not (0 <= self.beta1 < 1 and 0 <= self.beta2 < 1):
             raise BvphysError("training.beta1 and beta2 must be in [0, 1)")
-        _choice("training.reward", self.reward, REWARDS)
-        _choice("training.optimizer", self.optimizer, OPTIMIZERS)
-        _choice("training.parametrisation", self.parametrisation, PARAMETRISATIONS)
+        choice("training.reward", self.reward, REWARDS)
+        choice("training.optimizer", self.optimizer, OPTIMIZERS)
+        choice("training.parametrisation", self.parametrisation, PARAMETRISATIONS)
         if any(not 0 < t <= self.t_f for t in self.reward_times):
             raise BvphysError("training.reward_times must lie in (0, t_f]")
         if self.reward_times and self.reward == "paper":

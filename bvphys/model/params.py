@@ -42,6 +42,13 @@ def positive(name: str, value: float) -> None:
         raise BvphysError(f"{name} must be a positive number, got {value}")
 
 
+def choice(name: str, value: object, choices: tuple[str, ...]) -> None:
+    """Reject a ``value`` of setting ``name`` that is not one of ``choices`` (the one
+    validator of names: scenarios, training settings, environment settings)."""
+    if value not in choices:
+        raise BvphysError(f"unknown {name} {value!r}; choose one of {', '.join(choices)}")
+
+
 def at_most(name: str, value: float, top: float) -> None:
     """Reject a value of parameter ``name`` larger than ``top`` in size."""
     if not abs(value) <= top:

@@ -252,31 +252,26 @@ class _Reference:
     def move(
         self, poses: FloatArray, eps: FloatArray, memory: FloatArray | None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        raise NotImplementedError  # pragma: no cover
+        """One control step of the model's numpy reference (:data:`Move`)."""
+        sp = self.spec
+        return type(self).model(sp.world, sp.controller, sp.sigma, poses, eps, sp.h, memory)
+
+    #: the model's numpy step (its signature: :func:`bvphys.sim.kinematic.kinematic_step`)
+    model: Callable[..., tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]]
 
 
 class Kinematic(_Reference):
     """Noisy readings, the controller, the clipped wheels, an Euler unicycle step."""
 
     name = "kinematic"
-
-    def move(
-        self, poses: FloatArray, eps: FloatArray, memory: FloatArray | None
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        sp = self.spec
-        return kinematic_step(sp.world, sp.controller, sp.sigma, poses, eps, sp.h, memory)
+    model = staticmethod(kinematic_step)
 
 
 class Sde(_Reference):
     """Euler–Maruyama for eqs. (3)-(5) (a filtered controller: the 5-D split step)."""
 
     name = "sde"
-
-    def move(
-        self, poses: FloatArray, eps: FloatArray, memory: FloatArray | None
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        sp = self.spec
-        return sde_vehicle_step(sp.world, sp.controller, sp.sigma, poses, eps, sp.h, memory)
+    model = staticmethod(sde_vehicle_step)
 
 
 class Physics:
