@@ -1,9 +1,8 @@
 """The ``bvphys`` command line (the top layer: it may import every other package).
 
-Modules: ``main`` (the entry point, error handling), ``parser`` (commands and options),
-``args`` (argument helpers), and the command handlers by theme: ``run`` (run,
-evaluate), ``learning`` (train, sweep, baseline, reproduce), ``media`` (render, view,
-bench).
+Modules: ``main`` (the entry point, error handling), ``parser`` (assembles the commands),
+``commands`` (one module per command: its options and its run), ``args`` (argument
+helpers and validators), ``showing`` (what ``render`` and ``view`` share).
 """
 
 from bvphys.cli.main import main

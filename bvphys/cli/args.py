@@ -1,15 +1,17 @@
-"""Argument helpers shared by the command modules and the parser (imports nothing of
-bvphys but its errors, so the two never import each other)."""
+"""Argument helpers shared by the command modules and the parser: the option validators
+(thin wrappers of the one set in :mod:`bvphys.model.params`, taking None for an option
+not given), ``--seed`` / ``--quiet``, the training overrides and the scheduler check."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
 from bvphys.errors import BvphysError
+from bvphys.model import params
 
 DEFAULT_SCENARIO = "default"
 
@@ -65,8 +67,8 @@ def at_least(option: str, value: int | None, low: int = 1) -> None:
 
 def positive(option: str, value: float | None) -> None:
     """Refuse a non-positive or non-finite number (None: not given)."""
-    if value is not None and not (np.isfinite(value) and value > 0):
-        raise BvphysError(f"{option} must be a positive number, got {value}")
+    if value is not None:
+        params.positive(option, value)
 
 
 def non_negative(option: str, values: float | list[float] | None) -> None:
@@ -74,8 +76,7 @@ def non_negative(option: str, values: float | list[float] | None) -> None:
     if values is None:
         return
     for v in values if isinstance(values, list) else [values]:
-        if not (np.isfinite(v) and v >= 0):
-            raise BvphysError(f"{option} must be >= 0, got {v}")
+        params.non_negative(option, v)
 
 
 def check_file_out(option: str, path: Path | None) -> None:
@@ -88,3 +89,27 @@ def check_file_out(option: str, path: Path | None) -> None:
     if path.is_dir():
         raise BvphysError(f"{option} {path} is a directory; give a file name")
     check_writable_dir(path.parent)
+
+
+#: The training settings a command line may override, by option name.
+TRAINING_OPTIONS = ("iterations", "episodes", "backend", "optimizer", "parametrisation")
+
+
+def training_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The training settings given on the command line (integers checked >= 1)."""
+    out: dict[str, Any] = {}
+    for key in TRAINING_OPTIONS:
+        val = getattr(args, key, None)
+        if val is not None:
+            if isinstance(val, int):
+                at_least(f"--{key}", val)
+            out[key] = val
+    return out
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """Reach the Dask scheduler now, before any work (and before anything is written)."""
+    if scheduler:
+        from bvphys.learn.sweep import make_executor
+
+        make_executor(scheduler, None).close()

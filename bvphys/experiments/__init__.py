@@ -1,18 +1,20 @@
 """One runner per table and figure of the paper, each driven by a scenario.
 
-:func:`run_experiment` dispatches on ``scenario.experiment.kind`` and returns a
+:func:`run_experiment` dispatches on ``scenario.experiment.kind`` (the runner module
+that :data:`bvphys.io.scenario.EXPERIMENT_KINDS` names) and returns a
 :class:`~bvphys.experiments.common.Result` (tables to print, data to save, figures).
 """
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.experiments.common import Result, RunContext
-from bvphys.io.scenario import Scenario
+from bvphys.io.scenario import EXPERIMENT_KINDS, Scenario
 
 
 def run_experiment(
@@ -26,31 +28,12 @@ def run_experiment(
     ctx = ctx or RunContext(seed, out / "controllers", quick=scenario.experiment.quick)
     ss = np.random.SeedSequence(seed)
     kind = scenario.experiment.kind
-    if kind in ("table1", "table2", "evaluate"):
-        from bvphys.experiments import tables
-
-        return tables.run(scenario, ss, out, ctx)
-    if kind in ("train", "sweep", "baseline", "fig2", "fig3"):
-        from bvphys.experiments import learning
-
-        return learning.run(scenario, ss, out, ctx)
-    if kind == "frontier":
-        from bvphys.experiments import frontier
-
-        return frontier.run(scenario, ss, out, ctx)
-    if kind == "beyond":
-        from bvphys.experiments import beyond
-
-        return beyond.run(scenario, ss, out, ctx)
-    if kind in ("fig4", "fig5"):
-        from bvphys.experiments import figures
-
-        return figures.run(scenario, ss, out, ctx)
+    if kind not in EXPERIMENT_KINDS:  # pragma: no cover - the scenario check refuses it
+        raise BvphysError(f"experiment kind {kind!r} has no runner")
+    runner = importlib.import_module(f"bvphys.experiments.{EXPERIMENT_KINDS[kind]}")
     if kind in ("reproduce", "suite"):
-        from bvphys.experiments import reproduce
-
-        return reproduce.run(scenario, ss, out, ctx, run_experiment)
-    raise BvphysError(f"experiment kind {kind!r} has no runner")  # pragma: no cover
+        return runner.run(scenario, ss, out, ctx, run_experiment)
+    return runner.run(scenario, ss, out, ctx)
 
 
 def reproduce_paper(out: Path, ctx: RunContext) -> Result:

@@ -79,22 +79,24 @@ FORMAT_VERSION = 1
 MAX_PER_SIGMA = 1_000_000
 MAX_RUNS = 10_000
 
-EXPERIMENT_KINDS = (
-    "evaluate",
-    "table1",
-    "table2",
-    "train",
-    "sweep",
-    "baseline",
-    "fig2",
-    "fig3",
-    "fig4",
-    "fig5",
-    "frontier",
-    "beyond",
-    "reproduce",
-    "suite",
-)
+#: Every experiment kind and the module of :mod:`bvphys.experiments` whose ``run`` runs
+#: it: the one list (the scenario check here, the dispatch in ``run_experiment``).
+EXPERIMENT_KINDS: dict[str, str] = {
+    "evaluate": "tables",
+    "table1": "tables",
+    "table2": "tables",
+    "train": "learning",
+    "sweep": "learning",
+    "baseline": "learning",
+    "fig2": "learning",
+    "fig3": "learning",
+    "fig4": "figures",
+    "fig5": "figures",
+    "frontier": "frontier",
+    "beyond": "beyond",
+    "reproduce": "reproduce",
+    "suite": "reproduce",
+}
 
 
 @dataclass(frozen=True)

@@ -128,7 +128,7 @@ CASES: list[tuple[str, str]] = [
     # train
     ("train {train} --iterations 0 --out {out}", "--iterations must be >= 1"),
     ("train {train} --episodes 0 --out {out}", "--episodes must be >= 1"),
-    ("train {train} --preset fastest --out {out}", "unknown preset 'fastest'"),
+    ("train {train} --preset fastest --out {out}", "invalid choice: 'fastest'"),
     ("train {train} --backend magic --out {out}", "invalid choice"),
     ("train {train} --resume {no_ckpt}", "no checkpoint to resume"),
     ("train {train} --resume {bad_ckpt}", "not valid JSON"),

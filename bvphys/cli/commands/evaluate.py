@@ -1,4 +1,4 @@
-"""``bvphys run`` (a scenario, beside the paper) and ``bvphys evaluate`` (one controller)."""
+"""``bvphys evaluate``: one controller's Table I / II figures, as JSON."""
 
 from __future__ import annotations
 
@@ -11,29 +11,60 @@ import numpy as np
 
 from bvphys.cli.args import check_file_out, non_negative, parse_start, seed_of
 from bvphys.errors import BvphysError
+from bvphys.io.controllers import KINDS
+from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.sim.backends import backend_names
+
+NAME = "evaluate"
+HELP = "evaluate one controller (Table I / II figures), JSON"
 
 
-def run(args: argparse.Namespace) -> int:
-    from bvphys.experiments import check_inputs, run_experiment
-    from bvphys.io.files import check_writable_dir
-    from bvphys.io.scenario import load_scenario
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--controller", choices=KINDS, default="naive", help="which F (default: %(default)s)"
+    )
+    p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
+    p.add_argument(
+        "--sigma",
+        type=float,
+        nargs="+",
+        action="append",
+        required=True,
+        help="noise intensity; repeat or give several",
+    )
+    p.add_argument(
+        "--start",
+        default="-2.8,0,0",
+        help="start pose X,Y,THETA (default -2.8,0,0); write --start=-2.8,1.2,0 when X is negative",
+    )
+    p.add_argument(
+        "--trajectories", type=int, default=4000, help="vehicles per sigma (default: %(default)s)"
+    )
+    p.add_argument("--duration", type=float, default=8.0, help="time units (default 8)")
+    p.add_argument("--h", type=float, default=0.05, help="time step (default 0.05)")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=SUCCESS_THRESHOLD,
+        help="success threshold on the true S at the end (default: %(default)s)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=backend_names(),
+        default="kinematic",
+        help="simulator (default: %(default)s)",
+    )
+    p.add_argument("--scenario", help="take the world (stimulus, vehicle, noise form) from it")
+    p.add_argument("--json", type=Path, help="also write the JSON here (atomically)")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="threads for the compiled kernels (2+: one draws the noise ahead; same numbers)",
+    )
 
-    seed = seed_of(args)
-    scenario = load_scenario(args.scenario)
-    check_inputs(scenario)
-    out = check_writable_dir(args.out or Path("results") / scenario.name)
-    result = run_experiment(scenario, seed, out)
-    result.write(out, seed)
-    for table in result.tables:
-        print(table.format())
-        print()
-    for claim in result.claims:
-        print(f"[{claim['verdict']}] {claim['claim']} — {claim['evidence']}")
-    print(f"results written to {out}/results.json and results.csv")
-    return 0
 
-
-def evaluate(args: argparse.Namespace) -> int:
+def main(args: argparse.Namespace) -> int:
     from bvphys.analysis.evaluate import evaluate
     from bvphys.io.controllers import build_controller
     from bvphys.io.files import atomic_open, to_json_text

@@ -1,4 +1,5 @@
-"""``bvphys render``, ``view`` and ``bench``."""
+"""What ``render`` and ``view`` show: their shared options and the :class:`Setup` built
+from them over a scenario's defaults."""
 
 from __future__ import annotations
 
@@ -6,21 +7,29 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bvphys.cli.args import (
-    at_least,
-    check_file_out,
-    non_negative,
-    parse_start,
-    positive,
-    seed_of,
-    size_of,
-)
+from bvphys.cli.args import non_negative, parse_start, positive
 from bvphys.errors import BvphysError
+from bvphys.sim.backends import backend_names
 
 if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario
     from bvphys.model.controllers import Controller
     from bvphys.viz.viewer import Setup
+
+
+def add_what_to_show(p: argparse.ArgumentParser) -> None:
+    """The choice of what ``render`` and ``view`` simulate (as ``evaluate`` has it)."""
+    p.add_argument(
+        "--controller",
+        help="naive | line | rbf | a controller of the scenario (default: its first)",
+    )
+    p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
+    p.add_argument("--compare", metavar="A,B", help="two controllers side by side, same noise")
+    p.add_argument("--sigma", type=float, help="noise intensity (default: the scenario's)")
+    p.add_argument("--backend", choices=backend_names(), help="default: the scenario's")
+    p.add_argument("--start", help="start pose X,Y,THETA (write --start=-2.8,1.2,0)")
+    p.add_argument("--duration", type=float, help="time units (default: the scenario's)")
+    p.add_argument("--no-trails", action="store_true", help="do not draw trails")
 
 
 def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: Path) -> Setup:
@@ -76,50 +85,3 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
         ex.threshold,
         not args.no_trails,
     )
-
-
-def render(args: argparse.Namespace) -> int:
-    from bvphys.io.scenario import load_scenario
-    from bvphys.viz.video import output_kind
-    from bvphys.viz.viewer import render_to_file
-
-    seed = seed_of(args)
-    scenario = load_scenario(args.scenario)
-    out = Path(args.out)
-    output_kind(out)  # a known extension, or a directory for PNG frames
-    at_least("--vehicles", args.vehicles)
-    positive("--fps", args.fps)
-    at_least("--every", args.every)
-    size = size_of(args.size)
-    check_file_out("--out", None if str(args.out).endswith("/") else out)
-    st = setup_from(args, scenario, seed, out.parent / ".bvphys-controllers")
-    print(render_to_file(scenario, st, out, args.vehicles, args.fps, seed, size, args.every))
-    return 0
-
-
-def view(args: argparse.Namespace) -> int:
-    from bvphys.io.scenario import load_scenario
-    from bvphys.viz.viewer import view
-
-    seed = seed_of(args)
-    scenario = load_scenario(args.scenario)
-    at_least("--vehicles", args.vehicles)
-    at_least("--frames", args.frames)
-    size = size_of(args.size)
-    st = setup_from(args, scenario, seed, Path(".bvphys-controllers"))
-    print(f"showing {st.describe()}")
-    n = view(scenario, st, seed, args.vehicles, size, args.frames)
-    print(f"closed after {n} frames")
-    return 0
-
-
-def bench(args: argparse.Namespace) -> int:
-    from bvphys.experiments.speed import table
-
-    seed_of(args)
-    for b in args.batch:
-        at_least("--batch", b)
-    at_least("--threads", args.threads)
-    for line in table(tuple(args.batch), args.threads):
-        print(line, flush=True)
-    return 0

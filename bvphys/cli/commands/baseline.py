@@ -1,0 +1,71 @@
+"""``bvphys baseline``: a grid search of the best line F = a (4 - s)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bvphys.cli.args import at_least, check_file_out, non_negative, positive, seed_of
+
+NAME = "baseline"
+HELP = "grid search of the best line F = a (4 - s)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sigma", type=float, default=0.1, help="noise (default: %(default)s)")
+    p.add_argument("--a", type=float, nargs="+", help="grid of a (default 0.1 ... 1.0)")
+    p.add_argument("--duration", type=float, nargs="+", default=[8.0, 20.0], help="default: 8 20")
+    p.add_argument(
+        "--trajectories", type=int, default=4000, help="Table I vehicles (default: %(default)s)"
+    )
+    p.add_argument(
+        "--trials", type=int, default=2000, help="Table II trials (default: %(default)s)"
+    )
+    p.add_argument("--json", type=Path, help="also write the results here (atomically)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from bvphys.analysis.baseline import DEFAULT_GRID, grid_search
+    from bvphys.experiments.common import Table
+    from bvphys.io.files import write_json
+    from bvphys.model.world import World
+
+    seed = seed_of(args)
+    non_negative("--sigma", args.sigma)
+    for a in args.a or []:
+        positive("--a", a)
+    for d in args.duration:
+        positive("--duration", d)
+    at_least("--trajectories", args.trajectories)
+    at_least("--trials", args.trials)
+    check_file_out("--json", args.json)
+    grid = args.a or list(DEFAULT_GRID)
+    g = grid_search(
+        World(),
+        args.sigma,
+        grid,
+        tuple(args.duration),
+        args.trajectories,
+        args.trials,
+        seed=seed,
+    )
+    rows = [
+        [r["a"]]
+        + [
+            v
+            for d in args.duration
+            for v in (
+                r[f"table1@{d:g}"]["stimulus_at_mean_final_position"],
+                100 * r[f"table2@{d:g}"]["success_rate"],
+            )
+        ]
+        for r in g["rows"]
+    ]
+    cols = ["a"] + [f"{t} {d:g}s" for d in args.duration for t in ("T1 S", "T2 %")]
+    best = ", ".join(f"{k}: a = {v['a']:g}" for k, v in g["best"].items())
+    print(
+        Table(f"line F = a (4 - s), sigma = {args.sigma:g}", cols, rows, f"best: {best}").format()
+    )
+    if args.json:
+        write_json(args.json, g)
+    return 0

@@ -1,0 +1,41 @@
+"""``bvphys reproduce``: every table and figure of the paper, and a report."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bvphys.cli.args import at_least, check_scheduler, seed_of
+
+NAME = "reproduce"
+HELP = "every table and figure of the paper, and a report"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true", help="the reduced version (< 2 minutes)")
+    p.add_argument("--out", type=Path, help="output directory (default results/reproduce)")
+    p.add_argument("--scheduler", help="Dask scheduler address for the training sweeps")
+    p.add_argument("--workers", type=int, help="local worker processes for the sweeps")
+
+
+def main(args: argparse.Namespace) -> int:
+    from bvphys.experiments import reproduce_paper
+    from bvphys.experiments.common import RunContext
+    from bvphys.io.files import check_writable_dir
+
+    seed = seed_of(args)
+    at_least("--workers", args.workers)
+    out = check_writable_dir(
+        args.out or Path("results") / ("reproduce-quick" if args.quick else "reproduce")
+    )
+    check_scheduler(args.scheduler)
+    ctx = RunContext(seed, out / "controllers", args.scheduler, args.workers, args.quick)
+    result = reproduce_paper(out, ctx)
+    result.write(out, seed)
+    for c in result.claims:
+        print(f"[{c['verdict']}] {c['claim']} — {c['evidence']}")
+    print(
+        f"report: {out / 'report.md'} and {out / 'report.html'} "
+        f"({result.data['total_seconds']:.0f} s)"
+    )
+    return 0

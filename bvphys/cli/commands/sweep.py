@@ -1,0 +1,72 @@
+"""``bvphys sweep``: training runs over sigma x seed (Fig. 2), on local processes or Dask."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bvphys.cli.args import (
+    at_least,
+    check_scheduler,
+    non_negative,
+    seed_of,
+    training_overrides,
+)
+
+NAME = "sweep"
+HELP = "training runs over sigma x seed (Fig. 2)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="sweep scenario (e.g. paper/fig2)")
+    p.add_argument("--scheduler", help="Dask scheduler address (default: local processes)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    p.add_argument("--out", type=Path, help="output directory (default results/sweep/NAME)")
+    p.add_argument("--preset", help="a named training recipe (default: the scenario's)")
+    p.add_argument("--runs", type=int, help="runs per sigma (default: the scenario's)")
+    p.add_argument("--sigma", type=float, nargs="+", help="sigmas (default: the scenario's)")
+    p.add_argument("--iterations", type=int, help="iterations per run (default: the preset's)")
+    p.add_argument("--episodes", type=int, help="episodes per iteration (default: the preset's)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    import numpy as np
+
+    from bvphys.experiments.learning import run_sweep
+    from bvphys.io.files import check_writable_dir
+    from bvphys.io.scenario import load_scenario
+
+    seed = seed_of(args)
+    scenario = load_scenario(args.scenario)
+    scenario.training_for(args.preset)  # refuses an unknown preset
+    at_least("--runs", args.runs)
+    at_least("--workers", args.workers)
+    non_negative("--sigma", args.sigma)
+    overrides = training_overrides(args)
+    ex = scenario.experiment
+    if args.runs is not None:
+        ex = replace(ex, runs=args.runs)
+    if args.sigma:
+        ex = replace(ex, sigmas=tuple(args.sigma))
+    scenario = replace(scenario, experiment=ex)
+    out = check_writable_dir(args.out or Path("results") / "sweep" / scenario.name)
+    check_scheduler(args.scheduler)
+    result = run_sweep(
+        scenario,
+        np.random.SeedSequence(seed),
+        out,
+        args.scheduler,
+        args.workers,
+        args.preset,
+        **overrides,
+    )
+    result.write(out, seed)
+    for t in result.tables:
+        print(t.format())
+    if result.data["failed"]:
+        print(f"{len(result.data['failed'])} runs failed; see {out / 'sweep.json'}")
+        return 1
+    print(f"results in {out}")
+    return 0

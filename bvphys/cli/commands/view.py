@@ -1,0 +1,38 @@
+"""``bvphys view``: a live window (keys: space, right, +/-, up/down, t, r, q)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bvphys.cli.args import at_least, seed_of, size_of
+from bvphys.cli.showing import add_what_to_show, setup_from
+
+NAME = "view"
+HELP = "a live window (keys: space, right, +/-, up/down, t, r, q)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario .toml file or built-in name")
+    p.add_argument("--vehicles", type=int, default=20, help="per panel (default: %(default)s)")
+    p.add_argument(
+        "--size", default="800x700", help="WIDTHxHEIGHT in pixels (default: %(default)s)"
+    )
+    p.add_argument("--frames", type=int, help="quit after this many frames")
+    add_what_to_show(p)
+
+
+def main(args: argparse.Namespace) -> int:
+    from bvphys.io.scenario import load_scenario
+    from bvphys.viz.viewer import view as live_view
+
+    seed = seed_of(args)
+    scenario = load_scenario(args.scenario)
+    at_least("--vehicles", args.vehicles)
+    at_least("--frames", args.frames)
+    size = size_of(args.size)
+    st = setup_from(args, scenario, seed, Path(".bvphys-controllers"))
+    print(f"showing {st.describe()}")
+    n = live_view(scenario, st, seed, args.vehicles, size, args.frames)
+    print(f"closed after {n} frames")
+    return 0
