@@ -24,7 +24,7 @@ from bvphys.learn.trainer import Trainer
 
 def steps(p: TrainParams) -> int:
     """Vehicle-steps of a run (every episode runs to t_f: no termination here)."""
-    per = 2 * p.perturbations if p.optimizer == "spsa" else p.population + 1
+    per = 2 * p.spsa.perturbations if p.optimizer == "spsa" else p.cmaes.population + 1
     return p.iterations * per * p.episodes * round(p.t_f / 0.05)
 
 

@@ -86,10 +86,9 @@ def _frontier(
     base: dict[str, Any] = {
         "iterations": bp.generations,
         "episodes": bp.episodes,
-        "population": bp.population,
+        "cmaes": {"population": bp.population},
         "t_f": T8,
         "reward_times": (T8,),
-        "reward_weights": (),
     }
     groups = {
         "CMA-ES, F(s)": base,

@@ -62,7 +62,7 @@ def _groups(scenario: Scenario, fp: FrontierParams) -> list[dict[str, Any]]:
     base: dict[str, Any] = {
         "iterations": fp.generations,
         "episodes": fp.episodes,
-        "population": fp.population,
+        "cmaes": {"population": fp.population},
     }
     specs: list[tuple[str, tuple[float, float], tuple[float, ...]]] = []
     for w in fp.weights:

@@ -35,7 +35,7 @@ BOUNDS = {"rbf": (-100.0, 100.0), "monotone": (-30.0, 8.0)}
 
 
 def new_optimizer(theta0: FloatArray, params: TrainParams) -> CMA:
-    """A CMA-ES at mean ``theta0 (N,)`` with step ``cma_sigma0`` and ``population``."""
+    """A CMA-ES at mean ``theta0 (N,)`` with the step ``cmaes.sigma0`` and ``cmaes.population``."""
     lo, hi = BOUNDS[params.parametrisation]
     n = theta0.size
     bounds = np.tile([lo, hi], (n, 1)).astype(np.float64)
@@ -46,9 +46,9 @@ def new_optimizer(theta0: FloatArray, params: TrainParams) -> CMA:
     mean = np.clip(theta0, bounds[:, 0] + 1e-9, bounds[:, 1] - 1e-9)
     return CMA(
         mean=mean,
-        sigma=params.cma_sigma0,
+        sigma=params.cmaes.sigma0,
         bounds=bounds,
-        population_size=params.population,
+        population_size=params.cmaes.population,
         seed=0,  # reseeded before every generation
     )
 

@@ -67,24 +67,25 @@ class SpsaAdam:
 
     def __init__(self, params: TrainParams, theta0: FloatArray, seed: int) -> None:
         self.p = params
-        self.adam = Adam(params.beta1, params.beta2, params.adam_eps)
+        sp = params.spsa
+        self.adam = Adam(sp.beta1, sp.beta2, sp.adam_eps)
 
     def step(
         self, k: int, phi: FloatArray, rng: np.random.Generator, returns: Objective
     ) -> tuple[FloatArray, dict[str, Any], dict[str, Any]]:
-        p = self.p
+        p, n = self.p, self.p.spsa.perturbations
         c_k = p.c_k(k)
-        deltas = perturbations(rng, p.perturbations, phi.size, c_k)
+        deltas = perturbations(rng, n, phi.size, c_k)
         r, completed = returns(rng, np.concatenate([phi + deltas, phi - deltas]))
-        d_r = r[: p.perturbations] - r[p.perturbations :]
+        d_r = r[:n] - r[n:]
         grad = spsa_gradient(deltas, d_r)
         alpha = p.alpha_k(k)
         new = self.adam.step(phi, grad, alpha)
         row = {
             "iteration": k,
             "return": float(r.mean()),
-            "return_plus": float(r[: p.perturbations].mean()),
-            "return_minus": float(r[p.perturbations :].mean()),
+            "return_plus": float(r[:n].mean()),
+            "return_minus": float(r[n:].mean()),
             "c_k": c_k,
             "alpha_k": alpha,
             "grad_norm": float(np.linalg.norm(grad)),
@@ -152,7 +153,7 @@ class Cmaes:
         """Rebuilt from the checkpoint's generations; refused unless it ends at the
         stored mean (the checkpoint was edited, or made by another ``cmaes``)."""
         for row in history:
-            checked_floats(row.get("fitness"), self.p.population, "history fitness", where)
+            checked_floats(row.get("fitness"), self.p.cmaes.population, "history fitness", where)
         try:
             cma = replay(self.theta0, self.p, self.seed, history)
         except Exception as exc:  # noqa: BLE001 - any failure of the replay is a refusal

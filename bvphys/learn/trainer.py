@@ -95,13 +95,14 @@ class Trainer:
         line = LinearController(params.init_slope, params.s_max)
         base = RBFController.fit_line(params.neurons, params.s_max, line)
         #: the sensor filter the controller starts with (learnt when ``learn_tau``)
-        self.filter = SensorFilter(params.filter_tau) if params.filter_tau > 0 else None
+        self.filter = None if params.filter_tau is None else SensorFilter(params.filter_tau)
         self.base = RBFController(base.centres, base.width, base.weights, filter=self.filter)
         #: the starting parameters (the weights of the fitted line, parametrised, and
         #: log tau when tau is learnt)
         w0 = start_weights(self.base, line, params.parametrisation)
         self.theta0 = theta_of(w0, params.parametrisation)
         if params.learn_tau:
+            assert params.filter_tau is not None  # TrainParams refuses learn_tau without it
             self.theta0 = np.append(self.theta0, math.log(params.filter_tau))
         self.columns = COLUMNS[params.optimizer] + (["tau"] if self.filter else [])
         self.fp = fingerprint(scenario, params, seed)

@@ -19,7 +19,7 @@ import pytest
 BVPHYS = shutil.which("bvphys") or str(Path(sys.executable).parent / "bvphys")
 
 GOOD_SCENARIO = '[experiment]\nkind = "table2"\nsigmas = [0.05]\ntrials = 5\ntrials_large = 5\n'
-TRAIN_SCENARIO = "[training]\niterations = 2\nepisodes = 4\nperturbations = 1\n"
+TRAIN_SCENARIO = "[training]\niterations = 2\nepisodes = 4\n[training.spsa]\nperturbations = 1\n"
 
 
 def _files(tmp: Path) -> dict[str, Path]:
@@ -128,7 +128,7 @@ CASES: list[tuple[str, str]] = [
     # train
     ("train {train} --iterations 0 --out {out}", "--iterations must be >= 1"),
     ("train {train} --episodes 0 --out {out}", "--episodes must be >= 1"),
-    ("train {train} --preset fastest --out {out}", "invalid choice: 'fastest'"),
+    ("train {train} --preset fastest --out {out}", "unknown preset 'fastest'"),
     ("train {train} --backend magic --out {out}", "invalid choice"),
     ("train {train} --resume {no_ckpt}", "no checkpoint to resume"),
     ("train {train} --resume {bad_ckpt}", "not valid JSON"),

@@ -72,7 +72,11 @@ SCENARIO: dict[str, Any] = {
         "trials_large": 10,
         "durations": [1.0],
     },
-    "training": {"iterations": 3, "episodes": 4, "perturbations": 1, "alpha": 0.01},
+    "training": {
+        "iterations": 3,
+        "episodes": 4,
+        "spsa": {"perturbations": 1, "alpha": 0.01},
+    },
     "paper": {"naive": [100.0, 90.0]},
 }
 RBF = {"type": "rbf", "centres": [0.0, 1.0, 2.0], "width": 1.0, "weights": [3.0, 2.0, 1.0]}
@@ -270,7 +274,7 @@ def test_truncated_controller_files_are_refused(tmp_path_factory, cut: int) -> N
         load_controller(path)
 
 
-QUICK = {"iterations": 4, "episodes": 8, "perturbations": 2, "checkpoint_every": 1}
+QUICK = {"iterations": 4, "episodes": 8, "spsa": {"perturbations": 2}, "checkpoint_every": 1}
 
 
 @pytest.fixture(scope="module")

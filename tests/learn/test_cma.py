@@ -23,7 +23,7 @@ from bvphys.sim.rollout import simulate
 
 CMA = {
     "optimizer": "cmaes",
-    "population": 8,
+    "cmaes": {"population": 8},
     "iterations": 12,
     "episodes": 64,
     "t_f": 8.0,
@@ -44,7 +44,9 @@ def _scenario(training=CMA, sigma=0.1):
 def test_cmaes_improves_the_objective_beyond_its_noise(tmp_path: Path) -> None:
     """25 generations of 8 candidates on 200 episodes, small steps: the learnt F beats
     the start (the fit of 0.3 (4 - s)) at 8 s on fresh, paired trajectories."""
-    sc = _scenario(CMA | {"episodes": 200, "iterations": 25, "cma_sigma0": 0.1})
+    sc = _scenario(
+        CMA | {"episodes": 200, "iterations": 25, "cmaes": {"population": 8, "sigma0": 0.1}}
+    )
     t = Trainer(sc, sc.training, 1, tmp_path)
     learnt = t.run()
     start = np.tile([-2.8, 1.2, 0.0], (3000, 1))
@@ -104,7 +106,7 @@ def test_cli_optimizer_choices_and_bad_settings(tmp_path: Path, capsys) -> None:
     for table, msg in (
         ({"optimizer": "genetic"}, "unknown training.optimizer 'genetic'; choose one of"),
         ({"parametrisation": "spline"}, "unknown training.parametrisation 'spline'"),
-        ({"optimizer": "cmaes", "population": 1}, "population must be in 2..10000"),
+        ({"optimizer": "cmaes", "cmaes": {"population": 1}}, "population must be in 2..10000"),
         ({"reward": "arrive"}, "unknown training.reward"),
         ({"reward": "success", "reward_times": [8.0], "reward_weights": [1, 2]}, "one weight"),
     ):

@@ -11,8 +11,13 @@ from bvphys.io.training import train_params
 from bvphys.learn.trainer import Trainer
 
 SETTINGS = {
-    "spsa": {"preset": "quick", "iterations": 6, "episodes": 24, "c0": 0.2, "alpha": 0.05},
-    "cmaes": {"preset": "quick-cmaes", "iterations": 6, "episodes": 24, "population": 6},
+    "spsa": {
+        "preset": "quick",
+        "iterations": 6,
+        "episodes": 24,
+        "spsa": {"c0": 0.2, "alpha": 0.05},
+    },
+    "cmaes": {"preset": "quick-cmaes", "iterations": 6, "episodes": 24, "cmaes": {"population": 6}},
 }
 
 

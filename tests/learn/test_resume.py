@@ -27,10 +27,11 @@ sigma = 0.05
 [training]
 iterations = 240
 episodes = 48
-perturbations = 4
 checkpoint_every = 1
+[training.spsa]
+perturbations = 4
 """
-QUICK = {"iterations": 8, "episodes": 16, "perturbations": 2, "checkpoint_every": 2}
+QUICK = {"iterations": 8, "episodes": 16, "spsa": {"perturbations": 2}, "checkpoint_every": 2}
 
 
 def _k(ck: Path) -> int:
@@ -101,6 +102,13 @@ def test_train_or_load_continues_a_half_trained_run(tmp_path: Path, monkeypatch)
         assert train_or_load(sc, tmp_path / "half", seed=3).weights == full.weights
 
 
+def _inline(v: object) -> str:
+    """A TOML value: a dict as an inline table."""
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {x}" for k, x in v.items()) + " }"
+    return str(v)
+
+
 def test_bvphys_run_reuses_a_half_trained_controller(tmp_path: Path, monkeypatch) -> None:
     """`bvphys run` of a train experiment goes through train_or_load: an interrupted run
     in its output directory is continued, to the uninterrupted run's weights."""
@@ -108,7 +116,7 @@ def test_bvphys_run_reuses_a_half_trained_controller(tmp_path: Path, monkeypatch
     toml.write_text(
         '[experiment]\nkind = "train"\nsigmas = [0.05]\ntrajectories = 20\n'
         "trials_large = 20\ndurations = [8.0]\n[noise]\nsigma = 0.05\n[training]\n"
-        + "".join(f"{k} = {v}\n" for k, v in QUICK.items())
+        + "".join(f"{k} = {_inline(v)}\n" for k, v in QUICK.items())
     )
     assert main(["run", str(toml), "--out", str(tmp_path / "ref"), "--quiet"]) == 0
     with monkeypatch.context() as mp:

@@ -26,9 +26,7 @@ CENTRE = (1.0, 1.0)
 TRAIN = {
     "iterations": 15,
     "episodes": 48,
-    "perturbations": 4,
-    "c0": 0.1,
-    "alpha": 0.02,
+    "spsa": {"perturbations": 4, "c0": 0.1, "alpha": 0.02},
     "t_f": 8.0,
     "reward": "success",
     "terminate": False,
@@ -91,7 +89,7 @@ def _check(tmp_path):
     sc, hist, ctrl = _train(CENTRE, tmp_path, "shifted")
     # (1) the first iteration sees the same episodes: the same return, up to outcomes that
     # rounding of the shifted coordinates flips (none expected; one episode allowed)
-    n_out = 2 * TRAIN["perturbations"] * TRAIN["episodes"]
+    n_out = 2 * TRAIN["spsa"]["perturbations"] * TRAIN["episodes"]
     first_gap = abs(hist[0]["return"] - ref_hist[0]["return"])
     # (2) the controllers do as well at their own source (paired: same noise draws)
     d = _success(sc, ctrl) - _success(ref_sc, ref_ctrl)

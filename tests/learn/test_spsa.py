@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bvphys.errors import BvphysError
-from bvphys.io.training import PRESETS, TrainParams, train_params
+from bvphys.io.training import PRESETS, SpsaSettings, TrainParams, train_params
 from bvphys.learn.spsa import Adam, perturbations, spsa_gradient
 
 OPT = np.array([1.0, -2.0, 0.5, 3.0])
@@ -88,6 +88,35 @@ def test_presets_and_overrides():
     with pytest.raises(BvphysError, match="unknown preset"):
         train_params({}, "fastest")
     assert TrainParams().c_k(1) == pytest.approx(0.7)
-    assert TrainParams(alpha=0.1, alpha_final=0.01, iterations=11).alpha_k(11) == pytest.approx(
-        0.01
-    )
+    assert TrainParams(spsa=SpsaSettings(alpha=0.1, alpha_final=0.01), iterations=11).alpha_k(
+        11
+    ) == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize(
+    ("table", "fragment"),
+    [
+        ({"perturbations": 4}, "[training.spsa] perturbations"),
+        ({"cma_sigma0": 0.1}, "[training.cmaes] sigma0"),
+        ({"spsa": {"c0": -1.0}}, "training.spsa.c0 must be a positive number"),
+        ({"spsa": {"perturbation": 4}}, "perturbation"),
+        ({"cmaes": {"population": 1}}, "population must be in 2..10000"),
+        ({"start_r_min": 2.0}, "give both or neither"),
+        ({"sigma_low": 0.0}, "give both or neither"),
+        ({"reward": "success", "reward_times": []}, "must not be empty"),
+        ({"filter_tau": 0.0}, "filter_tau must be a positive number"),
+    ],
+)
+def test_optimiser_tables_and_absent_settings(table, fragment):
+    """Issue 22: the optimisers' settings live in their own tables; a setting not used is
+    absent (None), not a sentinel number, and a half-given pair is refused."""
+    with pytest.raises(BvphysError) as err:
+        train_params(table)
+    assert fragment in str(err.value)
+
+
+def test_presets_merge_the_optimiser_tables_key_by_key():
+    p = train_params({"preset": "best", "spsa": {"c0": 0.2}})
+    assert p.spsa.c0 == 0.2 and p.spsa.perturbations == 12 and p.spsa.alpha_final == 0.001
+    assert TrainParams().start_ring is None and TrainParams().sigma_range is None
+    assert train_params({}, "quick-cmaes").cmaes.population == 8

@@ -17,7 +17,7 @@ from bvphys.cli import main
 from bvphys.errors import BvphysError
 from bvphys.learn.sweep import equilibrium_table, local_pool, make_executor, run_one, sweep
 
-RAW = {"training": {"iterations": 3, "episodes": 8, "perturbations": 1}}
+RAW = {"training": {"iterations": 3, "episodes": 8, "spsa": {"perturbations": 1}}}
 
 
 def test_local_sweep_restart_skips_done_runs(tmp_path):
@@ -84,7 +84,7 @@ def test_sweep_cli_bad_scheduler(tmp_path, capsys):
 
 
 # -- workers that die --------------------------------------------------------------
-SLOW = {"training": {"iterations": 40, "episodes": 32, "perturbations": 2}}
+SLOW = {"training": {"iterations": 40, "episodes": 32, "spsa": {"perturbations": 2}}}
 
 
 def _reference(tmp_path, raw, sigmas, runs, seed):
@@ -206,7 +206,8 @@ def test_killed_sweep_restarts_to_the_same_results(tmp_path):
     sc = tmp_path / "sw.toml"
     sc.write_text(
         '[experiment]\nkind = "fig2"\nsigmas = [0.0, 0.05]\nruns = 2\n'
-        "[training]\niterations = 40\nepisodes = 32\nperturbations = 2\ncheckpoint_every = 2\n"
+        "[training]\niterations = 40\nepisodes = 32\ncheckpoint_every = 2\n"
+        "[training.spsa]\nperturbations = 2\n"
     )
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "bvphys", "sweep", str(sc), "--workers", "2", "--quiet"]

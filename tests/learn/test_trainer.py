@@ -19,7 +19,7 @@ from bvphys.model.controllers import RBFController
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
-QUICK = {"iterations": 6, "episodes": 16, "perturbations": 2, "checkpoint_every": 2}
+QUICK = {"iterations": 6, "episodes": 16, "spsa": {"perturbations": 2}, "checkpoint_every": 2}
 
 
 def test_episode_starts():
@@ -93,8 +93,9 @@ sigma = 0.05
 [training]
 iterations = 80
 episodes = 64
-perturbations = 4
 checkpoint_every = 5
+[training.spsa]
+perturbations = 4
 """
 
 
@@ -189,8 +190,7 @@ def test_training_on_sde_and_physics_improves_beyond_noise(tmp_path, backend):
     on fresh paired trajectories of that backend by more than 4 paired SE."""
     training = {
         "optimizer": "cmaes",
-        "population": 8,
-        "cma_sigma0": 0.1,
+        "cmaes": {"population": 8, "sigma0": 0.1},
         "iterations": 25,
         "episodes": 200,
         "t_f": 8.0,

@@ -42,7 +42,6 @@ SIGMA = 0.1
 SETTINGS = {
     "t_f": 8.0,
     "reward_times": (8.0,),
-    "reward_weights": (),
     "start_pose": TABLE2_START,
     "iterations": 60,
     "episodes": 300,

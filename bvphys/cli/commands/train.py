@@ -17,7 +17,8 @@ HELP = "train an RBF controller (SPSA + Adam, or CMA-ES)"
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="training scenario (e.g. train/sigma_0.08)")
     p.add_argument(
-        "--preset", choices=PRESETS, help="a named recipe (default: the scenario's, else paper)"
+        "--preset",
+        help=f"a named recipe: {' | '.join(PRESETS)} (default: the scenario's, else paper)",
     )
     p.add_argument("--iterations", type=int, help="iterations (default: the preset's)")
     p.add_argument("--episodes", type=int, help="episodes per iteration (default: the preset's)")
