@@ -116,3 +116,21 @@ def test_layer_contract_catches_a_broken_layer(package_copy: Path, module: str, 
     res = _lint(package_copy)
     assert res.returncode != 0
     assert "BROKEN" in res.stdout or "broken" in res.stdout
+
+
+def test_every_subpackage_is_installed():
+    """pyproject lists the packages explicitly: a new subpackage left out of the list is
+    missing from a non-editable install (as bvphys.cli.commands once was)."""
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    listed = set(
+        tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    found = {
+        ".".join(p.parent.relative_to(root).parts)
+        for p in (root / "bvphys").rglob("__init__.py")
+        if "__pycache__" not in p.parts
+    }
+    assert found <= listed, f"not installed: {sorted(found - listed)}"
