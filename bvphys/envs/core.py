@@ -2,6 +2,16 @@
 
 No Python loop over vehicles: every method works on ``(n, ...)`` arrays. The two
 Gymnasium classes in :mod:`bvphys.envs.braitenberg` are thin shells around it.
+
+The agent acts between sensing and moving, so the environment orders the pieces of the
+simulators' step itself, and calls each of them rather than a copy: the readings
+(:func:`bvphys.model.sensors.add_noise` at :func:`~bvphys.model.sensors.true_readings`),
+the filter (:func:`bvphys.model.filters.filter_update`), the vehicle update
+(:func:`bvphys.model.drive.unicycle_step`, or the physics backend's
+:meth:`~bvphys.sim.physics.PhysicsBatch.drive`), the loss criterion and eq. (11)'s reward
+(:mod:`bvphys.sim.episodes`). The action gives the wheels directly (``wheels`` and
+``unicycle`` modes: not clipped at 0, so a unicycle command may turn a wheel backwards)
+or through the RBF of eq. (6) (``rbf`` mode).
 """
 
 from __future__ import annotations
