@@ -2,7 +2,9 @@
 
 Every result file is written to a temporary file in the same directory, flushed,
 fsync'd and renamed over the target, so a reader (or a killed run) never sees a
-half-written file.
+half-written file. The file gets the mode a plain ``open`` would give it, ``0o666``
+less the user's umask (0644 under the usual 022), not the temporary file's 0600, so
+collaborators and workers on a shared file system can read the results.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import io
 import json
 import os
 import tempfile
+import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +23,16 @@ from typing import Any
 import numpy as np
 
 from bvphys.errors import BvphysError
+
+_UMASK_LOCK = threading.Lock()
+
+
+def file_mode() -> int:
+    """``0o666`` less the process's umask: the mode ``open`` gives a new file."""
+    with _UMASK_LOCK:  # reading the umask means setting it: keep other threads out
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return 0o666 & ~mask
 
 
 @contextlib.contextmanager
@@ -37,6 +50,7 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[Any]:
             f"cannot write to {path.parent}: {exc.strerror}; choose a writable --out directory"
         ) from None
     try:
+        os.fchmod(fd, file_mode())
         with os.fdopen(fd, mode) as fh:
             yield fh
             fh.flush()
