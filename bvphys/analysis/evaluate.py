@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
 from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
+from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 from bvphys.sim.state import SimState
@@ -119,7 +120,7 @@ def run_with_window(
     poses0: FloatArray | None,
     duration: float,
     h: float,
-    rng: np.random.Generator,
+    rng: RNGLike,
     window: float = STAY_WINDOW,
     state: SimState | None = None,
     **kw: Any,
@@ -130,6 +131,7 @@ def run_with_window(
     (time units; all of a shorter run), and the final state: the run is two segments, the
     second continuing the first's state."""
     stim = world.stimulus
+    rng = as_generator(rng)
     start = max(0.0, duration - window)
     if kw.get("backend") == "physics" or start <= 0.0:
         roll = simulate(world, controller, poses0, duration, h, rng, state=state, **kw)
@@ -150,7 +152,7 @@ def evaluate(
     trajectories: int,
     duration: float,
     h: float,
-    rng: np.random.Generator,
+    rng: RNGLike,
     *,
     backend: str = "kinematic",
     threshold: float = SUCCESS_THRESHOLD,
@@ -159,7 +161,8 @@ def evaluate(
     engine: str = "auto",
 ) -> list[dict[str, Any]]:
     """Evaluate ``controller`` at each sigma from pose ``start = (x, y, theta)``
-    (``threads`` for the compiled kernels; the numbers do not depend on it;
+    with the noise of ``rng`` (a Generator, or anything ``np.random.default_rng``
+    takes) (``threads`` for the compiled kernels; the numbers do not depend on it;
     ``stay_window`` for the arrived-and-stayed rate, time units; ``engine`` as in
     :func:`bvphys.sim.rollout.simulate`).
 
@@ -215,12 +218,13 @@ def evaluate_tables(
     trajectories: int,
     trials: int,
     h: float,
-    ss: np.random.SeedSequence,
+    ss: RNGLike,
     backend: str = "kinematic",
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Table I (``trajectories`` from :data:`TABLE1_START`) and Table II (``trials`` from
-    :data:`TABLE2_START`) figures per sigma, each with its own child of ``ss``."""
-    s1, s2 = ss.spawn(2)
+    :data:`TABLE2_START`) figures per sigma, each with its own child stream of ``ss``
+    (anything ``np.random.default_rng`` takes: a SeedSequence, an int, a Generator)."""
+    s1, s2 = as_generator(ss).spawn(2)
     t1 = evaluate(
         world,
         controller,

@@ -8,9 +8,29 @@ position and the same root always gives the same seeds.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 
 def seed_of(ss: np.random.SeedSequence) -> int:
     """The 32-bit integer seed that ``ss`` stands for (its first generated word)."""
     return int(ss.generate_state(1)[0])
+
+
+#: What every random entry point accepts, as numpy does (``np.random.default_rng``): an
+#: integer seed (or a sequence of them), a ``SeedSequence``, a ``BitGenerator``, a
+#: ``Generator`` (used as it is, its stream advancing), or None (fresh OS entropy).
+RNGLike = (
+    int
+    | Sequence[int]
+    | np.random.SeedSequence
+    | np.random.BitGenerator
+    | np.random.Generator
+    | None
+)
+
+
+def as_generator(seed: RNGLike) -> np.random.Generator:
+    """``np.random.default_rng(seed)``: a Generator is returned as it is (not copied)."""
+    return np.random.default_rng(seed)

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World, heading_ok
 
 FloatArray = NDArray[np.float64]
@@ -25,7 +26,7 @@ __all__ = ["heading_ok", "start_poses", "step_reward"]
 
 
 def start_poses(
-    rng: np.random.Generator,
+    rng: RNGLike,
     n: int,
     world: World,
     *,
@@ -39,8 +40,10 @@ def start_poses(
     with ``ring = (r_min, r_max)``, uniform in area on the ring ``r_min <= |x - centre|
     <= r_max`` (length units). Headings are uniform in ``theta_t +- heading_spread``
     (radians), ``theta_t`` pointing from the start to the centre. Draws: the positions
-    ``(n, 2)`` (or radius then angle), then the heading offsets ``(n,)``.
+    ``(n, 2)`` (or radius then angle), then the heading offsets ``(n,)``, from ``rng``
+    (a Generator, or anything ``np.random.default_rng`` takes).
     """
+    rng = as_generator(rng)
     cx, cy = world.centre
     if ring is None:
         xy = rng.uniform(-half_width, half_width, size=(n, 2))

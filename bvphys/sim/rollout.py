@@ -38,6 +38,7 @@ from bvphys import kernels
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
 from bvphys.model.params import NoiseParams, steps_for
+from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
 from bvphys.sim.backends import RunSpec, make_backend
 from bvphys.sim.state import SimState
@@ -178,7 +179,7 @@ def simulate(
     poses0: FloatArray | None,
     t_f: float,
     h: float,
-    rng: np.random.Generator,
+    rng: RNGLike,
     *,
     backend: str = "kinematic",
     sigma: FloatArray | float | None = None,
@@ -199,7 +200,8 @@ def simulate(
         t_f: duration (time units); ``T = round(t_f / h)`` steps.
         h: step (time units).
         rng: the only source of randomness: ``(B, 2)`` standard normals per step (a
-            settled filter's start from a child stream of it).
+            settled filter's start from a child stream of it); a Generator, or anything
+            ``np.random.default_rng`` takes (an int seed, a SeedSequence, None).
         backend: a name of :func:`bvphys.sim.backends.backend_names`: ``kinematic`` |
             ``sde`` | ``physics``. ``kinematic`` and ``sde`` refuse a world with obstacles.
         sigma: noise intensity, scalar or per vehicle ``(B,)``; default ``world.noise.sigma``.
@@ -227,6 +229,7 @@ def simulate(
         raise BvphysError(f"the time step h must be > 0, got {h}")
     if not (np.isfinite(t_f) and t_f > 0):
         raise BvphysError(f"the duration must be > 0, got {t_f}")
+    rng = as_generator(rng)
     poses = None if poses0 is None else check_poses(poses0)
     if poses is None and state is None:
         raise BvphysError("simulate needs start poses (B, 3) or a state to continue")

@@ -154,3 +154,23 @@ def test_bad_states_are_refused():
         simulate(World(), FILTERED, np.zeros((4, 3)), 1.0, H, rng, state=head.state)
     with pytest.raises(BvphysError, match="poses"):
         simulate(World(), FILTERED, None, 1.0, H, rng)
+
+
+@pytest.mark.parametrize("seed", [0, np.random.SeedSequence(0), [0], np.random.PCG64(0)])
+def test_rng_takes_what_numpy_takes(seed):
+    """Issue 26: ``simulate(..., rng=0)`` failed with an AttributeError; every random entry
+    point takes what ``np.random.default_rng`` takes, with the same numbers."""
+    p0 = np.tile(START, (6, 1))
+    ref = simulate(World(), FILTERED, p0, 1.0, H, np.random.default_rng(0), sigma=0.1)
+    got = simulate(World(), FILTERED, p0, 1.0, H, seed, sigma=0.1)
+    np.testing.assert_array_equal(got.final_poses, ref.final_poses)
+    np.testing.assert_array_equal(got.state.memory, ref.state.memory)
+
+
+def test_a_generator_is_used_as_it_is():
+    """A Generator is not copied: two calls on one generator draw on (the second run is
+    not the first again)."""
+    rng = np.random.default_rng(1)
+    a = simulate(World(), LinearController(), START, 1.0, H, rng, sigma=0.1)
+    b = simulate(World(), LinearController(), START, 1.0, H, rng, sigma=0.1)
+    assert not np.array_equal(a.final_poses, b.final_poses)
