@@ -21,8 +21,12 @@ from bvphys.io.files import read_json
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 
-#: Controller kinds by name.
-KINDS = ("naive", "line", "rbf")
+#: Controller kinds by name, each with the line ``bvphys list`` shows.
+KINDS: dict[str, str] = {
+    "naive": "the paper's naive line F(s) = 4 - s (Section III-C)",
+    "line": "a line F(s) = a (s0 - s): --weights FILE.json with a and s0",
+    "rbf": "the RBF network of eq. (6): --weights FILE.json (e.g. a trained controller.json)",
+}
 
 _PROVENANCE = {"scenario", "seed", "meta", "preset", "sigma", "created", "optimizer"}
 

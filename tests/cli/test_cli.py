@@ -197,3 +197,19 @@ def test_bench_prints_rates(capsys):
         assert out[at + 1].split()[:2] == ["B", "ceiling"]
         values = [float(v) for v in out[at + 2].split()]
         assert values[0] == 200 and len(values) == 9 and all(v > 0 for v in values)
+
+
+def test_list_names_every_builtin_scenario_and_controller(capsys):
+    """Issue 26: no command listed the built-in scenarios."""
+    from bvphys.io.controllers import KINDS
+    from bvphys.io.scenario import builtin_names
+
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    for name in builtin_names():
+        assert any(ln.split()[:1] == [name] for ln in lines), name
+    for kind in KINDS:
+        assert any(ln.split()[:1] == [kind] for ln in lines), kind
+    assert main(["list", "controllers"]) == 0
+    assert "paper/table1" not in capsys.readouterr().out

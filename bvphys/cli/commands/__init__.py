@@ -7,6 +7,7 @@ from bvphys.cli.commands import (
     baseline,
     bench,
     evaluate,
+    list_,
     render,
     reproduce,
     run,
@@ -15,6 +16,6 @@ from bvphys.cli.commands import (
     view,
 )
 
-COMMANDS = (run, evaluate, train, sweep, reproduce, render, view, bench, baseline)
+COMMANDS = (run, evaluate, train, sweep, reproduce, render, view, bench, baseline, list_)
 
 __all__ = ["COMMANDS"]
