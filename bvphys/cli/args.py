@@ -14,6 +14,8 @@ from bvphys.errors import BvphysError
 from bvphys.model import params
 
 DEFAULT_SCENARIO = "default"
+#: The root seed of a command run without ``--seed``.
+DEFAULT_SEED = 0
 
 
 class Parser(argparse.ArgumentParser):
@@ -37,6 +39,8 @@ def parse_start(text: str) -> tuple[float, float, float]:
 
 def seed_of(args: argparse.Namespace) -> int:
     """The root seed of a command, checked."""
+    if args.seed is None:  # not given: the default root seed
+        return DEFAULT_SEED
     if args.seed < 0:
         raise BvphysError(f"--seed must be >= 0, got {args.seed}")
     return int(args.seed)
@@ -55,7 +59,7 @@ def size_of(text: str) -> tuple[int, int]:
 
 def add_common(p: argparse.ArgumentParser) -> None:
     """``--seed`` and ``--quiet``, on every command."""
-    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--seed", type=int, help=f"root seed (default {DEFAULT_SEED})")
     p.add_argument("--quiet", action="store_true", help="no progress bars or status lines")
 
 

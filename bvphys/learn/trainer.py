@@ -30,8 +30,9 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.io.files import read_json, write_csv, write_json
+from bvphys.io.mapping import from_mapping
 from bvphys.io.progress import bar, say
-from bvphys.io.scenario import Scenario
+from bvphys.io.scenario import Scenario, parse_scenario
 from bvphys.io.training import TrainParams, override
 from bvphys.learn.objective import (
     episode_returns,
@@ -139,6 +140,32 @@ class Trainer:
         optimizer.restore(ck.get("adam"), k, phi, history, path)
         return TrainState(k, phi, optimizer, history)
 
+    @classmethod
+    def from_checkpoint(cls, out: Path) -> Trainer:
+        """The run in ``out`` as it was started: its scenario, settings and seed, from its
+        checkpoint (refused when the checkpoint is missing, corrupt or too old to hold
+        them)."""
+        path = Path(out) / "checkpoint.json"
+        if not path.is_file():
+            raise BvphysError(f"no checkpoint to resume in {out}; start the run without --resume")
+        ck = cls._read(path)
+        saved = ck.get("resume")
+        if not isinstance(saved, dict) or not isinstance(saved.get("scenario"), dict):
+            raise BvphysError(
+                f"{path} does not record its scenario (an older checkpoint); resume it "
+                f"with its scenario and options: bvphys train SCENARIO --resume {out} ..."
+            )
+        seed = ck.get("seed")
+        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+            raise BvphysError(f"{path} is corrupt: seed must be an integer >= 0")
+        where = saved.get("scenario_path")
+        try:
+            scenario = parse_scenario(saved["scenario"], Path(where) if where else None)
+            params = from_mapping(TrainParams, saved.get("params"), "checkpoint training")
+        except BvphysError as exc:
+            raise BvphysError(f"{path} is corrupt: {exc}") from None
+        return cls(scenario, params, seed, out)
+
     @staticmethod
     def _read(path: Path) -> dict[str, Any]:
         """The checkpoint's JSON object, its format checked."""
@@ -177,6 +204,14 @@ class Trainer:
                 # from the history and stores nothing here)
                 "adam": state.optimizer.checkpoint(),
                 "history": state.history,
+                # what `bvphys train --resume DIR` alone rebuilds the run from
+                "resume": {
+                    "scenario": self.scenario.raw,
+                    "scenario_path": None
+                    if self.scenario.path is None
+                    else str(self.scenario.path),
+                    "params": self.params.to_dict(),
+                },
             },
             indent=None,  # compact: written every few iterations, and grows with the run
         )

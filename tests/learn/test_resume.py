@@ -158,3 +158,36 @@ def test_a_damaged_checkpoint_is_refused(tmp_path: Path, monkeypatch, edit, frag
     with pytest.raises(BvphysError, match=fragment):
         Trainer(sc, sc.training, 3, out).load()
     assert ck.read_text() == edit(text)  # left as it was, not restarted over
+
+
+def test_resume_dir_alone_continues_with_the_checkpoints_own_options(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 26: ``bvphys train --resume DIR`` refused unless every option of the original
+    run was typed again. The checkpoint records the scenario, settings and seed: the run
+    resumed from it alone (the scenario file deleted, even) ends bit-identical to the
+    uninterrupted one; an option that differs from the run's is refused."""
+    sc = tmp_path / "t.toml"
+    sc.write_text(TRAIN_TOML)
+    opts = ["--iterations", "8", "--episodes", "16", "--seed", "5", "--quiet"]
+    ref = tmp_path / "ref"
+    assert main(["train", str(sc), "--out", str(ref), *opts]) == 0
+    run = tmp_path / "run"
+    with monkeypatch.context() as mp:
+        _interrupt_at(mp, 3)
+        assert main(["train", str(sc), "--out", str(run), *opts]) == 130  # interrupted
+    assert _k(run / "checkpoint.json") == 3
+    sc.unlink()  # the checkpoint alone must be enough
+    capsys.readouterr()
+    assert main(["train", "--resume", str(run), "--iterations", "9"]) == 2
+    err = capsys.readouterr().err
+    assert "--iterations 9 (the run has 8)" in err and len(err.strip().splitlines()) == 1
+    assert main(["train", "--resume", str(run), "--seed", "6"]) == 2
+    assert "--seed 6 (the run has 5)" in capsys.readouterr().err
+    assert main(["train", "--resume", str(run), "--seed", "5", "--quiet"]) == 0
+    a = json.loads((run / "controller.json").read_text())
+    b = json.loads((ref / "controller.json").read_text())
+    assert a["weights"] == b["weights"]
+    assert (run / "history.csv").read_text() == (ref / "history.csv").read_text()
+    assert main(["train"]) == 2
+    assert "or --resume DIR" in capsys.readouterr().err

@@ -113,7 +113,7 @@ def main(args: argparse.Namespace) -> int:
         "duration": args.duration,
         "h": args.h,
         "trajectories": args.trajectories,
-        "seed": args.seed,
+        "seed": seed_of(args),
         "results": rows,
     }
     text = to_json_text(doc)

@@ -4,18 +4,26 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bvphys.cli.args import seed_of, training_overrides
 from bvphys.errors import BvphysError
 from bvphys.io.training import OPTIMIZERS, PARAMETRISATIONS, PRESETS
 from bvphys.sim.backends import backend_names
 
+if TYPE_CHECKING:
+    from bvphys.learn.trainer import Trainer
+
 NAME = "train"
 HELP = "train an RBF controller (SPSA + Adam, or CMA-ES)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="training scenario (e.g. train/sigma_0.08)")
+    p.add_argument(
+        "scenario",
+        nargs="?",
+        help="training scenario (e.g. train/sigma_0.08); with --resume DIR alone, the run's own",
+    )
     p.add_argument(
         "--preset",
         help=f"a named recipe: {' | '.join(PRESETS)} (default: the scenario's, else paper)",
@@ -30,7 +38,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="rbf (the weights) | monotone (decreasing weights); default: the scenario's",
     )
     p.add_argument("--out", type=Path, help="run directory (default results/train/NAME)")
-    p.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    p.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="continue the run in DIR (its checkpoint knows its scenario, options and seed)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -40,16 +53,27 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.io.training import override
     from bvphys.learn.trainer import Trainer
 
-    seed = seed_of(args)
-    scenario = load_scenario(args.scenario)
-    params = override(scenario.training_for(args.preset), **training_overrides(args))
-    if args.resume is not None:
-        if args.out is not None:
-            raise BvphysError("give either --out DIR (a new run) or --resume DIR, not both")
+    if args.resume is not None and args.out is not None:
+        raise BvphysError("give either --out DIR (a new run) or --resume DIR, not both")
+    if args.scenario is None:
+        if args.resume is None:
+            raise BvphysError("give a training scenario (e.g. train/sigma_0.08) or --resume DIR")
+        out = Path(args.resume)
+        trainer = Trainer.from_checkpoint(out)  # its own scenario, settings and seed
+        _same_as_the_run(args, trainer)
+        trainer.load()
+        scenario, params = trainer.scenario, trainer.params
+    elif args.resume is not None:
+        seed = seed_of(args)
+        scenario = load_scenario(args.scenario)
+        params = override(scenario.training_for(args.preset), **training_overrides(args))
         out = Path(args.resume)
         trainer = Trainer(scenario, params, seed, out)
         trainer.load()  # refuses a missing, corrupt or foreign checkpoint
     else:
+        seed = seed_of(args)
+        scenario = load_scenario(args.scenario)
+        params = override(scenario.training_for(args.preset), **training_overrides(args))
         out = Path(args.out or Path("results") / "train" / scenario.name)
         if (out / "checkpoint.json").exists():
             raise BvphysError(
@@ -68,3 +92,23 @@ def main(args: argparse.Namespace) -> int:
     print(f"trained {params.iterations} iterations ({params.preset} preset); equilibrium {eq_text}")
     print(f"controller: {out / 'controller.json'}; history: {out / 'history.csv'}")
     return 0
+
+
+def _same_as_the_run(args: argparse.Namespace, trainer: Trainer) -> None:
+    """Refuse an option given with ``--resume DIR`` alone that differs from the run's."""
+    params, seed = trainer.params, trainer.seed
+    given = training_overrides(args)
+    if args.preset is not None:
+        given["preset"] = args.preset
+    clash = [
+        f"--{k} {v} (the run has {getattr(params, k)})"
+        for k, v in given.items()
+        if getattr(params, k) != v
+    ]
+    if args.seed is not None and args.seed != seed:
+        clash.append(f"--seed {args.seed} (the run has {seed})")
+    if clash:
+        raise BvphysError(
+            f"--resume continues the run as it was started; these options differ: "
+            f"{'; '.join(clash)}. Leave them out, or start a new run with --out"
+        )
