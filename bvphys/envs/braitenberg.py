@@ -85,10 +85,13 @@ The same seed gives the same episodes, bit for bit.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
@@ -243,15 +246,27 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._frames = _Frames(self.params, render_mode)
         self.render_mode = render_mode
+        self._needs_reset = True
 
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[ObsArray, dict[str, Any]]:
-        if seed is not None:
-            # a list of seeds seeds the batch as a whole: every entry counts, and the same
-            # list gives the same episodes (one stream keeps the batch vectorised)
-            entropy = list(seed) if isinstance(seed, list) else seed
+        if isinstance(seed, list | tuple):
+            # a list of seeds, one per sub-environment, seeds the batch as a whole: every
+            # entry counts, and the same list gives the same episodes (one stream keeps the
+            # batch vectorised; np_random_seed is then -1, as for a generator set directly)
+            if len(seed) != self.num_envs:
+                raise BvphysError(
+                    f"reset(seed=...) takes one seed per sub-environment: {self.num_envs}, "
+                    f"got {len(seed)}"
+                )
+            entropy = [int(s) for s in seed]
             self._np_random = np.random.Generator(np.random.PCG64(np.random.SeedSequence(entropy)))
+            self._np_random_seed = -1
+        elif seed is not None:  # Gymnasium's own seeding: np_random_seed is the seed
+            seed = int(seed) if isinstance(seed, np.integer) else seed
+            self._np_random, self._np_random_seed = seeding.np_random(seed)
+        self._needs_reset = False
         idx = np.arange(self.num_envs)
         if options and "pose" in options:
             poses = np.broadcast_to(np.asarray(options["pose"], float), (self.num_envs, 3))
@@ -268,6 +283,8 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
     def step(
         self, actions: Any
     ) -> tuple[ObsArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step() (Gymnasium's order)")
         a = _check_action(self.single_action_space, actions, self.action_space.shape)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._step_same(a)
@@ -312,6 +329,37 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._frames.close()
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """A setting of every sub-environment (they share :attr:`params`), as Gymnasium's
+        vector envs give it: one value per sub-environment."""
+        if not hasattr(self.params, name):
+            raise BvphysError(f"unknown setting {name!r}; the settings are EnvParams' fields")
+        return (getattr(self.params, name),) * self.num_envs
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Change a setting of the running simulation (a noise curriculum, say): one of
+        :data:`SETTABLE`, one value (or a list of one per sub-environment, all equal: the
+        batch shares its settings). Takes effect from the next step; anything else is
+        refused, never silently ignored."""
+        if name not in SETTABLE:
+            raise BvphysError(
+                f"cannot set {name!r} on a running environment; settable: {', '.join(SETTABLE)}"
+            )
+        if isinstance(values, list | tuple):
+            if len(values) != self.num_envs or any(v != values[0] for v in values):
+                raise BvphysError(
+                    f"set_attr({name!r}, ...) takes one value, or {self.num_envs} equal ones "
+                    "(the sub-environments share their settings)"
+                )
+            values = values[0]
+        self.params = replace(self.params, **{name: values})  # validated by EnvParams
+        self._b.p = self.params
+
+
+#: Settings :meth:`BraitenbergVectorEnv.set_attr` changes while the simulation runs (none
+#: of them changes the spaces).
+SETTABLE = ("sigma", "v_max", "turn_max", "w_max", "start_half_width", "heading_spread")
 
 
 def register() -> None:

@@ -192,10 +192,14 @@ class Batch:
     def info(self, done: BoolArray | None = None) -> dict[str, Any]:
         """Per vehicle: ``pose``, ``stimulus`` (true S), ``lost``; where ``done``,
         ``is_success`` (true S >= the success threshold, Table II) and its mask."""
+        every = np.ones(self.n, dtype=bool)
         out: dict[str, Any] = {
             "pose": self.poses.copy(),
+            "_pose": every,
             "stimulus": self.value.copy(),
+            "_stimulus": every.copy(),
             "lost": self.lost.copy(),
+            "_lost": every.copy(),
         }
         if done is not None:
             out["is_success"] = (self.value >= SUCCESS_THRESHOLD) & done

@@ -118,14 +118,24 @@ class SB3VecEnv(VecEnv):
         return list(indices)
 
     def get_attr(self, attr_name: str, indices: None | int | Iterable[int] = None) -> list[Any]:
-        """The vector env's attribute, once per index (the batch shares its settings)."""
-        return [getattr(self.env, attr_name)] * len(self._indices(indices))
+        """A setting (an ``EnvParams`` field) or attribute of the vector env, once per
+        index (the batch shares its settings)."""
+        n = len(self._indices(indices))
+        if hasattr(self.env.params, attr_name):
+            return [getattr(self.env.params, attr_name)] * n
+        return [getattr(self.env, attr_name)] * n
 
     def set_attr(
         self, attr_name: str, value: Any, indices: None | int | Iterable[int] = None
     ) -> None:
-        """Set an attribute of the whole batch (the sub-environments share it)."""
-        setattr(self.env, attr_name, value)
+        """Change a setting of the running simulation for the whole batch
+        (:meth:`bvphys.envs.BraitenbergVectorEnv.set_attr`: sigma and the other settable
+        ones; anything else, or a subset of the sub-environments, is refused)."""
+        if indices is not None and sorted(self._indices(indices)) != list(range(self.num_envs)):
+            raise BvphysError(
+                "set_attr changes every sub-environment at once (they share their settings)"
+            )
+        self.env.set_attr(attr_name, value)
 
     def env_method(
         self,

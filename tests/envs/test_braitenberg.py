@@ -313,3 +313,58 @@ def test_render_and_close_single_and_vector():
     assert frame.shape == (400, 400, 3) and frame.std() > 0
     venv.close()
     assert BraitenbergVectorEnv(2).render() is None
+
+
+def test_vector_env_follows_gymnasiums_order_and_seed_conventions():
+    """Issue 26: step() before reset() raised nothing; a seed list of the wrong length was
+    accepted; reading np_random_seed replaced the generator (its seed was never set)."""
+    from gymnasium.error import ResetNeeded
+
+    venv = BraitenbergVectorEnv(3)
+    zero = np.zeros((3, 2), dtype=np.float32)
+    with pytest.raises(ResetNeeded):
+        venv.step(zero)
+    with pytest.raises(BvphysError, match="one seed per sub-environment"):
+        venv.reset(seed=[1, 2])
+
+    def episode(read_seed):
+        v = BraitenbergVectorEnv(3)
+        obs = [v.reset(seed=7)[0]]
+        if read_seed:
+            assert v.np_random_seed == 7
+        obs += [v.step(zero)[0] for _ in range(5)]
+        return np.array(obs)
+
+    np.testing.assert_array_equal(episode(True), episode(False))
+
+
+def test_every_vector_info_key_has_its_mask():
+    venv = BraitenbergVectorEnv(4)
+    _, info = venv.reset(seed=0)
+    for _ in range(2):
+        keys = [k for k in info if not k.startswith("_")]
+        assert keys and all(f"_{k}" in info and info[f"_{k}"].shape == (4,) for k in keys), info
+        _, _, _, _, info = venv.step(np.zeros((4, 2), dtype=np.float32))
+
+
+def test_set_attr_changes_the_running_simulation():
+    """Issue 26: setting sigma on the SB3 adapter did nothing to the simulation. The
+    vector env's set_attr changes it (a noise curriculum); twin: the untouched env keeps
+    its noise, so the two runs part; unknown or space-changing settings are refused."""
+    a, b = BraitenbergVectorEnv(64, sigma=0.08), BraitenbergVectorEnv(64, sigma=0.08)
+    a.reset(seed=3)
+    b.reset(seed=3)
+    a.set_attr("sigma", 0.0)
+    assert a.get_attr("sigma") == (0.0,) * 64 and b.get_attr("sigma") == (0.08,) * 64
+    act = np.zeros((64, 2), dtype=np.float32)
+    oa, ob = a.step(act)[0], b.step(act)[0]
+    assert not np.allclose(oa, ob)
+    a.set_attr("sigma", [0.05] * 64)
+    assert a.params.sigma == 0.05
+    for name, value, fragment in (
+        ("objective", "paper", "cannot set"),
+        ("sigma", [0.1, 0.2] + [0.1] * 62, "equal ones"),
+        ("sigma", -1.0, "sigma"),
+    ):
+        with pytest.raises(BvphysError, match=fragment):
+            a.set_attr(name, value)

@@ -113,3 +113,25 @@ def test_the_ppo_example_refuses_bad_input_and_writes_nothing(tmp_path, bad, cap
     assert main([*bad, "--json", str(out), "--save", str(tmp_path / "m" / "a.zip")]) == 2
     assert "sb3_ppo: error:" in capsys.readouterr().out
     assert list(tmp_path.iterdir()) == []
+
+
+def test_set_attr_changes_the_simulation_and_get_attr_tells_the_truth():
+    """Issue 26: ``set_attr("sigma", 0.2)`` did nothing (get_attr said 0.2, the run kept
+    its sigma). Now it changes the running simulation: the same seed and actions give
+    other observations than the untouched adapter (twin); a subset of sub-environments
+    and a setting that cannot change are refused."""
+    a, b = SB3VecEnv(num_envs=8, sigma=0.08), SB3VecEnv(num_envs=8, sigma=0.08)
+    for v in (a, b):
+        v.seed(4)
+        v.reset()
+    a.set_attr("sigma", 0.3)
+    assert a.get_attr("sigma") == [0.3] * 8 and a.env.params.sigma == 0.3
+    assert b.get_attr("sigma") == [0.08] * 8
+    act = np.zeros((8, 2), np.float32)
+    for v in (a, b):
+        v.step_async(act)
+    assert not np.allclose(a.step_wait()[0], b.step_wait()[0])
+    with pytest.raises(BvphysError, match="every sub-environment"):
+        a.set_attr("sigma", 0.1, indices=[0, 1])
+    with pytest.raises(BvphysError, match="cannot set"):
+        a.set_attr("objective", "paper")
