@@ -34,6 +34,11 @@ def parse_start(text: str) -> tuple[float, float, float]:
         vals = ()
     if len(vals) != 3 or not all(np.isfinite(vals)):
         raise BvphysError(f"--start must be X,Y,THETA (three numbers), got {text!r}")
+    if not all(abs(v) <= params.MAX_LENGTH for v in vals):
+        raise BvphysError(
+            f"--start must be within {params.MAX_LENGTH:g} of the origin in x and y (farther "
+            f"no stimulus matters) and theta at most {params.MAX_LENGTH:g} rad, got {text!r}"
+        )
     return vals[0], vals[1], vals[2]
 
 
@@ -69,6 +74,26 @@ def at_least(option: str, value: int | None, low: int = 1) -> None:
         raise BvphysError(f"{option} must be >= {low}, got {value}")
 
 
+#: Most vehicles (trajectories, trials) one option may ask for per sigma.
+MAX_COUNT = 1_000_000
+#: Most vehicles a picture shows (per panel of render and view): more are a blur.
+MAX_VEHICLES = 10_000
+
+
+def count(option: str, value: int | None, top: int = MAX_COUNT) -> None:
+    """Refuse a count below 1 or above ``top`` (None: not given)."""
+    at_least(option, value)
+    if value is not None and value > top:
+        raise BvphysError(f"{option} must be at most {top}, got {value}")
+
+
+def threads(option: str, value: int | None) -> None:
+    """Refuse a thread or worker count below 1 or above this machine's cores."""
+    import os
+
+    count(option, value, os.cpu_count() or 1)
+
+
 def positive(option: str, value: float | None) -> None:
     """Refuse a non-positive or non-finite number (None: not given)."""
     if value is not None:
@@ -81,6 +106,13 @@ def non_negative(option: str, values: float | list[float] | None) -> None:
         return
     for v in values if isinstance(values, list) else [values]:
         params.non_negative(option, v)
+
+
+def sigma_range(option: str, values: float | list[float] | None) -> None:
+    """Refuse a noise intensity that is negative, not finite or above the model's bound."""
+    non_negative(option, values)
+    for v in [] if values is None else values if isinstance(values, list) else [values]:
+        params.at_most(option, v, params.MAX_SIGMA)
 
 
 def check_file_out(option: str, path: Path | None) -> None:

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bvphys.cli.args import non_negative, parse_start, positive
+from bvphys.cli.args import parse_start, positive, sigma_range
 from bvphys.errors import BvphysError
 from bvphys.sim.backends import backend_names
 
@@ -57,7 +57,7 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
         if name == "rbf" and args.weights is None:
             raise BvphysError("controller rbf needs --weights FILE.json")
     if args.sigma is not None:
-        non_negative("--sigma", args.sigma)
+        sigma_range("--sigma", args.sigma)
     positive("--duration", args.duration)
     start = parse_start(args.start) if args.start is not None else ex.start
     if args.sigma is not None:

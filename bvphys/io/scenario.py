@@ -61,11 +61,13 @@ from bvphys.model.obstacles import (
     start_inside_obstacle,
 )
 from bvphys.model.params import (
+    MAX_LENGTH,
     MAX_SIGMA,
     SUCCESS_THRESHOLD,
     NoiseParams,
     PhysicsParams,
     VehicleParams,
+    at_most,
     non_negative,
     positive,
     steps_for,
@@ -77,6 +79,8 @@ from bvphys.sim.backends import check_backend
 FORMAT_VERSION = 1
 #: Most vehicles per sigma an experiment may ask for, and most runs (or sigmas).
 MAX_PER_SIGMA = 1_000_000
+#: Largest published number a [paper] table may hold (percentages, stimulus values).
+MAX_PUBLISHED = 1e3
 MAX_RUNS = 10_000
 
 #: Every experiment kind and the module of :mod:`bvphys.experiments` whose ``run`` runs
@@ -110,6 +114,10 @@ class SimParams:
     def __post_init__(self) -> None:
         positive("sim.h", self.h)
         positive("sim.duration", self.duration)
+        if self.h > self.duration:
+            raise BvphysError(
+                f"sim.h = {self.h:g} is longer than the run (sim.duration = {self.duration:g})"
+            )
         check_backend(self.backend, "sim.backend")
         steps_for(self.duration, self.h)
 
@@ -154,6 +162,11 @@ class ArenaSection:
     half_width: float = 4.0
     half_height: float = 4.0
     wall_radius: float = 0.05
+
+    def __post_init__(self) -> None:
+        for key in ("half_width", "half_height", "wall_radius"):
+            positive(f"arena.{key}", getattr(self, key))
+            at_most(f"arena.{key}", getattr(self, key), MAX_LENGTH)
 
 
 @dataclass(frozen=True)
@@ -228,6 +241,8 @@ class ExperimentParams:
                 raise BvphysError(
                     f"sigmas must be >= 0 and <= {MAX_SIGMA:g} (noise intensity), got {s}"
                 )
+        if not self.durations:
+            raise BvphysError("durations needs at least one duration (time units)")
         for d in self.durations:
             positive("durations", d)
         for key, top in (
@@ -240,8 +255,11 @@ class ExperimentParams:
                 raise BvphysError(f"{key} must be in 1..{top}, got {getattr(self, key)}")
         if len(self.sigmas) > MAX_RUNS:
             raise BvphysError(f"at most {MAX_RUNS} sigmas, got {len(self.sigmas)}")
-        if not all(abs(v) <= 1e6 for v in self.start):
-            raise BvphysError(f"start must be three finite numbers, got {list(self.start)}")
+        if len(self.start) != 3 or not all(abs(v) <= MAX_LENGTH for v in self.start):
+            raise BvphysError(
+                f"start must be three numbers of at most {MAX_LENGTH:g} in size (x, y: "
+                f"length units; theta: radians), got {list(self.start)}"
+            )
         non_negative("threshold", self.threshold)
 
 
@@ -392,8 +410,8 @@ def find_scenario(ref: str | Path) -> Path:
 def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
     """Validate a parsed TOML document into a :class:`Scenario`."""
     version = data.get("format_version", FORMAT_VERSION)
-    if not isinstance(version, int) or isinstance(version, bool):
-        raise BvphysError("format_version must be an integer")
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise BvphysError(f"format_version must be an integer >= 1, got {version!r}")
     if version > FORMAT_VERSION:
         raise BvphysError(
             f"scenario format version {version} is newer than this bvphys reads "
@@ -432,6 +450,12 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
     for d in (*experiment.durations, training.t_f):
         steps_for(d, sim.h)
     paper = convert(data.get("paper", {}), dict[str, tuple[float, ...]], "paper")
+    for key, values in paper.items():
+        if not all(math.isfinite(v) and abs(v) <= MAX_PUBLISHED for v in values):
+            raise BvphysError(
+                f"paper.{key} must be finite numbers of at most {MAX_PUBLISHED:g} in size "
+                "(the published values: percentages or stimulus values)"
+            )
     if experiment.kind in ("table1", "table2", "evaluate"):
         n = len(experiment.sigmas)
         for key in experiment.controllers:

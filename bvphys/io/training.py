@@ -14,6 +14,7 @@ from typing import Any
 
 from bvphys.errors import BvphysError
 from bvphys.io.mapping import from_mapping
+from bvphys.model.controllers import MAX_PARAMETER
 from bvphys.model.filters import MAX_TAU
 from bvphys.model.params import (
     MAX_BATCH,
@@ -64,6 +65,8 @@ class SpsaSettings:
             raise BvphysError(f"training.spsa.perturbations must be >= 1, got {self.perturbations}")
         for key in ("c0", "alpha", "adam_eps"):
             positive(f"training.spsa.{key}", getattr(self, key))
+            # a step or perturbation larger than any weight may be means nothing
+            at_most(f"training.spsa.{key}", getattr(self, key), MAX_PARAMETER)
         non_negative("training.spsa.gamma", self.gamma)
         if self.alpha_final is not None:
             positive("training.spsa.alpha_final", self.alpha_final)

@@ -28,15 +28,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.params import positive
+from bvphys.model.params import MAX_LENGTH, positive
 
 Point = tuple[float, float]
 FloatArray = NDArray[np.float64]
 
 
 def _finite(what: str, *values: float) -> None:
-    if not all(math.isfinite(v) for v in values):
-        raise BvphysError(f"{what} must be finite numbers, got {list(values)}")
+    if not all(math.isfinite(v) and abs(v) <= MAX_LENGTH for v in values):
+        raise BvphysError(
+            f"{what} must be finite numbers of at most {MAX_LENGTH:g} in size, got {list(values)}"
+        )
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,12 @@ from bvphys.errors import BvphysError
 #: Largest noise intensity (and noise-form coefficient) accepted: stimulus sqrt(time).
 #: Beyond it every reading is noise and the arithmetic overflows.
 MAX_SIGMA = 1e3
-#: Largest length accepted for the vehicle's geometry (length units).
+#: Largest chassis mass accepted (mass units): the servo and friction gains scale with it.
+MAX_MASS = 1e6
+#: Largest length accepted for the vehicle's geometry, and farthest start from the
+#: origin (length units). At 1e3 the paper's field across the sensors, delta |grad S| ~
+#: 2 delta g0 / (eta r^3) ~ 3e-9, is some 1e7 times below the reading noise at sigma =
+#: 0.01: farther out no stimulus matters, and a number like 1e300 only overflows.
 MAX_LENGTH = 1e3
 
 
@@ -58,7 +63,7 @@ def at_most(name: str, value: float, top: float) -> None:
 def non_negative(name: str, value: float) -> None:
     """Reject a negative (or non-finite) value of parameter ``name``."""
     if not (math.isfinite(value) and value >= 0):
-        raise BvphysError(f"{name} must be >= 0, got {value}")
+        raise BvphysError(f"{name} must be >= 0 (a finite number), got {value}")
 
 
 @dataclass(frozen=True)
@@ -203,6 +208,7 @@ class PhysicsParams:
 
     def __post_init__(self) -> None:
         positive("physics.mass", self.mass)
+        at_most("physics.mass", self.mass, MAX_MASS)
         positive("physics.radius", self.radius)
         if self.substeps < 1:
             raise BvphysError(f"physics.substeps must be >= 1, got {self.substeps}")

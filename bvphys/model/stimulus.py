@@ -22,6 +22,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.params import MAX_LENGTH
+
+#: Largest size of a field parameter (g0, eta, the entries of A): beyond it S and its
+#: derivatives overflow or underflow in the steps' arithmetic.
+MAX_FIELD = 1e6
 
 FloatArray = NDArray[np.float64]
 
@@ -32,8 +37,11 @@ PAPER_ETA = 0.25
 
 def _as_tuple2(v: Any, name: str) -> tuple[float, float]:
     arr = np.asarray(v, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise BvphysError(f"{name} must be a pair [x, y] of finite numbers, got {v!r}")
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.abs(arr).max() > MAX_LENGTH:
+        raise BvphysError(
+            f"{name} must be a pair [x, y] of finite numbers of at most {MAX_LENGTH:g} in "
+            f"size, got {v!r}"
+        )
     return (float(arr[0]), float(arr[1]))
 
 
@@ -58,13 +66,17 @@ class Source:
         a = np.asarray(self.A, dtype=float)
         if a.shape != (2, 2):
             raise BvphysError(f"stimulus matrix A must be 2x2, got shape {a.shape}")
+        if not np.all(np.isfinite(a)) or np.abs(a).max() > MAX_FIELD:
+            raise BvphysError(
+                f"stimulus matrix A must be finite numbers of at most {MAX_FIELD:g} in size"
+            )
         if not np.allclose(a, a.T):
             raise BvphysError("stimulus matrix A must be symmetric")
         if np.any(np.linalg.eigvalsh(a) <= 0):
             raise BvphysError("stimulus matrix A must be positive definite")
-        if not (np.isfinite(self.g0) and self.g0 > 0):
+        if not (np.isfinite(self.g0) and 0 < self.g0 <= MAX_FIELD):
             raise BvphysError(f"stimulus g0 must be a positive number, got {self.g0}")
-        if not (np.isfinite(self.eta) and self.eta > 0):
+        if not (np.isfinite(self.eta) and 0 < self.eta <= MAX_FIELD):
             raise BvphysError(f"stimulus eta must be a positive number, got {self.eta}")
         object.__setattr__(self, "A", ((a[0, 0], a[0, 1]), (a[1, 0], a[1, 1])))
 

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from bvphys import kernels
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
-from bvphys.model.params import NoiseParams, steps_for
+from bvphys.model.params import MAX_SIGMA, NoiseParams, steps_for
 from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
 from bvphys.sim.backends import RunSpec, make_backend
@@ -131,8 +131,11 @@ class Rollout:
 
 def _sigma_array(sigma: FloatArray | float | None, noise: NoiseParams, b: int) -> FloatArray:
     sig = np.broadcast_to(np.asarray(noise.sigma if sigma is None else sigma, float), (b,))
-    if np.any(~np.isfinite(sig)) or np.any(sig < 0):
-        raise BvphysError("sigma must be >= 0 (noise intensity); got a negative value")
+    if np.any(~np.isfinite(sig)) or np.any(sig < 0) or np.any(sig > MAX_SIGMA):
+        bad = sig[~(np.isfinite(sig) & (sig >= 0) & (sig <= MAX_SIGMA))][0]
+        raise BvphysError(
+            f"sigma (noise intensity) must be a finite number in [0, {MAX_SIGMA:g}], got {bad}"
+        )
     return np.ascontiguousarray(sig)
 
 
@@ -229,6 +232,8 @@ def simulate(
         raise BvphysError(f"the time step h must be > 0, got {h}")
     if not (np.isfinite(t_f) and t_f > 0):
         raise BvphysError(f"the duration must be > 0, got {t_f}")
+    if h > t_f:
+        raise BvphysError(f"the time step h = {h:g} is longer than the run ({t_f:g})")
     rng = as_generator(rng)
     poses = None if poses0 is None else check_poses(poses0)
     if poses is None and state is None:

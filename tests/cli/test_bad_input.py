@@ -41,6 +41,14 @@ def _files(tmp: Path) -> dict[str, Path]:
         "tau_nan": tmp / "tau_nan.json",
         "tau_cnn": tmp / "tau_cnn.json",
         "tau_scenario": tmp / "tau_scenario.toml",
+        # issue 26: input no one means, each of a class the scenario checks refuse
+        "huge_h": tmp / "huge_h.toml",
+        "inf_a": tmp / "inf_a.toml",
+        "old_format": tmp / "old_format.toml",
+        "inf_paper": tmp / "inf_paper.toml",
+        "no_durations": tmp / "no_durations.toml",
+        "huge_alpha": tmp / "huge_alpha.toml",
+        "far_start": tmp / "far_start.toml",
     }
     f["good"].write_text(GOOD_SCENARIO)
     f["train"].write_text(TRAIN_SCENARIO)
@@ -66,6 +74,13 @@ def _files(tmp: Path) -> dict[str, Path]:
         GOOD_SCENARIO.replace("sigmas = [0.05]", 'sigmas = [0.05]\ncontrollers = ["f"]')
         + '[controllers.f]\ntype = "line"\na = 0.3\nfilter_tau = -0.8\n'
     )
+    f["huge_h"].write_text(GOOD_SCENARIO + "[sim]\nh = 1e300\n")
+    f["inf_a"].write_text(GOOD_SCENARIO + "[stimulus]\nA = [[inf, 0.0], [0.0, 1.0]]\n")
+    f["old_format"].write_text("format_version = -1\n" + GOOD_SCENARIO)
+    f["inf_paper"].write_text(GOOD_SCENARIO + "[paper]\nnaive = [inf]\n")
+    f["no_durations"].write_text(GOOD_SCENARIO + "durations = []\n")
+    f["huge_alpha"].write_text(TRAIN_SCENARIO + "alpha = 1e300\n")
+    f["far_start"].write_text(GOOD_SCENARIO + "start = [1e300, 0.0, 0.0]\n")
     return f
 
 
@@ -182,6 +197,25 @@ CASES: list[tuple[str, str]] = [
     ("baseline --trials 0 --json {out}", "--trials must be >= 1"),
     ("baseline --json {a_dir}", "is a directory"),
     ("baseline --seed -1 --json {out}", "--seed must be >= 0"),
+    # issue 26: absurd magnitudes and empty lists, refused before anything is written
+    ("evaluate --sigma 0.1 --start=1e300,0,0 --json {out}", "--start must be within 1000"),
+    ("evaluate --sigma inf --json {out}", "a finite number"),
+    ("evaluate --sigma 1e300 --json {out}", "--sigma must be at most 1000"),
+    ("evaluate --sigma 0.1 --h 1e300 --json {out}", "no longer than the run"),
+    ("evaluate --sigma 0.1 --duration 1e300 --json {out}", "steps, more than"),
+    ("evaluate --sigma 0.1 --trajectories 1000000000 --json {out}", "at most 1000000"),
+    ("evaluate --sigma 0.1 --threads 100000 --json {out}", "--threads must be at most"),
+    ("evaluate --sigma 0.1 --threshold inf --json {out}", "a finite number"),
+    ("baseline --trials 100000000 --json {out}", "--trials must be at most"),
+    ("render paper/fig5 --vehicles 10000000 --out {out}.gif", "--vehicles must be at most"),
+    ("sweep {train} --workers 100000 --out {out}", "--workers must be at most"),
+    ("run {huge_h} --out {out}", "longer than the run"),
+    ("run {inf_a} --out {out}", "matrix A must be finite"),
+    ("run {old_format} --out {out}", "format_version must be an integer >= 1"),
+    ("run {inf_paper} --out {out}", "paper.naive must be finite"),
+    ("run {no_durations} --out {out}", "durations needs at least one"),
+    ("train {huge_alpha} --out {out}", "training.spsa.alpha must be at most"),
+    ("run {far_start} --out {out}", "start must be three numbers of at most 1000"),
     # no command at all, an unknown one
     ("frobnicate", "invalid choice"),
 ]

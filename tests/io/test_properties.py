@@ -318,3 +318,66 @@ def test_mutated_checkpoints_resume_or_are_refused_many(
     base, base_dir = checkpoint
     doc = data.draw(mutated(base))
     _checkpoint_property(base_dir, doc, tmp_path_factory.mktemp("m"))
+
+
+def _numeric_places(doc: dict[str, Any], path: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    """Every number of a scenario document, as a path (first entries of number lists)."""
+    out: list[tuple[Any, ...]] = []
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            out += _numeric_places(v, (*path, k))
+        elif isinstance(v, bool):
+            continue
+        elif isinstance(v, int | float):
+            out.append((*path, k))
+        elif isinstance(v, list) and v and isinstance(v[0], int | float):
+            out.append((*path, k, 0))
+        elif isinstance(v, list) and v and isinstance(v[0], list):
+            out.append((*path, k, 0, 0))
+    return out
+
+
+NUMBERS = _numeric_places(SCENARIO)
+#: No one means these: not finite, or beyond every bound the model derives (lengths of
+#: 1e3, field parameters of 1e6, noise of 1e3, counts of 1e6 ... all far below 1e300).
+ABSURD = [math.inf, -math.inf, math.nan, 1e300, -1e300]
+
+
+@pytest.mark.parametrize("bad", ABSURD)
+@pytest.mark.parametrize("place", NUMBERS, ids=lambda p: ".".join(map(str, p)))
+def test_absurd_numbers_anywhere_are_refused(place: tuple[Any, ...], bad: float) -> None:
+    """Issue 26: sim.h = 1e300, an infinite A, alpha = 1e300, paper.naive = inf were
+    accepted. Every number of the scenario set to a value no one means is refused with
+    one line (a test of refusal, not of "no crash")."""
+    doc = copy.deepcopy(SCENARIO)
+    d: Any = doc
+    for k in place[:-1]:
+        d = d[k]
+    d[place[-1]] = bad
+    with pytest.raises(BvphysError) as err:
+        parse_scenario(doc)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "value"),
+    [
+        ("experiment", "durations", []),
+        ("experiment", "start", []),
+        ("stimulus", "centre", []),
+        (None, "format_version", -1),
+        (None, "format_version", 0),
+        ("training", "reward_times", []),
+    ],
+)
+def test_empty_lists_and_old_formats_are_refused(table: str | None, key: str, value: Any) -> None:
+    doc = copy.deepcopy(SCENARIO)
+    (doc[table] if table else doc)[key] = value
+    with pytest.raises(BvphysError):
+        parse_scenario(doc)
+
+
+def test_every_numeric_place_is_covered() -> None:
+    """The places the property test draws from include the ones the issue names."""
+    for place in (("sim", "h"), ("stimulus", "A", 0, 0), ("training", "spsa", "alpha")):
+        assert place in NUMBERS

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bvphys.cli.args import at_least, check_file_out, non_negative, positive, seed_of
+from bvphys.cli.args import check_file_out, count, positive, seed_of, sigma_range
 
 NAME = "baseline"
 HELP = "grid search of the best line F = a (4 - s)"
@@ -31,13 +31,13 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.model.world import World
 
     seed = seed_of(args)
-    non_negative("--sigma", args.sigma)
+    sigma_range("--sigma", args.sigma)
     for a in args.a or []:
         positive("--a", a)
     for d in args.duration:
         positive("--duration", d)
-    at_least("--trajectories", args.trajectories)
-    at_least("--trials", args.trials)
+    count("--trajectories", args.trajectories)
+    count("--trials", args.trials)
     check_file_out("--json", args.json)
     grid = args.a or list(DEFAULT_GRID)
     g = grid_search(

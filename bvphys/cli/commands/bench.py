@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from bvphys.cli.args import at_least, seed_of
+from bvphys.cli.args import count, seed_of, threads
+from bvphys.model.params import MAX_BATCH
 
 NAME = "bench"
 HELP = "vehicle-steps per second of the backends vs the ceiling"
@@ -22,8 +23,8 @@ def main(args: argparse.Namespace) -> int:
 
     seed_of(args)
     for b in args.batch:
-        at_least("--batch", b)
-    at_least("--threads", args.threads)
+        count("--batch", b, MAX_BATCH)
+    threads("--threads", args.threads)
     for line in table(tuple(args.batch), args.threads):
         print(line, flush=True)
     return 0

@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bvphys.cli.args import check_file_out, non_negative, parse_start, seed_of
+from bvphys.cli.args import (
+    check_file_out,
+    count,
+    non_negative,
+    parse_start,
+    seed_of,
+    sigma_range,
+    threads,
+)
 from bvphys.errors import BvphysError
 from bvphys.io.controllers import KINDS
 from bvphys.model.params import SUCCESS_THRESHOLD
@@ -74,16 +83,16 @@ def main(args: argparse.Namespace) -> int:
 
     start = parse_start(args.start)
     sigmas = [s for group in args.sigma for s in group]
-    if any(s < 0 for s in sigmas):
-        raise BvphysError(f"--sigma must be >= 0 (noise intensity), got {min(sigmas)}")
-    if args.trajectories < 1:
-        raise BvphysError(f"--trajectories must be >= 1, got {args.trajectories}")
-    if not args.duration > 0:
+    sigma_range("--sigma", sigmas)
+    count("--trajectories", args.trajectories)
+    if not (math.isfinite(args.duration) and args.duration > 0):
         raise BvphysError(f"--duration must be > 0, got {args.duration}")
-    if not args.h > 0:
-        raise BvphysError(f"--h must be > 0, got {args.h}")
-    if args.threads < 1:
-        raise BvphysError(f"--threads must be >= 1, got {args.threads}")
+    if not (math.isfinite(args.h) and 0 < args.h <= args.duration):
+        raise BvphysError(
+            f"--h must be > 0 and no longer than the run (--duration {args.duration:g}), "
+            f"got {args.h}"
+        )
+    threads("--threads", args.threads)
     if args.controller == "rbf" and args.weights is None:
         raise BvphysError("--controller rbf needs --weights FILE.json")
     non_negative("--threshold", args.threshold)

@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bvphys.cli.args import at_least, check_file_out, positive, seed_of, size_of
+from bvphys.cli.args import (
+    MAX_VEHICLES,
+    at_least,
+    check_file_out,
+    count,
+    positive,
+    seed_of,
+    size_of,
+)
 from bvphys.cli.showing import add_what_to_show, setup_from
 
 NAME = "render"
@@ -39,7 +47,7 @@ def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = Path(args.out)
     output_kind(out)  # a known extension, or a directory for PNG frames
-    at_least("--vehicles", args.vehicles)
+    count("--vehicles", args.vehicles, MAX_VEHICLES)
     positive("--fps", args.fps)
     at_least("--every", args.every)
     size = size_of(args.size)

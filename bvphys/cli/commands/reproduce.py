@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bvphys.cli.args import at_least, check_scheduler, seed_of
+from bvphys.cli.args import check_scheduler, seed_of, threads
 
 NAME = "reproduce"
 HELP = "every table and figure of the paper, and a report"
@@ -24,7 +24,7 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.io.files import check_writable_dir
 
     seed = seed_of(args)
-    at_least("--workers", args.workers)
+    threads("--workers", args.workers)
     out = check_writable_dir(
         args.out or Path("results") / ("reproduce-quick" if args.quick else "reproduce")
     )

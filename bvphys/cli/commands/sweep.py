@@ -8,8 +8,9 @@ from pathlib import Path
 from bvphys.cli.args import (
     at_least,
     check_scheduler,
-    non_negative,
     seed_of,
+    sigma_range,
+    threads,
     training_overrides,
 )
 
@@ -42,8 +43,8 @@ def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     scenario.training_for(args.preset)  # refuses an unknown preset
     at_least("--runs", args.runs)
-    at_least("--workers", args.workers)
-    non_negative("--sigma", args.sigma)
+    threads("--workers", args.workers)
+    sigma_range("--sigma", args.sigma)
     overrides = training_overrides(args)
     ex = scenario.experiment
     if args.runs is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bvphys.cli.args import at_least, seed_of, size_of
+from bvphys.cli.args import MAX_VEHICLES, at_least, count, seed_of, size_of
 from bvphys.cli.showing import add_what_to_show, setup_from
 
 NAME = "view"
@@ -28,7 +28,7 @@ def main(args: argparse.Namespace) -> int:
 
     seed = seed_of(args)
     scenario = load_scenario(args.scenario)
-    at_least("--vehicles", args.vehicles)
+    count("--vehicles", args.vehicles, MAX_VEHICLES)
     at_least("--frames", args.frames)
     size = size_of(args.size)
     st = setup_from(args, scenario, seed, Path(".bvphys-controllers"))
