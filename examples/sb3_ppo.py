@@ -27,11 +27,13 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 from stable_baselines3 import PPO
 
 from bvphys.envs.evaluation import success_in_env
 from bvphys.envs.sb3 import BudgetAndBest, SB3VecEnv, policy_of, ppo_settings
+from bvphys.model.seeding import seed_of
 
 FINAL_EPISODES = 2000
 
@@ -70,7 +72,12 @@ def main(argv: list[str] | None = None) -> int:
     cb.validate()  # the last policy competes too
     cb.restore_best()
     wall = time.perf_counter() - t0
-    res = success_in_env(policy_of(model), FINAL_EPISODES, seed=[args.seed, 2], sigma=args.sigma)
+    res = success_in_env(
+        policy_of(model),
+        FINAL_EPISODES,
+        seed=seed_of(np.random.SeedSequence([args.seed, 2])),
+        sigma=args.sigma,
+    )
     out = {
         "algorithm": "PPO (stable-baselines3)",
         "sigma": args.sigma,

@@ -177,11 +177,16 @@ class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[ObsArray, dict[str, Any]]:
         super().reset(seed=seed)
+        lane = np.array([0])
+        if seed is not None or self._b.streams is None:
+            # the vehicle's streams are keyed by the seed (or, unseeded, by a draw of
+            # np_random): a sub-environment of the vector env with this seed is this env
+            self._b.seed(lane, [seed if seed is not None else _fresh_seed(self.np_random)])
         if options and "pose" in options:
             pose = np.asarray(options["pose"], dtype=float).reshape(1, 3)
         else:
-            pose = self._b.starts(self.np_random, 1)
-        self._b.reset(np.array([0]), pose, self.np_random)
+            pose = self._b.starts(lane)
+        self._b.reset(lane, pose)
         self._frames.record(self._b.poses[0, :2], restart=True)
         return self._b.obs()[0], self._info(None)
 
@@ -195,7 +200,7 @@ class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
 
     def step(self, action: Any) -> tuple[ObsArray, float, bool, bool, dict[str, Any]]:
         a = _check_action(self.action_space, action, self.action_space.shape)
-        r, term, trunc = self._b.step(a[None, :], self.np_random)
+        r, term, trunc = self._b.step(a[None, :])
         self._frames.record(self._b.poses[0, :2])
         done = bool(term[0] or trunc[0])
         return self._b.obs()[0], float(r[0]), bool(term[0]), bool(trunc[0]), self._info(done)
@@ -251,34 +256,39 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[ObsArray, dict[str, Any]]:
+        lanes = np.arange(self.num_envs)
         if isinstance(seed, list | tuple):
-            # a list of seeds, one per sub-environment, seeds the batch as a whole: every
-            # entry counts, and the same list gives the same episodes (one stream keeps the
-            # batch vectorised; np_random_seed is then -1, as for a generator set directly)
+            # one seed per sub-environment, as SyncVectorEnv takes them: sub-environment i
+            # is the single env seeded with seed[i] (np_random_seed is then -1, as
+            # Gymnasium has it for a generator not set from one int)
             if len(seed) != self.num_envs:
                 raise BvphysError(
                     f"reset(seed=...) takes one seed per sub-environment: {self.num_envs}, "
                     f"got {len(seed)}"
                 )
-            entropy = [int(s) for s in seed]
-            self._np_random = np.random.Generator(np.random.PCG64(np.random.SeedSequence(entropy)))
+            seeds = [_seed_int(s) for s in seed]
+            self._np_random = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seeds)))
             self._np_random_seed = -1
-        elif seed is not None:  # Gymnasium's own seeding: np_random_seed is the seed
-            seed = int(seed) if isinstance(seed, np.integer) else seed
+            self._b.seed(lanes, seeds)
+        elif seed is not None:  # one int seeds sub-environment i with seed + i
+            seed = _seed_int(seed)
             self._np_random, self._np_random_seed = seeding.np_random(seed)
+            self._b.seed(lanes, [seed + i for i in range(self.num_envs)])
+        elif self._b.streams is None:  # unseeded: seeds drawn from np_random
+            self._b.seed(lanes, [_fresh_seed(self.np_random) for _ in range(self.num_envs)])
         self._needs_reset = False
         idx = np.arange(self.num_envs)
         if options and "pose" in options:
             poses = np.broadcast_to(np.asarray(options["pose"], float), (self.num_envs, 3))
         else:
-            poses = self._b.starts(self.np_random, self.num_envs)
-        self._b.reset(idx, np.array(poses), self.np_random)
+            poses = self._b.starts(idx)
+        self._b.reset(idx, np.array(poses))
         self._autoreset[:] = False
         self._frames.record(self._b.poses[0, :2], restart=True)
         return self._b.obs(), self._b.info()
 
     def _restart(self, idx: NDArray[np.intp]) -> None:
-        self._b.reset(idx, self._b.starts(self.np_random, len(idx)), self.np_random)
+        self._b.reset(idx, self._b.starts(idx))
 
     def step(
         self, actions: Any
@@ -289,7 +299,8 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._step_same(a)
         done_before = self._autoreset.copy()
-        reward, term, trunc = self._b.step(a, self.np_random)
+        # the sub-environments that reset this step do not step (as SyncVectorEnv)
+        reward, term, trunc = self._b.step(a, np.flatnonzero(~done_before))
         idx = np.flatnonzero(done_before)
         if len(idx):
             self._restart(idx)
@@ -304,7 +315,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
     def _step_same(
         self, a: NDArray[Any]
     ) -> tuple[ObsArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        reward, term, trunc = self._b.step(a, self.np_random)
+        reward, term, trunc = self._b.step(a)
         done = term | trunc
         idx = np.flatnonzero(done)
         self._frames.record(self._b.poses[0, :2])
@@ -360,6 +371,18 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
 #: Settings :meth:`BraitenbergVectorEnv.set_attr` changes while the simulation runs (none
 #: of them changes the spaces).
 SETTABLE = ("sigma", "v_max", "turn_max", "w_max", "start_half_width", "heading_spread")
+
+
+def _seed_int(seed: Any) -> int:
+    """A seed as Gymnasium takes it: an integer >= 0."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise BvphysError(f"a seed must be an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
+def _fresh_seed(rng: np.random.Generator) -> int:
+    """A seed for an unseeded reset, drawn from the environment's ``np_random``."""
+    return int(rng.integers(0, 2**63))
 
 
 def register() -> None:

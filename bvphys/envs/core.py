@@ -27,9 +27,15 @@ from bvphys.model.controllers import RBFBatch, RBFController
 from bvphys.model.drive import unicycle_step
 from bvphys.model.filters import filter_update, settled_memory
 from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.philox import Streams
 from bvphys.model.sensors import add_noise, true_readings
 from bvphys.sim.backends import UNBOUNDED_HORIZON
-from bvphys.sim.episodes import heading_ok, start_poses, step_reward
+from bvphys.sim.episodes import heading_ok, step_reward
+
+#: The purposes of a vehicle's streams: the readings' noise, the start poses, the
+#: settled filter's start (separate counters: one never shifts another).
+NOISE, START, SETTLE = 0, 1, 2
+PURPOSES = 3
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -57,6 +63,8 @@ class Batch:
         self.value = np.zeros(n)  # true S at the pose
         self.lost = np.zeros(n, dtype=bool)
         self.physics: Any = None
+        #: each vehicle's counter-based streams (:meth:`seed` keys them)
+        self.streams: Streams | None = None
         world = p.world
         self._g0 = world.stimulus.peak
         self._cx, self._cy = world.centre
@@ -78,27 +86,49 @@ class Batch:
         k = self.rbf.n if self.p.action_mode == "rbf" else 2
         return spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
 
+    # ---------------------------------------------------------------- randomness
+    def seed(self, lanes: NDArray[np.intp], seeds: list[int]) -> None:
+        """Key the vehicles ``lanes`` with ``seeds`` (one int >= 0 each): each vehicle's
+        numbers are its own counter-based stream (:mod:`bvphys.model.philox`), so a
+        vehicle of a batch draws exactly what a batch of one with its seed draws."""
+        if self.streams is None:
+            self.streams = Streams(np.zeros((self.n, 2), dtype=np.uint32), PURPOSES)
+        self.streams.rekey(lanes, seeds)
+
+    def _streams(self) -> Streams:
+        if self.streams is None:
+            raise ValueError("the environment's vehicles have no seeds yet")
+        return self.streams
+
     # ---------------------------------------------------------------- episodes
-    def starts(self, rng: np.random.Generator, k: int) -> FloatArray:
-        """``(k, 3)`` start poses of the start distribution in force."""
-        ring = RING if self.p.start_kind == "ring" else None
-        return start_poses(
-            rng,
-            k,
-            self.p.world,
-            half_width=self.p.start_half_width,
-            ring=ring,
-            heading_spread=self.p.heading_spread,
-        )
+    def starts(self, lanes: NDArray[np.intp]) -> FloatArray:
+        """``(k, 3)`` start poses of the vehicles ``lanes`` from their own start streams:
+        uniform in the square ``centre + [-w, w]^2`` or, for ``ring``, uniform in area on
+        the ring ``RING`` around the centre; headings uniform in ``theta_t +- spread``."""
+        u = self._streams().uniforms(START, lanes, 2)  # (k, 4) in (0, 1]
+        p = self.p
+        cx, cy = p.world.centre
+        if p.start_kind == "ring":
+            r0, r1 = RING
+            r = np.sqrt(r0**2 + (r1**2 - r0**2) * u[:, 0])
+            phi = np.pi * (2.0 * u[:, 1] - 1.0)
+            dx, dy = r * np.cos(phi), r * np.sin(phi)
+        else:
+            w = p.start_half_width
+            dx, dy = w * (2.0 * u[:, 0] - 1.0), w * (2.0 * u[:, 1] - 1.0)
+        theta_t = np.arctan2(-dy, -dx)
+        theta = theta_t + p.heading_spread * (2.0 * u[:, 2] - 1.0)
+        return np.column_stack([cx + dx, cy + dy, theta])
 
     def _sense(self, poses: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray]:
         w = self.p.world
         s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
         return s_true, add_noise(s_true, self.p.sigma, w.noise, eps, self.p.h)
 
-    def reset(self, idx: NDArray[np.intp], poses: FloatArray, rng: np.random.Generator) -> None:
-        """Start the vehicles ``idx`` at ``poses (len(idx), 3)``. Draws: the readings'
-        normals ``(k, 2)``, then (settled filter only) the filter's ``(k, 2)``."""
+    def reset(self, idx: NDArray[np.intp], poses: FloatArray) -> None:
+        """Start the vehicles ``idx`` at ``poses (len(idx), 3)``. Draws, from each
+        vehicle's own streams: the readings' normals ``(2,)`` (noise), and for a settled
+        filter its start's ``(2,)`` (settling)."""
         self.poses[idx] = poses
         self.steps[idx] = 0
         self.lost[idx] = False
@@ -111,13 +141,13 @@ class Batch:
                     self.p.world, self.rbf, sig, self.p.h, self.poses, horizon=UNBOUNDED_HORIZON
                 )
             self.physics.place(idx, poses)
-        s_true, raw = self._sense(poses, rng.standard_normal((len(idx), 2)))
+        s_true, raw = self._sense(poses, self._streams().normals(NOISE, idx))
         self.raw[idx] = raw
         f = self.filter
         if f is None or f.start == "raw":
             self.filtered[idx] = raw
         else:  # settled (bvphys.model.filters): stationary noise from the env's stream
-            eps = rng.standard_normal((len(idx), 2))
+            eps = self._streams().normals(SETTLE, idx)
             sig = np.full(len(idx), self.p.sigma)
             gains = np.full(len(idx), f.gain(self.p.h))
             noise = self.p.world.noise
@@ -157,10 +187,12 @@ class Batch:
         return ctrl.speed(self.filtered)
 
     def step(
-        self, actions: NDArray[Any], rng: np.random.Generator
+        self, actions: NDArray[Any], moving: NDArray[np.intp] | None = None
     ) -> tuple[FloatArray, BoolArray, BoolArray]:
         """Advance all vehicles one step ``h``; returns reward, terminated, truncated
-        ``(n,)``. Draws the readings' normals ``(n, 2)``."""
+        ``(n,)``. Draws the readings' normals ``(2,)`` of each vehicle in ``moving``
+        (default all; the others, about to be reset, draw nothing and their numbers
+        here are thrown away)."""
         p = self.p
         wheels = self.wheels(actions)
         # eq. (11) is paid on the readings the step starts from
@@ -170,7 +202,10 @@ class Batch:
         else:
             self.poses = unicycle_step(self.poses, wheels, p.world.vehicle.wheelbase, p.h)
         self.steps += 1
-        _, self.raw = self._sense(self.poses, rng.standard_normal((self.n, 2)))
+        lanes = np.arange(self.n) if moving is None else moving
+        eps = np.zeros((self.n, 2))
+        eps[lanes] = self._streams().normals(NOISE, lanes)
+        _, self.raw = self._sense(self.poses, eps)
         if self.filter is None:
             self.filtered = self.raw
         else:  # the one filter recursion (bvphys.model.filters.filter_update)

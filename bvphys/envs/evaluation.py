@@ -38,7 +38,7 @@ class EnvSuccess:
 def success_in_env(
     policy: Policy,
     n: int = 2000,
-    seed: int | list[int] = 0,
+    seed: int = 0,
     start: tuple[float, float, float] = TABLE2_START,
     **env_kwargs: Any,
 ) -> EnvSuccess:
@@ -47,7 +47,8 @@ def success_in_env(
     Args:
         policy: observations ``(n, obs_dim)`` float32 -> actions ``(n, act_dim)``.
         n: episodes (sub-environments), >= 1.
-        seed: seeds the batch (an int or a list, as :meth:`BraitenbergVectorEnv.reset`).
+        seed: episode i is the single env seeded with ``seed + i`` (as
+            :meth:`BraitenbergVectorEnv.reset` takes an int).
         start: the start pose ``(x, y, theta)``.
         env_kwargs: :class:`EnvParams` options (``sigma``, ``objective``, ...).
     """

@@ -11,8 +11,9 @@ terminated, for SB3's bootstrapping), ``is_success`` (SB3 logs ``rollout/success
 from it), the true ``stimulus``, ``lost``, and ``episode`` ``{"r", "l", "t"}`` (return,
 length in steps, seconds since the adapter was made), as SB3's ``Monitor`` would add.
 
-Seeds: ``VecEnv.seed(s)`` gives SB3's list ``[s, s+1, ...]``, which seeds the batch as
-a whole at the next ``reset()`` (:meth:`BraitenbergVectorEnv.reset`).
+Seeds: ``VecEnv.seed(s)`` gives SB3's list ``[s, s+1, ...]``: at the next ``reset()``
+sub-environment i is the single env seeded with ``s + i``
+(:meth:`BraitenbergVectorEnv.reset`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from bvphys.envs.braitenberg import BraitenbergVectorEnv
 from bvphys.envs.evaluation import TABLE2_START, success_in_env
 from bvphys.errors import BvphysError
+from bvphys.model.seeding import seed_of
 
 #: episodes of each validation (Table II start, its own seed)
 VALIDATION_EPISODES = 500
@@ -195,7 +197,8 @@ class BudgetAndBest(BaseCallback):
         budget_s: wall-clock seconds from the callback's creation.
         every: rollouts (or steps) between validations.
         env_kwargs: the environment's options (``sigma``, ...), as trained.
-        seed: the validation episodes' seed (``[seed, 1]``).
+        seed: the validation episodes' seed (a child of ``[seed, 1]``; episode i of a
+            validation is the single env with that seed plus i).
     """
 
     def __init__(
@@ -234,7 +237,7 @@ class BudgetAndBest(BaseCallback):
         rate = success_in_env(
             policy_of(self.model),
             VALIDATION_EPISODES,
-            seed=[self.seed, 1],
+            seed=seed_of(np.random.SeedSequence([self.seed, 1])),
             start=TABLE2_START,
             **self.env_kwargs,
         ).rate

@@ -10,11 +10,13 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 from bvphys.envs import ENV_ID, BraitenbergEnv, BraitenbergVectorEnv
+from bvphys.envs.core import NOISE, PURPOSES
 from bvphys.envs.params import REACH_BONUS, REACH_SCALE
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController
+from bvphys.model.philox import Streams
 from bvphys.model.world import World
-from bvphys.sim.rollout import simulate
+from bvphys.sim.backends import RunSpec, make_backend
 
 MODES = list(itertools.product(["reach", "paper"], ["unicycle", "wheels", "rbf"]))
 
@@ -118,23 +120,24 @@ def test_same_seed_same_episode():
 
 @pytest.mark.parametrize("pose", [(-2.8, 0.0, 0.0), (1.5, -2.0, 2.0)])
 def test_paper_objective_return_equals_the_trainer_episode_return(pose):
-    """Same start, same noise stream (seed 11): with the paper's objective, raw readings
-    and the naive line, the env's return is the trainer's eq. (11) return. The
-    observations are float32, so readings come back to ~1e-7: agreement to 1e-5."""
+    """Same start, same noise (seed 11: the env's vehicle draws its own counter-based
+    noise stream, handed here to the simulator's step as its blocks): with the paper's
+    objective, raw readings and the naive line, the env's return is the trainer's eq.
+    (11) return. The observations are float32, so readings come back to ~1e-7:
+    agreement to 1e-5. A step of noise out of line (the twin) is far off."""
     env = BraitenbergEnv(sigma=0.08, objective="paper", action_mode="wheels")
     total, _, _ = episode(env, 11, naive, pose)
-    roll = simulate(
-        World(),
-        LinearController(),
-        np.array([pose]),
-        8.0,
-        0.05,
-        np.random.default_rng(11),
-        sigma=0.08,
-        terminate=True,
-        record=False,
-    )
-    assert total == pytest.approx(roll.returns[0], rel=1e-5)
+    streams = Streams.of_seeds([11], PURPOSES)
+    eps = np.stack([streams.normals(NOISE, np.array([0])) for _ in range(161)])  # (T+1, 1, 2)
+
+    def trainer_return(noise):
+        spec = RunSpec(World(), LinearController(), np.full(1, 0.08), 0.05, terminate=True)
+        backend = make_backend("kinematic", spec)
+        state = backend.init(np.array([pose]), np.random.default_rng(0))
+        return backend.step(state, noise).returns[0]
+
+    assert total == pytest.approx(trainer_return(eps[:160]), rel=1e-5)
+    assert total != pytest.approx(trainer_return(eps[1:]), rel=1e-3)
 
 
 def test_reach_return_telescopes_to_the_final_stimulus_and_the_bonus():
@@ -368,3 +371,39 @@ def test_set_attr_changes_the_running_simulation():
     ):
         with pytest.raises(BvphysError, match=fragment):
             a.set_attr(name, value)
+
+
+@pytest.mark.parametrize("objective", ["reach", "paper"])
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+@pytest.mark.parametrize("seed", [[5, 9, 2026], 7])
+def test_vector_env_equals_gymnasiums_sync_vector_env_of_the_single_env(objective, mode, seed):
+    """Issue 26: sub-environment i with seed[i] (or, for one int, seed + i) is the single
+    env with that seed, episode for episode, through Gymnasium's own SyncVectorEnv, with
+    its autoresets (1 s episodes: several in 70 steps; the paper objective also ends
+    episodes early), so switching the vectorisation mode does not change the data. Each
+    vehicle draws its own counter-based stream; on e0987ed one stream fed the batch and
+    sub-environment 0 with seed 1 was not the single env with seed 1."""
+    from gymnasium.vector import SyncVectorEnv
+
+    from bvphys.envs.braitenberg import AUTORESET_MODES
+
+    kw = dict(sigma=0.1, t_f=1.0, objective=objective)
+    ours = BraitenbergVectorEnv(3, autoreset_mode=mode, **kw)
+    ref = SyncVectorEnv(
+        [lambda: BraitenbergEnv(**kw) for _ in range(3)],
+        autoreset_mode=AUTORESET_MODES[mode],
+    )
+    o1, _ = ours.reset(seed=seed)
+    o2, _ = ref.reset(seed=seed)
+    np.testing.assert_array_equal(o1, o2)
+    acts = np.random.default_rng(0).uniform(-1, 1, (70, 3, 2)).astype(np.float32)
+    ends = 0
+    for a in acts:
+        s1, s2 = ours.step(a), ref.step(a)
+        for x, y in zip(s1[:4], s2[:4]):
+            np.testing.assert_array_equal(x, y)
+        if mode == "same_step" and s1[2].any() | s1[3].any():
+            for i in np.flatnonzero(s1[2] | s1[3]):
+                np.testing.assert_array_equal(s1[4]["final_obs"][i], s2[4]["final_obs"][i])
+        ends += int((s1[2] | s1[3]).sum())
+    assert ends >= 6  # the comparison went through autoresets

@@ -79,9 +79,9 @@ def test_ppo_learns_beyond_the_naive_line():
     env = SB3VecEnv(num_envs=64, sigma=0.08)
     model = PPO("MlpPolicy", env, seed=0, device="cpu", **ppo_settings())
     model.learn(40 * 64 * 256)
-    ppo = success_in_env(policy_of(model), 2000, seed=[0, 2], sigma=0.08)
+    ppo = success_in_env(policy_of(model), 2000, seed=20_000, sigma=0.08)
     line = success_in_env(
-        line_policy(), 2000, seed=[0, 2], sigma=0.08, action_mode="wheels", filter_tau=0
+        line_policy(), 2000, seed=20_000, sigma=0.08, action_mode="wheels", filter_tau=0
     )
     se = math.sqrt(ppo.rate * (1 - ppo.rate) / ppo.n + line.rate * (1 - line.rate) / line.n)
     assert ppo.rate - line.rate > 4 * se, (ppo, line)
