@@ -92,7 +92,10 @@ class Batch:
         numbers are its own counter-based stream (:mod:`bvphys.model.philox`), so a
         vehicle of a batch draws exactly what a batch of one with its seed draws."""
         if self.streams is None:
-            self.streams = Streams(np.zeros((self.n, 2), dtype=np.uint32), PURPOSES)
+            from bvphys.kernels.philox import philox_words  # the compiled twin, same bits
+
+            keys = np.zeros((self.n, 2), dtype=np.uint32)
+            self.streams = Streams(keys, PURPOSES, philox_words)
         self.streams.rekey(lanes, seeds)
 
     def _streams(self) -> Streams:

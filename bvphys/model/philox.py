@@ -25,7 +25,7 @@ numbers and a lane's draws do not depend on any other lane.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -90,17 +90,24 @@ def keys_of(seeds: Sequence[int] | NDArray[np.integer]) -> U32:
     ).reshape(-1, 2)
 
 
+#: ``philox(counters (n, 4), keys (n, 2)) -> (n, 4)``: the numpy reference or its
+#: compiled twin (:func:`bvphys.kernels.philox.philox_words`), the same bits.
+Philox = Callable[[U32, U32], U32]
+
+
 class Streams:
     """B lanes of counter-based numbers, each with its own key and, per purpose, its own
-    draw counter (module docstring). ``keys (B, 2)`` uint32."""
+    draw counter (module docstring). ``keys (B, 2)`` uint32; ``philox`` the function that
+    computes the words (default the numpy reference)."""
 
-    def __init__(self, keys: U32, purposes: int) -> None:
+    def __init__(self, keys: U32, purposes: int, philox: Philox | None = None) -> None:
         self.keys = np.array(keys, dtype=np.uint32).reshape(-1, 2)
         self.counts = np.zeros((purposes, self.keys.shape[0]), dtype=np.uint64)
+        self.philox: Philox = philox or philox4x32
 
     @classmethod
-    def of_seeds(cls, seeds: Sequence[int], purposes: int) -> Streams:
-        return cls(keys_of(seeds), purposes)
+    def of_seeds(cls, seeds: Sequence[int], purposes: int, philox: Philox | None = None) -> Streams:
+        return cls(keys_of(seeds), purposes, philox)
 
     def rekey(self, lanes: NDArray[np.intp], seeds: Sequence[int]) -> None:
         """Give ``lanes`` new keys from ``seeds`` and restart their counters."""
@@ -116,7 +123,9 @@ class Streams:
         ctr[..., 1] = (n >> _32).astype(np.uint32)
         ctr[..., 2] = purpose
         self.counts[purpose, lanes] += np.uint64(calls)
-        return philox4x32(ctr, self.keys[lanes][:, None, :])
+        keys = np.repeat(self.keys[lanes], calls, axis=0)
+        words = self.philox(ctr.reshape(-1, 4), keys)
+        return np.asarray(words).reshape(len(lanes), calls, 4)
 
     def normals(self, purpose: int, lanes: NDArray[np.intp], pairs: int = 1) -> FloatArray:
         """``(len(lanes), 2 pairs)`` standard normals of each lane's ``purpose`` stream."""

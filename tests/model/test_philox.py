@@ -122,3 +122,17 @@ def test_uniforms_never_zero_and_below_one():
     u = uniforms(w)
     assert u[0, 0] == 2.0**-53 and u[0, 1] == 1.0
     assert np.all(np.isfinite(normals(w)))
+
+
+def test_the_compiled_twin_gives_the_same_bits():
+    """bvphys.kernels.philox.philox_words against the numpy reference on 10^5 random
+    counters and keys (seed 3), bit for bit, and on the known answers."""
+    from bvphys.kernels.philox import philox_words
+
+    rng = np.random.default_rng(3)
+    ctr = rng.integers(0, 2**32, size=(100_000, 4), dtype=np.uint64).astype(np.uint32)
+    key = rng.integers(0, 2**32, size=(100_000, 2), dtype=np.uint64).astype(np.uint32)
+    np.testing.assert_array_equal(philox_words(ctr, key), philox4x32(ctr, key))
+    c = np.array([c for c, _, _ in KAT], dtype=np.uint32)
+    k = np.array([k for _, k, _ in KAT], dtype=np.uint32)
+    np.testing.assert_array_equal(philox_words(c, k), np.array([e for _, _, e in KAT]))
