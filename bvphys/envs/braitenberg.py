@@ -85,6 +85,7 @@ The same seed gives the same episodes, bit for bit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -106,6 +107,8 @@ ENV_ID = "bvphys/Braitenberg3a-v0"
 AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
 #: trail length drawn by render() (steps)
 TRAIL = 200
+#: Most sub-environments the vector env's render() tiles (a 4 x 4 grid).
+RENDER_TILES = 16
 
 
 class InvalidActionError(gym.error.InvalidAction, ValueError):
@@ -127,37 +130,52 @@ def _check_action(space: Any, action: Any, shape: tuple[int, ...] | None) -> NDA
 
 
 class _Frames:
-    """The render state of one drawn vehicle: a lazily made renderer and its trail."""
+    """The render state of the drawn vehicles (the first ``lanes`` of the batch): a lazily
+    made renderer per tile and each vehicle's trail; :meth:`draw` tiles them in a grid."""
 
-    def __init__(self, params: EnvParams, render_mode: str | None) -> None:
+    def __init__(self, params: EnvParams, render_mode: str | None, lanes: int = 1) -> None:
         if render_mode not in (None, "rgb_array"):
             raise BvphysError(f"render_mode must be None or rgb_array, got {render_mode!r}")
-        self.params, self.mode = params, render_mode
-        self.renderer: Any = None
-        self.trail: list[FloatArray] = []
+        self.params, self.mode, self.lanes = params, render_mode, lanes
+        self.renderers: list[Any] = []
+        self.trails: list[list[FloatArray]] = [[] for _ in range(lanes)]
 
-    def record(self, xy: FloatArray, restart: bool = False) -> None:
+    def record(self, poses: FloatArray, restart: NDArray[np.bool_] | bool = False) -> None:
+        """Add the drawn vehicles' positions (from ``poses (B, 3)``); ``restart`` (per
+        vehicle, or all) begins a new trail: a new episode."""
         if self.mode is None:
             return
-        if restart:
-            self.trail = []
-        self.trail = [*self.trail[-(TRAIL - 1) :], xy.copy()]
+        again = np.broadcast_to(np.asarray(restart, dtype=bool), (len(poses),))
+        for i in range(self.lanes):  # the few drawn vehicles, not the batch
+            if again[i]:
+                self.trails[i] = []
+            self.trails[i] = [*self.trails[i][-(TRAIL - 1) :], poses[i, :2].copy()]
 
-    def draw(self, pose: FloatArray, t: float) -> NDArray[np.uint8] | None:
+    def draw(self, poses: FloatArray, t: NDArray[Any]) -> NDArray[np.uint8] | None:
+        """``(H, W, 3)`` uint8: one tile per drawn vehicle (its pose, trail and time
+        ``t[i]``), ``ceil(sqrt(lanes))`` tiles a row; one vehicle fills 400 x 400."""
         if self.mode != "rgb_array":
             return None
         from bvphys.viz.render import Renderer
 
-        if self.renderer is None:
-            self.renderer = Renderer(self.params.world, (400, 400))
-        trail = np.array(self.trail)[:, None, :] if self.trail else None
-        self.renderer.draw(pose[None, :], None, trail, t, self.params.sigma)
-        return self.renderer.rgb_array()
+        cols = math.ceil(math.sqrt(self.lanes))
+        size = 400 if self.lanes == 1 else 200
+        if not self.renderers:
+            self.renderers = [Renderer(self.params.world, (size, size)) for _ in range(self.lanes)]
+        tiles = []
+        for i, r in enumerate(self.renderers):
+            trail = np.array(self.trails[i])[:, None, :] if self.trails[i] else None
+            r.draw(poses[i][None, :], None, trail, float(t[i]), self.params.sigma)
+            tiles.append(r.rgb_array())
+        while len(tiles) % cols:
+            tiles.append(np.zeros_like(tiles[0]))
+        rows = [np.concatenate(tiles[k : k + cols], axis=1) for k in range(0, len(tiles), cols)]
+        return np.concatenate(rows, axis=0)
 
     def close(self) -> None:
-        if self.renderer is not None:
-            self.renderer.close()
-            self.renderer = None
+        for r in self.renderers:
+            r.close()
+        self.renderers = []
 
 
 class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
@@ -187,7 +205,7 @@ class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
         else:
             pose = self._b.starts(lane)
         self._b.reset(lane, pose)
-        self._frames.record(self._b.poses[0, :2], restart=True)
+        self._frames.record(self._b.poses, restart=True)
         return self._b.obs()[0], self._info(None)
 
     def _info(self, done: bool | None) -> dict[str, Any]:
@@ -201,13 +219,13 @@ class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
     def step(self, action: Any) -> tuple[ObsArray, float, bool, bool, dict[str, Any]]:
         a = _check_action(self.action_space, action, self.action_space.shape)
         r, term, trunc = self._b.step(a[None, :])
-        self._frames.record(self._b.poses[0, :2])
+        self._frames.record(self._b.poses)
         done = bool(term[0] or trunc[0])
         return self._b.obs()[0], float(r[0]), bool(term[0]), bool(trunc[0]), self._info(done)
 
     def render(self) -> NDArray[np.uint8] | None:
         """The vehicle, its trail and the field as an ``(H, W, 3)`` uint8 frame."""
-        return self._frames.draw(self._b.poses[0], float(self._b.steps[0]) * self.params.h)
+        return self._frames.draw(self._b.poses, self._b.steps * self.params.h)
 
     def close(self) -> None:
         self._frames.close()
@@ -249,7 +267,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._autoreset = np.zeros(num_envs, dtype=bool)
-        self._frames = _Frames(self.params, render_mode)
+        self._frames = _Frames(self.params, render_mode, min(num_envs, RENDER_TILES))
         self.render_mode = render_mode
         self._needs_reset = True
 
@@ -284,7 +302,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
             poses = self._b.starts(idx)
         self._b.reset(idx, np.array(poses))
         self._autoreset[:] = False
-        self._frames.record(self._b.poses[0, :2], restart=True)
+        self._frames.record(self._b.poses, restart=True)
         return self._b.obs(), self._b.info()
 
     def _restart(self, idx: NDArray[np.intp]) -> None:
@@ -309,7 +327,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
             trunc[idx] = False
         self._autoreset = term | trunc
         info = self._b.info(self._autoreset)
-        self._frames.record(self._b.poses[0, :2], restart=bool(done_before[0]))
+        self._frames.record(self._b.poses, restart=done_before)
         return self._b.obs(), reward, term, trunc, info
 
     def _step_same(
@@ -318,7 +336,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         reward, term, trunc = self._b.step(a)
         done = term | trunc
         idx = np.flatnonzero(done)
-        self._frames.record(self._b.poses[0, :2])
+        self._frames.record(self._b.poses)
         if not len(idx):
             return self._b.obs(), reward, term, trunc, self._b.info()
         final_obs = np.full(self.num_envs, None, dtype=object)
@@ -327,7 +345,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
             final_obs[i] = last[i]
         final_info = self._b.info(done)
         self._restart(idx)
-        self._frames.record(self._b.poses[0, :2], restart=bool(done[0]))
+        self._frames.record(self._b.poses, restart=done)
         info = self._b.info()
         info.update(
             final_obs=final_obs, _final_obs=done.copy(), final_info=final_info, _final_info=done
@@ -335,8 +353,10 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         return self._b.obs(), reward, term, trunc, info
 
     def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
-        """The first sub-environment as an ``(H, W, 3)`` uint8 frame (rgb_array mode)."""
-        return self._frames.draw(self._b.poses[0], float(self._b.steps[0]) * self.params.h)
+        """The first ``min(num_envs, RENDER_TILES)`` sub-environments tiled in one ``(H,
+        W, 3)`` uint8 frame (rgb_array mode): 200 x 200 pixels each, ``ceil(sqrt(N))`` a
+        row, each with its trail since its episode began."""
+        return self._frames.draw(self._b.poses, self._b.steps * self.params.h)
 
     def close_extras(self, **kwargs: Any) -> None:
         self._frames.close()

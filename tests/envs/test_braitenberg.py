@@ -309,12 +309,20 @@ def test_render_and_close_single_and_vector():
     img = env.render()
     assert img.shape == (400, 400, 3) and img.dtype == np.uint8
     env.close()
-    venv = BraitenbergVectorEnv(3, render_mode="rgb_array")
+    # issue 26: the vector env drew only its first sub-environment; it tiles them now
+    venv = BraitenbergVectorEnv(5, render_mode="rgb_array")
     venv.reset(seed=0)
-    venv.step(np.zeros((3, 2), np.float32))
+    for _ in range(10):
+        venv.step(np.tile(np.array([1.0, 0.0], np.float32), (5, 1)))
     frame = venv.render()
-    assert frame.shape == (400, 400, 3) and frame.std() > 0
+    assert frame.shape == (400, 600, 3) and frame.std() > 0  # 3 tiles a row, 200 px each
+    tiles = [frame[r : r + 200, c : c + 200] for r in (0, 200) for c in (0, 200, 400)]
+    assert all(t.std() > 0 for t in tiles[:5]) and tiles[5].max() == 0  # one blank tile
+    assert len({t.tobytes() for t in tiles[:5]}) == 5  # each its own vehicle
     venv.close()
+    many = BraitenbergVectorEnv(40, render_mode="rgb_array")
+    many.reset(seed=0)
+    assert many.render().shape == (800, 800, 3)  # the first 16, 4 x 4
     assert BraitenbergVectorEnv(2).render() is None
 
 
