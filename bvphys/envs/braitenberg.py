@@ -75,10 +75,19 @@ as its episode length.
 ## Vector environment
 
 ``autoreset_mode`` ``"next_step"`` (default; the step after an episode ends resets that
-sub-environment, its action ignored, reward 0) or ``"same_step"`` (the reset happens in
+sub-environment, its action ignored, reward 0), ``"same_step"`` (the reset happens in
 the ending step: the returned observation starts the next episode, ``info["final_obs"]``
-and ``info["final_info"]`` hold the ended one, with masks). A list of seeds seeds the
-batch as a whole (``SeedSequence(seeds)``). ``render()`` draws the first sub-environment.
+and ``info["final_info"]`` hold the ended one, with masks) or ``"disabled"`` (no
+autoreset: reset ended sub-environments with ``reset(options={"reset_mask": mask})``;
+stepping one that ended is refused). Every info key has its ``_key`` mask.
+
+**Seeds, as Gymnasium's SyncVectorEnv.** Each vehicle draws its own counter-based random
+streams (:mod:`bvphys.model.philox`) keyed by its seed: with ``reset(seed=[s_0, ...])``
+(one per sub-environment) or ``reset(seed=s)`` (sub-environment i gets ``s + i``),
+sub-environment i is the single environment reset with its seed, episode for episode
+through its autoresets (tested against ``SyncVectorEnv``). ``render()`` tiles the first
+:data:`RENDER_TILES` sub-environments. :meth:`BraitenbergVectorEnv.set_attr` changes a
+running setting (a noise curriculum).
 
 The same seed gives the same episodes, bit for bit.
 """
@@ -104,7 +113,11 @@ from bvphys.errors import BvphysError
 FloatArray = NDArray[np.float64]
 ObsArray = NDArray[np.float32]
 ENV_ID = "bvphys/Braitenberg3a-v0"
-AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+AUTORESET_MODES = {
+    "next_step": AutoresetMode.NEXT_STEP,
+    "same_step": AutoresetMode.SAME_STEP,
+    "disabled": AutoresetMode.DISABLED,
+}
 #: trail length drawn by render() (steps)
 TRAIL = 200
 #: Most sub-environments the vector env's render() tiles (a 4 x 4 grid).
@@ -274,7 +287,11 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[ObsArray, dict[str, Any]]:
-        lanes = np.arange(self.num_envs)
+        options = dict(options or {})
+        mask = _reset_mask(options.pop("reset_mask", None), self.num_envs)
+        if mask is not None and self._needs_reset:
+            raise BvphysError("the first reset() resets every sub-environment: no reset_mask")
+        lanes = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
         if isinstance(seed, list | tuple):
             # one seed per sub-environment, as SyncVectorEnv takes them: sub-environment i
             # is the single env seeded with seed[i] (np_random_seed is then -1, as
@@ -287,23 +304,28 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
             seeds = [_seed_int(s) for s in seed]
             self._np_random = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seeds)))
             self._np_random_seed = -1
-            self._b.seed(lanes, seeds)
+            self._b.seed(lanes, [seeds[i] for i in lanes])
         elif seed is not None:  # one int seeds sub-environment i with seed + i
             seed = _seed_int(seed)
             self._np_random, self._np_random_seed = seeding.np_random(seed)
-            self._b.seed(lanes, [seed + i for i in range(self.num_envs)])
+            self._b.seed(lanes, [seed + int(i) for i in lanes])
         elif self._b.streams is None:  # unseeded: seeds drawn from np_random
             self._b.seed(lanes, [_fresh_seed(self.np_random) for _ in range(self.num_envs)])
         self._needs_reset = False
-        idx = np.arange(self.num_envs)
-        if options and "pose" in options:
-            poses = np.broadcast_to(np.asarray(options["pose"], float), (self.num_envs, 3))
+        if "pose" in options:
+            poses = np.broadcast_to(np.asarray(options["pose"], float), (len(lanes), 3))
         else:
-            poses = self._b.starts(idx)
-        self._b.reset(idx, np.array(poses))
-        self._autoreset[:] = False
-        self._frames.record(self._b.poses, restart=True)
-        return self._b.obs(), self._b.info()
+            poses = self._b.starts(lanes)
+        self._b.reset(lanes, np.array(poses))
+        self._autoreset[lanes] = False
+        restart = np.zeros(self.num_envs, dtype=bool)
+        restart[lanes] = True
+        self._frames.record(self._b.poses, restart=restart)
+        info = self._b.info()
+        if mask is not None:  # the info of the reset sub-environments (Gymnasium's masks)
+            for key in [k for k in info if not k.startswith("_")]:
+                info[f"_{key}"] = mask.copy()
+        return self._b.obs(), info
 
     def _restart(self, idx: NDArray[np.intp]) -> None:
         self._b.reset(idx, self._b.starts(idx))
@@ -316,6 +338,17 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         a = _check_action(self.single_action_space, actions, self.action_space.shape)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._step_same(a)
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            ended = np.flatnonzero(self._autoreset)
+            if len(ended):
+                raise BvphysError(
+                    f"sub-environments {ended.tolist()} ended their episodes: reset them with "
+                    "reset(options={'reset_mask': mask}) before stepping (autoreset disabled)"
+                )
+            reward, term, trunc = self._b.step(a)
+            self._autoreset = term | trunc
+            self._frames.record(self._b.poses)
+            return self._b.obs(), reward, term, trunc, self._b.info(self._autoreset)
         done_before = self._autoreset.copy()
         # the sub-environments that reset this step do not step (as SyncVectorEnv)
         reward, term, trunc = self._b.step(a, np.flatnonzero(~done_before))
@@ -391,6 +424,18 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
 #: Settings :meth:`BraitenbergVectorEnv.set_attr` changes while the simulation runs (none
 #: of them changes the spaces).
 SETTABLE = ("sigma", "v_max", "turn_max", "w_max", "start_half_width", "heading_spread")
+
+
+def _reset_mask(mask: Any, n: int) -> NDArray[np.bool_] | None:
+    """``options["reset_mask"]`` checked as Gymnasium has it: a bool array ``(n,)`` with
+    at least one True (None: reset every sub-environment)."""
+    if mask is None:
+        return None
+    if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
+        raise BvphysError(f"options['reset_mask'] must be a numpy bool array of shape ({n},)")
+    if not mask.any():
+        raise BvphysError("options['reset_mask'] must reset at least one sub-environment")
+    return mask
 
 
 def _seed_int(seed: Any) -> int:

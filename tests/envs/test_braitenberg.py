@@ -298,7 +298,7 @@ def test_bad_actions_raise(bad):
 def test_unknown_options_name_the_choices(kwargs, choices):
     with pytest.raises(BvphysError, match=choices):
         BraitenbergEnv(**kwargs)
-    with pytest.raises(BvphysError, match="next_step, same_step"):
+    with pytest.raises(BvphysError, match="next_step, same_step, disabled"):
         BraitenbergVectorEnv(2, autoreset_mode="later")
 
 
@@ -382,7 +382,7 @@ def test_set_attr_changes_the_running_simulation():
 
 
 @pytest.mark.parametrize("objective", ["reach", "paper"])
-@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+@pytest.mark.parametrize("mode", ["next_step", "same_step", "disabled"])
 @pytest.mark.parametrize("seed", [[5, 9, 2026], 7])
 def test_vector_env_equals_gymnasiums_sync_vector_env_of_the_single_env(objective, mode, seed):
     """Issue 26: sub-environment i with seed[i] (or, for one int, seed + i) is the single
@@ -410,8 +410,32 @@ def test_vector_env_equals_gymnasiums_sync_vector_env_of_the_single_env(objectiv
         s1, s2 = ours.step(a), ref.step(a)
         for x, y in zip(s1[:4], s2[:4]):
             np.testing.assert_array_equal(x, y)
+        if mode == "disabled" and (s1[2] | s1[3]).any():  # the user resets the ended ones
+            mask = s1[2] | s1[3]
+            r1, r2 = (
+                ours.reset(options={"reset_mask": mask}),
+                ref.reset(options={"reset_mask": mask.copy()}),
+            )
+            np.testing.assert_array_equal(r1[0], r2[0])
         if mode == "same_step" and s1[2].any() | s1[3].any():
             for i in np.flatnonzero(s1[2] | s1[3]):
                 np.testing.assert_array_equal(s1[4]["final_obs"][i], s2[4]["final_obs"][i])
         ends += int((s1[2] | s1[3]).sum())
     assert ends >= 6  # the comparison went through autoresets
+
+
+def test_disabled_autoreset_refuses_to_step_an_ended_episode():
+    venv = BraitenbergVectorEnv(2, autoreset_mode="disabled", t_f=0.1)
+    venv.reset(seed=0)
+    zero = np.zeros((2, 2), np.float32)
+    venv.step(zero)
+    *_, trunc, _ = venv.step(zero)
+    assert trunc.all()
+    with pytest.raises(BvphysError, match="reset_mask"):
+        venv.step(zero)
+    with pytest.raises(BvphysError, match="at least one"):
+        venv.reset(options={"reset_mask": np.zeros(2, bool)})
+    obs, info = venv.reset(options={"reset_mask": np.array([True, False])})
+    assert info["_pose"].tolist() == [True, False]
+    with pytest.raises(BvphysError, match="ended"):  # sub-environment 1 still ended
+        venv.step(zero)
