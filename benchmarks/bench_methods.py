@@ -15,10 +15,15 @@ Table II start at that sigma (seed 77, Wilson 95% interval):
   gets as many as fill 90% of the budget (capped at the preset's 300).
 - ``cmaes``: the ``cmaes`` preset (`train/sigma_0.1_cmaes`, sigma replaced), generations
   until the budget is spent.
-- ``ppo``: `examples/sb3_ppo.py`'s settings and keep-the-best validation.
+- ``ppo``: `examples/sb3_ppo.py`'s settings and keep-the-best validation (SB3's
+  ``EvalCallback`` on 500 episodes from the Table II start every 4 rollouts).
 - ``sac``: SB3's SAC, 16 environments, buffer 10^6, batch 256, learning starts 10^4,
   one gradient step per vector step, gamma 0.995, the same keep-the-best validation
   every 1250 vector steps (20 000 env-steps).
+
+``--timesteps N`` trains the RL methods for N env-steps instead of the budget (the run
+is then reproducible on any machine); ``--seeds`` runs each RL cell for several training
+seeds (a learnt result is reported over seeds: mean and worst).
 
 F controllers (naive, line, spsa, cmaes) are evaluated with :func:`bvphys.analysis.
 evaluate` on the kinematic model, RL policies in the environment itself
@@ -102,24 +107,35 @@ def run_f(method: str, sigma: float, budget_s: float) -> tuple[Controller, dict[
     return ctrl, {"iterations": state.k}
 
 
-def run_rl(method: str, sigma: float, budget_s: float) -> tuple[float, tuple[float, float], dict]:
+def run_rl(
+    method: str, sigma: float, budget_s: float, timesteps: int | None, seed: int
+) -> tuple[float, tuple[float, float], dict]:
     import torch
     from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList
 
     from bvphys.envs.evaluation import success_in_env
-    from bvphys.envs.sb3 import BudgetAndBest, SB3VecEnv, policy_of, ppo_settings
+    from bvphys.envs.sb3 import (
+        SB3VecEnv,
+        TimeLimit,
+        policy_of,
+        ppo_settings,
+        success_curve,
+        table2_eval_callback,
+    )
 
     torch.set_num_threads(1)
+    algo: Any
     if method == "ppo":
         env = SB3VecEnv(num_envs=64, sigma=sigma)
-        model: Any = PPO("MlpPolicy", env, seed=0, device="cpu", **ppo_settings())
-        cb = BudgetAndBest(budget_s, 4, {"sigma": sigma})
+        model: Any = PPO("MlpPolicy", env, seed=seed, device="cpu", **ppo_settings())
+        every, algo = 4 * ppo_settings()["n_steps"], PPO
     else:
         env = SB3VecEnv(num_envs=16, sigma=sigma)
         model = SAC(
             "MlpPolicy",
             env,
-            seed=0,
+            seed=seed,
             device="cpu",
             batch_size=256,
             gamma=0.995,
@@ -127,15 +143,21 @@ def run_rl(method: str, sigma: float, budget_s: float) -> tuple[float, tuple[flo
             train_freq=1,
             gradient_steps=1,
         )
-        cb = BudgetAndBest(budget_s, 1250, {"sigma": sigma}, per_step=True)
-    model.learn(total_timesteps=10**10, callback=cb)
-    cb.validate()
-    cb.restore_best()
+        every, algo = 1250, SAC
+    with tempfile.TemporaryDirectory() as best_dir:
+        evals = table2_eval_callback(sigma, every, seed, best_dir)
+        cbs = [evals] if timesteps else [TimeLimit(budget_s), evals]
+        model.learn(total_timesteps=timesteps or 10**10, callback=CallbackList(cbs))
+        steps = int(model.num_timesteps)
+        best = Path(best_dir) / "best_model.zip"
+        if best.is_file():
+            model = algo.load(best, env=env, device="cpu")
     res = success_in_env(policy_of(model), EPISODES, seed=77, sigma=sigma)
+    curve = success_curve(evals)
     return (
         res.rate,
         res.ci95,
-        {"timesteps": int(model.num_timesteps), "validations": len(cb.history)},
+        {"timesteps": steps, "validations": len(curve), "curve": curve},
     )
 
 
@@ -145,40 +167,55 @@ def main() -> None:
     ap.add_argument("--sigmas", type=float, nargs="+", default=[0.08, 0.1])
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     ap.add_argument("--out", type=Path, default=Path("bench_methods.jsonl"))
+    ap.add_argument(
+        "--timesteps",
+        type=int,
+        default=None,
+        help="RL methods: this many env-steps instead of the wall-clock budget (reproducible)",
+    )
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="RL training seeds")
     args = ap.parse_args()
     done = set()
     if args.out.exists():
         for line in args.out.read_text().splitlines():
             r = json.loads(line)
-            done.add((r["method"], r["sigma"], r["budget_min"]))
+            done.add((r["method"], r["sigma"], r["budget_min"], r.get("seed", 0)))
     for budget in args.budgets:
         for sigma in args.sigmas:
             for method in args.methods:
-                if (method, sigma, budget) in done:
-                    continue
-                t0 = time.perf_counter()
-                if method in ("ppo", "sac"):
-                    rate, ci, extra = run_rl(method, sigma, 60 * budget)
-                else:
-                    ctrl, extra = run_f(method, sigma, 60 * budget)
-                    rate, ci = judge_f(ctrl, sigma)
-                row = {
-                    "method": method,
-                    "sigma": sigma,
-                    "budget_min": budget,
-                    "wall_s": round(time.perf_counter() - t0, 1),
-                    "success_rate": rate,
-                    "success_ci95": list(ci),
-                    **extra,
-                }
-                with open(args.out, "a") as fh:  # one line per run: a torn run leaves none
-                    fh.write(json.dumps(row) + "\n")
-                print(
-                    f"{method:6s} sigma {sigma:.2f} budget {budget:4.0f} min: "
-                    f"{100 * rate:5.1f}% [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}] "
-                    f"({row['wall_s']:.0f} s) {extra}",
-                    flush=True,
-                )
+                for seed in args.seeds if method in ("ppo", "sac") else [0]:
+                    if (method, sigma, budget, seed) in done:
+                        continue
+                    run_one(args, method, sigma, budget, seed)
+
+
+def run_one(args: argparse.Namespace, method: str, sigma: float, budget: float, seed: int) -> None:
+    """Train and judge one (method, sigma, budget, seed); append its JSON line."""
+    t0 = time.perf_counter()
+    if method in ("ppo", "sac"):
+        rate, ci, extra = run_rl(method, sigma, 60 * budget, args.timesteps, seed)
+    else:
+        ctrl, extra = run_f(method, sigma, 60 * budget)
+        rate, ci = judge_f(ctrl, sigma)
+    row = {
+        "method": method,
+        "sigma": sigma,
+        "budget_min": budget,
+        "seed": seed,
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "success_rate": rate,
+        "success_ci95": list(ci),
+        **extra,
+    }
+    with open(args.out, "a") as fh:  # one line per run: a torn run leaves none
+        fh.write(json.dumps(row) + "\n")
+    print(
+        f"{method:6s} sigma {sigma:.2f} budget {budget:4.0f} min: "
+        f"{100 * rate:5.1f}% [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}] "
+        f"seed {seed} ({row['wall_s']:.0f} s) "
+        f"{ {k: v for k, v in extra.items() if k != 'curve'} }",
+        flush=True,
+    )
 
 
 if __name__ == "__main__":

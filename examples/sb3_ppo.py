@@ -11,12 +11,19 @@ tuned here beyond the issue's probe): ``MlpPolicy`` (two hidden layers of 64, ta
 the vehicle at random), 64 environments x 256 steps per rollout, minibatch 2048,
 5 epochs, gamma 0.995, gae_lambda 0.95, learning rate 3e-4, clip 0.2.
 
-PPO is not monotone, so every ``--check-every`` rollouts the deterministic policy is
-validated on 500 episodes from the Table II start (its own seed) and the best one is
-kept; training stops when the wall-clock budget is spent. The kept policy is then
-evaluated on 2000 fresh episodes from the Table II start (-2.8, 1.2, 0), success = true
-S >= 3.3 at 8 s, with its Wilson 95% interval. Prints one line; ``--json OUT`` writes
-``{"algorithm", "sigma", "timesteps", "wall_s", "success_rate", "success_ci95", ...}``.
+PPO is not monotone, so every ``--check-every`` rollouts SB3's ``EvalCallback`` runs the
+deterministic policy on 500 episodes from the Table II start (its own seed) and keeps
+the best one. Training runs ``--timesteps N`` environment steps (reproducible: the same
+seed and N give the same JSON, bit for bit, on any machine) or, without it, until the
+wall-clock ``--budget-minutes`` are spent (SB3 has no time limit; a small callback adds
+one). The kept policy is then evaluated on 2000 fresh episodes from the Table II start
+(-2.8, 1.2, 0), success = true S >= 3.3 at 8 s, with its Wilson 95% interval. Prints one
+line; ``--json OUT`` writes ``{"algorithm", "sigma", "timesteps", "success_rate",
+"success_ci95", "validation", ...}`` (and ``wall_s`` in budget mode only, so that a
+``--timesteps`` run's JSON depends on nothing but its inputs).
+
+    python examples/sb3_ppo.py --timesteps 500000 --seed 0 --json a.json
+    python examples/sb3_ppo.py --timesteps 500000 --seed 0 --json b.json   # same JSON
 """
 
 from __future__ import annotations
@@ -24,15 +31,24 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import CallbackList
 
 from bvphys.envs.evaluation import success_in_env
-from bvphys.envs.sb3 import BudgetAndBest, SB3VecEnv, policy_of, ppo_settings
+from bvphys.envs.sb3 import (
+    SB3VecEnv,
+    TimeLimit,
+    policy_of,
+    ppo_settings,
+    success_curve,
+    table2_eval_callback,
+)
 from bvphys.model.seeding import seed_of
 
 FINAL_EPISODES = 2000
@@ -41,7 +57,10 @@ FINAL_EPISODES = 2000
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sigma", type=float, default=0.08, help="sensor noise (default 0.08)")
-    ap.add_argument("--budget-minutes", type=float, default=3.0, help="wall clock (default 3)")
+    ap.add_argument("--timesteps", type=int, default=None, help="environment steps (reproducible)")
+    ap.add_argument(
+        "--budget-minutes", type=float, default=3.0, help="wall clock without --timesteps (3)"
+    )
     ap.add_argument("--envs", type=int, default=64, help="sub-environments (default 64)")
     ap.add_argument("--check-every", type=int, default=4, help="rollouts between validations")
     ap.add_argument("--seed", type=int, default=0)
@@ -56,6 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     if not 0 <= args.sigma <= 1 or args.budget_minutes <= 0 or args.envs < 1:
         print("sb3_ppo: error: need 0 <= --sigma <= 1, --budget-minutes > 0, --envs >= 1")
         return 2
+    if args.timesteps is not None and args.timesteps < 1:
+        print("sb3_ppo: error: --timesteps must be >= 1")
+        return 2
     if args.json is not None and not args.json.parent.is_dir():
         print(f"sb3_ppo: error: folder {args.json.parent} does not exist; create it first")
         return 2
@@ -66,11 +88,19 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     env = SB3VecEnv(num_envs=args.envs, sigma=args.sigma)
     model = PPO("MlpPolicy", env, seed=args.seed, verbose=0, device="cpu", **ppo_settings())
-    budget = 60.0 * args.budget_minutes
-    cb = BudgetAndBest(budget, args.check_every, {"sigma": args.sigma}, seed=args.seed)
-    model.learn(total_timesteps=10**10, callback=cb)
-    cb.validate()  # the last policy competes too
-    cb.restore_best()
+    with tempfile.TemporaryDirectory() as best_dir:
+        evals = table2_eval_callback(
+            args.sigma, args.check_every * ppo_settings()["n_steps"], args.seed, best_dir
+        )
+        if args.timesteps is not None:
+            model.learn(total_timesteps=args.timesteps, callback=evals)
+        else:
+            limit = TimeLimit(60.0 * args.budget_minutes)
+            model.learn(total_timesteps=10**10, callback=CallbackList([limit, evals]))
+        steps = int(model.num_timesteps)
+        best = Path(best_dir) / "best_model.zip"
+        if best.is_file():  # the kept policy (EvalCallback saved it)
+            model = PPO.load(best, env=env, device="cpu")
     wall = time.perf_counter() - t0
     res = success_in_env(
         policy_of(model),
@@ -81,20 +111,22 @@ def main(argv: list[str] | None = None) -> int:
     out = {
         "algorithm": "PPO (stable-baselines3)",
         "sigma": args.sigma,
-        "timesteps": int(model.num_timesteps),
-        "wall_s": round(wall, 1),
+        "timesteps": steps,
+        "kept_timesteps": int(model.num_timesteps),  # when the kept policy was evaluated
         "success_rate": res.rate,
         "success_ci95": list(res.ci95),
         "episodes": res.n,
-        "validation": [{"timesteps": t, "success_rate": r} for t, r in cb.history],
+        "validation": [{"timesteps": t, "success_rate": r} for t, r in success_curve(evals)],
         "settings": {k: v for k, v in ppo_settings().items() if k != "policy_kwargs"}
         | {"log_std_init": -1.0, "num_envs": args.envs},
     }
     print(
         f"PPO sigma {args.sigma}: {100 * res.rate:.1f}% "
         f"[{100 * res.ci95[0]:.1f}, {100 * res.ci95[1]:.1f}] at 8 s over {res.n} episodes "
-        f"from the Table II start; {out['timesteps']} steps in {wall:.0f} s"
+        f"from the Table II start; {steps} steps in {wall:.0f} s"
     )
+    if args.timesteps is None:
+        out["wall_s"] = round(wall, 1)
     args.save.parent.mkdir(parents=True, exist_ok=True)  # inputs checked above
     model.save(args.save)
     print(f"model: {args.save}")

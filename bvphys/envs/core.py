@@ -108,8 +108,10 @@ class Batch:
         """``(k, 3)`` start poses of the vehicles ``lanes`` from their own start streams:
         uniform in the square ``centre + [-w, w]^2`` or, for ``ring``, uniform in area on
         the ring ``RING`` around the centre; headings uniform in ``theta_t +- spread``."""
-        u = self._streams().uniforms(START, lanes, 2)  # (k, 4) in (0, 1]
         p = self.p
+        if p.start_pose is not None:
+            return np.tile(np.asarray(p.start_pose), (len(lanes), 1))
+        u = self._streams().uniforms(START, lanes, 2)  # (k, 4) in (0, 1]
         cx, cy = p.world.centre
         if p.start_kind == "ring":
             r0, r1 = RING

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from bvphys.errors import BvphysError
 from bvphys.model.filters import FILTER_STARTS, SensorFilter, filter_of
-from bvphys.model.params import MAX_SIGMA, choice, steps_for
+from bvphys.model.params import MAX_LENGTH, MAX_SIGMA, choice, steps_for
 from bvphys.model.world import World
 
 OBJECTIVES = ("reach", "paper")
@@ -55,6 +55,8 @@ class EnvParams:
         start: ``ring`` or ``square`` (None = the objective's default).
         backend: ``kinematic`` or ``physics``.
         start_half_width, heading_spread: the square start (length units, radians).
+        start_pose: ``(x, y, theta)``: every episode starts there (e.g. Table II's, for
+            evaluation callbacks), instead of the start distribution.
         world: the stimulus, body and noise form.
     """
 
@@ -74,6 +76,7 @@ class EnvParams:
     backend: str = "kinematic"
     start_half_width: float = 3.0
     heading_spread: float = math.pi / 2
+    start_pose: tuple[float, float, float] | None = None
     world: World = field(default_factory=World)
 
     def __post_init__(self) -> None:
@@ -99,6 +102,16 @@ class EnvParams:
         if self.filter_tau is not None and self.filter_tau != 0:
             SensorFilter(self.filter_tau)  # validates tau
         steps_for(self.t_f, self.h)
+        if self.start_pose is not None:
+            p = tuple(self.start_pose)
+            if len(p) != 3 or not all(
+                isinstance(v, int | float) and math.isfinite(v) and abs(v) <= MAX_LENGTH for v in p
+            ):
+                raise BvphysError(
+                    f"start_pose must be (x, y, theta), finite and at most {MAX_LENGTH:g} in "
+                    f"size, got {self.start_pose!r}"
+                )
+            object.__setattr__(self, "start_pose", tuple(float(v) for v in p))
 
     @property
     def max_steps(self) -> int:

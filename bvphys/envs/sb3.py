@@ -18,20 +18,18 @@ sub-environment i is the single env seeded with ``s + i``
 
 from __future__ import annotations
 
-import io
 import time
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
-import torch
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 from bvphys.envs.braitenberg import BraitenbergVectorEnv
-from bvphys.envs.evaluation import TABLE2_START, success_in_env
+from bvphys.envs.evaluation import TABLE2_START
 from bvphys.errors import BvphysError
 from bvphys.model.seeding import seed_of
 
@@ -39,8 +37,9 @@ from bvphys.model.seeding import seed_of
 VALIDATION_EPISODES = 500
 
 
-class SB3VecEnv(VecEnv):
-    """SB3's VecEnv interface over one batched vector environment.
+class _Adapter(VecEnv):
+    """SB3's VecEnv interface over one batched vector environment (wrapped by
+    :class:`SB3VecEnv` in SB3's own ``VecMonitor``).
 
     Args:
         env: a :class:`BraitenbergVectorEnv` in ``same_step`` autoreset mode; or None to
@@ -160,6 +159,30 @@ class SB3VecEnv(VecEnv):
         return [self.env.render()]
 
 
+class SB3VecEnv(VecMonitor):
+    """SB3's VecEnv over one batched :class:`BraitenbergVectorEnv`, already in SB3's own
+    ``VecMonitor`` (the episode statistics SB3 computes): ``evaluate_policy`` reads the
+    true episode returns without warning, and wrapping it in ``VecMonitor`` again (as
+    SB3's examples do) changes nothing and warns nothing. ``env`` is the vector env.
+
+    Args:
+        env: a :class:`BraitenbergVectorEnv` in ``same_step`` autoreset mode; or None to
+            make one from ``num_envs`` and ``kwargs`` (any :class:`EnvParams` option).
+        num_envs: sub-environments when ``env`` is None.
+    """
+
+    def __init__(
+        self, env: BraitenbergVectorEnv | None = None, num_envs: int = 64, **kwargs: Any
+    ) -> None:
+        super().__init__(_Adapter(env, num_envs, **kwargs))
+
+    @property
+    def env(self) -> BraitenbergVectorEnv:
+        """The batched vector environment underneath."""
+        adapter: _Adapter = self.venv  # type: ignore[assignment]
+        return adapter.env
+
+
 def ppo_settings() -> dict[str, Any]:
     """PPO hyperparameters that learn here (examples/sb3_ppo.py): 64 environments x 256
     steps a rollout, minibatch 2048, 5 epochs, gamma 0.995, log_std_init -1 (SB3's
@@ -186,70 +209,55 @@ def policy_of(model: Any) -> Callable[[NDArray[np.float32]], NDArray[np.float32]
     return act
 
 
-class BudgetAndBest(BaseCallback):
-    """Stop training at a wall-clock budget; every ``every`` rollouts (or ``every``
-    calls of ``_on_step`` for off-policy learners with ``per_step=True``) validate the
-    deterministic policy on :data:`VALIDATION_EPISODES` episodes from the Table II start
-    and keep the best parameters (RL is not monotone). The validations count in the
-    budget. :meth:`restore_best` loads the kept parameters into the model.
+class TimeLimit(BaseCallback):
+    """Stop training once ``budget_s`` seconds of wall clock have passed since the
+    callback was made (SB3 has step limits only); with a step count instead
+    (``learn(total_timesteps=N)``) a run is reproducible on any machine."""
 
-    Args:
-        budget_s: wall-clock seconds from the callback's creation.
-        every: rollouts (or steps) between validations.
-        env_kwargs: the environment's options (``sigma``, ...), as trained.
-        seed: the validation episodes' seed (a child of ``[seed, 1]``; episode i of a
-            validation is the single env with that seed plus i).
-    """
-
-    def __init__(
-        self,
-        budget_s: float,
-        every: int,
-        env_kwargs: dict[str, Any],
-        seed: int = 0,
-        per_step: bool = False,
-    ) -> None:
+    def __init__(self, budget_s: float) -> None:
         super().__init__()
-        self.budget_s, self.every, self.env_kwargs, self.seed = budget_s, every, env_kwargs, seed
-        self.per_step = per_step
+        self.budget_s = budget_s
         self.t0 = time.perf_counter()
-        self.calls = 0
-        self.best = -1.0
-        self._best_params: bytes | None = None
-        #: (timesteps, validation success rate) of every validation
-        self.history: list[tuple[int, float]] = []
 
     def _on_step(self) -> bool:
-        if self.per_step:
-            self.calls += 1
-            if self.calls % self.every == 0:
-                self.validate()
         return time.perf_counter() - self.t0 < self.budget_s
 
-    def _on_rollout_end(self) -> None:
-        if not self.per_step:
-            self.calls += 1
-            if self.calls % self.every == 0:
-                self.validate()
 
-    def validate(self) -> float:
-        """Validate the current policy; keep it if it is the best so far."""
-        rate = success_in_env(
-            policy_of(self.model),
-            VALIDATION_EPISODES,
-            seed=seed_of(np.random.SeedSequence([self.seed, 1])),
-            start=TABLE2_START,
-            **self.env_kwargs,
-        ).rate
-        self.history.append((int(self.num_timesteps), rate))
-        if rate > self.best:
-            self.best = rate
-            buf = io.BytesIO()
-            torch.save(self.model.policy.state_dict(), buf)
-            self._best_params = buf.getvalue()
-        return rate
+def table2_eval_callback(
+    sigma: float,
+    every: int,
+    seed: int = 0,
+    best_dir: str | None = None,
+    episodes: int = VALIDATION_EPISODES,
+    **env_kwargs: Any,
+) -> EvalCallback:
+    """SB3's ``EvalCallback`` on the Table II task: every ``every`` calls of the training
+    env's step (vector steps), the deterministic policy runs ``episodes`` episodes from
+    the Table II start (``start_pose``) at ``sigma`` in an evaluation env of its own
+    seed (a child of ``[seed, 1]``); ``evaluations_successes`` holds each evaluation's
+    successes (SB3 reads ``is_success`` from the infos) and the model with the best mean
+    reward goes to ``best_dir/best_model.zip`` (RL is not monotone). The reach
+    objective's return is ``10 (S_T - S_0) + 10 [success]``, so the best mean reward is
+    close to the best success rate. Without ``best_dir`` nothing is saved and
+    :func:`success_curve` is empty."""
+    eval_env = SB3VecEnv(
+        num_envs=min(episodes, 100), sigma=sigma, start_pose=TABLE2_START, **env_kwargs
+    )
+    eval_env.seed(seed_of(np.random.SeedSequence([seed, 1])))
+    return EvalCallback(
+        eval_env,
+        n_eval_episodes=episodes,
+        eval_freq=every,
+        deterministic=True,
+        best_model_save_path=best_dir,
+        log_path=best_dir,  # SB3 keeps the evaluations' successes only with a log path
+        verbose=0,
+    )
 
-    def restore_best(self) -> None:
-        """Load the best validated parameters into the model (if any validation ran)."""
-        if self._best_params is not None:
-            self.model.policy.load_state_dict(torch.load(io.BytesIO(self._best_params)))
+
+def success_curve(cb: EvalCallback) -> list[tuple[int, float]]:
+    """``(timesteps, success rate)`` of every evaluation an ``EvalCallback`` ran."""
+    return [
+        (int(t), float(np.mean(s)))
+        for t, s in zip(cb.evaluations_timesteps, cb.evaluations_successes)
+    ]

@@ -102,10 +102,28 @@ def test_the_ppo_example_writes_its_json_and_model(tmp_path):
     assert keys <= set(res) and res["sigma"] == 0.08
     lo, hi = res["success_ci95"]
     assert lo <= res["success_rate"] <= hi
-    assert PPO.load(model).num_timesteps == res["timesteps"]
+    assert PPO.load(model).num_timesteps == res["kept_timesteps"] <= res["timesteps"]
+    assert "wall_s" in res and res["validation"]  # budget mode says its wall clock
 
 
-@pytest.mark.parametrize("bad", [["--sigma", "-1"], ["--budget-minutes", "0"], ["--envs", "0"]])
+def test_the_ppo_example_is_reproducible_in_timesteps(tmp_path):
+    """Issue 26: with --timesteps the run is a function of its inputs: twice the same
+    JSON, bit for bit (PPO on CPU, one torch thread, seeded; the environment's streams
+    seeded). A short run (16 384 steps) stands for the README's 500 000."""
+    from examples.sb3_ppo import main
+
+    outs = []
+    for i in range(2):
+        out = tmp_path / f"r{i}.json"
+        argv = ["--timesteps", "16384", "--envs", "8", "--check-every", "2", "--seed", "3"]
+        assert main([*argv, "--json", str(out), "--save", str(tmp_path / f"m{i}.zip")]) == 0
+        outs.append(out.read_text())
+    assert outs[0] == outs[1] and "wall_s" not in outs[0]
+
+
+@pytest.mark.parametrize(
+    "bad", [["--sigma", "-1"], ["--budget-minutes", "0"], ["--envs", "0"], ["--timesteps", "0"]]
+)
 def test_the_ppo_example_refuses_bad_input_and_writes_nothing(tmp_path, bad, capsys):
     from examples.sb3_ppo import main
 
@@ -135,3 +153,16 @@ def test_set_attr_changes_the_simulation_and_get_attr_tells_the_truth():
         a.set_attr("sigma", 0.1, indices=[0, 1])
     with pytest.raises(BvphysError, match="cannot set"):
         a.set_attr("objective", "paper")
+
+
+def test_evaluate_policy_on_the_adapter_itself_does_not_warn(recwarn):
+    """Issue 26: ``evaluate_policy`` on the adapter warned that it was not wrapped in a
+    Monitor. The adapter is SB3's VecMonitor over the batch: no warning, and whole
+    160-step episodes are reported."""
+    venv = SB3VecEnv(num_envs=4, sigma=0.05)
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, seed=0, device="cpu")
+    rewards, lengths = evaluate_policy(
+        model, venv, n_eval_episodes=4, return_episode_rewards=True, warn=True
+    )
+    assert lengths == [160] * 4 and all(math.isfinite(r) for r in rewards)
+    assert not [w for w in recwarn.list if "Monitor" in str(w.message)]
