@@ -41,10 +41,24 @@ def main() -> None:
     sig = [0.01 * i for i in range(11)]
     t = time.perf_counter()
     evaluate(
-        World(), LinearController(), sig, (-2.8, 0, 0), 4000, 8.0, 0.05, np.random.default_rng(1)
+        World(),
+        LinearController(),
+        sig,
+        start=(-2.8, 0, 0),
+        trajectories=4000,
+        duration=8.0,
+        h=0.05,
+        rng=np.random.default_rng(1),
     )
     evaluate(
-        World(), LinearController(), sig, (-2.8, 1.2, 0), 2000, 8.0, 0.05, np.random.default_rng(2)
+        World(),
+        LinearController(),
+        sig,
+        start=(-2.8, 1.2, 0),
+        trajectories=2000,
+        duration=8.0,
+        h=0.05,
+        rng=np.random.default_rng(2),
     )
     print(
         f"Table I + Table II evaluation (11x4000 + 11x2000 vehicles, 8 s): "

@@ -67,7 +67,14 @@ def with_sigma(sc: Scenario, sigma: float) -> Scenario:
 def judge_f(ctrl: Controller, sigma: float) -> tuple[float, tuple[float, float]]:
     rng = np.random.default_rng(np.random.SeedSequence(77))
     row = evaluate(
-        load_scenario("paper/table2").world, ctrl, [sigma], TABLE2_START, EPISODES, 8.0, 0.05, rng
+        load_scenario("paper/table2").world,
+        ctrl,
+        [sigma],
+        start=TABLE2_START,
+        trajectories=EPISODES,
+        duration=8.0,
+        h=0.05,
+        rng=rng,
     )[0]
     return row["success_rate"], tuple(row["success_ci95"])  # type: ignore[return-value]
 

@@ -67,7 +67,16 @@ def main() -> None:
         res = []
         for j, dur in enumerate((8.0, 20.0)):
             rng = np.random.default_rng(np.random.SeedSequence(77, spawn_key=(j,)))
-            row = evaluate(sc.world, ctrl, [0.1], TABLE2_START, args.trajectories, dur, 0.05, rng)
+            row = evaluate(
+                sc.world,
+                ctrl,
+                [0.1],
+                start=TABLE2_START,
+                trajectories=args.trajectories,
+                duration=dur,
+                h=0.05,
+                rng=rng,
+            )
             r = row[0]["success_rate"]
             res.append(f"{100 * r:5.1f} ± {200 * np.sqrt(r * (1 - r) / args.trajectories):3.1f}")
         print(f"{name:50s} {steps(p) / 1e6:8.0f} {dt:8.0f} {res[0]:>12s} {res[1]:>12s}", flush=True)

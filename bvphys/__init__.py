@@ -29,8 +29,12 @@ Main entry points:
 * :class:`LinearController` (the naive line ``F(s) = 4 - s``) and
   :class:`RBFController` (eq. 6).
 * :func:`load_scenario` — a TOML scenario (a path or a built-in name).
-* :func:`evaluate` — Table I / Table II figures of a controller.
-* :class:`Trainer` — SPSA (eqs. 8-9) + Adam (eq. 10) on the return (eqs. 7, 11).
+* :func:`evaluate` — Table I / Table II figures of a controller, as an
+  :class:`Evaluation` of :class:`SigmaResult` rows (``to_dict()``, ``table()``).
+* :class:`Trainer` — SPSA (eqs. 8-9) + Adam (eq. 10) or CMA-ES on the return (eqs. 7,
+  11), with its settings :class:`TrainParams` (:func:`train_params` merges a preset and
+  a ``[training]`` table; the optimisers' own :class:`SpsaSettings`,
+  :class:`CmaesSettings`).
 * :class:`SensorFilter` — beyond the paper: a low-pass filter of the readings any
   controller may carry (``filter=``); :func:`filtered_moments`, the 5-D moment equations.
 """
@@ -66,6 +70,12 @@ _EXPORTS = {
     "RunSpec": "bvphys.sim.backends",
     "make_backend": "bvphys.sim.backends",
     "evaluate": "bvphys.analysis.evaluate",
+    "Evaluation": "bvphys.analysis.evaluate",
+    "SigmaResult": "bvphys.analysis.evaluate",
+    "TrainParams": "bvphys.io.training",
+    "SpsaSettings": "bvphys.io.training",
+    "CmaesSettings": "bvphys.io.training",
+    "train_params": "bvphys.io.training",
     "evaluate_tables": "bvphys.analysis.evaluate",
     "moments": "bvphys.analysis.moments",
     "Scenario": "bvphys.io.scenario",
@@ -76,11 +86,12 @@ _EXPORTS = {
 }
 
 if TYPE_CHECKING:
-    from bvphys.analysis.evaluate import evaluate, evaluate_tables
+    from bvphys.analysis.evaluate import Evaluation, SigmaResult, evaluate, evaluate_tables
     from bvphys.analysis.filtered_moments import filtered_moments
     from bvphys.analysis.moments import moments
     from bvphys.io.controllers import build_controller, load_controller
     from bvphys.io.scenario import Scenario, load_scenario
+    from bvphys.io.training import CmaesSettings, SpsaSettings, TrainParams, train_params
     from bvphys.learn.trainer import Trainer
     from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
     from bvphys.model.filters import SensorFilter
@@ -97,6 +108,12 @@ __getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
 
 __all__ = [
     "BvphysError",
+    "CmaesSettings",
+    "Evaluation",
+    "SigmaResult",
+    "SpsaSettings",
+    "TrainParams",
+    "train_params",
     "Controller",
     "LinearController",
     "NoiseParams",

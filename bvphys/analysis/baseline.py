@@ -42,8 +42,8 @@ def grid_search(
             t1, t2 = evaluate_tables(
                 world, ctrl, [sigma], dur, trajectories, trials, h, child, backend
             )
-            row[f"table1@{dur:g}"] = t1[0]
-            row[f"table2@{dur:g}"] = t2[0]
+            row[f"table1@{dur:g}"] = t1[0].to_dict()
+            row[f"table2@{dur:g}"] = t2[0].to_dict()
         rows.append(row)
     best = {}
     for dur in durations:

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -144,30 +145,120 @@ def run_with_window(
     return Windowed(tail.final_poses, tail.lost, tail.contacts, low, tail.state)
 
 
+@dataclass(frozen=True)
+class SigmaResult:
+    """Table I / II figures of one controller at one sigma (:func:`evaluate`'s rows).
+
+    Dict-style access (``row["success_rate"]``) and :meth:`to_dict` (the JSON form) give
+    the same fields.
+
+    Attributes:
+        sigma, duration, backend: what was run (noise intensity; time units; simulator).
+        stimulus_at_mean_final_position: Table I's number (stimulus units), with its
+            standard error ``stimulus_at_mean_final_position_se`` (delta method).
+        mean_final_stimulus, mean_final_stimulus_se: the mean of the final true stimuli.
+        success_rate, success_ci95, successes, trajectories: Table II's number (true S
+            >= the threshold at the end), its Wilson 95% interval, counts.
+        mean_final_pose: ``(x, y, theta)`` averaged over the vehicles.
+        lost_fraction: vehicles that ever lost the source; contact_fraction: that
+            touched an obstacle (physics backend).
+        stayed_rate, stayed_ci95, stayed: "arrived and stayed" (S >= the threshold over
+            the whole stay window).
+    """
+
+    sigma: float
+    duration: float
+    backend: str
+    stimulus_at_mean_final_position: float
+    stimulus_at_mean_final_position_se: float
+    mean_final_stimulus: float
+    mean_final_stimulus_se: float
+    success_rate: float
+    success_ci95: tuple[float, float]
+    successes: int
+    trajectories: int
+    mean_final_pose: tuple[float, float, float]
+    lost_fraction: float
+    contact_fraction: float
+    stayed_rate: float
+    stayed_ci95: tuple[float, float]
+    stayed: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """The row as plain JSON types (lists for the tuples)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    def __getitem__(self, key: str) -> Any:
+        return self.to_dict()[key]
+
+    def __contains__(self, key: object) -> bool:
+        return key in self.to_dict()
+
+
+@dataclass(frozen=True)
+class Evaluation(Sequence[SigmaResult]):
+    """What :func:`evaluate` returns: one :class:`SigmaResult` per sigma, in order (a
+    sequence: ``result[0]``, ``len(result)``, iteration), with :meth:`to_dict` (the JSON
+    form: a list of dicts) and :meth:`table` (a text table)."""
+
+    rows: tuple[SigmaResult, ...]
+
+    @overload
+    def __getitem__(self, i: int) -> SigmaResult: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> Sequence[SigmaResult]: ...
+
+    def __getitem__(self, i: int | slice) -> SigmaResult | Sequence[SigmaResult]:
+        return self.rows[i]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def to_dict(self) -> list[dict[str, Any]]:
+        return [r.to_dict() for r in self.rows]
+
+    def table(self) -> str:
+        """The Table I / II view: sigma, S at the mean final position, success with its
+        Wilson 95% interval, arrived-and-stayed, lost."""
+        names = (("sigma", 6), ("S(mean x)", 10), ("success %", 10), ("95% CI", 15))
+        head = " ".join(f"{n:>{w}}" for n, w in names) + f" {'stayed %':>9} {'lost %':>7}"
+        lines = [head]
+        for r in self.rows:
+            lo, hi = r.success_ci95
+            lines.append(
+                f"{r.sigma:6.3f} {r.stimulus_at_mean_final_position:10.4f} "
+                f"{100 * r.success_rate:10.1f} {f'[{100 * lo:.1f}, {100 * hi:.1f}]':>15} "
+                f"{100 * r.stayed_rate:9.1f} {100 * r.lost_fraction:7.1f}"
+            )
+        return "\n".join(lines)
+
+
 def evaluate(
     world: World,
     controller: Controller,
     sigmas: Sequence[float],
+    *,
     start: Sequence[float],
     trajectories: int,
-    duration: float,
-    h: float,
-    rng: RNGLike,
-    *,
+    duration: float = 8.0,
+    h: float = 0.05,
+    rng: RNGLike = None,
     backend: str = "kinematic",
     threshold: float = SUCCESS_THRESHOLD,
     threads: int = 1,
     stay_window: float = STAY_WINDOW,
     engine: str = "auto",
-) -> list[dict[str, Any]]:
-    """Evaluate ``controller`` at each sigma from pose ``start = (x, y, theta)``
-    with the noise of ``rng`` (a Generator, or anything ``np.random.default_rng``
-    takes) (``threads`` for the compiled kernels; the numbers do not depend on it;
-    ``stay_window`` for the arrived-and-stayed rate, time units; ``engine`` as in
+) -> Evaluation:
+    """Evaluate ``controller`` at each sigma: ``trajectories`` vehicles from ``start =
+    (x, y, theta)`` for ``duration`` time units with step ``h``, with the noise of
+    ``rng`` (a Generator, or anything ``np.random.default_rng`` takes) (``threads`` for
+    the compiled kernels; the numbers do not depend on it; ``stay_window`` for the
+    arrived-and-stayed rate, time units; ``engine`` as in
     :func:`bvphys.sim.rollout.simulate`).
 
-    Returns one dict per sigma (see :func:`summarize`), with ``sigma``, ``duration`` and
-    ``backend`` added.
+    Returns an :class:`Evaluation`: one :class:`SigmaResult` per sigma (see
+    :func:`summarize` for the figures).
     """
     if trajectories < 1:
         raise BvphysError(f"trajectories must be >= 1, got {trajectories}")
@@ -199,10 +290,12 @@ def evaluate(
     lows = low.reshape(sig.size, trajectories)
     out = []
     for i, s in enumerate(sig):
-        row = {"sigma": float(s), "duration": float(duration), "backend": backend}
+        row: dict[str, Any] = {"sigma": float(s), "duration": float(duration), "backend": backend}
         row.update(summarize(world, final[i], lost[i], threshold, contacts[i], lows[i]))
-        out.append(row)
-    return out
+        for key in ("success_ci95", "stayed_ci95", "mean_final_pose"):
+            row[key] = tuple(row[key])
+        out.append(SigmaResult(**row))
+    return Evaluation(tuple(out))
 
 
 #: The paper's start poses: Table I (and Fig. 4) and Table II (and Fig. 5).
@@ -220,7 +313,7 @@ def evaluate_tables(
     h: float,
     ss: RNGLike,
     backend: str = "kinematic",
-) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+) -> tuple[Evaluation, Evaluation]:
     """Table I (``trajectories`` from :data:`TABLE1_START`) and Table II (``trials`` from
     :data:`TABLE2_START`) figures per sigma, each with its own child stream of ``ss``
     (anything ``np.random.default_rng`` takes: a SeedSequence, an int, a Generator)."""
@@ -229,22 +322,22 @@ def evaluate_tables(
         world,
         controller,
         sigmas,
-        TABLE1_START,
-        trajectories,
-        duration,
-        h,
-        np.random.default_rng(s1),
+        start=TABLE1_START,
+        trajectories=trajectories,
+        duration=duration,
+        h=h,
+        rng=np.random.default_rng(s1),
         backend=backend,
     )
     t2 = evaluate(
         world,
         controller,
         sigmas,
-        TABLE2_START,
-        trials,
-        duration,
-        h,
-        np.random.default_rng(s2),
+        start=TABLE2_START,
+        trajectories=trials,
+        duration=duration,
+        h=h,
+        rng=np.random.default_rng(s2),
         backend=backend,
     )
     return t1, t2

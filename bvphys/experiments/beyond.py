@@ -51,7 +51,9 @@ def _success_at(
 ) -> float:
     """Table II success at ``duration`` from the Table II start on noise ``seed``."""
     rng = np.random.default_rng(seed)
-    row = evaluate(world, ctrl, [sigma], TABLE2_START, n, duration, H, rng)[0]
+    row = evaluate(
+        world, ctrl, [sigma], start=TABLE2_START, trajectories=n, duration=duration, h=H, rng=rng
+    )[0]
     return float(row["success_rate"])
 
 
@@ -149,21 +151,21 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 scenario.world,
                 ctrl,
                 [sigma],
-                TABLE1_START,
-                n1,
-                T8,
-                H,
-                np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(1,))),
+                start=TABLE1_START,
+                trajectories=n1,
+                duration=T8,
+                h=H,
+                rng=np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(1,))),
             )[0]
             r2 = evaluate(
                 scenario.world,
                 ctrl,
                 [sigma],
-                TABLE2_START,
-                n2,
-                T8,
-                H,
-                np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(2,))),
+                start=TABLE2_START,
+                trajectories=n2,
+                duration=T8,
+                h=H,
+                rng=np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(2,))),
             )[0]
             t1[name].append(r1["stimulus_at_mean_final_position"])
             t2[name].append(r2["success_rate"])

@@ -93,7 +93,16 @@ def _evaluate(
     for i, dur in enumerate(DURATIONS):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i,)))
         start = scenario.experiment.start
-        out[f"{dur:g}"] = evaluate(scenario.world, ctrl, [sigma], start, n, dur, 0.05, rng)[0]
+        out[f"{dur:g}"] = evaluate(
+            scenario.world,
+            ctrl,
+            [sigma],
+            start=start,
+            trajectories=n,
+            duration=dur,
+            h=0.05,
+            rng=rng,
+        )[0].to_dict()
     return out
 
 

@@ -63,6 +63,8 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[Any]:
 
 
 def _default(obj: Any) -> Any:
+    if hasattr(obj, "to_dict"):  # typed results (bvphys.analysis.evaluate.Evaluation, ...)
+        return obj.to_dict()
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):

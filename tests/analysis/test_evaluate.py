@@ -37,11 +37,11 @@ def test_evaluate_keys_and_noise_free_determinism():
         World(),
         LinearController(),
         [0.0, 0.05],
-        (-2.8, 0.0, 0.0),
-        20,
-        8.0,
-        0.05,
-        np.random.default_rng(0),
+        start=(-2.8, 0.0, 0.0),
+        trajectories=20,
+        duration=8.0,
+        h=0.05,
+        rng=np.random.default_rng(0),
     )
     assert [r["sigma"] for r in rows] == [0.0, 0.05]
     for key in (
@@ -58,3 +58,28 @@ def test_evaluate_keys_and_noise_free_determinism():
         rows[0]["mean_final_stimulus"]
     )
     assert rows[0]["stimulus_at_mean_final_position_se"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_evaluate_returns_a_typed_result_with_its_json_and_table_views():
+    """Issue 26: evaluate took 8 positional arguments and returned a list of dicts. Now
+    the arguments after the first three are keyword-only, and the result is an
+    Evaluation of frozen SigmaResult rows with to_dict() and table()."""
+    import dataclasses
+    import json
+
+    from bvphys import Evaluation, SigmaResult
+
+    res = evaluate(
+        World(), LinearController(), [0.0, 0.1], start=(-2.8, 1.2, 0.0), trajectories=50, rng=0
+    )
+    assert isinstance(res, Evaluation) and len(res) == 2
+    assert all(isinstance(r, SigmaResult) for r in res)
+    assert res[1].sigma == 0.1 and res[1]["sigma"] == 0.1 and "success_rate" in res[1]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res[0].sigma = 1.0  # type: ignore[misc]
+    doc = json.loads(json.dumps(res.to_dict()))
+    assert doc[0]["success_ci95"] == list(res[0].success_ci95)
+    table = res.table().splitlines()
+    assert len(table) == 3 and table[2].split()[0] == "0.100"
+    with pytest.raises(TypeError):
+        evaluate(World(), LinearController(), [0.1], (-2.8, 1.2, 0.0), 50)  # type: ignore[misc]

@@ -91,11 +91,11 @@ def test_evaluate_with_weights_file(tmp_path):
         World(),
         RBFController.fit_line(),
         [0.1],
-        (-2.8, 0.0, 0.0),
-        20,
-        8.0,
-        0.05,
-        np.random.default_rng(np.random.SeedSequence(0)),
+        start=(-2.8, 0.0, 0.0),
+        trajectories=20,
+        duration=8.0,
+        h=0.05,
+        rng=np.random.default_rng(np.random.SeedSequence(0)),
     )[0]
     assert row["success_rate"] == ref["success_rate"]
     assert row["mean_final_pose"] == ref["mean_final_pose"]

@@ -185,6 +185,13 @@ def test_split_evaluation_is_the_same_run() -> None:
     s_path = world.stimulus.value(one.poses[120:, :, 0], one.poses[120:, :, 1])
     np.testing.assert_array_equal(low, s_path.min(axis=0))
     row = evaluate(
-        world, LinearController(), [0.1], (-2.8, 1.2, 0.0), 500, 8.0, 0.05, np.random.default_rng(3)
+        world,
+        LinearController(),
+        [0.1],
+        start=(-2.8, 1.2, 0.0),
+        trajectories=500,
+        duration=8.0,
+        h=0.05,
+        rng=np.random.default_rng(3),
     )[0]
     assert row["stayed_rate"] <= row["success_rate"]

@@ -24,17 +24,24 @@ def tables(ctrl, seed):
     out = {}
     for dur in (8.0, 20.0):
         t1 = evaluate(
-            World(), ctrl, SIGMAS, (-2.8, 0.0, 0.0), 4000, dur, 0.05, np.random.default_rng(seed)
+            World(),
+            ctrl,
+            SIGMAS,
+            start=(-2.8, 0.0, 0.0),
+            trajectories=4000,
+            duration=dur,
+            h=0.05,
+            rng=np.random.default_rng(seed),
         )
         t2 = evaluate(
             World(),
             ctrl,
             SIGMAS,
-            (-2.8, 1.2, 0.0),
-            2000,
-            dur,
-            0.05,
-            np.random.default_rng(seed + 1),
+            start=(-2.8, 1.2, 0.0),
+            trajectories=2000,
+            duration=dur,
+            h=0.05,
+            rng=np.random.default_rng(seed + 1),
         )
         out[dur] = (t1, t2)
     return out

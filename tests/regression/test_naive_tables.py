@@ -20,11 +20,11 @@ def table1():
             World(),
             LinearController(),
             SIGMAS,
-            (-2.8, 0.0, 0.0),
-            4000,
-            8.0,
-            0.05,
-            np.random.default_rng(2019),
+            start=(-2.8, 0.0, 0.0),
+            trajectories=4000,
+            duration=8.0,
+            h=0.05,
+            rng=np.random.default_rng(2019),
             backend=backend,
         )
     return out
@@ -38,11 +38,11 @@ def table2():
             World(),
             LinearController(),
             SIGMAS,
-            (-2.8, 1.2, 0.0),
-            2000,
-            8.0,
-            0.05,
-            np.random.default_rng(2020),
+            start=(-2.8, 1.2, 0.0),
+            trajectories=2000,
+            duration=8.0,
+            h=0.05,
+            rng=np.random.default_rng(2020),
             backend=backend,
         )
     return out

@@ -53,11 +53,11 @@ def test_tables_agree_within_monte_carlo_error(start, n, key):
             World(),
             LinearController(),
             [0.05, 0.1],
-            start,
-            n,
-            8.0,
-            0.05,
-            np.random.default_rng(11),
+            start=start,
+            trajectories=n,
+            duration=8.0,
+            h=0.05,
+            rng=np.random.default_rng(11),
             backend=backend,
         )
     for a, b in zip(rows["kinematic"], rows["physics"]):

@@ -138,11 +138,11 @@ def naive_vs_paper(m: Model, mp) -> bool:
             m.world,
             LinearController(),
             [s * m.sigma_factor for s in sc.experiment.sigmas],
-            (-2.8, 0.0, 0.0),
-            4000,
-            8.0,
-            m.h,
-            np.random.default_rng(3),
+            start=(-2.8, 0.0, 0.0),
+            trajectories=4000,
+            duration=8.0,
+            h=m.h,
+            rng=np.random.default_rng(3),
             engine="numpy",
         )
     finally:

@@ -36,7 +36,14 @@ def test_the_filtered_training_reaches_the_targets_on_average(tmp_path: Path) ->
         assert ctrl.filter is not None and 0.05 < ctrl.filter.tau < 20
         for sigma, dur, ev in ((0.1, 8.0, 1), (0.1, 20.0, 2), (0.0, 8.0, 3)):
             row = evaluate(
-                sc.world, ctrl, [sigma], TABLE2_START, 4000, dur, 0.05, np.random.default_rng(ev)
+                sc.world,
+                ctrl,
+                [sigma],
+                start=TABLE2_START,
+                trajectories=4000,
+                duration=dur,
+                h=0.05,
+                rng=np.random.default_rng(ev),
             )[0]
             rates.setdefault((sigma, dur), []).append(row["success_rate"])
     assert np.mean(rates[(0.1, 8.0)]) >= 0.83, rates

@@ -42,7 +42,15 @@ def _both(backend: str, threshold: float = 3.3) -> tuple[float, float]:
         0.05,
     )
     row = evaluate(
-        World(), base, [0.1], TABLE2_START, E, 8.0, 0.05, np.random.default_rng(5), backend=backend
+        World(),
+        base,
+        [0.1],
+        start=TABLE2_START,
+        trajectories=E,
+        duration=8.0,
+        h=0.05,
+        rng=np.random.default_rng(5),
+        backend=backend,
     )[0]
     return float(r[0].mean()), row["success_rate"]
 

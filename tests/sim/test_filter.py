@@ -140,5 +140,14 @@ def test_at_zero_noise_a_filtered_line_reaches_the_source_from_table2():
     """Deterministic (sigma = 0): the filtered slow line arrives from the Table II start
     in every trajectory (the lag costs no success without noise)."""
     ctrl = LinearController(a=0.3, filter=SensorFilter(0.8))
-    row = evaluate(World(), ctrl, [0.0], TABLE2_START, 100, 8.0, H, np.random.default_rng(0))
+    row = evaluate(
+        World(),
+        ctrl,
+        [0.0],
+        start=TABLE2_START,
+        trajectories=100,
+        duration=8.0,
+        h=H,
+        rng=np.random.default_rng(0),
+    )
     assert row[0]["success_rate"] == 1.0
