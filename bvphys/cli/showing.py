@@ -11,6 +11,9 @@ from bvphys.cli.args import parse_start, positive, sigma_range
 from bvphys.errors import BvphysError
 from bvphys.sim.backends import backend_names
 
+#: Most panels render and view put side by side (controllers x sigmas).
+MAX_PANELS = 4
+
 if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario
     from bvphys.model.controllers import Controller
@@ -25,7 +28,12 @@ def add_what_to_show(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
     p.add_argument("--compare", metavar="A,B", help="two controllers side by side, same noise")
-    p.add_argument("--sigma", type=float, help="noise intensity (default: the scenario's)")
+    p.add_argument(
+        "--sigma",
+        type=float,
+        nargs="+",
+        help="noise intensities, a panel each (default: the scenario's)",
+    )
     p.add_argument("--backend", choices=backend_names(), help="default: the scenario's")
     p.add_argument("--start", help="start pose X,Y,THETA (write --start=-2.8,1.2,0)")
     p.add_argument("--duration", type=float, help="time units (default: the scenario's)")
@@ -60,8 +68,14 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
         sigma_range("--sigma", args.sigma)
     positive("--duration", args.duration)
     start = parse_start(args.start) if args.start is not None else ex.start
-    if args.sigma is not None:
-        sigma = args.sigma
+    sigmas = list(args.sigma) if args.sigma is not None else []
+    if len(sigmas) * len(names) > MAX_PANELS:
+        raise BvphysError(
+            f"at most {MAX_PANELS} panels side by side: {len(names)} controller(s) x "
+            f"{len(sigmas)} sigmas is more"
+        )
+    if sigmas:
+        sigma = sigmas[0]
     elif "sigma" in scenario.raw.get("noise", {}) or not ex.sigmas:
         sigma = scenario.world.noise.sigma
     else:
@@ -75,7 +89,10 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
             label = name if name != "rbf" else f"rbf ({Path(args.weights).name})"
         else:
             ctrl, label = get_controller(scenario, name, ctx), name
-        panels.append(Panel(label, ctrl))
+        if len(sigmas) > 1:  # one panel per sigma, each labelled with it
+            panels += [Panel(f"{label}, sigma {s:g}", ctrl, s) for s in sigmas]
+        else:
+            panels.append(Panel(label, ctrl))
     return Setup(
         panels,
         start,

@@ -93,10 +93,43 @@ def rate_processes(backend: str, b: int, steps: int, procs: int = 2) -> float:
     return procs * REPEATS * b * steps / max(walls)
 
 
-def table(batches: tuple[int, ...], threads: int = 2) -> list[str]:
-    """Lines of the speed table (M vehicle-steps/s) for the given batch sizes: the
-    ceiling; numpy and numba, one core; numba with ``threads`` threads (the same
-    numbers) and in ``threads`` processes (independent batches); the ratios."""
+#: One measured row: backend, batch size, rates (vehicle-steps per second), threads.
+Row = dict[str, float | int | str]
+
+
+def measure(batches: tuple[int, ...], threads: int = 2) -> list[Row]:
+    """One row per backend and batch size: vehicle-steps per second of the ceiling, the
+    numpy reference, the compiled kernels on one core, with ``threads`` threads (the
+    same numbers) and in ``threads`` processes (independent batches)."""
+    rows: list[Row] = []
+    for backend in ("kinematic", "sde"):
+        for b in batches:
+            steps = max(20, WORK // b)
+            rows.append(
+                {
+                    "backend": backend,
+                    "batch": b,
+                    "ceiling": ceiling(b, steps),
+                    "numpy": rate(backend, "numpy", b, max(10, steps // 8)),
+                    "kernels": rate(backend, "kernels", b, steps),
+                    "kernels_threads": rate(backend, "kernels", b, steps, threads=threads),
+                    "kernels_processes": rate_processes(backend, b, steps, threads),
+                    "threads": threads,
+                }
+            )
+    return rows
+
+
+def table(
+    batches: tuple[int, ...],
+    threads: int = 2,
+    rows: list[dict[str, float | int | str]] | None = None,
+) -> list[str]:
+    """Lines of the speed table (M vehicle-steps/s) of :func:`measure`'s rows (measured
+    here when not given): the ceiling; numpy and numba, one core; numba with ``threads``
+    threads (the same numbers) and in ``threads`` processes (independent batches); the
+    ratios."""
+    rows = measure(batches, threads) if rows is None else rows
     n = threads
     head = ("B", "ceiling", "np", "nb", f"nb {n}thr", f"nb {n}proc", "/ceil", f"{n}thr", f"{n}proc")
     lines = [
@@ -106,17 +139,13 @@ def table(batches: tuple[int, ...], threads: int = 2) -> list[str]:
     for backend in ("kinematic", "sde"):
         lines.append(f"{backend}:")
         lines.append(" ".join(f"{h:>9}" for h in head))
-        for b in batches:
-            steps = max(20, WORK // b)
-            c = ceiling(b, steps)
-            npy = rate(backend, "numpy", b, max(10, steps // 8))
-            nb = rate(backend, "kernels", b, steps)
-            thr = rate(backend, "kernels", b, steps, threads=n)
-            prc = rate_processes(backend, b, steps, n)
-            vals = [c, npy, nb, thr, prc]
+        for r in (r for r in rows if r["backend"] == backend):
+            vals = [float(r[k]) for k in ("ceiling", "numpy", "kernels", "kernels_threads")]
+            vals.append(float(r["kernels_processes"]))
+            c, nb = vals[0], vals[2]
             lines.append(
-                f"{b:9d} "
+                f"{int(r['batch']):9d} "
                 + " ".join(f"{v / 1e6:9.2f}" for v in vals)
-                + f" {nb / c:9.2f} {thr / nb:9.2f} {prc / nb:9.2f}"
+                + f" {nb / c:9.2f} {vals[3] / nb:9.2f} {vals[4] / nb:9.2f}"
             )
     return lines

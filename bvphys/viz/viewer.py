@@ -34,10 +34,12 @@ MAX_FRAMES = 200
 
 @dataclass
 class Panel:
-    """One side of the picture: a controller and its label."""
+    """One side of the picture: a controller, its label and (to show several noise
+    levels side by side) its own sigma (None: the setup's)."""
 
     label: str
     controller: Controller
+    sigma: float | None = None
 
 
 @dataclass
@@ -54,12 +56,17 @@ class Setup:
     threshold: float = SUCCESS_THRESHOLD
     trails: bool = True
 
+    def sigma_of(self, panel: Panel) -> float:
+        """The noise intensity a panel shows."""
+        return self.sigma if panel.sigma is None else panel.sigma
+
     def describe(self) -> str:
         names = " vs ".join(p.label for p in self.panels)
+        sigmas = sorted({self.sigma_of(p) for p in self.panels})
         x, y, th = self.start
         return (
-            f"{names}, sigma = {self.sigma:g}, backend {self.backend}, start ({x:g}, {y:g}, "
-            f"{th:g}), {self.duration:g} s"
+            f"{names}, sigma = {', '.join(f'{s:g}' for s in sigmas)}, backend {self.backend}, "
+            f"start ({x:g}, {y:g}, {th:g}), {self.duration:g} s"
         )
 
 
@@ -100,7 +107,7 @@ def render_to_file(
             h,
             np.random.default_rng(np.random.SeedSequence(seed)),  # the same draws
             backend=st.backend,
-            sigma=st.sigma,
+            sigma=st.sigma_of(panel),
         )
         renderer = Renderer(scenario.world, (width, size[1]), threshold=st.threshold)
         per_panel.append(
@@ -109,7 +116,7 @@ def render_to_file(
                 roll.poses,
                 roll.wheel_speeds,
                 h,
-                st.sigma,
+                st.sigma_of(panel),
                 step,
                 trail=100 if st.trails else 0,
                 alive=roll.alive,
@@ -143,12 +150,18 @@ class LiveRun:
         self.reset()
 
     def _backends(self) -> list[Backend]:
-        sig = np.full(self.vehicles, self.sigma)
         world = self.scenario.world
         return [
-            make_backend(self.setup.backend, RunSpec(world, p.controller, sig, self.h))
+            make_backend(
+                self.setup.backend,
+                RunSpec(world, p.controller, np.full(self.vehicles, self.panel_sigma(p)), self.h),
+            )
             for p in self.setup.panels
         ]
+
+    def panel_sigma(self, panel: Panel) -> float:
+        """A panel's noise now: its own (or the setup's), moved by the keys' changes."""
+        return max(0.0, self.setup.sigma_of(panel) + self.sigma - self.setup.sigma)
 
     def reset(self) -> None:
         """Back to the start: the step noise from the seed's stream, and every panel's
@@ -235,7 +248,7 @@ def view(
                     live.wheels[i],
                     np.array(live.trails[i]) if show_trails else None,
                     live.t,
-                    live.sigma,
+                    live.panel_sigma(panel),
                     colors=colors,
                     title=f"{panel.label}: {reached}/{vehicles} within S >= {st.threshold:g}",
                 )

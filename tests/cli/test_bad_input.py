@@ -167,7 +167,7 @@ CASES: list[tuple[str, str]] = [
     ("reproduce --quick --out /proc/bvphys-out", "not writable"),
     ("reproduce --quick --seed -1 --out {out}", "--seed must be >= 0"),
     # render
-    ("render {good} --out {out}.gif --vehicles 0", "--vehicles must be >= 1"),
+    ("render {good} --out {out}.gif --vehicles 0", "--trajectories must be >= 1"),
     ("render {good} --out {out}.gif --fps 0", "--fps must be a positive number"),
     ("render {good} --out {out}.gif --size 8x8", "at least 16x16"),
     ("render {good} --out {out}.gif --size big", "WIDTHxHEIGHT"),
@@ -183,7 +183,7 @@ CASES: list[tuple[str, str]] = [
     ("view {good} --compare naive", "takes two controllers"),
     ("view {good} --duration -2", "--duration must be a positive number"),
     # view
-    ("view {good} --vehicles 0", "--vehicles must be >= 1"),
+    ("view {good} --trajectories 0", "--trajectories must be >= 1"),
     ("view {good} --frames 0", "--frames must be >= 1"),
     ("view {good} --size 1x1", "at least 16x16"),
     # bench
@@ -207,7 +207,7 @@ CASES: list[tuple[str, str]] = [
     ("evaluate --sigma 0.1 --threads 100000 --json {out}", "--threads must be at most"),
     ("evaluate --sigma 0.1 --threshold inf --json {out}", "a finite number"),
     ("baseline --trials 100000000 --json {out}", "--trials must be at most"),
-    ("render paper/fig5 --vehicles 10000000 --out {out}.gif", "--vehicles must be at most"),
+    ("render paper/fig5 --vehicles 10000000 --out {out}.gif", "--trajectories must be at most"),
     ("sweep {train} --workers 100000 --out {out}", "--workers must be at most"),
     ("run {huge_h} --out {out}", "longer than the run"),
     ("run {inf_a} --out {out}", "matrix A must be finite"),

@@ -189,8 +189,11 @@ def test_unwritable_output_directory(tmp_path):
     assert len(err.strip().splitlines()) == 1
 
 
-def test_bench_prints_rates(capsys):
-    assert main(["bench", "--batch", "200", "--threads", "2", "--quiet"]) == 0
+def test_bench_prints_rates(capsys, tmp_path):
+    js = tmp_path / "bench.json"
+    assert main(["bench", "--batch", "200", "--threads", "2", "--quiet", "--json", str(js)]) == 0
+    rows = json.loads(js.read_text())["rows"]  # --json on every command that measures
+    assert [(r["backend"], r["batch"]) for r in rows] == [("kinematic", 200), ("sde", 200)]
     out = capsys.readouterr().out.splitlines()
     for backend in ("kinematic", "sde"):
         at = out.index(f"{backend}:")
@@ -213,3 +216,11 @@ def test_list_names_every_builtin_scenario_and_controller(capsys):
         assert any(ln.split()[:1] == [kind] for ln in lines), kind
     assert main(["list", "controllers"]) == 0
     assert "paper/table1" not in capsys.readouterr().out
+
+
+def test_baseline_takes_several_sigmas(tmp_path):
+    js = tmp_path / "b.json"
+    argv = ["baseline", "--sigma", "0.05", "0.1", "--a", "0.5", "1.0", "--duration", "8"]
+    assert main([*argv, "--trajectories", "50", "--trials", "50", "--json", str(js)]) == 0
+    res = json.loads(js.read_text())["results"]
+    assert [r["sigma"] for r in res] == [0.05, 0.1] and all(len(r["rows"]) == 2 for r in res)

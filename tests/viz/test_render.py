@@ -310,3 +310,29 @@ def test_the_live_view_drives_what_simulate_drives(backend):
         np.testing.assert_array_equal(live.states[i].alive, roll.state.alive)
     gap = np.abs(live.states[0].poses - live.states[1].poses).max()
     assert gap > 1e-2
+
+
+def test_several_sigmas_render_side_by_side(tmp_path, capsys):
+    """Issue 26: --sigma took several values in evaluate but one in render and view. Two
+    sigmas give two panels on the same draws: noise-free vehicles stay together, noisy
+    ones spread (the panel's own sigma is used)."""
+    out = tmp_path / "f/"
+    argv = ["render", "paper/fig5", "--sigma", "0", "0.3", "--out", str(out) + "/"]
+    argv += ["--vehicles", "20", "--duration", "4", "--size", "640x320", "--quiet"]
+    assert main(argv) == 0
+    assert "sigma = 0, 0.3" in capsys.readouterr().out
+    img = np.asarray(Image.open(_frames(out)[-1]).convert("RGB")).astype(int)
+    spreads = []
+    for half in (img[:, :320], img[:, 320:]):
+        body = np.any(
+            [np.all(half == np.array(c), axis=-1) for c in (REACHED, GOING, LOST)], axis=0
+        )
+        body[:40] = False
+        ys, xs = np.nonzero(body)
+        spreads.append(xs.std() + ys.std())
+    # sigma 0: one spot (the pixels' spread is the drawn vehicle's own, ~5 px); sigma
+    # 0.3: spread as at sigma 0.1 in the test above (> 15 px on each axis)
+    assert spreads[0] < 12 and spreads[1] > 30, spreads
+    too_many = ["render", "paper/fig5", "--compare", "naive,line", "--sigma", "0", "0.1", "0.2"]
+    assert main([*too_many, "--out", str(tmp_path / "x.gif"), "--quiet"]) == 2
+    assert "at most 4 panels" in capsys.readouterr().err

@@ -12,11 +12,22 @@ HELP = "grid search of the best line F = a (4 - s)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--sigma", type=float, default=0.1, help="noise (default: %(default)s)")
+    p.add_argument(
+        "--sigma",
+        type=float,
+        nargs="+",
+        default=[0.1],
+        help="noise intensities, one grid search each (default: 0.1)",
+    )
     p.add_argument("--a", type=float, nargs="+", help="grid of a (default 0.1 ... 1.0)")
     p.add_argument("--duration", type=float, nargs="+", default=[8.0, 20.0], help="default: 8 20")
     p.add_argument(
-        "--trajectories", type=int, default=4000, help="Table I vehicles (default: %(default)s)"
+        "--trajectories",
+        "--vehicles",
+        dest="trajectories",
+        type=int,
+        default=4000,
+        help="Table I vehicles (default: %(default)s; --vehicles is an alias)",
     )
     p.add_argument(
         "--trials", type=int, default=2000, help="Table II trials (default: %(default)s)"
@@ -40,32 +51,34 @@ def main(args: argparse.Namespace) -> int:
     count("--trials", args.trials)
     check_file_out("--json", args.json)
     grid = args.a or list(DEFAULT_GRID)
-    g = grid_search(
-        World(),
-        args.sigma,
-        grid,
-        tuple(args.duration),
-        args.trajectories,
-        args.trials,
-        seed=seed,
-    )
-    rows = [
-        [r["a"]]
-        + [
-            v
-            for d in args.duration
-            for v in (
-                r[f"table1@{d:g}"]["stimulus_at_mean_final_position"],
-                100 * r[f"table2@{d:g}"]["success_rate"],
-            )
+    results = []
+    for i, sigma in enumerate(args.sigma):
+        g = grid_search(
+            World(),
+            sigma,
+            grid,
+            tuple(args.duration),
+            args.trajectories,
+            args.trials,
+            seed=seed + i,  # each sigma its own noise (seed, seed + 1, ...)
+        )
+        results.append(g)
+        rows = [
+            [r["a"]]
+            + [
+                v
+                for d in args.duration
+                for v in (
+                    r[f"table1@{d:g}"]["stimulus_at_mean_final_position"],
+                    100 * r[f"table2@{d:g}"]["success_rate"],
+                )
+            ]
+            for r in g["rows"]
         ]
-        for r in g["rows"]
-    ]
-    cols = ["a"] + [f"{t} {d:g}s" for d in args.duration for t in ("T1 S", "T2 %")]
-    best = ", ".join(f"{k}: a = {v['a']:g}" for k, v in g["best"].items())
-    print(
-        Table(f"line F = a (4 - s), sigma = {args.sigma:g}", cols, rows, f"best: {best}").format()
-    )
-    if args.json:
-        write_json(args.json, g)
+        cols = ["a"] + [f"{t} {d:g}s" for d in args.duration for t in ("T1 S", "T2 %")]
+        best = ", ".join(f"{k}: a = {v['a']:g}" for k, v in g["best"].items())
+        title = f"line F = a (4 - s), sigma = {sigma:g}"
+        print(Table(title, cols, rows, f"best: {best}").format())
+    if args.json:  # one grid search per sigma, in the order given
+        write_json(args.json, {"seed": seed, "results": results})
     return 0

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from bvphys.cli.args import count, seed_of, threads
+from bvphys.cli.args import check_file_out, count, seed_of, threads
 from bvphys.model.params import MAX_BATCH
 
 NAME = "bench"
@@ -16,15 +17,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--threads", type=int, default=2, help="threads for the threaded column (default: 2)"
     )
+    p.add_argument("--json", type=Path, help="also write the figures here (atomically)")
 
 
 def main(args: argparse.Namespace) -> int:
-    from bvphys.experiments.speed import table
+    from bvphys.experiments.speed import measure, table
+    from bvphys.io.files import write_json
 
     seed_of(args)
     for b in args.batch:
         count("--batch", b, MAX_BATCH)
     threads("--threads", args.threads)
-    for line in table(tuple(args.batch), args.threads):
+    check_file_out("--json", args.json)
+    rows = measure(tuple(args.batch), args.threads)
+    for line in table(tuple(args.batch), args.threads, rows):
         print(line, flush=True)
+    if args.json:
+        write_json(args.json, {"unit": "vehicle-steps per second", "rows": rows})
     return 0

@@ -47,7 +47,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="start pose X,Y,THETA (default -2.8,0,0); write --start=-2.8,1.2,0 when X is negative",
     )
     p.add_argument(
-        "--trajectories", type=int, default=4000, help="vehicles per sigma (default: %(default)s)"
+        "--trajectories",
+        "--vehicles",
+        dest="trajectories",
+        type=int,
+        default=4000,
+        help="vehicles per sigma (default: %(default)s; --vehicles is an alias)",
     )
     p.add_argument("--duration", type=float, default=8.0, help="time units (default 8)")
     p.add_argument("--h", type=float, default=0.05, help="time step (default 0.05)")

@@ -23,7 +23,14 @@ HELP = "render a rollout to a GIF, an MP4 or PNG frames"
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario .toml file or built-in name")
     p.add_argument("--out", required=True, help="FILE.gif, FILE.mp4 or DIR/ (PNG frames)")
-    p.add_argument("--vehicles", type=int, default=20, help="per panel (default: %(default)s)")
+    p.add_argument(
+        "--trajectories",
+        "--vehicles",
+        dest="vehicles",
+        type=int,
+        default=20,
+        help="vehicles per panel (default: %(default)s; --vehicles is an alias)",
+    )
     p.add_argument(
         "--fps", type=float, default=20.0, help="frames per second (default: %(default)s)"
     )
@@ -47,7 +54,7 @@ def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = Path(args.out)
     output_kind(out)  # a known extension, or a directory for PNG frames
-    count("--vehicles", args.vehicles, MAX_VEHICLES)
+    count("--trajectories", args.vehicles, MAX_VEHICLES)
     positive("--fps", args.fps)
     at_least("--every", args.every)
     size = size_of(args.size)

@@ -14,7 +14,14 @@ HELP = "a live window (keys: space, right, +/-, up/down, t, r, q)"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario .toml file or built-in name")
-    p.add_argument("--vehicles", type=int, default=20, help="per panel (default: %(default)s)")
+    p.add_argument(
+        "--trajectories",
+        "--vehicles",
+        dest="vehicles",
+        type=int,
+        default=20,
+        help="vehicles per panel (default: %(default)s; --vehicles is an alias)",
+    )
     p.add_argument(
         "--size", default="800x700", help="WIDTHxHEIGHT in pixels (default: %(default)s)"
     )
@@ -28,7 +35,7 @@ def main(args: argparse.Namespace) -> int:
 
     seed = seed_of(args)
     scenario = load_scenario(args.scenario)
-    count("--vehicles", args.vehicles, MAX_VEHICLES)
+    count("--trajectories", args.vehicles, MAX_VEHICLES)
     at_least("--frames", args.frames)
     size = size_of(args.size)
     st = setup_from(args, scenario, seed, Path(".bvphys-controllers"))
