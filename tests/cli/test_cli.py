@@ -224,3 +224,20 @@ def test_baseline_takes_several_sigmas(tmp_path):
     assert main([*argv, "--trajectories", "50", "--trials", "50", "--json", str(js)]) == 0
     res = json.loads(js.read_text())["results"]
     assert [r["sigma"] for r in res] == [0.05, 0.1] and all(len(r["rows"]) == 2 for r in res)
+
+
+def test_every_option_of_every_command_has_help():
+    """Issue 26: many options had no help text or default shown."""
+    import argparse
+
+    from bvphys.cli.parser import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    missing = [
+        f"{name} {'/'.join(act.option_strings) or act.dest}"
+        for name, p in sub.choices.items()
+        for act in p._actions
+        if not isinstance(act, argparse._HelpAction) and not (act.help or "").strip()
+    ]
+    assert not missing, missing
