@@ -119,24 +119,16 @@ def run_rl(
 ) -> tuple[float, tuple[float, float], dict]:
     import torch
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList
 
     from bvphys.envs.evaluation import success_in_env
-    from bvphys.envs.sb3 import (
-        SB3VecEnv,
-        TimeLimit,
-        policy_of,
-        ppo_settings,
-        success_curve,
-        table2_eval_callback,
-    )
+    from bvphys.envs.sb3 import SB3VecEnv, learn_keeping_best, policy_of, ppo_settings
 
     torch.set_num_threads(1)
-    algo: Any
+
     if method == "ppo":
         env = SB3VecEnv(num_envs=64, sigma=sigma)
         model: Any = PPO("MlpPolicy", env, seed=seed, device="cpu", **ppo_settings())
-        every, algo = 4 * ppo_settings()["n_steps"], PPO
+        every = 4 * ppo_settings()["n_steps"]
     else:
         env = SB3VecEnv(num_envs=16, sigma=sigma)
         model = SAC(
@@ -150,17 +142,10 @@ def run_rl(
             train_freq=1,
             gradient_steps=1,
         )
-        every, algo = 1250, SAC
-    with tempfile.TemporaryDirectory() as best_dir:
-        evals = table2_eval_callback(sigma, every, seed, best_dir)
-        cbs = [evals] if timesteps else [TimeLimit(budget_s), evals]
-        model.learn(total_timesteps=timesteps or 10**10, callback=CallbackList(cbs))
-        steps = int(model.num_timesteps)
-        best = Path(best_dir) / "best_model.zip"
-        if best.is_file():
-            model = algo.load(best, env=env, device="cpu")
+        every = 1250
+    budget = None if timesteps else budget_s
+    model, steps, curve = learn_keeping_best(model, sigma, every, seed, timesteps or None, budget)
     res = success_in_env(policy_of(model), EPISODES, seed=77, sigma=sigma)
-    curve = success_curve(evals)
     return (
         res.rate,
         res.ci95,

@@ -31,24 +31,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import CallbackList
 
 from bvphys.envs.evaluation import success_in_env
-from bvphys.envs.sb3 import (
-    SB3VecEnv,
-    TimeLimit,
-    policy_of,
-    ppo_settings,
-    success_curve,
-    table2_eval_callback,
-)
+from bvphys.envs.sb3 import SB3VecEnv, learn_keeping_best, policy_of, ppo_settings
 from bvphys.model.seeding import seed_of
 
 FINAL_EPISODES = 2000
@@ -88,19 +79,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     env = SB3VecEnv(num_envs=args.envs, sigma=args.sigma)
     model = PPO("MlpPolicy", env, seed=args.seed, verbose=0, device="cpu", **ppo_settings())
-    with tempfile.TemporaryDirectory() as best_dir:
-        evals = table2_eval_callback(
-            args.sigma, args.check_every * ppo_settings()["n_steps"], args.seed, best_dir
-        )
-        if args.timesteps is not None:
-            model.learn(total_timesteps=args.timesteps, callback=evals)
-        else:
-            limit = TimeLimit(60.0 * args.budget_minutes)
-            model.learn(total_timesteps=10**10, callback=CallbackList([limit, evals]))
-        steps = int(model.num_timesteps)
-        best = Path(best_dir) / "best_model.zip"
-        if best.is_file():  # the kept policy (EvalCallback saved it)
-            model = PPO.load(best, env=env, device="cpu")
+    budget = None if args.timesteps is not None else 60.0 * args.budget_minutes
+    every = args.check_every * ppo_settings()["n_steps"]
+    model, steps, curve = learn_keeping_best(
+        model, args.sigma, every, args.seed, args.timesteps, budget
+    )
     wall = time.perf_counter() - t0
     res = success_in_env(
         policy_of(model),
@@ -116,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         "success_rate": res.rate,
         "success_ci95": list(res.ci95),
         "episodes": res.n,
-        "validation": [{"timesteps": t, "success_rate": r} for t, r in success_curve(evals)],
+        "validation": [{"timesteps": t, "success_rate": r} for t, r in curve],
         "settings": {k: v for k, v in ppo_settings().items() if k != "policy_kwargs"}
         | {"log_std_init": -1.0, "num_envs": args.envs},
     }

@@ -18,14 +18,16 @@ sub-environment i is the single env seeded with ``s + i``
 
 from __future__ import annotations
 
+import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 from bvphys.envs.braitenberg import BraitenbergVectorEnv
@@ -38,14 +40,8 @@ VALIDATION_EPISODES = 500
 
 
 class _Adapter(VecEnv):
-    """SB3's VecEnv interface over one batched vector environment (wrapped by
-    :class:`SB3VecEnv` in SB3's own ``VecMonitor``).
-
-    Args:
-        env: a :class:`BraitenbergVectorEnv` in ``same_step`` autoreset mode; or None to
-            make one from ``num_envs`` and ``kwargs`` (any :class:`EnvParams` option).
-        num_envs: sub-environments when ``env`` is None.
-    """
+    """SB3's VecEnv interface over one batched vector environment (the arguments of
+    :class:`SB3VecEnv`, which wraps it in SB3's own ``VecMonitor``)."""
 
     def __init__(
         self, env: BraitenbergVectorEnv | None = None, num_envs: int = 64, **kwargs: Any
@@ -253,6 +249,35 @@ def table2_eval_callback(
         log_path=best_dir,  # SB3 keeps the evaluations' successes only with a log path
         verbose=0,
     )
+
+
+def learn_keeping_best(
+    model: Any,
+    sigma: float,
+    every: int,
+    seed: int = 0,
+    timesteps: int | None = None,
+    budget_s: float | None = None,
+) -> tuple[Any, int, list[tuple[int, float]]]:
+    """Train ``model`` (an SB3 algorithm on an :class:`SB3VecEnv`) for ``timesteps``
+    env-steps (reproducible) or, without them, for ``budget_s`` seconds of wall clock,
+    validating on the Table II task every ``every`` vector steps
+    (:func:`table2_eval_callback`); returns the kept model (the best validation's, or
+    the last if none ran), the env-steps trained and the validation curve."""
+    if (timesteps is None) == (budget_s is None):
+        raise BvphysError("train for either a number of timesteps or a wall-clock budget")
+    with tempfile.TemporaryDirectory() as best_dir:
+        evals = table2_eval_callback(sigma, every, seed, best_dir)
+        if timesteps is not None:
+            model.learn(total_timesteps=timesteps, callback=evals)
+        else:
+            limit = TimeLimit(float(budget_s or 0.0))
+            model.learn(total_timesteps=10**10, callback=CallbackList([limit, evals]))
+        steps = int(model.num_timesteps)
+        best = Path(best_dir) / "best_model.zip"
+        if best.is_file():  # the kept policy (EvalCallback saved it)
+            model = type(model).load(best, env=model.get_env(), device="cpu")
+    return model, steps, success_curve(evals)
 
 
 def success_curve(cb: EvalCallback) -> list[tuple[int, float]]:
