@@ -62,6 +62,19 @@ def size_of(text: str) -> tuple[int, int]:
     return w, h
 
 
+def add_trajectories(p: argparse.ArgumentParser, default: int, what: str, dest: str) -> None:
+    """The vehicle count, ``--trajectories`` in every command (``--vehicles`` its alias)."""
+    p.add_argument(
+        "--trajectories",
+        "--vehicles",
+        dest=dest,
+        metavar="N",
+        type=int,
+        default=default,
+        help=f"{what} (default: %(default)s; --vehicles is an alias)",
+    )
+
+
 def add_common(p: argparse.ArgumentParser) -> None:
     """``--seed`` and ``--quiet``, on every command."""
     p.add_argument("--seed", type=int, help=f"root seed (default {DEFAULT_SEED})")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bvphys.cli.args import check_file_out, count, positive, seed_of, sigma_range
+from bvphys.cli.args import add_trajectories, check_file_out, count, positive, seed_of, sigma_range
 
 NAME = "baseline"
 HELP = "grid search of the best line F = a (4 - s)"
@@ -21,14 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--a", type=float, nargs="+", help="grid of a (default 0.1 ... 1.0)")
     p.add_argument("--duration", type=float, nargs="+", default=[8.0, 20.0], help="default: 8 20")
-    p.add_argument(
-        "--trajectories",
-        "--vehicles",
-        dest="trajectories",
-        type=int,
-        default=4000,
-        help="Table I vehicles (default: %(default)s; --vehicles is an alias)",
-    )
+    add_trajectories(p, 4000, "Table I vehicles", "trajectories")
     p.add_argument(
         "--trials", type=int, default=2000, help="Table II trials (default: %(default)s)"
     )

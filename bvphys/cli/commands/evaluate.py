@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from bvphys.cli.args import (
+    add_trajectories,
     check_file_out,
     count,
     non_negative,
@@ -46,14 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="-2.8,0,0",
         help="start pose X,Y,THETA (default -2.8,0,0); write --start=-2.8,1.2,0 when X is negative",
     )
-    p.add_argument(
-        "--trajectories",
-        "--vehicles",
-        dest="trajectories",
-        type=int,
-        default=4000,
-        help="vehicles per sigma (default: %(default)s; --vehicles is an alias)",
-    )
+    add_trajectories(p, 4000, "vehicles per sigma", "trajectories")
     p.add_argument("--duration", type=float, default=8.0, help="time units (default 8)")
     p.add_argument("--h", type=float, default=0.05, help="time step (default 0.05)")
     p.add_argument(

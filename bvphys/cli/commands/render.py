@@ -7,6 +7,7 @@ from pathlib import Path
 
 from bvphys.cli.args import (
     MAX_VEHICLES,
+    add_trajectories,
     at_least,
     check_file_out,
     count,
@@ -23,14 +24,7 @@ HELP = "render a rollout to a GIF, an MP4 or PNG frames"
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario .toml file or built-in name")
     p.add_argument("--out", required=True, help="FILE.gif, FILE.mp4 or DIR/ (PNG frames)")
-    p.add_argument(
-        "--trajectories",
-        "--vehicles",
-        dest="vehicles",
-        type=int,
-        default=20,
-        help="vehicles per panel (default: %(default)s; --vehicles is an alias)",
-    )
+    add_trajectories(p, 20, "vehicles per panel", "vehicles")
     p.add_argument(
         "--fps", type=float, default=20.0, help="frames per second (default: %(default)s)"
     )

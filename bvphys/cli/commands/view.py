@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bvphys.cli.args import MAX_VEHICLES, at_least, count, seed_of, size_of
+from bvphys.cli.args import MAX_VEHICLES, add_trajectories, at_least, count, seed_of, size_of
 from bvphys.cli.showing import add_what_to_show, setup_from
 
 NAME = "view"
@@ -14,14 +14,7 @@ HELP = "a live window (keys: space, right, +/-, up/down, t, r, q)"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario .toml file or built-in name")
-    p.add_argument(
-        "--trajectories",
-        "--vehicles",
-        dest="vehicles",
-        type=int,
-        default=20,
-        help="vehicles per panel (default: %(default)s; --vehicles is an alias)",
-    )
+    add_trajectories(p, 20, "vehicles per panel", "vehicles")
     p.add_argument(
         "--size", default="800x700", help="WIDTHxHEIGHT in pixels (default: %(default)s)"
     )
