@@ -336,3 +336,26 @@ def test_several_sigmas_render_side_by_side(tmp_path, capsys):
     too_many = ["render", "paper/fig5", "--compare", "naive,line", "--sigma", "0", "0.1", "0.2"]
     assert main([*too_many, "--out", str(tmp_path / "x.gif"), "--quiet"]) == 2
     assert "at most 4 panels" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("theta", [0.0, np.pi / 2, np.pi, -2.3, 0.7])
+def test_the_heading_line_points_where_the_vehicle_heads(theta):
+    """Issue 23: the pixel tests used theta = 0 only, so a mirrored heading passed. The
+    dark heading line runs from the body's centre along the heading; on screen y points
+    down, so its direction is (cos theta, -sin theta), worked out by hand. A mirrored
+    heading (-theta) or a turned one (theta + pi/2) is more than 45 degrees off (twins:
+    theta = 0.7 against -0.7 and 0.7 + pi/2 differ by 80 and 90 degrees)."""
+    size, extent = (400, 400), (-2.0, 2.0, -2.0, 2.0)  # 100 px per unit, origin (200, 200)
+    r = Renderer(World(), size, extent=extent)
+    r.draw(np.array([[0.5, -0.5, theta]]))
+    img = r.rgb_array().astype(int)
+    ys, xs = np.nonzero(np.all(img == 20, axis=-1))  # the heading line's colour
+    centre = np.array([200 + 0.5 * 100, 200 + 0.5 * 100])
+    near = np.hypot(xs - centre[0], ys - centre[1]) < 40
+    v = np.array([xs[near].mean(), ys[near].mean()]) - centre
+    angle = np.arctan2(-v[1], v[0])  # back to the world's counter-clockwise angle
+    off = abs(np.angle(np.exp(1j * (angle - theta))))
+    assert off < np.radians(15), np.degrees(off)
+    for wrong in (-theta, theta + np.pi / 2):
+        if abs(np.angle(np.exp(1j * (wrong - theta)))) > np.radians(45):
+            assert abs(np.angle(np.exp(1j * (angle - wrong)))) > np.radians(30)
