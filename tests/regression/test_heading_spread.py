@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bvphys.model.controllers import LinearController
+from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sde import vehicle_coefficients
 from bvphys.model.world import World
@@ -75,3 +75,65 @@ def test_planted_wheelbase_and_step_are_caught(vehicle, h):
     (wheelbase 0.045, h 0.05 for STEPS steps): the check fails."""
     planted = World(vehicle=vehicle, noise=NoiseParams())
     assert not agrees(ensemble_var(planted, h), predicted_var(World(), H))
+
+
+#: a curved F (ripples: F'' of order 10) and affine noise (sigma' != 0): D2 of eq. (4) is
+#: a large part of D+- here, and its sign sets the sign of cov(forward, turn)
+_BASE = RBFController.fit_line()
+RIPPLED = _BASE.with_weights(_BASE.weights_array + 0.6 * np.sin(3.0 * np.arange(_BASE.n)))
+AFFINE = NoiseParams(form="affine", offset=0.5, slope=0.3)
+#: heading across the gradient (g_p = -|grad S|) where F'' / F' is large: D2 / D1 ~ 13%
+CURVED_POSE = np.array([-0.75, 0.0, np.pi / 2])
+
+
+def _one_step(world: World, ctrl, seed: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """Forward displacement (along the start heading) and heading change, one step."""
+    roll = simulate(
+        world,
+        ctrl,
+        np.tile(CURVED_POSE, (N, 1)),
+        H,
+        H,
+        np.random.default_rng(seed),
+        sigma=SIGMA,
+        record=False,
+    )
+    d = roll.final_poses - CURVED_POSE
+    c, s = np.cos(CURVED_POSE[2]), np.sin(CURVED_POSE[2])
+    return d[:, 0] * c + d[:, 1] * s, d[:, 2]
+
+
+def _d_pm(world: World, ctrl) -> tuple[float, float]:
+    _, G = vehicle_coefficients(
+        world.stimulus, ctrl, world.vehicle, world.noise, SIGMA, CURVED_POSE[None, :]
+    )
+    d = world.vehicle.wheelbase
+    return float(-d * G[0, 2, 0]), float(d * G[0, 2, 1])  # D+, D- from the heading row
+
+
+def test_the_sign_and_size_of_d2_show_in_cov_of_forward_and_turn():
+    """One step, N = 40000 (seed 9): cov(forward, turn) = h (D-^2 - D+^2) / (2 d) =
+    -2 h D1 D2 / d by eq. (5), against the kinematic ensemble (whose one-step response to
+    each sensor's noise is F'(S_i) sigma(S_i), D+- to first order in delta). Allowance: 4
+    SE of the covariance (SE from the sample, seed 9) plus 10% for eq. (4)'s O(delta^2)
+    terms (F''' and the Hessian of S enter there; bounded here by delta^2 |F'''| / (8
+    |F'|) and delta^2 |grad S|^2 |F''| / (4 |F'|), a few % at this pose). Twins: D2's sign
+    flipped (D+ and D- swapped) and D2 dropped (both their mean) fail."""
+    world = World(noise=AFFINE)
+    fwd, turn = _one_step(world, RIPPLED)
+    cov = float(np.cov(fwd, turn)[0, 1])
+    se = float(np.std((fwd - fwd.mean()) * (turn - turn.mean()), ddof=1) / np.sqrt(N))
+    dp, dm = _d_pm(world, RIPPLED)
+    d = world.vehicle.wheelbase
+
+    def predicted(p: float, m: float) -> float:
+        return H * (m * m - p * p) / (2 * d)
+
+    def ok(pred: float) -> bool:
+        return abs(cov - pred) <= Z * se + 0.1 * abs(pred)
+
+    assert abs(dp - dm) > 0.1 * abs(dp + dm)  # D2 matters at this pose
+    assert ok(predicted(dp, dm)), (cov, predicted(dp, dm), se)
+    assert not ok(predicted(dm, dp))  # D2's sign flipped
+    mean = 0.5 * (dp + dm)
+    assert not ok(predicted(mean, mean))  # D2 dropped
