@@ -84,6 +84,10 @@ RIPPLED = _BASE.with_weights(_BASE.weights_array + 0.6 * np.sin(3.0 * np.arange(
 AFFINE = NoiseParams(form="affine", offset=0.5, slope=0.3)
 #: heading across the gradient (g_p = -|grad S|) where F'' / F' is large: D2 / D1 ~ 13%
 CURVED_POSE = np.array([-0.75, 0.0, np.pi / 2])
+#: noise small enough that the kinematic response is linear in it: the second-order
+#: term F'' sigma^2 / h against F' sigma / sqrt(h) is ~3% at 0.002 (14% at 0.01, where
+#: the measured covariance departs from eq. (5) by 9%)
+SIGMA_CURVED = 0.002
 
 
 def _one_step(world: World, ctrl, seed: int = 9) -> tuple[np.ndarray, np.ndarray]:
@@ -95,7 +99,7 @@ def _one_step(world: World, ctrl, seed: int = 9) -> tuple[np.ndarray, np.ndarray
         H,
         H,
         np.random.default_rng(seed),
-        sigma=SIGMA,
+        sigma=SIGMA_CURVED,
         record=False,
     )
     d = roll.final_poses - CURVED_POSE
@@ -105,7 +109,7 @@ def _one_step(world: World, ctrl, seed: int = 9) -> tuple[np.ndarray, np.ndarray
 
 def _d_pm(world: World, ctrl) -> tuple[float, float]:
     _, G = vehicle_coefficients(
-        world.stimulus, ctrl, world.vehicle, world.noise, SIGMA, CURVED_POSE[None, :]
+        world.stimulus, ctrl, world.vehicle, world.noise, SIGMA_CURVED, CURVED_POSE[None, :]
     )
     d = world.vehicle.wheelbase
     return float(-d * G[0, 2, 0]), float(d * G[0, 2, 1])  # D+, D- from the heading row
@@ -115,10 +119,12 @@ def test_the_sign_and_size_of_d2_show_in_cov_of_forward_and_turn():
     """One step, N = 40000 (seed 9): cov(forward, turn) = h (D-^2 - D+^2) / (2 d) =
     -2 h D1 D2 / d by eq. (5), against the kinematic ensemble (whose one-step response to
     each sensor's noise is F'(S_i) sigma(S_i), D+- to first order in delta). Allowance: 4
-    SE of the covariance (SE from the sample, seed 9) plus 10% for eq. (4)'s O(delta^2)
-    terms (F''' and the Hessian of S enter there; bounded here by delta^2 |F'''| / (8
-    |F'|) and delta^2 |grad S|^2 |F''| / (4 |F'|), a few % at this pose). Twins: D2's sign
-    flipped (D+ and D- swapped) and D2 dropped (both their mean) fail."""
+    SE of the covariance (SE from the sample, 2% of it; false-alarm rate ~6e-5) plus 5%
+    for eq. (4)'s O(delta^2) terms (F''' and the Hessian of S enter there, bounded by
+    delta^2 |F'''| / (8 |F'|) + delta^2 |grad S|^2 |F''| / (4 |F'|) ~ 4% at this pose;
+    measured 2.3% at sigma 0.002, converging to 2.2% as sigma -> 0). It resolves a change
+    of the covariance by about 13%. Twins: D2's sign flipped (D+ and D- swapped: the
+    covariance's sign flips) and D2 dropped (both their mean: zero) fail."""
     world = World(noise=AFFINE)
     fwd, turn = _one_step(world, RIPPLED)
     cov = float(np.cov(fwd, turn)[0, 1])
@@ -130,7 +136,7 @@ def test_the_sign_and_size_of_d2_show_in_cov_of_forward_and_turn():
         return H * (m * m - p * p) / (2 * d)
 
     def ok(pred: float) -> bool:
-        return abs(cov - pred) <= Z * se + 0.1 * abs(pred)
+        return abs(cov - pred) <= Z * se + 0.05 * abs(pred)
 
     assert abs(dp - dm) > 0.1 * abs(dp + dm)  # D2 matters at this pose
     assert ok(predicted(dp, dm)), (cov, predicted(dp, dm), se)
