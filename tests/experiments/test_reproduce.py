@@ -30,6 +30,10 @@ def test_quick_reproduction(tmp_path, capsys):
     assert verdicts <= {"supported", "not supported", "not run"}
     assert len(doc["claims"]) >= 10
     assert "not run" not in verdicts
+    # issue 23: the verdicts the model itself must give (no trained controller in them):
+    # the naive line holds S up to sigma = 0.05 and deteriorates after, as the paper says
+    naive = [c for c in doc["claims"] if c["claim"].startswith("Table I: the naive controller")]
+    assert naive and all(c["verdict"] == "supported" for c in naive), naive
 
 
 def test_reproduce_bad_output_dir(tmp_path, capsys):
