@@ -196,19 +196,22 @@ def _frames(out_dir):
 
 
 def test_compare_mode_shows_both_panels_with_their_vehicles(tmp_path):
-    """`--compare naive,rbf`: two panels, each titled with its controller, each showing
-    its vehicles (bodies coloured by outcome) on the same starts and noise."""
+    """`--compare naive,line`: two panels, each titled with its controller, each showing
+    its vehicles (bodies coloured by outcome) on the same starts and noise. The two
+    controllers behave differently (issue 23: the test compared two near-identical
+    ones): the slow line 0.3 (4 - s) has driven a third as far after 3 s, so the panels'
+    vehicles sit elsewhere (their centroids differ by more than 10 px)."""
     from bvphys.io.files import write_json
-    from bvphys.model.controllers import RBFController
+    from bvphys.model.controllers import LinearController
 
-    w = tmp_path / "rbf.json"
-    write_json(w, RBFController.fit_line(11, 4.0).to_json())
+    w = tmp_path / "line.json"
+    write_json(w, LinearController(a=0.3).to_json())
     out = tmp_path / "frames/"
     args = [
         "render",
         "paper/fig5",
         "--compare",
-        "naive,rbf",
+        "naive,line",
         "--weights",
         str(w),
         "--out",
@@ -227,10 +230,14 @@ def test_compare_mode_shows_both_panels_with_their_vehicles(tmp_path):
     img = np.asarray(Image.open(frames[-1]).convert("RGB")).astype(int)
     assert img.shape == (320, 640, 3)
     colours = [np.array(c) for c in (REACHED, GOING, LOST)]
+    centroids = []
     for half in (img[:, :320], img[:, 320:]):
         body = np.any([np.all(half == c, axis=-1) for c in colours], axis=0)
         body[:40] = False  # not the title and status lines
         assert body.sum() > 8 * 20  # eight vehicles of a readable size
+        ys, xs = np.nonzero(body)
+        centroids.append(np.array([xs.mean(), ys.mean()]))
+    assert np.hypot(*(centroids[0] - centroids[1])) > 10
 
 
 def test_with_noise_the_vehicles_of_a_frame_spread_out(tmp_path):
