@@ -26,6 +26,15 @@ Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 ea
 * ``naive_vs_paper``: Table I (naive, 4000 trajectories, 8 s) against the paper: the
   RMSE at most the calibration's (0.0976, measured with seeds 1 and 2) plus Z times its
   delta-method standard error.
+* ``heading_var``: the heading's variance after one step from a common start against
+  eq. (5)'s diffusion of the shipped model, ``h (D+^2 + D-^2) / d^2``
+  (``tests/regression/test_heading_spread.py``: 40000 vehicles, Z SE plus 1% for the
+  O(delta^2) terms; it resolves a 4% change): it sees 1/d^2, h and sigma^2.
+
+The expected table of catches is pinned (:data:`PINNED`): each planted error is caught
+by the checks named for it and passes the others, so a check that stops catching what
+it caught (or starts failing the shipped model) fails the suite. The wheelbase, the
+step and sigma are each caught by at least two checks.
 """
 
 from __future__ import annotations
@@ -155,11 +164,23 @@ def naive_vs_paper(m: Model, mp) -> bool:
     return rmse <= RMSE_CALIBRATED + Z * sd
 
 
+def heading_var(m: Model, mp) -> bool:
+    """One step of the simulator under test against eq. (5) of the shipped model."""
+    from tests.regression.test_heading_spread import POSE, SIGMA, predicted_var
+    from tests.regression.test_heading_spread import N as N_HEAD
+    from tests.regression.test_heading_spread import agrees as var_agrees
+
+    roll = m.run(np.tile(POSE, (N_HEAD, 1)), m.h, SIGMA, 8, mp=mp)
+    measured = float(np.var(roll.final_poses[:, 2], ddof=1))
+    return var_agrees(measured, predicted_var(World(), H))
+
+
 CHECKS: dict[str, Callable[[Model, pytest.MonkeyPatch], bool]] = {
     "paired_sde": paired_sde,
     "clip_gap": clip_gap,
     "moments": moment_check,
     "naive_vs_paper": naive_vs_paper,
+    "heading_var": heading_var,
 }
 PLANTED = {
     "wheelbase +20%": Model(World(vehicle=VehicleParams(wheelbase=0.054))),
@@ -168,6 +189,19 @@ PLANTED = {
     "clipping removed": Model(World(vehicle=VehicleParams(clip_wheels=False))),
     "sensors swapped": Model(swapped=True),
     "h doubled": Model(h=0.1),
+}
+
+
+#: The pinned table: for each planted error, the checks that must catch it (every other
+#: check must pass it). Measured 2026-12-16 and kept: a change is a change of a check.
+PINNED: dict[str, set[str]] = {
+    "shipped model": set(),
+    "wheelbase +20%": {"moments", "heading_var"},
+    "sigma +5%": {"paired_sde", "clip_gap", "moments", "heading_var"},
+    "delta +20%": {"paired_sde", "clip_gap", "moments", "naive_vs_paper"},
+    "clipping removed": {"clip_gap"},
+    "sensors swapped": {"paired_sde", "clip_gap", "moments", "naive_vs_paper"},
+    "h doubled": {"moments", "heading_var"},
 }
 
 
@@ -192,6 +226,16 @@ def test_the_shipped_model_passes_every_check(catches):
 @pytest.mark.parametrize("planted", list(PLANTED))
 def test_every_planted_error_is_caught(catches, planted):
     assert not all(catches[planted].values()), f"{planted} passes every check"
+
+
+def test_the_catch_table_is_the_pinned_one(catches):
+    got = {name: {c for c, ok in row.items() if not ok} for name, row in catches.items()}
+    assert got == PINNED
+
+
+@pytest.mark.parametrize("planted", ["wheelbase +20%", "h doubled", "sigma +5%"])
+def test_the_named_plants_are_caught_by_two_checks(catches, planted):
+    assert sum(not ok for ok in catches[planted].values()) >= 2
 
 
 def test_every_check_catches_something(catches):
