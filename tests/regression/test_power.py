@@ -31,6 +31,12 @@ Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 ea
   (``tests/regression/test_heading_spread.py``: 40000 vehicles, Z SE plus 1% for the
   O(delta^2) terms; it resolves a 4% change): it sees 1/d^2, h and sigma^2.
 
+* ``table2_chi2``: Table II (naive) against the paper's own 50 trials a row, a
+  chi-square over both binomial errors (no target from our runs). The paper's numbers
+  resolve only gross errors: of the plants only the swapped sensors (the vehicle turns
+  away); a wheelbase 20% off, sigma 5% off, delta 20% off, no clipping or a doubled step
+  stay inside 50 trials' sampling error (about 7 points a row).
+
 The expected table of catches is pinned (:data:`PINNED`): each planted error is caught
 by the checks named for it and passes the others, so a check that stops catching what
 it caught (or starts failing the shipped model) fails the suite. The wheelbase, the
@@ -164,6 +170,39 @@ def naive_vs_paper(m: Model, mp) -> bool:
     return rmse <= RMSE_CALIBRATED + Z * sd
 
 
+def table2_chi2(m: Model, mp) -> bool:
+    """Table II (naive, 2000 trials, 8 s) against the paper's 50 trials per row: chi-square
+    of the rows' differences over both sampling errors, ``pi (1 - pi) (1/50 + 1/2000)``
+    with the pooled rate pi (rows where both are 0% or 100% carry no information), at the
+    false-alarm rate of Z = 4 (6.3e-5). No target from our own runs: only the paper's
+    numbers and the binomial error of each side."""
+    from scipy import stats
+
+    sc = load_scenario("paper/table2_naive")
+    paper = np.array(sc.paper["naive"]) / 100.0
+    m.plant(mp)
+    try:
+        rows = evaluate(
+            m.world,
+            LinearController(),
+            [s * m.sigma_factor for s in sc.experiment.sigmas],
+            start=tuple(sc.experiment.start),
+            trajectories=2000,
+            duration=8.0,
+            h=m.h,
+            rng=np.random.default_rng(4),
+            engine="numpy",
+        )
+    finally:
+        mp.undo()
+    ours = np.array([r["success_rate"] for r in rows])
+    pooled = (50 * paper + 2000 * ours) / 2050
+    var = pooled * (1 - pooled) * (1 / 50 + 1 / 2000)
+    use = var > 0
+    chi2 = float(np.sum((paper[use] - ours[use]) ** 2 / var[use]))
+    return bool(stats.chi2.sf(chi2, int(use.sum())) > 6.3e-5)
+
+
 def heading_var(m: Model, mp) -> bool:
     """One step of the simulator under test against eq. (5) of the shipped model."""
     from tests.regression.test_heading_spread import POSE, SIGMA, predicted_var
@@ -181,6 +220,7 @@ CHECKS: dict[str, Callable[[Model, pytest.MonkeyPatch], bool]] = {
     "moments": moment_check,
     "naive_vs_paper": naive_vs_paper,
     "heading_var": heading_var,
+    "table2_chi2": table2_chi2,
 }
 PLANTED = {
     "wheelbase +20%": Model(World(vehicle=VehicleParams(wheelbase=0.054))),
@@ -200,7 +240,7 @@ PINNED: dict[str, set[str]] = {
     "sigma +5%": {"paired_sde", "clip_gap", "moments", "heading_var"},
     "delta +20%": {"paired_sde", "clip_gap", "moments", "naive_vs_paper"},
     "clipping removed": {"clip_gap"},
-    "sensors swapped": {"paired_sde", "clip_gap", "moments", "naive_vs_paper"},
+    "sensors swapped": {"paired_sde", "clip_gap", "moments", "naive_vs_paper", "table2_chi2"},
     "h doubled": {"moments", "heading_var"},
 }
 
