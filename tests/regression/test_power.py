@@ -12,8 +12,8 @@ Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 ea
 * ``paired_sde``: the unclipped simulator against the unclipped sde backend of the
   shipped model, same draws: mean difference of final S within Z paired SE.
 * ``clip_gap``: the simulator against the shipped sde backend, same draws: the mean
-  difference of final S equals the stated clipping gap (+0.0387, paired SE 0.0040, at
-  sigma = 0.1; README) within Z combined SE.
+  difference of final S equals MODEL.md's clipping gap (about +0.035 at sigma = 0.1,
+  read as +-0.005) within Z combined SE.
 * ``moments``: 16000 vehicles from the oblique start (-2.5, 0.8, 0.6) at sigma = 0.002
   and 0.004, at t = 1 s and 2 s, against the shipped model: the full covariance
   (x-y, x-theta, y-theta included) against the linear-noise approximation within Z SE
@@ -24,8 +24,8 @@ Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 ea
   the ensemble then differs from it by tens of standard errors), so nothing is allowed
   beyond Z SE.
 * ``naive_vs_paper``: Table I (naive, 4000 trajectories, 8 s) against the paper: the
-  RMSE at most the calibration's (0.0976, measured with seeds 1 and 2) plus Z times its
-  delta-method standard error.
+  RMSE at most MODEL.md's fit (about 0.1 for d = 0.045) plus Z times its delta-method
+  standard error.
 * ``heading_var``: the heading's variance after one step from a common start against
   eq. (5)'s diffusion of the shipped model, ``h (D+^2 + D-^2) / d^2``
   (``tests/regression/test_heading_spread.py``: 40000 vehicles, Z SE plus 1% for the
@@ -65,8 +65,12 @@ pytestmark = pytest.mark.power
 
 Z = 4.0
 H = 0.05
-GAP, GAP_SE = 0.0387, 0.0040  # README: the clipping gap at sigma = 0.1
-RMSE_CALIBRATED = 0.0976  # Table I naive vs paper, seeds 1 and 2 (d = 0.045)
+#: MODEL.md ("Clipping and the SDE"): the clipped vehicle ends closer, mean final S about
+#: +0.035 at sigma = 0.1; "about" read as +-0.005 (the stated digit). A specification's
+#: number, not one this code produced (issue 23).
+GAP, GAP_SE = 0.035, 0.005
+#: MODEL.md ("Wheelbase"): d = 0.045 fits the paper's Table I with an RMSE of about 0.1.
+RMSE_CALIBRATED = 0.1
 
 
 class Model:
@@ -288,8 +292,12 @@ def test_the_checks_run_the_paper_noise_form():
     assert NoiseParams().form == "constant"
 
 
-@pytest.mark.parametrize("d", [0.035, 0.06])
+@pytest.mark.parametrize("d", [0.03, 0.06, 0.1])
 def test_naive_vs_paper_separates_the_calibrated_wheelbase(d):
-    """MODEL.md's wheelbase 0.045 passes the Table I check (above); 0.035 and 0.06 fail."""
+    """MODEL.md's wheelbase 0.045 passes the Table I check (above); 0.03, 0.06 and 0.1
+    fail. With the specification's RMSE (about 0.1) rather than the 0.0976 this code
+    once measured, 0.035-0.05 all pass: the paper's Table I pins d to that range, as
+    MODEL.md says ("0.04-0.05 nearly as well"), not to 0.045 alone (measured
+    2026-12-16: 0.035, 0.04, 0.05 pass; 0.03, 0.06, 0.08, 0.1 fail)."""
     mp = pytest.MonkeyPatch()
     assert not naive_vs_paper(Model(World(vehicle=VehicleParams(wheelbase=d))), mp)
