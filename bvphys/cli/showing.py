@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 from bvphys.cli.args import parse_start, positive, sigma_range
 from bvphys.errors import BvphysError
+from bvphys.model.controllers import WIRINGS
 from bvphys.sim.backends import backend_names
 
 #: Most panels render and view put side by side (controllers x sigmas).
@@ -27,6 +28,11 @@ def add_what_to_show(p: argparse.ArgumentParser) -> None:
         help="naive | line | rbf | a controller of the scenario (default: its first)",
     )
     p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
+    p.add_argument(
+        "--wiring",
+        choices=WIRINGS,
+        help="ipsilateral (3a) or contralateral (2b/3b) for naive | line | rbf",
+    )
     p.add_argument("--compare", metavar="A,B", help="two controllers side by side, same noise")
     p.add_argument(
         "--sigma",
@@ -85,7 +91,9 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     for name in names:
         ctrl: Controller
         if name in ("naive", "line", "rbf"):
-            ctrl = build_controller(name, file=args.weights if name != "naive" else None)
+            ctrl = build_controller(
+                name, file=args.weights if name != "naive" else None, wiring=args.wiring
+            )
             label = name if name != "rbf" else f"rbf ({Path(args.weights).name})"
         else:
             ctrl, label = get_controller(scenario, name, ctx), name

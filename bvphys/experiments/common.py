@@ -137,7 +137,12 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller
     if not spec.train:
         file = scenario.resolve(spec.file) if spec.file else None
         return build_controller(
-            spec.type, a=spec.a, s0=spec.s0, file=file, filter_tau=spec.filter_tau
+            spec.type,
+            a=spec.a,
+            s0=spec.s0,
+            file=file,
+            filter_tau=spec.filter_tau,
+            wiring=spec.wiring,
         )
     from bvphys.learn.trainer import train_or_load
 

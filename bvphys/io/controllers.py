@@ -69,18 +69,20 @@ def controller_from_json(data: Any, source: str = "controller") -> LinearControl
         raise BvphysError(
             f'{source}: unknown controller type {kind!r}; use "naive", "line" or "rbf"'
         )
-    extra = sorted(str(k) for k in set(data) - allowed[kind] - _PROVENANCE - {"filter"})
+    extra = sorted(str(k) for k in set(data) - allowed[kind] - _PROVENANCE - {"filter", "wiring"})
     if extra:
         raise BvphysError(f"{source}: unknown key {extra[0]!r} for a {kind} controller")
     try:
         filt = filter_from_json(data["filter"], source) if "filter" in data else None
+        wiring = data.get("wiring", "ipsilateral")
         if kind == "naive":
-            return LinearController(filter=filt)
+            return LinearController(filter=filt, wiring=wiring)
         if kind == "line":
             return LinearController(
                 _number(data.get("a", 1.0), source, "a"),
                 _number(data.get("s0", 4.0), source, "s0"),
                 filt,
+                wiring,
             )
         for key in ("centres", "width", "weights"):
             if key not in data:
@@ -92,6 +94,7 @@ def controller_from_json(data: Any, source: str = "controller") -> LinearControl
             _numbers(data["weights"], source, "weights"),
             meta,
             filt,
+            wiring,
         )
     except BvphysError as exc:
         msg = str(exc)
@@ -110,11 +113,13 @@ def build_controller(
     s0: float = 4.0,
     file: str | Path | None = None,
     filter_tau: float | None = None,
+    wiring: str | None = None,
 ) -> LinearController | RBFController:
     """The controller ``kind``: ``naive`` (the paper's ``4 - s``), ``line`` (``a (s0 - s)``,
     or the line in ``file``) or ``rbf`` (the weights in ``file``, required); with
     ``filter_tau`` (seconds) its readings are low-pass filtered (replacing a file's own
-    filter)."""
+    filter); with ``wiring`` it is wired so (``ipsilateral`` or ``contralateral``,
+    replacing a file's own)."""
     if kind not in KINDS:
         raise BvphysError(f"unknown controller {kind!r}; use one of {', '.join(KINDS)}")
     filt = None if filter_tau is None else SensorFilter(filter_tau)
@@ -130,6 +135,8 @@ def build_controller(
         want = RBFController if kind == "rbf" else LinearController
         if not isinstance(ctrl, want):
             raise BvphysError(f"{file} holds a {ctrl.kind} controller, not a {kind} one")
-    if filt is None:
-        return ctrl
-    return dataclasses.replace(ctrl, filter=filt)
+    if filt is not None:
+        ctrl = dataclasses.replace(ctrl, filter=filt)
+    if wiring is not None:
+        ctrl = dataclasses.replace(ctrl, wiring=wiring)
+    return ctrl

@@ -53,6 +53,7 @@ from bvphys.errors import BvphysError
 from bvphys.io.beyond import BeyondParams
 from bvphys.io.mapping import convert, from_mapping
 from bvphys.io.training import TrainParams, train_params
+from bvphys.model.controllers import check_wiring
 from bvphys.model.filters import SensorFilter
 from bvphys.model.obstacles import (
     OBSTACLE_TYPES,
@@ -181,8 +182,13 @@ class ControllerSpec:
     file: str = ""
     train: str = ""
     filter_tau: float | None = None
+    #: Braitenberg's wiring: ``ipsilateral`` (3a, the paper's) or ``contralateral`` (2b/3b)
+    wiring: str = "ipsilateral"
 
     def __post_init__(self) -> None:
+        check_wiring(self.wiring)
+        if self.wiring != "ipsilateral" and self.train:
+            raise BvphysError("wiring applies to built or loaded controllers, not trained ones")
         if self.type not in ("naive", "line", "rbf"):
             raise BvphysError(f"type must be naive, line or rbf, got {self.type!r}")
         if self.type == "rbf" and bool(self.file) == bool(self.train):

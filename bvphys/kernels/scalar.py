@@ -42,8 +42,11 @@ def controller_code(controller: Controller) -> tuple[int, FloatArray] | None:
 
     One row (R = 1) is shared by all vehicles; an :class:`RBFBatch` gives one row per
     vehicle. Line: ``[a, s0]``. RBF: ``[c0, spacing, width, w_0 ... w_{N-1},
-    exp(-kappa^2)]`` (uniform centres only).
+    exp(-kappa^2)]`` (uniform centres only). The kernels wire each sensor to its own
+    wheel: a contralateral controller runs on the numpy engine.
     """
+    if getattr(controller, "wiring", "ipsilateral") != "ipsilateral":
+        return None
     if isinstance(controller, LinearController):
         return LINE, np.array([[controller.a, controller.s0]])
     if isinstance(controller, RBFController | RBFBatch):

@@ -75,9 +75,21 @@ def rbf_terms(s: FloatArray, centres: FloatArray, width: float, order: int) -> F
     return phi * (d * d / (w2 * w2) - 1.0 / w2)
 
 
+#: Braitenberg's wirings: each sensor drives its own wheel (ipsilateral: vehicles 2a, 3a)
+#: or the other one (contralateral: 2b, 3b). F decreasing (inhibitory, 3a/3b) or
+#: increasing (excitatory, 2a/2b) is the controller's own shape.
+WIRINGS = ("ipsilateral", "contralateral")
+
+
+def check_wiring(wiring: str) -> None:
+    if wiring not in WIRINGS:
+        raise BvphysError(f"wiring must be one of {', '.join(WIRINGS)}, got {wiring!r}")
+
+
 class Connection:
     """The state-holding protocol shared by the connection functions (module docstring):
-    a subclass gives ``F`` and its filter (``filter_taus`` and ``filter_start``)."""
+    a subclass gives ``F`` and its filter (``filter_taus`` and ``filter_start``), and may
+    be wired contralaterally (``wiring``: the left reading drives the right wheel)."""
 
     def F(self, s: FloatArray) -> FloatArray:  # pragma: no cover - every subclass has one
         raise NotImplementedError
@@ -126,12 +138,19 @@ class Connection:
         """``(commands F(s~) (B, 2), new memory)`` from this step's noisy readings ``(B,
         2)``; without memory the commands are ``F(s)`` of the readings themselves."""
         if memory is None:
-            return self.F(readings), None
+            return self._wired(self.F(readings)), None
         gains = self.memory_gains(readings.shape[0], h)
         if gains is None:  # pragma: no cover - a memory is only made with gains
             raise BvphysError("this controller keeps no memory at this step size")
         seen = filter_update(memory, readings, gains)
-        return self.F(seen), seen
+        return self._wired(self.F(seen)), seen
+
+    def _wired(self, commands: FloatArray) -> FloatArray:
+        """The commands per wheel ``(B, 2)``: as computed per sensor (ipsilateral), or
+        crossed over (contralateral: the left sensor's F drives the right wheel)."""
+        if getattr(self, "wiring", "ipsilateral") == "contralateral":
+            return np.ascontiguousarray(commands[:, ::-1])
+        return commands
 
 
 @dataclass(frozen=True)
@@ -142,10 +161,13 @@ class LinearController(Connection):
     s0: float = 4.0
     #: optional low-pass filter of the readings F acts on (beyond the paper)
     filter: SensorFilter | None = None
+    #: ``ipsilateral`` (the paper's 3a) or ``contralateral`` (Braitenberg's 2b / 3b)
+    wiring: str = "ipsilateral"
 
     kind = "line"
 
     def __post_init__(self) -> None:
+        check_wiring(self.wiring)
         if not (abs(self.a) <= MAX_PARAMETER and abs(self.s0) <= MAX_PARAMETER):
             raise BvphysError(
                 f"a line needs finite a and s0 of at most {MAX_PARAMETER:g} in size, "
@@ -174,8 +196,16 @@ class LinearController(Connection):
 
     def to_json(self) -> dict[str, Any]:
         if (self.a, self.s0) == (1.0, 4.0):
-            return _with_filter({"type": "naive"}, self.filter)
-        return _with_filter({"type": "line", "a": self.a, "s0": self.s0}, self.filter)
+            return _with_wiring(_with_filter({"type": "naive"}, self.filter), self.wiring)
+        out = {"type": "line", "a": self.a, "s0": self.s0}
+        return _with_wiring(_with_filter(out, self.filter), self.wiring)
+
+
+def _with_wiring(out: dict[str, Any], wiring: str) -> dict[str, Any]:
+    """``out`` with the ``wiring`` key of a contralateral controller."""
+    if wiring != "ipsilateral":
+        out["wiring"] = wiring
+    return out
 
 
 def _with_filter(out: dict[str, Any], f: SensorFilter | None) -> dict[str, Any]:
@@ -202,10 +232,12 @@ class RBFController(Connection):
     weights: tuple[float, ...]
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
     filter: SensorFilter | None = None
+    wiring: str = "ipsilateral"
 
     kind = "rbf"
 
     def __post_init__(self) -> None:
+        check_wiring(self.wiring)
         c = np.asarray(self.centres, dtype=float)
         w = np.asarray(self.weights, dtype=float)
         if c.ndim != 1 or c.size == 0:
@@ -251,9 +283,9 @@ class RBFController(Connection):
         return cls(tuple(centres), width, tuple(w))
 
     def with_weights(self, weights: FloatArray) -> RBFController:
-        """Same centres, width and filter, new weights ``(N,)``."""
+        """Same centres, width, filter and wiring, new weights ``(N,)``."""
         w = tuple(np.asarray(weights, float))
-        return RBFController(self.centres, self.width, w, filter=self.filter)
+        return RBFController(self.centres, self.width, w, filter=self.filter, wiring=self.wiring)
 
     # -- evaluation ----------------------------------------------------------------
     @property
@@ -300,7 +332,7 @@ class RBFController(Connection):
             "weights": list(self.weights),
         }
         out.update({k: v for k, v in self.meta.items() if k not in out and k != "filter"})
-        return _with_filter(out, self.filter)
+        return _with_wiring(_with_filter(out, self.filter), self.wiring)
 
 
 @dataclass(frozen=True)

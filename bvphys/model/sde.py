@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.stimulus import Stimulus
@@ -40,8 +41,15 @@ def vehicle_coefficients(
 ) -> tuple[FloatArray, FloatArray]:
     """Drift ``f (B, 3)`` and diffusion ``G (B, 3, 2)`` of eq. (5) at poses ``(B, 3)``.
 
-    ``sigma`` is the noise intensity, scalar or per vehicle ``(B,)``.
+    ``sigma`` is the noise intensity, scalar or per vehicle ``(B,)``. Eq. (5) is derived
+    for ipsilateral wiring (the paper's vehicle 3a): a contralateral controller is
+    refused.
     """
+    if getattr(controller, "wiring", "ipsilateral") != "ipsilateral":
+        raise BvphysError(
+            "eqs. (3)-(5) describe ipsilateral wiring (vehicle 3a); simulate a contralateral "
+            "vehicle with the kinematic or physics backend"
+        )
     x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
     c, s = np.cos(th), np.sin(th)
     S = stimulus.value(x, y)

@@ -268,10 +268,19 @@ class Kinematic(_Reference):
 
 
 class Sde(_Reference):
-    """Euler–Maruyama for eqs. (3)-(5) (a filtered controller: the 5-D split step)."""
+    """Euler–Maruyama for eqs. (3)-(5) (a filtered controller: the 5-D split step); the
+    equations are derived for ipsilateral wiring, so a contralateral controller is refused."""
 
     name = "sde"
     model = staticmethod(sde_vehicle_step)
+
+    def __init__(self, spec: RunSpec) -> None:
+        if getattr(spec.controller, "wiring", "ipsilateral") != "ipsilateral":
+            raise BvphysError(
+                "the sde backend is eqs. (3)-(5), derived for ipsilateral wiring (vehicle 3a); "
+                "run a contralateral vehicle on --backend kinematic or physics"
+            )
+        super().__init__(spec)
 
 
 class Physics:

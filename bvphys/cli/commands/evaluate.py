@@ -22,6 +22,7 @@ from bvphys.cli.args import (
 )
 from bvphys.errors import BvphysError
 from bvphys.io.controllers import KINDS
+from bvphys.model.controllers import WIRINGS
 from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.sim.backends import backend_names
 
@@ -34,6 +35,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--controller", choices=KINDS, default="naive", help="which F (default: %(default)s)"
     )
     p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
+    p.add_argument(
+        "--wiring",
+        choices=WIRINGS,
+        help="ipsilateral (3a, the paper's) or contralateral (2b/3b); default: the controller's",
+    )
     p.add_argument(
         "--sigma",
         type=float,
@@ -98,7 +104,7 @@ def main(args: argparse.Namespace) -> int:
     check_file_out("--json", args.json)
     world = load_scenario(args.scenario).world if args.scenario else World()
     controller: LinearController | RBFController = build_controller(
-        args.controller, file=args.weights
+        args.controller, file=args.weights, wiring=args.wiring
     )
     rng = np.random.default_rng(np.random.SeedSequence(seed_of(args)))
     rows = evaluate(
