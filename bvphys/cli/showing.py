@@ -95,6 +95,8 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
                 name, file=args.weights if name != "naive" else None, wiring=args.wiring
             )
             label = name if name != "rbf" else f"rbf ({Path(args.weights).name})"
+            if ctrl.wiring != "ipsilateral":
+                label += f", {ctrl.wiring}"
         else:
             ctrl, label = get_controller(scenario, name, ctx), name
         if len(sigmas) > 1:  # one panel per sigma, each labelled with it
