@@ -148,24 +148,29 @@ def moment_check(m: Model, mp) -> bool:
     return True
 
 
-def naive_vs_paper(m: Model, mp) -> bool:
-    sc = load_scenario("paper/table1")
-    paper = np.array(sc.paper["naive"])
+def _naive_table(m: Model, mp, scenario: str, n: int, seed: int):
+    """The naive controller's rows of a paper table on the simulator under test."""
+    sc = load_scenario(scenario)
     m.plant(mp)
     try:
         rows = evaluate(
             m.world,
             LinearController(),
             [s * m.sigma_factor for s in sc.experiment.sigmas],
-            start=(-2.8, 0.0, 0.0),
-            trajectories=4000,
+            start=tuple(sc.experiment.start),
+            trajectories=n,
             duration=8.0,
             h=m.h,
-            rng=np.random.default_rng(3),
+            rng=np.random.default_rng(seed),
             engine="numpy",
         )
     finally:
         mp.undo()
+    return np.array(sc.paper["naive"]), rows
+
+
+def naive_vs_paper(m: Model, mp) -> bool:
+    paper, rows = _naive_table(m, mp, "paper/table1", 4000, 3)
     ours = np.array([r["stimulus_at_mean_final_position"] for r in rows])
     se = np.array([r["stimulus_at_mean_final_position_se"] for r in rows])
     diff = ours - paper
@@ -182,23 +187,8 @@ def table2_chi2(m: Model, mp) -> bool:
     numbers and the binomial error of each side."""
     from scipy import stats
 
-    sc = load_scenario("paper/table2_naive")
-    paper = np.array(sc.paper["naive"]) / 100.0
-    m.plant(mp)
-    try:
-        rows = evaluate(
-            m.world,
-            LinearController(),
-            [s * m.sigma_factor for s in sc.experiment.sigmas],
-            start=tuple(sc.experiment.start),
-            trajectories=2000,
-            duration=8.0,
-            h=m.h,
-            rng=np.random.default_rng(4),
-            engine="numpy",
-        )
-    finally:
-        mp.undo()
+    percent, rows = _naive_table(m, mp, "paper/table2_naive", 2000, 4)
+    paper = percent / 100.0
     ours = np.array([r["success_rate"] for r in rows])
     pooled = (50 * paper + 2000 * ours) / 2050
     var = pooled * (1 - pooled) * (1 / 50 + 1 / 2000)
