@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from bvphys.analysis.evaluate import TABLE2_START, wilson_interval
 from bvphys.envs.braitenberg import BraitenbergVectorEnv
 from bvphys.envs.params import DIFF_SCALE
+from bvphys.model.seeding import run_seed
 
 __all__ = ["TABLE2_START", "EnvSuccess", "line_policy", "readings_of", "success_in_env"]
 
@@ -38,7 +39,7 @@ class EnvSuccess:
 def success_in_env(
     policy: Policy,
     n: int = 2000,
-    seed: int = 0,
+    seed: int | np.random.SeedSequence = 0,
     start: tuple[float, float, float] = TABLE2_START,
     **env_kwargs: Any,
 ) -> EnvSuccess:
@@ -53,7 +54,7 @@ def success_in_env(
         env_kwargs: :class:`EnvParams` options (``sigma``, ``objective``, ...).
     """
     env = BraitenbergVectorEnv(n, **env_kwargs)
-    obs, _ = env.reset(seed=seed, options={"pose": start})
+    obs, _ = env.reset(seed=run_seed(seed), options={"pose": start})
     done = np.zeros(n, dtype=bool)
     success = np.zeros(n, dtype=bool)
     for _ in range(env.params.max_steps):

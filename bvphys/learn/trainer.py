@@ -45,6 +45,7 @@ from bvphys.learn.objective import (
 from bvphys.learn.optimizers import OPTIMIZERS, Optimizer, SpsaAdam, checked_floats
 from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFController
 from bvphys.model.filters import SensorFilter
+from bvphys.model.seeding import run_seed
 
 FloatArray = NDArray[np.float64]
 
@@ -91,8 +92,16 @@ class Trainer:
         out: the run directory (checkpoints, history, controller).
     """
 
-    def __init__(self, scenario: Scenario, params: TrainParams, seed: int, out: Path) -> None:
-        self.scenario, self.params, self.seed, self.out = scenario, params, seed, Path(out)
+    def __init__(
+        self,
+        scenario: Scenario,
+        params: TrainParams,
+        seed: int | np.random.SeedSequence,
+        out: Path,
+    ) -> None:
+        self.scenario, self.params, self.out = scenario, params, Path(out)
+        #: the run's integer seed (``run_seed``: an int, or a SeedSequence's)
+        self.seed = run_seed(seed)
         line = LinearController(params.init_slope, params.s_max)
         base = RBFController.fit_line(params.neurons, params.s_max, line)
         #: the sensor filter the controller starts with (learnt when ``learn_tau``)
@@ -106,7 +115,7 @@ class Trainer:
             assert params.filter_tau is not None  # TrainParams refuses learn_tau without it
             self.theta0 = np.append(self.theta0, math.log(params.filter_tau))
         self.columns = COLUMNS[params.optimizer] + (["tau"] if self.filter else [])
-        self.fp = fingerprint(scenario, params, seed)
+        self.fp = fingerprint(scenario, params, self.seed)
         #: the history rows (one dict per iteration) after :meth:`run`.
         self.history: list[dict[str, Any]] = []
 

@@ -34,3 +34,19 @@ RNGLike = (
 def as_generator(seed: RNGLike) -> np.random.Generator:
     """``np.random.default_rng(seed)``: a Generator is returned as it is (not copied)."""
     return np.random.default_rng(seed)
+
+
+def run_seed(seed: int | np.random.SeedSequence) -> int:
+    """The integer seed of a resumable run (a trainer's, an environment batch's): an int
+    >= 0 as it is, a ``SeedSequence`` as :func:`seed_of` of it. A Generator is refused:
+    its state cannot be written into a checkpoint, so the run could not be resumed."""
+    if isinstance(seed, np.random.SeedSequence):
+        return seed_of(seed)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        from bvphys.errors import BvphysError
+
+        raise BvphysError(
+            f"a run's seed must be an int >= 0 or a SeedSequence (a Generator cannot be "
+            f"checkpointed), got {seed!r}"
+        )
+    return int(seed)

@@ -214,3 +214,18 @@ def test_training_on_sde_and_physics_improves_beyond_noise(tmp_path, backend):
 
     d = success(learnt) - success(t.base)
     assert d.mean() > 4 * d.std(ddof=1) / np.sqrt(d.size), d.mean()
+
+
+def test_a_seed_sequence_seeds_a_run_as_its_integer_and_a_generator_is_refused(tmp_path):
+    """Issue 26: seeds came in four forms. A Trainer takes an int or a SeedSequence (the
+    integer it stands for, so the run resumes from its checkpoint); a Generator, whose
+    state no checkpoint can hold, is refused with one line."""
+    from bvphys.errors import BvphysError
+    from bvphys.model.seeding import seed_of
+
+    sc = parse_scenario({"noise": {"sigma": 0.05}, "training": QUICK})
+    ss = np.random.SeedSequence(12)
+    a = Trainer(sc, train_params(QUICK), ss, tmp_path / "a")
+    assert a.seed == seed_of(np.random.SeedSequence(12))
+    with pytest.raises(BvphysError, match="cannot be checkpointed"):
+        Trainer(sc, train_params(QUICK), np.random.default_rng(0), tmp_path / "b")
