@@ -45,7 +45,7 @@ def controller_code(controller: Controller) -> tuple[int, FloatArray] | None:
     exp(-kappa^2)]`` (uniform centres only). The kernels wire each sensor to its own
     wheel: a contralateral controller runs on the numpy engine.
     """
-    if getattr(controller, "wiring", "ipsilateral") != "ipsilateral":
+    if not controller.ipsilateral:
         return None
     if isinstance(controller, LinearController):
         return LINE, np.array([[controller.a, controller.s0]])

@@ -91,6 +91,14 @@ class Connection:
     a subclass gives ``F`` and its filter (``filter_taus`` and ``filter_start``), and may
     be wired contralaterally (``wiring``: the left reading drives the right wheel)."""
 
+    #: the default wiring (a subclass with a ``wiring`` field overrides it per instance)
+    wiring: str = "ipsilateral"
+
+    @property
+    def ipsilateral(self) -> bool:
+        """Whether each sensor drives its own wheel (the paper's vehicle 3a)."""
+        return self.wiring == "ipsilateral"
+
     def F(self, s: FloatArray) -> FloatArray:  # pragma: no cover - every subclass has one
         raise NotImplementedError
 
@@ -148,9 +156,7 @@ class Connection:
     def _wired(self, commands: FloatArray) -> FloatArray:
         """The commands per wheel ``(B, 2)``: as computed per sensor (ipsilateral), or
         crossed over (contralateral: the left sensor's F drives the right wheel)."""
-        if getattr(self, "wiring", "ipsilateral") == "contralateral":
-            return np.ascontiguousarray(commands[:, ::-1])
-        return commands
+        return commands if self.ipsilateral else np.ascontiguousarray(commands[:, ::-1])
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ def vehicle_coefficients(
     for ipsilateral wiring (the paper's vehicle 3a): a contralateral controller is
     refused.
     """
-    if getattr(controller, "wiring", "ipsilateral") != "ipsilateral":
+    if not controller.ipsilateral:
         raise BvphysError(
             "eqs. (3)-(5) describe ipsilateral wiring (vehicle 3a); simulate a contralateral "
             "vehicle with the kinematic or physics backend"

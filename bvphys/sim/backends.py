@@ -41,10 +41,10 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import Controller
-from bvphys.model.sensors import noisy_readings, true_readings
+from bvphys.model.sensors import true_readings
 from bvphys.model.world import World, heading_ok
 from bvphys.sim.episodes import step_reward
-from bvphys.sim.kinematic import kinematic_step
+from bvphys.sim.kinematic import kinematic_step, sense_and_act
 from bvphys.sim.sde import sde_vehicle_step
 from bvphys.sim.state import SimState, keep_stopped
 
@@ -200,11 +200,20 @@ class _Reference:
             )
         self.spec = spec
         self._plan: kernels.KernelPlan | None = None
+        self._compiled: bool | None = None
 
     def init(self, poses0: FloatArray, rng: np.random.Generator) -> SimState:
         return initial_state(self.spec, poses0, rng)
 
     def compiled(self, state: SimState) -> bool:
+        """Whether the kernels run this backend's blocks: decided once, on the first state
+        it sees (a raw-started filter, NaN until its first reading, keeps the numpy engine
+        for the whole run), not again on every block."""
+        if self._compiled is None:
+            self._compiled = self._decide(state)
+        return self._compiled
+
+    def _decide(self, state: SimState) -> bool:
         sp = self.spec
         if sp.engine == "numpy":
             return False
@@ -275,7 +284,7 @@ class Sde(_Reference):
     model = staticmethod(sde_vehicle_step)
 
     def __init__(self, spec: RunSpec) -> None:
-        if getattr(spec.controller, "wiring", "ipsilateral") != "ipsilateral":
+        if not spec.controller.ipsilateral:
             raise BvphysError(
                 "the sde backend is eqs. (3)-(5), derived for ipsilateral wiring (vehicle 3a); "
                 "run a contralateral vehicle on --backend kinematic or physics"
@@ -319,8 +328,9 @@ class Physics:
             poses: FloatArray, e: FloatArray, memory: FloatArray | None
         ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
             now = batch.current_poses()  # the bodies' own state is the truth
-            readings = noisy_readings(w.stimulus, w.vehicle, w.noise, sp.sigma, now, e, sp.h)
-            commands, mem = sp.controller.act(memory, readings, sp.h)
+            readings, commands, mem = sense_and_act(
+                w, sp.controller, sp.sigma, now, e, sp.h, memory
+            )
             wheels = w.vehicle.clip(commands)
             return batch.drive(wheels), readings, wheels, mem
 

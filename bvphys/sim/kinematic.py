@@ -30,6 +30,24 @@ from bvphys.model.world import World
 FloatArray = NDArray[np.float64]
 
 
+def sense_and_act(
+    world: World,
+    controller: Controller,
+    sigma: FloatArray | float,
+    poses: FloatArray,
+    eps: FloatArray,
+    h: float,
+    memory: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """The first half of every model's step: the noisy readings ``(B, 2)`` at poses ``(B,
+    3)`` with standard normals ``eps (B, 2)`` (eqs. 1-2), and the controller's commands
+    ``(B, 2)`` (before the body clips them) and new memory
+    (:meth:`~bvphys.model.controllers.Connection.act`)."""
+    readings = noisy_readings(world.stimulus, world.vehicle, world.noise, sigma, poses, eps, h)
+    commands, memory = controller.act(memory, readings, h)
+    return readings, commands, memory
+
+
 def kinematic_step(
     world: World,
     controller: Controller,
@@ -48,7 +66,6 @@ def kinematic_step(
     ``s~ = s~ + K (s - s~)``); the raw readings are returned.
     """
     veh = world.vehicle
-    readings = noisy_readings(world.stimulus, veh, world.noise, sigma, poses, eps, h)
-    commands, memory = controller.act(memory, readings, h)
+    readings, commands, memory = sense_and_act(world, controller, sigma, poses, eps, h, memory)
     wheels = veh.clip(commands)
     return unicycle_step(poses, wheels, veh.wheelbase, h), readings, wheels, memory

@@ -160,11 +160,9 @@ def _noise_index(noise_index: NDArray[np.intp] | None, b: int) -> NDArray[np.int
     return idx
 
 
-def _continued(state: SimState, controller: Controller, b: int | None, h: float) -> SimState:
+def _continued(state: SimState, controller: Controller, h: float) -> SimState:
     """A caller's state, checked against the controller, copied (never written to)."""
     state.check()
-    if b is not None and b != state.batch_size:
-        raise BvphysError(f"start poses for {b} vehicles, but the state holds {state.batch_size}")
     wants = controller.memory_gains(state.batch_size, h) is not None
     if wants and state.memory is None:
         raise BvphysError(
@@ -259,9 +257,9 @@ def simulate(
         assert poses is not None
         st = engine_.init(poses, rng)
     else:
-        st = _continued(state, controller, None, h)
+        st = _continued(state, controller, h)
     compiled = engine_.compiled(st)
-    start = st.poses.copy()
+    start, alive0 = st.poses.copy(), st.alive.copy()  # the steps reuse st's arrays
     t0 = st.steps * h
     if record:
         path = np.empty((n + 1, b, 3))
@@ -269,7 +267,7 @@ def simulate(
         read_path = np.empty((n, b, 2))
         wheel_path = np.empty((n, b, 2))
         alive_path = np.empty((n + 1, b), dtype=bool)
-        alive_path[0] = st.alive
+        alive_path[0] = alive0
     # at least a few steps per block: each kernel call loads and stores the whole state
     block = min(n, max(_MIN_BLOCK_STEPS, _NOISE_BLOCK // (2 * b)))
     for k0, eps_block in noise_blocks(rng, n, block, spec.n_noise, compiled and threads > 1):
@@ -287,7 +285,6 @@ def simulate(
         return Rollout(
             t0 + np.arange(n + 1, dtype=np.float64) * h, path, read_path, wheel_path, alive_path, st
         )
-    alive0 = np.ones(b, dtype=bool) if state is None else state.alive
     return Rollout(
         np.array([t0, t0 + n * h]),
         np.stack([start, st.poses]),

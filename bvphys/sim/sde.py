@@ -30,9 +30,9 @@ from bvphys.model.controllers import Controller
 from bvphys.model.drive import unicycle_step
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sde import no_backward, vehicle_coefficients
-from bvphys.model.sensors import noisy_readings
 from bvphys.model.stimulus import Stimulus
 from bvphys.model.world import World
+from bvphys.sim.kinematic import sense_and_act
 
 FloatArray = NDArray[np.float64]
 
@@ -116,8 +116,7 @@ def sde_vehicle_step(
     with the commands ``F(q)``; without backward motion (``clip_wheels``) the forward
     displacement is clipped at 0, as in eq. (5)'s backend, not each wheel."""
     veh = world.vehicle
-    readings = noisy_readings(world.stimulus, veh, world.noise, sigma, poses, eps, h)
-    commands, new_memory = controller.act(memory, readings, h)
+    readings, commands, new_memory = sense_and_act(world, controller, sigma, poses, eps, h, memory)
     if memory is None:
         new = sde_step(world.stimulus, controller, veh, world.noise, sigma, poses, eps, h)
         return new, readings, veh.clip(commands), None
