@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any, NamedTuple, overload
 
 import numpy as np
@@ -189,10 +189,16 @@ class SigmaResult:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     def __getitem__(self, key: str) -> Any:
-        return self.to_dict()[key]
+        if key not in _ROW_FIELDS:
+            raise KeyError(key)
+        value = getattr(self, key)
+        return list(value) if isinstance(value, tuple) else value  # as to_dict() has it
 
     def __contains__(self, key: object) -> bool:
-        return key in self.to_dict()
+        return key in _ROW_FIELDS
+
+
+_ROW_FIELDS = frozenset(f.name for f in fields(SigmaResult))
 
 
 @dataclass(frozen=True)
