@@ -109,6 +109,7 @@ from numpy.typing import NDArray
 from bvphys.envs.core import Batch
 from bvphys.envs.params import EnvParams
 from bvphys.errors import BvphysError
+from bvphys.model.seeding import run_seed
 
 FloatArray = NDArray[np.float64]
 ObsArray = NDArray[np.float32]
@@ -301,12 +302,12 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
                     f"reset(seed=...) takes one seed per sub-environment: {self.num_envs}, "
                     f"got {len(seed)}"
                 )
-            seeds = [_seed_int(s) for s in seed]
+            seeds = [run_seed(s) for s in seed]
             self._np_random = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seeds)))
             self._np_random_seed = -1
             self._b.seed(lanes, [seeds[i] for i in lanes])
         elif seed is not None:  # one int seeds sub-environment i with seed + i
-            seed = _seed_int(seed)
+            seed = run_seed(seed)
             self._np_random, self._np_random_seed = seeding.np_random(seed)
             self._b.seed(lanes, [seed + int(i) for i in lanes])
         elif self._b.streams is None:  # unseeded: seeds drawn from np_random
@@ -436,13 +437,6 @@ def _reset_mask(mask: Any, n: int) -> NDArray[np.bool_] | None:
     if not mask.any():
         raise BvphysError("options['reset_mask'] must reset at least one sub-environment")
     return mask
-
-
-def _seed_int(seed: Any) -> int:
-    """A seed as Gymnasium takes it: an integer >= 0."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise BvphysError(f"a seed must be an integer >= 0, got {seed!r}")
-    return int(seed)
 
 
 def _fresh_seed(rng: np.random.Generator) -> int:
