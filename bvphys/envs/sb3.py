@@ -8,8 +8,8 @@ ended episode in ``info["terminal_observation"]``: the adapter runs the vector e
 Gymnasium's ``SAME_STEP`` autoreset mode, which is exactly that, so no sample is a dummy
 step. Each ended episode's info also has ``TimeLimit.truncated`` (truncated and not
 terminated, for SB3's bootstrapping), ``is_success`` (SB3 logs ``rollout/success_rate``
-from it), the true ``stimulus``, ``lost``, and ``episode`` ``{"r", "l", "t"}`` (return,
-length in steps, seconds since the adapter was made), as SB3's ``Monitor`` would add.
+from it), the true ``stimulus`` and ``lost``; :class:`SB3VecEnv` is SB3's own
+``VecMonitor`` over the adapter, which adds ``episode`` ``{"r", "l", "t"}``.
 
 Seeds: ``VecEnv.seed(s)`` gives SB3's list ``[s, s+1, ...]``: at the next ``reset()``
 sub-environment i is the single env seeded with ``s + i``
@@ -58,9 +58,6 @@ class _Adapter(VecEnv):
         self.env = env
         self.render_mode = env.render_mode
         self._actions: NDArray[Any] | None = None
-        self._returns = np.zeros(env.num_envs)
-        self._lengths = np.zeros(env.num_envs, dtype=np.int64)
-        self._t0 = time.perf_counter()
         super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
 
     def reset(self) -> NDArray[np.float32]:
@@ -71,8 +68,6 @@ class _Adapter(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        self._returns[:] = 0.0
-        self._lengths[:] = 0
         return obs
 
     def step_async(self, actions: NDArray[Any]) -> None:
@@ -83,14 +78,11 @@ class _Adapter(VecEnv):
             raise BvphysError("step_wait() called before step_async()")
         obs, reward, term, trunc, info = self.env.step(self._actions)
         self._actions = None
-        self._returns += reward
-        self._lengths += 1
         done = term | trunc
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         idx = np.flatnonzero(done)
         if len(idx):
             final, last = info["final_info"], info["final_obs"]
-            now = round(time.perf_counter() - self._t0, 6)
             for i in idx:  # SB3's API is a list of dicts; only ended episodes fill theirs
                 infos[i] = {
                     "terminal_observation": last[i],
@@ -98,10 +90,7 @@ class _Adapter(VecEnv):
                     "is_success": bool(final["is_success"][i]),
                     "stimulus": float(final["stimulus"][i]),
                     "lost": bool(final["lost"][i]),
-                    "episode": {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": now},
                 }
-            self._returns[idx] = 0.0
-            self._lengths[idx] = 0
         return obs, reward.astype(np.float32), done, infos
 
     def close(self) -> None:
