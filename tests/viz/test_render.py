@@ -337,8 +337,9 @@ def test_several_sigmas_render_side_by_side(tmp_path, capsys):
         body[:40] = False
         ys, xs = np.nonzero(body)
         spreads.append(xs.std() + ys.std())
-    # sigma 0: one spot (the pixels' spread is the drawn vehicle's own, ~5 px); sigma
-    # 0.3: spread as at sigma 0.1 in the test above (> 15 px on each axis)
+    # sigma 0: every vehicle on one spot, so the spread is one drawn body's own: a disk
+    # of r = MIN_BODY_PX = 6 px has a pixel sd of r / 2 per axis, 6 for the sum; allowed
+    # twice that. Sigma 0.3: spread as at sigma 0.1 in the test above (> 15 px per axis).
     assert spreads[0] < 12 and spreads[1] > 30, spreads
     too_many = ["render", "paper/fig5", "--compare", "naive,line", "--sigma", "0", "0.1", "0.2"]
     assert main([*too_many, "--out", str(tmp_path / "x.gif"), "--quiet"]) == 2
