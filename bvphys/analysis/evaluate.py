@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Controller
+from bvphys.model.classes import AnyController
 from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
 from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
@@ -117,7 +117,7 @@ class Windowed(NamedTuple):
 
 def run_with_window(
     world: World,
-    controller: Controller,
+    controller: AnyController,
     poses0: FloatArray | None,
     duration: float,
     h: float,
@@ -242,7 +242,7 @@ class Evaluation(Sequence[SigmaResult]):
 
 def evaluate(
     world: World,
-    controller: Controller,
+    controller: AnyController,
     sigmas: Sequence[float],
     *,
     start: Sequence[float],
@@ -311,7 +311,7 @@ TABLE2_START = (-2.8, 1.2, 0.0)
 
 def evaluate_tables(
     world: World,
-    controller: Controller,
+    controller: AnyController,
     sigmas: Sequence[float],
     duration: float,
     trajectories: int,

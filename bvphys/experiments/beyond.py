@@ -31,7 +31,8 @@ from bvphys.io.beyond import BeyondParams
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.scenario import Scenario
 from bvphys.learn.sweep import make_executor, sweep
-from bvphys.model.controllers import Controller, LinearController
+from bvphys.model.classes import AnyController
+from bvphys.model.controllers import LinearController
 from bvphys.model.filters import filter_of
 from bvphys.model.seeding import seed_of
 from bvphys.viz.plots import beyond_frontier_figure, frontier_figure, save_figure, tau_figure
@@ -47,7 +48,7 @@ def _se(p: float, n: int) -> float:
 
 
 def _success_at(
-    world: Any, ctrl: Controller, sigma: float, n: int, seed: int, duration: float
+    world: Any, ctrl: AnyController, sigma: float, n: int, seed: int, duration: float
 ) -> float:
     """Table II success at ``duration`` from the Table II start on noise ``seed``."""
     rng = np.random.default_rng(seed)
@@ -57,7 +58,7 @@ def _success_at(
     return float(row["success_rate"])
 
 
-def _success(world: Any, ctrl: Controller, sigma: float, n: int, seed: int) -> float:
+def _success(world: Any, ctrl: AnyController, sigma: float, n: int, seed: int) -> float:
     return _success_at(world, ctrl, sigma, n, seed, T8)
 
 
@@ -135,7 +136,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     grid_sigmas = sorted({*bp.tau_sigmas, last})
     grid = line_grid(scenario, bp, grid_sigmas, seed_of(grid_ss))
     best_line = max(grid[last], key=lambda g: g["success"])
-    ctrls: dict[str, Controller] = {
+    ctrls: dict[str, AnyController] = {
         name: get_controller(scenario, name, ctx) for name in ex.controllers
     }
     ctrls[f"best filtered line a={best_line['a']:g}, tau={best_line['tau']:g}"] = _line(

@@ -13,7 +13,7 @@ from bvphys.io.controllers import build_controller
 from bvphys.io.files import write_csv, write_json
 from bvphys.io.scenario import Scenario, load_scenario
 from bvphys.io.training import QUICK
-from bvphys.model.controllers import Controller
+from bvphys.model.classes import AnyController
 from bvphys.model.seeding import seed_of
 
 
@@ -122,8 +122,8 @@ class RunContext:
         return QUICK.get(preset, "quick")
 
 
-def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller:
-    """Controller ``name`` of the scenario: built in, loaded from a file, or trained.
+def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> AnyController:
+    """The controller ``name`` of the scenario: built in, loaded from a file, or trained.
 
     A controller with ``train = "..."`` is trained with that scenario into
     ``ctx.cache/TRAINING_SCENARIO_NAME/`` (reused when already there); the others are

@@ -28,6 +28,7 @@ from bvphys.kernels.scalar import (
     controller_code,
     wheel_forces,
 )
+from bvphys.model.classes import AnyController
 from bvphys.model.controllers import Controller, LinearController
 from bvphys.model.filters import has_filter
 from bvphys.model.world import World
@@ -64,7 +65,7 @@ _NO_RECORD = Record(
 
 
 def supported(
-    controller: Controller, world: World | None = None, filtered: bool | None = None
+    controller: AnyController, world: World | None = None, filtered: bool | None = None
 ) -> bool:
     """Whether the compiled kernels can run ``controller`` (a line, or an RBF / RBF batch
     with equally spaced centres) in ``world``. A controller with a sensor filter

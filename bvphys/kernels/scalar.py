@@ -25,7 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.kernels.codes import LINE, RBF
-from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+from bvphys.model.classes import AnyController
+from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 
 try:  # numba is a dependency, but keep the reference path usable without it
     from numba import njit, prange
@@ -37,7 +38,7 @@ except ImportError:  # pragma: no cover
 FloatArray = NDArray[np.float64]
 
 
-def controller_code(controller: Controller) -> tuple[int, FloatArray] | None:
+def controller_code(controller: AnyController) -> tuple[int, FloatArray] | None:
     """``(kind, params (R, P))`` for the kernels, or None if the controller is not supported.
 
     One row (R = 1) is shared by all vehicles; an :class:`RBFBatch` gives one row per

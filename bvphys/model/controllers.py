@@ -16,9 +16,10 @@ frozen: its parameters. What it remembers between steps, its *memory* ``(B, k)``
 for a memoryless F), lives in the simulation state (:class:`bvphys.sim.state.SimState`)
 and goes through two pure methods, the protocol every backend drives:
 
-* ``init_state(s_true (B, 2), sigma (B,), noise, h, draw) -> memory | None`` from the
-  true readings at the start pose (``draw()`` gives ``(B, 2)`` standard normals from the
-  settling stream, called only if needed);
+* ``init_state(s_true (B, 2), sigma (B,), noise, h, draw, poses) -> memory | None`` from
+  the true readings at the start poses ``(B, 3)`` (``draw()`` gives ``(B, 2)`` standard
+  normals from the settling stream, called only if needed; a vehicle that dead-reckons,
+  the Bayesian seeker, starts from ``poses``);
 * ``act(memory, readings (B, 2), h) -> (commands (B, 2), memory)``: the wheel commands
   before the body clips them (speed units), and the new memory.
 
@@ -122,6 +123,10 @@ class Connection:
         gains = filter_gains(taus, h)
         return None if np.all(gains == 1.0) else gains
 
+    def keeps_memory(self, b: int, h: float) -> bool:
+        """Whether B vehicles with step ``h`` carry a memory between steps."""
+        return self.memory_gains(b, h) is not None
+
     def init_state(
         self,
         s_true: FloatArray,
@@ -129,6 +134,7 @@ class Connection:
         noise: NoiseParams,
         h: float,
         draw: Callable[[], FloatArray],
+        poses: FloatArray | None = None,
     ) -> FloatArray | None:
         """The memory at the start from the true readings ``s_true (B, 2)`` and noise
         intensities ``sigma (B,)``: None without a filter, the settled filter (one call of
@@ -147,11 +153,16 @@ class Connection:
         2)``; without memory the commands are ``F(s)`` of the readings themselves."""
         if memory is None:
             return self._wired(self.F(readings)), None
+        seen = self.filtered(memory, readings, h)
+        return self._wired(self.F(seen)), seen
+
+    def filtered(self, memory: FloatArray, readings: FloatArray, h: float) -> FloatArray:
+        """The filtered readings ``(B, 2)``: one step of the filter from ``memory (B, 2)``
+        with this step's ``readings (B, 2)``."""
         gains = self.memory_gains(readings.shape[0], h)
         if gains is None:  # pragma: no cover - a memory is only made with gains
             raise BvphysError("this controller keeps no memory at this step size")
-        seen = filter_update(memory, readings, gains)
-        return self._wired(self.F(seen)), seen
+        return filter_update(memory, readings, gains)
 
     def _wired(self, commands: FloatArray) -> FloatArray:
         """The commands per wheel ``(B, 2)``: as computed per sensor (ipsilateral), or
@@ -202,9 +213,9 @@ class LinearController(Connection):
 
     def to_json(self) -> dict[str, Any]:
         if (self.a, self.s0) == (1.0, 4.0):
-            return _with_wiring(_with_filter({"type": "naive"}, self.filter), self.wiring)
+            return _with_wiring(with_filter({"type": "naive"}, self.filter), self.wiring)
         out = {"type": "line", "a": self.a, "s0": self.s0}
-        return _with_wiring(_with_filter(out, self.filter), self.wiring)
+        return _with_wiring(with_filter(out, self.filter), self.wiring)
 
 
 def _with_wiring(out: dict[str, Any], wiring: str) -> dict[str, Any]:
@@ -214,7 +225,7 @@ def _with_wiring(out: dict[str, Any], wiring: str) -> dict[str, Any]:
     return out
 
 
-def _with_filter(out: dict[str, Any], f: SensorFilter | None) -> dict[str, Any]:
+def with_filter(out: dict[str, Any], f: SensorFilter | None) -> dict[str, Any]:
     """``out`` with the ``filter`` key of a filtered controller."""
     if f is not None:
         out["filter"] = {"tau": f.tau} if f.start == "settled" else {"tau": f.tau, "start": f.start}
@@ -338,7 +349,7 @@ class RBFController(Connection):
             "weights": list(self.weights),
         }
         out.update({k: v for k, v in self.meta.items() if k not in out and k != "filter"})
-        return _with_wiring(_with_filter(out, self.filter), self.wiring)
+        return _with_wiring(with_filter(out, self.filter), self.wiring)
 
 
 @dataclass(frozen=True)

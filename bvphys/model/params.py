@@ -9,6 +9,7 @@ section       key         default  meaning (units)
 ============  ==========  =======  ===============================================
 vehicle       delta       0.1      sensor separation (length)
 vehicle       wheelbase   0.045    wheel separation d (length); MODEL.md fit
+vehicle       v_max       none     top wheel speed (speed); the ladder's body: 4
 noise         sigma       0.0      noise intensity (stimulus * sqrt(time)), eq. (1)
 noise         form        constant sigma(s) = sigma * (offset + slope * s)
 physics       mass, ...            the rigid-body backend (:class:`PhysicsParams`)
@@ -39,6 +40,8 @@ MAX_MASS = 1e6
 #: 2 delta g0 / (eta r^3) ~ 3e-9, is some 1e7 times below the reading noise at sigma =
 #: 0.01: farther out no stimulus matters, and a number like 1e300 only overflows.
 MAX_LENGTH = 1e3
+#: Largest top wheel speed accepted (speed units).
+MAX_SPEED = 1e3
 
 
 def positive(name: str, value: float) -> None:
@@ -78,11 +81,16 @@ class VehicleParams:
             displacement is clipped at 0), as MODEL.md fixes; false gives the unclipped
             model of eq. (5), for the kinematic-vs-sde comparison (the compiled kernels
             clip, so an unclipped run takes the numpy path).
+        v_max: the top wheel speed (speed units), or None for no top (the paper's
+            experiments clip at 0 alone). MODEL.md's ladder gives every class the same
+            body with ``v_max = 4``, the naive line's top speed F(0). Applies only with
+            ``clip_wheels``.
     """
 
     delta: float = 0.1
     wheelbase: float = 0.045
     clip_wheels: bool = True
+    v_max: float | None = None
 
     def wheel_speeds(self, controller: Any, readings: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(B, 2)`` wheel commands of ``readings (B, 2)``: ``max(F(s), 0)`` (MODEL.md: no
@@ -91,15 +99,22 @@ class VehicleParams:
 
     def clip(self, commands: NDArray[np.float64]) -> NDArray[np.float64]:
         """The wheel speeds ``(B, 2)`` the body turns for commands ``(B, 2)`` (speed
-        units): ``max(command, 0)`` (no backward motion), or as commanded with
-        ``clip_wheels = false``."""
-        return np.maximum(commands, 0.0) if self.clip_wheels else commands
+        units): ``max(command, 0)`` (no backward motion) and at most ``v_max`` where it
+        is set, or as commanded with ``clip_wheels = false``."""
+        if not self.clip_wheels:
+            return commands
+        if self.v_max is None:
+            return np.maximum(commands, 0.0)
+        return np.clip(commands, 0.0, self.v_max)
 
     def __post_init__(self) -> None:
         positive("vehicle.delta", self.delta)
         positive("vehicle.wheelbase", self.wheelbase)
         at_most("vehicle.delta", self.delta, MAX_LENGTH)
         at_most("vehicle.wheelbase", self.wheelbase, MAX_LENGTH)
+        if self.v_max is not None:
+            positive("vehicle.v_max", self.v_max)
+            at_most("vehicle.v_max", self.v_max, MAX_SPEED)
 
 
 @dataclass(frozen=True)

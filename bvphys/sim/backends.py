@@ -40,7 +40,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Controller
+from bvphys.model.classes import AnyController
+from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 from bvphys.model.sensors import true_readings
 from bvphys.model.world import World, heading_ok
 from bvphys.sim.episodes import step_reward
@@ -87,7 +88,7 @@ class RunSpec:
     """
 
     world: World
-    controller: Controller
+    controller: AnyController
     sigma: FloatArray
     h: float
     terminate: bool = False
@@ -125,6 +126,17 @@ class Backend(Protocol):
         ...
 
 
+def actor(spec: RunSpec) -> AnyController:
+    """What acts in the numpy engine's step: the controller, or its compiled twin where
+    the kernels have one (the Bayesian seeker's posterior update) and the engine allows."""
+    if spec.engine == "numpy" or spec.controller.kind != "bayes":
+        return spec.controller
+    from bvphys.kernels.seeker import compiled_actor
+
+    ctrl: AnyController = compiled_actor(spec.controller)
+    return ctrl
+
+
 def initial_state(spec: RunSpec, poses: FloatArray, rng: np.random.Generator) -> SimState:
     """A fresh :class:`SimState` at ``poses (B, 3)`` with the controller's initial memory;
     a settled filter draws ``(n_noise, 2)`` normals from ``rng.spawn(1)[0]`` (the
@@ -136,7 +148,7 @@ def initial_state(spec: RunSpec, poses: FloatArray, rng: np.random.Generator) ->
         return eps if spec.noise_index is None else eps[spec.noise_index]
 
     s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
-    memory = spec.controller.init_state(s_true, spec.sigma, w.noise, spec.h, draw)
+    memory = spec.controller.init_state(s_true, spec.sigma, w.noise, spec.h, draw, poses)
     return SimState.start(poses, memory)
 
 
@@ -156,8 +168,12 @@ def reference_block(
         state.memory,
     )
     stim, h = spec.world.stimulus, spec.h
+    # a stopped vehicle keeps its memory: hand the step a copy, since a compiled twin
+    # may update its own memory in place (:mod:`bvphys.kernels.seeker`)
+    keep = spec.terminate
     for j in range(eps.shape[0]):
-        new, readings, wheels, mem = move(poses, eps[j], memory)
+        given = memory.copy() if keep and memory is not None else memory
+        new, readings, wheels, mem = move(poses, eps[j], given)
         returns = returns + np.where(alive, step_reward(readings, wheels, h, spec.moving_only), 0)
         if spec.terminate:
             new = keep_stopped(alive, new, poses)
@@ -199,6 +215,7 @@ class _Reference:
                 "(or a world without obstacles)"
             )
         self.spec = spec
+        self._actor = actor(spec)
         self._plan: kernels.KernelPlan | None = None
         self._compiled: bool | None = None
 
@@ -215,8 +232,8 @@ class _Reference:
 
     def _decide(self, state: SimState) -> bool:
         sp = self.spec
-        if sp.engine == "numpy":
-            return False
+        if sp.engine == "numpy" or self._actor is not sp.controller:
+            return False  # a compiled twin (the seeker) acts inside the numpy loop
         from bvphys import kernels
 
         mem = state.memory
@@ -224,7 +241,8 @@ class _Reference:
             ok = kernels.supported(sp.controller, sp.world, filtered=False)
         else:  # the SIMD kernels keep a filter started settled or handed over (not raw)
             ok = kernels.supported(sp.controller, sp.world) and bool(np.all(np.isfinite(mem)))
-        ok = ok and sp.world.vehicle.clip_wheels
+        # the kernels clip at 0 alone: a top speed (or no clip) takes the numpy engine
+        ok = ok and sp.world.vehicle.clip_wheels and sp.world.vehicle.v_max is None
         if sp.engine == "kernels" and not ok:
             raise BvphysError(
                 f"the compiled kernels do not support {type(sp.controller).__name__} here"
@@ -243,6 +261,7 @@ class _Reference:
             gains = None
             if state.memory is not None:
                 gains = sp.controller.memory_gains(state.batch_size, sp.h)
+            assert isinstance(sp.controller, LinearController | RBFController | RBFBatch)
             self._plan = kernels.plan(
                 self.name,
                 sp.world,
@@ -263,7 +282,7 @@ class _Reference:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """One control step of the model's numpy reference (:data:`Move`)."""
         sp = self.spec
-        return type(self).model(sp.world, sp.controller, sp.sigma, poses, eps, sp.h, memory)
+        return type(self).model(sp.world, self._actor, sp.sigma, poses, eps, sp.h, memory)
 
     #: the model's numpy step (its signature: :func:`bvphys.sim.kinematic.kinematic_step`)
     model: Callable[..., tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]]
@@ -284,10 +303,21 @@ class Sde(_Reference):
     model = staticmethod(sde_vehicle_step)
 
     def __init__(self, spec: RunSpec) -> None:
+        if not hasattr(spec.controller, "d2F"):
+            raise BvphysError(
+                f"the sde backend is eqs. (3)-(5) of a connection function F(s); the "
+                f"{spec.controller.name} controller has none: run it on --backend kinematic "
+                "or physics"
+            )
         if not spec.controller.ipsilateral:
             raise BvphysError(
                 "the sde backend is eqs. (3)-(5), derived for ipsilateral wiring (vehicle 3a); "
                 "run a contralateral vehicle on --backend kinematic or physics"
+            )
+        if spec.world.vehicle.v_max is not None:
+            raise BvphysError(
+                "the sde backend is eqs. (3)-(5), which have no top wheel speed; set no "
+                "vehicle.v_max, or run on --backend kinematic or physics"
             )
         super().__init__(spec)
 
@@ -302,6 +332,7 @@ class Physics:
         if spec.engine == "kernels":
             raise BvphysError("the compiled kernels do not run the physics backend")
         self.spec = spec
+        self._actor = actor(spec)
 
     def init(self, poses0: FloatArray, rng: np.random.Generator) -> SimState:
         from bvphys.sim.physics import PhysicsBatch  # pymunk only when asked for
@@ -328,9 +359,7 @@ class Physics:
             poses: FloatArray, e: FloatArray, memory: FloatArray | None
         ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
             now = batch.current_poses()  # the bodies' own state is the truth
-            readings, commands, mem = sense_and_act(
-                w, sp.controller, sp.sigma, now, e, sp.h, memory
-            )
+            readings, commands, mem = sense_and_act(w, self._actor, sp.sigma, now, e, sp.h, memory)
             wheels = w.vehicle.clip(commands)
             return batch.drive(wheels), readings, wheels, mem
 

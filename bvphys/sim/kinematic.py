@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.model.controllers import Controller
+from bvphys.model.classes import AnyController
 from bvphys.model.drive import unicycle_step
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
@@ -32,7 +32,7 @@ FloatArray = NDArray[np.float64]
 
 def sense_and_act(
     world: World,
-    controller: Controller,
+    controller: AnyController,
     sigma: FloatArray | float,
     poses: FloatArray,
     eps: FloatArray,
@@ -50,7 +50,7 @@ def sense_and_act(
 
 def kinematic_step(
     world: World,
-    controller: Controller,
+    controller: AnyController,
     sigma: FloatArray | float,
     poses: FloatArray,
     eps: FloatArray,

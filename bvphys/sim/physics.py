@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.kernels import HAVE_NUMBA, wheel_forces
-from bvphys.model.controllers import Controller
+from bvphys.model.classes import AnyController
 from bvphys.model.obstacles import (
     Box,
     Circle,
@@ -51,6 +51,8 @@ from bvphys.model.obstacles import (
     bounds,
     start_inside_obstacle,
 )
+from bvphys.model.seeker import BayesSeeker
+from bvphys.model.steer import SteerBatch, SteerController
 from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
@@ -122,7 +124,7 @@ class PhysicsBatch:
     def __init__(
         self,
         world: World,
-        controller: Controller,
+        controller: AnyController,
         sigma: FloatArray,
         h: float,
         poses0: FloatArray,
@@ -206,16 +208,29 @@ class PhysicsBatch:
         """The largest wheel speed (speed units) the controller commands over the readings
         it can see: the stimulus range ``[0, peak]`` widened by four noise standard
         deviations ``4 sigma_max / sqrt(h)`` (the noise form taken at its largest)."""
+        return min(self._commanded_top(), self.world.vehicle.v_max or math.inf)
+
+    def _commanded_top(self) -> float:
+        """The top of :attr:`top_speed` before the body's own ``v_max``: an F(s) over
+        the readings, a seeker's ``v_max``; the steering classes command ``V -+ omega
+        d / 2``, bounded by their RBFs' absolute weights at these readings."""
         g = np.max(np.abs(self.world.noise.shape(np.array([0.0, self.world.stimulus.peak]))))
         spread = 4.0 * float(np.max(self.sigma, initial=0.0)) * g / math.sqrt(self.h)
         s = np.linspace(-spread, self.world.stimulus.peak + spread, 201)
-        return float(np.max(self.controller.speed(s)))
+        ctrl = self.controller
+        if isinstance(ctrl, BayesSeeker):
+            return ctrl.v_max
+        if isinstance(ctrl, SteerController | SteerBatch):
+            rows = np.atleast_2d(np.abs(np.asarray(ctrl.v_weights))).max(axis=0)
+            krow = np.atleast_2d(np.abs(np.asarray(ctrl.k_weights))).max(axis=0)
+            turn = 0.5 * ctrl.ratio * (self.world.stimulus.peak + 2 * spread)
+            return float(np.sum(rows) + turn * np.sum(krow))
+        return float(np.max(ctrl.speed(s)))
 
     def _lane_offsets(self, poses0: FloatArray, horizon: float) -> FloatArray:
         if not self.world.obstacles:
             return np.zeros((self.b, 2))
-        s = np.linspace(-2.0, 2 * self.world.stimulus.peak + 2.0, 201)
-        v_max = max(4.0, float(np.max(self.controller.speed(s))))
+        v_max = max(4.0, self.top_speed)
         box = bounds(self.world.obstacles)
         assert box is not None
         extent = max(abs(v) for v in box + tuple(np.abs(poses0[:, :2]).max(axis=0)))

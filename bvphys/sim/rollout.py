@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from bvphys import kernels
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Controller
+from bvphys.model.classes import AnyController
 from bvphys.model.params import MAX_SIGMA, NoiseParams, steps_for
 from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
@@ -160,23 +160,23 @@ def _noise_index(noise_index: NDArray[np.intp] | None, b: int) -> NDArray[np.int
     return idx
 
 
-def _continued(state: SimState, controller: Controller, h: float) -> SimState:
+def _continued(state: SimState, controller: AnyController, h: float) -> SimState:
     """A caller's state, checked against the controller, copied (never written to)."""
     state.check()
-    wants = controller.memory_gains(state.batch_size, h) is not None
+    wants = controller.keeps_memory(state.batch_size, h)
     if wants and state.memory is None:
         raise BvphysError(
-            "this controller filters its readings but the state has no memory: continue "
+            "this controller keeps a memory but the state has none: continue "
             "from a state that simulate returned for it"
         )
     if not wants and state.memory is not None:
-        raise BvphysError("the state holds a filter's memory, but this controller has none")
+        raise BvphysError("the state holds a memory, but this controller keeps none")
     return state.copy()
 
 
 def simulate(
     world: World,
-    controller: Controller,
+    controller: AnyController,
     poses0: FloatArray | None,
     t_f: float,
     h: float,

@@ -21,7 +21,7 @@ import numpy as np
 from bvphys.errors import BvphysError
 from bvphys.io.scenario import Scenario
 from bvphys.kernels import Record
-from bvphys.model.controllers import Controller
+from bvphys.model.classes import AnyController
 from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.sim.backends import Backend, RunSpec, make_backend
 from bvphys.sim.rollout import simulate
@@ -38,7 +38,7 @@ class Panel:
     levels side by side) its own sigma (None: the setup's)."""
 
     label: str
-    controller: Controller
+    controller: AnyController
     sigma: float | None = None
 
 

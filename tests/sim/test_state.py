@@ -146,9 +146,9 @@ def test_a_callers_state_is_never_changed():
 def test_bad_states_are_refused():
     head = simulate(World(), FILTERED, np.tile(START, (4, 1)), 1.0, H, np.random.default_rng(0))
     rng = np.random.default_rng(0)
-    with pytest.raises(BvphysError, match="no memory"):
+    with pytest.raises(BvphysError, match="the state has none"):
         simulate(World(), FILTERED, None, 1.0, H, rng, state=SimState.start(np.zeros((4, 3))))
-    with pytest.raises(BvphysError, match="has none"):
+    with pytest.raises(BvphysError, match="keeps none"):
         simulate(World(), LinearController(), None, 1.0, H, rng, state=head.state)
     with pytest.raises(BvphysError, match="not both"):
         simulate(World(), FILTERED, np.zeros((4, 3)), 1.0, H, rng, state=head.state)

@@ -1,0 +1,293 @@
+"""The Bayesian seeker's step, compiled: the posterior update is the ladder's hot loop.
+
+:class:`CompiledSeeker` wraps a :class:`bvphys.model.seeker.BayesSeeker` and has its
+``init_state`` / ``act``; ``act`` runs :func:`_step` over the batch (numba, one vehicle
+after another, the G hypotheses of each vectorised). It computes what the numpy
+reference computes, in the same order per hypothesis (held to it at 1e-9 in
+``tests/kernels/test_seeker_kernel.py``); the sums over hypotheses are in another order
+(numpy sums pairwise), which moves the result by rounding only.
+
+Per vehicle, four passes over the G hypotheses: the log-likelihood update (a division
+per sensor, the reading variance's log only where the noise is not constant), the
+maximum, the shift and ``e^L`` (:func:`bvphys.kernels.vecmath.vexp`), the five weighted
+sums. The maximum and the sums are reductions, compiled with reassociation allowed (so
+that LLVM vectorises them); the passes with ``vexp`` keep IEEE order (its rounding trick
+needs it).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.kernels.scalar import HAVE_NUMBA
+from bvphys.model.seeker import HEAD, BayesSeeker
+
+FloatArray = NDArray[np.float64]
+
+if HAVE_NUMBA:
+    from numba import njit
+
+    from bvphys.kernels.vecmath import NO_NRT, vexp
+
+    _FAST = {**NO_NRT, "fastmath": {"contract", "reassoc", "nsz", "arcp"}}
+
+    @njit(**NO_NRT)
+    def _update(
+        row: Any, gx: Any, gy: Any, par: Any, pts: Any, sl: float, sr: float, h: float
+    ) -> None:  # pragma: no cover - compiled
+        """``row += log likelihood`` of readings ``sl, sr`` at sensors ``pts``, in place
+        (one array: two that alias would fail LLVM's overlap check and run scalar)."""
+        g0, eta, a11, a12, a22, nc0, nc1, sig, msd2 = (
+            par[0],
+            par[1],
+            par[2],
+            par[3],
+            par[4],
+            par[5],
+            par[6],
+            par[7],
+            par[8],
+        )
+        xl, yl, xr, yr = pts[0], pts[1], pts[2], pts[3]
+        s2h = sig * sig / h
+        for g in range(gx.shape[0]):
+            dx = xl - gx[g]
+            dy = yl - gy[g]
+            pl = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+            dx = xr - gx[g]
+            dy = yr - gy[g]
+            pr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+            ul = nc0 + nc1 * pl
+            ur = nc0 + nc1 * pr
+            vl = ul * ul * s2h + msd2
+            vr = ur * ur * s2h + msd2
+            el = sl - pl
+            er = sr - pr
+            row[g] = row[g] - 0.5 * (el * el / vl) - 0.5 * (er * er / vr)
+
+    @njit(**NO_NRT)
+    def _log_var(
+        new: Any, gx: Any, gy: Any, par: Any, pts: Any, h: float
+    ) -> None:  # pragma: no cover - compiled
+        """The reading variances' log terms, where they depend on the hypothesis."""
+        g0, eta, a11, a12, a22, nc0, nc1, sig, msd2 = (
+            par[0],
+            par[1],
+            par[2],
+            par[3],
+            par[4],
+            par[5],
+            par[6],
+            par[7],
+            par[8],
+        )
+        s2h = sig * sig / h
+        for g in range(gx.shape[0]):
+            for k in range(2):
+                dx = pts[2 * k] - gx[g]
+                dy = pts[2 * k + 1] - gy[g]
+                p = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+                u = nc0 + nc1 * p
+                new[g] -= 0.5 * math.log(u * u * s2h + msd2)
+
+    @njit(**_FAST)
+    def _max(v: Any) -> float:  # pragma: no cover - compiled
+        """``max(v)``, four running maxima (so that the loop vectorises)."""
+        m0 = m1 = m2 = m3 = -np.inf
+        n = v.shape[0] // 4
+        for j in range(n):
+            a, b, c, d = v[4 * j], v[4 * j + 1], v[4 * j + 2], v[4 * j + 3]
+            m0 = a if a > m0 else m0
+            m1 = b if b > m1 else m1
+            m2 = c if c > m2 else m2
+            m3 = d if d > m3 else m3
+        m = max(max(m0, m1), max(m2, m3))
+        for g in range(4 * n, v.shape[0]):
+            m = v[g] if v[g] > m else m
+        return m
+
+    @njit(**NO_NRT)
+    def _update_constant(
+        row: Any, gx: Any, gy: Any, par: Any, pts: Any, sl: float, sr: float, h: float
+    ) -> None:  # pragma: no cover - compiled
+        """:func:`_update` where the noise is constant (one variance for every hypothesis)."""
+        g0, eta, a11, a12, a22, nc0 = par[0], par[1], par[2], par[3], par[4], par[5]
+        u = nc0 * par[7]
+        inv = 0.5 / (u * u / h + par[8])
+        xl, yl, xr, yr = pts[0], pts[1], pts[2], pts[3]
+        for g in range(gx.shape[0]):
+            dx = xl - gx[g]
+            dy = yl - gy[g]
+            pl = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+            dx = xr - gx[g]
+            dy = yr - gy[g]
+            pr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+            el = sl - pl
+            er = sr - pr
+            row[g] = row[g] - inv * (el * el + er * er)
+
+    @njit(**NO_NRT)
+    def _shift_exp(v: Any, top: float, w: Any) -> None:  # pragma: no cover - compiled
+        for g in range(v.shape[0]):
+            x = v[g] - top
+            v[g] = x
+            w[g] = vexp(x)
+
+    @njit(**_FAST)
+    def _sums(w: Any, gx: Any, gy: Any, out: Any) -> None:  # pragma: no cover - compiled
+        s0 = 0.0
+        sx = 0.0
+        sy = 0.0
+        sxx = 0.0
+        syy = 0.0
+        for g in range(w.shape[0]):
+            a = w[g]
+            s0 += a
+            sx += a * gx[g]
+            sy += a * gy[g]
+            sxx += a * gx[g] * gx[g]
+            syy += a * gy[g] * gy[g]
+        out[0] = s0
+        out[1] = sx
+        out[2] = sy
+        out[3] = sxx
+        out[4] = syy
+
+    @njit(**NO_NRT)
+    def _step(
+        memory: Any,
+        readings: Any,
+        h: float,
+        gx: Any,
+        gy: Any,
+        par: Any,
+        commands: Any,
+        scratch: Any,
+        lpar: Any,
+        pts: Any,
+        sums: Any,
+    ) -> None:  # pragma: no cover - compiled
+        """One step of every vehicle, ``memory (B, 4 + G)`` in place (see
+        :meth:`BayesSeeker.act`); ``par`` = (g0, eta,
+        a11, a12, a22, nc0, nc1, delta, d, v_max, turn_gain, speed_gain, explore_sd,
+        model_sd^2)."""
+        half_delta = 0.5 * par[7]
+        d, v_max, turn, speed_gain, explore = par[8], par[9], par[10], par[11], par[12]
+        for i in range(9):
+            lpar[i] = par[i]
+        lpar[8] = par[13]
+        for b in range(memory.shape[0]):
+            x, y, th = memory[b, 0], memory[b, 1], memory[b, 2]
+            lpar[7] = memory[b, 3]
+            c, s = math.cos(th), math.sin(th)
+            pts[0] = x - half_delta * s
+            pts[1] = y + half_delta * c
+            pts[2] = x + half_delta * s
+            pts[3] = y - half_delta * c
+            row = memory[b, HEAD:]
+            if lpar[6] == 0.0:
+                _update_constant(row, gx, gy, lpar, pts, readings[b, 0], readings[b, 1], h)
+            else:
+                _update(row, gx, gy, lpar, pts, readings[b, 0], readings[b, 1], h)
+                _log_var(row, gx, gy, lpar, pts, h)
+            _shift_exp(row, _max(row), scratch)
+            _sums(scratch, gx, gy, sums)
+            mx = sums[1] / sums[0]
+            my = sums[2] / sums[0]
+            var = (sums[3] / sums[0] - mx * mx + sums[4] / sums[0] - my * my) / 2.0
+            spread = math.sqrt(max(var, 0.0))
+            dx, dy = mx - x, my - y
+            err = math.atan2(dy, dx) - th
+            err = math.atan2(math.sin(err), math.cos(err))
+            v = v_max if spread > explore else min(v_max, speed_gain * math.hypot(dx, dy))
+            v = v * max(math.cos(err), 0.0)
+            half = 0.5 * turn * err * d
+            vl = min(max(v - half, 0.0), v_max)
+            vr = min(max(v + half, 0.0), v_max)
+            commands[b, 0] = vl
+            commands[b, 1] = vr
+            fwd = 0.5 * (vl + vr)
+            memory[b, 0] = x + fwd * c * h
+            memory[b, 1] = y + fwd * s * h
+            memory[b, 2] = th + (vr - vl) / d * h
+
+
+class CompiledSeeker:
+    """The compiled twin of a :class:`BayesSeeker`: the same ``init_state`` and an
+    ``act`` that runs :func:`_step` (module docstring). Anything else is the seeker's."""
+
+    def __init__(self, seeker: BayesSeeker) -> None:
+        self.seeker = seeker
+        (a11, a12), (_, a22) = seeker.A
+        nc0, nc1 = seeker.noise.coefficients
+        self._par = np.array(
+            [
+                seeker.g0,
+                seeker.eta,
+                a11,
+                a12,
+                a22,
+                nc0,
+                nc1,
+                seeker.delta,
+                seeker.wheelbase,
+                seeker.v_max,
+                seeker.turn_gain,
+                seeker.speed_gain,
+                seeker.explore_sd,
+                seeker.model_sd**2,
+            ]
+        )
+        gx, gy = seeker.cells()
+        self._gx, self._gy = np.ascontiguousarray(gx), np.ascontiguousarray(gy)
+        self._scratch = np.empty(seeker.size)
+        self._own: FloatArray | None = None
+
+    def _buffer(self, memory: FloatArray) -> FloatArray:
+        """Where this step's memory goes: into the twin's own buffer, in place once
+        ``memory`` is that buffer (a 4000-vehicle posterior is 300 MB: a fresh array each
+        step spends more time on memory traffic than on the arithmetic). So a memory the
+        twin returned is overwritten by its next step: the twin belongs to one backend,
+        whose run passes each step's memory on and never reads an older one (stopped
+        vehicles' memories are kept by ``reference_block``, which then copies)."""
+        if memory is not self._own:
+            self._own = np.array(memory, dtype=np.float64, order="C")
+        return self._own
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.seeker, name)
+
+    def act(
+        self, memory: FloatArray | None, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """As :meth:`BayesSeeker.act`, compiled."""
+        if memory is None:
+            return self.seeker.act(memory, readings, h)  # its one-line refusal
+        new = self._buffer(memory)
+        commands = np.empty((memory.shape[0], 2))
+        _step(
+            new,
+            np.ascontiguousarray(readings, dtype=np.float64),
+            float(h),
+            self._gx,
+            self._gy,
+            self._par,
+            commands,
+            self._scratch,
+            np.empty(9),
+            np.empty(4),
+            np.empty(5),
+        )
+        return commands, new
+
+
+def compiled_actor(controller: Any) -> Any:
+    """The compiled twin of ``controller`` where the kernels have one (a
+    :class:`BayesSeeker`), else ``controller`` itself."""
+    if HAVE_NUMBA and isinstance(controller, BayesSeeker):
+        return CompiledSeeker(controller)
+    return controller

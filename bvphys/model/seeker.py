@@ -1,0 +1,249 @@
+"""The Bayesian seeker: the ladder's reference for what the sensors know (MODEL.md).
+
+It knows the field's form and parameters (one source ``g0 / (1 + eta q)``, ``q = (x -
+c)^T A (x - c)``), the noise form and intensity, its body (delta, d, v_max) and step h,
+and its own commanded wheels; it does not know the source's centre ``c``. Its memory per
+vehicle (``(B, 4 + G)``) is
+
+=========  ============================================================  ============
+columns    meaning                                                       units
+=========  ============================================================  ============
+0, 1, 2    dead-reckoned pose ``(x, y, theta)``                          length, rad
+3          the noise intensity sigma it believes                         stim sqrt(t)
+4 ...      log posterior over ``c`` on a ``grid x grid`` lattice of the  (nats, max 0)
+           prior box, row-major in y then x
+=========  ============================================================  ============
+
+Each step (eqs. 1-2): at the sensor positions its pose estimate predicts, every cell's
+centre predicts the readings ``S_c(x_l), S_c(x_r)``; the log posterior gains the two
+Gaussian log likelihoods, standard deviation ``sd = sqrt(sigma^2 g(S_c)^2 / h +
+model_sd^2)`` (``model_sd`` a floor: the source lies between cells, and sigma = 0 must
+not divide by zero), and is shifted so that its maximum is 0. Policy: head for the
+posterior mean (turn rate ``turn_gain`` times the heading error, speed scaled by the
+error's cosine, none while facing away); speed ``v_max`` while the posterior is wide
+(its spread, ``sqrt((var x + var y) / 2)``, above ``explore_sd``: moving gathers
+information), else ``min(v_max, speed_gain * distance)``, slowing to a stop on the mean.
+Wheels ``v -+ omega d / 2`` clipped to ``[0, v_max]``; the pose estimate advances by the
+unicycle step of those wheels (exact on the kinematic backend; on physics, wheel servo
+and friction make it drift; it knows no walls).
+
+The prior is uniform on ``box`` (default ``[-6, 6]^2``, a scenario parameter). A better
+policy (information-seeking) can only raise what this one reaches: its success is a
+lower bound on the limit. This numpy code is the reference; the compiled twin
+(:mod:`bvphys.kernels.seeker`) is held to it at 1e-9.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+from bvphys.model.controllers import Connection
+from bvphys.model.drive import unicycle_step
+from bvphys.model.params import MAX_LENGTH, NoiseParams, positive
+from bvphys.model.sensors import sensor_positions
+from bvphys.model.stimulus import PAPER_ETA, PAPER_G0
+
+FloatArray = NDArray[np.float64]
+
+#: Memory columns before the log posterior: pose (3) and sigma (1).
+HEAD = 4
+#: Most grid cells per side (the memory is ``B x grid^2`` numbers).
+MAX_GRID = 1001
+
+
+@dataclass(frozen=True)
+class BayesSeeker(Connection):
+    """A grid posterior over the source's centre steering to its mean (module docstring).
+
+    Attributes:
+        g0, eta, A: the field it believes (stimulus units; 1 / length^2; 2x2 rows).
+        noise: the noise form ``g(s)`` it believes (its intensity comes from the run).
+        delta, wheelbase: its body (length units).
+        v_max: its top wheel speed (speed units); it never commands more.
+        box: the prior ``(x_min, x_max, y_min, y_max)`` (length units).
+        grid: cells per side of the lattice (``grid^2`` hypotheses).
+        turn_gain: turn rate per radian of heading error (1 / time).
+        speed_gain: speed per unit distance to the mean once it is known (1 / time).
+        explore_sd: posterior spread above which it drives at v_max (length units).
+        model_sd: floor of a reading's standard deviation (stimulus units).
+    """
+
+    g0: float = PAPER_G0
+    eta: float = PAPER_ETA
+    A: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
+    noise: NoiseParams = field(default_factory=NoiseParams)
+    delta: float = 0.1
+    wheelbase: float = 0.045
+    v_max: float = 4.0
+    box: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0)
+    grid: int = 97
+    turn_gain: float = 8.0
+    speed_gain: float = 2.0
+    explore_sd: float = 0.3
+    model_sd: float = 0.01
+
+    kind = "bayes"
+
+    def __post_init__(self) -> None:
+        for name in ("g0", "eta", "delta", "wheelbase", "v_max", "turn_gain", "speed_gain"):
+            positive(f"bayes {name}", getattr(self, name))
+        positive("bayes model_sd", self.model_sd)
+        if not (math.isfinite(self.explore_sd) and self.explore_sd >= 0):
+            raise BvphysError(f"bayes explore_sd must be >= 0, got {self.explore_sd}")
+        x0, x1, y0, y1 = (float(v) for v in self.box)
+        if not (all(abs(v) <= MAX_LENGTH for v in (x0, x1, y0, y1)) and x0 < x1 and y0 < y1):
+            raise BvphysError(
+                f"bayes box must be [x_min, x_max, y_min, y_max] with min < max, got {self.box}"
+            )
+        object.__setattr__(self, "box", (x0, x1, y0, y1))
+        if isinstance(self.grid, bool) or not (
+            isinstance(self.grid, int) and 2 <= self.grid <= MAX_GRID
+        ):
+            raise BvphysError(f"bayes grid must be an integer in 2..{MAX_GRID}, got {self.grid!r}")
+        a = np.asarray(self.A, dtype=float)
+        if a.shape != (2, 2) or not np.allclose(a, a.T) or np.any(np.linalg.eigvalsh(a) <= 0):
+            raise BvphysError("bayes A must be a symmetric positive definite 2x2 matrix")
+        object.__setattr__(self, "A", ((a[0, 0], a[0, 1]), (a[1, 0], a[1, 1])))
+
+    @classmethod
+    def for_world(cls, world: Any, **overrides: Any) -> BayesSeeker:
+        """The seeker that knows ``world``'s first source's field, the noise form and the
+        body (``v_max``: the body's, or 4 where it has none); ``overrides`` replace any
+        field (a wrong ``g0``, another ``box``, ``grid``)."""
+        src, veh = world.stimulus.sources[0], world.vehicle
+        known: dict[str, Any] = {
+            "g0": src.g0,
+            "eta": src.eta,
+            "A": src.A,
+            "noise": world.noise,
+            "delta": veh.delta,
+            "wheelbase": veh.wheelbase,
+            "v_max": veh.v_max if veh.v_max is not None else cls.v_max,
+        }
+        return cls(**(known | overrides))
+
+    # -- the lattice ------------------------------------------------------------------
+    def cells(self) -> tuple[FloatArray, FloatArray]:
+        """``(G,)`` x and y of the hypotheses (length units), row-major in y then x."""
+        x0, x1, y0, y1 = self.box
+        gx, gy = np.meshgrid(np.linspace(x0, x1, self.grid), np.linspace(y0, y1, self.grid))
+        return gx.ravel(), gy.ravel()
+
+    @property
+    def size(self) -> int:
+        """``G = grid^2``, the hypotheses per vehicle."""
+        return self.grid * self.grid
+
+    def predicted(self, points: FloatArray) -> FloatArray:
+        """``(B, G)`` the stimulus each hypothesis predicts at ``points (B, 2)``."""
+        gx, gy = self.cells()
+        dx = points[:, :1] - gx
+        dy = points[:, 1:] - gy
+        (a11, a12), (_, a22) = self.A
+        q = a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy
+        return self.g0 / (1.0 + self.eta * q)
+
+    # -- the protocol -----------------------------------------------------------------
+    def keeps_memory(self, b: int, h: float) -> bool:
+        return True
+
+    def init_state(
+        self,
+        s_true: FloatArray,
+        sigma: FloatArray,
+        noise: NoiseParams,
+        h: float,
+        draw: Callable[[], FloatArray],
+        poses: FloatArray | None = None,
+    ) -> FloatArray:
+        """``(B, 4 + G)``: the start poses ``(B, 3)`` (it knows where it stands), the
+        run's sigma ``(B,)`` and the flat prior (log 0 everywhere). ``s_true`` and
+        ``draw`` are unused: it reads nothing before its first step."""
+        if poses is None:
+            raise BvphysError("the Bayesian seeker needs its start poses to dead-reckon")
+        b = poses.shape[0]
+        memory = np.zeros((b, HEAD + self.size))
+        memory[:, :3] = poses
+        memory[:, 3] = sigma
+        return memory
+
+    def log_likelihood(self, memory: FloatArray, readings: FloatArray, h: float) -> FloatArray:
+        """``(B, G)`` the log likelihood of this step's readings ``(B, 2)`` (up to a
+        constant) under every hypothesis, at the sensors the pose estimate places."""
+        xl, yl, xr, yr = sensor_positions(memory[:, 0], memory[:, 1], memory[:, 2], self.delta)
+        sig = memory[:, 3:4]
+        out = np.zeros((memory.shape[0], self.size))
+        for px, py, s in ((xl, yl, readings[:, 0:1]), (xr, yr, readings[:, 1:2])):
+            pred = self.predicted(np.stack([px, py], axis=1))
+            var = (sig * self.noise.shape(pred)) ** 2 / h + self.model_sd**2
+            out -= 0.5 * ((s - pred) ** 2 / var + np.log(var))
+        return out
+
+    def posterior_moments(self, logpost: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(mean x, mean y, spread)`` ``(B,)`` each of log posteriors ``(B, G)`` (max 0)."""
+        gx, gy = self.cells()
+        w = np.exp(logpost)
+        total = w.sum(axis=1)
+        mx, my = (w @ gx) / total, (w @ gy) / total
+        var = ((w @ (gx * gx)) / total - mx * mx + (w @ (gy * gy)) / total - my * my) / 2
+        return mx, my, np.sqrt(np.maximum(var, 0.0))
+
+    def policy(
+        self, pose: FloatArray, mx: FloatArray, my: FloatArray, spread: FloatArray
+    ) -> FloatArray:
+        """The wheel commands ``(B, 2)`` in ``[0, v_max]`` that head for ``(mx, my)``."""
+        dx, dy = mx - pose[:, 0], my - pose[:, 1]
+        err = np.arctan2(dy, dx) - pose[:, 2]
+        err = np.arctan2(np.sin(err), np.cos(err))  # wrapped to [-pi, pi]
+        near = np.minimum(self.v_max, self.speed_gain * np.hypot(dx, dy))
+        v = np.where(spread > self.explore_sd, self.v_max, near) * np.maximum(np.cos(err), 0.0)
+        half = 0.5 * self.turn_gain * err * self.wheelbase
+        return np.clip(np.stack([v - half, v + half], axis=1), 0.0, self.v_max)
+
+    def act(
+        self, memory: FloatArray | None, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """``(commands (B, 2), new memory (B, 4 + G))``: the posterior updated with this
+        step's readings, the policy's wheels, the pose estimate moved by them."""
+        if memory is None:
+            raise BvphysError("the Bayesian seeker acts on its memory: start it with init_state")
+        logpost = memory[:, HEAD:] + self.log_likelihood(memory, readings, h)
+        logpost -= logpost.max(axis=1, keepdims=True)
+        mx, my, spread = self.posterior_moments(logpost)
+        wheels = self.policy(memory[:, :3], mx, my, spread)
+        new = np.empty_like(memory)
+        new[:, :3] = unicycle_step(memory[:, :3], wheels, self.wheelbase, h)
+        new[:, 3] = memory[:, 3]
+        new[:, HEAD:] = logpost
+        return wheels, new
+
+    def estimate(self, memory: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(mean x, mean y, spread)`` ``(B,)`` of the posterior in ``memory``."""
+        return self.posterior_moments(memory[:, HEAD:])
+
+    @property
+    def name(self) -> str:
+        return "bayes"
+
+    def to_json(self) -> dict[str, Any]:
+        out = {
+            "type": "bayes",
+            "g0": self.g0,
+            "eta": self.eta,
+            "A": [list(r) for r in self.A],
+            "box": list(self.box),
+            "grid": self.grid,
+            "turn_gain": self.turn_gain,
+            "speed_gain": self.speed_gain,
+            "explore_sd": self.explore_sd,
+            "model_sd": self.model_sd,
+            "v_max": self.v_max,
+        }
+        return out

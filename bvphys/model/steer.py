@@ -1,0 +1,298 @@
+"""Decoupled speed and steering on filtered readings: the ladder's third and fourth rungs.
+
+MODEL.md ("Decoupled speed and steering"): the controller forms the mean and the
+difference of its filtered readings ``s~l, s~r`` (stimulus units) and commands
+
+    v = V(s~m),    omega = K(s~m) (s~l - s~r) / delta,    s~m = (s~l + s~r) / 2,
+
+wheels ``(v - omega d / 2, v + omega d / 2)`` (speed units), clipped by the body as every
+wheel is (:meth:`bvphys.model.params.VehicleParams.clip`). ``V`` (speed units) and ``K``
+(rad per time unit per stimulus unit per length unit, times delta) are RBF networks of
+eq. (6) on the same centres. With ``V(s) = 4 - s`` and ``K = delta / d`` it is the
+paper's naive line 3a exactly (before clipping): ``F(s_l), F(s_r)`` has mean ``4 - s_m``
+and difference ``s_l - s_r = omega d``. A user can therefore see what decoupling buys:
+the speed no longer has to be the turning's by-product.
+
+**Two timescales** (the fourth rung, "more memory"): with ``speed_tau`` (seconds) the
+speed reads a second, slower filter of the mean reading, ``V(s^m)`` with ``s^m = s^m +
+K2 (s_m - s^m)``, ``K2 = min(h / speed_tau, 1)``, while the steering keeps the fast one:
+the stop at the source needs a long average, the turn towards it a quick one. Its
+memory is ``(B, 3)``: the two fast filtered readings and the slow mean; it starts at the
+fast filter's start (settled or raw), its mean for the slow column.
+
+Nothing here knows the field's formula: ``V``, ``K``, the time constants are learnt
+(:mod:`bvphys.learn.ladder`). :class:`SteerBatch` holds one parameter row per vehicle
+(a CMA-ES generation in one batch).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+from bvphys.model.controllers import (
+    MAX_PARAMETER,
+    Connection,
+    RBFController,
+    rbf_terms,
+)
+from bvphys.model.filters import (
+    SensorFilter,
+    filter_gains,
+    filter_update,
+    raw_memory,
+    settled_memory,
+)
+from bvphys.model.params import NoiseParams, VehicleParams, positive
+
+FloatArray = NDArray[np.float64]
+
+
+def steer_commands(
+    fast: FloatArray,
+    speed_in: FloatArray,
+    centres: FloatArray,
+    width: float,
+    v_weights: FloatArray,
+    k_weights: FloatArray,
+    ratio: float,
+) -> FloatArray:
+    """The wheel commands ``(B, 2)`` (speed units) from the steering's readings ``fast (B,
+    2)`` and the speed's input ``speed_in (B,)`` (stimulus units); ``v_weights, k_weights``
+    ``(N,)`` or ``(B, N)`` on ``centres (N,)``; ``ratio = d / delta`` (so that ``omega d / 2
+    = K (s~l - s~r) ratio / 2``)."""
+    v = np.sum(rbf_terms(speed_in, centres, width, 0) * v_weights, axis=-1)
+    k = np.sum(rbf_terms(0.5 * (fast[:, 0] + fast[:, 1]), centres, width, 0) * k_weights, axis=-1)
+    half = 0.5 * ratio * k * (fast[:, 0] - fast[:, 1])
+    return np.stack([v - half, v + half], axis=1)
+
+
+class _Steer(Connection):
+    """The memory and act of both steering classes (module docstring); a subclass gives
+    the RBF rows and the time constants."""
+
+    centres: tuple[float, ...]
+    width: float
+    delta: float
+    wheelbase: float
+
+    def _rows(self) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - subclasses
+        raise NotImplementedError
+
+    def speed_taus(self, b: int) -> FloatArray | None:  # pragma: no cover - subclasses
+        raise NotImplementedError
+
+    @property
+    def ratio(self) -> float:
+        return self.wheelbase / self.delta
+
+    def _gains(self, b: int, h: float) -> tuple[FloatArray, FloatArray | None] | None:
+        """The fast filter's gains ``(B,)`` (1 without a filter) and the slow one's, or
+        None when nothing is remembered."""
+        taus, slow = self.filter_taus(b), self.speed_taus(b)
+        fast = None if taus is None else filter_gains(taus, h)
+        slow_g = None if slow is None else filter_gains(slow, h)
+        if slow_g is None and (fast is None or np.all(fast == 1.0)):
+            return None
+        return (np.ones(b) if fast is None else fast), slow_g
+
+    def keeps_memory(self, b: int, h: float) -> bool:
+        return self._gains(b, h) is not None
+
+    def init_state(
+        self,
+        s_true: FloatArray,
+        sigma: FloatArray,
+        noise: NoiseParams,
+        h: float,
+        draw: Callable[[], FloatArray],
+        poses: FloatArray | None = None,
+    ) -> FloatArray | None:
+        """The fast filter's start ``(B, 2)`` (settled: one ``draw()``; raw: NaN), with the
+        slow mean ``(B, 1)`` appended when the speed has its own filter."""
+        b = s_true.shape[0]
+        gains = self._gains(b, h)
+        if gains is None:
+            return None
+        fast, slow = gains
+        if self.filter_start == "raw":
+            start = raw_memory(b)
+        else:
+            start = settled_memory(s_true, sigma, noise, draw(), fast, h)
+        if slow is None:
+            return start
+        return np.concatenate([start, 0.5 * (start[:, :1] + start[:, 1:])], axis=1)
+
+    def act(
+        self, memory: FloatArray | None, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, FloatArray | None]:
+        """``(commands (B, 2), new memory)`` from this step's readings ``(B, 2)``."""
+        vw, kw = self._rows()
+        c = np.asarray(self.centres)
+        if memory is None:
+            mean = 0.5 * (readings[:, 0] + readings[:, 1])
+            return steer_commands(readings, mean, c, self.width, vw, kw, self.ratio), None
+        gains = self._gains(readings.shape[0], h)
+        if gains is None:  # pragma: no cover - a memory is only made with gains
+            raise BvphysError("this controller keeps no memory at this step size")
+        fast = filter_update(memory[:, :2], readings, gains[0])
+        if gains[1] is None:
+            speed_in = 0.5 * (fast[:, 0] + fast[:, 1])
+            return steer_commands(fast, speed_in, c, self.width, vw, kw, self.ratio), fast
+        mean = 0.5 * (readings[:, :1] + readings[:, 1:])
+        slow = filter_update(memory[:, 2:], mean, gains[1])
+        commands = steer_commands(fast, slow[:, 0], c, self.width, vw, kw, self.ratio)
+        return commands, np.concatenate([fast, slow], axis=1)
+
+
+def _check_body(delta: float, wheelbase: float) -> None:
+    positive("steer delta", delta)
+    positive("steer wheelbase", wheelbase)
+
+
+@dataclass(frozen=True)
+class SteerController(_Steer):
+    """Decoupled speed and steering (module docstring).
+
+    Attributes:
+        centres: ``(N,)`` RBF centres on ``s~m`` (stimulus units), shared by V and K.
+        width: kernel width (stimulus units).
+        v_weights: ``(N,)`` weights of V (speed units).
+        k_weights: ``(N,)`` weights of K (dimensionless turn gain; ``delta / d`` turns
+            as the naive line does).
+        filter: the sensors' low-pass filter (the steering's, and the speed's without
+            ``speed_tau``), or None.
+        speed_tau: the speed's own slower filter of the mean reading (seconds), or None.
+        delta, wheelbase: the body the gain is written for (length units).
+        meta: provenance, not part of the function.
+    """
+
+    centres: tuple[float, ...]
+    width: float
+    v_weights: tuple[float, ...]
+    k_weights: tuple[float, ...]
+    filter: SensorFilter | None = None
+    speed_tau: float | None = None
+    delta: float = VehicleParams.delta
+    wheelbase: float = VehicleParams.wheelbase
+    meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    kind = "steer"
+
+    def __post_init__(self) -> None:
+        base = RBFController(self.centres, self.width, self.v_weights)  # checks the basis
+        k = np.asarray(self.k_weights, dtype=float)
+        if k.shape != (base.n,) or not np.all(np.abs(k) <= MAX_PARAMETER):
+            raise BvphysError(
+                f"steer k_weights must be {base.n} finite numbers (one per centre), got {k.size}"
+            )
+        if self.speed_tau is not None:
+            SensorFilter(self.speed_tau)  # the same checks as any time constant
+        _check_body(self.delta, self.wheelbase)
+        object.__setattr__(self, "centres", base.centres)
+        object.__setattr__(self, "v_weights", base.weights)
+        object.__setattr__(self, "k_weights", tuple(float(x) for x in k))
+
+    @classmethod
+    def naive(
+        cls,
+        vehicle: VehicleParams | None = None,
+        filter: SensorFilter | None = None,
+        speed_tau: float | None = None,
+    ) -> SteerController:
+        """The naive line 3a written as speed and steering: ``V = 4 - s`` (the RBF's
+        least-squares fit), ``K = delta / d`` (the constant's fit); the learning's start."""
+        body = vehicle or VehicleParams()
+        line = RBFController.fit_line()
+        flat = np.linalg.lstsq(line.basis(np.linspace(0.0, 4.0, 401)), np.ones(401), rcond=None)[0]
+        k = flat * (body.delta / body.wheelbase)
+        return cls(
+            line.centres,
+            line.width,
+            line.weights,
+            tuple(k),
+            filter,
+            speed_tau,
+            body.delta,
+            body.wheelbase,
+        )
+
+    def _rows(self) -> tuple[FloatArray, FloatArray]:
+        return np.asarray(self.v_weights), np.asarray(self.k_weights)
+
+    def speed_taus(self, b: int) -> FloatArray | None:
+        return None if self.speed_tau is None else np.full(b, self.speed_tau)
+
+    @property
+    def name(self) -> str:
+        return "steer2" if self.speed_tau is not None else "steer"
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "type": "steer",
+            "centres": list(self.centres),
+            "width": self.width,
+            "v_weights": list(self.v_weights),
+            "k_weights": list(self.k_weights),
+            "delta": self.delta,
+            "wheelbase": self.wheelbase,
+        }
+        if self.speed_tau is not None:
+            out["speed_tau"] = self.speed_tau
+        if self.filter is not None:
+            f = self.filter
+            out["filter"] = (
+                {"tau": f.tau} if f.start == "settled" else {"tau": f.tau, "start": f.start}
+            )
+        out.update({k: v for k, v in self.meta.items() if k not in out})
+        return out
+
+
+@dataclass(frozen=True)
+class SteerBatch(_Steer):
+    """B steering controllers on shared centres: rows ``v_weights, k_weights (B, N)``,
+    time constants ``taus (B,)`` (seconds) and optional ``speed_taus (B,)``."""
+
+    centres: tuple[float, ...]
+    width: float
+    v_weights: NDArray[np.float64] = field(compare=False)
+    k_weights: NDArray[np.float64] = field(compare=False)
+    taus: NDArray[np.float64] | None = field(default=None, compare=False)
+    speed_taus_: NDArray[np.float64] | None = field(default=None, compare=False)
+    delta: float = VehicleParams.delta
+    wheelbase: float = VehicleParams.wheelbase
+    taus_start: str = "settled"
+
+    kind = "steer"
+
+    def __post_init__(self) -> None:
+        n = len(self.centres)
+        v, k = np.asarray(self.v_weights), np.asarray(self.k_weights)
+        if v.ndim != 2 or v.shape[1] != n or k.shape != v.shape:
+            raise BvphysError(f"steer batch weights must be (B, {n}) each")
+        for t in (self.taus, self.speed_taus_):
+            if t is not None and np.shape(t) != (v.shape[0],):
+                raise BvphysError(f"steer batch time constants must be ({v.shape[0]},)")
+        _check_body(self.delta, self.wheelbase)
+
+    def _rows(self) -> tuple[FloatArray, FloatArray]:
+        return self.v_weights, self.k_weights
+
+    def filter_taus(self, b: int) -> FloatArray | None:
+        return None if self.taus is None else np.broadcast_to(self.taus, (b,))
+
+    def speed_taus(self, b: int) -> FloatArray | None:
+        return None if self.speed_taus_ is None else np.broadcast_to(self.speed_taus_, (b,))
+
+    @property
+    def filter_start(self) -> str:
+        return self.taus_start
+
+    @property
+    def name(self) -> str:
+        return "steer-batch"
