@@ -14,10 +14,12 @@ from bvphys.sim.backends import backend_names
 
 #: Most panels render and view put side by side (controllers x sigmas).
 MAX_PANELS = 4
+#: controllers by name without a scenario ([controllers] adds more)
+BUILT_IN = ("naive", "line", "rbf", "steer", "bayes")
 
 if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario
-    from bvphys.model.controllers import Controller
+    from bvphys.model.classes import AnyController
     from bvphys.viz.viewer import Setup
 
 
@@ -64,12 +66,12 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
             raise BvphysError(f"--compare takes two controllers A,B, got {args.compare!r}")
     else:
         names = [args.controller or (ex.controllers[0] if ex.controllers else "naive")]
-    choices = ("naive", "line", "rbf", *scenario.controllers)
+    choices = (*BUILT_IN, *scenario.controllers)
     for name in names:
         if name not in choices:
             raise BvphysError(f"unknown controller {name!r}; choose from {', '.join(choices)}")
-        if name == "rbf" and args.weights is None:
-            raise BvphysError("controller rbf needs --weights FILE.json")
+        if name in ("rbf", "steer") and args.weights is None:
+            raise BvphysError(f"controller {name} needs --weights FILE.json")
     if args.sigma is not None:
         sigma_range("--sigma", args.sigma)
     positive("--duration", args.duration)
@@ -89,12 +91,15 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     ctx = RunContext(seed, cache)
     panels = []
     for name in names:
-        ctrl: Controller
-        if name in ("naive", "line", "rbf"):
+        ctrl: AnyController
+        if name in BUILT_IN:
             ctrl = build_controller(
-                name, file=args.weights if name != "naive" else None, wiring=args.wiring
+                name,
+                file=args.weights if name in ("line", "rbf", "steer") else None,
+                wiring=args.wiring,
+                world=scenario.world,
             )
-            label = name if name != "rbf" else f"rbf ({Path(args.weights).name})"
+            label = f"{name} ({Path(args.weights).name})" if name in ("rbf", "steer") else name
             if ctrl.wiring != "ipsilateral":
                 label += f", {ctrl.wiring}"
         else:

@@ -83,7 +83,6 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.io.controllers import build_controller
     from bvphys.io.files import atomic_open, to_json_text
     from bvphys.io.scenario import load_scenario
-    from bvphys.model.controllers import LinearController, RBFController
     from bvphys.model.world import World
 
     start = parse_start(args.start)
@@ -98,13 +97,13 @@ def main(args: argparse.Namespace) -> int:
             f"got {args.h}"
         )
     threads("--threads", args.threads)
-    if args.controller == "rbf" and args.weights is None:
-        raise BvphysError("--controller rbf needs --weights FILE.json")
+    if args.controller in ("rbf", "steer") and args.weights is None:
+        raise BvphysError(f"--controller {args.controller} needs --weights FILE.json")
     non_negative("--threshold", args.threshold)
     check_file_out("--json", args.json)
     world = load_scenario(args.scenario).world if args.scenario else World()
-    controller: LinearController | RBFController = build_controller(
-        args.controller, file=args.weights, wiring=args.wiring
+    controller = build_controller(
+        args.controller, file=args.weights, wiring=args.wiring, world=world
     )
     rng = np.random.default_rng(np.random.SeedSequence(seed_of(args)))
     rows = evaluate(
