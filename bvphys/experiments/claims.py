@@ -186,6 +186,45 @@ def frontier_attainable(data: Data) -> Claim:
     return _verdict(c, not beyond, evidence)
 
 
+#: the ladder's targets (issue 24): (class, sigma, success at 8 s at least, what it says)
+LADDER_TARGETS = (
+    ("bayes", 0.1, 0.99, "the Bayesian seeker reaches >= 99% at sigma = 0.1"),
+    ("steer", 0.1, 0.85, "decoupled speed and steering reaches >= 85% at sigma = 0.1"),
+    ("bayes", 0.2, 0.93, "the Bayesian seeker reaches >= 93% at sigma = 0.2"),
+    ("steer2", 0.1, 0.95, "the moonshot: a learnt controller with memory >= 95% at 0.1"),
+)
+
+
+def ladder_claims(data: Data) -> list[Claim]:
+    """The ladder's targets, each on the class's mean success at 8 s (over its training
+    seeds) less 2 SE: a claim holds only if it holds beyond the Monte Carlo error."""
+    rows = data.get("ladder", {}).get("rows")
+    out = []
+    for cls, sigma, target, text in LADDER_TARGETS:
+        c = f"Ladder: {text} (Table II start, 8 s)"
+        row = (
+            None
+            if rows is None
+            else next(
+                (r for r in rows if r["class"] == cls and abs(r["sigma"] - sigma) < 1e-9), None
+            )
+        )
+        if row is None:
+            out.append(_missing(c, f"ladder {cls} at sigma {sigma:g}"))
+            continue
+        low = row["success8"] - 2 * row["se8"]
+        worst = f", worst seed {100 * row['worst8']:.1f}%" if len(row["seeds8"]) > 1 else ""
+        out.append(
+            _verdict(
+                c,
+                low >= target,
+                f"{100 * row['success8']:.1f}% ± {200 * row['se8']:.1f} (2 SE) of {row['n']}"
+                f"{worst}; target {100 * target:g}%",
+            )
+        )
+    return out
+
+
 def all_claims(data: Data, rbfs: tuple[str, ...] = ("rbf_paper", "rbf_best")) -> list[Claim]:
     """Every claim, for each RBF variant."""
     fns: list[Callable[[Data], Claim]] = [
@@ -214,4 +253,6 @@ def all_claims(data: Data, rbfs: tuple[str, ...] = ("rbf_paper", "rbf_best")) ->
             fig4_rbf_closer(data, rbf),
             fig5_more_successes(data, rbf),
         ]
+    if "ladder" in data:
+        out += ladder_claims(data)
     return out

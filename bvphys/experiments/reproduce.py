@@ -73,6 +73,7 @@ PAPER_SCENARIOS = (
     "paper/fig5",
     "paper/frontier",
     "paper/beyond",
+    "paper/ladder",
 )
 
 

@@ -51,6 +51,7 @@ import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.io.beyond import BeyondParams
+from bvphys.io.ladder import LadderParams
 from bvphys.io.mapping import convert, from_mapping
 from bvphys.io.training import TrainParams, train_params
 from bvphys.model.controllers import check_wiring
@@ -99,6 +100,7 @@ EXPERIMENT_KINDS: dict[str, str] = {
     "fig5": "figures",
     "frontier": "frontier",
     "beyond": "beyond",
+    "ladder": "ladder",
     "reproduce": "reproduce",
     "suite": "reproduce",
 }
@@ -337,6 +339,7 @@ class Scenario:
     training_table: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     frontier: FrontierParams = field(default_factory=FrontierParams)
     beyond: BeyondParams = field(default_factory=BeyondParams)
+    ladder: LadderParams = field(default_factory=LadderParams)
 
     def training_for(self, preset: str | None = None) -> TrainParams:
         """The training settings: :attr:`training` (the scenario's preset with its
@@ -380,6 +383,7 @@ _TOP_KEYS = {
     "paper",
     "frontier",
     "beyond",
+    "ladder",
 }
 
 
@@ -480,6 +484,7 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
             )
     frontier = from_mapping(FrontierParams, data.get("frontier", {}), "frontier")
     beyond = from_mapping(BeyondParams, data.get("beyond", {}), "beyond")
+    ladder = from_mapping(LadderParams, data.get("ladder", {}), "ladder")
     return Scenario(
         name,
         desc,
@@ -494,6 +499,7 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
         training_table,
         frontier,
         beyond,
+        ladder,
     )
 
 

@@ -274,3 +274,24 @@ def beyond_frontier_figure(
         ax.plot(xs, [paper[x] for x in xs], "k*", ms=9, label="paper's RBF (Table II, 50 trials)")
     _success_axes(ax, "sigma", title)
     return fig
+
+
+def ladder_figure(rows: list[dict[str, Any]], duration: float, title: str) -> Figure:
+    """Table II success (%) at ``duration`` against sigma, one curve per ladder class
+    (learnt classes: the mean over training seeds, 2-SE bars, the worst seed dotted).
+    ``rows``: ``{"class", "sigma", "successD", "seD", "worstD"}`` (fractions)."""
+    fig = _figure(6.6, 4.6)
+    ax = fig.subplots()
+    d = f"{duration:g}"
+    names = list(dict.fromkeys(r["class"] for r in rows))
+    for i, name in enumerate(names):
+        rs = sorted((r for r in rows if r["class"] == name), key=lambda r: r["sigma"])
+        x = [r["sigma"] for r in rs]
+        _success_curve(ax, i, x, [r[f"success{d}"] for r in rs], [r[f"se{d}"] for r in rs], name)
+        worst = [r[f"worst{d}"] for r in rs]
+        if any(w != r[f"success{d}"] for w, r in zip(worst, rs)):
+            ax.plot(x, 100 * np.asarray(worst), color=f"C{i}", ls=":", lw=1)
+    ax.set_ylim(-2, 102)
+    _success_axes(ax, "noise intensity sigma", title)
+    ax.set_ylabel(f"Table II success at {d} s (%)")
+    return fig

@@ -13,7 +13,16 @@ def test_quick_reproduction(tmp_path, capsys):
     md = (out / "report.md").read_text()
     html = (out / "report.html").read_text()
     assert "REDUCED RUN" in md and "REDUCED RUN" in html
-    for title in ("Table I", "Table II", "Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5", "Frontier"):
+    for title in (
+        "Table I",
+        "Table II",
+        "Fig. 2",
+        "Fig. 3",
+        "Fig. 4",
+        "Fig. 5",
+        "Frontier",
+        "The ladder",
+    ):
         assert title in md, title
     # every figure is linked and exists, and looks like a figure
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
@@ -34,6 +43,9 @@ def test_quick_reproduction(tmp_path, capsys):
     # the naive line holds S up to sigma = 0.05 and deteriorates after, as the paper says
     naive = [c for c in doc["claims"] if c["claim"].startswith("Table I: the naive controller")]
     assert naive and all(c["verdict"] == "supported" for c in naive), naive
+    # issue 24: the ladder's four targets are judged (reduced run: their verdicts on 300)
+    ladder = [c for c in doc["claims"] if c["claim"].startswith("Ladder:")]
+    assert len(ladder) == 4 and all(c["verdict"] != "not run" for c in ladder)
 
 
 def test_reproduce_bad_output_dir(tmp_path, capsys):

@@ -122,10 +122,10 @@ def test_the_posterior_spread_is_what_the_fisher_information_allows(planted: boo
 def test_a_wrong_g0_biases_the_seeker_and_lowers_its_success() -> None:
     """The planted twin of the belief: a seeker that believes g0 = 3 (the field's is 4)
     places the source where a dimmer field reads as bright as the one it sees, nearer
-    its sensors than it is, and settles off it; it succeeds less, on the same draws (seed 2, 200 trajectories,
-    sigma 0.1): success drops by more than 0.1 (measured 0.19; the paired difference's
-    standard error is at most sqrt(0.25 / 200) = 0.035, so 0.1 is 2.8 SE below the
-    drop), and the mean final stimulus drops too."""
+    its sensors than it is, and settles off it; it succeeds less, on the same draws
+    (seed 2, 200 trajectories, sigma 0.1): success drops by more than 0.1 (measured
+    0.19; the paired difference's standard error is at most sqrt(0.25 / 200) = 0.035,
+    so 0.1 is 2.8 SE below the drop), and the mean final stimulus drops too."""
     world = _world()
     right = BayesSeeker.for_world(world, grid=49)
     wrong = BayesSeeker.for_world(world, grid=49, g0=3.0)

@@ -1,0 +1,351 @@
+"""The ladder to the information limit (kind ``ladder``, issue 24).
+
+Every class of ``[ladder] classes`` on the same held-out draws at every experiment sigma:
+the paper's naive line, the learnt rungs (:mod:`bvphys.learn.ladder`: filtered F(s),
+decoupled speed and steering, the same on two timescales), each trained at that sigma
+with ``seeds`` training seeds on one recipe and budget, and the Bayesian seeker
+(:mod:`bvphys.model.seeker`), the reference for what the sensors know.
+
+Measured per controller and sigma, on one run per start (noise from the sigma's
+evaluation seed, the same for every class of equal trajectory count):
+
+* Table II: success (S >= 3.3) at 8 s and, continuing the same run, at 20 s, from the
+  Table II start;
+* Table I: the stimulus at the mean final position at 8 s, from the Table I start.
+
+A learnt class is reported over its seeds: mean, worst and spread; its per-trajectory
+successes averaged over the seeds are paired with the class below it on the ladder
+(same draws) to say whether it separates from it (beyond 2 paired SE). The seeker runs
+``seeker_trajectories`` (its success is near 1, so its SE is small); a comparison with it
+uses the unpaired SE. Each class's share of the limit is its success over the seeker's.
+
+Trainings and evaluations fan out on the run's executor (local processes or Dask);
+each trained controller is kept as ``out/controllers/RUNG_sigma_SEED.json`` (written
+atomically), so a killed run resumes with what it had trained.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START
+from bvphys.experiments.common import Result, RunContext, Table
+from bvphys.io.controllers import controller_from_json
+from bvphys.io.files import read_json, write_json
+from bvphys.io.ladder import RUNGS, LadderParams
+from bvphys.io.progress import say
+from bvphys.io.scenario import Scenario
+from bvphys.learn import ladder as learn
+from bvphys.learn.sweep import make_executor
+from bvphys.model.classes import AnyController
+from bvphys.model.controllers import LinearController
+from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.seeding import seed_of
+from bvphys.model.seeker import BayesSeeker
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+from bvphys.viz.plots import ladder_figure, save_figure
+
+#: the verdict margin, in standard errors (two-sided, about 5% false alarm)
+VERDICT_Z = 2.0
+H = 0.05
+DURATIONS = (8.0, 20.0)
+#: the sigmas of the quick version (those of the experiment's that it holds, else its first)
+QUICK_SIGMAS = (0.1, 0.2)
+
+
+def measure(world: World, ctrl: AnyController, sigma: float, n: int, seed: int) -> dict[str, Any]:
+    """Table II success at 8 s and 20 s (one run, continued) and Table I's stimulus at
+    the mean final position at 8 s, with ``n`` trajectories on the noise of ``seed``:
+    ``{"ok8", "ok20"}`` per-trajectory successes ``(n,)`` and the Table I numbers."""
+    s2, s1 = np.random.SeedSequence(seed).spawn(2)
+    rng = np.random.default_rng(s2)
+    stim = world.stimulus
+    head = simulate(
+        world, ctrl, np.tile(TABLE2_START, (n, 1)), DURATIONS[0], H, rng, sigma=sigma, record=False
+    )
+    p8 = head.final_poses
+    tail = simulate(
+        world,
+        ctrl,
+        None,
+        DURATIONS[1] - DURATIONS[0],
+        H,
+        rng,
+        sigma=sigma,
+        record=False,
+        state=head.state,
+    )
+    p20 = tail.final_poses
+    t1 = simulate(
+        world,
+        ctrl,
+        np.tile(TABLE1_START, (n, 1)),
+        DURATIONS[0],
+        H,
+        np.random.default_rng(s1),
+        sigma=sigma,
+        record=False,
+    )
+    m = t1.final_poses[:, :2].mean(axis=0)
+    return {
+        "ok8": stim.value(p8[:, 0], p8[:, 1]) >= SUCCESS_THRESHOLD,
+        "ok20": stim.value(p20[:, 0], p20[:, 1]) >= SUCCESS_THRESHOLD,
+        "table1": float(stim.value(m[0], m[1])),
+        "table1_mean": float(np.mean(stim.value(t1.final_poses[:, 0], t1.final_poses[:, 1]))),
+    }
+
+
+def _train_job(
+    rung: str, world: World, sigma: float, lp: LadderParams, seed: int
+) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    ctrl, history = learn.train(rung, world, sigma, lp.recipe(DURATIONS[0]), seed)
+    return {"controller": ctrl.to_json(), "history": history, "seconds": time.perf_counter() - t0}
+
+
+def _measure_job(
+    world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int
+) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    out = measure(world, controller_from_json(ctrl_json, world=world), sigma, n, seed)
+    return out | {"seconds": time.perf_counter() - t0}
+
+
+def _gather(pool: Any, jobs: dict[Any, tuple[Any, ...]], fn: Any) -> dict[Any, Any]:
+    """Run ``fn(*args)`` for every job on the pool; a job whose worker died is run again
+    on a fresh pool (twice at most)."""
+    done: dict[Any, Any] = {}
+    for _attempt in range(3):
+        todo = {k: a for k, a in jobs.items() if k not in done}
+        if not todo:
+            break
+        futures = {pool.executor.submit(fn, *a): k for k, a in todo.items()}
+        broken = False
+        for f in cf.as_completed(futures):
+            try:
+                done[futures[f]] = f.result()
+            except cf.process.BrokenProcessPool:
+                broken = True
+        if broken:
+            pool.renew()
+    missing = [k for k in jobs if k not in done]
+    if missing:
+        raise RuntimeError(f"ladder jobs failed on every try: {missing[:3]}")
+    return done
+
+
+def _se(p: float, n: int) -> float:
+    return math.sqrt(max(p * (1 - p), 0.0) / n)
+
+
+def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
+    lp = scenario.ladder.quick() if ctx.quick else scenario.ladder
+    ex = scenario.experiment
+    sigmas = list(ex.sigmas)
+    n = ex.trajectories
+    if ctx.quick:
+        sigmas = [s for s in sigmas if s in QUICK_SIGMAS] or sigmas[:1]
+        n = min(n, 300)
+    world = scenario.world
+    train_root, eval_root = (seed_of(c) for c in ss.spawn(2))
+    learnt = [c for c in lp.classes if c in RUNGS]
+    cache = out / "controllers"
+    t_start = time.perf_counter()
+    pool = make_executor(ctx.scheduler, ctx.workers)
+    try:
+        # 1. the trainings (kept on disk: a killed run resumes from them)
+        controllers: dict[tuple[str, float, int], dict[str, Any]] = {}
+        jobs = {}
+        for i, sigma in enumerate(sigmas):
+            for k in range(lp.seeds):
+                seed = seed_of(np.random.SeedSequence([train_root, i, k]))
+                for rung in learnt:
+                    path = cache / f"{rung}_sigma{sigma:g}_seed{k}.json"
+                    if path.is_file():
+                        controllers[(rung, sigma, k)] = read_json(path, "ladder controller")
+                    else:
+                        jobs[(rung, sigma, k)] = (rung, world, sigma, lp, seed)
+        if jobs:
+            say(f"  ladder: {len(jobs)} trainings ({lp.recipe(8.0).budget} episodes each)")
+        trained = _gather(pool, jobs, _train_job)
+        for key, r in trained.items():
+            rung, sigma, k = key
+            write_json(cache / f"{rung}_sigma{sigma:g}_seed{k}.json", r["controller"])
+            controllers[key] = r["controller"]
+        t_train = time.perf_counter() - t_start
+        # 2. the held-out evaluations: every class on each sigma's draws
+        seeker = BayesSeeker.for_world(world, grid=lp.grid, box=lp.box)
+        fixed = {"naive": LinearController().to_json(), "bayes": seeker.to_json()}
+        ev_jobs = {}
+        for i, sigma in enumerate(sigmas):
+            seed = seed_of(np.random.SeedSequence([eval_root, i]))
+            for c in lp.classes:
+                if c in RUNGS:
+                    for k in range(lp.seeds):
+                        ev_jobs[(c, sigma, k)] = (world, controllers[(c, sigma, k)], sigma, n, seed)
+                else:
+                    m = lp.seeker_trajectories if c == "bayes" else n
+                    ev_jobs[(c, sigma, 0)] = (world, fixed[c], sigma, m, seed)
+        say(f"  ladder: {len(ev_jobs)} held-out evaluations")
+        measured = _gather(pool, ev_jobs, _measure_job)
+    finally:
+        pool.close()
+    t_total = time.perf_counter() - t_start
+    rows = _summarise(lp, sigmas, measured)
+    result = Result(scenario.name, "ladder")
+    result.tables += _tables(rows, lp)
+    budget = lp.recipe(8.0)
+    note = (
+        f"learnt: CMA-ES {budget.generations} x {budget.population} x {budget.episodes} "
+        f"episodes, {lp.seeds} seeds (mean, worst); {n} held-out trajectories "
+        f"({lp.seeker_trajectories} for the seeker)"
+    )
+    figs = out / "figures"
+    for dur in DURATIONS:
+        result.figures += save_figure(
+            ladder_figure(rows, dur, note), figs / f"ladder_success_{dur:g}s"
+        )
+    result.data = {
+        "sigmas": sigmas,
+        "trajectories": n,
+        "seeker_trajectories": lp.seeker_trajectories,
+        "seeds": lp.seeds,
+        "budget_episodes": budget.budget,
+        "rows": rows,
+        "verdicts": _verdicts(rows, sigmas, lp),
+        "seconds": {"training": t_train, "total": t_total},
+    }
+    result.tables.append(_verdict_table(result.data["verdicts"]))
+    return result
+
+
+def _summarise(
+    lp: LadderParams, sigmas: list[float], measured: dict[Any, Any]
+) -> list[dict[str, Any]]:
+    """One row per class and sigma: success at 8 s and 20 s (mean over seeds, worst,
+    spread, SE), Table I, the per-trajectory successes averaged over seeds (for the
+    paired verdicts), each as fractions."""
+    out = []
+    for sigma in sigmas:
+        for c in lp.classes:
+            runs = [measured[(c, sigma, k)] for k in range(lp.seeds if c in RUNGS else 1)]
+            row: dict[str, Any] = {"class": c, "sigma": sigma, "n": int(runs[0]["ok8"].size)}
+            for d in DURATIONS:
+                key = f"ok{d:g}"
+                per_seed = [float(np.mean(r[key])) for r in runs]
+                row[f"success{d:g}"] = float(np.mean(per_seed))
+                row[f"worst{d:g}"] = float(np.min(per_seed))
+                row[f"spread{d:g}"] = float(np.std(per_seed))
+                row[f"seeds{d:g}"] = per_seed
+                row[f"se{d:g}"] = _se(row[f"success{d:g}"], row["n"])
+                row[f"_traj{d:g}"] = np.mean([r[key] for r in runs], axis=0)
+            row["table1"] = float(np.mean([r["table1"] for r in runs]))
+            row["table1_mean"] = float(np.mean([r["table1_mean"] for r in runs]))
+            out.append(row)
+    limit = {(r["sigma"]): r for r in out if r["class"] == "bayes"}
+    for r in out:
+        b = limit.get(r["sigma"])
+        r["share8"] = r["success8"] / b["success8"] if b and b["success8"] > 0 else None
+    return out
+
+
+def _pair_se(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    """The standard error of ``mean(a) - mean(b)``: paired when both ran on the same
+    draws (equal counts), else unpaired."""
+    if a.size == b.size:
+        return float(np.std(a - b, ddof=1) / math.sqrt(a.size)) if a.size > 1 else 0.0
+    return math.hypot(
+        float(np.std(a, ddof=1)) / math.sqrt(a.size), float(np.std(b, ddof=1)) / math.sqrt(b.size)
+    )
+
+
+def _verdicts(
+    rows: list[dict[str, Any]], sigmas: list[float], lp: LadderParams
+) -> list[dict[str, Any]]:
+    """For each sigma and each class after the first: does it separate from the class
+    below it on the ladder (success at 8 s), beyond :data:`VERDICT_Z` SE?"""
+    out = []
+    for sigma in sigmas:
+        at = {r["class"]: r for r in rows if r["sigma"] == sigma}
+        order = [c for c in lp.classes if c in at]
+        for lower, upper in zip(order, order[1:]):
+            a, b = at[upper]["_traj8"], at[lower]["_traj8"]
+            diff = float(np.mean(a) - np.mean(b))
+            se = _pair_se(a, b)
+            margin = VERDICT_Z * se
+            verdict = "above" if diff > margin else "below" if -diff > margin else "within"
+            out.append(
+                {
+                    "sigma": sigma,
+                    "claim": f"{upper} vs {lower}",
+                    "difference": round(100 * diff, 2),
+                    "margin": round(100 * margin, 2),
+                    "paired": bool(a.size == b.size),
+                    "verdict": verdict,
+                }
+            )
+    for r in rows:  # the per-trajectory arrays are not data to keep
+        for d in DURATIONS:
+            r.pop(f"_traj{d:g}", None)
+    return out
+
+
+def _pct(p: float, se: float) -> str:
+    return f"{100 * p:.1f} ± {200 * se:.1f}"
+
+
+def _tables(rows: list[dict[str, Any]], lp: LadderParams) -> list[Table]:
+    cols = [
+        "sigma",
+        "class",
+        "8 s % (± 2 SE)",
+        "worst seed",
+        "20 s %",
+        "worst",
+        "share of limit",
+        "Table I S",
+    ]
+    body = []
+    for r in rows:
+        learnt = r["class"] in RUNGS
+        body.append(
+            [
+                r["sigma"],
+                r["class"],
+                _pct(r["success8"], r["se8"]),
+                f"{100 * r['worst8']:.1f}" if learnt else "",
+                _pct(r["success20"], r["se20"]),
+                f"{100 * r['worst20']:.1f}" if learnt else "",
+                "" if r["share8"] is None else f"{100 * r['share8']:.1f}%",
+                r["table1"],
+            ]
+        )
+    return [
+        Table(
+            "The ladder: Table II success from its start, every class on the same draws",
+            cols,
+            body,
+            f"learnt classes over {lp.seeds} training seeds (mean; worst seed); share = "
+            "success at 8 s over the Bayesian seeker's",
+        )
+    ]
+
+
+def _verdict_table(verdicts: list[dict[str, Any]]) -> Table:
+    return Table(
+        "Which rung separates from the one below it (success at 8 s)",
+        ["sigma", "claim", "difference %", "margin %", "paired", "verdict"],
+        [
+            [v["sigma"], v["claim"], v["difference"], v["margin"], v["paired"], v["verdict"]]
+            for v in verdicts
+        ],
+        f"above / below: more than {VERDICT_Z:g} SE apart (paired on shared draws)",
+    )

@@ -1,0 +1,139 @@
+"""``[ladder]``: settings of the ladder experiment (kind ``ladder``, issue 24)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from bvphys.errors import BvphysError
+from bvphys.model.seeker import MAX_GRID
+
+#: the learnt rungs, in ladder order (:mod:`bvphys.learn.ladder`)
+RUNGS = ("filtered", "steer", "steer2")
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """The one training recipe of every learnt rung (the budget is the same for all).
+
+    Attributes:
+        generations: CMA-ES generations.
+        population: candidates per generation.
+        episodes: episodes per candidate per generation (shared by the candidates).
+        step: CMA-ES's initial step size (in theta's units).
+        duration: episode length (time units).
+        h: control step (time units).
+        tau0, speed_tau0: the starting time constants (seconds).
+        shaping: weight of the final stimulus over the peak in the objective.
+    """
+
+    generations: int = 80
+    population: int = 16
+    episodes: int = 250
+    step: float = 0.4
+    duration: float = 8.0
+    h: float = 0.05
+    tau0: float = 0.5
+    speed_tau0: float = 2.0
+    shaping: float = 0.5
+
+    def __post_init__(self) -> None:
+        for key in ("generations", "population", "episodes"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 100_000:
+                raise BvphysError(f"ladder {key} must be an integer in 1..100000, got {v!r}")
+        if self.population < 2:
+            raise BvphysError("ladder population must be >= 2")
+        for key in ("step", "duration", "h", "tau0", "speed_tau0"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v > 0):
+                raise BvphysError(f"ladder {key} must be > 0, got {v}")
+
+    @property
+    def budget(self) -> int:
+        """Episodes simulated per training (the budget every rung gets)."""
+        return self.generations * self.population * self.episodes
+
+
+#: the classes a ladder may hold, in ladder order: the paper's line, the learnt rungs,
+#: the Bayesian seeker
+CLASSES = ("naive", *RUNGS, "bayes")
+
+
+@dataclass(frozen=True)
+class LadderParams:
+    """``[ladder]``: which classes climb the ladder and how the learnt ones are trained.
+
+    ===================  ===============  ==============================================
+    key                  default          meaning
+    ===================  ===============  ==============================================
+    classes              all five         naive, filtered, steer, steer2, bayes
+    seeds                5                training seeds per learnt class and sigma
+    generations          100              CMA-ES generations per training
+    population           16               candidates per generation
+    episodes             250              episodes per candidate per generation
+    step                 0.4              CMA-ES's first step size
+    tau0, speed_tau0     0.5, 2.0         the learnt time constants' start (s)
+    shaping              0.5              final stimulus / peak added to success
+    grid                 97               the seeker's cells per side
+    box                  [-6, 6, -6, 6]   the seeker's uniform prior (length units)
+    seeker_trajectories  2000             the seeker's held-out trajectories per sigma
+    ===================  ===============  ==============================================
+
+    The other classes use ``experiment.trajectories`` held-out trajectories per sigma.
+    """
+
+    classes: tuple[str, ...] = CLASSES
+    seeds: int = 5
+    generations: int = 100
+    population: int = 16
+    episodes: int = 250
+    step: float = 0.4
+    tau0: float = 0.5
+    speed_tau0: float = 2.0
+    shaping: float = 0.5
+    grid: int = 97
+    box: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0)
+    seeker_trajectories: int = 2000
+
+    def __post_init__(self) -> None:
+        if not self.classes:
+            raise BvphysError("ladder.classes must name at least one class")
+        for c in self.classes:
+            if c not in CLASSES:
+                raise BvphysError(f"unknown ladder class {c!r}; choose from {', '.join(CLASSES)}")
+        if len(set(self.classes)) != len(self.classes):
+            raise BvphysError("ladder.classes names a class twice")
+        if not 1 <= self.seeds <= 100:
+            raise BvphysError(f"ladder.seeds must be in 1..100, got {self.seeds}")
+        if not 2 <= self.grid <= MAX_GRID:
+            raise BvphysError(f"ladder.grid must be in 2..{MAX_GRID}, got {self.grid}")
+        if not 1 <= self.seeker_trajectories <= 100_000:
+            raise BvphysError("ladder.seeker_trajectories must be in 1..100000")
+        self.recipe(8.0)  # checks the training settings
+
+    def recipe(self, duration: float) -> Recipe:
+        """The one training recipe of the learnt classes (episodes ``duration`` long)."""
+        return Recipe(
+            self.generations,
+            self.population,
+            self.episodes,
+            self.step,
+            duration,
+            0.05,
+            self.tau0,
+            self.speed_tau0,
+            self.shaping,
+        )
+
+    def quick(self) -> LadderParams:
+        """The reduced version of ``--quick``: 2 seeds, a short training, a coarse grid."""
+        return replace(
+            self,
+            seeds=2,
+            generations=6,
+            population=8,
+            episodes=60,
+            grid=49,
+            seeker_trajectories=300,
+        )

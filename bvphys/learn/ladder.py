@@ -1,0 +1,183 @@
+"""CMA-ES for the ladder's learnt rungs: one recipe, one budget, any parameter vector.
+
+Each learnt class is a map from parameters ``theta (P,)`` to a controller, and a batch
+map ``theta (M, P) -> controller of M * E vehicles`` so that a CMA-ES generation runs as
+one ``simulate`` on shared episodes (common random numbers: the same start and noise
+for every candidate). The rungs (MODEL.md, "The ladder"):
+
+=============  ==============================================  ======================
+rung           controller                                      theta
+=============  ==============================================  ======================
+``filtered``   F(s~) of eq. (6) on filtered readings           11 weights, log tau
+``steer``      V(s~m), K(s~m) (s~l - s~r) / delta               11 + 11 weights,
+                                                               log tau
+``steer2``     the same, the speed on a slower filter          + log speed_tau
+=============  ==============================================  ======================
+
+Every rung starts at the naive line (its least-squares fit) with tau0 (and
+speed_tau0); none knows the field's formula. The objective (to maximise) is Table II's
+task: from the Table II start, ``duration`` s, success ``S >= 3.3`` at the end plus
+``shaping`` times the final stimulus over the peak (a slope where success is flat);
+each generation draws fresh episodes from the training seed. The result is CMA-ES's
+final *mean*, not its best sample (a sample's score is a noisy draw). Held-out
+evaluation is the experiment's (:mod:`bvphys.experiments.ladder`), on other draws.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from cmaes import CMA
+from numpy.typing import NDArray
+
+from bvphys.errors import BvphysError
+from bvphys.io.ladder import RUNGS, Recipe
+from bvphys.model.classes import AnyController
+from bvphys.model.controllers import RBFBatch, RBFController
+from bvphys.model.filters import SensorFilter
+from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.seeding import seed_of
+from bvphys.model.steer import SteerBatch, SteerController
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+
+FloatArray = NDArray[np.float64]
+
+#: bounds of a learnt log time constant: 0.01 s (no filter at h = 0.05) to 20 s
+LOG_TAU = (math.log(0.01), math.log(20.0))
+#: bounds of an RBF weight (speed units; dimensionless for K)
+WEIGHT = (-50.0, 50.0)
+#: the Table II start (MODEL.md)
+START = (-2.8, 1.2, 0.0)
+
+
+def _base() -> RBFController:
+    return RBFController.fit_line()
+
+
+def theta0(rung: str, world: World, recipe: Recipe) -> FloatArray:
+    """The start ``(P,)``: the naive line in the rung's parameters."""
+    if rung not in RUNGS:
+        raise BvphysError(f"unknown ladder rung {rung!r}; choose one of {', '.join(RUNGS)}")
+    tau = [math.log(recipe.tau0)]
+    if rung == "filtered":
+        return np.concatenate([_base().weights_array, tau])
+    st = SteerController.naive(world.vehicle)
+    out: list[Any] = [st.v_weights, st.k_weights, tau]
+    if rung == "steer2":
+        out.append([math.log(recipe.speed_tau0)])
+    return np.concatenate(out).astype(np.float64)
+
+
+def _taus(col: FloatArray) -> FloatArray:
+    return np.exp(np.clip(col, *LOG_TAU))
+
+
+def batch(rung: str, world: World, theta: FloatArray, repeats: int) -> AnyController:
+    """The controller of ``M * repeats`` vehicles, candidate m on rows ``m * repeats ...``
+    of parameters ``theta (M, P)``."""
+    t = np.repeat(np.asarray(theta, dtype=np.float64), repeats, axis=0)
+    n = _base().n
+    if rung == "filtered":
+        return RBFBatch.stack(_base(), t[:, :n], _taus(t[:, n]))
+    veh = world.vehicle
+    speed = _taus(t[:, 2 * n + 1]) if rung == "steer2" else None
+    c, w = RBFController.grid()
+    return SteerBatch(
+        tuple(c), w, t[:, :n], t[:, n : 2 * n], _taus(t[:, 2 * n]), speed, veh.delta, veh.wheelbase
+    )
+
+
+def controller(
+    rung: str, world: World, theta: FloatArray, meta: dict[str, Any]
+) -> RBFController | SteerController:
+    """The one controller of parameters ``theta (P,)``."""
+    n = _base().n
+    theta = np.asarray(theta, dtype=np.float64)
+    tau = float(_taus(theta[n : n + 1] if rung == "filtered" else theta[2 * n : 2 * n + 1])[0])
+    if rung == "filtered":
+        base = _base()
+        return RBFController(base.centres, base.width, tuple(theta[:n]), meta, SensorFilter(tau))
+    speed = float(_taus(theta[2 * n + 1 :])[0]) if rung == "steer2" else None
+    c, w = RBFController.grid()
+    veh = world.vehicle
+    return SteerController(
+        tuple(c),
+        w,
+        tuple(theta[:n]),
+        tuple(theta[n : 2 * n]),
+        SensorFilter(tau),
+        speed,
+        veh.delta,
+        veh.wheelbase,
+        meta,
+    )
+
+
+def objective(
+    rung: str, world: World, theta: FloatArray, sigma: float, recipe: Recipe, seed: int
+) -> FloatArray:
+    """``(M,)`` the objective of candidates ``theta (M, P)`` on ``recipe.episodes`` shared
+    episodes drawn from ``seed`` (module docstring)."""
+    e = recipe.episodes
+    m = theta.shape[0]
+    ctrl = batch(rung, world, theta, e)
+    roll = simulate(
+        world,
+        ctrl,
+        np.tile(START, (m * e, 1)),
+        recipe.duration,
+        recipe.h,
+        np.random.default_rng(seed),
+        sigma=sigma,
+        noise_index=np.tile(np.arange(e), m),
+        record=False,
+    )
+    p = roll.final_poses
+    s = world.stimulus.value(p[:, 0], p[:, 1])
+    score = (s >= SUCCESS_THRESHOLD) + recipe.shaping * s / world.stimulus.peak
+    return np.asarray(score.reshape(m, e).mean(axis=1), dtype=np.float64)
+
+
+def _bounds(rung: str, p: int) -> FloatArray:
+    n = _base().n
+    out = np.tile(WEIGHT, (p, 1)).astype(np.float64)
+    first_tau = n if rung == "filtered" else 2 * n
+    out[first_tau:] = LOG_TAU
+    return out
+
+
+def train(
+    rung: str,
+    world: World,
+    sigma: float,
+    recipe: Recipe,
+    seed: int,
+    progress: Callable[[int, float], None] | None = None,
+) -> tuple[RBFController | SteerController, list[float]]:
+    """Train ``rung`` at noise ``sigma`` with training seed ``seed``: ``(the controller of
+    CMA-ES's final mean, the mean objective of each generation)``. Same seed, same
+    controller, bit for bit."""
+    x0 = theta0(rung, world, recipe)
+    bounds = _bounds(rung, x0.size)
+    cma = CMA(
+        mean=np.clip(x0, bounds[:, 0] + 1e-9, bounds[:, 1] - 1e-9),
+        sigma=recipe.step,
+        bounds=bounds,
+        population_size=recipe.population,
+        seed=seed_of(np.random.SeedSequence([seed, 0])),
+    )
+    history: list[float] = []
+    for k in range(1, recipe.generations + 1):
+        cands = np.array([cma.ask() for _ in range(cma.population_size)])
+        episode_seed = seed_of(np.random.SeedSequence([seed, 1, k]))
+        score = objective(rung, world, cands, sigma, recipe, episode_seed)
+        cma.tell([(x, -float(f)) for x, f in zip(cands, score)])
+        history.append(float(score.mean()))
+        if progress is not None:
+            progress(k, history[-1])
+    meta = {"sigma": sigma, "seed": seed, "meta": {"rung": rung, "budget": recipe.budget}}
+    return controller(rung, world, cma.mean, meta), history

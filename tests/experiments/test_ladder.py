@@ -1,0 +1,84 @@
+"""The ladder experiment (issue 24): verdict arithmetic and a reduced run that resumes."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from bvphys.experiments import run_experiment
+from bvphys.experiments.common import RunContext
+from bvphys.experiments.ladder import VERDICT_Z, _pair_se, _verdicts
+from bvphys.io.ladder import LadderParams
+from bvphys.io.scenario import load_scenario, parse_scenario
+from tests.viz.test_plots import check_png
+
+
+def _row(c: str, ok: np.ndarray) -> dict:
+    return {"class": c, "sigma": 0.1, "_traj8": ok.astype(float), "_traj20": ok.astype(float)}
+
+
+def test_verdicts_pair_shared_draws_and_name_the_direction() -> None:
+    """Shared draws: the paired SE of the difference, which is 0 where the two classes
+    succeed on the same trajectories; planted: the classes swapped flips the verdict."""
+    rng = np.random.default_rng(0)
+    low = rng.random(400) < 0.5
+    high = low | (rng.random(400) < 0.3)
+    lp = LadderParams(classes=("naive", "steer"))
+    (v,) = _verdicts([_row("naive", low), _row("steer", high)], [0.1], lp)
+    d = high.astype(float) - low.astype(float)
+    assert math.isclose(v["margin"], round(100 * VERDICT_Z * d.std(ddof=1) / 20, 2))
+    assert v["verdict"] == "above" and v["paired"]
+    (w,) = _verdicts([_row("naive", high), _row("steer", low)], [0.1], lp)
+    assert w["verdict"] == "below"
+    (same,) = _verdicts([_row("naive", low), _row("steer", low)], [0.1], lp)
+    assert same["verdict"] == "within" and same["margin"] == 0.0
+    assert _pair_se(np.ones(10), np.r_[np.ones(5), np.zeros(15)]) > 0  # unpaired
+
+
+TINY = {
+    "name": "ladder_tiny",
+    "vehicle": {"v_max": 4.0},
+    "ladder": {
+        "classes": ["naive", "steer", "bayes"],
+        "seeds": 2,
+        "generations": 2,
+        "population": 4,
+        "episodes": 10,
+        "grid": 21,
+        "seeker_trajectories": 30,
+    },
+    "experiment": {"kind": "ladder", "sigmas": [0.0, 0.1], "trajectories": 30},
+}
+
+
+def test_reduced_ladder_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
+    sc = parse_scenario(TINY)
+    ctx = RunContext(0, tmp_path / "c", workers=1)
+    res = run_experiment(sc, 0, tmp_path, ctx)
+    rows = {(r["class"], r["sigma"]): r for r in res.data["rows"]}
+    assert set(rows) == {(c, s) for c in ("naive", "steer", "bayes") for s in (0.0, 0.1)}
+    assert rows[("naive", 0.0)]["success8"] == 1.0  # no noise: the naive line arrives
+    assert rows[("bayes", 0.1)]["success8"] >= rows[("naive", 0.1)]["success8"]
+    assert len(rows[("steer", 0.1)]["seeds8"]) == 2
+    assert rows[("bayes", 0.1)]["share8"] == 1.0
+    assert {v["verdict"] for v in res.data["verdicts"]} <= {"above", "within", "below"}
+    files = sorted((tmp_path / "controllers").glob("*.json"))
+    assert len(files) == 4  # steer x 2 sigmas x 2 seeds
+    stamps = [f.stat().st_mtime_ns for f in files]
+    again = run_experiment(sc, 0, tmp_path, ctx)  # resumes: nothing retrained
+    assert [f.stat().st_mtime_ns for f in files] == stamps
+    assert again.data["rows"] == res.data["rows"]
+    pngs = [f for f in res.figures if f.endswith(".png")]
+    assert len(pngs) == 2
+    for f in pngs:
+        check_png(f)
+
+
+def test_the_shipped_scenario_loads_with_the_issue_settings() -> None:
+    sc = load_scenario("paper/ladder")
+    assert sc.world.vehicle.v_max == 4.0
+    assert sc.ladder.seeds >= 5
+    assert sc.experiment.sigmas == (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4)
+    assert sc.experiment.trajectories == 4000

@@ -1,0 +1,111 @@
+"""The ladder's learner (issue 24): parameters to controllers, the shared-episode
+objective, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bvphys.analysis.evaluate import TABLE2_START
+from bvphys.errors import BvphysError
+from bvphys.io.ladder import RUNGS, Recipe
+from bvphys.learn.ladder import batch, controller, objective, theta0, train
+from bvphys.model.controllers import LinearController, RBFController
+from bvphys.model.params import SUCCESS_THRESHOLD, VehicleParams
+from bvphys.model.steer import SteerController
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+
+WORLD = World(vehicle=VehicleParams(v_max=4.0))
+RECIPE = Recipe(generations=2, population=4, episodes=12, tau0=0.5, speed_tau0=2.0)
+
+
+@pytest.mark.parametrize("rung", RUNGS)
+def test_the_start_is_the_naive_line(rung: str) -> None:
+    """theta0 is the naive line's least-squares fit, with tau0 (and speed_tau0)."""
+    ctrl = controller(rung, WORLD, theta0(rung, WORLD, RECIPE), {})
+    assert ctrl.filter is not None and np.isclose(ctrl.filter.tau, 0.5)
+    if isinstance(ctrl, RBFController):
+        assert ctrl.weights == RBFController.fit_line().weights
+    else:
+        naive = SteerController.naive(WORLD.vehicle)
+        assert ctrl.v_weights == naive.v_weights and ctrl.k_weights == naive.k_weights
+        assert (ctrl.speed_tau is not None) == (rung == "steer2")
+
+
+@pytest.mark.parametrize("rung", RUNGS)
+def test_batch_rows_are_the_single_controllers(rung: str) -> None:
+    """Candidate m of a batch drives rows m * E ... exactly as its own controller."""
+    rng = np.random.default_rng(0)
+    thetas = theta0(rung, WORLD, RECIPE) + 0.3 * rng.standard_normal(
+        (3, theta0(rung, WORLD, RECIPE).size)
+    )
+    b = batch(rung, WORLD, thetas, 2)
+    start = np.tile(TABLE2_START, (6, 1))
+    together = simulate(
+        WORLD, b, start, 2.0, 0.05, 4, sigma=0.1, noise_index=np.tile(np.arange(2), 3)
+    )
+    for m in range(3):
+        alone = simulate(
+            WORLD, controller(rung, WORLD, thetas[m], {}), start[:2], 2.0, 0.05, 4, sigma=0.1
+        )
+        assert np.allclose(together.poses[:, 2 * m : 2 * m + 2], alone.poses, atol=1e-12)
+
+
+def test_the_objective_is_success_plus_shaping_on_shared_episodes() -> None:
+    """With shaping 0 the objective is the success fraction at the end, computed here
+    from a direct run of the naive line on the same draws; every candidate sees the
+    same episodes (two equal candidates score equally)."""
+    recipe = Recipe(generations=1, population=2, episodes=40, shaping=0.0, tau0=0.01)
+    th = theta0("filtered", WORLD, recipe)
+    score = objective("filtered", WORLD, np.stack([th, th]), 0.1, recipe, 7)
+    assert score[0] == score[1]
+    ctrl = controller("filtered", WORLD, th, {})
+    roll = simulate(
+        WORLD,
+        ctrl,
+        np.tile(TABLE2_START, (40, 1)),
+        8.0,
+        0.05,
+        np.random.default_rng(7),
+        sigma=0.1,
+        record=False,
+    )
+    p = roll.final_poses
+    ok = WORLD.stimulus.value(p[:, 0], p[:, 1]) >= SUCCESS_THRESHOLD
+    assert score[0] == pytest.approx(ok.mean(), abs=1e-12)
+    # tau0 = 0.01 s is no filter at h = 0.05: the fit of the naive line, near it
+    line = simulate(
+        WORLD,
+        LinearController(),
+        np.tile(TABLE2_START, (40, 1)),
+        8.0,
+        0.05,
+        np.random.default_rng(7),
+        sigma=0.1,
+        record=False,
+    )
+    assert (
+        abs(
+            np.mean(WORLD.stimulus.value(*line.final_poses[:, :2].T) >= SUCCESS_THRESHOLD)
+            - ok.mean()
+        )
+        < 0.2
+    )
+
+
+def test_training_is_deterministic_and_moves() -> None:
+    a, ha = train("steer", WORLD, 0.1, RECIPE, 3)
+    b, hb = train("steer", WORLD, 0.1, RECIPE, 3)
+    c, _ = train("steer", WORLD, 0.1, RECIPE, 4)
+    assert a.to_json() == b.to_json() and ha == hb
+    assert a.to_json() != c.to_json()
+    assert a.v_weights != SteerController.naive(WORLD.vehicle).v_weights
+    assert len(ha) == RECIPE.generations
+
+
+def test_bad_recipes_and_rungs_are_refused() -> None:
+    with pytest.raises(BvphysError, match="population"):
+        Recipe(population=1)
+    with pytest.raises(BvphysError, match="rung"):
+        theta0("memory", WORLD, RECIPE)
