@@ -37,6 +37,10 @@ Main entry points:
   :class:`CmaesSettings`).
 * :class:`SensorFilter` — beyond the paper: a low-pass filter of the readings any
   controller may carry (``filter=``); :func:`filtered_moments`, the 5-D moment equations.
+* The ladder (beyond the paper): :class:`SteerController` (decoupled speed and
+  steering, optionally on two timescales) and :class:`BayesSeeker` (a grid posterior
+  over the source: the reference for what the sensors know); :data:`AnyController` is
+  any class ``simulate`` and ``evaluate`` drive.
 """
 
 from __future__ import annotations
@@ -63,6 +67,9 @@ _EXPORTS = {
     "Stimulus": "bvphys.model.stimulus",
     "World": "bvphys.model.world",
     "SensorFilter": "bvphys.model.filters",
+    "SteerController": "bvphys.model.steer",
+    "BayesSeeker": "bvphys.model.seeker",
+    "AnyController": "bvphys.model.classes",
     "filtered_moments": "bvphys.analysis.filtered_moments",
     "Rollout": "bvphys.sim.rollout",
     "simulate": "bvphys.sim.rollout",
@@ -93,9 +100,12 @@ if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario, load_scenario
     from bvphys.io.training import CmaesSettings, SpsaSettings, TrainParams, train_params
     from bvphys.learn.trainer import Trainer
+    from bvphys.model.classes import AnyController
     from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
     from bvphys.model.filters import SensorFilter
     from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
+    from bvphys.model.seeker import BayesSeeker
+    from bvphys.model.steer import SteerController
     from bvphys.model.stimulus import Source, Stimulus
     from bvphys.model.world import World
     from bvphys.sim.backends import RunSpec, make_backend
@@ -107,6 +117,9 @@ __getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
 
 
 __all__ = [
+    "AnyController",
+    "BayesSeeker",
+    "SteerController",
     "BvphysError",
     "CmaesSettings",
     "Evaluation",

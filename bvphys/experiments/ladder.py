@@ -29,6 +29,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START
+from bvphys.errors import BvphysError
 from bvphys.experiments.common import Result, RunContext, Table
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.files import read_json, write_json
@@ -119,9 +121,15 @@ def _measure_job(
     return out | {"seconds": time.perf_counter() - t0}
 
 
-def _gather(pool: Any, jobs: dict[Any, tuple[Any, ...]], fn: Any) -> dict[Any, Any]:
-    """Run ``fn(*args)`` for every job on the pool; a job whose worker died is run again
-    on a fresh pool (twice at most)."""
+def _gather(
+    pool: Any,
+    jobs: dict[Any, tuple[Any, ...]],
+    fn: Any,
+    on_done: Callable[[Any, Any], None] | None = None,
+) -> dict[Any, Any]:
+    """Run ``fn(*args)`` for every job on the pool, calling ``on_done(key, result)`` as
+    each finishes (so that a kill loses only what was running); a job whose worker died
+    is run again on a fresh pool (twice at most)."""
     done: dict[Any, Any] = {}
     for _attempt in range(3):
         todo = {k: a for k, a in jobs.items() if k not in done}
@@ -134,11 +142,14 @@ def _gather(pool: Any, jobs: dict[Any, tuple[Any, ...]], fn: Any) -> dict[Any, A
                 done[futures[f]] = f.result()
             except cf.process.BrokenProcessPool:
                 broken = True
+                continue
+            if on_done is not None:
+                on_done(futures[f], done[futures[f]])
         if broken:
             pool.renew()
     missing = [k for k in jobs if k not in done]
     if missing:
-        raise RuntimeError(f"ladder jobs failed on every try: {missing[:3]}")
+        raise BvphysError(f"ladder jobs failed on every try (workers died): {missing[:3]}")
     return done
 
 
@@ -175,11 +186,13 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                         jobs[(rung, sigma, k)] = (rung, world, sigma, lp, seed)
         if jobs:
             say(f"  ladder: {len(jobs)} trainings ({lp.recipe(8.0).budget} episodes each)")
-        trained = _gather(pool, jobs, _train_job)
-        for key, r in trained.items():
+
+        def keep(key: tuple[str, float, int], r: dict[str, Any]) -> None:
             rung, sigma, k = key
             write_json(cache / f"{rung}_sigma{sigma:g}_seed{k}.json", r["controller"])
             controllers[key] = r["controller"]
+
+        _gather(pool, jobs, _train_job, keep)
         t_train = time.perf_counter() - t_start
         # 2. the held-out evaluations: every class on each sigma's draws
         seeker = BayesSeeker.for_world(world, grid=lp.grid, box=lp.box)

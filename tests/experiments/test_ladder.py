@@ -70,6 +70,10 @@ def test_reduced_ladder_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     again = run_experiment(sc, 0, tmp_path, ctx)  # resumes: nothing retrained
     assert [f.stat().st_mtime_ns for f in files] == stamps
     assert again.data["rows"] == res.data["rows"]
+    files[0].unlink()  # a run killed before this training: only it is run again
+    third = run_experiment(sc, 0, tmp_path, ctx)
+    assert [f.stat().st_mtime_ns for f in files[1:]] == stamps[1:] and files[0].is_file()
+    assert third.data["rows"] == res.data["rows"]
     pngs = [f for f in res.figures if f.endswith(".png")]
     assert len(pngs) == 2
     for f in pngs:
