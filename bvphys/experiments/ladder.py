@@ -30,6 +30,7 @@ import concurrent.futures as cf
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -63,46 +64,52 @@ DURATIONS = (8.0, 20.0)
 QUICK_SIGMAS = (0.1, 0.2)
 
 
-def measure(world: World, ctrl: AnyController, sigma: float, n: int, seed: int) -> dict[str, Any]:
-    """Table II success at 8 s and 20 s (one run, continued) and Table I's stimulus at
-    the mean final position at 8 s, with ``n`` trajectories on the noise of ``seed``:
-    ``{"ok8", "ok20"}`` per-trajectory successes ``(n,)`` and the Table I numbers."""
+def measure(
+    world: World,
+    ctrl: AnyController,
+    sigma: float,
+    n: int,
+    seed: int,
+    backend: str = "kinematic",
+    start: tuple[float, float, float] = TABLE2_START,
+    table1: bool = True,
+) -> dict[str, Any]:
+    """Table II success at 8 s and 20 s (one run from ``start``, continued) and, with
+    ``table1``, Table I's stimulus at the mean final position at 8 s, with ``n``
+    trajectories on the noise of ``seed``: ``{"ok8", "ok20"}`` per-trajectory successes
+    ``(n,)``, the Table I numbers, the contact fraction (physics) and, for the seeker,
+    its dead-reckoning error at 8 s and 20 s (mean distance, length units)."""
     s2, s1 = np.random.SeedSequence(seed).spawn(2)
     rng = np.random.default_rng(s2)
     stim = world.stimulus
-    head = simulate(
-        world, ctrl, np.tile(TABLE2_START, (n, 1)), DURATIONS[0], H, rng, sigma=sigma, record=False
-    )
+    kw: dict[str, Any] = {"sigma": sigma, "record": False, "backend": backend}
+    head = simulate(world, ctrl, np.tile(start, (n, 1)), DURATIONS[0], H, rng, **kw)
     p8 = head.final_poses
-    tail = simulate(
-        world,
-        ctrl,
-        None,
-        DURATIONS[1] - DURATIONS[0],
-        H,
-        rng,
-        sigma=sigma,
-        record=False,
-        state=head.state,
-    )
+    tail = simulate(world, ctrl, None, DURATIONS[1] - DURATIONS[0], H, rng, state=head.state, **kw)
     p20 = tail.final_poses
-    t1 = simulate(
-        world,
-        ctrl,
-        np.tile(TABLE1_START, (n, 1)),
-        DURATIONS[0],
-        H,
-        np.random.default_rng(s1),
-        sigma=sigma,
-        record=False,
-    )
-    m = t1.final_poses[:, :2].mean(axis=0)
-    return {
+    out: dict[str, Any] = {
         "ok8": stim.value(p8[:, 0], p8[:, 1]) >= SUCCESS_THRESHOLD,
         "ok20": stim.value(p20[:, 0], p20[:, 1]) >= SUCCESS_THRESHOLD,
-        "table1": float(stim.value(m[0], m[1])),
-        "table1_mean": float(np.mean(stim.value(t1.final_poses[:, 0], t1.final_poses[:, 1]))),
+        "contacts": float(np.mean(tail.state.contacts > 0)),
     }
+    if isinstance(ctrl, BayesSeeker):
+        for d, roll in zip(DURATIONS, (head, tail)):
+            est = roll.state.memory[:, :2]  # type: ignore[index]
+            out[f"drift{d:g}"] = float(np.mean(np.hypot(*(est - roll.final_poses[:, :2]).T)))
+    if table1:
+        t1 = simulate(
+            world,
+            ctrl,
+            np.tile(TABLE1_START, (n, 1)),
+            DURATIONS[0],
+            H,
+            np.random.default_rng(s1),
+            **kw,
+        )
+        m = t1.final_poses[:, :2].mean(axis=0)
+        out["table1"] = float(stim.value(m[0], m[1]))
+        out["table1_mean"] = float(np.mean(stim.value(t1.final_poses[:, 0], t1.final_poses[:, 1])))
+    return out
 
 
 def _train_job(
@@ -114,11 +121,66 @@ def _train_job(
 
 
 def _measure_job(
-    world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int
+    world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, **kw: Any
 ) -> dict[str, Any]:
     t0 = time.perf_counter()
-    out = measure(world, controller_from_json(ctrl_json, world=world), sigma, n, seed)
+    out = measure(world, controller_from_json(ctrl_json, world=world), sigma, n, seed, **kw)
     return out | {"seconds": time.perf_counter() - t0}
+
+
+def _bodies_job(
+    world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, start: Any
+) -> dict[str, Any]:
+    return _measure_job(
+        world, ctrl_json, sigma, n, seed, backend="physics", start=start, table1=False
+    )
+
+
+def _bodies(
+    pool: Any,
+    scenario: Scenario,
+    lp: LadderParams,
+    fixed: dict[str, dict[str, Any]],
+    learnt: dict[str, Any] | None,
+    seed: int,
+) -> list[dict[str, Any]]:
+    """What the seeker's model leaves out, measured: the physics backend (its dead
+    reckoning drifts with the wheel servo and friction) without obstacles from the
+    Table II start, and in the ``lp.obstacles`` world (walls it does not know) from that
+    scenario's start; naive, the best learnt class (seed 0) and the seeker, same draws."""
+    world = scenario.world
+    worlds: list[tuple[str, World, Any]] = [("physics, open", world, TABLE2_START)]
+    if lp.obstacles:
+        from bvphys.io.scenario import load_scenario
+
+        obst = load_scenario(lp.obstacles)
+        walled = replace(world, obstacles=obst.world.obstacles)
+        worlds.append((f"physics, {obst.name}", walled, obst.experiment.start))
+    ctrls = dict(fixed) | ({} if learnt is None else {learnt["name"]: learnt["json"]})
+    jobs = {}
+    for where, w, start in worlds:
+        for name, js in ctrls.items():
+            if name == "bayes":  # the seeker of that world: it knows no walls either way
+                js = BayesSeeker.for_world(w, grid=lp.grid, box=lp.box).to_json()
+            jobs[(where, name)] = (w, js, lp.bodies_sigma, lp.bodies_trajectories, seed, start)
+    done = _gather(pool, jobs, _bodies_job)
+    rows = []
+    for (where, name), r in done.items():
+        n = r["ok8"].size
+        rows.append(
+            {
+                "world": where,
+                "class": name,
+                "success8": float(np.mean(r["ok8"])),
+                "se8": _se(float(np.mean(r["ok8"])), n),
+                "success20": float(np.mean(r["ok20"])),
+                "se20": _se(float(np.mean(r["ok20"])), n),
+                "contacts": r["contacts"],
+                "drift8": r.get("drift8"),
+                "drift20": r.get("drift20"),
+            }
+        )
+    return sorted(rows, key=lambda r: (r["world"], list(ctrls).index(r["class"])))
 
 
 def _gather(
@@ -209,6 +271,15 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                     ev_jobs[(c, sigma, 0)] = (world, fixed[c], sigma, m, seed)
         say(f"  ladder: {len(ev_jobs)} held-out evaluations")
         measured = _gather(pool, ev_jobs, _measure_job)
+        best = next((c for c in reversed(lp.classes) if c in RUNGS), None)
+        at = lp.bodies_sigma
+        top = None
+        if best is not None and (best, at, 0) in controllers:
+            top = {"name": best, "json": controllers[(best, at, 0)]}
+        bodies = []
+        if lp.bodies_trajectories > 0:
+            bseed = seed_of(np.random.SeedSequence([eval_root, 99]))
+            bodies = _bodies(pool, scenario, lp, fixed, top, bseed)
     finally:
         pool.close()
     t_total = time.perf_counter() - t_start
@@ -235,9 +306,36 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         "rows": rows,
         "verdicts": _verdicts(rows, sigmas, lp),
         "seconds": {"training": t_train, "total": t_total},
+        "bodies": bodies,
     }
     result.tables.append(_verdict_table(result.data["verdicts"]))
+    if bodies:
+        result.tables.append(_bodies_table(bodies, lp))
     return result
+
+
+def _bodies_table(rows: list[dict[str, Any]], lp: LadderParams) -> Table:
+    def drift(v: float | None) -> str:
+        return "" if v is None else f"{v:.3f}"
+
+    return Table(
+        f"What the seeker's model leaves out: the physics backend, sigma = {lp.bodies_sigma:g}",
+        ["world", "class", "8 s %", "20 s %", "touched", "dead-reckoning error 8 s / 20 s"],
+        [
+            [
+                r["world"],
+                r["class"],
+                _pct(r["success8"], r["se8"]),
+                _pct(r["success20"], r["se20"]),
+                f"{100 * r['contacts']:.0f}%",
+                f"{drift(r['drift8'])} / {drift(r['drift20'])}" if r["drift8"] is not None else "",
+            ]
+            for r in rows
+        ],
+        f"{lp.bodies_trajectories} trajectories each; touched: vehicles that touched an "
+        "obstacle; the error is the mean distance (length units) between the seeker's "
+        "dead-reckoned and its true position",
+    )
 
 
 def _summarise(

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, replace
 
 from bvphys.errors import BvphysError
+from bvphys.model.params import MAX_SIGMA
 from bvphys.model.seeker import MAX_GRID
 
 #: the learnt rungs, in ladder order (:mod:`bvphys.learn.ladder`)
@@ -78,6 +79,10 @@ class LadderParams:
     grid                 97               the seeker's cells per side
     box                  [-6, 6, -6, 6]   the seeker's uniform prior (length units)
     seeker_trajectories  2000             the seeker's held-out trajectories per sigma
+    bodies_sigma         0.1              sigma of the physics-backend measurements
+    bodies_trajectories  200              trajectories per physics measurement (0: none)
+    obstacles            obstacles/wall   a scenario whose obstacles and start test what
+                                          the seeker does not know ("": none)
     ===================  ===============  ==============================================
 
     The other classes use ``experiment.trajectories`` held-out trajectories per sigma.
@@ -95,6 +100,9 @@ class LadderParams:
     grid: int = 97
     box: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0)
     seeker_trajectories: int = 2000
+    bodies_sigma: float = 0.1
+    bodies_trajectories: int = 200
+    obstacles: str = "obstacles/wall"
 
     def __post_init__(self) -> None:
         if not self.classes:
@@ -110,6 +118,10 @@ class LadderParams:
             raise BvphysError(f"ladder.grid must be in 2..{MAX_GRID}, got {self.grid}")
         if not 1 <= self.seeker_trajectories <= 100_000:
             raise BvphysError("ladder.seeker_trajectories must be in 1..100000")
+        if not 0 <= self.bodies_trajectories <= 100_000:
+            raise BvphysError("ladder.bodies_trajectories must be in 0..100000")
+        if not (math.isfinite(self.bodies_sigma) and 0 <= self.bodies_sigma <= MAX_SIGMA):
+            raise BvphysError(f"ladder.bodies_sigma must be in [0, {MAX_SIGMA:g}]")
         self.recipe(8.0)  # checks the training settings
 
     def recipe(self, duration: float) -> Recipe:
@@ -136,4 +148,5 @@ class LadderParams:
             episodes=60,
             grid=49,
             seeker_trajectories=300,
+            bodies_trajectories=min(self.bodies_trajectories, 40),
         )

@@ -48,6 +48,7 @@ TINY = {
         "episodes": 10,
         "grid": 21,
         "seeker_trajectories": 30,
+        "bodies_trajectories": 6,
     },
     "experiment": {"kind": "ladder", "sigmas": [0.0, 0.1], "trajectories": 30},
 }
@@ -74,6 +75,12 @@ def test_reduced_ladder_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     third = run_experiment(sc, 0, tmp_path, ctx)
     assert [f.stat().st_mtime_ns for f in files[1:]] == stamps[1:] and files[0].is_file()
     assert third.data["rows"] == res.data["rows"]
+    bodies = {(b["world"], b["class"]): b for b in res.data["bodies"]}
+    worlds = {"physics, open", "physics, wall"}
+    assert set(bodies) == {(w, c) for w in worlds for c in ("naive", "steer", "bayes")}
+    assert bodies[("physics, open", "bayes")]["drift8"] >= 0.0
+    assert bodies[("physics, open", "naive")]["drift8"] is None
+    assert bodies[("physics, open", "naive")]["contacts"] == 0.0
     pngs = [f for f in res.figures if f.endswith(".png")]
     assert len(pngs) == 2
     for f in pngs:
