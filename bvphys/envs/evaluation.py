@@ -19,9 +19,18 @@ from numpy.typing import NDArray
 from bvphys.analysis.evaluate import TABLE2_START, wilson_interval
 from bvphys.envs.braitenberg import BraitenbergVectorEnv
 from bvphys.envs.params import DIFF_SCALE
+from bvphys.model.classes import AnyController
+from bvphys.model.params import NoiseParams
 from bvphys.model.seeding import run_seed
 
-__all__ = ["TABLE2_START", "EnvSuccess", "line_policy", "readings_of", "success_in_env"]
+__all__ = [
+    "TABLE2_START",
+    "EnvSuccess",
+    "controller_policy",
+    "line_policy",
+    "readings_of",
+    "success_in_env",
+]
 
 Policy = Callable[[NDArray[np.float32]], NDArray[Any]]
 
@@ -84,5 +93,48 @@ def line_policy(a: float = 1.0, s0: float = 4.0, v_max: float = 4.0) -> Policy:
     def act(obs: NDArray[np.float32]) -> NDArray[np.float32]:
         v = a * (s0 - readings_of(obs))
         return np.clip(2.0 * v / v_max - 1.0, -1.0, 1.0).astype(np.float32)
+
+    return act
+
+
+def controller_policy(
+    controller: AnyController,
+    start: tuple[float, float, float] = TABLE2_START,
+    sigma: float = 0.0,
+    h: float = 0.05,
+    v_max: float = 4.0,
+    noise: NoiseParams | None = None,
+) -> Policy:
+    """Any ladder class (an F(s), the steering classes, the Bayesian seeker) as a policy
+    of the ``wheels`` action mode on *raw* readings: make the env with ``filter_tau=0``
+    (its observations then carry this step's readings) and ``action_mode="wheels"``,
+    with the same ``h`` and ``v_max``. The policy keeps the controller's memory between
+    calls; it starts at the first call, every episode from ``start`` (as
+    :func:`success_in_env` runs them): a filter from that first reading (a raw start:
+    the policy never sees a true reading), the seeker from ``start`` (its dead
+    reckoning) believing the noise ``sigma``. One call is one ``act``; the commands
+    are clipped to ``[0, v_max]`` and sent as ``2 v / v_max - 1``. The seeker runs its
+    compiled twin (:mod:`bvphys.kernels.seeker`)."""
+    memory: list[Any] = [None, False]
+    form = noise or NoiseParams()
+    if controller.kind == "bayes":  # its compiled twin (the same numbers, to 1e-9)
+        from bvphys.kernels.seeker import compiled_actor
+
+        controller = compiled_actor(controller)
+
+    def act(obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        readings = readings_of(obs)
+        b = readings.shape[0]
+        if not memory[1]:
+            poses = np.tile(np.asarray(start, dtype=np.float64), (b, 1))
+
+            def draw() -> NDArray[np.float64]:
+                return np.zeros((b, 2))  # the settled draw's place: start at the reading
+
+            memory[0] = controller.init_state(readings, np.full(b, sigma), form, h, draw, poses)
+            memory[1] = True
+        commands, memory[0] = controller.act(memory[0], readings, h)
+        wheels = np.clip(commands, 0.0, v_max)
+        return (2.0 * wheels / v_max - 1.0).astype(np.float32)
 
     return act
