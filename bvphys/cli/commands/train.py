@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from bvphys.cli.args import seed_of, training_overrides
 from bvphys.errors import BvphysError
+from bvphys.io.ladder import RUNGS
 from bvphys.io.training import OPTIMIZERS, PARAMETRISATIONS, PRESETS
 from bvphys.sim.backends import backend_names
 
@@ -37,6 +38,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=PARAMETRISATIONS,
         help="rbf (the weights) | monotone (decreasing weights); default: the scenario's",
     )
+    p.add_argument(
+        "--rung",
+        choices=RUNGS,
+        help="train a ladder class instead (filtered | steer | steer2): CMA-ES from the "
+        "Table II start at the scenario's sigma, on its [ladder] recipe (--iterations, "
+        "--episodes override generations and episodes)",
+    )
     p.add_argument("--out", type=Path, help="run directory (default results/train/NAME)")
     p.add_argument(
         "--resume",
@@ -55,6 +63,8 @@ def main(args: argparse.Namespace) -> int:
 
     if args.resume is not None and args.out is not None:
         raise BvphysError("give either --out DIR (a new run) or --resume DIR, not both")
+    if args.rung is not None:
+        return _train_rung(args)
     if args.scenario is None:
         if args.resume is None:
             raise BvphysError("give a training scenario (e.g. train/sigma_0.08) or --resume DIR")
@@ -112,3 +122,39 @@ def _same_as_the_run(args: argparse.Namespace, trainer: Trainer) -> None:
             f"--resume continues the run as it was started; these options differ: "
             f"{'; '.join(clash)}. Leave them out, or start a new run with --out"
         )
+
+
+def _train_rung(args: argparse.Namespace) -> int:
+    """``--rung``: one ladder training (:func:`bvphys.learn.ladder.train`), written as
+    ``OUT/controller.json`` and ``OUT/history.csv`` (a minute or so: not resumable)."""
+    from dataclasses import replace
+
+    from bvphys.io.files import check_writable_dir, write_csv, write_json
+    from bvphys.io.scenario import load_scenario
+    from bvphys.learn.ladder import train
+
+    given = [k for k in ("preset", "backend", "optimizer", "parametrisation") if getattr(args, k)]
+    if args.resume is not None or given:
+        what = "--resume" if args.resume is not None else f"--{given[0]}"
+        raise BvphysError(f"--rung trains with the ladder's own recipe: drop {what}")
+    if args.scenario is None:
+        raise BvphysError("--rung needs a scenario (e.g. paper/ladder) for its world and recipe")
+    scenario = load_scenario(args.scenario)
+    lp = scenario.ladder
+    if args.iterations is not None:
+        lp = replace(lp, generations=args.iterations)
+    if args.episodes is not None:
+        lp = replace(lp, episodes=args.episodes)
+    recipe = lp.recipe(8.0)
+    sigma = scenario.world.noise.sigma
+    out = Path(args.out or Path("results") / "train" / f"{scenario.name}_{args.rung}")
+    check_writable_dir(out)
+    seed = seed_of(args)
+    ctrl, history = train(args.rung, scenario.world, sigma, recipe, seed)
+    write_json(out / "controller.json", ctrl.to_json())
+    write_csv(out / "history.csv", ["generation", "objective"], list(enumerate(history, 1)))
+    print(
+        f"trained {args.rung} at sigma {sigma:g}: {recipe.generations} generations x "
+        f"{recipe.population} x {recipe.episodes} episodes; controller: {out / 'controller.json'}"
+    )
+    return 0

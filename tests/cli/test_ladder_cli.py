@@ -1,0 +1,68 @@
+"""The ladder classes on the command line (issue 24): train a rung, evaluate it and the
+seeker, refuse what does not fit, creating nothing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from bvphys.cli import main
+
+TINY = """
+format_version = 1
+name = "tiny_ladder"
+[vehicle]
+v_max = 4.0
+[noise]
+sigma = 0.1
+[ladder]
+generations = 2
+population = 4
+episodes = 8
+[experiment]
+kind = "ladder"
+sigmas = [0.1]
+"""
+
+
+def test_train_a_rung_then_evaluate_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sc = tmp_path / "s.toml"
+    sc.write_text(TINY)
+    out = tmp_path / "run"
+    assert main(["train", str(sc), "--rung", "steer2", "--out", str(out), "--seed", "1"]) == 0
+    ctrl = json.loads((out / "controller.json").read_text())
+    assert ctrl["type"] == "steer" and "speed_tau" in ctrl and ctrl["filter"]["tau"] > 0
+    assert (out / "history.csv").read_text().count("\n") == 3  # header + 2 generations
+    capsys.readouterr()
+    args = ["evaluate", "--sigma", "0.1", "--trajectories", "20", "--scenario", str(sc)]
+    assert main([*args, "--controller", "steer", "--weights", str(out / "controller.json")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["controller"]["type"] == "steer"
+    assert main([*args, "--controller", "bayes"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["controller"]["type"] == "bayes" and doc["results"][0]["trajectories"] == 20
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--rung", "steer", "--preset", "paper"], "drop --preset"),
+        (["--rung", "steer", "--resume", "x"], "not both"),
+        (["--rung", "memory"], "invalid choice"),
+    ],
+)
+def test_bad_rung_options_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str
+) -> None:
+    sc = tmp_path / "s.toml"
+    sc.write_text(TINY)
+    assert main(["train", str(sc), "--out", str(tmp_path / "o"), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_evaluate_steer_needs_weights(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "--controller", "steer", "--sigma", "0.1"]) == 2
+    assert "needs --weights" in capsys.readouterr().err
