@@ -191,7 +191,7 @@ LADDER_TARGETS = (
     ("bayes", 0.1, 0.99, "the Bayesian seeker reaches >= 99% at sigma = 0.1"),
     ("steer", 0.1, 0.85, "decoupled speed and steering reaches >= 85% at sigma = 0.1"),
     ("bayes", 0.2, 0.93, "the Bayesian seeker reaches >= 93% at sigma = 0.2"),
-    ("steer2", 0.1, 0.95, "the moonshot: a learnt controller with memory >= 95% at 0.1"),
+    ("trend", 0.1, 0.95, "the moonshot: a learnt controller with memory >= 95% at 0.1"),
 )
 
 

@@ -2,7 +2,8 @@
 
 Every class of ``[ladder] classes`` on the same held-out draws at every experiment sigma:
 the paper's naive line, the learnt rungs (:mod:`bvphys.learn.ladder`: filtered F(s),
-decoupled speed and steering, the same on two timescales), each trained at that sigma
+decoupled speed and steering, the same on two timescales, and with the reading's trend
+in its speed and turn), each trained at that sigma
 with ``seeds`` training seeds on one recipe and budget, and the Bayesian seeker
 (:mod:`bvphys.model.seeker`), the reference for what the sensors know.
 

@@ -3,7 +3,8 @@
 Controller files are JSON: ``{"type": "naive"}``, ``{"type": "line", "a": 1.0,
 "s0": 4.0}``, ``{"type": "rbf", "centres": [...], "width": 0.4, "weights": [...]}``,
 ``{"type": "steer", "centres": [...], "width": 0.4, "v_weights": [...], "k_weights":
-[...]}`` (optional ``speed_tau``, ``delta``, ``wheelbase``) or ``{"type": "bayes"}``
+[...]}`` (optional ``speed_tau``, ``trend_gain``, ``trend_turn``, ``delta``,
+``wheelbase``) or ``{"type": "bayes"}``
 (the Bayesian seeker; optional ``box``, ``grid``, ``g0`` (a belief: the field's own by
 default), ``turn_gain``, ``speed_gain``, ``explore_sd``, ``model_sd``, ``v_max``);
 extra keys ``scenario``, ``seed``, ``meta``, ``preset``, ``optimizer``, ``sigma`` and
@@ -83,7 +84,7 @@ _ALLOWED = {
     "line": {"type", "a", "s0", "filter", "wiring"},
     "rbf": {"type", "centres", "width", "weights", "filter", "wiring"},
     "steer": {"type", "centres", "width", "v_weights", "k_weights", "filter"}
-    | {"speed_tau", "delta", "wheelbase"},
+    | {"speed_tau", "delta", "wheelbase", "trend_gain", "trend_turn"},
     "bayes": {"type", *BAYES_KEYS},
 }
 
@@ -153,6 +154,8 @@ def _steer(data: dict[str, Any], source: str, filt: SensorFilter | None) -> Stee
         _number(data.get("delta", 0.1), source, "delta"),
         _number(data.get("wheelbase", 0.045), source, "wheelbase"),
         {k: data[k] for k in data if k in _PROVENANCE},
+        _number(data.get("trend_gain", 0.0), source, "trend_gain"),
+        _number(data.get("trend_turn", 0.0), source, "trend_turn"),
     )
 
 

@@ -10,7 +10,7 @@ from bvphys.model.params import MAX_SIGMA
 from bvphys.model.seeker import MAX_GRID
 
 #: the learnt rungs, in ladder order (:mod:`bvphys.learn.ladder`)
-RUNGS = ("filtered", "steer", "steer2")
+RUNGS = ("filtered", "steer", "steer2", "trend")
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class LadderParams:
     ===================  ===============  ==============================================
     key                  default          meaning
     ===================  ===============  ==============================================
-    classes              all five         naive, filtered, steer, steer2, bayes
+    classes              all six          naive, filtered, steer, steer2, trend, bayes
     seeds                5                training seeds per learnt class and sigma
     generations          100              CMA-ES generations per training
     population           16               candidates per generation

@@ -12,6 +12,7 @@ rung           controller                                      theta
 ``steer``      V(s~m), K(s~m) (s~l - s~r) / delta               11 + 11 weights,
                                                                log tau
 ``steer2``     the same, the speed on a slower filter          + log speed_tau
+``trend``      steer2, speed and turn on the reading's trend   + the trend gains U, Q
 =============  ==============================================  ======================
 
 Every rung starts at the naive line (its least-squares fit) with tau0 (and
@@ -67,8 +68,10 @@ def theta0(rung: str, world: World, recipe: Recipe) -> FloatArray:
         return np.concatenate([_base().weights_array, tau])
     st = SteerController.naive(world.vehicle)
     out: list[Any] = [st.v_weights, st.k_weights, tau]
-    if rung == "steer2":
+    if rung in ("steer2", "trend"):
         out.append([math.log(recipe.speed_tau0)])
+    if rung == "trend":
+        out.append([0.0, 0.0])
     return np.concatenate(out).astype(np.float64)
 
 
@@ -84,10 +87,21 @@ def batch(rung: str, world: World, theta: FloatArray, repeats: int) -> AnyContro
     if rung == "filtered":
         return RBFBatch.stack(_base(), t[:, :n], _taus(t[:, n]))
     veh = world.vehicle
-    speed = _taus(t[:, 2 * n + 1]) if rung == "steer2" else None
+    speed = _taus(t[:, 2 * n + 1]) if rung in ("steer2", "trend") else None
+    trend = np.ascontiguousarray(t[:, 2 * n + 2]) if rung == "trend" else None
+    turn = np.ascontiguousarray(t[:, 2 * n + 3]) if rung == "trend" else None
     c, w = RBFController.grid()
     return SteerBatch(
-        tuple(c), w, t[:, :n], t[:, n : 2 * n], _taus(t[:, 2 * n]), speed, veh.delta, veh.wheelbase
+        tuple(c),
+        w,
+        t[:, :n],
+        t[:, n : 2 * n],
+        _taus(t[:, 2 * n]),
+        speed,
+        veh.delta,
+        veh.wheelbase,
+        trend_gains_=trend,
+        trend_turns_=turn,
     )
 
 
@@ -101,7 +115,7 @@ def controller(
     if rung == "filtered":
         base = _base()
         return RBFController(base.centres, base.width, tuple(theta[:n]), meta, SensorFilter(tau))
-    speed = float(_taus(theta[2 * n + 1 :])[0]) if rung == "steer2" else None
+    speed = float(_taus(theta[2 * n + 1 : 2 * n + 2])[0]) if rung in ("steer2", "trend") else None
     c, w = RBFController.grid()
     veh = world.vehicle
     return SteerController(
@@ -114,6 +128,8 @@ def controller(
         veh.delta,
         veh.wheelbase,
         meta,
+        float(theta[2 * n + 2]) if rung == "trend" else 0.0,
+        float(theta[2 * n + 3]) if rung == "trend" else 0.0,
     )
 
 
@@ -144,9 +160,9 @@ def objective(
 
 def _bounds(rung: str, p: int) -> FloatArray:
     n = _base().n
-    out = np.tile(WEIGHT, (p, 1)).astype(np.float64)
-    first_tau = n if rung == "filtered" else 2 * n
-    out[first_tau:] = LOG_TAU
+    out = np.tile(WEIGHT, (p, 1)).astype(np.float64)  # weights and the trend gain
+    taus = [n] if rung == "filtered" else [2 * n] if rung == "steer" else [2 * n, 2 * n + 1]
+    out[taus] = LOG_TAU
     return out
 
 

@@ -18,7 +18,18 @@ speed reads a second, slower filter of the mean reading, ``V(s^m)`` with ``s^m =
 K2 (s_m - s^m)``, ``K2 = min(h / speed_tau, 1)``, while the steering keeps the fast one:
 the stop at the source needs a long average, the turn towards it a quick one. Its
 memory is ``(B, 3)``: the two fast filtered readings and the slow mean; it starts at the
-fast filter's start (settled or raw), its mean for the slow column.
+fast filter's start (settled or raw), its mean for the slow column. With ``trend_gain``
+``U`` (speed units per stimulus unit) the speed also follows the reading's trend, ``v =
+V(s^m) + U (s~m - s^m)``: the fast mean above the slow one means the reading is rising
+(the source ahead), below it falling (passed); a vehicle can keep its speed while it
+still gains and stop once it no longer does. With ``trend_turn`` ``Q`` (per stimulus
+unit) the turn gain grows while the reading falls, ``K + Q max(s^m - s~m, 0)``: it turns
+harder towards the brighter side once it is no longer gaining. The turn stays a
+multiple of ``s~l - s~r``, so every steering class is mirror-symmetric (the mirror image
+of a run, sensors swapped, is the mirrored run): none can learn a handedness from the
+one training start. (A first version added a turn ``Q max(...)`` of its own, without
+the difference: trained from the Table II start it learnt "turn right while gaining",
+100% from that start and 0% from its mirror image, (-2.8, -1.2).)
 
 Nothing here knows the field's formula: ``V``, ``K``, the time constants are learnt
 (:mod:`bvphys.learn.ladder`). :class:`SteerBatch` holds one parameter row per vehicle
@@ -61,14 +72,17 @@ def steer_commands(
     v_weights: FloatArray,
     k_weights: FloatArray,
     ratio: float,
+    trend: FloatArray | float = 0.0,
+    k_extra: FloatArray | float = 0.0,
 ) -> FloatArray:
     """The wheel commands ``(B, 2)`` (speed units) from the steering's readings ``fast (B,
     2)`` and the speed's input ``speed_in (B,)`` (stimulus units); ``v_weights, k_weights``
     ``(N,)`` or ``(B, N)`` on ``centres (N,)``; ``ratio = d / delta`` (so that ``omega d / 2
-    = K (s~l - s~r) ratio / 2``)."""
-    v = np.sum(rbf_terms(speed_in, centres, width, 0) * v_weights, axis=-1)
+    = K (s~l - s~r) ratio / 2``); ``trend`` (speed units, ``(B,)`` or a number) is added
+    to the speed, ``k_extra`` (``(B,)`` or a number) to the turn gain K."""
+    v = np.sum(rbf_terms(speed_in, centres, width, 0) * v_weights, axis=-1) + trend
     k = np.sum(rbf_terms(0.5 * (fast[:, 0] + fast[:, 1]), centres, width, 0) * k_weights, axis=-1)
-    half = 0.5 * ratio * k * (fast[:, 0] - fast[:, 1])
+    half = 0.5 * ratio * (k + k_extra) * (fast[:, 0] - fast[:, 1])
     return np.stack([v - half, v + half], axis=1)
 
 
@@ -85,6 +99,11 @@ class _Steer(Connection):
         raise NotImplementedError
 
     def speed_taus(self, b: int) -> FloatArray | None:  # pragma: no cover - subclasses
+        raise NotImplementedError
+
+    def trend_gains(
+        self, b: int
+    ) -> tuple[FloatArray | float, FloatArray | float]:  # pragma: no cover - subclasses
         raise NotImplementedError
 
     @property
@@ -146,7 +165,19 @@ class _Steer(Connection):
             return steer_commands(fast, speed_in, c, self.width, vw, kw, self.ratio), fast
         mean = 0.5 * (readings[:, :1] + readings[:, 1:])
         slow = filter_update(memory[:, 2:], mean, gains[1])
-        commands = steer_commands(fast, slow[:, 0], c, self.width, vw, kw, self.ratio)
+        gain, turn = self.trend_gains(readings.shape[0])
+        rise = 0.5 * (fast[:, 0] + fast[:, 1]) - slow[:, 0]
+        commands = steer_commands(
+            fast,
+            slow[:, 0],
+            c,
+            self.width,
+            vw,
+            kw,
+            self.ratio,
+            gain * rise,
+            turn * np.maximum(-rise, 0.0),
+        )
         return commands, np.concatenate([fast, slow], axis=1)
 
 
@@ -170,6 +201,10 @@ class SteerController(_Steer):
         speed_tau: the speed's own slower filter of the mean reading (seconds), or None.
         delta, wheelbase: the body the gain is written for (length units).
         meta: provenance, not part of the function.
+        trend_gain: the speed's gain on the reading's trend (speed per stimulus unit;
+            with ``speed_tau`` only).
+        trend_turn: the turn gain added per unit fall of the reading (per stimulus
+            unit; with ``speed_tau`` only).
     """
 
     centres: tuple[float, ...]
@@ -181,6 +216,8 @@ class SteerController(_Steer):
     delta: float = VehicleParams.delta
     wheelbase: float = VehicleParams.wheelbase
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+    trend_gain: float = 0.0
+    trend_turn: float = 0.0
 
     kind = "steer"
 
@@ -193,6 +230,12 @@ class SteerController(_Steer):
             )
         if self.speed_tau is not None:
             SensorFilter(self.speed_tau)  # the same checks as any time constant
+        for key in ("trend_gain", "trend_turn"):
+            v = getattr(self, key)
+            if not abs(v) <= MAX_PARAMETER:
+                raise BvphysError(f"steer {key} must be a finite number, got {v}")
+            if v != 0.0 and self.speed_tau is None:
+                raise BvphysError(f"steer {key} needs speed_tau (the trend is fast - slow)")
         _check_body(self.delta, self.wheelbase)
         object.__setattr__(self, "centres", base.centres)
         object.__setattr__(self, "v_weights", base.weights)
@@ -228,8 +271,13 @@ class SteerController(_Steer):
     def speed_taus(self, b: int) -> FloatArray | None:
         return None if self.speed_tau is None else np.full(b, self.speed_tau)
 
+    def trend_gains(self, b: int) -> tuple[FloatArray | float, FloatArray | float]:
+        return self.trend_gain, self.trend_turn
+
     @property
     def name(self) -> str:
+        if (self.trend_gain, self.trend_turn) != (0.0, 0.0):
+            return "trend"
         return "steer2" if self.speed_tau is not None else "steer"
 
     def to_json(self) -> dict[str, Any]:
@@ -244,6 +292,9 @@ class SteerController(_Steer):
         }
         if self.speed_tau is not None:
             out["speed_tau"] = self.speed_tau
+        for key in ("trend_gain", "trend_turn"):
+            if getattr(self, key) != 0.0:
+                out[key] = getattr(self, key)
         if self.filter is not None:
             f = self.filter
             out["filter"] = (
@@ -256,7 +307,8 @@ class SteerController(_Steer):
 @dataclass(frozen=True)
 class SteerBatch(_Steer):
     """B steering controllers on shared centres: rows ``v_weights, k_weights (B, N)``,
-    time constants ``taus (B,)`` (seconds) and optional ``speed_taus (B,)``."""
+    time constants ``taus (B,)`` (seconds), optional ``speed_taus (B,)`` and trend gains
+    ``trend_gains_, trend_turns_ (B,)``."""
 
     centres: tuple[float, ...]
     width: float
@@ -267,6 +319,8 @@ class SteerBatch(_Steer):
     delta: float = VehicleParams.delta
     wheelbase: float = VehicleParams.wheelbase
     taus_start: str = "settled"
+    trend_gains_: NDArray[np.float64] | None = field(default=None, compare=False)
+    trend_turns_: NDArray[np.float64] | None = field(default=None, compare=False)
 
     kind = "steer"
 
@@ -275,7 +329,7 @@ class SteerBatch(_Steer):
         v, k = np.asarray(self.v_weights), np.asarray(self.k_weights)
         if v.ndim != 2 or v.shape[1] != n or k.shape != v.shape:
             raise BvphysError(f"steer batch weights must be (B, {n}) each")
-        for t in (self.taus, self.speed_taus_):
+        for t in (self.taus, self.speed_taus_, self.trend_gains_, self.trend_turns_):
             if t is not None and np.shape(t) != (v.shape[0],):
                 raise BvphysError(f"steer batch time constants must be ({v.shape[0]},)")
         _check_body(self.delta, self.wheelbase)
@@ -288,6 +342,12 @@ class SteerBatch(_Steer):
 
     def speed_taus(self, b: int) -> FloatArray | None:
         return None if self.speed_taus_ is None else np.broadcast_to(self.speed_taus_, (b,))
+
+    def trend_gains(self, b: int) -> tuple[FloatArray | float, FloatArray | float]:
+        def rows(t: NDArray[np.float64] | None) -> FloatArray | float:
+            return 0.0 if t is None else np.broadcast_to(t, (b,))
+
+        return rows(self.trend_gains_), rows(self.trend_turns_)
 
     @property
     def filter_start(self) -> str:

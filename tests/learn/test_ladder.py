@@ -30,7 +30,7 @@ def test_the_start_is_the_naive_line(rung: str) -> None:
     else:
         naive = SteerController.naive(WORLD.vehicle)
         assert ctrl.v_weights == naive.v_weights and ctrl.k_weights == naive.k_weights
-        assert (ctrl.speed_tau is not None) == (rung == "steer2")
+        assert (ctrl.speed_tau is not None) == (rung in ("steer2", "trend"))
 
 
 @pytest.mark.parametrize("rung", RUNGS)

@@ -7,6 +7,7 @@ filter recursion solved by hand, and the protocol on every backend that can run 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -124,3 +125,42 @@ def test_files_round_trip_and_bad_ones_are_refused() -> None:
         controller_from_json({"type": "steer", "centres": [0, 1], "width": 1.0})
     with pytest.raises(BvphysError, match="tau"):
         SteerController.naive(speed_tau=-1.0)
+
+
+@pytest.mark.parametrize("trend", [False, True])
+def test_every_steering_class_is_mirror_symmetric(trend: bool) -> None:
+    """The mirror image of a run (y -> -y, theta -> -theta, the two sensors' noise and
+    memories swapped) is the mirrored run, to rounding: no class can learn a handedness.
+    The planted twin: a turn of its own on the trend (not a multiple of s~l - s~r), as a
+    first version had, breaks it."""
+    from bvphys.sim.backends import RunSpec, make_backend
+
+    world = World(vehicle=VehicleParams(v_max=4.0))
+    st = SteerController.naive(filter=SensorFilter(0.3), speed_tau=0.8)
+    if trend:
+        st = dataclasses.replace(st, trend_gain=1.0, trend_turn=1.5)
+    pose = np.array([[-2.8, 1.2, 0.3], [-1.0, 2.0, -0.4]])
+    mirror = pose * [1, -1, -1]
+    eps = np.random.default_rng(0).standard_normal((80, 2, 2))
+    sig = np.full(2, 0.1)
+
+    def run(ctrl, p, e, swap):  # type: ignore[no-untyped-def]
+        be = make_backend("kinematic", RunSpec(world, ctrl, sig, H, engine="numpy"))
+        state = be.init(pose, np.random.default_rng(1))
+        if swap:
+            state = dataclasses.replace(state, poses=p, memory=state.memory[:, [1, 0, 2]])
+        return be.step(state, e).poses
+
+    a = run(st, pose, eps, False)
+    b = run(st, mirror, eps[..., ::-1].copy(), True)
+    assert np.allclose(b, a * [1, -1, -1], atol=1e-12)
+
+    class Handed(SteerController):  # the planted twin: turns left on its own
+        def act(self, memory, readings, h):  # type: ignore[no-untyped-def]
+            c, m = super().act(memory, readings, h)
+            return c + [[0.0, 0.05]], m
+
+    hd = Handed(**{f.name: getattr(st, f.name) for f in dataclasses.fields(st)})
+    a = run(hd, pose, eps, False)
+    b = run(hd, mirror, eps[..., ::-1].copy(), True)
+    assert not np.allclose(b, a * [1, -1, -1], atol=1e-3)
