@@ -143,6 +143,7 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> AnyControl
             file=file,
             filter_tau=spec.filter_tau,
             wiring=spec.wiring,
+            world=scenario.world,
         )
     from bvphys.learn.trainer import train_or_load
 
@@ -162,7 +163,14 @@ def check_controllers(scenario: Scenario) -> None:
             continue
         if spec.file:
             file = scenario.resolve(spec.file)
-            build_controller(spec.type, a=spec.a, s0=spec.s0, file=file, filter_tau=spec.filter_tau)
+            build_controller(
+                spec.type,
+                a=spec.a,
+                s0=spec.s0,
+                file=file,
+                filter_tau=spec.filter_tau,
+                world=scenario.world,
+            )
         elif spec.train:
             path = scenario.resolve(spec.train)
             load_scenario(path if path.is_file() else spec.train)

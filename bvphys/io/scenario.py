@@ -191,10 +191,17 @@ class ControllerSpec:
         check_wiring(self.wiring)
         if self.wiring != "ipsilateral" and self.train:
             raise BvphysError("wiring applies to built or loaded controllers, not trained ones")
-        if self.type not in ("naive", "line", "rbf"):
-            raise BvphysError(f"type must be naive, line or rbf, got {self.type!r}")
+        if self.type not in ("naive", "line", "rbf", "steer", "bayes"):
+            raise BvphysError(f"type must be naive, line, rbf, steer or bayes, got {self.type!r}")
         if self.type == "rbf" and bool(self.file) == bool(self.train):
             raise BvphysError("an rbf controller needs exactly one of file = ... or train = ...")
+        if self.type in ("steer", "bayes") and self.train:
+            raise BvphysError(
+                f"a {self.type} controller is not trained from a scenario here: give file = "
+                "... (bvphys train --rung writes one), or none for the seeker"
+            )
+        if self.type == "steer" and not self.file:
+            raise BvphysError("a steer controller needs file = ... (bvphys train --rung)")
         if self.filter_tau is not None:
             if self.train:
                 raise BvphysError(

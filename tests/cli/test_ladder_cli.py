@@ -66,3 +66,33 @@ def test_bad_rung_options_are_refused(
 def test_evaluate_steer_needs_weights(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", "--controller", "steer", "--sigma", "0.1"]) == 2
     assert "needs --weights" in capsys.readouterr().err
+
+
+def test_a_scenario_holds_the_seeker_and_refuses_a_steer_without_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sc = tmp_path / "s.toml"
+    body = """
+format_version = 1
+name = "seeker_table"
+[vehicle]
+v_max = 4.0
+[controllers.seeker]
+type = "bayes"
+[experiment]
+kind = "table2"
+sigmas = [0.1]
+trials = 10
+trials_large = 20
+durations = [8.0]
+controllers = ["naive", "seeker"]
+"""
+    sc.write_text(body)
+    out = tmp_path / "o"
+    assert main(["run", str(sc), "--out", str(out), "--quiet"]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert any("seeker" in t["title"] for t in doc["tables"])
+    sc.write_text(body.replace('type = "bayes"', 'type = "steer"'))
+    assert main(["run", str(sc), "--out", str(tmp_path / "p")]) == 2
+    assert "needs file" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()
