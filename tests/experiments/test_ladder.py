@@ -93,3 +93,30 @@ def test_the_shipped_scenario_loads_with_the_issue_settings() -> None:
     assert sc.ladder.seeds >= 5
     assert sc.experiment.sigmas == (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4)
     assert sc.experiment.trajectories == 4000
+
+
+def test_the_ladder_targets_hold_only_beyond_the_monte_carlo_error() -> None:
+    """A target holds when the mean success less 2 SE reaches it: 99.6% of 4000 (SE
+    0.1%) meets 99%; 99.2% of 4000 (2 SE = 0.28%) does not; no row: not run."""
+    from bvphys.experiments.claims import ladder_claims
+
+    def row(c: str, s: float, p: float, n: int = 4000) -> dict:
+        return {
+            "class": c,
+            "sigma": s,
+            "success8": p,
+            "se8": math.sqrt(p * (1 - p) / n),
+            "n": n,
+            "seeds8": [p],
+            "worst8": p,
+        }
+
+    good = {"ladder": {"rows": [row("bayes", 0.1, 0.996), row("steer", 0.1, 0.9)]}}
+    verdicts = {c["claim"]: c["verdict"] for c in ladder_claims(good)}
+    assert [v for k, v in verdicts.items() if "Bayesian seeker reaches >= 99%" in k] == [
+        "supported"
+    ]
+    assert [v for k, v in verdicts.items() if "decoupled" in k] == ["supported"]
+    assert [v for k, v in verdicts.items() if ">= 93%" in k] == ["not run"]
+    low = {"ladder": {"rows": [row("bayes", 0.1, 0.992)]}}
+    assert ladder_claims(low)[0]["verdict"] == "not supported"
