@@ -15,6 +15,7 @@ nav:
       - Reproduce the paper: tutorials/reproduce.md
       - Train a controller: tutorials/train.md
       - Compare controllers: tutorials/compare.md
+      - The ladder to the information limit: tutorials/ladder.md
       - RL with Stable-Baselines3: tutorials/rl.md
   - API reference:
       - bvphys: reference/bvphys.md

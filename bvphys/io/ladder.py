@@ -78,7 +78,7 @@ class LadderParams:
     shaping              0.5              final stimulus / peak added to success
     grid                 97               the seeker's cells per side
     box                  [-6, 6, -6, 6]   the seeker's uniform prior (length units)
-    seeker_trajectories  2000             the seeker's held-out trajectories per sigma
+    seeker_trajectories  4000             the seeker's held-out trajectories per sigma
     bodies_sigma         0.1              sigma of the physics-backend measurements
     bodies_trajectories  200              trajectories per physics measurement (0: none)
     obstacles            obstacles/wall   a scenario whose obstacles and start test what
@@ -99,7 +99,7 @@ class LadderParams:
     shaping: float = 0.5
     grid: int = 97
     box: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0)
-    seeker_trajectories: int = 2000
+    seeker_trajectories: int = 4000
     bodies_sigma: float = 0.1
     bodies_trajectories: int = 200
     obstacles: str = "obstacles/wall"

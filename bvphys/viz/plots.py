@@ -292,6 +292,8 @@ def ladder_figure(rows: list[dict[str, Any]], duration: float, title: str) -> Fi
         if any(w != r[f"success{d}"] for w, r in zip(worst, rs)):
             ax.plot(x, 100 * np.asarray(worst), color=f"C{i}", ls=":", lw=1)
     ax.set_ylim(-2, 102)
-    _success_axes(ax, "noise intensity sigma", title)
+    import textwrap
+
+    _success_axes(ax, "noise intensity sigma", textwrap.fill(title, 90))
     ax.set_ylabel(f"Table II success at {d} s (%)")
     return fig
