@@ -18,7 +18,8 @@ A learnt class is reported over its seeds: mean, worst and spread; its per-traje
 successes averaged over the seeds are paired with the class below it on the ladder
 (same draws) to say whether it separates from it (beyond 2 paired SE). The seeker runs
 ``seeker_trajectories`` (by default as many as the others, on the same draws; fewer
-make it cheaper, and a comparison with it then uses the unpaired SE). Each class's share of the limit is its success over the seeker's.
+make it cheaper, and a comparison with it then uses the unpaired SE). Each class's
+share of the limit is its success over the seeker's.
 
 Trainings and evaluations fan out on the run's executor (local processes or Dask);
 each trained controller is kept as ``out/controllers/RUNG_sigma_SEED.json`` (written
