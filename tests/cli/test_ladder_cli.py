@@ -96,3 +96,10 @@ controllers = ["naive", "seeker"]
     assert main(["run", str(sc), "--out", str(tmp_path / "p")]) == 2
     assert "needs file" in capsys.readouterr().err
     assert not (tmp_path / "p").exists()
+
+
+def test_render_compares_the_naive_line_with_the_seeker(tmp_path: Path) -> None:
+    out = tmp_path / "c.gif"
+    args = ["render", "paper/fig5", "--compare", "naive,bayes", "--duration", "0.5"]
+    assert main([*args, "--out", str(out)]) == 0
+    assert out.stat().st_size > 1000
