@@ -9,10 +9,10 @@ reference computes, in the same order per hypothesis (held to it at 1e-9 in
 
 Per vehicle, four passes over the G hypotheses: the log-likelihood update (a division
 per sensor, the reading variance's log only where the noise is not constant), the
-maximum, the shift and ``e^L`` (:func:`bvphys.kernels.vecmath.vexp`), the five weighted
-sums. The maximum and the sums are reductions, compiled with reassociation allowed (so
-that LLVM vectorises them); the passes with ``vexp`` keep IEEE order (its rounding trick
-needs it).
+maximum, the shift and ``e^L`` (:func:`bvphys.kernels.vecmath.vexp`; 0 below e^-700, so
+that no subnormal number slows the sums), the five weighted sums. The maximum and the
+sums are reductions, compiled with reassociation allowed (so that LLVM vectorises
+them); the passes with ``vexp`` keep IEEE order (its rounding trick needs it).
 """
 
 from __future__ import annotations
@@ -27,6 +27,8 @@ from bvphys.kernels.scalar import HAVE_NUMBA
 from bvphys.model.seeker import HEAD, BayesSeeker
 
 FloatArray = NDArray[np.float64]
+#: log weight below which a hypothesis' weight is 0 (e^-700 ~ 1e-304, still normal)
+CUTOFF = -700.0
 
 if HAVE_NUMBA:
     from numba import njit
@@ -132,10 +134,14 @@ if HAVE_NUMBA:
 
     @njit(**NO_NRT)
     def _shift_exp(v: Any, top: float, w: Any) -> None:  # pragma: no cover - compiled
+        """``v -= top``, ``w = e^v``, and 0 below :data:`CUTOFF` (a weight under 1e-304:
+        ``e^v`` times a coordinate would be subnormal, which the CPU computes some 100
+        times slower; numpy's weight there differs from 0 by less than 1e-304 of a sum
+        that is at least 1)."""
         for g in range(v.shape[0]):
             x = v[g] - top
             v[g] = x
-            w[g] = vexp(x)
+            w[g] = vexp(x) if x > CUTOFF else 0.0
 
     @njit(**_FAST)
     def _sums(w: Any, gx: Any, gy: Any, out: Any) -> None:  # pragma: no cover - compiled
