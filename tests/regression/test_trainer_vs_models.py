@@ -4,7 +4,9 @@ is the evaluation of that controller, on every backend.
 With the same seed the trainer's episodes (fixed Table II start, success at 8 s) draw
 exactly the noise an evaluation of the same vehicles draws, so the two estimates are
 paired with zero paired error: they must agree episode for episode. The planted twin
-(a trainer that scores success from S >= 3.0 instead of 3.3) must be caught.
+(a trainer that scores success from S >= 3.0 instead of 3.3) must be caught. Both go
+through ``simulate``; the kinematic objective is also held to the model written out
+in this file (issue 23: a check that does not compare the code with itself).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from bvphys.analysis.evaluate import TABLE2_START, evaluate
 from bvphys.io.training import train_params
 from bvphys.learn.objective import episode_returns
 from bvphys.model.controllers import LinearController, RBFController
+from bvphys.model.params import VehicleParams
 from bvphys.model.world import World
 
 E = 1000
@@ -65,3 +68,67 @@ def test_a_planted_wrong_reward_is_caught() -> None:
     trainer, evaluation = _both("sde", threshold=3.0)
     se = np.sqrt(evaluation * (1 - evaluation) / E)
     assert abs(trainer - evaluation) > 4 * se
+
+
+def _by_hand(f, n: int, seed: int, sigma: float = 0.1, h: float = 0.05) -> np.ndarray:
+    """The kinematic model of MODEL.md written out here, independent of ``simulate``:
+    readings ``S(x_i) + sigma eps_i / sqrt(h)`` at the sensors ``+-delta/2`` off the
+    axis, wheels ``max(F(s_i), 0)``, an Euler step of the unicycle; the noise drawn as
+    ``(steps, n, 2)`` standard normals in one call (a numpy Generator fills blocks in
+    order, so this is the stream ``simulate`` draws block by block). Returns the final
+    true stimulus ``(n,)``."""
+    rng = np.random.default_rng(seed)
+    steps = int(round(8.0 / h))
+    eps = rng.standard_normal((steps, n, 2))
+    x, y, th = (np.full(n, v) for v in TABLE2_START)
+    delta, d = 0.1, 0.045
+
+    def light(px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        return 4.0 / (1.0 + 0.25 * (px * px + py * py))
+
+    for k in range(steps):
+        sl = light(x - 0.5 * delta * np.sin(th), y + 0.5 * delta * np.cos(th))
+        sr = light(x + 0.5 * delta * np.sin(th), y - 0.5 * delta * np.cos(th))
+        vl = np.maximum(f(sl + sigma * eps[k, :, 0] / np.sqrt(h)), 0.0)
+        vr = np.maximum(f(sr + sigma * eps[k, :, 1] / np.sqrt(h)), 0.0)
+        v, omega = 0.5 * (vl + vr), (vr - vl) / d
+        x, y, th = x + v * np.cos(th) * h, y + v * np.sin(th) * h, th + omega * h
+    return light(x, y)
+
+
+@pytest.mark.parametrize("planted", [False, True])
+def test_the_trainers_objective_is_the_model_written_out(planted: bool) -> None:
+    """The trainer's kinematic objective against :func:`_by_hand`, which shares no code
+    with it: the same draws, so the success of every episode must agree (the final
+    stimulus to 1e-9: only the order of floating-point operations differs). The planted
+    twin: the trainer run on a vehicle with the wheelbase 20% off (0.054) disagrees.
+    (The other backends are held to the evaluation above, through the one simulate;
+    this is the check that does not share it.)"""
+    base = RBFController.fit_line(11, 4.0, LinearController(0.3, 4.0))
+    p = train_params(OBJECTIVE | {"backend": "kinematic", "reward": "final"})
+    n = 400
+    r, _ = episode_returns(
+        World(),
+        base,
+        base.weights_array[None],
+        np.tile(TABLE2_START, (n, 1)),
+        np.full(n, 0.1),
+        np.random.default_rng(9),
+        p,
+        0.05,
+    )
+    if planted:
+        world = World(vehicle=VehicleParams(wheelbase=0.054))
+        r, _ = episode_returns(
+            world,
+            base,
+            base.weights_array[None],
+            np.tile(TABLE2_START, (n, 1)),
+            np.full(n, 0.1),
+            np.random.default_rng(9),
+            p,
+            0.05,
+        )
+    hand = _by_hand(base.F, n, 9)
+    close = np.allclose(r[0], hand, rtol=0, atol=1e-9)
+    assert close != planted
