@@ -1,11 +1,13 @@
 """Planted errors: every cross-check run against deliberately wrong models (``-m power``).
 
 A cross-check that cannot fail guards nothing. Each check below is run on the shipped
-model (it must pass) and on six planted errors put into the simulator under test
+model (it must pass) and on seven planted errors: six put into the simulator under test
 (kinematic; ``h doubled`` in it alone): the wheelbase 20% off, sigma 5% off, the sensor
 separation 20% off, the wheel clipping removed, the sensors swapped left for right, the
-step h doubled. Every planted error must be caught by at least one check, and the table
-of catches is printed (``pytest -m power -s``).
+step h doubled; and one in the shared SDE coefficients of eq. (5) (``D2 flipped``: D2's
+sign, which swaps D+ and D-, wherever the sde backend, the moment equations and the
+reference checks take them). Every planted error must be caught by at least one check,
+and the table of catches is printed (``pytest -m power -s``).
 
 Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 each):
 
@@ -31,16 +33,27 @@ Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 ea
   (``tests/regression/test_heading_spread.py``: 40000 vehicles, Z SE plus 1% for the
   O(delta^2) terms; it resolves a 4% change): it sees 1/d^2, h and sigma^2.
 
+* ``eq4_terms``: the code's eq. (4)-(5) coefficients for a curved F and affine noise
+  against finite differences (``tests/model/test_sde_terms.py``, rtol 1e-5: it resolves
+  1e-4 relative); it sees the shared coefficients only.
+* ``cov_fwd_turn``: one step of the simulator under test with that curved F and affine
+  noise (40000 vehicles at sigma 0.002) against eq. (5)'s cov(forward, turn) = h (D-^2 -
+  D+^2) / (2 d) from the code's coefficients (``tests/regression/
+  test_heading_spread.py``, 4 SE plus 5%: it resolves about 13%): D2's sign is the
+  covariance's, and it scales with h and 1 / d. With the naive line, as every other check
+  runs, D2 = 0 and a flipped D2 is invisible.
+
 * ``table2_chi2``: Table II (naive) against the paper's own 50 trials a row, a
   chi-square over both binomial errors (no target from our runs). The paper's numbers
   resolve only gross errors: of the plants only the swapped sensors (the vehicle turns
   away); a wheelbase 20% off, sigma 5% off, delta 20% off, no clipping or a doubled step
-  stay inside 50 trials' sampling error (about 7 points a row).
+  stay inside 50 trials' sampling error (about 7 points a row), and a flipped D2 is zero
+  for the naive line the paper's tables use.
 
 The expected table of catches is pinned (:data:`PINNED`): each planted error is caught
 by the checks named for it and passes the others, so a check that stops catching what
 it caught (or starts failing the shipped model) fails the suite. The wheelbase, the
-step and sigma are each caught by at least two checks.
+step, sigma and a flipped D2 are each caught by at least two checks.
 """
 
 from __future__ import annotations
@@ -51,6 +64,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import bvphys.model.sde as sde_model
 import bvphys.model.sensors as sensors
 from bvphys.analysis.evaluate import evaluate
 from bvphys.io.scenario import load_scenario
@@ -73,15 +87,43 @@ GAP, GAP_SE = 0.035, 0.005
 RMSE_CALIBRATED = 0.1
 
 
-class Model:
-    """The simulator under test: a world, a sigma factor, a step, sensors swapped."""
+def _d2_flipped(stimulus, controller, vehicle, noise, sigma, poses):
+    """Eq. (5)'s coefficients with D2's sign flipped (D+ and D- swapped): the plant in
+    the shared SDE coefficients."""
+    f, G = sde_model.vehicle_coefficients(stimulus, controller, vehicle, noise, sigma, poses)
+    out = G.copy()
+    out[:, :2, 0], out[:, :2, 1] = G[:, :2, 1], G[:, :2, 0]
+    out[:, 2, 0], out[:, 2, 1] = -G[:, 2, 1], -G[:, 2, 0]
+    return f, out
 
-    def __init__(self, world=None, sigma_factor=1.0, h=H, swapped=False):
+
+#: where the shared coefficients are used by name: the sde backend, the moment
+#: equations, and the reference checks of this suite
+_SDE_USERS = (
+    "bvphys.sim.sde",
+    "bvphys.analysis.moments",
+    "tests.model.test_sde_terms",
+    "tests.regression.test_heading_spread",
+)
+
+
+class Model:
+    """The simulator under test: a world, a sigma factor, a step, sensors swapped, or
+    (``d2_flipped``) the shared SDE coefficients with D2's sign flipped."""
+
+    def __init__(self, world=None, sigma_factor=1.0, h=H, swapped=False, d2_flipped=False):
         self.world = world or World()
         self.sigma_factor, self.h, self.swapped = sigma_factor, h, swapped
+        self.d2_flipped = d2_flipped
 
     def plant(self, mp) -> None:
-        """Swap the left and right sensor positions (undone by ``mp.undo()``)."""
+        """Swap the left and right sensor positions, or flip D2 where eq. (5)'s
+        coefficients are used (undone by ``mp.undo()``)."""
+        if self.d2_flipped:
+            import importlib
+
+            for name in _SDE_USERS:
+                mp.setattr(importlib.import_module(name), "vehicle_coefficients", _d2_flipped)
         if not self.swapped:
             return
         real = sensors.sensor_positions
@@ -208,6 +250,54 @@ def heading_var(m: Model, mp) -> bool:
     return var_agrees(measured, predicted_var(World(), H))
 
 
+def eq4_terms(m: Model, mp) -> bool:
+    """Eq. (4)-(5)'s coefficients as the code computes them (a curved F, affine noise)
+    against finite differences of F, S and sigma(s) (``tests/model/test_sde_terms.py``:
+    rtol 1e-5, resolving 1e-4 relative): sees the shared coefficients, not the
+    simulator."""
+    from tests.model import test_sde_terms as terms
+
+    m.plant(mp)
+    try:
+        poses = terms._poses()
+        return terms._agree(terms._code(poses), terms.reference(poses))
+    finally:
+        mp.undo()
+
+
+def cov_forward_turn(m: Model, mp) -> bool:
+    """One step of the simulator under test (a curved F, affine noise, 40000 vehicles)
+    against eq. (5)'s cov(forward, turn) = h (D-^2 - D+^2) / (2 d), from the code's
+    coefficients (``tests/regression/test_heading_spread.py``: 4 SE plus 5% for the
+    O(delta^2) terms; it resolves about 13%): the sign of D2 sets the covariance's."""
+    from tests.regression import test_heading_spread as hs
+
+    m.plant(mp)
+    try:
+        roll = simulate(
+            replace(m.world, noise=hs.AFFINE),
+            hs.RIPPLED,
+            np.tile(hs.CURVED_POSE, (hs.N, 1)),
+            m.h,
+            m.h,
+            np.random.default_rng(9),
+            sigma=hs.SIGMA_CURVED * m.sigma_factor,
+            record=False,
+            engine="numpy",
+        )
+        shipped = World(noise=hs.AFFINE)
+        dp, dm = hs._d_pm(shipped, hs.RIPPLED)
+    finally:
+        mp.undo()
+    d = roll.final_poses - hs.CURVED_POSE
+    c, s_ = np.cos(hs.CURVED_POSE[2]), np.sin(hs.CURVED_POSE[2])
+    fwd, turn = d[:, 0] * c + d[:, 1] * s_, d[:, 2]
+    cov = float(np.cov(fwd, turn)[0, 1])
+    se = float(np.std((fwd - fwd.mean()) * (turn - turn.mean()), ddof=1) / np.sqrt(hs.N))
+    pred = H * (dm * dm - dp * dp) / (2 * shipped.vehicle.wheelbase)
+    return abs(cov - pred) <= Z * se + 0.05 * abs(pred)
+
+
 CHECKS: dict[str, Callable[[Model, pytest.MonkeyPatch], bool]] = {
     "paired_sde": paired_sde,
     "clip_gap": clip_gap,
@@ -215,6 +305,8 @@ CHECKS: dict[str, Callable[[Model, pytest.MonkeyPatch], bool]] = {
     "naive_vs_paper": naive_vs_paper,
     "heading_var": heading_var,
     "table2_chi2": table2_chi2,
+    "eq4_terms": eq4_terms,
+    "cov_fwd_turn": cov_forward_turn,
 }
 PLANTED = {
     "wheelbase +20%": Model(World(vehicle=VehicleParams(wheelbase=0.054))),
@@ -223,6 +315,7 @@ PLANTED = {
     "clipping removed": Model(World(vehicle=VehicleParams(clip_wheels=False))),
     "sensors swapped": Model(swapped=True),
     "h doubled": Model(h=0.1),
+    "D2 flipped": Model(d2_flipped=True),
 }
 
 
@@ -230,12 +323,20 @@ PLANTED = {
 #: check must pass it). Measured 2026-12-16 and kept: a change is a change of a check.
 PINNED: dict[str, set[str]] = {
     "shipped model": set(),
-    "wheelbase +20%": {"moments", "heading_var"},
+    "wheelbase +20%": {"moments", "heading_var", "cov_fwd_turn"},
     "sigma +5%": {"paired_sde", "clip_gap", "moments", "heading_var"},
-    "delta +20%": {"paired_sde", "clip_gap", "moments", "naive_vs_paper"},
+    "delta +20%": {"paired_sde", "clip_gap", "moments", "naive_vs_paper", "cov_fwd_turn"},
     "clipping removed": {"clip_gap"},
-    "sensors swapped": {"paired_sde", "clip_gap", "moments", "naive_vs_paper", "table2_chi2"},
-    "h doubled": {"moments", "heading_var"},
+    "sensors swapped": {
+        "paired_sde",
+        "clip_gap",
+        "moments",
+        "naive_vs_paper",
+        "table2_chi2",
+        "cov_fwd_turn",
+    },
+    "h doubled": {"moments", "heading_var", "cov_fwd_turn"},
+    "D2 flipped": {"eq4_terms", "cov_fwd_turn"},
 }
 
 
@@ -267,7 +368,7 @@ def test_the_catch_table_is_the_pinned_one(catches):
     assert got == PINNED
 
 
-@pytest.mark.parametrize("planted", ["wheelbase +20%", "h doubled", "sigma +5%"])
+@pytest.mark.parametrize("planted", ["wheelbase +20%", "h doubled", "sigma +5%", "D2 flipped"])
 def test_the_named_plants_are_caught_by_two_checks(catches, planted):
     assert sum(not ok for ok in catches[planted].values()) >= 2
 
