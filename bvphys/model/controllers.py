@@ -142,6 +142,19 @@ class Connection:
         gains = self.memory_gains(s_true.shape[0], h)
         if gains is None:
             return None
+        return self.filter_memory(s_true, sigma, noise, h, draw, gains)
+
+    def filter_memory(
+        self,
+        s_true: FloatArray,
+        sigma: FloatArray,
+        noise: NoiseParams,
+        h: float,
+        draw: Callable[[], FloatArray],
+        gains: FloatArray,
+    ) -> FloatArray:
+        """The sensor filter's first memory ``(B, 2)`` with gains ``(B,)``: as
+        :attr:`filter_start` says, a raw start's NaN or a settled one (one ``draw()``)."""
         if self.filter_start == "raw":
             return raw_memory(s_true.shape[0])
         return settled_memory(s_true, sigma, noise, draw(), gains, h)

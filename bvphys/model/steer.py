@@ -52,13 +52,7 @@ from bvphys.model.controllers import (
     RBFController,
     rbf_terms,
 )
-from bvphys.model.filters import (
-    SensorFilter,
-    filter_gains,
-    filter_update,
-    raw_memory,
-    settled_memory,
-)
+from bvphys.model.filters import SensorFilter, filter_gains, filter_update
 from bvphys.model.params import NoiseParams, VehicleParams, positive
 
 FloatArray = NDArray[np.float64]
@@ -139,10 +133,7 @@ class _Steer(Connection):
         if gains is None:
             return None
         fast, slow = gains
-        if self.filter_start == "raw":
-            start = raw_memory(b)
-        else:
-            start = settled_memory(s_true, sigma, noise, draw(), fast, h)
+        start = self.filter_memory(s_true, sigma, noise, h, draw, fast)
         if slow is None:
             return start
         return np.concatenate([start, 0.5 * (start[:, :1] + start[:, 1:])], axis=1)
