@@ -156,7 +156,7 @@ if HAVE_NUMBA:
         return _rbf(cps, row, s, True)
 
     @njit(cache=True, inline="always")
-    def _stim1(
+    def stim1(
         x: float,
         y: float,
         cx: float,
@@ -246,8 +246,8 @@ if HAVE_NUMBA:
                 s = sth[b - b0]
                 scale = sigma[b] * inv_sqrt_h
                 if single:
-                    sl = _stim1(x - half * s, y + half * c, cx, cy, g0, eta, a11, a12, a22)
-                    sr = _stim1(x + half * s, y - half * c, cx, cy, g0, eta, a11, a12, a22)
+                    sl = stim1(x - half * s, y + half * c, cx, cy, g0, eta, a11, a12, a22)
+                    sr = stim1(x + half * s, y - half * c, cx, cy, g0, eta, a11, a12, a22)
                 else:
                     sl = _stim(st, x - half * s, y + half * c)
                     sr = _stim(st, x + half * s, y - half * c)

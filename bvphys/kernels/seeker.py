@@ -7,8 +7,9 @@ reference computes, in the same order per hypothesis (held to it at 1e-9 in
 ``tests/kernels/test_seeker_kernel.py``); the sums over hypotheses are in another order
 (numpy sums pairwise), which moves the result by rounding only.
 
-Per vehicle, four passes over the G hypotheses: the log-likelihood update (a division
-per sensor, the reading variance's log only where the noise is not constant), the
+Per vehicle, four passes over the G hypotheses: the log-likelihood update (the field of
+each hypothesis by :func:`bvphys.kernels.scalar.stim1`, a division per sensor; the
+reading variance's log only where the noise is not constant), the
 maximum, the shift and ``e^L`` (:func:`bvphys.kernels.vecmath.vexp`; 0 below e^-700, so
 that no subnormal number slows the sums), the five weighted sums. The maximum and the
 sums are reductions, compiled with reassociation allowed (so that LLVM vectorises
@@ -33,6 +34,7 @@ CUTOFF = -700.0
 if HAVE_NUMBA:
     from numba import njit
 
+    from bvphys.kernels.scalar import stim1
     from bvphys.kernels.vecmath import NO_NRT, vexp
 
     _FAST = {**NO_NRT, "fastmath": {"contract", "reassoc", "nsz", "arcp"}}
@@ -42,59 +44,21 @@ if HAVE_NUMBA:
         row: Any, gx: Any, gy: Any, par: Any, pts: Any, sl: float, sr: float, h: float
     ) -> None:  # pragma: no cover - compiled
         """``row += log likelihood`` of readings ``sl, sr`` at sensors ``pts``, in place
-        (one array: two that alias would fail LLVM's overlap check and run scalar)."""
-        g0, eta, a11, a12, a22, nc0, nc1, sig, msd2 = (
-            par[0],
-            par[1],
-            par[2],
-            par[3],
-            par[4],
-            par[5],
-            par[6],
-            par[7],
-            par[8],
-        )
+        (one array: two that alias would fail LLVM's overlap check and run scalar), with
+        each reading's variance that of the hypothesis' own prediction (and its log)."""
+        g0, eta, a11, a12, a22, nc0, nc1 = par[0], par[1], par[2], par[3], par[4], par[5], par[6]
+        s2h, msd2 = par[7] * par[7] / h, par[8]
         xl, yl, xr, yr = pts[0], pts[1], pts[2], pts[3]
-        s2h = sig * sig / h
         for g in range(gx.shape[0]):
-            dx = xl - gx[g]
-            dy = yl - gy[g]
-            pl = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
-            dx = xr - gx[g]
-            dy = yr - gy[g]
-            pr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+            pl = stim1(xl, yl, gx[g], gy[g], g0, eta, a11, a12, a22)
+            pr = stim1(xr, yr, gx[g], gy[g], g0, eta, a11, a12, a22)
             ul = nc0 + nc1 * pl
             ur = nc0 + nc1 * pr
             vl = ul * ul * s2h + msd2
             vr = ur * ur * s2h + msd2
             el = sl - pl
             er = sr - pr
-            row[g] = row[g] - 0.5 * (el * el / vl) - 0.5 * (er * er / vr)
-
-    @njit(**NO_NRT)
-    def _log_var(
-        new: Any, gx: Any, gy: Any, par: Any, pts: Any, h: float
-    ) -> None:  # pragma: no cover - compiled
-        """The reading variances' log terms, where they depend on the hypothesis."""
-        g0, eta, a11, a12, a22, nc0, nc1, sig, msd2 = (
-            par[0],
-            par[1],
-            par[2],
-            par[3],
-            par[4],
-            par[5],
-            par[6],
-            par[7],
-            par[8],
-        )
-        s2h = sig * sig / h
-        for g in range(gx.shape[0]):
-            for k in range(2):
-                dx = pts[2 * k] - gx[g]
-                dy = pts[2 * k + 1] - gy[g]
-                p = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
-                u = nc0 + nc1 * p
-                new[g] -= 0.5 * math.log(u * u * s2h + msd2)
+            row[g] -= 0.5 * (el * el / vl + math.log(vl)) + 0.5 * (er * er / vr + math.log(vr))
 
     @njit(**_FAST)
     def _max(v: Any) -> float:  # pragma: no cover - compiled
@@ -116,20 +80,15 @@ if HAVE_NUMBA:
     def _update_constant(
         row: Any, gx: Any, gy: Any, par: Any, pts: Any, sl: float, sr: float, h: float
     ) -> None:  # pragma: no cover - compiled
-        """:func:`_update` where the noise is constant (one variance for every hypothesis)."""
-        g0, eta, a11, a12, a22, nc0 = par[0], par[1], par[2], par[3], par[4], par[5]
-        u = nc0 * par[7]
+        """:func:`_update` where the noise is constant (one variance for every hypothesis,
+        so its log is a constant the shift to a maximum of 0 removes)."""
+        g0, eta, a11, a12, a22 = par[0], par[1], par[2], par[3], par[4]
+        u = par[5] * par[7]
         inv = 0.5 / (u * u / h + par[8])
         xl, yl, xr, yr = pts[0], pts[1], pts[2], pts[3]
         for g in range(gx.shape[0]):
-            dx = xl - gx[g]
-            dy = yl - gy[g]
-            pl = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
-            dx = xr - gx[g]
-            dy = yr - gy[g]
-            pr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
-            el = sl - pl
-            er = sr - pr
+            el = sl - stim1(xl, yl, gx[g], gy[g], g0, eta, a11, a12, a22)
+            er = sr - stim1(xr, yr, gx[g], gy[g], g0, eta, a11, a12, a22)
             row[g] = row[g] - inv * (el * el + er * er)
 
     @njit(**NO_NRT)
@@ -199,7 +158,6 @@ if HAVE_NUMBA:
                 _update_constant(row, gx, gy, lpar, pts, readings[b, 0], readings[b, 1], h)
             else:
                 _update(row, gx, gy, lpar, pts, readings[b, 0], readings[b, 1], h)
-                _log_var(row, gx, gy, lpar, pts, h)
             _shift_exp(row, _max(row), scratch)
             _sums(scratch, gx, gy, sums)
             mx = sums[1] / sums[0]
