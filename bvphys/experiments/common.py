@@ -11,7 +11,7 @@ import numpy as np
 from bvphys.errors import BvphysError
 from bvphys.io.controllers import build_controller
 from bvphys.io.files import write_csv, write_json
-from bvphys.io.scenario import Scenario, load_scenario
+from bvphys.io.scenario import ControllerSpec, Scenario, load_scenario
 from bvphys.io.training import QUICK
 from bvphys.model.classes import AnyController
 from bvphys.model.seeding import seed_of
@@ -122,6 +122,20 @@ class RunContext:
         return QUICK.get(preset, "quick")
 
 
+def _built(scenario: Scenario, spec: ControllerSpec) -> AnyController:
+    """A ``[controllers.NAME]`` that is not trained: built or loaded from its file, in
+    the scenario's world (the seeker knows it)."""
+    return build_controller(
+        spec.type,
+        a=spec.a,
+        s0=spec.s0,
+        file=scenario.resolve(spec.file) if spec.file else None,
+        filter_tau=spec.filter_tau,
+        wiring=spec.wiring,
+        world=scenario.world,
+    )
+
+
 def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> AnyController:
     """The controller ``name`` of the scenario: built in, loaded from a file, or trained.
 
@@ -135,16 +149,7 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> AnyControl
             return build_controller("naive")
         raise BvphysError(f"no [controllers.{name}] in {scenario.path}")
     if not spec.train:
-        file = scenario.resolve(spec.file) if spec.file else None
-        return build_controller(
-            spec.type,
-            a=spec.a,
-            s0=spec.s0,
-            file=file,
-            filter_tau=spec.filter_tau,
-            wiring=spec.wiring,
-            world=scenario.world,
-        )
+        return _built(scenario, spec)
     from bvphys.learn.trainer import train_or_load
 
     train_path = scenario.resolve(spec.train)
@@ -162,15 +167,7 @@ def check_controllers(scenario: Scenario) -> None:
         if spec is None:
             continue
         if spec.file:
-            file = scenario.resolve(spec.file)
-            build_controller(
-                spec.type,
-                a=spec.a,
-                s0=spec.s0,
-                file=file,
-                filter_tau=spec.filter_tau,
-                world=scenario.world,
-            )
+            _built(scenario, spec)
         elif spec.train:
             path = scenario.resolve(spec.train)
             load_scenario(path if path.is_file() else spec.train)
