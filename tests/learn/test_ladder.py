@@ -60,38 +60,26 @@ def test_the_objective_is_success_plus_shaping_on_shared_episodes() -> None:
     th = theta0("filtered", WORLD, recipe)
     score = objective("filtered", WORLD, np.stack([th, th]), 0.1, recipe, 7)
     assert score[0] == score[1]
-    ctrl = controller("filtered", WORLD, th, {})
+    ok = _successes(controller("filtered", WORLD, th, {}), 40, 7)
+    assert score[0] == pytest.approx(ok.mean(), abs=1e-12)
+    # tau0 = 0.01 s is no filter at h = 0.05: the fit of the naive line, near it
+    assert abs(_successes(LinearController(), 40, 7).mean() - ok.mean()) < 0.2
+
+
+def _successes(ctrl, n: int, seed: int) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """``(n,)`` success at 8 s from the Table II start, sigma 0.1, a direct run."""
     roll = simulate(
         WORLD,
         ctrl,
-        np.tile(TABLE2_START, (40, 1)),
+        np.tile(TABLE2_START, (n, 1)),
         8.0,
         0.05,
-        np.random.default_rng(7),
+        np.random.default_rng(seed),
         sigma=0.1,
         record=False,
     )
     p = roll.final_poses
-    ok = WORLD.stimulus.value(p[:, 0], p[:, 1]) >= SUCCESS_THRESHOLD
-    assert score[0] == pytest.approx(ok.mean(), abs=1e-12)
-    # tau0 = 0.01 s is no filter at h = 0.05: the fit of the naive line, near it
-    line = simulate(
-        WORLD,
-        LinearController(),
-        np.tile(TABLE2_START, (40, 1)),
-        8.0,
-        0.05,
-        np.random.default_rng(7),
-        sigma=0.1,
-        record=False,
-    )
-    assert (
-        abs(
-            np.mean(WORLD.stimulus.value(*line.final_poses[:, :2].T) >= SUCCESS_THRESHOLD)
-            - ok.mean()
-        )
-        < 0.2
-    )
+    return WORLD.stimulus.value(p[:, 0], p[:, 1]) >= SUCCESS_THRESHOLD
 
 
 def test_training_is_deterministic_and_moves() -> None:

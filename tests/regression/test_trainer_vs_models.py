@@ -107,8 +107,9 @@ def test_the_trainers_objective_is_the_model_written_out(planted: bool) -> None:
     base = RBFController.fit_line(11, 4.0, LinearController(0.3, 4.0))
     p = train_params(OBJECTIVE | {"backend": "kinematic", "reward": "final"})
     n = 400
+    world = World(vehicle=VehicleParams(wheelbase=0.054)) if planted else World()
     r, _ = episode_returns(
-        World(),
+        world,
         base,
         base.weights_array[None],
         np.tile(TABLE2_START, (n, 1)),
@@ -117,18 +118,6 @@ def test_the_trainers_objective_is_the_model_written_out(planted: bool) -> None:
         p,
         0.05,
     )
-    if planted:
-        world = World(vehicle=VehicleParams(wheelbase=0.054))
-        r, _ = episode_returns(
-            world,
-            base,
-            base.weights_array[None],
-            np.tile(TABLE2_START, (n, 1)),
-            np.full(n, 0.1),
-            np.random.default_rng(9),
-            p,
-            0.05,
-        )
     hand = _by_hand(base.F, n, 9)
     close = np.allclose(r[0], hand, rtol=0, atol=1e-9)
     assert close != planted
