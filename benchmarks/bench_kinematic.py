@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from bvphys.analysis.evaluate import evaluate
+from bvphys.analysis.evaluate import evaluate_tables
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
@@ -40,26 +40,7 @@ def main() -> None:
             print(f"{backend:9s} {name:5s} B={args.batch:6d}: {r / 1e6:6.2f} M vehicle-steps/s")
     sig = [0.01 * i for i in range(11)]
     t = time.perf_counter()
-    evaluate(
-        World(),
-        LinearController(),
-        sig,
-        start=(-2.8, 0, 0),
-        trajectories=4000,
-        duration=8.0,
-        h=0.05,
-        rng=np.random.default_rng(1),
-    )
-    evaluate(
-        World(),
-        LinearController(),
-        sig,
-        start=(-2.8, 1.2, 0),
-        trajectories=2000,
-        duration=8.0,
-        h=0.05,
-        rng=np.random.default_rng(2),
-    )
+    evaluate_tables(World(), LinearController(), sig, 8.0, 4000, 2000, 0.05, 1)
     print(
         f"Table I + Table II evaluation (11x4000 + 11x2000 vehicles, 8 s): "
         f"{time.perf_counter() - t:.2f} s"
