@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -131,10 +132,18 @@ class BayesSeeker(Connection):
 
     # -- the lattice ------------------------------------------------------------------
     def cells(self) -> tuple[FloatArray, FloatArray]:
-        """``(G,)`` x and y of the hypotheses (length units), row-major in y then x."""
+        """``(G,)`` x and y of the hypotheses (length units), row-major in y then x
+        (read-only: made once per seeker, used by every step)."""
+        return self._lattice
+
+    @cached_property
+    def _lattice(self) -> tuple[FloatArray, FloatArray]:
         x0, x1, y0, y1 = self.box
         gx, gy = np.meshgrid(np.linspace(x0, x1, self.grid), np.linspace(y0, y1, self.grid))
-        return gx.ravel(), gy.ravel()
+        out = gx.ravel(), gy.ravel()
+        for a in out:
+            a.flags.writeable = False
+        return out
 
     @property
     def size(self) -> int:
