@@ -26,6 +26,7 @@ evaluation is the experiment's (:mod:`bvphys.experiments.ladder`), on other draw
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import Any
@@ -55,7 +56,9 @@ WEIGHT = (-50.0, 50.0)
 START = (-2.8, 1.2, 0.0)
 
 
+@functools.cache
 def _base() -> RBFController:
+    """The paper's RBF basis with the naive line's fit (one least-squares fit, kept)."""
     return RBFController.fit_line()
 
 
