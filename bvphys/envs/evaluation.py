@@ -115,7 +115,8 @@ def controller_policy(
     reckoning) believing the noise ``sigma``. One call is one ``act``; the commands
     are clipped to ``[0, v_max]`` and sent as ``2 v / v_max - 1``. The seeker runs its
     compiled twin (:mod:`bvphys.kernels.seeker`)."""
-    memory: list[Any] = [None, False]
+    memory: Any = None
+    started = False
     form = noise or NoiseParams()
     if controller.kind == "bayes":  # its compiled twin (the same numbers, to 1e-9)
         from bvphys.kernels.seeker import compiled_actor
@@ -123,17 +124,18 @@ def controller_policy(
         controller = compiled_actor(controller)
 
     def act(obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        nonlocal memory, started
         readings = readings_of(obs)
         b = readings.shape[0]
-        if not memory[1]:
+        if not started:
             poses = np.tile(np.asarray(start, dtype=np.float64), (b, 1))
 
             def draw() -> NDArray[np.float64]:
                 return np.zeros((b, 2))  # the settled draw's place: start at the reading
 
-            memory[0] = controller.init_state(readings, np.full(b, sigma), form, h, draw, poses)
-            memory[1] = True
-        commands, memory[0] = controller.act(memory[0], readings, h)
+            memory = controller.init_state(readings, np.full(b, sigma), form, h, draw, poses)
+            started = True
+        commands, memory = controller.act(memory, readings, h)
         wheels = np.clip(commands, 0.0, v_max)
         return (2.0 * wheels / v_max - 1.0).astype(np.float32)
 
