@@ -92,7 +92,7 @@ class Batch:
         numbers are its own counter-based stream (:mod:`bvphys.model.philox`), so a
         vehicle of a batch draws exactly what a batch of one with its seed draws."""
         if self.streams is None:
-            from bvphys.kernels.philox import philox_words  # the compiled twin, same bits
+            from bvphys.kernels.noise import philox_words  # the compiled twin, same bits
 
             keys = np.zeros((self.n, 2), dtype=np.uint32)
             self.streams = Streams(keys, PURPOSES, philox_words)

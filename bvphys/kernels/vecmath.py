@@ -1,4 +1,4 @@
-"""exp, sin and cos that the compiler can vectorise, for the SIMD kernels.
+"""exp, log, sin and cos that the compiler can vectorise, for the SIMD kernels.
 
 PyPI's llvmlite has no vector maths library, so a loop that calls ``math.exp`` or
 ``math.sin`` stays scalar: one libm call per element. The functions here are plain
@@ -17,6 +17,11 @@ Accuracy (tested against numpy in ``tests/test_vecmath.py``):
   the Taylor polynomials of sin (to ``r^15``) and cos (to ``r^16``): truncation below
   ``(pi/4)^17 / 17! = 5e-17``; the quadrant ``n mod 4`` picks and signs them. About 1-2
   ulp in that range; headings in the simulations stay far inside it.
+- :func:`vlog`: ``x = 2^e m`` with ``m`` in ``[sqrt(1/2), sqrt(2))`` (from the exponent
+  bits), ``ln m = 2 atanh(f)``, ``f = (m - 1) / (m + 1)``, ``|f| <= 0.1716``, by its odd
+  series to ``f^23`` (truncation below ``0.1716^25 / 25 = 3e-21`` relative), plus ``e ln2``
+  in two parts. About 1 ulp for positive normal ``x`` (the Box-Muller transform of the
+  step noise takes it on ``[2^-53, 1]``).
 
 Rounding to an integer uses the shifter ``1.5 * 2^52``: ``(y + S) - S`` rounds ``y`` to
 the nearest integer in IEEE arithmetic, and the integer sits in the low bits of
@@ -51,6 +56,10 @@ _2_OVER_PI = 0.63661977236758134308
 _PIO2_1 = 1.57079632673412561417e00  # pi/2, first 33 bits
 _PIO2_2 = 6.07710050630396597660e-11  # next 33 bits
 _PIO2_3 = 2.02226624871116645580e-21  # pi/2 - _PIO2_1 - _PIO2_2, leading bits
+
+_SQRT2 = 1.4142135623730951
+_MANT = (1 << 52) - 1  # the mantissa bits of a double
+_ONE_BITS = 1023 << 52  # the bits of 1.0: exponent 0
 
 # Taylor coefficients 1/k!, k = 0..16.
 _F = [1.0 / math.factorial(k) for k in range(17)]
@@ -150,6 +159,39 @@ def vsincos(x: float) -> tuple[float, float]:
     if (q + 1) & 2:
         c_out = -c_out
     return s_out, c_out
+
+
+@njit(**FLAGS)
+def vlog(x: float) -> float:
+    """``ln x``, about 1 ulp, for positive normal ``x`` (module docstring)."""
+    bits = _f64_bits(x)
+    e = (bits >> 52) - 1023
+    m = _bits_f64((bits & _MANT) | _ONE_BITS)  # in [1, 2)
+    big = m > _SQRT2
+    m = 0.5 * m if big else m
+    e = e + 1 if big else e
+    f = (m - 1.0) / (m + 1.0)
+    s = f * f
+    p = 1.0 / 23.0
+    p = p * s + 1.0 / 21.0
+    p = p * s + 1.0 / 19.0
+    p = p * s + 1.0 / 17.0
+    p = p * s + 1.0 / 15.0
+    p = p * s + 1.0 / 13.0
+    p = p * s + 1.0 / 11.0
+    p = p * s + 1.0 / 9.0
+    p = p * s + 1.0 / 7.0
+    p = p * s + 1.0 / 5.0
+    p = p * s + 1.0 / 3.0
+    fe = float(e)
+    return fe * _LN2_HI + (2.0 * f + (2.0 * f * s * p + fe * _LN2_LO))
+
+
+@njit(**FLAGS)
+def vlog_array(x: Any, out: Any) -> None:
+    """``out[i] = vlog(x[i])`` for 1-D arrays (tests, benchmarks)."""
+    for i in range(x.shape[0]):
+        out[i] = vlog(x[i])
 
 
 @njit(**FLAGS)

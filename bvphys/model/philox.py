@@ -21,6 +21,15 @@ uniforms, exact in distribution, no rejection, no branch).
 ``SeedSequence``) and a counter per lane and purpose; word 2 of the counter is the
 purpose (step noise, starts, ...), words 0-1 the draw number, so purposes never share
 numbers and a lane's draws do not depend on any other lane.
+
+**Step noise** (the simulators, :func:`step_normals`): one run has one key (:func:`run_key`,
+drawn from the run's ``numpy`` Generator), and the two sensors' normals of vehicle
+column ``j`` at control step ``t`` are the Box-Muller pair of the call with counter ``(t
+mod 2^32, t div 2^32, j, 0)``: keyed by (seed, vehicle, step, sensor), so they do not
+depend on the backend, the engine, how the batch is split (a sub-batch placed at its
+columns with ``noise_index`` draws what the whole batch draws there), the thread count
+or where a run is continued. The compiled kernels compute the same calls inside their
+step loop (:mod:`bvphys.kernels.noise`); this module is their reference.
 """
 
 from __future__ import annotations
@@ -90,8 +99,34 @@ def keys_of(seeds: Sequence[int] | NDArray[np.integer]) -> U32:
     ).reshape(-1, 2)
 
 
+def run_key(rng: np.random.Generator) -> U32:
+    """A run's ``(2,)`` uint32 key: two 32-bit draws of ``rng`` (a run's one use of its
+    Generator for the step noise)."""
+    return np.asarray(rng.integers(0, 1 << 32, size=2, dtype=np.uint64), dtype=np.uint32)
+
+
+def step_counters(columns: NDArray[np.integer], step0: int, steps: int) -> U32:
+    """``(steps, B, 4)`` counters of the step noise (module docstring) for vehicle columns
+    ``columns (B,)`` at control steps ``step0 .. step0 + steps - 1``."""
+    t = np.arange(step0, step0 + steps, dtype=np.uint64)[:, None]
+    cols = np.asarray(columns, dtype=np.uint64)[None, :]
+    ctr = np.zeros((steps, cols.shape[1], 4), dtype=np.uint32)
+    ctr[..., 0] = (t & _LO).astype(np.uint32)
+    ctr[..., 1] = (t >> _32).astype(np.uint32)
+    ctr[..., 2] = (cols & _LO).astype(np.uint32)
+    return ctr
+
+
+def step_normals(key: U32, columns: NDArray[np.integer], step0: int, steps: int) -> FloatArray:
+    """``(steps, B, 2)`` standard normals (left, right sensor) of the vehicles in
+    ``columns (B,)`` at control steps ``step0 ..`` under the run's ``key (2,)``: the
+    reference the compiled kernels' in-loop draws are held to."""
+    k = np.asarray(key, dtype=np.uint32).reshape(2)
+    return normals(philox4x32(step_counters(columns, step0, steps), k))
+
+
 #: ``philox(counters (n, 4), keys (n, 2)) -> (n, 4)``: the numpy reference or its
-#: compiled twin (:func:`bvphys.kernels.philox.philox_words`), the same bits.
+#: compiled twin (:func:`bvphys.kernels.noise.philox_words`), the same bits.
 Philox = Callable[[U32, U32], U32]
 
 

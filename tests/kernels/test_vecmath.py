@@ -1,4 +1,4 @@
-"""The vectorisable exp and sincos of the SIMD kernels against numpy (libm)."""
+"""The vectorisable exp, log and sincos of the SIMD kernels against numpy (libm)."""
 
 import numpy as np
 import pytest
@@ -21,6 +21,30 @@ def test_exp_is_within_two_ulp():
     vexp_array(x, out)
     assert ulps(out, np.exp(x)).max() <= 2.0
     assert out[-1] == 1.0
+
+
+def test_log_is_within_two_ulp_where_box_muller_takes_it():
+    """On the Box-Muller uniforms' range [2^-53, 1] (uniform and log-uniform draws, the
+    ends, the reduction's switch at sqrt 2), and on wide positive normal numbers: within 2
+    ulp of libm, away from x = 1 (where ln x -> 0 and an absolute 1e-16 is the test)."""
+    from bvphys.kernels.vecmath import vlog_array
+
+    rng = np.random.default_rng(2)
+    x = np.concatenate(
+        [
+            rng.uniform(0, 1, 200_000),
+            2.0 ** rng.uniform(-53, 0, 100_000),
+            2.0 ** rng.uniform(-1000, 1000, 100_000),
+            [2.0**-53, 0.5, 1.0, np.sqrt(0.5), np.nextafter(np.sqrt(2.0), 0), np.sqrt(2.0)],
+        ]
+    )
+    out = np.empty_like(x)
+    vlog_array(x, out)
+    ref = np.log(x)
+    far = np.abs(ref) > 1e-3
+    assert ulps(out[far], ref[far]).max() <= 2.0
+    assert np.abs(out[~far] - ref[~far]).max() <= 2e-19 + 2 * np.spacing(np.abs(ref[~far])).max()
+    assert out[x == 1.0][0] == 0.0
 
 
 def test_exp_clamps_outside_the_normal_range():

@@ -125,9 +125,9 @@ def test_uniforms_never_zero_and_below_one():
 
 
 def test_the_compiled_twin_gives_the_same_bits():
-    """bvphys.kernels.philox.philox_words against the numpy reference on 10^5 random
+    """bvphys.kernels.noise.philox_words against the numpy reference on 10^5 random
     counters and keys (seed 3), bit for bit, and on the known answers."""
-    from bvphys.kernels.philox import philox_words
+    from bvphys.kernels.noise import philox_words
 
     rng = np.random.default_rng(3)
     ctr = rng.integers(0, 2**32, size=(100_000, 4), dtype=np.uint64).astype(np.uint32)
