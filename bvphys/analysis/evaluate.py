@@ -16,9 +16,10 @@ poses we report
   had its heading more than 90 degrees off the source.
 
 All sigmas run as one batch, so an 11-sigma table costs one pass. The run is simulated
-in two pieces, the last ``stay_window`` recorded; the noise is drawn step by step, so the
-pieces draw what one run would and the final poses are the same to the last bit (the
-physics backend, whose bodies carry velocities, runs in one recorded piece instead).
+in two pieces, the last ``stay_window`` recorded; the state carries the noise key and
+the step count (counter-based noise), so the pieces draw what one run would and the
+final poses are the same to the last bit (the physics backend, whose bodies carry
+velocities, runs in one recorded piece instead).
 """
 
 from __future__ import annotations

@@ -8,12 +8,14 @@ in :mod:`bvphys.sim` is the reference these agree with (to 1e-9, tested).
 
 Modules: ``codes`` (controller kind codes), ``scalar`` (any number of sources),
 ``simd`` (one source, vectorised), ``rbfpoly`` (eq. 6 as a polynomial), ``vecmath``
-(vectorisable exp and sincos), ``runner`` (the entry).
+(vectorisable exp, log and sincos), ``noise`` (the counter-based step noise), ``runner``
+(the entry).
 """
 
 from bvphys.kernels.runner import (
     BlockState,
     KernelPlan,
+    Noise,
     Record,
     plan,
     run_block,
@@ -26,6 +28,7 @@ __all__ = [
     "HAVE_NUMBA",
     "BlockState",
     "KernelPlan",
+    "Noise",
     "Record",
     "plan",
     "run_block",

@@ -13,11 +13,14 @@ w``, ``z = (s - c_0) / w``, the middle index ``m = (N - 1) / 2`` and ``u = z - m
 
 two exponentials and a Horner polynomial per reading instead of N exponentials. Horner's
 rounding error is bounded by ``2N eps sum_j |w_j phi_j|``, the same bound as the direct
-sum. ``u`` is clamped to ``|u| <= m kappa + 12``: beyond that every basis function is
-below ``exp(-72) = 5e-32``, so the clamp changes F by less than ``2 N max|w_j| e^-72``;
-inside it no term overflows or underflows while ``m kappa <= 10`` (checked by
-:func:`rbf_poly`, else the scalar kernels run). The polynomial is padded to
-:data:`NMAX` coefficients (leading zeros) so that the unrolled loop has a fixed length.
+sum. ``P_1`` and ``P_2`` come from ``P_0``'s own coefficients by Horner's scheme with
+derivatives (``P_1 = E P_0'``, ``P_2 = E P_0' + E^2 P_0''``), so a vehicle with its own
+weights (an :class:`RBFBatch`) loads one row of N coefficients, not three. ``u`` is
+clamped to ``|u| <= m kappa + 12``: beyond that every basis function is below ``exp(-72)
+= 5e-32``, so the clamp changes F by less than ``2 N max|w_j| e^-72``; inside it no term
+overflows or underflows while ``m kappa <= 10`` (checked by :func:`rbf_poly`, else the
+scalar kernels run). The polynomial is padded to :data:`NMAX` coefficients (leading
+zeros) so that the unrolled loop has a fixed length.
 """
 
 from __future__ import annotations
@@ -45,17 +48,17 @@ _U1 = np.uint64(1)
 
 
 def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | None:
-    """``(kind, scalars (6,), coefficients (3, NMAX, R))`` for the SIMD kernels, or None.
+    """``(kind, scalars (6,), coefficients (1, NMAX, R))`` for the SIMD kernels, or None.
 
     Line: scalars ``[a, s0, 0, 0, 0, 0]``, no coefficients. RBF: scalars ``[c_0, 1/w,
-    kappa, m kappa, -(m kappa + ZPAD), m kappa + ZPAD]``; coefficients ``j^k w_j a_j``
-    (k = 0, 1, 2) of the polynomials ``P_k``, one column per weight row (R = 1 shared,
+    kappa, m kappa, -(m kappa + ZPAD), m kappa + ZPAD]``; coefficients ``w_j a_j`` of
+    ``P_0`` (``P_1``, ``P_2`` follow from them), one column per weight row (R = 1 shared,
     R = B for an :class:`RBFBatch`). None if the centres are not uniform, N > NMAX or
     ``m kappa > MK_MAX``.
     """
     if isinstance(controller, LinearController):
         line = np.array([controller.a, controller.s0, 0.0, 0.0, 0.0, 0.0])
-        return LINE, line, np.zeros((3, NMAX, 1))
+        return LINE, line, np.zeros((1, NMAX, 1))
     if not isinstance(controller, RBFController | RBFBatch):
         return None
     c = controller.centres_array
@@ -73,9 +76,8 @@ def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | Non
     w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))  # (R, N)
     j = np.arange(n, dtype=np.float64)
     a = np.exp(-0.5 * ((j - m) * kappa) ** 2)
-    coef = np.zeros((3, NMAX, w.shape[0]))
-    for k in range(3):
-        coef[k, :n] = (j**k * a)[:, None] * w.T
+    coef = np.zeros((1, NMAX, w.shape[0]))
+    coef[0, :n] = a[:, None] * w.T
     scal = np.array([c[0], 1.0 / controller.width, kappa, mk, -(mk + ZPAD), mk + ZPAD])
     return RBF, scal, coef
 
@@ -87,6 +89,21 @@ def _horner(ca: Any, base: Any, stride: Any, k: int, e: float) -> float:
     for j in range(NMAX - 2, -1, -1):
         p = p * e + ca[base + np.uint64(k * NMAX + j) * stride]
     return p
+
+
+@njit(inline="always", **FLAGS)
+def _horner012(ca: Any, base: Any, stride: Any, e: float) -> tuple[float, float, float]:
+    """``(P_0, P_1, P_2)(E)`` from ``P_0``'s coefficients alone (module docstring):
+    Horner's scheme carrying the first two derivatives."""
+    p = ca[base + np.uint64(NMAX - 1) * stride]
+    d1 = 0.0
+    d2 = 0.0
+    for j in range(NMAX - 2, -1, -1):
+        d2 = d2 * e + d1
+        d1 = d1 * e + p
+        p = p * e + ca[base + np.uint64(j) * stride]
+    ed1 = e * d1
+    return p, ed1, ed1 + 2.0 * (e * e) * d2
 
 
 @njit(inline="always", **FLAGS)
@@ -111,9 +128,7 @@ def poly_F012(
     if not rbf:
         return sc[0] * (sc[1] - s), -sc[0], 0.0
     z, p, e = _rbf_prep(sc, s)
-    p0 = _horner(ca, base, stride, 0, e)
-    p1 = _horner(ca, base, stride, 1, e)
-    p2 = _horner(ca, base, stride, 2, e)
+    p0, p1, p2 = _horner012(ca, base, stride, e)
     kap = sc[2]
     iw = sc[1]
     f1 = -(p * iw) * (z * p0 - kap * p1)
@@ -125,7 +140,7 @@ def poly_F012(
 def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
     """``(n, 3)``: F, F', F'' of the polynomial form (column 0 of ``cf``) at ``s (n,)``."""
     out = np.empty((s.shape[0], 3))
-    cf0 = np.ascontiguousarray(cf[:, :, 0]).reshape(3 * NMAX)
+    cf0 = np.ascontiguousarray(cf[0, :, 0])
     for i in range(s.shape[0]):
         f0, f1, f2 = poly_F012(True, sc, cf0, _U0, _U1, s[i])
         out[i, 0] = f0

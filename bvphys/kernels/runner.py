@@ -47,6 +47,16 @@ class BlockState(NamedTuple):
     returns: FloatArray
 
 
+class Noise(NamedTuple):
+    """A block's step noise, by its counters: the run's ``key (2,)`` uint32, the first
+    step ``step0`` (the state's step count) and the block's ``steps``
+    (:func:`bvphys.model.philox.step_normals`; the kernels compute it in their loop)."""
+
+    key: NDArray[np.uint32]
+    step0: int
+    steps: int
+
+
 class Record(NamedTuple):
     """Where a recorded block writes its steps: ``poses (nb, B, 3)``, ``readings (nb, B,
     2)``, ``wheels (nb, B, 2)``, ``alive (nb, B)`` (slices of the rollout's arrays)."""
@@ -189,27 +199,29 @@ def _kernel_threads(n: int) -> int:
 def run_block(
     p: KernelPlan,
     state: BlockState,
-    eps: FloatArray,
+    draws: Noise,
     rec: Record | None = None,
     noise: NDArray[np.intp] | None = None,
     filtered: FloatArray | None = None,
 ) -> None:
-    """Advance ``state`` in place through the block's steps; ``eps (steps, n_noise, 2)``
-    are the block's standard normals, vehicle b drawing column ``noise[b]`` (default b).
-    With ``rec`` the block's steps are written there; with a filtered plan its state
-    ``filtered (B, 2)`` is advanced in place too."""
+    """Advance ``state`` in place through the block's ``draws.steps`` steps, vehicle b
+    drawing the step noise of column ``noise[b]`` (default b) under ``draws``' key and
+    counters. With ``rec`` the block's steps are written there; with a filtered plan
+    its state ``filtered (B, 2)`` is advanced in place too."""
     record = rec is not None
     filt = p.gains is not None
     if filt and filtered is None:
         raise ValueError("a filtered plan needs the filter state")
     r = rec if rec is not None else _NO_RECORD
+    k0, k1 = (np.uint64(int(w)) for w in draws.key)
+    cols = p.noise_columns(noise, state.poses.shape[0])
     if p.poly is not None:
         kind, sc, cf = p.poly
         cfg = (
             p.sde,
             kind,
             cf.shape[2] > 1,  # own coefficients per vehicle
-            p.noise_columns(noise, state.poses.shape[0]),
+            cols,
             noise is None,
             p.sigma,
             p.st[0],
@@ -223,19 +235,9 @@ def run_block(
             p.gains if p.gains is not None else _NO_GAINS,
         )
         mem = filtered if filtered is not None else _NO_FILTER
-        # one thread draws the noise (simulate.noise_blocks): the kernel is about as
-        # fast as the draws, so it gets the others
-        simd.run_block(
-            _kernel_threads(p.threads - 1),
-            cfg,
-            (*state, mem),
-            np.ascontiguousarray(eps).reshape(eps.shape[0], -1),
-            tuple(r),
-        )
+        steps = (k0, k1, np.int64(draws.step0), np.int64(draws.steps))
+        simd.run_block(_kernel_threads(p.threads), cfg, (*state, mem), steps, tuple(r))
         return
-    if noise is not None:
-        eps = eps[:, noise]
-    # the scalar kernel takes several times longer than the draws: all threads
     fn: Any = _block_parallel if _kernel_threads(p.threads) > 1 else _block_serial
     bundle = (
         p.sde,
@@ -252,7 +254,7 @@ def run_block(
         p.moving_only,
         record,
     )
-    fn(bundle, tuple(state), eps, tuple(r))
+    fn(bundle, tuple(state), (k0, k1, np.int64(draws.step0), np.int64(draws.steps), cols), tuple(r))
 
 
 def warm_up() -> None:
@@ -266,5 +268,5 @@ def warm_up() -> None:
     for stim in (Stimulus(), two):  # the SIMD kernel, then the scalar one
         p = plan("kinematic", World(stimulus=stim), LinearController(), np.zeros(1), 0.05, True)
         state = BlockState(np.zeros((1, 3)), np.ones(1, bool), np.zeros(1, bool), np.zeros(1))
-        run_block(p, state, np.zeros((1, 1, 2)))
+        run_block(p, state, Noise(np.zeros(2, np.uint32), 0, 1))
     wheel_forces(np.zeros((1, 6)), np.zeros((1, 2)), 0.02, 1.0, 1.0, 1.0, 1.0, np.zeros((1, 3)))

@@ -3,7 +3,8 @@ backend's wheel forces.
 
 The numpy code in :mod:`bvphys.sim.kinematic` and :mod:`bvphys.model.sde` is the reference;
 these kernels compute the same steps vehicle by vehicle in compiled loops, with the
-noise still drawn by numpy's Generator in blocks (so a seed gives the same draws).
+step noise computed in the loop (:func:`bvphys.kernels.noise.step_pair`, the reference's
+counter-based draws).
 They agree with the reference to rounding (tested to 1e-9 in every pose). They take
 any number of sources; :mod:`bvphys.kernels.runner` uses the faster SIMD kernels of
 :mod:`bvphys.kernels.simd` where those apply.
@@ -67,6 +68,7 @@ def controller_code(controller: AnyController) -> tuple[int, FloatArray] | None:
 
 
 if HAVE_NUMBA:
+    from bvphys.kernels.noise import step_pair
 
     @njit(cache=True, inline="always")
     def _stim(st: Any, x: float, y: float) -> float:
@@ -202,14 +204,16 @@ if HAVE_NUMBA:
         dp = d1 + d2
         dm = d1 - d2
         disp = max(f0 * h + 0.5 * (dp * dwl + dm * dwr), 0.0)
-        return disp, -(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) / d
+        # (1 / d) is hoisted out of the callers' loops: a product, not a division
+        return disp, -(delta / d) * f1 * gp * h + (-dp * dwl + dm * dwr) * (1.0 / d)
 
     @njit(cache=True)
-    def _chunk(b0: int, b1: int, cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+    def _chunk(b0: int, b1: int, cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         """Vehicles ``b0 .. b1-1`` through the block's steps: ``cfg`` the run's constants
         (:func:`bvphys.kernels.runner.run_block` builds the bundle), ``state = (poses (B,
-        3), alive, lost, returns (B,))`` updated in place, ``eps (steps, B, 2)``, ``rec`` the
-        recording arrays (empty when not recording). The inner loop runs over
+        3), alive, lost, returns (B,))`` updated in place, ``draws = (k0, k1, step0,
+        steps, columns (B,))`` the noise key, the block's steps and each vehicle's noise
+        column, ``rec`` the recording arrays (empty when not recording). The inner loop runs over
         vehicles so that their independent dependency chains (trig, divisions) overlap."""
         sde, kind, sigma, st, cps, nc0, nc1, delta, d, h, terminate, moving_only, record = cfg
         poses, alive, lost, returns = state
@@ -233,7 +237,9 @@ if HAVE_NUMBA:
         for b in range(b0, b1):
             cth[b - b0] = math.cos(poses[b, 2])
             sth[b - b0] = math.sin(poses[b, 2])
-        for t in range(eps.shape[0]):
+        k0, k1, step0, steps, cols = draws
+        for t in range(steps):
+            tc = np.uint64(step0 + t)
             for b in range(b0, b1):
                 al = alive[b]
                 if terminate and not al and not record:
@@ -251,8 +257,7 @@ if HAVE_NUMBA:
                 else:
                     sl = _stim(st, x - half * s, y + half * c)
                     sr = _stim(st, x + half * s, y - half * c)
-                el = eps[t, b, 0]
-                er = eps[t, b, 1]
+                el, er = step_pair(tc, cols[b], k0, k1)
                 rl = sl + scale * (nc0 + nc1 * sl) * el
                 rrd = sr + scale * (nc0 + nc1 * sr) * er
                 vl = max(_F(kind, cps, row, rl), 0.0)
@@ -312,16 +317,16 @@ if HAVE_NUMBA:
     # The serial and parallel block functions: the same loop over chunks, compiled apart
     # (numba caches one function per set of flags, so one body cannot be compiled twice).
     @njit(cache=True, nogil=True)
-    def _block_serial(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+    def _block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         n = state[0].shape[0]
         for b0 in range(0, n, CHUNK):
-            _chunk(b0, min(b0 + CHUNK, n), cfg, state, eps, rec)
+            _chunk(b0, min(b0 + CHUNK, n), cfg, state, draws, rec)
 
     @njit(cache=True, nogil=True, parallel=True)
-    def _block_parallel(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+    def _block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         n = state[0].shape[0]
         for k in prange((n + CHUNK - 1) // CHUNK):
-            _chunk(k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, state, eps, rec)
+            _chunk(k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, state, draws, rec)
 
     @njit(cache=True)
     def wheel_forces(

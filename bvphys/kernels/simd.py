@@ -4,9 +4,10 @@ uniform-centre RBF controller (recorded or not).
 The scalar kernels in :mod:`bvphys.kernels.scalar` handle every case; these compute the same
 steps with the vehicles in structure-of-arrays form, so that LLVM turns the loop over
 vehicles into AVX/AVX-512 code: no branches (masks become selects), no libm calls
-(:mod:`bvphys.kernels.vecmath`), no loop inside the loop body. The noise is still drawn by
-numpy's Generator in blocks, so a seed gives the same draws as the numpy reference; the
-kernels agree with it to rounding (tested to 1e-9 in every pose).
+(:mod:`bvphys.kernels.vecmath`), no loop inside the loop body. The step noise is computed
+in the loop too, counter-based (:mod:`bvphys.kernels.noise`: Philox4x32-10 and
+Box-Muller on the lanes, the draws of the numpy reference), so no noise array exists; the
+kernels agree with the reference to rounding (tested to 1e-9 in every pose).
 
 The RBF is evaluated in the polynomial form of :mod:`bvphys.kernels.rbfpoly`.
 """
@@ -26,6 +27,7 @@ from numba import njit, prange
 from numpy.typing import NDArray
 
 from bvphys.kernels.codes import RBF
+from bvphys.kernels.noise import step_pair
 from bvphys.kernels.rbfpoly import NMAX, poly_F, poly_F012
 from bvphys.kernels.scalar import sde_move
 from bvphys.kernels.vecmath import FLAGS, NO_NRT, vsincos
@@ -35,7 +37,6 @@ FloatArray = NDArray[np.float64]
 # Unsigned indices: numba adds no negative-index wraparound, so addresses stay affine.
 _U0 = np.uint64(0)
 _U1 = np.uint64(1)
-_U2 = np.uint64(2)
 #: Doubles per vector the kernels are compiled for. LLVM's cost model for AVX-512 CPUs
 #: prefers 256-bit vectors (4 doubles); 8 measured 25-30% faster here (on a CPU with
 #: narrower vectors LLVM splits each operation in two or four).
@@ -47,9 +48,10 @@ CHUNK = 256
 # Rows of the chunk state, CHUNK slots each (see _chunk); QL, QR, GN: the sensor
 # filter's state and gain K (filtered controllers only).
 X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR, QL, QR, GN = range(18)
-#: First row of a vehicle's own polynomial coefficients (an RBFBatch): 3 * NMAX rows.
+#: First row of a vehicle's own polynomial coefficients (an RBFBatch): NMAX rows (those
+#: of P_0; P_1 and P_2 follow from them, :mod:`bvphys.kernels.rbfpoly`).
 COEF = 18
-ROWS = COEF + 3 * NMAX
+ROWS = COEF + NMAX
 
 
 @njit(inline="always", **FLAGS)
@@ -100,10 +102,24 @@ def _step(
     scale = sig * inv_sqrt_h
     dx = x - half * s - cx
     dy = y + half * c - cy
-    sl = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+    qa = 1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy)
     dx = x + half * s - cx
     dy = y - half * c - cy
-    sr = g0 / (1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy))
+    qb = 1.0 + eta * (a11 * dx * dx + 2.0 * a12 * dx * dy + a22 * dy * dy)
+    if sde:  # the centre reading's denominator joins the one division below
+        dx = x - cx
+        dy = y - cy
+        ax = a11 * dx + a12 * dy
+        ay = a12 * dx + a22 * dy
+        den = 1.0 + eta * (dx * ax + dy * ay)
+        inv = 1.0 / (qa * qb * den)
+        sl = g0 * (qb * den) * inv
+        sr = g0 * (qa * den) * inv
+        iden = (qa * qb) * inv
+    else:  # one division for both readings (1-2 ulp from two: the divider is slow)
+        inv = 1.0 / (qa * qb)
+        sl = g0 * qb * inv
+        sr = g0 * qa * inv
     rl = sl + scale * (nc0 + nc1 * sl) * el
     rr = sr + scale * (nc0 + nc1 * sr) * er
     g = st[GN * CHUNK + i]
@@ -116,13 +132,8 @@ def _step(
     vl = max(poly_F(rbf, sc, ca, base, stride, ql), floor)
     vr = max(poly_F(rbf, sc, ca, base, stride, qr), floor)
     if sde:
-        dx = x - cx
-        dy = y - cy
-        ax = a11 * dx + a12 * dy
-        ay = a12 * dx + a22 * dy
-        den = 1.0 + eta * (dx * ax + dy * ay)
-        sm = g0 / den
-        kk = -2.0 * g0 * eta / (den * den)
+        sm = g0 * iden
+        kk = (-2.0 * g0 * eta) * (iden * iden)
         gp = -s * (kk * ax) + c * (kk * ay)
         f0, f1, f2 = poly_F012(rbf, sc, ca, base, stride, sm)
         disp, dth = sde_move(f0, f1, f2, sm, gp, sig, nc0, nc1, delta, d, h, sqrt_h, el, er)
@@ -131,7 +142,7 @@ def _step(
         nth = th + dth
     else:
         v = 0.5 * (vl + vr)
-        om = (vr - vl) / d
+        om = (vr - vl) * (1.0 / d)  # the reciprocal is hoisted out of the loop
         fwd = max(v, 0.0)
         nx = x + fwd * c * h
         ny = y + fwd * s * h
@@ -177,7 +188,7 @@ def _steps(
     moving_only: bool,
 ) -> None:
     """Slots ``0 .. m-1`` one step on; ``own``: coefficients in the state rows (RBFBatch),
-    else the shared ``cf (3 NMAX,)``. Every array access is affine in the slot, so the
+    else the shared ``cf (NMAX,)``. Every array access is affine in the slot, so the
     loop vectorises."""
     if own:
         for k in range(m):
@@ -239,8 +250,8 @@ def _load(
         st[QR * CHUNK + k] = 0.0
         st[GN * CHUNK + k] = 1.0
     if own:
-        for r in range(3 * NMAX):
-            st[(COEF + r) * CHUNK + k] = cf[r // NMAX, r % NMAX, b]
+        for r in range(NMAX):
+            st[(COEF + r) * CHUNK + k] = cf[0, r, b]
     ix[k] = b
 
 
@@ -269,19 +280,41 @@ def _store(
     lost[b] = st[LOST * CHUNK + k] != 0.0
 
 
+@njit(inline="always", **FLAGS)
+def _draw(
+    st: Any, ix: Any, m: int, b0: int, direct: bool, noise: Any, t: Any, k0: Any, k1: Any
+) -> None:
+    """The step-``t`` noise of slots ``0 .. m-1`` into rows EL, ER: slot k is vehicle
+    ``ix[k]``, drawing column ``noise[ix[k]]`` (``direct``: slot k is vehicle ``b0 + k``
+    with column ``b0 + k``, an affine loop)."""
+    if direct:
+        for k in range(m):
+            i = np.uint64(k)
+            el, er = step_pair(t, np.uint64(b0) + i, k0, k1)
+            st[EL * CHUNK + i] = el
+            st[ER * CHUNK + i] = er
+    else:
+        for k in range(m):
+            el, er = step_pair(t, noise[ix[k]], k0, k1)
+            st[EL * CHUNK + k] = el
+            st[ER * CHUNK + k] = er
+
+
 @njit(**NO_NRT)
 def _chunk(
-    st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, eps: Any, rec: Any
+    st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, draws: Any, rec: Any
 ) -> None:
     """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form
     (the bundles ``cfg``, ``state``, ``rec``: :func:`block_serial`).
 
     The active vehicles sit in slots ``0 .. m-1`` of the state ``st (ROWS * CHUNK,)``,
-    their indices in ``ix``. Each step first copies the slots' noise into rows EL, ER
-    (a gather through the noise columns), then runs the vectorised loop. With
+    their indices in ``ix``. Each step first draws the slots' noise into rows EL, ER
+    (:func:`_draw`), then runs the vectorised loop. With
     ``terminate`` finished vehicles are frozen, so once a quarter of the slots hold
     finished ones they are written back and the rest moved down: the loop runs over the
-    vehicles still driving (in training most episodes end within a few steps). With
+    vehicles still driving (in training most episodes end within a few steps). ``draws =
+    (k0, k1, step0, steps)``: the run's noise key (uint64 words), the first step's
+    counter and the block's length. With
     ``record`` every vehicle stays (frozen ones are recorded too, as in the reference)
     and each step is written to ``rp (steps, B, 3)``, ``rr, rw (steps, B, 2)``, ``ra``."""
     sde, kind, own, noise, identity, sigma, src, sc, cf, par = cfg[:10]
@@ -296,20 +329,11 @@ def _chunk(
             _load(st, ix, m, b, own, poses, alive, lost, returns, sigma, cf, filt, filtered, gains)
             m += 1
     rbf = kind == RBF
-    for t in range(eps.shape[0]):
+    k0, k1, step0, steps = draws
+    for t in range(steps):
         if m == 0:
             break
-        if direct:  # slot k is vehicle b0 + k and draws column b0 + k: a plain copy
-            for k in range(m):
-                i = np.uint64(k)
-                col = _U2 * np.uint64(b0 + k)
-                st[EL * CHUNK + i] = eps[t, col]
-                st[ER * CHUNK + i] = eps[t, col + _U1]
-        else:
-            for k in range(m):
-                col = 2 * noise[ix[k]]
-                st[EL * CHUNK + k] = eps[t, col]
-                st[ER * CHUNK + k] = eps[t, col + 1]
+        _draw(st, ix, m, b0, direct, noise, np.uint64(step0 + t), k0, k1)
         # one loop per case, each with compile-time flags, so each vectorises on its own
         if sde:
             if not rbf:
@@ -358,7 +382,7 @@ def _chunk(
 # The serial and parallel block functions: the same loop over chunks, compiled apart
 # (numba caches one function per set of flags, so one body cannot be compiled twice).
 @njit(nogil=True, **FLAGS)
-def block_serial(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """All vehicles through a block of steps, chunk by chunk, on the calling thread.
 
     ``cfg = (sde, kind, own, noise, identity, sigma, src, sc, cf, par, terminate,
@@ -369,29 +393,30 @@ def block_serial(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
     from :func:`bvphys.kernels.rbfpoly.rbf_poly`, ``par`` = nc0, nc1, delta, wheelbase, h,
     sqrt(h), 1/sqrt(h), the wheel floor (0, or -inf for the filtered sde step), the
     flags, and with ``filt`` the sensor filter's gains ``(B,)``. ``state = (poses (B, 3),
-    alive, lost, returns (B,), filtered (B, 2))`` is updated in place; ``eps (steps, 2
-    n_noise)`` is the block's noise (``(steps, n_noise, 2)`` reshaped); with ``record``
+    alive, lost, returns (B,), filtered (B, 2))`` is updated in place; ``draws = (k0, k1,
+    step0, steps)`` the run's noise key and the block's steps; with ``record``
     the block's poses, readings, wheel speeds and alive flags go to ``rec = (rp, rr, rw,
     ra)``.
     """
     n = state[0].shape[0]
     st = np.empty(ROWS * CHUNK)
     ix = np.empty(CHUNK, dtype=np.int64)
-    cf0 = np.ascontiguousarray(cfg[8][:, :, 0]).reshape(3 * NMAX)
+    cf0 = np.ascontiguousarray(cfg[8][0, :, 0])
     for b0 in range(0, n, CHUNK):
-        _chunk(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, eps, rec)
+        _chunk(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, draws, rec)
 
 
 @njit(nogil=True, parallel=True, **FLAGS)
-def block_parallel(cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """:func:`block_serial` with the chunks shared among numba's threads (vehicles are
-    independent, so the numbers do not depend on the thread count)."""
+    independent and their noise counter-based, so the numbers do not depend on the
+    thread count)."""
     n = state[0].shape[0]
-    cf0 = np.ascontiguousarray(cfg[8][:, :, 0]).reshape(3 * NMAX)
+    cf0 = np.ascontiguousarray(cfg[8][0, :, 0])
     for k in prange((n + CHUNK - 1) // CHUNK):
         st = np.empty(ROWS * CHUNK)
         ix = np.empty(CHUNK, dtype=np.int64)
-        _chunk(st, ix, k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, cf0, state, eps, rec)
+        _chunk(st, ix, k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, cf0, state, draws, rec)
 
 
 @contextmanager
@@ -422,13 +447,13 @@ def _vector_width(width: int) -> Iterator[None]:
                 sys.stderr.write("".join(rest))
 
 
-def run_block(threads: int, cfg: Any, state: Any, eps: Any, rec: Any) -> None:
+def run_block(threads: int, cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """:func:`block_serial` (``threads == 1``) or :func:`block_parallel` with the given
     bundles; the first call in a process compiles (or loads from the cache) the kernel
     at :data:`VECTOR_WIDTH`."""
     fn: Any = block_serial if threads == 1 else block_parallel
     if fn.signatures:
-        fn(cfg, state, eps, rec)
+        fn(cfg, state, draws, rec)
         return
     with _vector_width(VECTOR_WIDTH):
-        fn(cfg, state, eps, rec)
+        fn(cfg, state, draws, rec)

@@ -148,7 +148,7 @@ def episode_returns(
         lost = roll.lost
     else:
         # the true stimulus (success, arrival) at each reward time: run in segments (the
-        # noise stream is drawn step by step, so segments draw what one run would); for
+        # state carries the noise key and step count, so segments draw what one run would); for
         # arrival, the last stay_window of each segment as evaluate has it
         times = params.times
         poses, t0 = np.tile(starts, (m, 1)), 0.0

@@ -7,8 +7,11 @@ shape:
 * ``init(poses0 (B, 3), rng) -> SimState``: the start, with the controller's memory
   (:meth:`~bvphys.model.controllers.Connection.init_state`; a settled filter draws from a
   child stream of ``rng`` spawned for it, never from the step noise);
-* ``step(state, eps (nb, n_noise, 2), record=None) -> SimState``: ``nb`` control steps
-  with the block's standard normals; vehicle b uses column ``noise_index[b]`` (default b).
+* ``step(state, nb, record=None) -> SimState``: ``nb`` control steps. The step noise is
+  a function of the state (its ``noise_key`` and step count) and of the vehicle's
+  column ``noise_index[b]`` (default b): :func:`bvphys.model.philox.step_normals` in
+  the numpy engine, the same counter-based draws computed inside the compiled kernels'
+  loop (no noise array), so every backend and engine draws the same numbers.
 
 =============  =============================================================
 name           model
@@ -117,9 +120,7 @@ class Backend(Protocol):
 
     def init(self, poses0: FloatArray, rng: np.random.Generator) -> SimState: ...
 
-    def step(
-        self, state: SimState, eps: FloatArray, record: kernels.Record | None = None
-    ) -> SimState: ...
+    def step(self, state: SimState, nb: int, record: kernels.Record | None = None) -> SimState: ...
 
     def compiled(self, state: SimState) -> bool:
         """Whether :meth:`step` runs in the compiled kernels for this state."""
@@ -152,14 +153,45 @@ def initial_state(spec: RunSpec, poses: FloatArray, rng: np.random.Generator) ->
     return SimState.start(poses, memory)
 
 
+def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
+    """``(nb, B, 2)`` the state's next ``nb`` steps of noise for the numpy engine's loop:
+    the numpy reference (:meth:`SimState.normals`) with ``engine = "numpy"``, else its
+    compiled twin (:func:`bvphys.kernels.noise.step_normals`, the same words, normals
+    to a few ulp; ten times faster), as :func:`actor` takes the seeker's twin."""
+    if spec.engine == "numpy" or not _have_numba():
+        return state.normals(nb, spec.noise_index)
+    from bvphys.kernels.noise import step_normals
+
+    if state.noise_key is None:
+        raise BvphysError("this state has no noise key yet: simulate draws it")
+    cols = np.arange(state.batch_size) if spec.noise_index is None else spec.noise_index
+    out: FloatArray = step_normals(
+        state.noise_key, np.ascontiguousarray(cols, dtype=np.uint64), state.steps, nb
+    )
+    return out
+
+
+def _have_numba() -> bool:
+    from bvphys.kernels.scalar import HAVE_NUMBA
+
+    return HAVE_NUMBA
+
+
 def reference_block(
-    spec: RunSpec, state: SimState, eps: FloatArray, record: kernels.Record | None, move: Move
+    spec: RunSpec,
+    state: SimState,
+    nb: int,
+    record: kernels.Record | None,
+    move: Move,
+    eps: FloatArray | None = None,
 ) -> SimState:
     """``nb`` steps of ``move`` with the episode bookkeeping: eq. (11)'s reward while
     alive (and moving), the loss criterion, stopped vehicles (``terminate``) kept where
-    they are with their memory; each step written to ``record`` if given."""
-    if spec.noise_index is not None:
-        eps = eps[:, spec.noise_index]
+    they are with their memory; each step written to ``record`` if given. The block's
+    step noise ``(nb, B, 2)`` is the state's (:meth:`SimState.normals`), or ``eps``
+    where a caller has its own (an environment's stream held against the trainer's)."""
+    if eps is None:
+        eps = step_noise(spec, state, nb)
     poses, alive, lost, returns, memory = (
         state.poses,
         state.alive,
@@ -249,11 +281,9 @@ class _Reference:
             )
         return ok
 
-    def step(
-        self, state: SimState, eps: FloatArray, record: kernels.Record | None = None
-    ) -> SimState:
+    def step(self, state: SimState, nb: int, record: kernels.Record | None = None) -> SimState:
         if not self.compiled(state):
-            return reference_block(self.spec, state, eps, record, self.move)
+            return reference_block(self.spec, state, nb, record, self.move)
         from bvphys import kernels
 
         sp = self.spec
@@ -273,9 +303,12 @@ class _Reference:
                 sp.moving_only,
                 gains,
             )
+        if state.noise_key is None:
+            raise BvphysError("this state has no noise key yet: simulate draws it")
         block = kernels.BlockState(state.poses, state.alive, state.lost, state.returns)
-        kernels.run_block(self._plan, block, eps, record, sp.noise_index, state.memory)
-        return replace(state, steps=state.steps + eps.shape[0])
+        noise = kernels.Noise(state.noise_key, state.steps, nb)
+        kernels.run_block(self._plan, block, noise, record, sp.noise_index, state.memory)
+        return replace(state, steps=state.steps + nb)
 
     def move(
         self, poses: FloatArray, eps: FloatArray, memory: FloatArray | None
@@ -347,9 +380,7 @@ class Physics:
     def compiled(self, state: SimState) -> bool:
         return False
 
-    def step(
-        self, state: SimState, eps: FloatArray, record: kernels.Record | None = None
-    ) -> SimState:
+    def step(self, state: SimState, nb: int, record: kernels.Record | None = None) -> SimState:
         sp, batch = self.spec, state.engine
         if batch is None:
             raise BvphysError("a physics state carries its bodies: make it with init")
@@ -363,7 +394,7 @@ class Physics:
             wheels = w.vehicle.clip(commands)
             return batch.drive(wheels), readings, wheels, mem
 
-        out = reference_block(sp, state, eps, record, move)
+        out = reference_block(sp, state, nb, record, move)
         return replace(out, contacts=batch.contact_counts())
 
 

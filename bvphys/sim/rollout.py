@@ -3,17 +3,22 @@
 ``simulate(world, controller, poses0 (B, 3), t_f, h, rng, backend=...)`` integrates B
 vehicles for ``T = round(t_f / h)`` steps: the backend's ``init``, then its ``step``
 over blocks of noise, recording as it goes (:mod:`bvphys.sim.backends`). The noise of
-one step is one array of standard normals ``(B, 2)`` (left, right) drawn from ``rng``;
-every backend turns it into sensor noise (kinematic, physics) or Wiener increments
-``sqrt(h) eps`` (sde), so the same seed gives the same draws on any backend and
-trajectories can be compared one by one. A settled sensor filter draws its start from a
-child stream of ``rng`` (:func:`bvphys.sim.backends.initial_state`), so runs that differ
-only in the controller share their step noise exactly.
+one step is ``(B, 2)`` standard normals (left, right), counter-based: Philox4x32-10
+keyed by the run's key (two words drawn from ``rng``, the run's only use of it for the
+steps) at the counter (step, vehicle column), :func:`bvphys.model.philox.step_normals`.
+Every backend turns them into sensor noise (kinematic, physics) or Wiener increments
+``sqrt(h) eps`` (sde), and every engine computes the same draws (the compiled kernels
+inside their loop), so the same seed gives the same draws on any backend, engine,
+thread count or batch split, and trajectories can be compared one by one. A settled
+sensor filter draws its start from a child stream of ``rng``
+(:func:`bvphys.sim.backends.initial_state`), so runs that differ only in the controller
+share their step noise exactly.
 
 A run continues from where another stopped by handing over its final state:
 ``simulate(world, ctrl, None, t2, h, rng, state=roll.state)`` (evaluation's arrival
-window and the trainer's reward times run in segments this way); the step noise is drawn
-step by step, so the segments draw what one run would.
+window and the trainer's reward times run in segments this way); the state carries the
+key and the step count, so the segments draw what one run would (``rng`` is then not
+used).
 
 Episode logic (Section II-A, MODEL.md): a vehicle is *lost* once its heading deviates
 more than 90 degrees from the direction of the stimulus gradient (for the paper's
@@ -27,9 +32,7 @@ is alive and moves forward (``v > 0``).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +41,7 @@ from bvphys import kernels
 from bvphys.errors import BvphysError
 from bvphys.model.classes import AnyController
 from bvphys.model.params import MAX_SIGMA, NoiseParams, steps_for
+from bvphys.model.philox import run_key
 from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
 from bvphys.sim.backends import RunSpec, make_backend
@@ -46,39 +50,12 @@ from bvphys.sim.state import SimState
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: Largest block of standard normals drawn at once (values); the stream is the same
-#: whatever the block (numpy's Generator fills arrays value by value). 2^17 values (1 MiB)
-#: stay in the L2 cache between the draw and the kernel that reads them.
+#: Largest block of standard normals the numpy engine holds at once (values): 2^17
+#: values (1 MiB) stay in the L2 cache between the draw and the step that reads them.
+#: The compiled kernels draw inside their loop and take the whole run as one block.
 _NOISE_BLOCK = 1 << 17
 #: Fewest steps per block (for very large batches the block grows past _NOISE_BLOCK).
 _MIN_BLOCK_STEPS = 4
-
-
-def noise_blocks(
-    rng: np.random.Generator, n: int, block: int, n_noise: int, ahead: bool
-) -> Iterator[tuple[int, FloatArray]]:
-    """``(k0, eps (nb, n_noise, 2))`` for the steps ``k0 .. k0+nb-1``, blocks of ``block``.
-
-    With ``ahead`` a second thread draws the next block while the caller works on this
-    one (numpy releases the GIL while it fills an array, and so do the compiled
-    kernels). The draws are the same calls on the same Generator in the same order, so
-    the numbers do not change."""
-    starts = list(range(0, n, block))
-
-    def draw(k0: int) -> FloatArray:
-        return rng.standard_normal((min(block, n - k0), n_noise, 2))
-
-    if not ahead or len(starts) < 2:
-        for k0 in starts:
-            yield k0, draw(k0)
-        return
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        nxt = pool.submit(draw, starts[0])
-        for i, k0 in enumerate(starts):
-            eps = nxt.result()
-            if i + 1 < len(starts):
-                nxt = pool.submit(draw, starts[i + 1])
-            yield k0, eps
 
 
 @dataclass
@@ -200,8 +177,9 @@ def simulate(
         poses0: start poses ``(B, 3)``; None to continue ``state``.
         t_f: duration (time units); ``T = round(t_f / h)`` steps.
         h: step (time units).
-        rng: the only source of randomness: ``(B, 2)`` standard normals per step (a
-            settled filter's start from a child stream of it); a Generator, or anything
+        rng: the only source of randomness: the run's noise key (two 32-bit draws; the
+            step noise is counter-based under it, module docstring) and a settled
+            filter's start (a child stream of it); a Generator, or anything
             ``np.random.default_rng`` takes (an int seed, a SeedSequence, None).
         backend: a name of :func:`bvphys.sim.backends.backend_names`: ``kinematic`` |
             ``sde`` | ``physics``. ``kinematic`` and ``sde`` refuse a world with obstacles.
@@ -211,13 +189,12 @@ def simulate(
         engine: ``numpy`` (the reference), ``kernels`` (the compiled kernels of
             :mod:`bvphys.kernels`, same numbers to rounding) or ``auto`` (the kernels
             where the backend and controller allow them).
-        threads: threads for the compiled kernels; with 2 or more, one more thread
-            draws the next block of noise while the kernel steps the vehicles (the SIMD
-            kernel then runs on ``threads - 1``; vehicles are independent and the draws
-            keep their order, so the result does not depend on it).
+        threads: threads for the compiled kernels (vehicles are independent and their
+            draws are counter-based, so the result does not depend on it).
         noise_index: ``(B,)`` column of the noise each vehicle uses: vehicles with the same
             index share their draws (common random numbers, e.g. SPSA's plus and minus
-            runs). Each step then draws ``(max(noise_index) + 1, 2)`` normals.
+            runs); a sub-batch given the columns it has in a larger batch draws what it
+            draws there.
         reward_moving_only: count the reward only while ``v > 0`` (the paper); if false,
             at every alive step.
         state: a :attr:`Rollout.state` to continue from (its poses, flags, reward,
@@ -258,6 +235,8 @@ def simulate(
         st = engine_.init(poses, rng)
     else:
         st = _continued(state, controller, h)
+    if st.noise_key is None:
+        st = replace(st, noise_key=run_key(rng))
     compiled = engine_.compiled(st)
     start, alive0 = st.poses.copy(), st.alive.copy()  # the steps reuse st's arrays
     t0 = st.steps * h
@@ -268,10 +247,11 @@ def simulate(
         wheel_path = np.empty((n, b, 2))
         alive_path = np.empty((n + 1, b), dtype=bool)
         alive_path[0] = alive0
-    # at least a few steps per block: each kernel call loads and stores the whole state
-    block = min(n, max(_MIN_BLOCK_STEPS, _NOISE_BLOCK // (2 * b)))
-    for k0, eps_block in noise_blocks(rng, n, block, spec.n_noise, compiled and threads > 1):
-        nb = eps_block.shape[0]
+    # the numpy engine holds a block's noise: at least a few steps per block, each
+    # loads and stores the whole state; the kernels draw in their loop, one block
+    block = n if compiled else min(n, max(_MIN_BLOCK_STEPS, _NOISE_BLOCK // (2 * b)))
+    for k0 in range(0, n, block):
+        nb = min(block, n - k0)
         rec = None
         if record:
             rec = kernels.Record(
@@ -280,7 +260,7 @@ def simulate(
                 wheel_path[k0 : k0 + nb],
                 alive_path[k0 + 1 : k0 + 1 + nb],
             )
-        st = engine_.step(st, eps_block, rec)
+        st = engine_.step(st, nb, rec)
     if record:
         return Rollout(
             t0 + np.arange(n + 1, dtype=np.float64) * h, path, read_path, wheel_path, alive_path, st

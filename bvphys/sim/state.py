@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.philox import step_normals
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -40,7 +41,11 @@ class SimState:
         contacts: ``(B,)`` control steps spent touching an obstacle (physics).
         memory: ``(B, k)`` the controller's memory (a filtered controller: its filtered
             readings ``(B, 2)``, NaN before a raw start's first reading), or None.
-        steps: control steps taken since the run began.
+        steps: control steps taken since the run began (the step noise's counter).
+        noise_key: ``(2,)`` uint32, the run's key of the step noise
+            (:func:`bvphys.model.philox.step_normals`): with ``steps`` it fixes every
+            draw still to come, so a continued run draws what one run would; None
+            until :func:`bvphys.sim.simulate` draws it from its Generator.
         engine: a backend's own engine state (the physics backend's pymunk bodies, whose
             velocities are state too), else None.
     """
@@ -52,6 +57,7 @@ class SimState:
     contacts: NDArray[np.int64]
     memory: FloatArray | None = None
     steps: int = 0
+    noise_key: NDArray[np.uint32] | None = None
     engine: Any = None
 
     @property
@@ -81,6 +87,7 @@ class SimState:
             returns=self.returns.copy(),
             contacts=self.contacts.copy(),
             memory=None if self.memory is None else self.memory.copy(),
+            noise_key=None if self.noise_key is None else self.noise_key.copy(),
         )
 
     def check(self) -> SimState:
@@ -93,7 +100,18 @@ class SimState:
                 raise BvphysError(f"a state's {name} must have shape ({b},)")
         if self.memory is not None and self.memory.shape[0] != b:
             raise BvphysError(f"a state's memory must have {b} rows, got {self.memory.shape}")
+        if self.noise_key is not None and np.shape(self.noise_key) != (2,):
+            raise BvphysError("a state's noise_key must be two uint32 words")
         return self
+
+    def normals(self, steps: int, columns: NDArray[np.intp] | None = None) -> FloatArray:
+        """``(steps, B, 2)`` the step noise of the next ``steps`` control steps (vehicle b
+        drawing column ``columns[b]``, default b): the numpy reference of the draws
+        every engine makes (:func:`bvphys.model.philox.step_normals`)."""
+        if self.noise_key is None:
+            raise BvphysError("this state has no noise key yet: simulate draws it")
+        cols = np.arange(self.batch_size) if columns is None else columns
+        return step_normals(self.noise_key, cols, self.steps, steps)
 
 
 def keep_stopped(alive: BoolArray, new: FloatArray, old: FloatArray) -> FloatArray:

@@ -12,7 +12,7 @@ slow down, up / down raise or lower sigma by 0.01, t toggle trails, r reset, q o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,7 @@ from bvphys.io.scenario import Scenario
 from bvphys.kernels import Record
 from bvphys.model.classes import AnyController
 from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.philox import run_key
 from bvphys.sim.backends import Backend, RunSpec, make_backend
 from bvphys.sim.rollout import simulate
 from bvphys.sim.state import SimState
@@ -164,14 +165,15 @@ class LiveRun:
         return max(0.0, self.setup.sigma_of(panel) + self.sigma - self.setup.sigma)
 
     def reset(self) -> None:
-        """Back to the start: the step noise from the seed's stream, and every panel's
-        initial state (a settled filter's draw) from its first child, as simulate does."""
-        self.rng = np.random.default_rng(np.random.SeedSequence(self.seed))
+        """Back to the start: every panel's initial state (a settled filter's draw) from
+        the seed's first child and the step noise's key from the seed's stream, as
+        simulate does, so all panels drive on the same draws."""
         self.engines = self._backends()
-        self.states: list[SimState] = [
-            e.init(self.p0, np.random.default_rng(np.random.SeedSequence(self.seed)))
-            for e in self.engines
-        ]
+        self.states: list[SimState] = []
+        for e in self.engines:
+            rng = np.random.default_rng(np.random.SeedSequence(self.seed))
+            state = e.init(self.p0, rng)
+            self.states.append(replace(state, noise_key=run_key(rng)))
         self.wheels: list[Any] = [None] * len(self.engines)
         self.trails = [[self.p0[:, :2].copy()] for _ in self.engines]
         self.t = 0.0
@@ -182,10 +184,9 @@ class LiveRun:
         self.engines = self._backends()
 
     def advance(self) -> None:
-        """One control step of every panel with one draw of standard normals."""
-        eps = self.rng.standard_normal((1, self.vehicles, 2))
+        """One control step of every panel (the same draws: one key, one step count)."""
         for i, engine in enumerate(self.engines):
-            self.states[i] = engine.step(self.states[i], eps, self._rec)
+            self.states[i] = engine.step(self.states[i], 1, self._rec)
             self.wheels[i] = self._rec.wheels[0].copy()
             self.trails[i] = [*self.trails[i][-299:], self.states[i].poses[:, :2].copy()]
         self.t += self.h

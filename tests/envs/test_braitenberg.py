@@ -16,7 +16,7 @@ from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController
 from bvphys.model.philox import Streams
 from bvphys.model.world import World
-from bvphys.sim.backends import RunSpec, make_backend
+from bvphys.sim.backends import RunSpec, make_backend, reference_block
 
 MODES = list(itertools.product(["reach", "paper"], ["unicycle", "wheels", "rbf"]))
 
@@ -134,7 +134,7 @@ def test_paper_objective_return_equals_the_trainer_episode_return(pose):
         spec = RunSpec(World(), LinearController(), np.full(1, 0.08), 0.05, terminate=True)
         backend = make_backend("kinematic", spec)
         state = backend.init(np.array([pose]), np.random.default_rng(0))
-        return backend.step(state, noise).returns[0]
+        return reference_block(spec, state, len(noise), None, backend.move, noise).returns[0]
 
     assert total == pytest.approx(trainer_return(eps[:160]), rel=1e-5)
     assert total != pytest.approx(trainer_return(eps[1:]), rel=1e-3)

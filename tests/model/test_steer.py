@@ -147,9 +147,12 @@ def test_every_steering_class_is_mirror_symmetric(trend: bool) -> None:
     def run(ctrl, p, e, swap):  # type: ignore[no-untyped-def]
         be = make_backend("kinematic", RunSpec(world, ctrl, sig, H, engine="numpy"))
         state = be.init(pose, np.random.default_rng(1))
+        poses, memory = state.poses, state.memory
         if swap:
-            state = dataclasses.replace(state, poses=p, memory=state.memory[:, [1, 0, 2]])
-        return be.step(state, e).poses
+            poses, memory = p, memory[:, [1, 0, 2]]
+        for e_t in e:  # the model's step with the given (swapped) sensor noise
+            poses, _, _, memory = be.move(poses, e_t, memory)
+        return poses
 
     a = run(st, pose, eps, False)
     b = run(st, mirror, eps[..., ::-1].copy(), True)

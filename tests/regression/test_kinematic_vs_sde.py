@@ -10,8 +10,12 @@ The gap and its cause (README, "Kinematic against sde"): the kinematic backend c
 wheel at zero (MODEL.md), eq. (5) has no per-wheel clipping. With clipping switched off
 (``VehicleParams(clip_wheels=False)``, which also drops the sde backend's forward clip)
 the two agree to the paired error; with it, the kinematic vehicles end closer to the
-source: +0.0387 (paired SE 0.0040) in mean final S at sigma = 0.1 and +0.0156 (0.0030)
-at sigma = 0.06, measured on 16000 trajectories with seeds 101-104 (not the seeds below).
+source: +0.0289 (paired SE 0.0039) in mean final S at sigma = 0.1 and +0.0174 (0.0031)
+at sigma = 0.06, measured on 16000 trajectories with seeds 101-104 (not the seeds below;
+with the earlier numpy-Generator noise the same runs gave +0.0387 (0.0040) and +0.0156
+(0.0030), within their Monte Carlo error of these). The size check runs 16000 paired
+trajectories (seed 8): at sigma = 0.1 the gap is then about 7 SE, so "clearly there"
+(> 4 SE) fails by chance with probability below 1e-3.
 """
 
 from __future__ import annotations
@@ -29,8 +33,10 @@ Z = 4.0
 N = 4000
 P0 = np.array([-2.8, 0.0, 0.0])
 #: The gap stated in the README and above (measured with seeds 101-104).
-STATED_GAP = {0.06: 0.0156, 0.1: 0.0387}
-STATED_SE = {0.06: 0.0030, 0.1: 0.0040}
+STATED_GAP = {0.06: 0.0174, 0.1: 0.0289}
+STATED_SE = {0.06: 0.0031, 0.1: 0.0039}
+#: Trajectories of the gap's size check (SE ~ 0.0039 at sigma = 0.1).
+N_GAP = 16_000
 
 
 def final_s(
@@ -66,12 +72,17 @@ def mean_se(d: np.ndarray) -> tuple[float, float]:
 
 
 def paired_gap(
-    world_kin: World, world_sde: World, sigma: float, seed: int, h_sde: float = 0.05
+    world_kin: World,
+    world_sde: World,
+    sigma: float,
+    seed: int,
+    h_sde: float = 0.05,
+    n: int = N,
 ) -> tuple[float, float]:
     """Mean and standard error of (kinematic - sde) final true stimulus, same draws."""
     line = LinearController()
-    kin = final_s(world_kin, line, P0, N, sigma, seed, "kinematic")
-    sde = final_s(world_sde, line, P0, N, sigma, seed, "sde", h_sde)
+    kin = final_s(world_kin, line, P0, n, sigma, seed, "kinematic")
+    sde = final_s(world_sde, line, P0, n, sigma, seed, "sde", h_sde)
     return mean_se(kin - sde)
 
 
@@ -86,7 +97,7 @@ def test_unclipped_kinematic_and_sde_agree_trajectory_by_trajectory(sigma: float
 
 @pytest.mark.parametrize("sigma", [0.06, 0.1])
 def test_clipping_explains_the_gap_and_its_size_holds(sigma: float) -> None:
-    gap, se = paired_gap(World(), World(), sigma, seed=8)
+    gap, se = paired_gap(World(), World(), sigma, seed=8, n=N_GAP)
     assert gap > 0
     # the same size as stated (independent seeds): 4 SE of the difference of the two
     assert abs(gap - STATED_GAP[sigma]) <= Z * np.hypot(se, STATED_SE[sigma]), (gap, se)

@@ -20,6 +20,7 @@ import pytest
 
 from bvphys.model.controllers import LinearController
 from bvphys.model.params import PhysicsParams, VehicleParams
+from bvphys.model.philox import run_key, step_normals
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
@@ -31,9 +32,10 @@ P0 = np.tile([-2.8, 0.0, 0.0], (N, 1))
 def arc_reference(world: World, seed: int) -> np.ndarray:
     """Final poses ``(N, 3)`` of the kinematic model moving along each step's arc."""
     ctrl, p = LinearController(), P0.copy()
-    rng = np.random.default_rng(seed)
-    for _ in range(int(round(T / H))):
-        eps = rng.standard_normal((N, 2))
+    steps = int(round(T / H))
+    # simulate's step noise for this seed: the run's key, then (step, vehicle) counters
+    noise = step_normals(run_key(np.random.default_rng(seed)), np.arange(N), 0, steps)
+    for eps in noise:
         w = ctrl.speed(noisy_readings(world.stimulus, world.vehicle, world.noise, SIGMA, p, eps, H))
         v = 0.5 * (w[:, 0] + w[:, 1])
         dth = (w[:, 1] - w[:, 0]) / world.vehicle.wheelbase * H

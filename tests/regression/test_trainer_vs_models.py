@@ -19,6 +19,7 @@ from bvphys.io.training import train_params
 from bvphys.learn.objective import episode_returns
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.params import VehicleParams
+from bvphys.model.philox import run_key, step_normals
 from bvphys.model.world import World
 
 E = 1000
@@ -73,13 +74,12 @@ def test_a_planted_wrong_reward_is_caught() -> None:
 def _by_hand(f, n: int, seed: int, sigma: float = 0.1, h: float = 0.05) -> np.ndarray:
     """The kinematic model of MODEL.md written out here, independent of ``simulate``:
     readings ``S(x_i) + sigma eps_i / sqrt(h)`` at the sensors ``+-delta/2`` off the
-    axis, wheels ``max(F(s_i), 0)``, an Euler step of the unicycle; the noise drawn as
-    ``(steps, n, 2)`` standard normals in one call (a numpy Generator fills blocks in
-    order, so this is the stream ``simulate`` draws block by block). Returns the final
-    true stimulus ``(n,)``."""
-    rng = np.random.default_rng(seed)
+    axis, wheels ``max(F(s_i), 0)``, an Euler step of the unicycle; the noise is the
+    specified step noise (MODEL.md's white noise as :mod:`bvphys.model.philox` draws it:
+    the run's key from the seed's Generator, Philox at the (step, episode) counters,
+    itself held to Random123's known answers). Returns the final true stimulus ``(n,)``."""
     steps = int(round(8.0 / h))
-    eps = rng.standard_normal((steps, n, 2))
+    eps = step_normals(run_key(np.random.default_rng(seed)), np.arange(n), 0, steps)
     x, y, th = (np.full(n, v) for v in TABLE2_START)
     delta, d = 0.1, 0.045
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from bvphys.kernels import Record
+from bvphys.model.philox import run_key
 from bvphys.sim.backends import RunSpec, make_backend
 
 
@@ -12,7 +15,7 @@ class Stepper:
     """The physics backend for B vehicles, stepped one control step per call; ``batch``
     is its :class:`~bvphys.sim.physics.PhysicsBatch` (the engine state)."""
 
-    def __init__(self, world, controller, sigma, h, poses0, horizon=60.0, kernels=True):
+    def __init__(self, world, controller, sigma, h, poses0, horizon=60.0, kernels=True, seed=0):
         spec = RunSpec(
             world,
             controller,
@@ -22,14 +25,17 @@ class Stepper:
             engine="auto" if kernels else "numpy",
         )
         self.backend = make_backend("physics", spec)
-        self.state = self.backend.init(np.asarray(poses0, float), np.random.default_rng(0))
+        rng = np.random.default_rng(seed)  # steppers of one seed share their step noise
+        state = self.backend.init(np.asarray(poses0, float), rng)
+        self.state = dataclasses.replace(state, noise_key=run_key(rng))
         self.batch = self.state.engine
         b = poses0.shape[0]
         self._rec = Record(
             np.empty((1, b, 3)), np.empty((1, b, 2)), np.empty((1, b, 2)), np.empty((1, b), bool)
         )
 
-    def step(self, eps):
-        """``(poses (B, 3), readings (B, 2), wheels (B, 2))`` after one step with ``eps``."""
-        self.state = self.backend.step(self.state, np.asarray(eps, float)[None], self._rec)
+    def step(self):
+        """``(poses (B, 3), readings (B, 2), wheels (B, 2))`` after one step (the state's
+        step noise)."""
+        self.state = self.backend.step(self.state, 1, self._rec)
         return self.state.poses, self._rec.readings[0].copy(), self._rec.wheels[0].copy()

@@ -65,9 +65,8 @@ def _run_and_check(
     ctrl: LinearController = FAST,
 ):
     b = poses0.shape[0]
-    stepper = Stepper(world, ctrl, np.full(b, sigma), H, poses0, horizon=steps * H)
+    stepper = Stepper(world, ctrl, np.full(b, sigma), H, poses0, horizon=steps * H, seed=seed)
     batch = stepper.batch
-    rng = np.random.default_rng(seed)
     r = world.physics.radius
     poses = poses0.copy()
     counted = np.zeros(b, dtype=np.int64)
@@ -76,7 +75,7 @@ def _run_and_check(
     worst = 0.0
     for _ in range(steps):
         before = _clearance(world, poses[:, :2]).min(axis=0)
-        poses, _, wheels = stepper.step(rng.standard_normal((b, 2)))
+        poses, _, wheels = stepper.step()
         tol = float(wheels.max()) * batch.dt + COLLISION_SLOP  # one sub-step's travel
         c = _clearance(world, poses[:, :2])
         closest = c.min(axis=0)

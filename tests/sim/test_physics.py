@@ -41,7 +41,7 @@ def test_wall_stops_the_vehicle_at_top_speed_without_tunnelling():
     np.testing.assert_allclose(speed[:4], 4.0, rtol=1e-6)  # 0.8 travelled of the 0.95 gap
     assert np.all(speed[-10:] < 1e-3)
     s = Stepper(w, LinearController(), np.zeros(1), 0.05, p0[:1])
-    s.step(np.zeros((1, 2)))
+    s.step()
     assert np.hypot(*s.batch.state()[0, 3:5]) == pytest.approx(4.0, rel=1e-6)  # velocity state
 
 
@@ -62,10 +62,10 @@ def test_momentum_is_conserved_without_forces():
     """No drive (max force ~0) and no grip: the chassis keeps the speed it started with."""
     w = World(stimulus=DARK, physics=PhysicsParams(max_drive_force=1e-300, friction_limit=0.0))
     s = Stepper(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, 0.0, 0.3]]))
-    s.step(np.zeros((1, 2)))
+    s.step()
     v0 = s.batch.state()[0, 3:5].copy()
     for _ in range(20):
-        s.step(np.zeros((1, 2)))
+        s.step()
     np.testing.assert_allclose(s.batch.state()[0, 3:5], v0, rtol=1e-12)
     assert np.hypot(*v0) == pytest.approx(4.0, rel=1e-5)
 
@@ -76,7 +76,7 @@ def lateral_slip(friction_limit):
     run = Stepper(w, LinearController(), np.zeros(1), 0.05, np.array([[0.0, -1.0, 0.0]]))
     slips = []
     for _ in range(10):
-        run.step(np.zeros((1, 2)))
+        run.step()
         st = run.batch.state()[0]
         c, s = np.cos(st[2]), np.sin(st[2])
         slips.append(abs(-st[3] * s + st[4] * c) / np.hypot(st[3], st[4]))
@@ -111,9 +111,7 @@ def test_numpy_and_compiled_forces_agree():
     p0 = np.array([[-2.0, 0.3, 0.2], [-1.5, -0.5, 1.0]])
     a = Stepper(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=False)
     b = Stepper(w, LinearController(), np.full(2, 0.05), 0.05, p0, kernels=True)
-    rng = np.random.default_rng(0)
-    for _ in range(30):
-        eps = rng.standard_normal((2, 2))
-        pa, *_ = a.step(eps)
-        pb_, *_ = b.step(eps)
+    for _ in range(30):  # the two steppers share their step noise
+        pa, *_ = a.step()
+        pb_, *_ = b.step()
     np.testing.assert_allclose(pa, pb_, atol=1e-9)

@@ -73,10 +73,12 @@ def test_same_seed_same_numbers_bit_for_bit(backend):
 
 
 def test_noise_blocks_do_not_change_the_stream(monkeypatch):
+    """The numpy engine's blocks of step noise (counter-based) are the same draws
+    whatever their length."""
     args = (W, LinearController(), starts(30), 3.0, 0.05)
-    ref = simulate(*args, np.random.default_rng(9), sigma=0.1)
+    ref = simulate(*args, np.random.default_rng(9), sigma=0.1, engine="numpy")
     monkeypatch.setattr(simmod, "_NOISE_BLOCK", 2 * 30 * 7)  # 7 steps per block
-    other = simulate(*args, np.random.default_rng(9), sigma=0.1)
+    other = simulate(*args, np.random.default_rng(9), sigma=0.1, engine="numpy")
     np.testing.assert_array_equal(ref.poses, other.poses)
 
 
@@ -139,13 +141,3 @@ def test_bad_arguments(kwargs, fragment):
     args.update(kwargs)
     with pytest.raises(BvphysError, match=fragment):
         simulate(**args)
-
-
-def test_noise_drawn_ahead_is_the_same_stream():
-    """The second thread makes the same draws in the same order."""
-    plain = list(simmod.noise_blocks(np.random.default_rng(4), 23, 5, 7, ahead=False))
-    ahead = list(simmod.noise_blocks(np.random.default_rng(4), 23, 5, 7, ahead=True))
-    assert [k for k, _ in plain] == [k for k, _ in ahead] == [0, 5, 10, 15, 20]
-    for (_, a), (_, b) in zip(plain, ahead, strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert ahead[-1][1].shape == (3, 7, 2)
