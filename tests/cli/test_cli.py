@@ -199,7 +199,7 @@ def test_bench_prints_rates(capsys, tmp_path):
         at = out.index(f"{backend}:")
         assert out[at + 1].split()[:2] == ["B", "ceiling"]
         values = [float(v) for v in out[at + 2].split()]
-        assert values[0] == 200 and len(values) == 9 and all(v > 0 for v in values)
+        assert values[0] == 200 and len(values) == 10 and all(v > 0 for v in values)
 
 
 def test_list_names_every_builtin_scenario_and_controller(capsys):
