@@ -83,30 +83,6 @@ def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | Non
 
 
 @njit(inline="always", **FLAGS)
-def _horner(ca: Any, base: Any, stride: Any, k: int, e: float) -> float:
-    """``P_k(E)``; coefficient j of ``P_k`` is ``ca[base + (k NMAX + j) stride]``."""
-    p = ca[base + np.uint64(k * NMAX + NMAX - 1) * stride]
-    for j in range(NMAX - 2, -1, -1):
-        p = p * e + ca[base + np.uint64(k * NMAX + j) * stride]
-    return p
-
-
-@njit(inline="always", **FLAGS)
-def _horner012(ca: Any, base: Any, stride: Any, e: float) -> tuple[float, float, float]:
-    """``(P_0, P_1, P_2)(E)`` from ``P_0``'s coefficients alone (module docstring):
-    Horner's scheme carrying the first two derivatives."""
-    p = ca[base + np.uint64(NMAX - 1) * stride]
-    d1 = 0.0
-    d2 = 0.0
-    for j in range(NMAX - 2, -1, -1):
-        d2 = d2 * e + d1
-        d1 = d1 * e + p
-        p = p * e + ca[base + np.uint64(j) * stride]
-    ed1 = e * d1
-    return p, ed1, ed1 + 2.0 * (e * e) * d2
-
-
-@njit(inline="always", **FLAGS)
 def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
     """``(z, p(u), E)`` of a reading ``s`` (u clamped)."""
     u = min(max((s - sc[0]) * sc[1] - sc[3], sc[4]), sc[5])
@@ -114,26 +90,80 @@ def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
 
 
 @njit(inline="always", **FLAGS)
-def poly_F(rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float) -> float:
-    if not rbf:
-        return sc[0] * (sc[1] - s)
-    _, p, e = _rbf_prep(sc, s)
-    return p * _horner(ca, base, stride, 0, e)
+def _derivs(sc: Any, z: float, p: float, e: float, p0: float, d1: float, d2: float) -> Any:
+    """``(F, F', F'')`` from ``z, p(u), E`` and Horner's ``P_0, P_0', P_0''/2`` at E."""
+    p1 = e * d1
+    p2 = p1 + 2.0 * (e * e) * d2
+    kap = sc[2]
+    iw = sc[1]
+    f1 = -(p * iw) * (z * p0 - kap * p1)
+    f2 = (p * iw * iw) * ((z * z - 1.0) * p0 - 2.0 * z * kap * p1 + kap * kap * p2)
+    return p * p0, f1, f2
 
 
 @njit(inline="always", **FLAGS)
 def poly_F012(
     rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float
 ) -> tuple[float, float, float]:
+    """``(F, F', F'')(s)``."""
     if not rbf:
         return sc[0] * (sc[1] - s), -sc[0], 0.0
     z, p, e = _rbf_prep(sc, s)
-    p0, p1, p2 = _horner012(ca, base, stride, e)
-    kap = sc[2]
-    iw = sc[1]
-    f1 = -(p * iw) * (z * p0 - kap * p1)
-    f2 = (p * iw * iw) * ((z * z - 1.0) * p0 - 2.0 * z * kap * p1 + kap * kap * p2)
-    return p * p0, f1, f2
+    p0 = ca[base + np.uint64(NMAX - 1) * stride]
+    d1 = 0.0
+    d2 = 0.0
+    for j in range(NMAX - 2, -1, -1):
+        d2 = d2 * e + d1
+        d1 = d1 * e + p0
+        p0 = p0 * e + ca[base + np.uint64(j) * stride]
+    return _derivs(sc, z, p, e, p0, d1, d2)
+
+
+@njit(inline="always", **FLAGS)
+def poly_F2(
+    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, sl: float, sr: float
+) -> tuple[float, float]:
+    """``(F(sl), F(sr))``: the two readings' Horner chains side by side, each
+    coefficient loaded once (a vehicle's own row is a load per coefficient)."""
+    if not rbf:
+        return sc[0] * (sc[1] - sl), sc[0] * (sc[1] - sr)
+    _, pl, el = _rbf_prep(sc, sl)
+    _, pr, er = _rbf_prep(sc, sr)
+    a = ca[base + np.uint64(NMAX - 1) * stride]
+    b = a
+    for j in range(NMAX - 2, -1, -1):
+        cj = ca[base + np.uint64(j) * stride]
+        a = a * el + cj
+        b = b * er + cj
+    return pl * a, pr * b
+
+
+@njit(inline="always", **FLAGS)
+def poly_F2_012(
+    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, sl: float, sr: float, sm: float
+) -> tuple[float, float, float, float, float]:
+    """``(F(sl), F(sr), F(sm), F'(sm), F''(sm))`` (the sde step): the three Horner
+    chains side by side, each coefficient loaded once."""
+    if not rbf:
+        a = sc[0]
+        return a * (sc[1] - sl), a * (sc[1] - sr), a * (sc[1] - sm), -a, 0.0
+    _, pl, el = _rbf_prep(sc, sl)
+    _, pr, er = _rbf_prep(sc, sr)
+    z, p, e = _rbf_prep(sc, sm)
+    a = ca[base + np.uint64(NMAX - 1) * stride]
+    b = a
+    p0 = a
+    d1 = 0.0
+    d2 = 0.0
+    for j in range(NMAX - 2, -1, -1):
+        cj = ca[base + np.uint64(j) * stride]
+        a = a * el + cj
+        b = b * er + cj
+        d2 = d2 * e + d1
+        d1 = d1 * e + p0
+        p0 = p0 * e + cj
+    f0, f1, f2 = _derivs(sc, z, p, e, p0, d1, d2)
+    return pl * a, pr * b, f0, f1, f2
 
 
 @njit(**FLAGS)

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from bvphys.kernels.codes import RBF
 from bvphys.kernels.noise import step_pair
-from bvphys.kernels.rbfpoly import NMAX, poly_F, poly_F012
+from bvphys.kernels.rbfpoly import NMAX, poly_F2, poly_F2_012
 from bvphys.kernels.scalar import sde_move
 from bvphys.kernels.vecmath import FLAGS, NO_NRT, vsincos
 
@@ -37,12 +37,18 @@ FloatArray = NDArray[np.float64]
 # Unsigned indices: numba adds no negative-index wraparound, so addresses stay affine.
 _U0 = np.uint64(0)
 _U1 = np.uint64(1)
-#: Doubles per vector the kernels are compiled for. LLVM's cost model for AVX-512 CPUs
-#: prefers 256-bit vectors (4 doubles); 8 measured 25-30% faster here (on a CPU with
-#: narrower vectors LLVM splits each operation in two or four).
-VECTOR_WIDTH = 8
-#: Vehicles per chunk: a chunk's state stays in L1/L2 over a block of steps.
-CHUNK = 256
+#: Doubles per vectorised loop iteration. LLVM's cost model for AVX-512 CPUs prefers
+#: 256-bit vectors (4 doubles); forced to 16 it works on two 512-bit vectors at once,
+#: whose independent chains (Horner, the exponentials, Philox) hide each other's
+#: latency: measured on this VM (B = 10,000) against 8, kinematic 1.35x, sde 1.35x and
+#: one controller per vehicle 1.4x; 32 is faster still with a shared controller
+#: (kinematic ~100 M vehicle-steps/s) but spills registers with a vehicle's own
+#: coefficients (per-candidate sde 1.5x slower than kinematic instead of 1.3x). On a
+#: CPU with narrower vectors LLVM splits each operation.
+VECTOR_WIDTH = 16
+#: Vehicles per chunk: the chunk's state (``ROWS x CHUNK`` doubles, 34 KiB) stays in the
+#: L1 cache over a block of steps (256 measured 10-25% slower with own coefficients).
+CHUNK = 128
 
 
 # Rows of the chunk state, CHUNK slots each (see _chunk); QL, QR, GN: the sensor
@@ -129,18 +135,21 @@ def _step(
     st[QL * CHUNK + i] = ql if keep else st[QL * CHUNK + i]
     st[QR * CHUNK + i] = qr if keep else st[QR * CHUNK + i]
     floor = par[7]
-    vl = max(poly_F(rbf, sc, ca, base, stride, ql), floor)
-    vr = max(poly_F(rbf, sc, ca, base, stride, qr), floor)
     if sde:
         sm = g0 * iden
         kk = (-2.0 * g0 * eta) * (iden * iden)
         gp = -s * (kk * ax) + c * (kk * ay)
-        f0, f1, f2 = poly_F012(rbf, sc, ca, base, stride, sm)
+        fl, fr, f0, f1, f2 = poly_F2_012(rbf, sc, ca, base, stride, ql, qr, sm)
+        vl = max(fl, floor)
+        vr = max(fr, floor)
         disp, dth = sde_move(f0, f1, f2, sm, gp, sig, nc0, nc1, delta, d, h, sqrt_h, el, er)
         nx = x + disp * c
         ny = y + disp * s
         nth = th + dth
     else:
+        fl, fr = poly_F2(rbf, sc, ca, base, stride, ql, qr)
+        vl = max(fl, floor)
+        vr = max(fr, floor)
         v = 0.5 * (vl + vr)
         om = (vr - vl) * (1.0 / d)  # the reciprocal is hoisted out of the loop
         fwd = max(v, 0.0)

@@ -278,7 +278,8 @@ def test_a_planted_filter_error_in_the_kernels_would_be_caught():
 
 def test_filtered_runs_the_kernels_cannot_take_fall_back_to_numpy():
     """A raw-started filter and a world of two sources run on the numpy engine under
-    ``auto``; ``engine="kernels"`` says it cannot."""
+    ``auto`` (with the compiled twin of the step noise, a few ulp from numpy's: the
+    poses to 1e-12); ``engine="kernels"`` says it cannot."""
     from bvphys.errors import BvphysError
     from bvphys.model.stimulus import Source, Stimulus
 
@@ -290,6 +291,6 @@ def test_filtered_runs_the_kernels_cannot_take_fall_back_to_numpy():
         ref = simulate(
             world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), sigma=0.1, engine="numpy"
         )
-        np.testing.assert_array_equal(auto.poses, ref.poses)
+        np.testing.assert_allclose(auto.poses, ref.poses, rtol=0, atol=1e-12)
         with pytest.raises(BvphysError, match="kernels do not support"):
             simulate(world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), engine="kernels")

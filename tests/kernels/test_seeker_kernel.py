@@ -25,7 +25,15 @@ pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
     "noise", [NoiseParams(), NoiseParams(form="affine", offset=1.0, slope=0.5)]
 )
 @pytest.mark.parametrize("planted", [False, True])
-def test_compiled_seeker_equals_numpy(noise: NoiseParams, planted: bool) -> None:
+def test_compiled_seeker_equals_numpy(noise: NoiseParams, planted: bool, monkeypatch) -> None:
+    """The seeker's compiled posterior update against numpy's on the same draws (the
+    numpy reference noise in both runs, so only the update differs; with the compiled
+    noise twin's few-ulp differences the 3 s closed loop amplifies to ~1e-9)."""
+    import bvphys.sim.backends as be
+
+    monkeypatch.setattr(
+        be, "step_noise", lambda spec, state, nb: state.normals(nb, spec.noise_index)
+    )
     world = World(vehicle=VehicleParams(v_max=4.0), noise=noise)
     seeker = BayesSeeker.for_world(world, grid=33)
     twin = BayesSeeker.for_world(world, grid=33, turn_gain=9.0) if planted else seeker

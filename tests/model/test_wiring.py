@@ -86,7 +86,8 @@ def test_backends_that_cannot_model_a_contralateral_vehicle_refuse_it():
         simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, engine="kernels")
     auto = simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, sigma=0.1)  # numpy engine
     ref = simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, sigma=0.1, engine="numpy")
-    np.testing.assert_array_equal(auto.final_poses, ref.final_poses)
+    # auto's numpy loop takes the compiled twin of the step noise (a few ulp off numpy's)
+    np.testing.assert_allclose(auto.final_poses, ref.final_poses, rtol=0, atol=1e-12)
     # the physics backend drives the crossed wheels too: it turns the same way (towards)
     side = np.array([[0.0, -2.0, 0.0]])
     phys = simulate(World(), VEHICLES["2b"], side, 0.5, 0.05, 0, backend="physics")
