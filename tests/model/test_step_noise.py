@@ -134,13 +134,16 @@ def test_the_run_key_comes_from_the_generator():
 START = np.array([-2.8, 1.2, 0.0])
 
 
-def _run(b: int, engine: str, threads: int = 1, noise_index=None, backend="kinematic", seed=8):
+def _controller() -> RBFController:
     base = RBFController.fit_line()
-    ctrl = base.with_weights(base.weights_array + np.linspace(-0.2, 0.2, base.n))
+    return base.with_weights(base.weights_array + np.linspace(-0.2, 0.2, base.n))
+
+
+def _run(b: int, engine: str, threads: int = 1, noise_index=None, backend="kinematic", seed=8):
     p0 = np.tile(START, (b, 1)) + np.linspace(0, 0.3, b)[:, None]
     return simulate(
         World(),
-        ctrl,
+        _controller(),
         p0,
         2.0,
         0.05,
@@ -164,8 +167,7 @@ def test_a_sub_batch_at_its_columns_draws_what_the_whole_batch_draws(backend):
         whole = _run(300, engine, backend=backend)
         cols = np.arange(100, 200)
         p0 = whole.poses[0, 100:200]
-        base = RBFController.fit_line()
-        ctrl = base.with_weights(base.weights_array + np.linspace(-0.2, 0.2, base.n))
+        ctrl = _controller()
         kw = dict(sigma=0.1, engine=engine, backend=backend)
         part = simulate(
             World(), ctrl, p0, 2.0, 0.05, np.random.default_rng(8), noise_index=cols, **kw
