@@ -20,7 +20,9 @@ clamped to ``|u| <= m kappa + 12``: beyond that every basis function is below ``
 = 5e-32``, so the clamp changes F by less than ``2 N max|w_j| e^-72``; inside it no term
 overflows or underflows while ``m kappa <= 10`` (checked by :func:`rbf_poly`, else the
 scalar kernels run). The polynomial is padded to :data:`NMAX` coefficients (leading
-zeros) so that the unrolled loop has a fixed length.
+zeros); the kernels run Horner's loop over :data:`SHORT` of them where the controller
+has at most that many centres (the paper's 11), else over all :data:`NMAX`, each length
+compiled as its own unrolled loop.
 """
 
 from __future__ import annotations
@@ -37,8 +39,10 @@ from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBF
 
 FloatArray = NDArray[np.float64]
 
-#: Most RBF centres the SIMD kernels take (the paper has 11).
-NMAX = 16
+#: Most RBF centres the SIMD kernels take (the paper has 11; the frontier's variant 21).
+NMAX = 24
+#: Horner terms of the short loop, for controllers of at most this many centres.
+SHORT = 12
 #: Clamp margin of ``u`` beyond the outer centres, in widths (see the module docstring).
 ZPAD = 12.0
 #: Largest ``m kappa`` for which the polynomial form stays inside double range.
@@ -89,6 +93,12 @@ def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
     return u + sc[3], vexp(-0.5 * u * u - sc[3] * u), vexp(sc[2] * u)
 
 
+def horner_terms(coef: FloatArray) -> int:
+    """:data:`SHORT` if every row of ``coef (1, NMAX, R)`` has its nonzero coefficients
+    among the first SHORT, else :data:`NMAX`: the Horner loop the kernels run."""
+    return SHORT if not np.any(coef[:, SHORT:]) else NMAX
+
+
 @njit(inline="always", **FLAGS)
 def _derivs(sc: Any, z: float, p: float, e: float, p0: float, d1: float, d2: float) -> Any:
     """``(F, F', F'')`` from ``z, p(u), E`` and Horner's ``P_0, P_0', P_0''/2`` at E."""
@@ -103,16 +113,16 @@ def _derivs(sc: Any, z: float, p: float, e: float, p0: float, d1: float, d2: flo
 
 @njit(inline="always", **FLAGS)
 def poly_F012(
-    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, s: float
+    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, n: int, s: float
 ) -> tuple[float, float, float]:
-    """``(F, F', F'')(s)``."""
+    """``(F, F', F'')(s)``, Horner over the first ``n`` coefficients."""
     if not rbf:
         return sc[0] * (sc[1] - s), -sc[0], 0.0
     z, p, e = _rbf_prep(sc, s)
-    p0 = ca[base + np.uint64(NMAX - 1) * stride]
+    p0 = ca[base + np.uint64(n - 1) * stride]
     d1 = 0.0
     d2 = 0.0
-    for j in range(NMAX - 2, -1, -1):
+    for j in range(n - 2, -1, -1):
         d2 = d2 * e + d1
         d1 = d1 * e + p0
         p0 = p0 * e + ca[base + np.uint64(j) * stride]
@@ -121,7 +131,7 @@ def poly_F012(
 
 @njit(inline="always", **FLAGS)
 def poly_F2(
-    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, sl: float, sr: float
+    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, n: int, sl: float, sr: float
 ) -> tuple[float, float]:
     """``(F(sl), F(sr))``: the two readings' Horner chains side by side, each
     coefficient loaded once (a vehicle's own row is a load per coefficient)."""
@@ -129,9 +139,9 @@ def poly_F2(
         return sc[0] * (sc[1] - sl), sc[0] * (sc[1] - sr)
     _, pl, el = _rbf_prep(sc, sl)
     _, pr, er = _rbf_prep(sc, sr)
-    a = ca[base + np.uint64(NMAX - 1) * stride]
+    a = ca[base + np.uint64(n - 1) * stride]
     b = a
-    for j in range(NMAX - 2, -1, -1):
+    for j in range(n - 2, -1, -1):
         cj = ca[base + np.uint64(j) * stride]
         a = a * el + cj
         b = b * er + cj
@@ -140,7 +150,15 @@ def poly_F2(
 
 @njit(inline="always", **FLAGS)
 def poly_F2_012(
-    rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, sl: float, sr: float, sm: float
+    rbf: bool,
+    sc: Any,
+    ca: Any,
+    base: Any,
+    stride: Any,
+    n: int,
+    sl: float,
+    sr: float,
+    sm: float,
 ) -> tuple[float, float, float, float, float]:
     """``(F(sl), F(sr), F(sm), F'(sm), F''(sm))`` (the sde step): the three Horner
     chains side by side, each coefficient loaded once."""
@@ -150,12 +168,12 @@ def poly_F2_012(
     _, pl, el = _rbf_prep(sc, sl)
     _, pr, er = _rbf_prep(sc, sr)
     z, p, e = _rbf_prep(sc, sm)
-    a = ca[base + np.uint64(NMAX - 1) * stride]
+    a = ca[base + np.uint64(n - 1) * stride]
     b = a
     p0 = a
     d1 = 0.0
     d2 = 0.0
-    for j in range(NMAX - 2, -1, -1):
+    for j in range(n - 2, -1, -1):
         cj = ca[base + np.uint64(j) * stride]
         a = a * el + cj
         b = b * er + cj
@@ -172,7 +190,7 @@ def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
     out = np.empty((s.shape[0], 3))
     cf0 = np.ascontiguousarray(cf[0, :, 0])
     for i in range(s.shape[0]):
-        f0, f1, f2 = poly_F012(True, sc, cf0, _U0, _U1, s[i])
+        f0, f1, f2 = poly_F012(True, sc, cf0, _U0, _U1, NMAX, s[i])
         out[i, 0] = f0
         out[i, 1] = f1
         out[i, 2] = f2

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.kernels import simd
-from bvphys.kernels.rbfpoly import rbf_poly
+from bvphys.kernels.rbfpoly import SHORT, horner_terms, rbf_poly
 from bvphys.kernels.scalar import (
     HAVE_NUMBA,
     _block_parallel,
@@ -222,7 +222,7 @@ def run_block(
             kind,
             cf.shape[2] > 1,  # own coefficients per vehicle
             cols,
-            noise is None,
+            horner_terms(cf) == SHORT,
             p.sigma,
             p.st[0],
             sc,

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from bvphys.kernels.codes import RBF
 from bvphys.kernels.noise import step_pair
-from bvphys.kernels.rbfpoly import NMAX, poly_F2, poly_F2_012
+from bvphys.kernels.rbfpoly import NMAX, SHORT, poly_F2, poly_F2_012
 from bvphys.kernels.scalar import sde_move
 from bvphys.kernels.vecmath import FLAGS, NO_NRT, vsincos
 
@@ -52,11 +52,12 @@ CHUNK = 128
 
 
 # Rows of the chunk state, CHUNK slots each (see _chunk); QL, QR, GN: the sensor
-# filter's state and gain K (filtered controllers only).
-X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR, QL, QR, GN = range(18)
+# filter's state and gain K (filtered controllers only); COL: the vehicle's noise
+# column (an integer, exact as a double below 2^53).
+X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR, QL, QR, GN, COL = range(19)
 #: First row of a vehicle's own polynomial coefficients (an RBFBatch): NMAX rows (those
 #: of P_0; P_1 and P_2 follow from them, :mod:`bvphys.kernels.rbfpoly`).
-COEF = 18
+COEF = 19
 ROWS = COEF + NMAX
 
 
@@ -74,6 +75,7 @@ def _step(
     par: Any,
     terminate: bool,
     moving_only: bool,
+    n: int,
 ) -> None:
     """One step of the vehicle in slot ``i`` of the chunk state ``st`` (its noise
     already in rows EL, ER). The same arithmetic as the numpy backends.
@@ -139,7 +141,7 @@ def _step(
         sm = g0 * iden
         kk = (-2.0 * g0 * eta) * (iden * iden)
         gp = -s * (kk * ax) + c * (kk * ay)
-        fl, fr, f0, f1, f2 = poly_F2_012(rbf, sc, ca, base, stride, ql, qr, sm)
+        fl, fr, f0, f1, f2 = poly_F2_012(rbf, sc, ca, base, stride, n, ql, qr, sm)
         vl = max(fl, floor)
         vr = max(fr, floor)
         disp, dth = sde_move(f0, f1, f2, sm, gp, sig, nc0, nc1, delta, d, h, sqrt_h, el, er)
@@ -147,7 +149,7 @@ def _step(
         ny = y + disp * s
         nth = th + dth
     else:
-        fl, fr = poly_F2(rbf, sc, ca, base, stride, ql, qr)
+        fl, fr = poly_F2(rbf, sc, ca, base, stride, n, ql, qr)
         vl = max(fl, floor)
         vr = max(fr, floor)
         v = 0.5 * (vl + vr)
@@ -195,9 +197,11 @@ def _steps(
     par: Any,
     terminate: bool,
     moving_only: bool,
+    n: int,
 ) -> None:
-    """Slots ``0 .. m-1`` one step on; ``own``: coefficients in the state rows (RBFBatch),
-    else the shared ``cf (NMAX,)``. Every array access is affine in the slot, so the
+    """Slots ``0 .. m-1`` one step on, Horner over ``n`` terms (a compile-time constant
+    at each call site); ``own``: coefficients in the state rows (RBFBatch), else the
+    shared ``cf (NMAX,)``. Every array access is affine in the slot, so the
     loop vectorises."""
     if own:
         for k in range(m):
@@ -215,11 +219,12 @@ def _steps(
                 par,
                 terminate,
                 moving_only,
+                n,
             )
     else:
         for k in range(m):
             i = np.uint64(k)
-            _step(i, sde, rbf, st, cf, _U0, _U1, src, sc, par, terminate, moving_only)
+            _step(i, sde, rbf, st, cf, _U0, _U1, src, sc, par, terminate, moving_only, n)
 
 
 @njit(inline="always", **FLAGS)
@@ -290,23 +295,15 @@ def _store(
 
 
 @njit(inline="always", **FLAGS)
-def _draw(
-    st: Any, ix: Any, m: int, b0: int, direct: bool, noise: Any, t: Any, k0: Any, k1: Any
-) -> None:
-    """The step-``t`` noise of slots ``0 .. m-1`` into rows EL, ER: slot k is vehicle
-    ``ix[k]``, drawing column ``noise[ix[k]]`` (``direct``: slot k is vehicle ``b0 + k``
-    with column ``b0 + k``, an affine loop)."""
-    if direct:
-        for k in range(m):
-            i = np.uint64(k)
-            el, er = step_pair(t, np.uint64(b0) + i, k0, k1)
-            st[EL * CHUNK + i] = el
-            st[ER * CHUNK + i] = er
-    else:
-        for k in range(m):
-            el, er = step_pair(t, noise[ix[k]], k0, k1)
-            st[EL * CHUNK + k] = el
-            st[ER * CHUNK + k] = er
+def _draw(st: Any, m: int, t: Any, k0: Any, k1: Any) -> None:
+    """The step-``t`` noise of slots ``0 .. m-1`` into rows EL, ER, each slot drawing
+    its column (row COL): every access affine in the slot, so the loop vectorises (a
+    gather through the vehicle index and the noise columns did not, and ran 3x slower)."""
+    for k in range(m):
+        i = np.uint64(k)
+        el, er = step_pair(t, np.uint64(st[COL * CHUNK + i]), k0, k1)
+        st[EL * CHUNK + i] = el
+        st[ER * CHUNK + i] = er
 
 
 @njit(**NO_NRT)
@@ -326,37 +323,49 @@ def _chunk(
     counter and the block's length. With
     ``record`` every vehicle stays (frozen ones are recorded too, as in the reference)
     and each step is written to ``rp (steps, B, 3)``, ``rr, rw (steps, B, 2)``, ``ra``."""
-    sde, kind, own, noise, identity, sigma, src, sc, cf, par = cfg[:10]
+    sde, kind, own, noise, short, sigma, src, sc, cf, par = cfg[:10]
     terminate, moving_only, record, filt, gains = cfg[10:]
     poses, alive, lost, returns, filtered = state
     rp, rr, rw, ra = rec
     skip = terminate and not record
-    direct = identity and not skip
     m = 0
     for b in range(b0, b1):
         if alive[b] or not skip:
             _load(st, ix, m, b, own, poses, alive, lost, returns, sigma, cf, filt, filtered, gains)
+            st[COL * CHUNK + m] = float(noise[b])
             m += 1
     rbf = kind == RBF
     k0, k1, step0, steps = draws
     for t in range(steps):
         if m == 0:
             break
-        _draw(st, ix, m, b0, direct, noise, np.uint64(step0 + t), k0, k1)
+        _draw(st, m, np.uint64(step0 + t), k0, k1)
         # one loop per case, each with compile-time flags, so each vectorises on its own
         if sde:
             if not rbf:
-                _steps(m, True, False, False, st, cf0, src, sc, par, terminate, moving_only)
+                _steps(m, True, False, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
             elif own:
-                _steps(m, True, True, True, st, cf0, src, sc, par, terminate, moving_only)
+                if short:
+                    _steps(
+                        m, True, True, True, st, cf0, src, sc, par, terminate, moving_only, SHORT
+                    )
+                else:
+                    _steps(m, True, True, True, st, cf0, src, sc, par, terminate, moving_only, NMAX)
+            elif short:
+                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
             else:
-                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only)
+                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only, NMAX)
         elif not rbf:
-            _steps(m, False, False, False, st, cf0, src, sc, par, terminate, moving_only)
+            _steps(m, False, False, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
         elif own:
-            _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only)
+            if short:
+                _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only, SHORT)
+            else:
+                _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only, NMAX)
+        elif short:
+            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
         else:
-            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only)
+            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only, NMAX)
         if record:
             for k in range(m):
                 b = ix[k]
@@ -394,10 +403,11 @@ def _chunk(
 def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """All vehicles through a block of steps, chunk by chunk, on the calling thread.
 
-    ``cfg = (sde, kind, own, noise, identity, sigma, src, sc, cf, par, terminate,
+    ``cfg = (sde, kind, own, noise, short, sigma, src, sc, cf, par, terminate,
     moving_only, record, filt, gains)``: the backend (sde or kinematic), the controller
     kind and whether each vehicle has its own coefficients, ``noise (B,)`` the column each
-    vehicle draws from (common random numbers) and ``identity`` if ``noise[b] == b``,
+    vehicle draws from (common random numbers), ``short``: Horner over
+    :data:`~bvphys.kernels.rbfpoly.SHORT` terms (else NMAX),
     ``sigma (B,)``, ``src (7,)`` the source (cx, cy, g0, eta, a11, a12, a22), ``sc, cf``
     from :func:`bvphys.kernels.rbfpoly.rbf_poly`, ``par`` = nc0, nc1, delta, wheelbase, h,
     sqrt(h), 1/sqrt(h), the wheel floor (0, or -inf for the filtered sde step), the

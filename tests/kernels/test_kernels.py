@@ -113,19 +113,23 @@ def test_simd_kernels_take_the_common_case_only():
     assert rbfpoly.rbf_poly(uneven) is None
 
 
-def rbf_batch(b, seed=4):
-    base = RBFController.fit_line()
+def rbf_batch(b, seed=4, n=11):
+    base = RBFController.fit_line(n)
     rng = np.random.default_rng(seed)
     return RBFBatch.stack(base, base.weights_array + rng.normal(0, 0.3, (b, base.n)))
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
-@pytest.mark.parametrize("ctrl", ["line", "rbf", "batch"])
+@pytest.mark.parametrize("ctrl", ["line", "rbf", "batch", "rbf21", "batch16"])
 @pytest.mark.parametrize("terminate", [False, True])
 def test_simd_kernels_agree_with_numpy(backend, ctrl, terminate):
     """Unrecorded runs (the SIMD kernels): final poses, returns and flags to 1e-9 over
     8 s at sigma = 0.05 from random starts (terminate) or the Table II start, with a
-    batch that is not a multiple of the vector width. (As for the scalar kernels, the
+    batch that is not a multiple of the vector width; 21 and 16 centres take the long
+    Horner loop (rbfpoly.NMAX terms), 11 the short one. The wide perturbed controllers
+    roam more and amplify rounding faster (the worst of 301 vehicles: 3e-13 after 1 s,
+    growing about tenfold a second), so they run 2 s; a wrong coefficient or term would
+    be off by far more than 1e-9 within the first steps. (As for the scalar kernels, the
     roaming dynamics amplify rounding: larger batches at higher noise reach 1e-9 to 1e-7
     in the worst vehicle, with both kernels.)"""
     rng = np.random.default_rng(0)
@@ -133,11 +137,20 @@ def test_simd_kernels_agree_with_numpy(backend, ctrl, terminate):
     p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
     if not terminate:
         p0 = np.tile([-2.8, 1.2, 0.0], (b, 1))
-    c = {"line": LinearController(), "rbf": perturbed_rbf(1), "batch": rbf_batch(b)}[ctrl]
+    wide = RBFController.fit_line(21)
+    c = {
+        "line": LinearController(),
+        "rbf": perturbed_rbf(1),
+        "batch": rbf_batch(b),
+        "rbf21": wide.with_weights(wide.weights_array + np.linspace(-0.3, 0.3, 21)),
+        "batch16": rbf_batch(b, n=16),
+    }[ctrl]
+    assert kernels.plan(backend, World(), c, np.zeros(1), 0.05, True).vectorised
     sig = np.linspace(0.04, 0.06, b)
     kw = dict(backend=backend, sigma=sig, terminate=terminate, record=False)
-    a = simulate(World(), c, p0, 8.0, 0.05, np.random.default_rng(5), engine="numpy", **kw)
-    f = simulate(World(), c, p0, 8.0, 0.05, np.random.default_rng(5), engine="kernels", **kw)
+    t_f = 2.0 if ctrl in ("rbf21", "batch16") else 8.0
+    a = simulate(World(), c, p0, t_f, 0.05, np.random.default_rng(5), engine="numpy", **kw)
+    f = simulate(World(), c, p0, t_f, 0.05, np.random.default_rng(5), engine="kernels", **kw)
     np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
     np.testing.assert_array_equal(f.alive, a.alive)
     np.testing.assert_array_equal(f.lost, a.lost)
