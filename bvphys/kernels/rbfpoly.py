@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from bvphys.kernels.codes import LINE, RBF
+from bvphys.kernels.codes import LINE, RBF, uniform_spacing
 from bvphys.kernels.vecmath import FLAGS, vexp
 from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
 
@@ -67,12 +67,10 @@ def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | Non
         return None
     c = controller.centres_array
     n = c.size
-    if n < 2 or n > NMAX:
+    spacing = uniform_spacing(controller.centres)
+    if n > NMAX or spacing is None:
         return None
-    dc = np.diff(c)
-    if not np.allclose(dc, dc[0], rtol=1e-12, atol=1e-12) or dc[0] <= 0:
-        return None
-    kappa = float(dc[0] / controller.width)
+    kappa = spacing / controller.width
     m = 0.5 * (n - 1)
     mk = m * kappa
     if mk > MK_MAX:

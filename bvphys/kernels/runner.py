@@ -26,6 +26,7 @@ from bvphys.kernels.scalar import (
     _block_parallel,
     _block_serial,
     controller_code,
+    controller_kind,
     wheel_forces,
 )
 from bvphys.model.classes import AnyController
@@ -81,7 +82,7 @@ def supported(
     with equally spaced centres) in ``world``. A controller with a sensor filter
     (``filtered``, default: whether it has one) runs in the SIMD kernels only (one light
     source); elsewhere on the numpy engine."""
-    if not HAVE_NUMBA or controller_code(controller) is None:
+    if not HAVE_NUMBA or controller_kind(controller) is None:
         return False
     if has_filter(controller) if filtered is None else filtered:
         return world is not None and world.stimulus.params_array().shape[0] == 1

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.kernels.codes import LINE, RBF
+from bvphys.kernels.codes import LINE, RBF, uniform_spacing
 from bvphys.model.classes import AnyController
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 
@@ -37,6 +37,18 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 FloatArray = NDArray[np.float64]
+
+
+def controller_kind(controller: AnyController) -> int | None:
+    """The kernels' code of ``controller`` (LINE or RBF), or None if they cannot run it
+    (the check of :func:`controller_code`, without building its arrays)."""
+    if not controller.ipsilateral:
+        return None
+    if isinstance(controller, LinearController):
+        return LINE
+    if isinstance(controller, RBFController | RBFBatch):
+        return RBF if uniform_spacing(controller.centres) is not None else None
+    return None
 
 
 def controller_code(controller: AnyController) -> tuple[int, FloatArray] | None:
@@ -53,15 +65,13 @@ def controller_code(controller: AnyController) -> tuple[int, FloatArray] | None:
         return LINE, np.array([[controller.a, controller.s0]])
     if isinstance(controller, RBFController | RBFBatch):
         c = controller.centres_array
-        if c.size < 2:
+        spacing = uniform_spacing(controller.centres)
+        if spacing is None:
             return None
-        d = np.diff(c)
-        if not np.allclose(d, d[0], rtol=1e-12, atol=1e-12) or d[0] <= 0:
-            return None
-        kappa = d[0] / controller.width
+        kappa = spacing / controller.width
         w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))
         r = w.shape[0]
-        head = np.tile([c[0], d[0], controller.width], (r, 1))
+        head = np.tile([c[0], spacing, controller.width], (r, 1))
         tail = np.full((r, 1), math.exp(-kappa * kappa))
         return RBF, np.ascontiguousarray(np.hstack([head, w, tail]))
     return None
