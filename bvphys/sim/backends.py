@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.model.classes import AnyController
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
+from bvphys.model.philox import run_key
 from bvphys.model.sensors import true_readings
 from bvphys.model.world import World, heading_ok
 from bvphys.sim.episodes import step_reward
@@ -139,9 +140,11 @@ def actor(spec: RunSpec) -> AnyController:
 
 
 def initial_state(spec: RunSpec, poses: FloatArray, rng: np.random.Generator) -> SimState:
-    """A fresh :class:`SimState` at ``poses (B, 3)`` with the controller's initial memory;
-    a settled filter draws ``(n_noise, 2)`` normals from ``rng.spawn(1)[0]`` (the
-    settling stream), so the step noise is the same with and without a filter."""
+    """A fresh :class:`SimState` at ``poses (B, 3)`` with the controller's initial memory
+    and the run's noise key (:func:`bvphys.model.philox.run_key`, drawn after the
+    memory); a settled filter draws ``(n_noise, 2)`` normals from ``rng.spawn(1)[0]``
+    (the settling stream, which leaves ``rng``'s own numbers alone), so the step noise
+    is the same with and without a filter."""
     w = spec.world
 
     def draw() -> FloatArray:
@@ -150,7 +153,7 @@ def initial_state(spec: RunSpec, poses: FloatArray, rng: np.random.Generator) ->
 
     s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
     memory = spec.controller.init_state(s_true, spec.sigma, w.noise, spec.h, draw, poses)
-    return SimState.start(poses, memory)
+    return replace(SimState.start(poses, memory), noise_key=run_key(rng))
 
 
 def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
@@ -162,12 +165,8 @@ def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
         return state.normals(nb, spec.noise_index)
     from bvphys.kernels.noise import step_normals
 
-    if state.noise_key is None:
-        raise BvphysError("this state has no noise key yet: simulate draws it")
-    cols = np.arange(state.batch_size) if spec.noise_index is None else spec.noise_index
-    out: FloatArray = step_normals(
-        state.noise_key, np.ascontiguousarray(cols, dtype=np.uint64), state.steps, nb
-    )
+    cols = np.ascontiguousarray(state.columns(spec.noise_index), dtype=np.uint64)
+    out: FloatArray = step_normals(state.key(), cols, state.steps, nb)
     return out
 
 
@@ -303,10 +302,8 @@ class _Reference:
                 sp.moving_only,
                 gains,
             )
-        if state.noise_key is None:
-            raise BvphysError("this state has no noise key yet: simulate draws it")
         block = kernels.BlockState(state.poses, state.alive, state.lost, state.returns)
-        noise = kernels.Noise(state.noise_key, state.steps, nb)
+        noise = kernels.Noise(state.key(), state.steps, nb)
         kernels.run_block(self._plan, block, noise, record, sp.noise_index, state.memory)
         return replace(state, steps=state.steps + nb)
 

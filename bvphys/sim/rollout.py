@@ -235,7 +235,7 @@ def simulate(
         st = engine_.init(poses, rng)
     else:
         st = _continued(state, controller, h)
-    if st.noise_key is None:
+    if st.noise_key is None:  # a caller's bare SimState.start: key it from rng
         st = replace(st, noise_key=run_key(rng))
     compiled = engine_.compiled(st)
     start, alive0 = st.poses.copy(), st.alive.copy()  # the steps reuse st's arrays

@@ -44,8 +44,9 @@ class SimState:
         steps: control steps taken since the run began (the step noise's counter).
         noise_key: ``(2,)`` uint32, the run's key of the step noise
             (:func:`bvphys.model.philox.step_normals`): with ``steps`` it fixes every
-            draw still to come, so a continued run draws what one run would; None
-            until :func:`bvphys.sim.simulate` draws it from its Generator.
+            draw still to come, so a continued run draws what one run would. A
+            backend's ``init`` draws it; None in a bare :meth:`start` state, which
+            :func:`bvphys.sim.simulate` then keys from its Generator.
         engine: a backend's own engine state (the physics backend's pymunk bodies, whose
             velocities are state too), else None.
     """
@@ -108,10 +109,19 @@ class SimState:
         """``(steps, B, 2)`` the step noise of the next ``steps`` control steps (vehicle b
         drawing column ``columns[b]``, default b): the numpy reference of the draws
         every engine makes (:func:`bvphys.model.philox.step_normals`)."""
+        return step_normals(self.key(), self.columns(columns), self.steps, steps)
+
+    def key(self) -> NDArray[np.uint32]:
+        """The run's noise key; a state without one (a bare :meth:`start`) cannot step."""
         if self.noise_key is None:
-            raise BvphysError("this state has no noise key yet: simulate draws it")
-        cols = np.arange(self.batch_size) if columns is None else columns
-        return step_normals(self.noise_key, cols, self.steps, steps)
+            raise BvphysError(
+                "this state has no noise key: make it with a backend's init or simulate"
+            )
+        return self.noise_key
+
+    def columns(self, noise_index: NDArray[np.intp] | None) -> NDArray[np.intp]:
+        """``(B,)`` the noise column of each vehicle: ``noise_index``, or b."""
+        return np.arange(self.batch_size) if noise_index is None else noise_index
 
 
 def keep_stopped(alive: BoolArray, new: FloatArray, old: FloatArray) -> FloatArray:

@@ -12,7 +12,7 @@ slow down, up / down raise or lower sigma by 0.01, t toggle trails, r reset, q o
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +23,6 @@ from bvphys.io.scenario import Scenario
 from bvphys.kernels import Record
 from bvphys.model.classes import AnyController
 from bvphys.model.params import SUCCESS_THRESHOLD
-from bvphys.model.philox import run_key
 from bvphys.sim.backends import Backend, RunSpec, make_backend
 from bvphys.sim.rollout import simulate
 from bvphys.sim.state import SimState
@@ -172,8 +171,7 @@ class LiveRun:
         self.states: list[SimState] = []
         for e in self.engines:
             rng = np.random.default_rng(np.random.SeedSequence(self.seed))
-            state = e.init(self.p0, rng)
-            self.states.append(replace(state, noise_key=run_key(rng)))
+            self.states.append(e.init(self.p0, rng))
         self.wheels: list[Any] = [None] * len(self.engines)
         self.trails = [[self.p0[:, :2].copy()] for _ in self.engines]
         self.t = 0.0

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from bvphys.kernels import Record
-from bvphys.model.philox import run_key
 from bvphys.sim.backends import RunSpec, make_backend
 
 
@@ -25,9 +22,8 @@ class Stepper:
             engine="auto" if kernels else "numpy",
         )
         self.backend = make_backend("physics", spec)
-        rng = np.random.default_rng(seed)  # steppers of one seed share their step noise
-        state = self.backend.init(np.asarray(poses0, float), rng)
-        self.state = dataclasses.replace(state, noise_key=run_key(rng))
+        # steppers of one seed share their step noise (init draws the key)
+        self.state = self.backend.init(np.asarray(poses0, float), np.random.default_rng(seed))
         self.batch = self.state.engine
         b = poses0.shape[0]
         self._rec = Record(

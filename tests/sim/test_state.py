@@ -5,8 +5,6 @@ Each test names the bug it guards against on e0987ed (the main before the issue)
 has a twin showing that the behaviour of that commit would be caught.
 """
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -15,7 +13,6 @@ from bvphys.kernels import Record
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.obstacles import Circle
-from bvphys.model.philox import run_key
 from bvphys.model.sensors import true_readings
 from bvphys.model.world import World
 from bvphys.sim.backends import RunSpec, make_backend
@@ -128,7 +125,7 @@ def test_simulate_is_init_then_step():
     roll = simulate(World(), ctrl, p0, 1.0, H, np.random.default_rng(3), sigma=0.1, engine="numpy")
     rng = np.random.default_rng(3)
     be = make_backend("kinematic", RunSpec(World(), ctrl, np.full(5, 0.1), H, engine="numpy"))
-    state = dataclasses.replace(be.init(p0, rng), noise_key=run_key(rng))
+    state = be.init(p0, rng)
     rec = Record(
         np.empty((20, 5, 3)), np.empty((20, 5, 2)), np.empty((20, 5, 2)), np.empty((20, 5), bool)
     )
