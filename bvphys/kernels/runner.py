@@ -98,6 +98,8 @@ class KernelPlan:
         kind, cp: the scalar kernels' controller code and coefficients ``(R, P)``.
         poly: the SIMD kernels' ``(kind, scalars, coefficients)``, or None where they
             do not apply.
+        short: the SIMD kernels run the short Horner loop
+            (:func:`bvphys.kernels.rbfpoly.horner_terms`).
         st: stimulus sources ``(K, 7)``.
         nc0, nc1: noise form ``sigma(s) = sigma (nc0 + nc1 s)``.
         delta, d, h: sensor separation, wheelbase (length), step (time).
@@ -111,6 +113,7 @@ class KernelPlan:
     kind: int
     cp: FloatArray
     poly: tuple[int, FloatArray, FloatArray] | None
+    short: bool
     st: FloatArray
     nc0: float
     nc1: float
@@ -169,11 +172,13 @@ def plan(
     # (wheel floor -inf) and the forward displacement clipped at 0
     split = gains is not None and backend == "sde"
     floor = -math.inf if split else 0.0
+    poly = rbf_poly(controller) if st.shape[0] == 1 else None
     return KernelPlan(
         sde=backend == "sde" and not split,
         kind=code[0],
         cp=code[1],
-        poly=rbf_poly(controller) if st.shape[0] == 1 else None,
+        poly=poly,
+        short=poly is not None and horner_terms(poly[2]) == SHORT,
         st=st,
         nc0=nc0,
         nc1=nc1,
@@ -216,6 +221,7 @@ def run_block(
     r = rec if rec is not None else _NO_RECORD
     k0, k1 = (np.uint64(int(w)) for w in draws.key)
     cols = p.noise_columns(noise, state.poses.shape[0])
+    counters = (k0, k1, np.int64(draws.step0), np.int64(draws.steps))
     if p.poly is not None:
         kind, sc, cf = p.poly
         cfg = (
@@ -223,7 +229,7 @@ def run_block(
             kind,
             cf.shape[2] > 1,  # own coefficients per vehicle
             cols,
-            horner_terms(cf) == SHORT,
+            p.short,
             p.sigma,
             p.st[0],
             sc,
@@ -236,8 +242,7 @@ def run_block(
             p.gains if p.gains is not None else _NO_GAINS,
         )
         mem = filtered if filtered is not None else _NO_FILTER
-        steps = (k0, k1, np.int64(draws.step0), np.int64(draws.steps))
-        simd.run_block(_kernel_threads(p.threads), cfg, (*state, mem), steps, tuple(r))
+        simd.run_block(_kernel_threads(p.threads), cfg, (*state, mem), counters, tuple(r))
         return
     fn: Any = _block_parallel if _kernel_threads(p.threads) > 1 else _block_serial
     bundle = (
@@ -255,7 +260,7 @@ def run_block(
         p.moving_only,
         record,
     )
-    fn(bundle, tuple(state), (k0, k1, np.int64(draws.step0), np.int64(draws.steps), cols), tuple(r))
+    fn(bundle, tuple(state), (*counters, cols), tuple(r))
 
 
 def warm_up() -> None:
