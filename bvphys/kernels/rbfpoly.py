@@ -52,7 +52,7 @@ _U1 = np.uint64(1)
 
 
 def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | None:
-    """``(kind, scalars (6,), coefficients (1, NMAX, R))`` for the SIMD kernels, or None.
+    """``(kind, scalars (6,), coefficients (NMAX, R))`` for the SIMD kernels, or None.
 
     Line: scalars ``[a, s0, 0, 0, 0, 0]``, no coefficients. RBF: scalars ``[c_0, 1/w,
     kappa, m kappa, -(m kappa + ZPAD), m kappa + ZPAD]``; coefficients ``w_j a_j`` of
@@ -62,7 +62,7 @@ def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | Non
     """
     if isinstance(controller, LinearController):
         line = np.array([controller.a, controller.s0, 0.0, 0.0, 0.0, 0.0])
-        return LINE, line, np.zeros((1, NMAX, 1))
+        return LINE, line, np.zeros((NMAX, 1))
     if not isinstance(controller, RBFController | RBFBatch):
         return None
     c = controller.centres_array
@@ -78,8 +78,8 @@ def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | Non
     w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))  # (R, N)
     j = np.arange(n, dtype=np.float64)
     a = np.exp(-0.5 * ((j - m) * kappa) ** 2)
-    coef = np.zeros((1, NMAX, w.shape[0]))
-    coef[0, :n] = a[:, None] * w.T
+    coef = np.zeros((NMAX, w.shape[0]))
+    coef[:n] = a[:, None] * w.T
     scal = np.array([c[0], 1.0 / controller.width, kappa, mk, -(mk + ZPAD), mk + ZPAD])
     return RBF, scal, coef
 
@@ -92,9 +92,9 @@ def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
 
 
 def horner_terms(coef: FloatArray) -> int:
-    """:data:`SHORT` if every row of ``coef (1, NMAX, R)`` has its nonzero coefficients
+    """:data:`SHORT` if every column of ``coef (NMAX, R)`` has its nonzero coefficients
     among the first SHORT, else :data:`NMAX`: the Horner loop the kernels run."""
-    return SHORT if not np.any(coef[:, SHORT:]) else NMAX
+    return SHORT if not np.any(coef[SHORT:]) else NMAX
 
 
 @njit(inline="always", **FLAGS)
@@ -186,7 +186,7 @@ def poly_F2_012(
 def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
     """``(n, 3)``: F, F', F'' of the polynomial form (column 0 of ``cf``) at ``s (n,)``."""
     out = np.empty((s.shape[0], 3))
-    cf0 = np.ascontiguousarray(cf[0, :, 0])
+    cf0 = np.ascontiguousarray(cf[:, 0])
     for i in range(s.shape[0]):
         f0, f1, f2 = poly_F012(True, sc, cf0, _U0, _U1, NMAX, s[i])
         out[i, 0] = f0

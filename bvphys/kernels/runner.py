@@ -227,7 +227,7 @@ def run_block(
         cfg = (
             p.sde,
             kind,
-            cf.shape[2] > 1,  # own coefficients per vehicle
+            cf.shape[1] > 1,  # own coefficients per vehicle
             cols,
             p.short,
             p.sigma,

@@ -265,7 +265,7 @@ def _load(
         st[GN * CHUNK + k] = 1.0
     if own:
         for r in range(NMAX):
-            st[(COEF + r) * CHUNK + k] = cf[0, r, b]
+            st[(COEF + r) * CHUNK + k] = cf[r, b]
     ix[k] = b
 
 
@@ -420,7 +420,7 @@ def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     n = state[0].shape[0]
     st = np.empty(ROWS * CHUNK)
     ix = np.empty(CHUNK, dtype=np.int64)
-    cf0 = np.ascontiguousarray(cfg[8][0, :, 0])
+    cf0 = np.ascontiguousarray(cfg[8][:, 0])
     for b0 in range(0, n, CHUNK):
         _chunk(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, draws, rec)
 
@@ -431,7 +431,7 @@ def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     independent and their noise counter-based, so the numbers do not depend on the
     thread count)."""
     n = state[0].shape[0]
-    cf0 = np.ascontiguousarray(cfg[8][0, :, 0])
+    cf0 = np.ascontiguousarray(cfg[8][:, 0])
     for k in prange((n + CHUNK - 1) // CHUNK):
         st = np.empty(ROWS * CHUNK)
         ix = np.empty(CHUNK, dtype=np.int64)
