@@ -46,8 +46,9 @@ _U1 = np.uint64(1)
 #: coefficients (per-candidate sde 1.5x slower than kinematic instead of 1.3x). On a
 #: CPU with narrower vectors LLVM splits each operation.
 VECTOR_WIDTH = 16
-#: Vehicles per chunk: the chunk's state (``ROWS x CHUNK`` doubles, 34 KiB) stays in the
-#: L1 cache over a block of steps (256 measured 10-25% slower with own coefficients).
+#: Vehicles per chunk: the chunk's state (``ROWS x CHUNK`` doubles, 43 KiB; the rows
+#: the 12-term loop touches, 31 KiB) stays in the L1/L2 caches over a block of steps
+#: (256 measured 10-25% slower with own coefficients).
 CHUNK = 128
 
 
