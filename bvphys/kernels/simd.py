@@ -467,13 +467,18 @@ def _vector_width(width: int) -> Iterator[None]:
                 sys.stderr.write("".join(rest))
 
 
+#: The block functions already called in this process (compiled at the forced width).
+_READY: set[Any] = set()
+
+
 def run_block(threads: int, cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """:func:`block_serial` (``threads == 1``) or :func:`block_parallel` with the given
     bundles; the first call in a process compiles (or loads from the cache) the kernel
     at :data:`VECTOR_WIDTH`."""
     fn: Any = block_serial if threads == 1 else block_parallel
-    if fn.signatures:
+    if fn in _READY:  # a set lookup: numba's ``signatures`` hashes every type (~0.1 ms)
         fn(cfg, state, draws, rec)
         return
     with _vector_width(VECTOR_WIDTH):
         fn(cfg, state, draws, rec)
+    _READY.add(fn)

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.io.files import read_json, write_csv, write_json
+from bvphys.io.files import read_json, to_json_text, write_csv, write_json, write_text
 from bvphys.io.mapping import from_mapping
 from bvphys.io.progress import bar, say
 from bvphys.io.scenario import Scenario, parse_scenario
@@ -53,6 +53,8 @@ FloatArray = NDArray[np.float64]
 COLUMNS = {name: opt.columns for name, opt in OPTIMIZERS.items()}
 HISTORY_COLUMNS = SpsaAdam.columns
 CHECKPOINT_FORMAT = 1
+#: stands for the history in a checkpoint's text until its rows are spliced in
+_HISTORY = "\u0000bvphys-history\u0000"
 
 
 @dataclass
@@ -64,6 +66,15 @@ class TrainState:
     phi: FloatArray
     optimizer: Optimizer
     history: list[dict[str, Any]] = field(default_factory=list)
+    #: the history rows' JSON texts so far (each row encoded once, not at every checkpoint)
+    encoded: list[str] = field(default_factory=list, repr=False, compare=False)
+
+    def history_json(self) -> str:
+        """The JSON text of :attr:`history` (what ``json.dumps`` gives for the list),
+        encoding only the rows added since the last call."""
+        for row in self.history[len(self.encoded) :]:
+            self.encoded.append(to_json_text(row, indent=None)[:-1])
+        return "[" + ", ".join(self.encoded) + "]"
 
 
 def fingerprint(scenario: Scenario, params: TrainParams, seed: int) -> str:
@@ -198,8 +209,10 @@ class Trainer:
         return path.is_file() and self._read(path).get("fingerprint") == self.fp
 
     def save(self, state: TrainState) -> None:
-        write_json(
-            self.out / "checkpoint.json",
+        """Write ``out/checkpoint.json`` atomically; the history's text is spliced in
+        (each row encoded once per run: re-encoding a 500-row history at every checkpoint
+        cost a tenth of a paper-preset run)."""
+        text = to_json_text(
             {
                 "format": CHECKPOINT_FORMAT,
                 "fingerprint": self.fp,
@@ -212,7 +225,7 @@ class Trainer:
                 # the optimiser's own state (SPSA's Adam; CMA-ES replays its generations
                 # from the history and stores nothing here)
                 "adam": state.optimizer.checkpoint(),
-                "history": state.history,
+                "history": _HISTORY,
                 # what `bvphys train --resume DIR` alone rebuilds the run from
                 "resume": {
                     "scenario": self.scenario.raw,
@@ -224,6 +237,9 @@ class Trainer:
             },
             indent=None,  # compact: written every few iterations, and grows with the run
         )
+        marker = json.dumps(_HISTORY)
+        assert text.count(marker) == 1
+        write_text(self.out / "checkpoint.json", text.replace(marker, state.history_json()))
 
     # -- one iteration --------------------------------------------------------------
     def iteration(self, state: TrainState) -> None:

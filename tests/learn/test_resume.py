@@ -191,3 +191,41 @@ def test_resume_dir_alone_continues_with_the_checkpoints_own_options(
     assert (run / "history.csv").read_text() == (ref / "history.csv").read_text()
     assert main(["train"]) == 2
     assert "or --resume DIR" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("optimizer", ["spsa", "cmaes"])
+def test_checkpoint_text_is_the_plain_encoding_of_the_state(
+    tmp_path: Path, monkeypatch, optimizer
+) -> None:
+    """The checkpoint splices in its history encoded row by row (each row once per run):
+    at every checkpoint the file is byte for byte ``json.dumps`` of the whole state, and a
+    resumed run (whose cache starts empty) writes the same bytes as the uninterrupted one."""
+    training = dict(QUICK, checkpoint_every=1, optimizer=optimizer)
+    if optimizer == "cmaes":
+        training = {k: v for k, v in training.items() if k != "spsa"}
+        training["cmaes"] = {"population": 4}
+    sc = parse_scenario({"noise": {"sigma": 0.05}, "training": training})
+    trainer = Trainer(sc, sc.training_for(None), 3, tmp_path / "a")
+    seen: list[str] = []
+    save = Trainer.save
+
+    def checked(self: Trainer, state) -> None:  # noqa: ANN001 - the trainer's own state
+        save(self, state)
+        text = (self.out / "checkpoint.json").read_text()
+        data = json.loads(text)
+        assert data["history"] == json.loads(json.dumps(state.history))
+        assert len(data["history"]) == state.k
+        whole = {**data, "history": state.history}
+        assert text == json.dumps(whole) + "\n"
+        seen.append(text)
+
+    monkeypatch.setattr(Trainer, "save", checked)
+    trainer.run()
+    assert len(seen) == QUICK["iterations"] + 1
+    # resumed from the checkpoint at k = 4: the cache is rebuilt, the bytes are the same
+    again = Trainer(sc, sc.training_for(None), 3, tmp_path / "b")
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "checkpoint.json").write_text(seen[4])
+    seen.clear()
+    again.run(resume=True)
+    assert seen[-1] == (tmp_path / "a" / "checkpoint.json").read_text()
