@@ -48,18 +48,35 @@ def _se(p: float, n: int) -> float:
 
 
 def _success_at(
-    world: Any, ctrl: AnyController, sigma: float, n: int, seed: int, duration: float
+    world: Any,
+    ctrl: AnyController,
+    sigma: float,
+    n: int,
+    seed: int,
+    duration: float,
+    threads: int = 1,
 ) -> float:
-    """Table II success at ``duration`` from the Table II start on noise ``seed``."""
+    """Table II success at ``duration`` from the Table II start on noise ``seed``
+    (``threads`` kernel threads: the number does not depend on them)."""
     rng = np.random.default_rng(seed)
     row = evaluate(
-        world, ctrl, [sigma], start=TABLE2_START, trajectories=n, duration=duration, h=H, rng=rng
+        world,
+        ctrl,
+        [sigma],
+        start=TABLE2_START,
+        trajectories=n,
+        duration=duration,
+        h=H,
+        rng=rng,
+        threads=threads,
     )[0]
     return float(row["success_rate"])
 
 
-def _success(world: Any, ctrl: AnyController, sigma: float, n: int, seed: int) -> float:
-    return _success_at(world, ctrl, sigma, n, seed, T8)
+def _success(
+    world: Any, ctrl: AnyController, sigma: float, n: int, seed: int, threads: int = 1
+) -> float:
+    return _success_at(world, ctrl, sigma, n, seed, T8, threads)
 
 
 def _line(a: float, tau: float) -> LinearController:
@@ -67,15 +84,20 @@ def _line(a: float, tau: float) -> LinearController:
 
 
 def line_grid(
-    scenario: Scenario, bp: BeyondParams, sigmas: list[float], seed: int
+    scenario: Scenario, bp: BeyondParams, sigmas: list[float], seed: int, threads: int = 1
 ) -> dict[float, list[dict[str, Any]]]:
-    """Success at 8 s of every (a, tau) at each sigma, on the same noise (paired)."""
+    """Success at 8 s of every (a, tau) at each sigma, on the same noise (paired), with
+    ``threads`` kernel threads."""
     out: dict[float, list[dict[str, Any]]] = {}
     for i, sigma in enumerate(sigmas):
         s = seed_of(np.random.SeedSequence([seed, i]))
         n = bp.select_trajectories
         out[sigma] = [
-            {"a": a, "tau": tau, "success": _success(scenario.world, _line(a, tau), sigma, n, s)}
+            {
+                "a": a,
+                "tau": tau,
+                "success": _success(scenario.world, _line(a, tau), sigma, n, s, threads),
+            }
             for tau in bp.taus
             for a in bp.lines
         ]
@@ -134,7 +156,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
             )
     grid_ss, eval_ss, train_ss, front_ss = ss.spawn(4)
     grid_sigmas = sorted({*bp.tau_sigmas, last})
-    grid = line_grid(scenario, bp, grid_sigmas, seed_of(grid_ss))
+    grid = line_grid(scenario, bp, grid_sigmas, seed_of(grid_ss), ctx.threads)
     best_line = max(grid[last], key=lambda g: g["success"])
     ctrls: dict[str, AnyController] = {
         name: get_controller(scenario, name, ctx) for name in ex.controllers
@@ -157,6 +179,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 duration=T8,
                 h=H,
                 rng=np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(1,))),
+                threads=ctx.threads,
             )[0]
             r2 = evaluate(
                 scenario.world,
@@ -167,6 +190,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 duration=T8,
                 h=H,
                 rng=np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(2,))),
+                threads=ctx.threads,
             )[0]
             t1[name].append(r1["stimulus_at_mean_final_position"])
             t2[name].append(r2["success_rate"])
@@ -231,13 +255,14 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
             q["sigma"],
             n2,
             fseeds[q["sigma"]],
+            ctx.threads,
         )
         ctrl_json = q.pop("controller")
         tau = ctrl_json.get("filter", {}).get("tau")
         rows.append(q | {"success": p, "se": _se(p, n2), "tau": tau, "controller_json": ctrl_json})
     for name in ("naive", names[-1]):
         for s in bp.frontier_sigmas:
-            p = _success(scenario.world, ctrls[name], s, n2, fseeds[s])
+            p = _success(scenario.world, ctrls[name], s, n2, fseeds[s], ctx.threads)
             rows.append(
                 {
                     "name": name if name == "naive" else "best filtered line",
@@ -261,7 +286,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     scatter = []
     for q in at_last:
         ctrl = controller_from_json(q["controller_json"])
-        p20 = _success_at(scenario.world, ctrl, last, n2, fseeds[last], 20.0)
+        p20 = _success_at(scenario.world, ctrl, last, n2, fseeds[last], 20.0, ctx.threads)
         scatter.append({"weights": q["name"], "success@8": q["success"], "success@20": p20})
     for q in rows:
         q.pop("controller_json", None)
@@ -269,7 +294,9 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         {
             "name": name,
             "success@8": t2[name][-1],
-            "success@20": _success_at(scenario.world, ctrls[name], last, n2, fseeds[last], 20.0),
+            "success@20": _success_at(
+                scenario.world, ctrls[name], last, n2, fseeds[last], 20.0, ctx.threads
+            ),
         }
         for name in names
     ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -108,6 +109,12 @@ class RunContext:
     scheduler: str | None = None
     workers: int | None = None
     quick: bool = False
+
+    @property
+    def threads(self) -> int:
+        """Kernel threads for the evaluations this process runs itself (between sweeps, so
+        no worker competes): ``workers`` or every core; the numbers do not depend on it."""
+        return self.workers or os.cpu_count() or 1
 
     def train_seed(self, name: str) -> int:
         import zlib

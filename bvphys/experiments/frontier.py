@@ -86,10 +86,11 @@ def _groups(scenario: Scenario, fp: FrontierParams) -> list[dict[str, Any]]:
 
 
 def _evaluate(
-    scenario: Scenario, ctrl: AnyController, sigma: float, seed: int, n: int
+    scenario: Scenario, ctrl: AnyController, sigma: float, seed: int, n: int, threads: int = 1
 ) -> dict[str, dict[str, Any]]:
     """Success and arrived-and-stayed rates at 8 s and 20 s from the experiment's start,
-    on noise from ``seed`` (the same for every controller at a sigma: paired)."""
+    on noise from ``seed`` (the same for every controller at a sigma: paired), with
+    ``threads`` kernel threads."""
     out = {}
     for i, dur in enumerate(DURATIONS):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i,)))
@@ -103,6 +104,7 @@ def _evaluate(
             duration=dur,
             h=0.05,
             rng=rng,
+            threads=threads,
         )[0].to_dict()
     return out
 
@@ -173,7 +175,12 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     }
     for q in points:
         ev = _evaluate(
-            scenario, controller_from_json(q["controller"]), q["sigma"], eval_seed[q["sigma"]], n
+            scenario,
+            controller_from_json(q["controller"]),
+            q["sigma"],
+            eval_seed[q["sigma"]],
+            n,
+            ctx.threads,
         )
         for dur in ("8", "20"):
             q[f"success@{dur}"] = ev[dur]["success_rate"]
@@ -181,11 +188,13 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     last = ex.sigmas[-1]
     refs = []
     for name in ex.controllers:
-        ev = _evaluate(scenario, get_controller(scenario, name, ctx), last, eval_seed[last], n)
+        ev = _evaluate(
+            scenario, get_controller(scenario, name, ctx), last, eval_seed[last], n, ctx.threads
+        )
         refs.append({"name": name} | {f"success@{d}": ev[d]["success_rate"] for d in ("8", "20")})
     lines = []
     for a in fp.lines:
-        ev = _evaluate(scenario, LinearController(a, 4.0), last, eval_seed[last], n)
+        ev = _evaluate(scenario, LinearController(a, 4.0), last, eval_seed[last], n, ctx.threads)
         lines.append({"a": a} | {f"success@{d}": ev[d]["success_rate"] for d in ("8", "20")})
     paper = dict(zip(scenario.paper.get("sigmas", ()), scenario.paper.get("rbf", ())))
     verdict_rows = verdicts(points, paper, n)

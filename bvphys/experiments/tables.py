@@ -56,6 +56,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 rng=rng,
                 backend=scenario.sim.backend,
                 threshold=ex.threshold,
+                threads=ctx.threads,
             )
 
         if kind in ("evaluate", "table1"):
