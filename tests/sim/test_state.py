@@ -156,13 +156,20 @@ def test_bad_states_are_refused():
         simulate(World(), FILTERED, None, 1.0, H, rng)
 
 
-@pytest.mark.parametrize("seed", [0, np.random.SeedSequence(0), [0], np.random.PCG64(0)])
-def test_rng_takes_what_numpy_takes(seed):
+@pytest.mark.parametrize(
+    "make_seed",
+    [lambda: 0, lambda: np.random.SeedSequence(0), lambda: [0], lambda: np.random.PCG64(0)],
+    ids=["int", "SeedSequence", "list", "PCG64"],
+)
+def test_rng_takes_what_numpy_takes(make_seed):
     """Issue 26: ``simulate(..., rng=0)`` failed with an AttributeError; every random entry
-    point takes what ``np.random.default_rng`` takes, with the same numbers."""
+    point takes what ``np.random.default_rng`` takes, with the same numbers. (The seed is
+    built inside the test: a SeedSequence counts its spawned children and a PCG64 advances,
+    so one shared at module level gave other numbers when the test ran twice in a
+    process, as mutation testing runs it.)"""
     p0 = np.tile(START, (6, 1))
     ref = simulate(World(), FILTERED, p0, 1.0, H, np.random.default_rng(0), sigma=0.1)
-    got = simulate(World(), FILTERED, p0, 1.0, H, seed, sigma=0.1)
+    got = simulate(World(), FILTERED, p0, 1.0, H, make_seed(), sigma=0.1)
     np.testing.assert_array_equal(got.final_poses, ref.final_poses)
     np.testing.assert_array_equal(got.state.memory, ref.state.memory)
 
