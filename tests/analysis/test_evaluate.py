@@ -83,3 +83,59 @@ def test_evaluate_returns_a_typed_result_with_its_json_and_table_views():
     assert len(table) == 3 and table[2].split()[0] == "0.100"
     with pytest.raises(TypeError):
         evaluate(World(), LinearController(), [0.1], (-2.8, 1.2, 0.0), 50)  # type: ignore[misc]
+
+
+def _row(sigma: float, s: float, k: int, n: int, stayed: int, lost: float):
+    from bvphys.analysis.evaluate import SigmaResult
+
+    lo, hi = wilson_interval(k, n)
+    return SigmaResult(
+        sigma=sigma,
+        duration=8.0,
+        backend="kinematic",
+        stimulus_at_mean_final_position=s,
+        stimulus_at_mean_final_position_se=0.01,
+        mean_final_stimulus=s - 0.1,
+        mean_final_stimulus_se=0.02,
+        success_rate=k / n,
+        success_ci95=(lo, hi),
+        successes=k,
+        trajectories=n,
+        mean_final_pose=(0.1, 0.2, 0.3),
+        lost_fraction=lost,
+        contact_fraction=0.0,
+        stayed_rate=stayed / n,
+        stayed_ci95=wilson_interval(stayed, n),
+        stayed=stayed,
+    )
+
+
+def test_the_table_view_has_its_columns_in_order_and_width():
+    """The text table, written out by hand from its column spec (sigma 6.3f, S 10.4f,
+    success 10.1f, the interval right-aligned in 15, stayed 9.1f, lost 7.1f)."""
+    from bvphys.analysis.evaluate import Evaluation
+
+    ev = Evaluation((_row(0.1, 3.5, 0, 8, 0, 0.125), _row(0.02, 3.98766, 8, 8, 4, 0.0)))
+    assert ev.table().split("\n") == [
+        " sigma  S(mean x)  success %          95% CI  stayed %  lost %",
+        " 0.100     3.5000        0.0     [0.0, 32.4]       0.0    12.5",
+        " 0.020     3.9877      100.0   [67.6, 100.0]      50.0     0.0",
+    ]
+
+
+def test_evaluate_tables_runs_each_table_from_its_start_on_its_own_stream():
+    """Table I from (-2.8, 0, 0) with ``trajectories`` vehicles, Table II from
+    (-2.8, 1.2, 0) with ``trials``, each on its own child stream of ``ss`` (the same as
+    evaluating with those streams directly), on the kinematic backend by default."""
+    from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START, evaluate_tables
+
+    world, ctrl = World(), LinearController()
+    t1, t2 = evaluate_tables(world, ctrl, [0.1], 2.0, 40, 30, 0.05, 7)
+    s1, s2 = np.random.default_rng(7).spawn(2)
+    kw = dict(duration=2.0, h=0.05, backend="kinematic")
+    r1 = evaluate(world, ctrl, [0.1], start=TABLE1_START, trajectories=40, rng=s1, **kw)
+    r2 = evaluate(world, ctrl, [0.1], start=TABLE2_START, trajectories=30, rng=s2, **kw)
+    assert t1.to_dict() == r1.to_dict() and t2.to_dict() == r2.to_dict()
+    assert t1[0].backend == "kinematic" and t1[0].trajectories == 40 and t2[0].trajectories == 30
+    other, _ = evaluate_tables(world, ctrl, [0.1], 2.0, 40, 30, 0.05, 8)
+    assert other[0].mean_final_pose != t1[0].mean_final_pose  # the seed matters

@@ -89,3 +89,24 @@ def test_not_json_file(tmp_path):
         load_controller(p)
     with pytest.raises(BvphysError, match="not found"):
         load_controller(tmp_path / "missing.json")
+
+
+def test_only_the_papers_naive_line_is_written_as_naive():
+    """``to_json``: (a, s0) = (1, 4) is the paper's naive line; any other line keeps its
+    numbers (a file that said "naive" for 2 (4 - s) would load as another controller)."""
+    assert LinearController().to_json() == {"type": "naive"}
+    assert LinearController(2.0, 4.0).to_json() == {"type": "line", "a": 2.0, "s0": 4.0}
+    assert LinearController(1.0, 5.0).to_json() == {"type": "line", "a": 1.0, "s0": 5.0}
+
+
+def test_a_batch_has_the_derivatives_of_its_controllers():
+    """``RBFBatch``: row b's F, F' and F'' are those of controller b (F'' used by eq. 4)."""
+    from bvphys.model.controllers import RBFBatch
+
+    ctrls = [random_rbf(1), random_rbf(2), random_rbf(3)]
+    batch = RBFBatch.stack(ctrls[0], np.array([c.weights_array for c in ctrls]))
+    s = np.array([[0.3, 1.1], [2.2, 3.9], [3.3, 0.05]])
+    for name in ("F", "dF", "d2F"):
+        got = getattr(batch, name)(s)
+        want = np.array([getattr(c, name)(s[b]) for b, c in enumerate(ctrls)])
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)

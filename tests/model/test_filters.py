@@ -97,3 +97,17 @@ def test_filter_of_zero_or_none_is_no_filter():
     assert filter_of(0.5) == SensorFilter(0.5)
     with pytest.raises(BvphysError):
         filter_of(-1.0)
+
+
+def test_tau_bounds_and_the_start_are_kept_exactly():
+    """The largest tau accepted is MAX_TAU itself; ``filter_of`` passes the start on; the
+    stationary scale is sqrt(K / (2 - K)) (K = 1/2: sqrt(1/3); K = 1: 1)."""
+    from bvphys.model.filters import MAX_TAU
+
+    assert SensorFilter(MAX_TAU).tau == MAX_TAU
+    with pytest.raises(BvphysError, match="<= 10000 seconds"):
+        SensorFilter(MAX_TAU * (1 + 1e-12))
+    assert filter_of(0.8, "raw") == SensorFilter(0.8, "raw")
+    assert filter_of(0.8) == SensorFilter(0.8, "settled")
+    assert SensorFilter(2 * H).stationary_scale(H) == pytest.approx(math.sqrt(1 / 3), rel=1e-15)
+    assert SensorFilter(H).stationary_scale(H) == 1.0

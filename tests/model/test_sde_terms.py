@@ -18,6 +18,8 @@ the coefficients by 1e-3 relative or more: each would fail the check.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -118,3 +120,38 @@ def test_planted_errors_in_eq4_fail_the_check(plant):
     """Each planted error, were it the code, fails the comparison above."""
     poses = _poses()
     assert not _agree(_code(poses), reference(poses, **plant))
+
+
+def test_no_backward_clips_the_displacement_along_the_heading_only():
+    """``no_backward`` keeps a displacement whose component along ``e_h = (cos, sin)``
+    is >= 0 and zeroes the others, whatever the heading (mutation testing found
+    projections other than the dot product passing: displacements along the heading
+    keep their sign under many wrong projections, so these are oblique)."""
+    from bvphys.model.sde import no_backward
+
+    y = np.array(
+        [[0.0, 0.0, 1.2], [0.0, 0.0, 0.4], [0.0, 0.0, 0.0], [1.0, 2.0, -2.5], [0.0, 0.0, 0.4]]
+    )
+    dy = np.array(
+        [[-1.0, 0.5, 0.1], [0.5, -1.0, 0.2], [0.0, 0.7, 0.1], [0.3, 0.1, -0.3], [-0.5, 1.0, 0.4]]
+    )
+    along = dy[:, 0] * np.cos(y[:, 2]) + dy[:, 1] * np.sin(y[:, 2])
+    assert along[0] > 0 and along[1] > 0 and along[2] == 0 and along[3] < 0 and along[4] < 0
+    out = no_backward(y, dy)
+    np.testing.assert_array_equal(out[:3], dy[:3])  # forward or sideways: untouched
+    np.testing.assert_array_equal(out[3:, :2], 0.0)  # backward: no translation
+    np.testing.assert_array_equal(out[:, 2], dy[:, 2])  # the turn is kept
+    assert dy[3, 0] == 0.3  # the caller's array is not modified
+
+
+def test_the_sde_refuses_contralateral_wiring_with_the_fix():
+    from bvphys.errors import BvphysError
+
+    ctrl = dataclasses.replace(_base, wiring="contralateral")
+    with pytest.raises(
+        BvphysError,
+        match=r"^eqs\. \(3\)-\(5\) describe ipsilateral wiring "
+        r"\(vehicle 3a\); simulate a contralateral vehicle with the kinematic "
+        r"or physics backend$",
+    ):
+        vehicle_coefficients(STIM, ctrl, VEH, NOISE, SIGMA, _poses(3))

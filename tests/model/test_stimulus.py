@@ -68,3 +68,12 @@ def test_points_call_and_sum_of_sources():
 def test_bad_source_rejected(kwargs):
     with pytest.raises(BvphysError):
         Source(**kwargs)
+
+
+def test_calling_the_field_on_points_is_value_of_x_then_y():
+    """``stim(points (..., 2))`` is ``stim.value(x, y)``, x first, for any leading shape."""
+    s = FIELDS[1]
+    pts = np.array([[[0.7, -1.9], [2.5, 0.3]], [[-1.2, 0.4], [0.0, 1.5]]])
+    np.testing.assert_array_equal(s(pts), s.value(pts[..., 0], pts[..., 1]))
+    assert s(pts).shape == (2, 2)
+    assert s([0.7, -1.9]) == s.value(0.7, -1.9) != s.value(-1.9, 0.7)
