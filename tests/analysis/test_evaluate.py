@@ -139,3 +139,11 @@ def test_evaluate_tables_runs_each_table_from_its_start_on_its_own_stream():
     assert t1[0].backend == "kinematic" and t1[0].trajectories == 40 and t2[0].trajectories == 30
     other, _ = evaluate_tables(world, ctrl, [0.1], 2.0, 40, 30, 0.05, 8)
     assert other[0].mean_final_pose != t1[0].mean_final_pose  # the seed matters
+
+
+def test_a_rows_json_form_has_lists_where_the_row_has_tuples():
+    row = _row(0.1, 3.5, 3, 8, 2, 0.0)
+    d = row.to_dict()
+    assert d["success_ci95"] == list(row.success_ci95) and isinstance(d["success_ci95"], list)
+    assert isinstance(d["mean_final_pose"], list) and isinstance(d["stayed_ci95"], list)
+    assert d["sigma"] == 0.1 and d["successes"] == 3

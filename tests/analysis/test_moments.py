@@ -65,3 +65,34 @@ def test_bad_arguments():
         moments(W, LinearController(), np.zeros(3), -0.1, 1.0, 0.05)
     with pytest.raises(BvphysError):
         moments(W, LinearController(), np.zeros(3), 0.1, 1.0, 0.05, method="magic")
+
+
+def test_the_curvature_is_half_the_second_derivative_of_eq5s_drift_against_p():
+    """``drift_curvature`` (from differences of the analytic Jacobian, step 1e-5) against
+    second differences of the drift of eq. (5) itself (step 1e-4: error ~1e-7 relative),
+    with a rippled RBF at an oblique pose and a full covariance."""
+    from bvphys.analysis.moments import drift_curvature
+    from bvphys.model.sde import vehicle_coefficients
+
+    world = World()
+    base = RBFController.fit_line()
+    ctrl = base.with_weights(base.weights_array + 0.6 * np.sin(3.0 * np.arange(base.n)))
+    pose = np.array([-1.3, 0.9, 0.7])
+    a = np.random.default_rng(2).normal(size=(3, 3))
+    P = 0.01 * (a @ a.T)
+
+    def f(dz):
+        return vehicle_coefficients(
+            world.stimulus, ctrl, world.vehicle, world.noise, 0.0, (pose + dz)[None, :]
+        )[0][0]
+
+    eps, want = 1e-4, np.zeros(3)
+    for j in range(3):
+        for k in range(3):
+            ej, ek = np.zeros(3), np.zeros(3)
+            ej[j], ek[k] = eps, eps
+            d2 = (f(ej + ek) - f(ej - ek) - f(ek - ej) + f(-ej - ek)) / (4 * eps * eps)
+            want += 0.5 * d2 * P[j, k]
+    got = drift_curvature(world, ctrl, pose, P)
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-9)
+    assert np.abs(got).max() > 1e-3

@@ -110,3 +110,21 @@ def test_a_batch_has_the_derivatives_of_its_controllers():
         got = getattr(batch, name)(s)
         want = np.array([getattr(c, name)(s[b]) for b, c in enumerate(ctrls)])
         np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+
+
+def test_speed_is_f_clipped_at_zero_for_every_connection():
+    """``speed(s) = max(F(s), 0)``, shaped like s, for a line, an RBF and a batch."""
+    from bvphys.model.controllers import RBFBatch
+
+    s = np.array([[0.5, 3.9], [4.2, 6.0]])
+    line, rbf = LinearController(2.0, 4.0), random_rbf(4)
+    batch = RBFBatch.stack(rbf, np.array([rbf.weights_array, -rbf.weights_array]))
+    for ctrl in (line, rbf, batch):
+        f = ctrl.F(s)
+        assert (f < 0).any() and (f > 1).any()  # both sides of the clip
+        np.testing.assert_array_equal(ctrl.speed(s), np.where(f > 0, f, 0.0))
+
+
+def test_filtering_without_a_filter_is_refused():
+    with pytest.raises(BvphysError, match=r"^this controller keeps no memory at this step size$"):
+        LinearController().filtered(np.zeros((2, 2)), np.ones((2, 2)), 0.05)

@@ -141,3 +141,33 @@ def test_bad_arguments(kwargs, fragment):
     args.update(kwargs)
     with pytest.raises(BvphysError, match=fragment):
         simulate(**args)
+
+
+def test_a_registered_backend_is_listed_and_made_by_its_factory():
+    from bvphys.sim import backends
+
+    made = []
+
+    def factory(spec):
+        made.append(spec)
+        return backends.Kinematic(spec)
+
+    backends.register_backend("kinematic-copy", factory)
+    try:
+        assert backends.backend_names()[-1] == "kinematic-copy"
+        assert backends.check_backend("kinematic-copy") == "kinematic-copy"
+        p0 = np.tile([-2.8, 1.2, 0.0], (4, 1))
+        a = simulate(World(), LinearController(), p0, 1.0, 0.05, np.random.default_rng(1))
+        b = simulate(
+            World(),
+            LinearController(),
+            p0,
+            1.0,
+            0.05,
+            np.random.default_rng(1),
+            backend="kinematic-copy",
+        )
+        assert len(made) == 1
+        np.testing.assert_array_equal(a.final_poses, b.final_poses)
+    finally:
+        del backends._REGISTRY["kinematic-copy"]

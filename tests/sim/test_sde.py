@@ -110,3 +110,32 @@ def test_diffusion_matches_linearised_kinematics():
             World(Stimulus(), veh, noise), ctrl, sigma, poses, -dw / np.sqrt(h), h
         )
         np.testing.assert_allclose((plus - minus)[0] / (2 * e), G[0, :, j], rtol=2e-3, atol=1e-6)
+
+
+def test_euler_maruyama_steps_exactly_as_written():
+    """The path ``y_{k+1} = constrain(y_k, f(t_k, y_k) h + G(t_k, y_k) sqrt(h) eps_k)``
+    with ``t_k = k h``, ``eps_k (B, M)`` the generator's next normals, a non-square G
+    (D = 3 states, M = 2 noises), the start (an integer array) as row 0."""
+    h, steps = 0.1, 4
+    y0 = np.array([[1, 2, 3], [0, -1, 5]])
+
+    def coefficients(t, y):
+        f = np.stack([np.full(y.shape[0], t), -y[:, 1], y[:, 0]], axis=1)
+        G = np.zeros((y.shape[0], 3, 2))
+        G[:, 0, 0], G[:, 1, 1], G[:, 2, 0], G[:, 2, 1] = 1.0, 2.0, y[:, 2], -1.0
+        return f, G
+
+    def constrain(y, dy):
+        return np.minimum(dy, 0.3)  # a projection that binds
+
+    path = euler_maruyama(coefficients, y0, h, steps, np.random.default_rng(5), constrain)
+    rng = np.random.default_rng(5)
+    y = y0.astype(float)
+    want = [y]
+    for k in range(steps):
+        f, G = coefficients(k * h, y)
+        dw = np.sqrt(h) * rng.standard_normal((2, 2))
+        y = y + constrain(y, f * h + np.einsum("bdm,bm->bd", G, dw))
+        want.append(y)
+    np.testing.assert_allclose(path, np.array(want), rtol=1e-14, atol=1e-14)
+    assert path.dtype == np.float64 and path.shape == (steps + 1, 2, 3)
