@@ -135,7 +135,7 @@ def moments(
 
     Returns ``(times (T+1,), mean (T+1, 3), cov (T+1, 3, 3))`` on the grid ``k h``.
     """
-    if sigma < 0:
+    if not sigma >= 0:  # NaN too
         raise BvphysError(f"sigma must be >= 0, got {sigma}")
     if order not in (1, 2):
         raise BvphysError(f"order must be 1 or 2, got {order}")

@@ -96,3 +96,55 @@ def test_the_curvature_is_half_the_second_derivative_of_eq5s_drift_against_p():
     got = drift_curvature(world, ctrl, pose, P)
     np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-9)
     assert np.abs(got).max() > 1e-3
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"sigma": -1e-9}, "sigma must be >= 0, got -1e-09"),
+        ({"sigma": np.nan}, "sigma must be >= 0, got nan"),
+        ({"order": 3}, "order must be 1 or 2, got 3"),
+        ({"h": 0.0}, "h and t_f must be > 0"),
+        ({"t_f": 0.0}, "h and t_f must be > 0"),
+        ({"h": -0.05, "t_f": -1.0}, "h and t_f must be > 0"),
+        ({"method": "magic"}, "method must be discrete or ode, got 'magic'"),
+    ],
+)
+def test_bad_arguments_are_refused_with_their_line(kw, message):
+    import re
+
+    args = dict(sigma=0.01, t_f=0.2, h=0.05) | kw
+    with pytest.raises(BvphysError, match=f"^{re.escape(message)}$"):
+        moments(W, LinearController(), np.array([-2.8, 0.0, 0.0]), **args)
+
+
+@pytest.mark.parametrize("method", ["discrete", "ode"])
+def test_the_start_covariance_and_the_grid(method):
+    """Row 0 is ``pose0`` with covariance ``cov0`` (default zero); times are ``k h``; a
+    start covariance carries on (it changes the covariance at every later time)."""
+    p0 = [-2.5, 0.8, 0.6]
+    cov0 = np.array([[1e-4, 2e-5, 0.0], [2e-5, 3e-4, 1e-5], [0.0, 1e-5, 2e-3]])
+    t, m, P = moments(W, LinearController(), p0, 0.02, 0.5, 0.05, method, cov0=cov0)
+    np.testing.assert_allclose(t, 0.05 * np.arange(11), rtol=1e-15, atol=1e-17)
+    assert m.shape == (11, 3) and P.shape == (11, 3, 3)
+    np.testing.assert_array_equal(m[0], p0)
+    np.testing.assert_allclose(P[0], cov0, rtol=1e-12, atol=1e-16)
+    _, _, P_zero = moments(W, LinearController(), p0, 0.02, 0.5, 0.05, method)
+    np.testing.assert_array_equal(P_zero[0], np.zeros((3, 3)))
+    assert np.abs(P[-1] - P_zero[-1]).max() > 1e-5
+
+
+@pytest.mark.parametrize("method", ["discrete", "ode"])
+def test_the_second_order_mean_moves_by_the_curvature_as_sigma_squared(method):
+    """order 2 adds the curvature correction to the mean: with a rippled RBF from an
+    oblique start the two orders' final means differ by an amount that grows as the
+    covariance (sigma^2: ratio 4 for sigma doubled, within 3-5) and vanishes at sigma 0."""
+    base = RBFController.fit_line()
+    ctrl = base.with_weights(base.weights_array + 0.6 * np.sin(3.0 * np.arange(base.n)))
+    p0 = np.array([-2.5, 0.8, 0.6])
+    gaps = []
+    for sigma in (0.0, 0.01, 0.02):
+        _, m1, _ = moments(W, ctrl, p0, sigma, 1.0, 0.01, method, order=1)
+        _, m2, _ = moments(W, ctrl, p0, sigma, 1.0, 0.01, method, order=2)
+        gaps.append(np.abs(m2[-1] - m1[-1]).max())
+    assert gaps[0] < 1e-12 and gaps[1] > 1e-6 and 3.0 < gaps[2] / gaps[1] < 5.0, gaps

@@ -111,3 +111,55 @@ def test_tau_bounds_and_the_start_are_kept_exactly():
     assert filter_of(0.8) == SensorFilter(0.8, "settled")
     assert SensorFilter(2 * H).stationary_scale(H) == pytest.approx(math.sqrt(1 / 3), rel=1e-15)
     assert SensorFilter(H).stationary_scale(H) == 1.0
+
+
+@pytest.mark.parametrize(
+    "taus",
+    [
+        np.array([[0.8]]),
+        np.array([0.8, np.nan]),
+        np.array([0.8, np.inf]),
+        np.array([0.8, 0.0]),
+        np.array([-0.1, 0.8]),
+    ],
+)
+def test_bad_time_constants_are_refused_with_the_line(taus):
+    from bvphys.model.filters import filter_gains
+
+    with pytest.raises(
+        BvphysError, match=r"^filter time constants must be a \(B,\) array of numbers > 0$"
+    ):
+        filter_gains(taus, H)
+
+
+def test_the_gain_is_h_over_tau_capped_at_one():
+    from bvphys.model.filters import filter_gains
+
+    np.testing.assert_array_equal(filter_gains([0.5, 0.05, 0.01, 1e-300], H), [0.1, 1, 1, 1])
+
+
+def test_a_batch_with_time_constants_filters_and_keeps_its_start():
+    from bvphys.model.controllers import RBFBatch, RBFController
+    from bvphys.model.filters import has_filter
+
+    base = RBFController.fit_line()
+    w = np.tile(base.weights_array, (3, 1))
+    assert not has_filter(RBFBatch.stack(base, w))
+    assert has_filter(RBFBatch.stack(base, w, np.array([0.5, 0.8, 1.0])))
+    raw = RBFController(base.centres, base.width, base.weights, filter=SensorFilter(0.8, "raw"))
+    batch = RBFBatch.stack(raw, w)
+    assert has_filter(batch) and batch.filter_start == "raw"
+    np.testing.assert_array_equal(batch.filter_taus(3), [0.8, 0.8, 0.8])
+    assert RBFBatch.stack(base, w, np.ones(3)).filter_start == "settled"
+    with pytest.raises(BvphysError, match=r"^batch weights must be \(B, 11\), got \(3, 10\)$"):
+        RBFBatch.stack(base, w[:, :10])
+    with pytest.raises(BvphysError, match=r"^batch weights must be \(B, 11\), got \(11,\)$"):
+        RBFBatch.stack(base, w[0])
+
+
+def test_a_raw_start_is_written_in_the_controllers_json():
+    assert LinearController(filter=SensorFilter(0.8)).to_json()["filter"] == {"tau": 0.8}
+    assert LinearController(filter=SensorFilter(0.8, "raw")).to_json()["filter"] == {
+        "tau": 0.8,
+        "start": "raw",
+    }
