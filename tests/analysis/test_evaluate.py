@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from bvphys.analysis.evaluate import evaluate, summarize, wilson_interval
+from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController
 from bvphys.model.world import World
 
@@ -147,3 +148,178 @@ def test_a_rows_json_form_has_lists_where_the_row_has_tuples():
     assert d["success_ci95"] == list(row.success_ci95) and isinstance(d["success_ci95"], list)
     assert isinstance(d["mean_final_pose"], list) and isinstance(d["stayed_ci95"], list)
     assert d["sigma"] == 0.1 and d["successes"] == 3
+
+
+def test_wilson_bounds_are_exact_at_the_ends_and_open_inside():
+    """0 successes: the lower bound is 0 exactly; n of n: the upper bound is 1 exactly;
+    one success or one failure moves them off the ends; n = 1 is allowed, 0 refused."""
+    for n in (1, 7, 13, 50, 2000):
+        assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0
+        assert 0.0 < wilson_interval(1, n)[0] < 1 / n
+        if n > 1:
+            assert 1 - 1 / n < wilson_interval(n - 1, n)[1] < 1.0
+    with pytest.raises(BvphysError, match=r"^a success rate needs at least one trial$"):
+        wilson_interval(0, 0)
+
+
+def _poses(xy: list[tuple[float, float]]) -> np.ndarray:
+    return np.array([[x, y, 0.3] for x, y in xy])
+
+
+def test_summarize_against_its_definitions_written_out():
+    """S at the mean final position with the delta-method SE ``sqrt(g C g / n)`` (g the
+    gradient of S at the mean, C the sample covariance), the mean of S with its SE, success
+    counting S >= threshold (equality included), contacts as the fraction touching."""
+    world = World()
+    stim = world.stimulus
+    xy = [(0.1, 0.2), (-0.4, 0.3), (0.5, -0.6), (1.5, 0.9), (-2.0, 0.1)]
+    p = _poses(xy)
+    s = stim.value(p[:, 0], p[:, 1])
+    threshold = float(s[2])  # one vehicle exactly at the threshold
+    out = summarize(world, p, np.array([0, 1, 0, 0, 1], bool), threshold, np.array([0, 2, 1, 0, 0]))
+    m = p[:, :2].mean(axis=0)
+    g = np.array(stim.grad(m[0], m[1]))
+    C = np.cov(p[:, :2].T)
+    assert out["stimulus_at_mean_final_position"] == pytest.approx(float(stim.value(*m)), rel=1e-15)
+    assert out["stimulus_at_mean_final_position_se"] == pytest.approx(
+        np.sqrt(g @ C @ g / 5), rel=1e-12
+    )
+    assert out["mean_final_stimulus"] == pytest.approx(s.mean(), rel=1e-15)
+    assert out["mean_final_stimulus_se"] == pytest.approx(s.std(ddof=1) / np.sqrt(5), rel=1e-12)
+    k = int((s >= threshold).sum())
+    assert out["successes"] == k and out["success_rate"] == k / 5
+    assert list(out["success_ci95"]) == list(wilson_interval(k, 5))
+    assert out["lost_fraction"] == 0.4 and out["contact_fraction"] == 0.4
+    assert out["mean_final_pose"] == pytest.approx(p.mean(axis=0).tolist(), rel=1e-15)
+    assert out["trajectories"] == 5 and "stayed_rate" not in out
+    # with the window's least stimuli: arrived and stayed, equality included
+    low = np.array([3.0, threshold, 3.9, 1.0, threshold - 1e-12])
+    stayed = summarize(world, p, np.zeros(5, bool), threshold, None, low)
+    want = int((low >= threshold).sum())
+    assert stayed["stayed"] == want and stayed["stayed_rate"] == want / 5
+    assert stayed["contact_fraction"] == 0.0
+
+
+def test_summarize_of_one_and_of_two_vehicles():
+    """One vehicle: both standard errors 0 (no spread to measure), not NaN; two: the
+    sample formulas."""
+    world = World()
+    one = summarize(world, _poses([(0.5, 0.5)]), np.zeros(1, bool))
+    assert one["stimulus_at_mean_final_position_se"] == 0.0 and one["mean_final_stimulus_se"] == 0.0
+    two = summarize(world, _poses([(0.5, 0.5), (1.0, -0.2)]), np.zeros(2, bool))
+    s = world.stimulus.value(np.array([0.5, 1.0]), np.array([0.5, -0.2]))
+    assert two["mean_final_stimulus_se"] == pytest.approx(s.std(ddof=1) / np.sqrt(2), rel=1e-12)
+    assert two["stimulus_at_mean_final_position_se"] > 0
+
+
+@pytest.mark.parametrize("duration", [1.0, 3.0])
+def test_the_window_is_the_last_stretch_of_one_run(duration):
+    """``run_with_window``: the final poses of one recorded run with the same draws, the
+    least true S over its last ``window`` (all of it when the run is shorter), and a state
+    that continues the run; the physics backend takes the one-piece path."""
+    from bvphys.analysis.evaluate import run_with_window
+    from bvphys.model.params import steps_for
+    from bvphys.sim.rollout import simulate
+
+    world, ctrl, h, window = World(), LinearController(), 0.05, 2.0
+    p0 = np.tile([-2.8, 1.2, 0.0], (6, 1))
+    ref = simulate(world, ctrl, p0, duration, h, np.random.default_rng(4), sigma=0.1)
+    got = run_with_window(world, ctrl, p0, duration, h, np.random.default_rng(4), window, sigma=0.1)
+    np.testing.assert_array_equal(got.final_poses, ref.final_poses)
+    k0 = steps_for(duration - window, h) if duration > window else 0
+    path = ref.poses[k0:]
+    np.testing.assert_array_equal(got.low, world.stimulus.value(path[..., 0], path[..., 1]).min(0))
+    assert got.state.steps == ref.state.steps
+    more = simulate(world, ctrl, None, 1.0, h, None, state=got.state, sigma=0.1)
+    whole = simulate(world, ctrl, p0, duration + 1.0, h, np.random.default_rng(4), sigma=0.1)
+    np.testing.assert_array_equal(more.final_poses, whole.final_poses)
+    # a run handed a state continues it
+    cont = run_with_window(world, ctrl, None, 1.0, h, None, window, got.state, sigma=0.1)
+    np.testing.assert_array_equal(cont.final_poses, whole.final_poses)
+
+
+def test_the_window_on_the_physics_backend_is_one_recorded_piece():
+    from bvphys.analysis.evaluate import run_with_window
+    from bvphys.sim.rollout import simulate
+
+    world, ctrl, h = World(), LinearController(), 0.05
+    p0 = np.tile([-2.8, 1.2, 0.0], (3, 1))
+    kw = dict(sigma=0.05, backend="physics")
+    ref = simulate(world, ctrl, p0, 3.0, h, np.random.default_rng(2), **kw)
+    got = run_with_window(world, ctrl, p0, 3.0, h, np.random.default_rng(2), 2.0, **kw)
+    np.testing.assert_array_equal(got.final_poses, ref.final_poses)
+    path = ref.poses[20:]
+    np.testing.assert_array_equal(got.low, world.stimulus.value(path[..., 0], path[..., 1]).min(0))
+
+
+def test_evaluate_defaults_and_its_stay_window():
+    """The documented defaults (8 s, h = 0.05) and the stay window passed on."""
+    world, ctrl, start = World(), LinearController(), (-2.8, 1.2, 0.0)
+    a = evaluate(world, ctrl, [0.1], start=start, trajectories=60, rng=3)
+    b = evaluate(world, ctrl, [0.1], start=start, trajectories=60, rng=3, duration=8.0, h=0.05)
+    assert a.to_dict() == b.to_dict() and a[0].duration == 8.0
+    short = evaluate(world, ctrl, [0.1], start=start, trajectories=60, rng=3, stay_window=0.5)
+    assert short[0].stayed_rate != a[0].stayed_rate
+    assert short[0].success_rate == a[0].success_rate
+
+
+def test_evaluate_counts_obstacle_contacts_on_the_physics_backend():
+    from bvphys.model.obstacles import Segment
+
+    wall = World(obstacles=(Segment((-2.5, -1.0), (-2.5, 1.0)),))
+    ev = evaluate(
+        wall,
+        LinearController(),
+        [0.0],
+        start=(-2.8, 0.0, 0.0),
+        trajectories=4,
+        duration=1.0,
+        backend="physics",
+        rng=0,
+    )
+    assert ev[0].contact_fraction == 1.0
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"trajectories": 0}, "trajectories must be >= 1, got 0"),
+        ({"sigmas": []}, "give at least one sigma"),
+        ({"sigmas": [[0.1]]}, "give at least one sigma"),
+        ({"sigmas": [0.1, -0.1]}, "sigma must be >= 0, got [0.1, -0.1]"),
+        ({"sigmas": [np.inf]}, "sigma must be >= 0, got [inf]"),
+        ({"start": (1.0, 2.0)}, "the start pose must be X,Y,THETA, got [1.0, 2.0]"),
+    ],
+)
+def test_evaluate_refuses_bad_input_with_its_line(kw, message):
+    import re
+
+    args = dict(sigmas=[0.1], start=(-2.8, 1.2, 0.0), trajectories=10) | kw
+    sig = args.pop("sigmas")
+    with pytest.raises(BvphysError, match=f"^{re.escape(message)}$"):
+        evaluate(World(), LinearController(), sig, rng=0, **args)
+
+
+def test_one_trajectory_is_enough():
+    ev = evaluate(World(), LinearController(), [0.0], start=(-2.8, 1.2, 0.0), trajectories=1)
+    assert ev[0].trajectories == 1
+
+
+def test_evaluate_tables_passes_its_step_and_backend_on():
+    from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START, evaluate_tables
+
+    world, ctrl = World(), LinearController()
+    t1, t2 = evaluate_tables(world, ctrl, [0.05], 2.0, 20, 20, 0.1, 9, backend="sde")
+    s1, s2 = np.random.default_rng(9).spawn(2)
+    kw = dict(duration=2.0, h=0.1, backend="sde", trajectories=20)
+    assert t1.to_dict() == evaluate(world, ctrl, [0.05], start=TABLE1_START, rng=s1, **kw).to_dict()
+    assert t2.to_dict() == evaluate(world, ctrl, [0.05], start=TABLE2_START, rng=s2, **kw).to_dict()
+    assert t1[0].backend == "sde"
+
+
+def test_a_row_reads_like_its_json_and_refuses_other_keys():
+    row = _row(0.1, 3.5, 3, 8, 2, 0.0)
+    assert row["success_ci95"] == list(row.success_ci95) and isinstance(row["success_ci95"], list)
+    assert row["sigma"] == 0.1
+    with pytest.raises(KeyError, match="nonsense"):
+        row["nonsense"]

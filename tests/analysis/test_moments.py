@@ -148,3 +148,47 @@ def test_the_second_order_mean_moves_by_the_curvature_as_sigma_squared(method):
         _, m2, _ = moments(W, ctrl, p0, sigma, 1.0, 0.01, method, order=2)
         gaps.append(np.abs(m2[-1] - m1[-1]).max())
     assert gaps[0] < 1e-12 and gaps[1] > 1e-6 and 3.0 < gaps[2] / gaps[1] < 5.0, gaps
+
+
+def test_the_odes_second_order_mean_has_the_recursions_sign():
+    """The ODE and the discrete recursion (h = 0.005), both at second order, agree to a
+    tenth of the second-order term itself (a flipped correction in either would put them
+    two such terms apart)."""
+    base = RBFController.fit_line()
+    ctrl = base.with_weights(base.weights_array + 0.6 * np.sin(3.0 * np.arange(base.n)))
+    p0 = np.array([-2.5, 0.8, 0.6])
+    _, disc, _ = moments(W, ctrl, p0, 0.02, 1.0, 0.005, "discrete", order=2)
+    _, ode2, _ = moments(W, ctrl, p0, 0.02, 1.0, 0.005, "ode", order=2)
+    _, ode1, _ = moments(W, ctrl, p0, 0.02, 1.0, 0.005, "ode", order=1)
+    term = np.abs(ode2[-1] - ode1[-1]).max()
+    assert term > 0.03 and np.abs(disc[-1] - ode2[-1]).max() < 0.1 * term
+
+
+def test_the_ode_solves_to_its_tolerance():
+    """Without noise the ODE's mean is the vehicle's deterministic path: against the
+    discrete recursion at h = 5e-4 extrapolated to h = 0 (Richardson, first order), to
+    1e-6 (RK45 at rtol 1e-9; at scipy's default rtol 1e-3 it is off by ~1e-4)."""
+    base = RBFController.fit_line()
+    ctrl = base.with_weights(base.weights_array + 0.6 * np.sin(3.0 * np.arange(base.n)))
+    p0 = np.array([-2.5, 0.8, 0.6])
+    _, ode, _ = moments(W, ctrl, p0, 0.0, 1.0, 0.05, "ode")
+    _, d1, _ = moments(W, ctrl, p0, 0.0, 1.0, 1e-3)
+    _, d2, _ = moments(W, ctrl, p0, 0.0, 1.0, 5e-4)
+    np.testing.assert_allclose(ode[-1], 2 * d2[-1] - d1[-1], atol=1e-6)
+    # the covariance at a small sigma (entries ~1e-6: an absolute tolerance of scipy's
+    # default 1e-6 would lose them), to 1e-3 relative
+    _, _, Po = moments(W, ctrl, p0, 1e-4, 1.0, 0.05, "ode")
+    _, _, P1 = moments(W, ctrl, p0, 1e-4, 1.0, 1e-3)
+    _, _, P2 = moments(W, ctrl, p0, 1e-4, 1.0, 5e-4)
+    ref = 2 * P2[-1] - P1[-1]
+    assert np.abs(ref).max() < 3e-6
+    np.testing.assert_allclose(Po[-1], ref, rtol=1e-3, atol=1e-3 * np.abs(ref).max())
+
+
+def test_integer_inputs_give_the_float_results():
+    p = [-2, 1, 0]
+    a = moments(W, LinearController(), p, 0.01, 0.5, 0.05, cov0=np.eye(3, dtype=int) * 0)
+    b = moments(W, LinearController(), np.array(p, float), 0.01, 0.5, 0.05)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+        assert x.dtype == np.float64

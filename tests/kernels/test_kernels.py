@@ -307,3 +307,24 @@ def test_filtered_runs_the_kernels_cannot_take_fall_back_to_numpy():
         np.testing.assert_allclose(auto.poses, ref.poses, rtol=0, atol=1e-12)
         with pytest.raises(BvphysError, match="kernels do not support"):
             simulate(world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), engine="kernels")
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+def test_the_reward_while_stopped_agrees_with_numpy(backend):
+    """``reward_moving_only=False`` (eq. 11's reward at every step, not only while the
+    wheels turn): the kernels' returns are the numpy reference's, and differ from the
+    default's."""
+    p0 = np.tile([-2.8, 1.2, 0.0], (200, 1))
+    kw = dict(backend=backend, sigma=0.05, terminate=True, reward_moving_only=False)
+    a = simulate(
+        World(), perturbed_rbf(1), p0, 4.0, 0.05, np.random.default_rng(5), engine="numpy", **kw
+    )
+    f = simulate(
+        World(), perturbed_rbf(1), p0, 4.0, 0.05, np.random.default_rng(5), engine="kernels", **kw
+    )
+    np.testing.assert_allclose(f.returns, a.returns, atol=1e-9, rtol=0)
+    kw["reward_moving_only"] = True
+    d = simulate(
+        World(), perturbed_rbf(1), p0, 4.0, 0.05, np.random.default_rng(5), engine="numpy", **kw
+    )
+    assert np.abs(d.returns - a.returns).max() > 1e-6

@@ -128,3 +128,31 @@ def test_speed_is_f_clipped_at_zero_for_every_connection():
 def test_filtering_without_a_filter_is_refused():
     with pytest.raises(BvphysError, match=r"^this controller keeps no memory at this step size$"):
         LinearController().filtered(np.zeros((2, 2)), np.ones((2, 2)), 0.05)
+
+
+def test_integer_readings_give_float_derivatives():
+    line = LinearController(0.3, 4.0)
+    s = np.array([1, 2, 5])
+    np.testing.assert_array_equal(line.dF(s), [-0.3, -0.3, -0.3])
+    assert line.d2F(s).dtype == np.float64 and line.dF(s).dtype == np.float64
+    np.testing.assert_array_equal(line.d2F(s), [0.0, 0.0, 0.0])
+
+
+def test_an_rbfs_json_keeps_its_meta_but_not_over_its_own_fields():
+    base = RBFController.fit_line()
+    ctrl = RBFController(
+        base.centres, base.width, base.weights, {"seed": 3, "width": 99.0, "filter": "x"}
+    )
+    out = ctrl.to_json()
+    assert out["seed"] == 3 and out["width"] == base.width and "filter" not in out
+
+
+def test_a_batch_refuses_taus_of_the_wrong_shape():
+    from bvphys.model.controllers import RBFBatch
+
+    base = RBFController.fit_line()
+    w = np.tile(base.weights_array, (3, 1))
+    with pytest.raises(BvphysError, match=r"^batch taus must be \(3,\), got \(2,\)$"):
+        RBFBatch.stack(base, w, np.array([0.5, 0.8]))
+    batch = RBFBatch.stack(base, w.astype(np.float32), [1, 2, 3])
+    assert batch.weights.dtype == np.float64 and batch.filter_taus(3).dtype == np.float64

@@ -8,6 +8,9 @@ FIELDS = [
     Stimulus(),
     Stimulus((Source((0.5, -0.3), 3.0, 0.4, ((2.0, 0.3), (0.3, 1.0))),)),
     Stimulus((Source(), Source((1.0, 1.0), 2.0, 1.0))),
+    # no entry of A equal to 1 (a term multiplied by an entry of 1 hides a swap for a
+    # division: mutation testing found one in the Hessian)
+    Stimulus((Source((-0.4, 0.2), 2.5, 0.7, ((1.6, -0.4), (-0.4, 0.6))),)),
 ]
 
 
@@ -77,3 +80,70 @@ def test_calling_the_field_on_points_is_value_of_x_then_y():
     np.testing.assert_array_equal(s(pts), s.value(pts[..., 0], pts[..., 1]))
     assert s(pts).shape == (2, 2)
     assert s([0.7, -1.9]) == s.value(0.7, -1.9) != s.value(-1.9, 0.7)
+
+
+def test_a_source_keeps_exactly_what_it_was_given():
+    src = Source((0.5, -0.25), 3.0, 0.4, ((2.0, 0.3), (0.3, 1.5)))
+    assert src.centre == (0.5, -0.25) and isinstance(src.centre[0], float)
+    assert src.A == ((2.0, 0.3), (0.3, 1.5)) and (src.a11, src.a12, src.a22) == (2.0, 0.3, 1.5)
+    assert Source((1, 2)).centre == (1.0, 2.0)  # integers become floats
+    assert Stimulus([Source(), Source((1.0, 1.0))]).sources == (Source(), Source((1.0, 1.0)))
+    assert isinstance(Stimulus([Source()]).sources, tuple)
+    # the edges: a centre at the largest length, g0 and eta at the largest field
+    Source((1000.0, -1000.0), 1e6, 1e6, ((1e6, 0.0), (0.0, 1e6)))
+    Source((0.0, 0.0), 5e-324, 5e-324)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (
+            lambda: Source((0.0, 1001.0)),
+            "source centre must be a pair [x, y] of finite numbers of at most 1000 in size, "
+            "got (0.0, 1001.0)",
+        ),
+        (
+            lambda: Source((np.nan, 0.0)),
+            "source centre must be a pair [x, y] of finite numbers of at most 1000 in size, "
+            "got (nan, 0.0)",
+        ),
+        (
+            lambda: Source((1.0, 2.0, 3.0)),
+            "source centre must be a pair [x, y] of finite numbers of at most 1000 in size, "
+            "got (1.0, 2.0, 3.0)",
+        ),
+        (lambda: Source(A=((1.0, 0.0, 0.0),)), "stimulus matrix A must be 2x2, got shape (1, 3)"),
+        (
+            lambda: Source(A=((2e6, 0.0), (0.0, 1.0))),
+            "stimulus matrix A must be finite numbers of at most 1e+06 in size",
+        ),
+        (
+            lambda: Source(A=((np.inf, 0.0), (0.0, 1.0))),
+            "stimulus matrix A must be finite numbers of at most 1e+06 in size",
+        ),
+        (lambda: Source(A=((1.0, 0.5), (0.4, 1.0))), "stimulus matrix A must be symmetric"),
+        (lambda: Source(A=((1.0, 1.0), (1.0, 1.0))), "stimulus matrix A must be positive definite"),
+        (
+            lambda: Source(A=((1.0, 0.0), (0.0, -1.0))),
+            "stimulus matrix A must be positive definite",
+        ),
+        (lambda: Source(g0=0.0), "stimulus g0 must be a positive number, got 0.0"),
+        (lambda: Source(g0=2e6), "stimulus g0 must be a positive number, got 2000000.0"),
+        (lambda: Source(g0=np.inf), "stimulus g0 must be a positive number, got inf"),
+        (lambda: Source(eta=0.0), "stimulus eta must be a positive number, got 0.0"),
+        (lambda: Source(eta=2e6), "stimulus eta must be a positive number, got 2000000.0"),
+        (lambda: Stimulus(()), "the stimulus needs at least one source"),
+    ],
+)
+def test_a_bad_source_is_refused_with_its_line(make, message):
+    import re
+
+    with pytest.raises(BvphysError, match=f"^{re.escape(message)}$"):
+        make()
+
+
+def test_the_kernels_parameter_rows_are_float64_in_order():
+    s = Stimulus((Source((1, 2), 3, 4, ((5, 1), (1, 6))),))
+    p = s.params_array()
+    assert p.dtype == np.float64
+    np.testing.assert_array_equal(p, [[1, 2, 3, 4, 5, 1, 6]])

@@ -171,3 +171,56 @@ def test_a_registered_backend_is_listed_and_made_by_its_factory():
         np.testing.assert_array_equal(a.final_poses, b.final_poses)
     finally:
         del backends._REGISTRY["kinematic-copy"]
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        (
+            {"backend": "sde", "controller": "contralateral"},
+            "the sde backend is eqs. (3)-(5), derived for ipsilateral wiring (vehicle 3a); "
+            "run a contralateral vehicle on --backend kinematic or physics",
+        ),
+        (
+            {"backend": "sde", "world": "v_max"},
+            "the sde backend is eqs. (3)-(5), which have no top wheel speed; set no "
+            "vehicle.v_max, or run on --backend kinematic or physics",
+        ),
+        (
+            {"backend": "physics", "engine": "kernels"},
+            "the compiled kernels do not run the physics backend",
+        ),
+    ],
+)
+def test_backends_refuse_what_they_cannot_model_with_the_fix(kw, message):
+    import dataclasses
+    import re
+
+    from bvphys.model.params import VehicleParams
+
+    ctrl = LinearController()
+    world = World()
+    if kw.pop("controller", None) == "contralateral":
+        ctrl = dataclasses.replace(ctrl, wiring="contralateral")
+    if kw.pop("world", None) == "v_max":
+        world = World(vehicle=VehicleParams(v_max=4.0))
+    p0 = np.tile([-2.8, 1.2, 0.0], (2, 1))
+    with pytest.raises(BvphysError, match=f"^{re.escape(message)}$"):
+        simulate(world, ctrl, p0, 1.0, 0.05, np.random.default_rng(0), **kw)
+
+
+def test_the_sde_backend_refuses_a_class_without_f_with_the_fix():
+    import re
+
+    from bvphys.model.steer import SteerController
+
+    base = RBFController.fit_line()
+    ctrl = SteerController(base.centres, base.width, base.weights, base.weights)
+    msg = (
+        f"the sde backend is eqs. (3)-(5) of a connection function F(s); the {ctrl.name} "
+        "controller has none: run it on --backend kinematic or physics"
+    )
+    with pytest.raises(BvphysError, match=f"^{re.escape(msg)}$"):
+        simulate(
+            World(), ctrl, np.zeros((2, 3)), 1.0, 0.05, np.random.default_rng(0), backend="sde"
+        )
