@@ -17,6 +17,7 @@ nav:
       - Compare controllers: tutorials/compare.md
       - The ladder to the information limit: tutorials/ladder.md
       - RL with Stable-Baselines3: tutorials/rl.md
+  - Mutation testing: mutation.md
   - API reference:
       - bvphys: reference/bvphys.md
       - Simulation (one state, one step): reference/sim.md

@@ -236,6 +236,14 @@ def test_the_window_is_the_last_stretch_of_one_run(duration):
     # a run handed a state continues it
     cont = run_with_window(world, ctrl, None, 1.0, h, None, window, got.state, sigma=0.1)
     np.testing.assert_array_equal(cont.final_poses, whole.final_poses)
+    # ... in two pieces too (a continued run longer than the window)
+    longer = simulate(world, ctrl, p0, duration + 3.0, h, np.random.default_rng(4), sigma=0.1)
+    cont3 = run_with_window(world, ctrl, None, 3.0, h, None, window, got.state, sigma=0.1)
+    np.testing.assert_array_equal(cont3.final_poses, longer.final_poses)
+    tail = longer.poses[steps_for(duration + 1.0, h) :]
+    np.testing.assert_array_equal(
+        cont3.low, world.stimulus.value(tail[..., 0], tail[..., 1]).min(0)
+    )
 
 
 def test_the_window_on_the_physics_backend_is_one_recorded_piece():

@@ -136,6 +136,7 @@ def test_integer_readings_give_float_derivatives():
     np.testing.assert_array_equal(line.dF(s), [-0.3, -0.3, -0.3])
     assert line.d2F(s).dtype == np.float64 and line.dF(s).dtype == np.float64
     np.testing.assert_array_equal(line.d2F(s), [0.0, 0.0, 0.0])
+    assert line.d2F(s).shape == (3,) and line.dF(s).shape == (3,)
 
 
 def test_an_rbfs_json_keeps_its_meta_but_not_over_its_own_fields():
@@ -156,3 +157,64 @@ def test_a_batch_refuses_taus_of_the_wrong_shape():
         RBFBatch.stack(base, w, np.array([0.5, 0.8]))
     batch = RBFBatch.stack(base, w.astype(np.float32), [1, 2, 3])
     assert batch.weights.dtype == np.float64 and batch.filter_taus(3).dtype == np.float64
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"centres": ()}, "RBF centres must be a non-empty list of numbers"),
+        ({"centres": ((1.0, 2.0),)}, "RBF centres must be a non-empty list of numbers"),
+        (
+            {"weights": (1.0, 2.0, 3.0)},
+            "RBF weights must have one entry per centre: 3 weights, 2 centres",
+        ),
+        (
+            {"centres": (0.0, 2e6)},
+            "RBF centres and weights must be finite numbers of at most 1e+06",
+        ),
+        (
+            {"weights": (0.0, np.nan)},
+            "RBF centres and weights must be finite numbers of at most 1e+06",
+        ),
+        ({"width": 1e-7}, "RBF width must be in [1e-06, 1e+06], got 1e-07"),
+        ({"width": 2e6}, "RBF width must be in [1e-06, 1e+06], got 2000000.0"),
+    ],
+)
+def test_a_bad_rbf_is_refused_with_its_line(kw, message):
+    import re
+
+    args = dict(centres=(0.0, 1.0), width=0.5, weights=(1.0, -1.0)) | kw
+    with pytest.raises(BvphysError, match=f"^{re.escape(message)}$"):
+        RBFController(**args)
+
+
+def test_an_rbf_at_its_edges_and_as_it_stores_itself():
+    RBFController((1e6, -1e6), 1e-6, (1e6, -1e6))
+    RBFController((0.5,), 1e6, (2.0,))  # one centre
+    r = RBFController([0, 1], 0.5, np.array([1, 2]))
+    assert r.centres == (0.0, 1.0) and r.weights == (1.0, 2.0)
+    assert isinstance(r.centres, tuple) and isinstance(r.weights[0], float)
+
+
+def test_the_grid_spans_zero_to_s_max():
+    c, w = RBFController.grid(5, 6.0)
+    np.testing.assert_array_equal(c, [0.0, 1.5, 3.0, 4.5, 6.0])
+    assert w == 1.5
+    c2, w2 = RBFController.grid(2, 3.0)
+    np.testing.assert_array_equal(c2, [0.0, 3.0]) and w2 == 3.0
+    with pytest.raises(BvphysError, match=r"^an RBF needs at least 2 neurons, got 1$"):
+        RBFController.grid(1)
+    fit = RBFController.fit_line(7, 6.0)
+    assert fit.centres[-1] == 6.0 and fit.width == 1.0
+
+
+def test_new_weights_keep_the_filter_and_the_wiring():
+    from bvphys.model.filters import SensorFilter
+
+    base = RBFController.fit_line()
+    r = RBFController(
+        base.centres, base.width, base.weights, filter=SensorFilter(0.8), wiring="contralateral"
+    )
+    w = r.with_weights(np.arange(base.n))
+    assert w.filter == SensorFilter(0.8) and w.wiring == "contralateral"
+    assert w.weights == tuple(float(i) for i in range(base.n))

@@ -163,3 +163,10 @@ def test_a_raw_start_is_written_in_the_controllers_json():
         "tau": 0.8,
         "start": "raw",
     }
+
+
+def test_any_object_without_a_filter_has_none():
+    from bvphys.model.filters import has_filter
+
+    assert not has_filter(object()) and not has_filter(LinearController())
+    assert has_filter(LinearController(filter=SensorFilter(0.8)))

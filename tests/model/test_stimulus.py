@@ -147,3 +147,10 @@ def test_the_kernels_parameter_rows_are_float64_in_order():
     p = s.params_array()
     assert p.dtype == np.float64
     np.testing.assert_array_equal(p, [[1, 2, 3, 4, 5, 1, 6]])
+
+
+def test_a_source_stores_lists_as_tuples():
+    src = Source([1, 2], 3.0, 0.4, [[2, 0], [0, 1]])
+    assert src.centre == (1.0, 2.0) and isinstance(src.centre, tuple)
+    assert src.A == ((2.0, 0.0), (0.0, 1.0)) and isinstance(src.A, tuple)
+    assert isinstance(src.A[0], tuple)

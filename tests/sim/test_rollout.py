@@ -224,3 +224,36 @@ def test_the_sde_backend_refuses_a_class_without_f_with_the_fix():
         simulate(
             World(), ctrl, np.zeros((2, 3)), 1.0, 0.05, np.random.default_rng(0), backend="sde"
         )
+
+
+def test_a_physics_step_needs_the_bodies_of_its_init():
+    from bvphys.sim.backends import RunSpec, make_backend
+    from bvphys.sim.state import SimState
+
+    spec = RunSpec(World(), LinearController(), np.zeros(2), 0.05)
+    with pytest.raises(
+        BvphysError, match=r"^a physics state carries its bodies: make it with init$"
+    ):
+        make_backend("physics", spec).step(SimState.start(np.zeros((2, 3))), 1)
+
+
+def test_common_noise_columns_on_the_numpy_loop():
+    """``noise_index``: vehicles on one column draw the same noise (common random numbers)
+    on the loop that draws with the compiled twin (the physics backend) as on the kernels."""
+    p0 = np.tile([-2.8, 1.2, 0.0], (4, 1))
+    for backend in ("physics", "kinematic"):
+        roll = simulate(
+            World(),
+            LinearController(),
+            p0,
+            1.0,
+            0.05,
+            np.random.default_rng(3),
+            sigma=0.1,
+            backend=backend,
+            noise_index=np.array([0, 0, 1, 1]),
+        )
+        f = roll.final_poses
+        np.testing.assert_array_equal(f[0], f[1])
+        np.testing.assert_array_equal(f[2], f[3])
+        assert np.abs(f[0] - f[2]).max() > 1e-6, backend
