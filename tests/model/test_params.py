@@ -175,6 +175,10 @@ def test_noise_forms_and_their_shapes():
     assert affine.coefficients == (0.5, 0.25)
     np.testing.assert_array_equal(affine.shape(s), [0.5, 0.875, 1.5])
     np.testing.assert_array_equal(affine.dshape(s), [0.25, 0.25, 0.25])
+    assert affine.dshape(s).shape == s.shape and affine.shape(s).shape == s.shape
+    ints = np.array([1, 2])  # integer readings: float results, not truncated ones
+    np.testing.assert_array_equal(affine.dshape(ints), [0.25, 0.25])
+    np.testing.assert_array_equal(affine.shape(ints), [0.75, 1.0])
     np.testing.assert_array_equal(NoiseParams().shape(s), [1.0, 1.0, 1.0])
 
 

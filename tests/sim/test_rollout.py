@@ -257,3 +257,46 @@ def test_common_noise_columns_on_the_numpy_loop():
         np.testing.assert_array_equal(f[0], f[1])
         np.testing.assert_array_equal(f[2], f[3])
         assert np.abs(f[0] - f[2]).max() > 1e-6, backend
+
+
+def test_unknown_names_and_unmodelled_worlds_are_refused_with_their_lines():
+    from bvphys.model.obstacles import Segment
+    from bvphys.model.steer import SteerController
+
+    p0 = np.zeros((2, 3))
+    rng = np.random.default_rng(0)
+    with pytest.raises(
+        BvphysError, match=r"^unknown backend 'warp'; choose one of kinematic, sde, physics$"
+    ):
+        simulate(World(), LinearController(), p0, 1.0, 0.05, rng, backend="warp")
+    with pytest.raises(
+        BvphysError, match=r"^engine must be one of auto, numpy, kernels, got 'gpu'$"
+    ):
+        simulate(World(), LinearController(), p0, 1.0, 0.05, rng, engine="gpu")
+    wall = World(obstacles=(Segment((1.0, -1.0), (1.0, 1.0)),))
+    with pytest.raises(
+        BvphysError,
+        match=r"^the kinematic backend has no bodies to collide and would drive through this "
+        r"world's 1 obstacle\(s\); use --backend physics \(or a world without obstacles\)$",
+    ):
+        simulate(wall, LinearController(), p0, 1.0, 0.05, rng)
+    base = RBFController.fit_line()
+    steer = SteerController(base.centres, base.width, base.weights, base.weights)
+    with pytest.raises(
+        BvphysError, match=r"^the compiled kernels do not support SteerController here$"
+    ):
+        simulate(World(), steer, p0, 1.0, 0.05, rng, engine="kernels")
+
+
+def test_the_seeker_runs_its_compiled_actor_and_the_numpy_one_alike():
+    """The Bayesian seeker: under ``auto`` its compiled posterior update, under
+    ``engine="numpy"`` the numpy one; the same poses to 1e-9 over a short run."""
+    from bvphys.model.seeker import BayesSeeker
+
+    seeker = BayesSeeker(box=(-0.6, 0.6, -0.6, 0.6), grid=21)
+    p0 = np.tile([-2.8, 1.2, 0.0], (3, 1))
+    kw = dict(sigma=0.1)
+    a = simulate(World(), seeker, p0, 1.0, 0.05, np.random.default_rng(2), engine="numpy", **kw)
+    b = simulate(World(), seeker, p0, 1.0, 0.05, np.random.default_rng(2), **kw)
+    np.testing.assert_allclose(b.final_poses, a.final_poses, atol=1e-9, rtol=0)
+    assert np.abs(a.final_poses - p0).max() > 0.1
