@@ -218,3 +218,31 @@ def test_new_weights_keep_the_filter_and_the_wiring():
     w = r.with_weights(np.arange(base.n))
     assert w.filter == SensorFilter(0.8) and w.wiring == "contralateral"
     assert w.weights == tuple(float(i) for i in range(base.n))
+
+
+def test_a_bad_wiring_or_line_is_refused_with_its_line():
+    import re
+
+    with pytest.raises(
+        BvphysError,
+        match=r"^wiring must be one of ipsilateral, contralateral, got 'diagonal'$",
+    ):
+        LinearController(wiring="diagonal")
+    LinearController(1e6, -1e6)  # the edges
+    for a, s0 in ((2e6, 4.0), (1.0, -2e6), (np.nan, 4.0), (1.0, np.inf)):
+        msg = f"a line needs finite a and s0 of at most 1e+06 in size, got a = {a}, s0 = {s0}"
+        with pytest.raises(BvphysError, match=f"^{re.escape(msg)}$"):
+            LinearController(a, s0)
+
+
+def test_a_filter_of_unit_gain_keeps_no_memory():
+    """tau <= h gives K = 1, the raw reading: nothing is remembered between steps (and
+    the same vehicle with tau > h does remember)."""
+    from bvphys.model.filters import SensorFilter
+
+    assert not LinearController(filter=SensorFilter(0.05)).keeps_memory(3, 0.05)
+    assert LinearController(filter=SensorFilter(0.05)).memory_gains(3, 0.1) is None
+    assert LinearController(filter=SensorFilter(0.5)).keeps_memory(3, 0.05)
+    np.testing.assert_array_equal(
+        LinearController(filter=SensorFilter(0.5)).memory_gains(2, 0.05), [0.1, 0.1]
+    )
