@@ -34,6 +34,7 @@ from bvphys.model.controllers import RBFController
 from bvphys.model.params import NoiseParams
 from bvphys.model.sensors import sensor_positions
 from bvphys.model.world import World
+from tests.analysis.finite_differences import half_curvature
 
 WORLD = World(noise=NoiseParams(form="affine", offset=0.5, slope=0.3))
 _base = RBFController.fit_line()
@@ -72,18 +73,7 @@ def test_the_curvature_is_half_the_second_derivative_of_the_drift_against_p():
     rng = np.random.default_rng(3)
     a = rng.normal(size=(5, 5))
     P = 0.01 * (a @ a.T)  # a covariance with every entry non-zero
-    eps = 1e-4
-    want = np.zeros(5)
-    for j in range(5):
-        for k in range(5):
-            ej, ek = np.zeros(5), np.zeros(5)
-            ej[j], ek[k] = eps, eps
-
-            def f(dz: np.ndarray) -> np.ndarray:
-                return drift(WORLD, RIPPLED, TAU, Z + dz)
-
-            d2 = (f(ej + ek) - f(ej - ek) - f(ek - ej) + f(-ej - ek)) / (4 * eps * eps)
-            want += 0.5 * d2 * P[j, k]
+    want = half_curvature(lambda dz: drift(WORLD, RIPPLED, TAU, Z + dz), 5, P)
     got = curvature(WORLD, RIPPLED, TAU, Z, P)
     np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-9)
     assert np.abs(got).max() > 1e-3  # the check is not of zeros

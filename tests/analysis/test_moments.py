@@ -7,6 +7,7 @@ from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.sde import vehicle_coefficients
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from tests.analysis.finite_differences import half_curvature
 
 W = World()
 
@@ -86,13 +87,7 @@ def test_the_curvature_is_half_the_second_derivative_of_eq5s_drift_against_p():
             world.stimulus, ctrl, world.vehicle, world.noise, 0.0, (pose + dz)[None, :]
         )[0][0]
 
-    eps, want = 1e-4, np.zeros(3)
-    for j in range(3):
-        for k in range(3):
-            ej, ek = np.zeros(3), np.zeros(3)
-            ej[j], ek[k] = eps, eps
-            d2 = (f(ej + ek) - f(ej - ek) - f(ek - ej) + f(-ej - ek)) / (4 * eps * eps)
-            want += 0.5 * d2 * P[j, k]
+    want = half_curvature(f, 3, P)
     got = drift_curvature(world, ctrl, pose, P)
     np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-9)
     assert np.abs(got).max() > 1e-3
