@@ -108,7 +108,7 @@ def solve_moment_ode(
         atol=1e-12,
         method="RK45",
     )
-    if not sol.success:  # pragma: no cover
+    if not sol.success:
         raise RuntimeError(f"moment equations failed: {sol.message}")
     z = sol.y.T
     cov = z[:, d:].reshape(-1, d, d)

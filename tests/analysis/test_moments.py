@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from bvphys.analysis.moments import drift_jacobian, moments
+from bvphys.analysis.moments import drift_jacobian, moments, solve_moment_ode
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.sde import vehicle_coefficients
@@ -187,3 +187,10 @@ def test_integer_inputs_give_the_float_results():
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
         assert x.dtype == np.float64
+
+
+def test_a_failed_integration_says_so():
+    """dz/dt = z^2 from z = 1 blows up at t = 1: asked for t = 2 the integrator stops, and
+    the error names the moment equations and the solver's own reason."""
+    with pytest.raises(RuntimeError, match="moment equations failed: Required step size"):
+        solve_moment_ode(lambda t, z: z**2, np.ones(1), np.ones((1, 1)), np.array([0.5, 2.0]))

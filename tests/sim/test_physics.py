@@ -4,11 +4,13 @@ import numpy as np
 import pytest
 
 from bvphys.errors import BvphysError
+from bvphys.kernels import HAVE_NUMBA
 from bvphys.model.controllers import LinearController
 from bvphys.model.obstacles import Circle, Segment
 from bvphys.model.params import PhysicsParams
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
+from bvphys.sim.backends import RunSpec, make_backend
 from bvphys.sim.rollout import simulate
 from tests.sim.physics_steps import Stepper
 
@@ -115,3 +117,22 @@ def test_numpy_and_compiled_forces_agree():
         pa, *_ = a.step()
         pb_, *_ = b.step()
     np.testing.assert_allclose(pa, pb_, atol=1e-9)
+
+
+@pytest.mark.parametrize("horizon", [8.0, 100.0])
+def test_lanes_are_apart_by_the_horizon_and_the_engine_picks_the_forces(horizon):
+    """Each vehicle drives in its own lane of one space: neighbouring lanes are at least
+    twice the top speed times the run's horizon apart, so no two vehicles can meet within
+    it (at 100 time units that is 800 length units, more than the default lanes give).
+    The wheel forces are compiled unless the numpy engine is asked for."""
+    p0 = np.array([[-2.0, 0.3, 0.2], [-1.5, -0.5, 1.0], [-2.5, 0.0, 0.0]])
+    spec = RunSpec(wall_world(), LinearController(), np.full(3, 0.05), 0.05, horizon=horizon)
+    batch = make_backend("physics", spec).init(p0, np.random.default_rng(0)).engine
+    pitch = np.abs(np.diff(batch.offsets, axis=0)).max(axis=1)
+    assert np.all(pitch >= 2 * max(4.0, batch.top_speed) * horizon)
+    assert batch._kernels is HAVE_NUMBA
+    numpy_spec = dataclasses.replace(spec, engine="numpy")
+    assert (
+        make_backend("physics", numpy_spec).init(p0, np.random.default_rng(0)).engine._kernels
+        is False
+    )

@@ -5,6 +5,8 @@ Each test names the bug it guards against on e0987ed (the main before the issue)
 has a twin showing that the behaviour of that commit would be caught.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,8 +16,9 @@ from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.obstacles import Circle
 from bvphys.model.sensors import true_readings
+from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
-from bvphys.sim.backends import RunSpec, make_backend
+from bvphys.sim.backends import RunSpec, make_backend, reference_block
 from bvphys.sim.rollout import simulate
 from bvphys.sim.state import SimState
 
@@ -181,3 +184,44 @@ def test_a_generator_is_used_as_it_is():
     a = simulate(World(), LinearController(), START, 1.0, H, rng, sigma=0.1)
     b = simulate(World(), LinearController(), START, 1.0, H, rng, sigma=0.1)
     assert not np.array_equal(a.final_poses, b.final_poses)
+
+
+def test_a_stopped_vehicle_keeps_its_memory_when_the_step_writes_memory_in_place():
+    """A compiled twin may update the memory it is handed in place (the seeker's kernel
+    does): with ``terminate`` the block hands each step a copy, so a vehicle stopped
+    before the block keeps its memory exactly while a live one's changes. The step here
+    adds 1 to its memory in place; without the copy the stopped vehicle's memory would
+    grow by 1 a step (and the caller's array with it)."""
+    spec = RunSpec(World(), FILTERED, np.full(2, 0.1), H, terminate=True)
+    poses = np.array([[-2.8, 0.0, 0.0], [-2.8, 0.5, 0.0]])  # both head for the source
+    memory0 = np.array([[1.0, 2.0], [3.0, 4.0]])
+    state = dataclasses.replace(
+        SimState.start(poses, memory0.copy()), alive=np.array([True, False])
+    )
+    given = state.memory.copy()
+
+    def move(p, e, memory):
+        memory += 1.0  # in place
+        return p + np.array([H, 0.0, 0.0]), np.full((2, 2), 1.0), np.ones((2, 2)), memory
+
+    out = reference_block(spec, state, 3, None, move, np.zeros((3, 2, 2)))
+    np.testing.assert_array_equal(out.memory, [[4.0, 5.0], [3.0, 4.0]])
+    np.testing.assert_array_equal(out.poses[1], poses[1])  # stopped where it was
+    np.testing.assert_array_equal(state.memory, given)  # the caller's state unchanged
+
+
+def test_no_filter_at_the_step_runs_compiled_with_several_sources():
+    """``tau <= h`` is no filter (K = 1, no memory kept), so such a controller runs in
+    the compiled kernels in a world of two sources, where a real filter is refused
+    (the SIMD kernels that keep a filter know one source), and equals the numpy engine
+    to 1e-9 (the kernels' tolerance against the reference)."""
+    world = World(stimulus=Stimulus((Source(), Source((1.0, 1.0), 2.0, 1.0))))
+    p0 = np.tile(START, (20, 1))
+    kw = dict(sigma=0.1, record=True)
+    unfiltered = LinearController(filter=SensorFilter(H))
+    a = simulate(world, unfiltered, p0, 2.0, H, 3, engine="kernels", **kw)
+    b = simulate(world, unfiltered, p0, 2.0, H, 3, engine="numpy", **kw)
+    np.testing.assert_allclose(a.poses, b.poses, rtol=0, atol=1e-9)
+    assert a.state.memory is None
+    with pytest.raises(BvphysError, match="do not support"):
+        simulate(world, FILTERED, p0, 2.0, H, 3, engine="kernels", **kw)
