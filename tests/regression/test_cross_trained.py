@@ -6,17 +6,19 @@ Measured (README, "Learnt controllers: a second, larger gap"), they do not, and 
 little: CMA-ES on the sde backend (eq. 5, which keeps F, F' and F'' at the *true*
 reading) finds weights that succeed there and fail on the kinematic vehicle, whose wheels
 are F of the *noisy* reading (noise sd sigma / sqrt(h) = 0.45 at sigma 0.1, wider than
-the RBF's 0.4-wide bumps). Seeds 1-4 of the run below: 81.7 / 63.8 / 84.0 / 82.6% on sde
-against 40.4 / 56.4 / 40.8 / 76.4% on kinematic (4000 trajectories each).
+the RBF's 0.4-wide bumps). Seeds 1-4 of the run below, with the counter-based noise
+(2026-12-17, `examples/cross_backend.py table`): 81.1 / 74.2 / 84.5 / 83.0% on sde
+against 50.4 / 48.6 / 80.5 / 42.8% on kinematic (4000 trajectories each).
 
 The check is paired: both backends draw the same standard normals for the same seed,
 so the per-trajectory difference of the success indicators has its own standard error.
 It fires at 4 paired SE (one-sided false alarm about 3e-5 under a normal approximation)
-and needs a gap of at least 20 points as well (seed 1: measured +41.3 points, paired SE
-0.9; its weights ripple: -0.91, +0.99, -0.15 on the centres 0.4-1.2). Its twin: on the
-same noise, the smooth fit of the line 0.3 (4 - s) that CMA-ES starts from does not fire
-it (measured -0.7 points, paired SE 0.35), so the check does not fire on every RBF and
-what it catches is what training on eq. (5) learnt.
+and needs a gap of at least 20 points as well (seed 1: measured +30.7 points, paired SE
+0.9; its weights ripple: +0.95, -0.75, +0.64 on the centres 0-0.8; with numpy's Generator
+noise, the run before issue 25, +41.3 points). Its twin: on the same noise, the smooth
+fit of the line 0.3 (4 - s) that CMA-ES starts from does not fire it (measured -0.8
+points, paired SE 0.37), so the check does not fire on every RBF and what it catches is
+what training on eq. (5) learnt.
 """
 
 from __future__ import annotations

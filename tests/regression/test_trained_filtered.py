@@ -3,14 +3,15 @@ seeds, evaluated on 4000 fresh trajectories from the Table II start.
 
 Targets (issue 17's probe less its noise) on the **mean over training seeds 0-4**: at
 sigma = 0.1 at least 83% at 8 s and at least 87% at 20 s; at sigma = 0 every trajectory
-of every seed. Measured on 2026-12-16 (after issue 22 gave the filter's settled start its
-own random stream, which changed every training's draws): per seed 77.1, 84.8, 84.2,
-85.6, 86.1% at 8 s (mean 83.6, worst 77.1) and 83.5, 89.4, 89.0, 92.4, 91.2% at 20 s
-(mean 89.1, worst 83.5). The recipe is not robust to the seed: the worst seed misses
-both targets (it learns tau = 0.47 s where the others learn 0.97-1.29 s), which is why
-the claim is the mean and the README quotes the worst too. The numbers are deterministic
-for the seeds, so this is a regression check of the claim, not a statistical test. Five
-trainings take about 4 minutes: ``slow``.
+of every seed. Measured on 2026-12-17 with the counter-based noise (issue 25;
+`examples/training_seeds.py`, evaluation seeds 11-13, not this test's 1-3): per seed
+85.6, 84.3, 84.9, 87.1, 87.6% at 8 s (mean 85.9, worst 84.3) and 91.7, 91.2, 90.2, 91.8,
+91.8% at 20 s (mean 91.3, worst 90.2); learnt tau 0.92-1.07 s. With numpy's Generator
+noise (2026-12-16) the worst seed (tau 0.47 s) missed both targets (77.1% / 83.5%, mean
+83.6 / 89.1), which is why the claim is the mean and the README quotes the worst too.
+The numbers are deterministic for the seeds, so this is a regression check of the claim,
+not a statistical test. Five trainings take under a minute with the compiled kernels
+(about 4 on the numpy engine): ``slow``.
 """
 
 from __future__ import annotations
