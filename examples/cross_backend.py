@@ -131,7 +131,7 @@ def table(n: int, jobs: int) -> None:
     print(f"{len(work)} trainings and their judgements: {time.perf_counter() - t0:.0f} s")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     sub = ap.add_subparsers(dest="what", required=True)
     g = sub.add_parser("gap")
@@ -141,7 +141,7 @@ def main() -> None:
     t.add_argument("--jobs", type=int, default=2)
     for p in (g, t):
         p.add_argument("--trajectories", type=int, default=4000)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.what == "gap":
         gap(args.controllers, args.sigma, args.trajectories)
     else:

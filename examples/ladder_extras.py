@@ -87,7 +87,7 @@ def budget(generations: int, seeds: int, jobs: int) -> None:
     print(f"{len(work)} trainings: {time.perf_counter() - t0:.0f} s")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     sub = ap.add_subparsers(dest="what", required=True)
     s = sub.add_parser("starts")
@@ -98,7 +98,7 @@ def main() -> None:
     b.add_argument("--generations", type=int, default=200)
     b.add_argument("--seeds", type=int, default=5)
     b.add_argument("--jobs", type=int, default=2)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.what == "starts":
         starts(args.folder, args.sigma, args.trajectories)
     else:

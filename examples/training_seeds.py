@@ -58,7 +58,7 @@ def one_seed(
     return seed, "" if tau is None else f"{tau:.2f}", rates
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("scenario")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
@@ -66,7 +66,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="trainings at once (processes)")
     ap.add_argument("--zero", action="store_true", help="also judge at sigma = 0 (8 s)")
     ap.add_argument("--keep", type=Path, default=None, help="write each controller here")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     load_scenario(args.scenario)  # a bad name fails here, before any training
     if args.keep is not None:
         args.keep.mkdir(parents=True, exist_ok=True)
