@@ -70,6 +70,7 @@ def main() -> int:
             status = status_by_exit_code[code]
             if status in KILLED:
                 counts["killed"] += 1
+                counts["by timeout"] += status == "timeout"
                 continue
             diff = get_diff_for_mutant(name, path=path)
             change = change_of(diff)
@@ -81,7 +82,7 @@ def main() -> int:
             else:
                 counts[status] += 1
                 survivors.append((name, status, change, None))
-        total = sum(counts.values())
+        total = sum(v for k, v in counts.items() if k != "by timeout")
         live = total - counts["equivalent"]
         score = counts["killed"] / live if live else 1.0
         rows.append((module_of(path), total, counts, score))
@@ -115,8 +116,11 @@ def main() -> int:
     all_total = sum(r[1] for r in rows)
     all_killed = sum(r[2]["killed"] for r in rows)
     all_eq = sum(r[2]["equivalent"] for r in rows)
+    timeouts = sum(r[2]["by timeout"] for r in rows)
     out(
-        f"\nIn all: {all_total} mutants, {all_killed} killed, {all_eq} equivalent, "
+        f"\nIn all: {all_total} mutants, {all_killed} killed ({timeouts} of them by a timeout: "
+        "the tests ran past mutmut's limit, timeout_multiplier 3 in pyproject.toml: an "
+        f"endless loop or a stalled integrator), {all_eq} equivalent, "
         f"{all_total - all_killed - all_eq} not killed: "
         f"{100 * all_killed / max(all_total - all_eq, 1):.1f}%.\n"
     )
