@@ -15,18 +15,19 @@ import pymunk
 
 from bvphys.model.controllers import LinearController
 from bvphys.model.world import World
-from bvphys.sim.physics import PhysicsBatch
+from bvphys.sim.backends import RunSpec, make_backend
 
 
 def batched_rate(b: int, steps: int) -> float:
+    """Control-steps per second of the physics backend's own step (sensing, the
+    controller, the wheel servos, ``physics.substeps`` pymunk sub-steps), B vehicles."""
     rng = np.random.default_rng(0)
     p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
-    batch = PhysicsBatch(World(), LinearController(), np.full(b, 0.05), 0.05, p0)
-    eps = rng.standard_normal((steps + 1, b, 2))
-    batch.step(p0, eps[0])  # compile / warm up
+    spec = RunSpec(World(), LinearController(), np.full(b, 0.05), 0.05)
+    backend = make_backend("physics", spec)
+    state = backend.step(backend.init(p0, rng), 1)  # compile / warm up
     t = time.perf_counter()
-    for k in range(steps):
-        batch.step(p0, eps[k + 1])
+    backend.step(state, steps)
     return b * steps / (time.perf_counter() - t)
 
 
