@@ -1,6 +1,7 @@
 """Sweeps on local processes and on a Dask LocalCluster."""
 
 import concurrent.futures as cf
+import functools
 import json
 import multiprocessing
 import os
@@ -65,7 +66,13 @@ def test_unreachable_scheduler():
         make_executor("tcp://127.0.0.1:9", None, timeout=2.0)
 
 
-def test_sweep_cli_bad_scheduler(tmp_path, capsys):
+def test_sweep_cli_bad_scheduler(tmp_path, capsys, monkeypatch):
+    # the CLI waits 10 s for a scheduler; 1 s here gives the same refusal
+    import bvphys.learn.sweep as sweep_module
+
+    monkeypatch.setattr(
+        sweep_module, "make_executor", functools.partial(sweep_module.make_executor, timeout=1.0)
+    )
     sc = tmp_path / "s.toml"
     sc.write_text('[experiment]\nkind = "fig2"\nsigmas = [0.0]\nruns = 1\n')
     code = main(
