@@ -89,7 +89,7 @@ def run_f(method: str, sigma: float, budget_s: float) -> tuple[Controller, dict[
             sigma,
             durations=(8.0,),
             trajectories=4000,
-            trials=50,
+            trials=4000,  # Table II's count per a: with the paper's 50 the choice is noise
         )
         a = float(res["best"]["table2@8"]["a"])
         return LinearController(a=a), {"a": a}
