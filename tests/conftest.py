@@ -1,11 +1,22 @@
 """Test configuration: headless pygame and matplotlib, fixed seeds."""
 
 import os
+from pathlib import Path
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
+# The tests import bvphys from this checkout (pytest puts the root of the `tests` package
+# on sys.path). The processes they start (the CLI tests run the `bvphys` script) would
+# import the installed copy instead: code that may be older than the checkout, and with a
+# numba cache of its own, so a fresh environment compiled every kernel twice (about 2.5
+# minutes of a cold run). Put the checkout first on their path too.
+_CHECKOUT = str(Path(__file__).resolve().parent.parent)
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    [_CHECKOUT, *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
+)
 
 if os.environ.get("BVPHYS_TEST_WARM_KERNELS"):
     # Mutation testing (.ci/mutation) forks one process per mutant from a server that has
