@@ -58,6 +58,7 @@ def main() -> int:
     args = ap.parse_args()
     argued = tomllib.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
     rows = []
+    timeouts = 0  # of the killed, those stopped by mutmut's time limit
     survivors: list[tuple[str, str, str, str | None]] = []
     used = set()
     for path in walk_mutatable_files():
@@ -70,7 +71,7 @@ def main() -> int:
             status = status_by_exit_code[code]
             if status in KILLED:
                 counts["killed"] += 1
-                counts["by timeout"] += status == "timeout"
+                timeouts += status == "timeout"
                 continue
             diff = get_diff_for_mutant(name, path=path)
             change = change_of(diff)
@@ -82,7 +83,7 @@ def main() -> int:
             else:
                 counts[status] += 1
                 survivors.append((name, status, change, None))
-        total = sum(v for k, v in counts.items() if k != "by timeout")
+        total = sum(counts.values())
         live = total - counts["equivalent"]
         score = counts["killed"] / live if live else 1.0
         rows.append((module_of(path), total, counts, score))
@@ -116,7 +117,6 @@ def main() -> int:
     all_total = sum(r[1] for r in rows)
     all_killed = sum(r[2]["killed"] for r in rows)
     all_eq = sum(r[2]["equivalent"] for r in rows)
-    timeouts = sum(r[2]["by timeout"] for r in rows)
     out(
         f"\nIn all: {all_total} mutants, {all_killed} killed ({timeouts} of them by a timeout: "
         "the tests ran past mutmut's limit, timeout_multiplier 3 in pyproject.toml: an "
