@@ -14,7 +14,8 @@ import pytest
 
 from bvphys.model.controllers import LinearController
 
-BENCHMARKS = sorted((Path(__file__).parent.parent / "benchmarks").glob("bench_*.py"))
+BENCH_DIR = Path(__file__).parent.parent / "benchmarks"
+BENCHMARKS = sorted(BENCH_DIR.glob("bench_*.py"))
 
 
 def _load(path: Path) -> ModuleType:
@@ -38,8 +39,8 @@ def test_every_benchmark_imports_and_has_a_main(path: Path) -> None:
 
 
 def test_the_physics_and_kinematic_rates_run() -> None:
-    physics = _load(Path(__file__).parent.parent / "benchmarks" / "bench_physics.py")
+    physics = _load(BENCH_DIR / "bench_physics.py")
     assert physics.batched_rate(20, 2) > 0
     assert physics.plain_rate(5, 1) > 0
-    kinematic = _load(Path(__file__).parent.parent / "benchmarks" / "bench_kinematic.py")
+    kinematic = _load(BENCH_DIR / "bench_kinematic.py")
     assert kinematic.rate("kinematic", LinearController(), 50, 2) > 0
