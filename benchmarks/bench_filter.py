@@ -58,8 +58,8 @@ def main() -> None:
     )
     for name, (plain, filt) in ctrls.items():
         for backend in ("kinematic", "sde"):
-            a = rate(plain, backend, "kernels")
-            b = rate(filt, backend, "kernels")
+            a = rate(plain, backend, "compiled")
+            b = rate(filt, backend, "compiled")
             c = rate(filt, backend, "numpy", repeats=1)
             print(f"{name:10s} {backend:9s} {a:8.1f} {b:9.1f} {b / a:6.2f} {c:13.1f}", flush=True)
 

@@ -41,7 +41,7 @@ def seeker() -> None:
     sk = BayesSeeker.for_world(world)
     start = (-2.8, 1.2, 0.0)
     simulate(world, sk, np.tile(start, (8, 1)), 0.2, 0.05, 0, sigma=0.1)  # compile
-    for engine, b in (("kernels", 4000), ("numpy", 200)):
+    for engine, b in (("compiled", 4000), ("numpy", 200)):
         t = time.perf_counter()
         simulate(world, sk, np.tile(start, (b, 1)), 8.0, 0.05, 0, sigma=0.1, engine=engine)
         dt = time.perf_counter() - t

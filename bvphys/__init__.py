@@ -39,7 +39,7 @@ Main entry points:
   controller may carry (``filter=``); :func:`filtered_moments`, the 5-D moment equations.
 * The ladder (beyond the paper): :class:`SteerController` (decoupled speed and
   steering, optionally on two timescales) and :class:`BayesSeeker` (a grid posterior
-  over the source: the reference for what the sensors know); :data:`AnyController` is
+  over the source: the reference for what the sensors know); :data:`Controller` is
   any class ``simulate`` and ``evaluate`` drive.
 """
 
@@ -56,7 +56,8 @@ __version__ = "0.1.0"
 #: ``import bvphys`` and the CLI's start stay light (no numba, pymunk or scipy until a
 #: name that needs them is used).
 _EXPORTS = {
-    "Controller": "bvphys.model.controllers",
+    "Controller": "bvphys.model.protocol",
+    "Start": "bvphys.model.protocol",
     "LinearController": "bvphys.model.controllers",
     "RBFBatch": "bvphys.model.controllers",
     "RBFController": "bvphys.model.controllers",
@@ -69,7 +70,6 @@ _EXPORTS = {
     "SensorFilter": "bvphys.model.filters",
     "SteerController": "bvphys.model.steer",
     "BayesSeeker": "bvphys.model.seeker",
-    "AnyController": "bvphys.model.classes",
     "filtered_moments": "bvphys.analysis.filtered_moments",
     "Rollout": "bvphys.sim.rollout",
     "simulate": "bvphys.sim.rollout",
@@ -100,10 +100,10 @@ if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario, load_scenario
     from bvphys.io.training import CmaesSettings, SpsaSettings, TrainParams, train_params
     from bvphys.learn.trainer import Trainer
-    from bvphys.model.classes import AnyController
-    from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+    from bvphys.model.controllers import LinearController, RBFBatch, RBFController
     from bvphys.model.filters import SensorFilter
     from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
+    from bvphys.model.protocol import Controller, Start
     from bvphys.model.seeker import BayesSeeker
     from bvphys.model.steer import SteerController
     from bvphys.model.stimulus import Source, Stimulus
@@ -117,7 +117,6 @@ __getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
 
 
 __all__ = [
-    "AnyController",
     "BayesSeeker",
     "SteerController",
     "BvphysError",
@@ -139,6 +138,7 @@ __all__ = [
     "SensorFilter",
     "SimState",
     "Source",
+    "Start",
     "Stimulus",
     "Trainer",
     "VehicleParams",

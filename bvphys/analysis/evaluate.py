@@ -15,11 +15,11 @@ poses we report
 * ``mean_final_pose`` — ``(x, y, theta)``, and ``lost_fraction`` — the fraction that ever
   had its heading more than 90 degrees off the source.
 
-All sigmas run as one batch, so an 11-sigma table costs one pass. The run is simulated
-in two pieces, the last ``stay_window`` recorded; the state carries the noise key and
-the step count (counter-based noise), so the pieces draw what one run would and the
-final poses are the same to the last bit (the physics backend, whose bodies carry
-velocities, runs in one recorded piece instead).
+All sigmas run as one batch, so an 11-sigma table costs one pass, and each is one run
+that keeps its trailing ``stay_window`` (:class:`~bvphys.sim.saveat.SaveAt`);
+:func:`evaluate_times` gives the figures at several times of one run (success at 8 s
+and 20 s), from :func:`arrivals`, the one routine for success and arrival at several
+times that every experiment uses.
 """
 
 from __future__ import annotations
@@ -27,38 +27,25 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
-from typing import Any, NamedTuple, overload
+from typing import Any, overload
 
 import numpy as np
 from numpy.typing import NDArray
 
+from bvphys.analysis.stats import wilson_interval
 from bvphys.errors import BvphysError
-from bvphys.model.classes import AnyController
 from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from bvphys.sim.saveat import SaveAt
 from bvphys.sim.state import SimState
 
 FloatArray = NDArray[np.float64]
 
 #: "Arrived and stayed": S >= SUCCESS_THRESHOLD over the last this many time units.
 STAY_WINDOW = 2.0
-Z95 = 1.959963984540054
-
-
-def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion (default 95%)."""
-    if n <= 0:
-        raise BvphysError("a success rate needs at least one trial")
-    p = successes / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    # at 0 or n successes the bound is exactly 0 or 1 (the formula leaves rounding dust)
-    lo = 0.0 if successes == 0 else max(0.0, centre - half)
-    hi = 1.0 if successes == n else min(1.0, centre + half)
-    return lo, hi
 
 
 def summarize(
@@ -106,44 +93,75 @@ def _stayed(window_min: FloatArray, threshold: float) -> dict[str, Any]:
     return {"stayed_rate": k / n, "stayed_ci95": [lo, hi], "stayed": k}
 
 
-class Windowed(NamedTuple):
-    """What :func:`run_with_window` returns for B vehicles."""
+@dataclass(frozen=True)
+class Arrivals:
+    """Where B vehicles are at J times of one run (:func:`arrivals`).
 
-    final_poses: FloatArray  # (B, 3)
-    lost: NDArray[np.bool_]  # (B,)
-    contacts: NDArray[np.int64]  # (B,)
-    low: FloatArray  # (B,) least true stimulus over the window
-    state: SimState  # the state at the end (continue a run from it)
+    Attributes:
+        times: ``(J,)`` the times (time units).
+        poses: ``(J, B, 3)`` the poses there.
+        low: ``(J, B)`` the least true stimulus over the window ending at each time.
+        lost: ``(J, B)`` lost the source by each time.
+        contacts: ``(B,)`` steps touching an obstacle over the whole run (physics).
+        state: the run's final state.
+        values: ``fn`` of the controller state at each time (where asked for).
+    """
+
+    times: tuple[float, ...]
+    poses: FloatArray
+    low: FloatArray
+    lost: NDArray[np.bool_]
+    contacts: NDArray[np.int64]
+    state: SimState
+    values: tuple[Any, ...] = ()
+
+    def stimulus(self, world: World) -> FloatArray:
+        """``(J, B)`` the true stimulus at each vehicle's pose at each time."""
+        return world.stimulus.value(self.poses[..., 0], self.poses[..., 1])
+
+    def success(self, world: World, threshold: float = SUCCESS_THRESHOLD) -> NDArray[np.bool_]:
+        """``(J, B)`` Table II's success: true S >= ``threshold`` at each time."""
+        return self.stimulus(world) >= threshold
+
+    def stayed(self, threshold: float = SUCCESS_THRESHOLD) -> NDArray[np.bool_]:
+        """``(J, B)`` arrived and stayed: S >= ``threshold`` over each window."""
+        return self.low >= threshold
 
 
-def run_with_window(
+def arrivals(
     world: World,
-    controller: AnyController,
+    controller: Controller,
     poses0: FloatArray | None,
-    duration: float,
+    times: Sequence[float],
     h: float,
     rng: RNGLike,
+    *,
     window: float = STAY_WINDOW,
+    fn: Any = None,
     state: SimState | None = None,
     **kw: Any,
-) -> Windowed:
-    """Run B vehicles as :func:`simulate` would (from ``poses0 (B, 3)`` or ``state``),
-    unrecorded, and return the final poses ``(B, 3)``, the lost flags and contact counts
-    ``(B,)``, the least true stimulus ``(B,)`` of each vehicle over the last ``window``
-    (time units; all of a shorter run), and the final state: the run is two segments, the
-    second continuing the first's state."""
+) -> Arrivals:
+    """One run of B vehicles (as :func:`simulate` takes them, ``kw`` its options) to the
+    last of ``times`` (time units), keeping the poses at each time and every step of the
+    ``window`` before it (clipped at the run's start): the poses, the least true
+    stimulus over each window, and ``fn`` of the controller state at each time."""
+    ts = tuple(float(t) for t in times)
+    if not ts or any(t <= 0 for t in ts):
+        raise BvphysError(f"arrival times must be > 0, got {list(ts)}")
+    save = SaveAt(ts=ts, spans=tuple((max(0.0, t - window), t) for t in ts), fn=fn)
+    roll = simulate(world, controller, poses0, max(ts), h, rng, save=save, state=state, **kw)
     stim = world.stimulus
-    rng = as_generator(rng)
-    start = max(0.0, duration - window)
-    if kw.get("backend") == "physics" or start <= 0.0:
-        roll = simulate(world, controller, poses0, duration, h, rng, state=state, **kw)
-        path = roll.poses[steps_for(start, h) if start > 0 else 0 :]
-        low = stim.value(path[..., 0], path[..., 1]).min(axis=0)
-        return Windowed(roll.final_poses, roll.lost, roll.contacts, low, roll.state)
-    head = simulate(world, controller, poses0, start, h, rng, record=False, state=state, **kw)
-    tail = simulate(world, controller, None, duration - start, h, rng, state=head.state, **kw)
-    low = stim.value(tail.poses[..., 0], tail.poses[..., 1]).min(axis=0)
-    return Windowed(tail.final_poses, tail.lost, tail.contacts, low, tail.state)
+    poses = np.stack([roll.at(t) for t in ts])
+    low = np.stack(
+        [
+            stim.value(seg[..., 0], seg[..., 1]).min(axis=0)
+            for seg in (roll.between(max(0.0, t - window), t) for t in ts)
+        ]
+    )
+    # lost by time t: not alive at t (alive turns false at the first lost pose and stays)
+    rows = roll.steps.searchsorted([steps_for(t, h) for t in ts])
+    lost = ~roll.alive[rows]
+    return Arrivals(ts, poses, low, lost, roll.contacts, roll.state, roll.values)
 
 
 @dataclass(frozen=True)
@@ -243,8 +261,8 @@ class Evaluation(Sequence[SigmaResult]):
 
 def evaluate(
     world: World,
-    controller: AnyController,
-    sigmas: Sequence[float],
+    controller: Controller,
+    sigmas: Sequence[float] | float,
     *,
     start: Sequence[float],
     trajectories: int,
@@ -267,9 +285,45 @@ def evaluate(
     Returns an :class:`Evaluation`: one :class:`SigmaResult` per sigma (see
     :func:`summarize` for the figures).
     """
+    return evaluate_times(
+        world,
+        controller,
+        sigmas,
+        start=start,
+        trajectories=trajectories,
+        durations=(duration,),
+        h=h,
+        rng=rng,
+        backend=backend,
+        threshold=threshold,
+        threads=threads,
+        stay_window=stay_window,
+        engine=engine,
+    )[0]
+
+
+def evaluate_times(
+    world: World,
+    controller: Controller,
+    sigmas: Sequence[float] | float,
+    *,
+    start: Sequence[float],
+    trajectories: int,
+    durations: Sequence[float],
+    h: float = 0.05,
+    rng: RNGLike = None,
+    backend: str = "kinematic",
+    threshold: float = SUCCESS_THRESHOLD,
+    threads: int = 1,
+    stay_window: float = STAY_WINDOW,
+    engine: str = "auto",
+) -> tuple[Evaluation, ...]:
+    """:func:`evaluate` at each of ``durations`` (time units) of one run: one
+    :class:`Evaluation` per duration, the later ones continuing the earlier (success
+    at 8 s and at 20 s of the same vehicles)."""
     if trajectories < 1:
         raise BvphysError(f"trajectories must be >= 1, got {trajectories}")
-    sig = np.asarray(list(sigmas), dtype=float)
+    sig = np.atleast_1d(np.asarray(sigmas, dtype=float))
     if sig.ndim != 1 or sig.size == 0:
         raise BvphysError("give at least one sigma")
     if np.any(sig < 0) or not np.all(np.isfinite(sig)):
@@ -278,31 +332,34 @@ def evaluate(
         raise BvphysError(f"the start pose must be X,Y,THETA, got {list(start)}")
     b = trajectories * sig.size
     poses0 = np.tile(np.asarray(start, dtype=float), (b, 1))
-    final_poses, lost_all, contacts_all, low, _ = run_with_window(
+    got = arrivals(
         world,
         controller,
         poses0,
-        duration,
+        durations,
         h,
         rng,
-        stay_window,
+        window=stay_window,
         backend=backend,
         sigma=np.repeat(sig, trajectories),
         threads=threads,
         engine=engine,
     )
-    final = final_poses.reshape(sig.size, trajectories, 3)
-    lost = lost_all.reshape(sig.size, trajectories)
-    contacts = contacts_all.reshape(sig.size, trajectories)
-    lows = low.reshape(sig.size, trajectories)
+    contacts = got.contacts.reshape(sig.size, trajectories)
     out = []
-    for i, s in enumerate(sig):
-        row: dict[str, Any] = {"sigma": float(s), "duration": float(duration), "backend": backend}
-        row.update(summarize(world, final[i], lost[i], threshold, contacts[i], lows[i]))
-        for key in ("success_ci95", "stayed_ci95", "mean_final_pose"):
-            row[key] = tuple(row[key])
-        out.append(SigmaResult(**row))
-    return Evaluation(tuple(out))
+    for j, dur in enumerate(got.times):
+        lost = got.lost[j].reshape(sig.size, trajectories)
+        final = got.poses[j].reshape(sig.size, trajectories, 3)
+        lows = got.low[j].reshape(sig.size, trajectories)
+        rows = []
+        for i, s in enumerate(sig):
+            row: dict[str, Any] = {"sigma": float(s), "duration": float(dur), "backend": backend}
+            row.update(summarize(world, final[i], lost[i], threshold, contacts[i], lows[i]))
+            for key in ("success_ci95", "stayed_ci95", "mean_final_pose"):
+                row[key] = tuple(row[key])
+            rows.append(SigmaResult(**row))
+        out.append(Evaluation(tuple(rows)))
+    return tuple(out)
 
 
 #: The paper's start poses: Table I (and Fig. 4) and Table II (and Fig. 5).
@@ -312,7 +369,7 @@ TABLE2_START = (-2.8, 1.2, 0.0)
 
 def evaluate_tables(
     world: World,
-    controller: AnyController,
+    controller: Controller,
     sigmas: Sequence[float],
     duration: float,
     trajectories: int,

@@ -19,7 +19,7 @@ BUILT_IN = ("naive", "line", "rbf", "steer", "bayes")
 
 if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario
-    from bvphys.model.classes import AnyController
+    from bvphys.model.protocol import Controller
     from bvphys.viz.viewer import Setup
 
 
@@ -91,7 +91,7 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     ctx = RunContext(seed, cache)
     panels = []
     for name in names:
-        ctrl: AnyController
+        ctrl: Controller
         if name in BUILT_IN:
             ctrl = build_controller(
                 name,

@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 from bvphys.analysis.evaluate import TABLE2_START, wilson_interval
 from bvphys.envs.braitenberg import BraitenbergVectorEnv
 from bvphys.envs.params import DIFF_SCALE
-from bvphys.model.classes import AnyController
 from bvphys.model.params import NoiseParams
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import run_seed
 
 __all__ = [
@@ -98,7 +98,7 @@ def line_policy(a: float = 1.0, s0: float = 4.0, v_max: float = 4.0) -> Policy:
 
 
 def controller_policy(
-    controller: AnyController,
+    controller: Controller,
     start: tuple[float, float, float] = TABLE2_START,
     sigma: float = 0.0,
     h: float = 0.05,

@@ -31,9 +31,9 @@ from bvphys.io.beyond import BeyondParams
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.scenario import Scenario
 from bvphys.learn.sweep import make_executor, sweep
-from bvphys.model.classes import AnyController
 from bvphys.model.controllers import LinearController
 from bvphys.model.filters import filter_of
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import seed_of
 from bvphys.viz.plots import beyond_frontier_figure, frontier_figure, save_figure, tau_figure
 
@@ -49,7 +49,7 @@ def _se(p: float, n: int) -> float:
 
 def _success_at(
     world: Any,
-    ctrl: AnyController,
+    ctrl: Controller,
     sigma: float,
     n: int,
     seed: int,
@@ -74,7 +74,7 @@ def _success_at(
 
 
 def _success(
-    world: Any, ctrl: AnyController, sigma: float, n: int, seed: int, threads: int = 1
+    world: Any, ctrl: Controller, sigma: float, n: int, seed: int, threads: int = 1
 ) -> float:
     return _success_at(world, ctrl, sigma, n, seed, T8, threads)
 
@@ -158,7 +158,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     grid_sigmas = sorted({*bp.tau_sigmas, last})
     grid = line_grid(scenario, bp, grid_sigmas, seed_of(grid_ss), ctx.threads)
     best_line = max(grid[last], key=lambda g: g["success"])
-    ctrls: dict[str, AnyController] = {
+    ctrls: dict[str, Controller] = {
         name: get_controller(scenario, name, ctx) for name in ex.controllers
     }
     ctrls[f"best filtered line a={best_line['a']:g}, tau={best_line['tau']:g}"] = _line(

@@ -14,7 +14,7 @@ from bvphys.io.controllers import build_controller
 from bvphys.io.files import write_csv, write_json
 from bvphys.io.scenario import ControllerSpec, Scenario, load_scenario
 from bvphys.io.training import QUICK
-from bvphys.model.classes import AnyController
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import seed_of
 
 
@@ -129,7 +129,7 @@ class RunContext:
         return QUICK.get(preset, "quick")
 
 
-def _built(scenario: Scenario, spec: ControllerSpec) -> AnyController:
+def _built(scenario: Scenario, spec: ControllerSpec) -> Controller:
     """A ``[controllers.NAME]`` that is not trained: built or loaded from its file, in
     the scenario's world (the seeker knows it)."""
     return build_controller(
@@ -143,7 +143,7 @@ def _built(scenario: Scenario, spec: ControllerSpec) -> AnyController:
     )
 
 
-def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> AnyController:
+def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller:
     """The controller ``name`` of the scenario: built in, loaded from a file, or trained.
 
     A controller with ``train = "..."`` is trained with that scenario into

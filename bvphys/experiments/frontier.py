@@ -29,8 +29,8 @@ from bvphys.experiments.common import Result, RunContext, Table, get_controller
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.scenario import FrontierParams, Scenario
 from bvphys.learn.sweep import make_executor, sweep
-from bvphys.model.classes import AnyController
 from bvphys.model.controllers import LinearController
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import seed_of
 from bvphys.viz.plots import frontier_figure, save_figure
 
@@ -86,7 +86,7 @@ def _groups(scenario: Scenario, fp: FrontierParams) -> list[dict[str, Any]]:
 
 
 def _evaluate(
-    scenario: Scenario, ctrl: AnyController, sigma: float, seed: int, n: int, threads: int = 1
+    scenario: Scenario, ctrl: Controller, sigma: float, seed: int, n: int, threads: int = 1
 ) -> dict[str, dict[str, Any]]:
     """Success and arrived-and-stayed rates at 8 s and 20 s from the experiment's start,
     on noise from ``seed`` (the same for every controller at a sigma: paired), with

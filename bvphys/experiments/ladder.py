@@ -49,9 +49,9 @@ from bvphys.io.progress import say
 from bvphys.io.scenario import Scenario
 from bvphys.learn import ladder as learn
 from bvphys.learn.sweep import make_executor
-from bvphys.model.classes import AnyController
 from bvphys.model.controllers import LinearController
 from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import seed_of
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.world import World
@@ -68,7 +68,7 @@ QUICK_SIGMAS = (0.1, 0.2)
 
 def measure(
     world: World,
-    ctrl: AnyController,
+    ctrl: Controller,
     sigma: float,
     n: int,
     seed: int,

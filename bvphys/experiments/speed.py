@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from bvphys.model.classes import AnyController
 from bvphys.model.controllers import RBFBatch, RBFController
+from bvphys.model.protocol import Controller
 from bvphys.sim.rollout import World, simulate
 
 #: Each figure is the best of this many timed runs (the machine is shared; the best run
@@ -44,7 +44,7 @@ def ceiling(b: int, reps: int) -> float:
     return reps * b * 2 / best / 2
 
 
-def controller(b: int, per_candidate: bool, rng: np.random.Generator) -> AnyController:
+def controller(b: int, per_candidate: bool, rng: np.random.Generator) -> Controller:
     """The timed controller: the paper's RBF line perturbed (weights +- 0.2), or B
     candidates of it (weights + N(0, 0.2^2) each)."""
     base = RBFController.fit_line()
@@ -89,10 +89,10 @@ def rate(
 
 def _worker(args: tuple[str, int, int, int]) -> float:
     backend, b, steps, seed = args
-    _timed_runs(backend, "kernels", b, min(steps, 20), 1, seed, 1)  # load the kernels
+    _timed_runs(backend, "compiled", b, min(steps, 20), 1, seed, 1)  # load the kernels
     _BARRIER.wait()  # all processes start the timed runs together
     t = time.perf_counter()
-    _timed_runs(backend, "kernels", b, steps, 1, seed, REPEATS)
+    _timed_runs(backend, "compiled", b, steps, 1, seed, REPEATS)
     return time.perf_counter() - t
 
 
@@ -133,10 +133,12 @@ def measure(batches: tuple[int, ...], threads: int = 2) -> list[Row]:
                     "batch": b,
                     "ceiling": ceiling(b, steps),
                     "numpy": rate(backend, "numpy", b, max(10, steps // 8)),
-                    "kernels": rate(backend, "kernels", b, steps),
-                    "kernels_threads": rate(backend, "kernels", b, steps, threads=threads),
+                    "kernels": rate(backend, "compiled", b, steps),
+                    "kernels_threads": rate(backend, "compiled", b, steps, threads=threads),
                     "kernels_processes": rate_processes(backend, b, steps, threads),
-                    "kernels_per_candidate": rate(backend, "kernels", b, steps, per_candidate=True),
+                    "kernels_per_candidate": rate(
+                        backend, "compiled", b, steps, per_candidate=True
+                    ),
                     "threads": threads,
                 }
             )
@@ -176,7 +178,7 @@ def table(
         lines.append(f"{backend}:")
         lines.append(" ".join(f"{h:>9}" for h in head))
         for r in (r for r in rows if r["backend"] == backend):
-            vals = [float(r[k]) for k in ("ceiling", "numpy", "kernels", "kernels_threads")]
+            vals = [float(r[k]) for k in ("ceiling", "numpy", "compiled", "kernels_threads")]
             vals.append(float(r["kernels_processes"]))
             vals.append(float(r["kernels_per_candidate"]))
             c, nb = vals[0], vals[2]

@@ -1,16 +1,35 @@
-"""Codes the compiled kernels use to tell controller kinds apart (one definition), and
-the condition an RBF must meet to run compiled."""
+"""Codes the compiled kernels use to tell controller forms apart (one definition): the
+kernels' dispatch on the controller class, and the condition an RBF must meet to run
+compiled."""
 
 from __future__ import annotations
 
 import functools
+from typing import Any
 
 import numpy as np
+
+from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 
 #: ``F(s) = a (s0 - s)``.
 LINE = 0
 #: The RBF network of eq. (6) with equally spaced centres.
 RBF = 1
+
+#: The classes whose whole closed loop the block kernels compile, by their exact class (a
+#: subclass may change F, so it runs on the numpy engine).
+FORMS: dict[type, int] = {LinearController: LINE, RBFController: RBF, RBFBatch: RBF}
+
+
+def form_of(controller: Any) -> int | None:
+    """LINE or RBF for a controller the block kernels can run (ipsilateral, an RBF with
+    uniform centres), else None."""
+    form = FORMS.get(type(controller))
+    if form is None or controller.wiring != "ipsilateral":
+        return None
+    if form == RBF and uniform_spacing(controller.centres) is None:
+        return None
+    return form
 
 
 @functools.lru_cache(maxsize=256)

@@ -33,9 +33,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from bvphys.kernels.codes import LINE, RBF, uniform_spacing
+from bvphys.kernels.codes import LINE, RBF, form_of, uniform_spacing
 from bvphys.kernels.vecmath import FLAGS, vexp
-from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+from bvphys.model.controllers import Connection
 
 FloatArray = NDArray[np.float64]
 
@@ -51,7 +51,7 @@ _U0 = np.uint64(0)
 _U1 = np.uint64(1)
 
 
-def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | None:
+def rbf_poly(controller: Connection) -> tuple[int, FloatArray, FloatArray] | None:
     """``(kind, scalars (6,), coefficients (NMAX, R))`` for the SIMD kernels, or None.
 
     Line: scalars ``[a, s0, 0, 0, 0, 0]``, no coefficients. RBF: scalars ``[c_0, 1/w,
@@ -60,10 +60,11 @@ def rbf_poly(controller: Controller) -> tuple[int, FloatArray, FloatArray] | Non
     R = B for an :class:`RBFBatch`). None if the centres are not uniform, N > NMAX or
     ``m kappa > MK_MAX``.
     """
-    if isinstance(controller, LinearController):
+    form = form_of(controller)
+    if form == LINE:
         line = np.array([controller.a, controller.s0, 0.0, 0.0, 0.0, 0.0])
         return LINE, line, np.zeros((NMAX, 1))
-    if not isinstance(controller, RBFController | RBFBatch):
+    if form is None:
         return None
     c = controller.centres_array
     n = c.size

@@ -20,17 +20,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.kernels import simd
+from bvphys.kernels.codes import form_of
 from bvphys.kernels.rbfpoly import SHORT, horner_terms, rbf_poly
 from bvphys.kernels.scalar import (
     HAVE_NUMBA,
     _block_parallel,
     _block_serial,
     controller_code,
-    controller_kind,
     wheel_forces,
 )
-from bvphys.model.classes import AnyController
-from bvphys.model.controllers import Controller, LinearController
+from bvphys.model.controllers import Connection, LinearController
 from bvphys.model.filters import has_filter
 from bvphys.model.world import World
 
@@ -75,17 +74,20 @@ _NO_RECORD = Record(
 )
 
 
-def supported(
-    controller: AnyController, world: World | None = None, filtered: bool | None = None
-) -> bool:
-    """Whether the compiled kernels can run ``controller`` (a line, or an RBF / RBF batch
-    with equally spaced centres) in ``world``. A controller with a sensor filter
-    (``filtered``, default: whether it has one) runs in the SIMD kernels only (one light
-    source); elsewhere on the numpy engine."""
-    if not HAVE_NUMBA or controller_kind(controller) is None:
+def supported(controller: Any, world: World, filtered: bool | None = None) -> bool:
+    """Whether the block kernels can run ``controller`` (a line, or an RBF / RBF batch
+    with equally spaced centres, ipsilateral) in ``world``. A controller that filters
+    its readings (``filtered``, default: whether it has a filter) runs in the SIMD
+    kernels only (one light source); elsewhere on the numpy engine. The kernels clip
+    each wheel at 0 alone: a body with a top speed (or without the clip) takes the
+    numpy engine."""
+    if not HAVE_NUMBA or form_of(controller) is None:
+        return False
+    veh = world.vehicle
+    if not veh.clip_wheels or veh.v_max is not None:
         return False
     if has_filter(controller) if filtered is None else filtered:
-        return world is not None and world.stimulus.params_array().shape[0] == 1
+        return world.stimulus.params_array().shape[0] == 1
     return True
 
 
@@ -148,7 +150,7 @@ class KernelPlan:
 def plan(
     backend: str,
     world: World,
-    controller: Controller,
+    controller: Connection,
     sigma: FloatArray,
     h: float,
     terminate: bool,

@@ -25,9 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.kernels.codes import LINE, RBF, uniform_spacing
-from bvphys.model.classes import AnyController
-from bvphys.model.controllers import LinearController, RBFBatch, RBFController
+from bvphys.kernels.codes import LINE, RBF, form_of, uniform_spacing
 
 try:  # numba is a dependency, but keep the reference path usable without it
     from numba import njit, prange
@@ -39,19 +37,7 @@ except ImportError:  # pragma: no cover
 FloatArray = NDArray[np.float64]
 
 
-def controller_kind(controller: AnyController) -> int | None:
-    """The kernels' code of ``controller`` (LINE or RBF), or None if they cannot run it
-    (the check of :func:`controller_code`, without building its arrays)."""
-    if not controller.ipsilateral:
-        return None
-    if isinstance(controller, LinearController):
-        return LINE
-    if isinstance(controller, RBFController | RBFBatch):
-        return RBF if uniform_spacing(controller.centres) is not None else None
-    return None
-
-
-def controller_code(controller: AnyController) -> tuple[int, FloatArray] | None:
+def controller_code(controller: Any) -> tuple[int, FloatArray] | None:
     """``(kind, params (R, P))`` for the kernels, or None if the controller is not supported.
 
     One row (R = 1) is shared by all vehicles; an :class:`RBFBatch` gives one row per
@@ -59,15 +45,13 @@ def controller_code(controller: AnyController) -> tuple[int, FloatArray] | None:
     exp(-kappa^2)]`` (uniform centres only). The kernels wire each sensor to its own
     wheel: a contralateral controller runs on the numpy engine.
     """
-    if not controller.ipsilateral:
-        return None
-    if isinstance(controller, LinearController):
+    form = form_of(controller)
+    if form == LINE:
         return LINE, np.array([[controller.a, controller.s0]])
-    if isinstance(controller, RBFController | RBFBatch):
+    if form == RBF:
         c = controller.centres_array
         spacing = uniform_spacing(controller.centres)
-        if spacing is None:
-            return None
+        assert spacing is not None
         kappa = spacing / controller.width
         w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))
         r = w.shape[0]

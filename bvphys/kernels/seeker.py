@@ -1,7 +1,7 @@
 """The Bayesian seeker's step, compiled: the posterior update is the ladder's hot loop.
 
 :class:`CompiledSeeker` wraps a :class:`bvphys.model.seeker.BayesSeeker` and has its
-``init_state`` / ``act``; ``act`` runs :func:`_step` over the batch (numba, one vehicle
+``init_start`` / ``act``; ``act`` runs :func:`_step` over the batch (numba, one vehicle
 after another, the G hypotheses of each vectorised). It computes what the numpy
 reference computes, in the same order per hypothesis (held to it at 1e-9 in
 ``tests/kernels/test_seeker_kernel.py``); the sums over hypotheses are in another order
@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.kernels.scalar import HAVE_NUMBA
-from bvphys.model.seeker import HEAD, BayesSeeker
+from bvphys.model.seeker import BayesSeeker, SeekerState
 
 FloatArray = NDArray[np.float64]
 #: log weight below which a hypothesis' weight is 0 (e^-700 ~ 1e-304, still normal)
@@ -124,7 +124,9 @@ if HAVE_NUMBA:
 
     @njit(**NO_NRT)
     def _step(
-        memory: Any,
+        pose: Any,
+        sigma: Any,
+        logpost: Any,
         readings: Any,
         h: float,
         gx: Any,
@@ -136,8 +138,8 @@ if HAVE_NUMBA:
         pts: Any,
         sums: Any,
     ) -> None:  # pragma: no cover - compiled
-        """One step of every vehicle, ``memory (B, 4 + G)`` in place (see
-        :meth:`BayesSeeker.act`); ``par`` = (g0, eta,
+        """One step of every vehicle, the state's ``pose (B, 3)`` and ``logpost (B, G)``
+        in place (see :meth:`BayesSeeker.act`; ``sigma (B,)`` read); ``par`` = (g0, eta,
         a11, a12, a22, nc0, nc1, delta, d, v_max, turn_gain, speed_gain, explore_sd,
         model_sd^2)."""
         half_delta = 0.5 * par[7]
@@ -145,15 +147,15 @@ if HAVE_NUMBA:
         for i in range(9):
             lpar[i] = par[i]
         lpar[8] = par[13]
-        for b in range(memory.shape[0]):
-            x, y, th = memory[b, 0], memory[b, 1], memory[b, 2]
-            lpar[7] = memory[b, 3]
+        for b in range(pose.shape[0]):
+            x, y, th = pose[b, 0], pose[b, 1], pose[b, 2]
+            lpar[7] = sigma[b]
             c, s = math.cos(th), math.sin(th)
             pts[0] = x - half_delta * s
             pts[1] = y + half_delta * c
             pts[2] = x + half_delta * s
             pts[3] = y - half_delta * c
-            row = memory[b, HEAD:]
+            row = logpost[b]
             if lpar[6] == 0.0:
                 _update_constant(row, gx, gy, lpar, pts, readings[b, 0], readings[b, 1], h)
             else:
@@ -175,14 +177,20 @@ if HAVE_NUMBA:
             commands[b, 0] = vl
             commands[b, 1] = vr
             fwd = 0.5 * (vl + vr)
-            memory[b, 0] = x + fwd * c * h
-            memory[b, 1] = y + fwd * s * h
-            memory[b, 2] = th + (vr - vl) / d * h
+            pose[b, 0] = x + fwd * c * h
+            pose[b, 1] = y + fwd * s * h
+            pose[b, 2] = th + (vr - vl) / d * h
 
 
 class CompiledSeeker:
-    """The compiled twin of a :class:`BayesSeeker`: the same ``init_state`` and an
-    ``act`` that runs :func:`_step` (module docstring). Anything else is the seeker's."""
+    """The compiled twin of a :class:`BayesSeeker`: the same ``init_start`` and an ``act``
+    that runs :func:`_step` (module docstring) on the state's own arrays, in place (a
+    4000-vehicle posterior is 300 MB: a fresh array each step spends more time on memory
+    traffic than on the arithmetic, and a copy doubles the run's memory). So the state
+    it is handed is the one it returns, changed: the twin belongs to one run, whose loop
+    passes each step's state on and never reads an older one (the loop copies the state
+    of stopped vehicles first, :func:`bvphys.sim.loop.block`). Anything else is the
+    seeker's."""
 
     def __init__(self, seeker: BayesSeeker) -> None:
         self.seeker = seeker
@@ -209,32 +217,23 @@ class CompiledSeeker:
         gx, gy = seeker.cells()
         self._gx, self._gy = np.ascontiguousarray(gx), np.ascontiguousarray(gy)
         self._scratch = np.empty(seeker.size)
-        self._own: FloatArray | None = None
-
-    def _buffer(self, memory: FloatArray) -> FloatArray:
-        """Where this step's memory goes: into the twin's own buffer, in place once
-        ``memory`` is that buffer (a 4000-vehicle posterior is 300 MB: a fresh array each
-        step spends more time on memory traffic than on the arithmetic). So a memory the
-        twin returned is overwritten by its next step: the twin belongs to one backend,
-        whose run passes each step's memory on and never reads an older one (stopped
-        vehicles' memories are kept by ``reference_block``, which then copies)."""
-        if memory is not self._own:
-            self._own = np.array(memory, dtype=np.float64, order="C")
-        return self._own
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.seeker, name)
 
+    def init_start(self, start: Any) -> SeekerState:
+        return self.seeker.init_start(start)
+
     def act(
-        self, memory: FloatArray | None, readings: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray]:
-        """As :meth:`BayesSeeker.act`, compiled."""
-        if memory is None:
-            return self.seeker.act(memory, readings, h)  # its one-line refusal
-        new = self._buffer(memory)
-        commands = np.empty((memory.shape[0], 2))
+        self, state: SeekerState, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, SeekerState]:
+        """As :meth:`BayesSeeker.act`, compiled, the state's arrays updated in place."""
+        own = _own(state)
+        commands = np.empty((own.pose.shape[0], 2))
         _step(
-            new,
+            own.pose,
+            own.sigma,
+            own.log_posterior,
             np.ascontiguousarray(readings, dtype=np.float64),
             float(h),
             self._gx,
@@ -246,12 +245,19 @@ class CompiledSeeker:
             np.empty(4),
             np.empty(5),
         )
-        return commands, new
+        return commands, own
 
 
-def compiled_actor(controller: Any) -> Any:
-    """The compiled twin of ``controller`` where the kernels have one (a
-    :class:`BayesSeeker`), else ``controller`` itself."""
-    if HAVE_NUMBA and isinstance(controller, BayesSeeker):
-        return CompiledSeeker(controller)
-    return controller
+def _own(state: SeekerState) -> SeekerState:
+    """``state`` itself where its arrays are C-contiguous float64 (the kernel's layout),
+    else a copy that is."""
+    arrays = (state.pose, state.sigma, state.log_posterior)
+    if all(a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable for a in arrays):
+        return state
+    return SeekerState(*(np.array(a, dtype=np.float64, order="C") for a in arrays))
+
+
+def compiled_seeker(seeker: BayesSeeker) -> CompiledSeeker | None:
+    """The compiled twin of ``seeker`` (the kernels' actor registry,
+    :mod:`bvphys.kernels.twins`), or None without numba."""
+    return CompiledSeeker(seeker) if HAVE_NUMBA else None

@@ -37,10 +37,10 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.io.ladder import RUNGS, Recipe
-from bvphys.model.classes import AnyController
 from bvphys.model.controllers import RBFBatch, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import seed_of
 from bvphys.model.steer import SteerBatch, SteerController
 from bvphys.model.world import World
@@ -82,7 +82,7 @@ def _taus(col: FloatArray) -> FloatArray:
     return np.exp(np.clip(col, *LOG_TAU))
 
 
-def batch(rung: str, world: World, theta: FloatArray, repeats: int) -> AnyController:
+def batch(rung: str, world: World, theta: FloatArray, repeats: int) -> Controller:
     """The controller of ``M * repeats`` vehicles, candidate m on rows ``m * repeats ...``
     of parameters ``theta (M, P)``."""
     t = np.repeat(np.asarray(theta, dtype=np.float64), repeats, axis=0)

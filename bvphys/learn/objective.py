@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import nnls
 
-from bvphys.analysis.evaluate import run_with_window
+from bvphys.analysis.evaluate import arrivals
 from bvphys.io.training import TrainParams
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 from bvphys.model.world import World
@@ -147,40 +147,23 @@ def episode_returns(
         returns = roll.returns.reshape(m, e)
         lost = roll.lost
     else:
-        # the true stimulus (success, arrival) at each reward time: run in segments (the
-        # state carries the noise key and step count, so segments draw what one run would); for
-        # arrival, the last stay_window of each segment as evaluate has it
+        # the true stimulus (success, arrival) at each reward time, of one run; for
+        # arrival, the stay_window before each time as evaluate has it
         times = params.times
-        poses, t0 = np.tile(starts, (m, 1)), 0.0
+        window = params.stay_window if params.reward == "stayed" else 0.0
+        got = arrivals(world, ctrl, np.tile(starts, (m, 1)), times, h, rng, window=window, **kw)
+        value = got.stimulus(world)  # (J, M E)
+        if params.reward == "success":
+            value = (value >= params.success_threshold).astype(np.float64)
+        elif params.reward == "stayed":
+            ok = got.success(world, params.success_threshold)
+            value = (ok & got.stayed(params.success_threshold)).astype(np.float64)
         total = np.zeros(m * e)
-        state = None  # the run's state, carried from segment to segment
-        for i, t in enumerate(times):
-            stayed = np.ones(m * e, dtype=bool)
-            if t > t0 + 1e-12:
-                start = poses if state is None else None
-                if params.reward == "stayed":
-                    poses, _, _, low, state = run_with_window(
-                        world, ctrl, start, t - t0, h, rng, params.stay_window, state, **kw
-                    )
-                    stayed = low >= params.success_threshold
-                else:
-                    roll = simulate(
-                        world, ctrl, start, t - t0, h, rng, record=False, state=state, **kw
-                    )
-                    poses, state = roll.final_poses, roll.state
-                t0 = t
-            value = world.stimulus.value(poses[:, 0], poses[:, 1])
-            if params.reward == "success":
-                value = (value >= params.success_threshold).astype(np.float64)
-            elif params.reward == "stayed":
-                value = ((value >= params.success_threshold) & stayed).astype(np.float64)
-            if params.reward_weights:
-                total += params.time_weights[i] * value
-            else:
-                total += value
+        for i in range(len(times)):  # in time order, as the weights are
+            total += params.time_weights[i] * value[i] if params.reward_weights else value[i]
         if not params.reward_weights:
             total /= len(times)
         returns = total.reshape(m, e)
-        lost = np.zeros(m * e, dtype=bool) if state is None else state.lost
+        lost = got.lost[-1]
     completed = (~lost).reshape(m, e).mean(axis=1)
     return returns, completed

@@ -7,15 +7,17 @@ eqs. 3-5), ``obstacles`` (shapes as geometry), ``world`` (:class:`World`, the lo
 criterion).
 """
 
-from bvphys.model.controllers import Controller, LinearController, RBFBatch, RBFController
+from bvphys.model.controllers import Connection, LinearController, RBFBatch, RBFController
 from bvphys.model.obstacles import Box, Circle, Obstacle, Polygon, Segment
 from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
+from bvphys.model.protocol import Controller, Start
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World, heading_ok
 
 __all__ = [
     "Box",
     "Circle",
+    "Connection",
     "Controller",
     "LinearController",
     "NoiseParams",
@@ -26,6 +28,7 @@ __all__ = [
     "RBFController",
     "Segment",
     "Source",
+    "Start",
     "Stimulus",
     "VehicleParams",
     "World",

@@ -11,29 +11,26 @@ All methods take an array ``s`` of any shape (stimulus units) and return that sh
 
 Each controller has ``to_json``; files are read back by :mod:`bvphys.io.controllers`.
 
-**Controllers are parameters plus state** (brax / gymnax shape). A controller object is
-frozen: its parameters. What it remembers between steps, its *memory* ``(B, k)`` (or None
-for a memoryless F), lives in the simulation state (:class:`bvphys.sim.state.SimState`)
-and goes through two pure methods, the protocol every backend drives:
-
-* ``init_state(s_true (B, 2), sigma (B,), noise, h, draw, poses) -> memory | None`` from
-  the true readings at the start poses ``(B, 3)`` (``draw()`` gives ``(B, 2)`` standard
-  normals from the settling stream, called only if needed; a vehicle that dead-reckons,
-  the Bayesian seeker, starts from ``poses``);
-* ``act(memory, readings (B, 2), h) -> (commands (B, 2), memory)``: the wheel commands
-  before the body clips them (speed units), and the new memory.
+**Controllers are parameters plus state** (the protocol of :mod:`bvphys.model.protocol`).
+A controller object is frozen: its parameters. What it remembers between steps, its
+*state*, lives in the simulation state (:class:`bvphys.sim.state.SimState`) and goes
+through the protocol's pure methods: ``init`` / ``init_start`` make it, ``act(state,
+readings (B, 2), h) -> (commands (B, 2), state)`` advances it (the commands are the wheel
+speeds before the body clips them, speed units). A memoryless F has the state None.
 
 Beyond the paper, any controller may carry a sensor ``filter``
 (:class:`bvphys.model.filters.SensorFilter`; an :class:`RBFBatch` per-vehicle ``taus``):
-its memory is then the filtered readings ``s~ (B, 2)`` and F acts on them instead of the
-raw ones. In JSON it is the optional key ``"filter": {"tau": 0.8}`` (seconds; ``"start":
-"raw"`` to start from one raw reading instead of settled). The analytic ``F, F', F''``
-stay for the SDE and moment code.
+its state is then a :class:`~bvphys.model.filters.FilterState`, the filtered readings
+``s~ (B, 2)``, and F acts on them instead of the raw ones. In JSON it is the optional
+key ``"filter": {"tau": 0.8}`` (seconds; ``"start": "raw"`` to start from one raw
+reading instead of settled). The analytic ``F, F', F''`` (capability ``connection``)
+stay for the SDE and moment code. ``v_max`` (optional, speed units) is the top wheel
+speed of the body a controller was made for (the ladder's 4): it travels with the
+controller and the body it drives must agree (capability ``body``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,14 +38,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.filters import (
-    SensorFilter,
-    filter_gains,
-    filter_update,
-    raw_memory,
-    settled_memory,
-)
-from bvphys.model.params import NoiseParams
+from bvphys.model.filters import Filtered, FilterState, SensorFilter, filter_update
+from bvphys.model.protocol import Start
 
 FloatArray = NDArray[np.float64]
 
@@ -87,13 +78,17 @@ def check_wiring(wiring: str) -> None:
         raise BvphysError(f"wiring must be one of {', '.join(WIRINGS)}, got {wiring!r}")
 
 
-class Connection:
-    """The state-holding protocol shared by the connection functions (module docstring):
-    a subclass gives ``F`` and its filter (``filter_taus`` and ``filter_start``), and may
-    be wired contralaterally (``wiring``: the left reading drives the right wheel)."""
+class Connection(Filtered):
+    """The state and act of the connection functions (module docstring): a subclass
+    gives ``F`` (with ``dF``, ``d2F``) and its filter (``filter`` or per-vehicle
+    ``taus``), and may be wired contralaterally (``wiring``: the left reading drives the
+    right wheel). Its state is None (no filter) or a
+    :class:`~bvphys.model.filters.FilterState`."""
 
     #: the default wiring (a subclass with a ``wiring`` field overrides it per instance)
     wiring: str = "ipsilateral"
+    #: the top wheel speed of the body it was made for (speed units), or None (any body)
+    v_max: float | None = None
 
     @property
     def ipsilateral(self) -> bool:
@@ -103,79 +98,49 @@ class Connection:
     def F(self, s: FloatArray) -> FloatArray:  # pragma: no cover - every subclass has one
         raise NotImplementedError
 
-    def filter_taus(self, b: int) -> FloatArray | None:
-        """``(B,)`` the filter's time constants (seconds) for B vehicles, or None."""
-        f: SensorFilter | None = getattr(self, "filter", None)
-        return None if f is None else np.full(b, f.tau)
+    def speed(self, s: FloatArray) -> FloatArray:
+        """``max(F(s), 0)``: the wheel never turns backwards."""
+        return np.maximum(self.F(s), 0.0)
 
-    @property
-    def filter_start(self) -> str:
-        """How the filter starts: ``settled`` or ``raw`` (:mod:`bvphys.model.filters`)."""
-        f: SensorFilter | None = getattr(self, "filter", None)
-        return "settled" if f is None else f.start
+    def init(self, readings: FloatArray, h: float) -> FilterState | None:
+        """The protocol's start from the first readings ``(B, 2)`` alone: None without a
+        filter, else a raw start (the first ``act`` takes its reading as it is)."""
+        gains = self.filter_gains(readings.shape[0], h)
+        return None if gains is None else FilterState(self.first_filtered(None, len(gains), gains))
 
-    def memory_gains(self, b: int, h: float) -> FloatArray | None:
-        """``(B,)`` the filter gains ``K``, or None when nothing is remembered (no filter,
-        or ``tau <= h`` for every vehicle: ``K = 1`` is the raw reading)."""
-        taus = self.filter_taus(b)
-        if taus is None:
-            return None
-        gains = filter_gains(taus, h)
-        return None if np.all(gains == 1.0) else gains
-
-    def keeps_memory(self, b: int, h: float) -> bool:
-        """Whether B vehicles with step ``h`` carry a memory between steps."""
-        return self.memory_gains(b, h) is not None
-
-    def init_state(
-        self,
-        s_true: FloatArray,
-        sigma: FloatArray,
-        noise: NoiseParams,
-        h: float,
-        draw: Callable[[], FloatArray],
-        poses: FloatArray | None = None,
-    ) -> FloatArray | None:
-        """The memory at the start from the true readings ``s_true (B, 2)`` and noise
-        intensities ``sigma (B,)``: None without a filter, the settled filter (one call of
-        ``draw() -> (B, 2)`` standard normals), or a raw start's NaN (no reading yet)."""
-        gains = self.memory_gains(s_true.shape[0], h)
-        if gains is None:
-            return None
-        return self.filter_memory(s_true, sigma, noise, h, draw, gains)
-
-    def filter_memory(
-        self,
-        s_true: FloatArray,
-        sigma: FloatArray,
-        noise: NoiseParams,
-        h: float,
-        draw: Callable[[], FloatArray],
-        gains: FloatArray,
-    ) -> FloatArray:
-        """The sensor filter's first memory ``(B, 2)`` with gains ``(B,)``: as
-        :attr:`filter_start` says, a raw start's NaN or a settled one (one ``draw()``)."""
-        if self.filter_start == "raw":
-            return raw_memory(s_true.shape[0])
-        return settled_memory(s_true, sigma, noise, draw(), gains, h)
+    def init_start(self, start: Start) -> FilterState | None:
+        """The start from what the vehicle knows (capability ``start``): None without a
+        filter, else the filter started as :attr:`filter_start` says (settled: one
+        ``start.settle()`` draw; raw: NaN until the first reading)."""
+        gains = self.filter_gains(start.batch_size, start.h)
+        return None if gains is None else FilterState(self.first_filtered(start, len(gains), gains))
 
     def act(
-        self, memory: FloatArray | None, readings: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray | None]:
-        """``(commands F(s~) (B, 2), new memory)`` from this step's noisy readings ``(B,
-        2)``; without memory the commands are ``F(s)`` of the readings themselves."""
-        if memory is None:
+        self, state: FilterState | None, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, FilterState | None]:
+        """``(commands F(s~) (B, 2), new state)`` from this step's noisy readings ``(B,
+        2)``; without a filter the commands are ``F(s)`` of the readings themselves."""
+        if state is None:
             return self._wired(self.F(readings)), None
-        seen = self.filtered(memory, readings, h)
-        return self._wired(self.F(seen)), seen
+        seen = self.filtered(state.values, readings, h)
+        return self._wired(self.F(seen)), FilterState(seen)
 
-    def filtered(self, memory: FloatArray, readings: FloatArray, h: float) -> FloatArray:
-        """The filtered readings ``(B, 2)``: one step of the filter from ``memory (B, 2)``
+    def filtered(self, values: FloatArray, readings: FloatArray, h: float) -> FloatArray:
+        """The filtered readings ``(B, 2)``: one step of the filter from ``values (B, 2)``
         with this step's ``readings (B, 2)``."""
-        gains = self.memory_gains(readings.shape[0], h)
-        if gains is None:  # pragma: no cover - a memory is only made with gains
-            raise BvphysError("this controller keeps no memory at this step size")
-        return filter_update(memory, readings, gains)
+        gains = self.filter_gains(readings.shape[0], h)
+        if gains is None:  # pragma: no cover - a state is only made with gains
+            raise BvphysError("this controller filters nothing at this step size")
+        return filter_update(values, readings, gains)
+
+    def top_speed(self, lo: float, hi: float) -> float:
+        """The largest wheel speed (speed units) it commands for readings in ``[lo,
+        hi]``: ``max(F(s), 0)`` on 201 points (capability ``top_speed``)."""
+        return float(np.max(self.speed(np.linspace(lo, hi, 201))))
+
+    def body_needs(self) -> dict[str, float]:
+        """The body it was made for (capability ``body``): ``v_max`` where it is set."""
+        return {} if self.v_max is None else {"v_max": self.v_max}
 
     def _wired(self, commands: FloatArray) -> FloatArray:
         """The commands per wheel ``(B, 2)``: as computed per sensor (ipsilateral), or
@@ -193,11 +158,12 @@ class LinearController(Connection):
     filter: SensorFilter | None = None
     #: ``ipsilateral`` (the paper's 3a) or ``contralateral`` (Braitenberg's 2b / 3b)
     wiring: str = "ipsilateral"
-
-    kind = "line"
+    #: the top wheel speed of the body it was made for (speed units), or None
+    v_max: float | None = None
 
     def __post_init__(self) -> None:
         check_wiring(self.wiring)
+        check_top(self.v_max)
         if not (abs(self.a) <= MAX_PARAMETER and abs(self.s0) <= MAX_PARAMETER):
             raise BvphysError(
                 f"a line needs finite a and s0 of at most {MAX_PARAMETER:g} in size, "
@@ -226,15 +192,24 @@ class LinearController(Connection):
 
     def to_json(self) -> dict[str, Any]:
         if (self.a, self.s0) == (1.0, 4.0):
-            return _with_wiring(with_filter({"type": "naive"}, self.filter), self.wiring)
+            return _with_body(with_filter({"type": "naive"}, self.filter), self)
         out = {"type": "line", "a": self.a, "s0": self.s0}
-        return _with_wiring(with_filter(out, self.filter), self.wiring)
+        return _with_body(with_filter(out, self.filter), self)
 
 
-def _with_wiring(out: dict[str, Any], wiring: str) -> dict[str, Any]:
-    """``out`` with the ``wiring`` key of a contralateral controller."""
-    if wiring != "ipsilateral":
-        out["wiring"] = wiring
+def check_top(v_max: float | None) -> None:
+    """A controller's ``v_max``: None or a speed in ``(0, MAX_PARAMETER]``."""
+    if v_max is not None and not (0 < v_max <= MAX_PARAMETER):
+        raise BvphysError(f"v_max must be a speed > 0 and <= {MAX_PARAMETER:g}, got {v_max}")
+
+
+def _with_body(out: dict[str, Any], ctrl: Connection) -> dict[str, Any]:
+    """``out`` with the ``wiring`` key of a contralateral controller and the ``v_max``
+    of a controller made for a body with a top speed."""
+    if ctrl.wiring != "ipsilateral":
+        out["wiring"] = ctrl.wiring
+    if ctrl.v_max is not None:
+        out["v_max"] = ctrl.v_max
     return out
 
 
@@ -263,11 +238,11 @@ class RBFController(Connection):
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
     filter: SensorFilter | None = None
     wiring: str = "ipsilateral"
-
-    kind = "rbf"
+    v_max: float | None = None
 
     def __post_init__(self) -> None:
         check_wiring(self.wiring)
+        check_top(self.v_max)
         c = np.asarray(self.centres, dtype=float)
         w = np.asarray(self.weights, dtype=float)
         if c.ndim != 1 or c.size == 0:
@@ -313,9 +288,11 @@ class RBFController(Connection):
         return cls(tuple(centres), width, tuple(w))
 
     def with_weights(self, weights: FloatArray) -> RBFController:
-        """Same centres, width, filter and wiring, new weights ``(N,)``."""
+        """Same centres, width, filter, wiring and body, new weights ``(N,)``."""
         w = tuple(np.asarray(weights, float))
-        return RBFController(self.centres, self.width, w, filter=self.filter, wiring=self.wiring)
+        return RBFController(
+            self.centres, self.width, w, filter=self.filter, wiring=self.wiring, v_max=self.v_max
+        )
 
     # -- evaluation ----------------------------------------------------------------
     @property
@@ -362,7 +339,7 @@ class RBFController(Connection):
             "weights": list(self.weights),
         }
         out.update({k: v for k, v in self.meta.items() if k not in out and k != "filter"})
-        return _with_wiring(with_filter(out, self.filter), self.wiring)
+        return _with_body(with_filter(out, self.filter), self)
 
 
 @dataclass(frozen=True)
@@ -378,8 +355,6 @@ class RBFBatch(Connection):
     weights: NDArray[np.float64] = field(compare=False)
     taus: NDArray[np.float64] | None = field(default=None, compare=False)
     taus_start: str = "settled"
-
-    kind = "rbf"
 
     @classmethod
     def stack(
@@ -438,6 +413,12 @@ class RBFBatch(Connection):
 
     def speed(self, s: FloatArray) -> FloatArray:
         return np.maximum(self.F(s), 0.0)
+
+    def top_speed(self, lo: float, hi: float) -> float:
+        """The largest wheel speed any row commands for readings in ``[lo, hi]``."""
+        s = np.linspace(lo, hi, 201)
+        f = rbf_terms(s, self.centres_array, self.width, 0) @ self.weights.T  # (201, B)
+        return float(np.max(np.maximum(f, 0.0)))
 
     @property
     def name(self) -> str:

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.params import NoiseParams
+from bvphys.model.protocol import Start
 from bvphys.model.sensors import add_noise
 
 FloatArray = NDArray[np.float64]
@@ -124,6 +125,52 @@ def filter_update(memory: FloatArray, readings: FloatArray, gains: FloatArray) -
     if unset.any():
         out = np.where(unset, readings, out)
     return out
+
+
+@dataclass(frozen=True)
+class FilterState:
+    """The state of a controller that filters its readings.
+
+    Attributes:
+        values: ``(B, 2)`` the filtered readings ``s~`` (stimulus units), NaN before a
+            raw start's first reading.
+    """
+
+    values: FloatArray
+
+
+class Filtered:
+    """The readings' filter of a controller (a mixin): a subclass gives
+    :meth:`filter_taus` (or has a ``filter``) and :attr:`filter_start`; this gives the
+    gains and the filter's first state."""
+
+    def filter_taus(self, b: int) -> FloatArray | None:
+        """``(B,)`` the filter's time constants (seconds) for B vehicles, or None."""
+        f: SensorFilter | None = getattr(self, "filter", None)
+        return None if f is None else np.full(b, f.tau)
+
+    @property
+    def filter_start(self) -> str:
+        """How the filter starts: ``settled`` or ``raw`` (module docstring)."""
+        f: SensorFilter | None = getattr(self, "filter", None)
+        return "settled" if f is None else f.start
+
+    def filter_gains(self, b: int, h: float) -> FloatArray | None:
+        """``(B,)`` the filter gains ``K``, or None when nothing is filtered (no filter,
+        or ``tau <= h`` for every vehicle: ``K = 1`` is the raw reading)."""
+        taus = self.filter_taus(b)
+        if taus is None:
+            return None
+        gains = filter_gains(taus, h)
+        return None if np.all(gains == 1.0) else gains
+
+    def first_filtered(self, start: Start | None, b: int, gains: FloatArray) -> FloatArray:
+        """The filtered readings' start ``(B, 2)`` with gains ``(B,)``: a raw start's NaN
+        (also when there is no ``start`` to settle from), or a settled one (one
+        ``start.settle()`` draw)."""
+        if start is None or self.filter_start == "raw":
+            return raw_memory(b)
+        return settled_memory(start.true, start.sigma, start.noise, start.settle(), gains, start.h)
 
 
 def has_filter(controller: object) -> bool:

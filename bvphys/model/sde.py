@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Controller
+from bvphys.model.controllers import Connection
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.stimulus import Stimulus
 
@@ -33,7 +33,7 @@ FloatArray = NDArray[np.float64]
 
 def vehicle_coefficients(
     stimulus: Stimulus,
-    controller: Controller,
+    controller: Connection,
     vehicle: VehicleParams,
     noise: NoiseParams,
     sigma: FloatArray | float,

@@ -2,17 +2,17 @@
 
 It knows the field's form and parameters (one source ``g0 / (1 + eta q)``, ``q = (x -
 c)^T A (x - c)``), the noise form and intensity, its body (delta, d, v_max) and step h,
-and its own commanded wheels; it does not know the source's centre ``c``. Its memory per
-vehicle (``(B, 4 + G)``) is
+and its own commanded wheels; it does not know the source's centre ``c``. Its state is a
+:class:`SeekerState`:
 
-=========  ============================================================  ============
-columns    meaning                                                       units
-=========  ============================================================  ============
-0, 1, 2    dead-reckoned pose ``(x, y, theta)``                          length, rad
-3          the noise intensity sigma it believes                         stim sqrt(t)
-4 ...      log posterior over ``c`` on a ``grid x grid`` lattice of the  (nats, max 0)
-           prior box, row-major in y then x
-=========  ============================================================  ============
+=================  =====================================================  ============
+field              meaning                                                units
+=================  =====================================================  ============
+``pose (B, 3)``    dead-reckoned pose ``(x, y, theta)``                   length, rad
+``sigma (B,)``     the noise intensity sigma it believes                  stim sqrt(t)
+``log_posterior``  ``(B, G)`` log posterior over ``c`` on a ``grid x       (nats, max 0)
+                   grid`` lattice of the prior box, row-major in y then x
+=================  =====================================================  ============
 
 Each step (eqs. 1-2): at the sensor positions its pose estimate predicts, every cell's
 centre predicts the readings ``S_c(x_l), S_c(x_r)``; the log posterior gains the two
@@ -36,7 +36,6 @@ lower bound on the limit. This numpy code is the reference; the compiled twin
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -45,22 +44,30 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Connection
 from bvphys.model.drive import unicycle_step
 from bvphys.model.params import MAX_LENGTH, NoiseParams, positive
+from bvphys.model.protocol import Start
 from bvphys.model.sensors import sensor_positions
 from bvphys.model.stimulus import PAPER_ETA, PAPER_G0
 
 FloatArray = NDArray[np.float64]
 
-#: Memory columns before the log posterior: pose (3) and sigma (1).
-HEAD = 4
-#: Most grid cells per side (the memory is ``B x grid^2`` numbers).
+#: Most grid cells per side (the state is ``B x grid^2`` numbers).
 MAX_GRID = 1001
 
 
 @dataclass(frozen=True)
-class BayesSeeker(Connection):
+class SeekerState:
+    """The seeker's state (module docstring): ``pose (B, 3)``, ``sigma (B,)``,
+    ``log_posterior (B, G)``."""
+
+    pose: FloatArray
+    sigma: FloatArray
+    log_posterior: FloatArray
+
+
+@dataclass(frozen=True)
+class BayesSeeker:
     """A grid posterior over the source's centre steering to its mean (module docstring).
 
     Attributes:
@@ -89,8 +96,6 @@ class BayesSeeker(Connection):
     speed_gain: float = 2.0
     explore_sd: float = 0.3
     model_sd: float = 0.01
-
-    kind = "bayes"
 
     def __post_init__(self) -> None:
         for name in ("g0", "eta", "delta", "wheelbase", "v_max", "turn_gain", "speed_gain"):
@@ -160,35 +165,31 @@ class BayesSeeker(Connection):
         return self.g0 / (1.0 + self.eta * q)
 
     # -- the protocol -----------------------------------------------------------------
-    def keeps_memory(self, b: int, h: float) -> bool:
-        return True
+    def init(self, readings: FloatArray, h: float) -> SeekerState:
+        """Refused: the seeker dead-reckons from its start pose and believes the run's
+        sigma, which the readings alone do not give (it starts with ``init_start``)."""
+        raise BvphysError(
+            "the Bayesian seeker dead-reckons from its start pose: start it with "
+            "init_start(Start), as simulate and the environments do"
+        )
 
-    def init_state(
-        self,
-        s_true: FloatArray,
-        sigma: FloatArray,
-        noise: NoiseParams,
-        h: float,
-        draw: Callable[[], FloatArray],
-        poses: FloatArray | None = None,
-    ) -> FloatArray:
-        """``(B, 4 + G)``: the start poses ``(B, 3)`` (it knows where it stands), the
-        run's sigma ``(B,)`` and the flat prior (log 0 everywhere). ``s_true`` and
-        ``draw`` are unused: it reads nothing before its first step."""
-        if poses is None:
-            raise BvphysError("the Bayesian seeker needs its start poses to dead-reckon")
-        b = poses.shape[0]
-        memory = np.zeros((b, HEAD + self.size))
-        memory[:, :3] = poses
-        memory[:, 3] = sigma
-        return memory
+    def init_start(self, start: Start) -> SeekerState:
+        """The start poses ``(B, 3)`` (it knows where it stands), the run's sigma ``(B,)``
+        and the flat prior (log 0 everywhere); it reads nothing before its first step."""
+        b = start.batch_size
+        return SeekerState(
+            np.array(start.poses, dtype=np.float64),
+            np.array(np.broadcast_to(start.sigma, (b,)), dtype=np.float64),
+            np.zeros((b, self.size)),
+        )
 
-    def log_likelihood(self, memory: FloatArray, readings: FloatArray, h: float) -> FloatArray:
+    def log_likelihood(self, state: SeekerState, readings: FloatArray, h: float) -> FloatArray:
         """``(B, G)`` the log likelihood of this step's readings ``(B, 2)`` (up to a
         constant) under every hypothesis, at the sensors the pose estimate places."""
-        xl, yl, xr, yr = sensor_positions(memory[:, 0], memory[:, 1], memory[:, 2], self.delta)
-        sig = memory[:, 3:4]
-        out = np.zeros((memory.shape[0], self.size))
+        pose = state.pose
+        xl, yl, xr, yr = sensor_positions(pose[:, 0], pose[:, 1], pose[:, 2], self.delta)
+        sig = state.sigma[:, None]
+        out = np.zeros((pose.shape[0], self.size))
         for px, py, s in ((xl, yl, readings[:, 0:1]), (xr, yr, readings[:, 1:2])):
             pred = self.predicted(np.stack([px, py], axis=1))
             var = (sig * self.noise.shape(pred)) ** 2 / h + self.model_sd**2
@@ -217,25 +218,29 @@ class BayesSeeker(Connection):
         return np.clip(np.stack([v - half, v + half], axis=1), 0.0, self.v_max)
 
     def act(
-        self, memory: FloatArray | None, readings: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray]:
-        """``(commands (B, 2), new memory (B, 4 + G))``: the posterior updated with this
-        step's readings, the policy's wheels, the pose estimate moved by them."""
-        if memory is None:
-            raise BvphysError("the Bayesian seeker acts on its memory: start it with init_state")
-        logpost = memory[:, HEAD:] + self.log_likelihood(memory, readings, h)
+        self, state: SeekerState, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, SeekerState]:
+        """``(commands (B, 2), new state)``: the posterior updated with this step's
+        readings, the policy's wheels, the pose estimate moved by them."""
+        logpost = state.log_posterior + self.log_likelihood(state, readings, h)
         logpost -= logpost.max(axis=1, keepdims=True)
         mx, my, spread = self.posterior_moments(logpost)
-        wheels = self.policy(memory[:, :3], mx, my, spread)
-        new = np.empty_like(memory)
-        new[:, :3] = unicycle_step(memory[:, :3], wheels, self.wheelbase, h)
-        new[:, 3] = memory[:, 3]
-        new[:, HEAD:] = logpost
-        return wheels, new
+        wheels = self.policy(state.pose, mx, my, spread)
+        pose = unicycle_step(state.pose, wheels, self.wheelbase, h)
+        return wheels, SeekerState(pose, state.sigma, logpost)
 
-    def estimate(self, memory: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(mean x, mean y, spread)`` ``(B,)`` of the posterior in ``memory``."""
-        return self.posterior_moments(memory[:, HEAD:])
+    def estimate(self, state: SeekerState) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(mean x, mean y, spread)`` ``(B,)`` of the posterior in ``state``."""
+        return self.posterior_moments(state.log_posterior)
+
+    def top_speed(self, lo: float, hi: float) -> float:
+        """Its top wheel speed ``v_max``: it never commands more (capability
+        ``top_speed``)."""
+        return self.v_max
+
+    def body_needs(self) -> dict[str, float]:
+        """A body whose top wheel speed is its ``v_max`` (capability ``body``)."""
+        return {"v_max": self.v_max}
 
     @property
     def name(self) -> str:

@@ -38,7 +38,6 @@ Nothing here knows the field's formula: ``V``, ``K``, the time constants are lea
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,14 +45,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import (
-    MAX_PARAMETER,
-    Connection,
-    RBFController,
-    rbf_terms,
+from bvphys.model.controllers import MAX_PARAMETER, RBFController, check_top, rbf_terms
+from bvphys.model.filters import (
+    Filtered,
+    FilterState,
+    SensorFilter,
+    filter_gains,
+    filter_update,
 )
-from bvphys.model.filters import SensorFilter, filter_gains, filter_update
-from bvphys.model.params import NoiseParams, VehicleParams, positive
+from bvphys.model.params import VehicleParams, positive
+from bvphys.model.protocol import Start
 
 FloatArray = NDArray[np.float64]
 
@@ -80,14 +81,31 @@ def steer_commands(
     return np.stack([v - half, v + half], axis=1)
 
 
-class _Steer(Connection):
-    """The memory and act of both steering classes (module docstring); a subclass gives
-    the RBF rows and the time constants."""
+@dataclass(frozen=True)
+class SteerState:
+    """The state of a steering controller with two timescales.
+
+    Attributes:
+        fast: ``(B, 2)`` the fast filter's readings (stimulus units; NaN before a raw
+            start's first reading).
+        slow: ``(B, 1)`` the slow filter of the mean reading (stimulus units).
+    """
+
+    fast: FloatArray
+    slow: FloatArray
+
+
+class _Steer(Filtered):
+    """The state and act of both steering classes (module docstring); a subclass gives
+    the RBF rows and the time constants. The state is None (no filter), a
+    :class:`~bvphys.model.filters.FilterState` (the fast filter alone) or a
+    :class:`SteerState` (with the speed's slower filter)."""
 
     centres: tuple[float, ...]
     width: float
     delta: float
     wheelbase: float
+    v_max: float | None = None
 
     def _rows(self) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - subclasses
         raise NotImplementedError
@@ -114,48 +132,46 @@ class _Steer(Connection):
             return None
         return (np.ones(b) if fast is None else fast), slow_g
 
-    def keeps_memory(self, b: int, h: float) -> bool:
-        return self._gains(b, h) is not None
+    def init(self, readings: FloatArray, h: float) -> FilterState | SteerState | None:
+        """The protocol's start from the first readings alone: a raw start."""
+        return self._first(None, readings.shape[0], h)
 
-    def init_state(
-        self,
-        s_true: FloatArray,
-        sigma: FloatArray,
-        noise: NoiseParams,
-        h: float,
-        draw: Callable[[], FloatArray],
-        poses: FloatArray | None = None,
-    ) -> FloatArray | None:
-        """The fast filter's start ``(B, 2)`` (settled: one ``draw()``; raw: NaN), with the
-        slow mean ``(B, 1)`` appended when the speed has its own filter."""
-        b = s_true.shape[0]
+    def init_start(self, start: Start) -> FilterState | SteerState | None:
+        """The fast filter's start (settled: one ``start.settle()`` draw; raw: NaN), with
+        the slow mean appended when the speed has its own filter (capability ``start``)."""
+        return self._first(start, start.batch_size, start.h)
+
+    def _first(self, start: Start | None, b: int, h: float) -> FilterState | SteerState | None:
         gains = self._gains(b, h)
         if gains is None:
             return None
         fast, slow = gains
-        start = self.filter_memory(s_true, sigma, noise, h, draw, fast)
+        first = self.first_filtered(start, b, fast)
         if slow is None:
-            return start
-        return np.concatenate([start, 0.5 * (start[:, :1] + start[:, 1:])], axis=1)
+            return FilterState(first)
+        return SteerState(first, 0.5 * (first[:, :1] + first[:, 1:]))
 
     def act(
-        self, memory: FloatArray | None, readings: FloatArray, h: float
-    ) -> tuple[FloatArray, FloatArray | None]:
-        """``(commands (B, 2), new memory)`` from this step's readings ``(B, 2)``."""
+        self, state: FilterState | SteerState | None, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, FilterState | SteerState | None]:
+        """``(commands (B, 2), new state)`` from this step's readings ``(B, 2)``."""
         vw, kw = self._rows()
         c = np.asarray(self.centres)
-        if memory is None:
+        if state is None:
             mean = 0.5 * (readings[:, 0] + readings[:, 1])
             return steer_commands(readings, mean, c, self.width, vw, kw, self.ratio), None
         gains = self._gains(readings.shape[0], h)
-        if gains is None:  # pragma: no cover - a memory is only made with gains
+        if gains is None:  # pragma: no cover - a state is only made with gains
             raise BvphysError("this controller keeps no memory at this step size")
-        fast = filter_update(memory[:, :2], readings, gains[0])
-        if gains[1] is None:
+        if isinstance(state, FilterState):
+            fast = filter_update(state.values, readings, gains[0])
             speed_in = 0.5 * (fast[:, 0] + fast[:, 1])
-            return steer_commands(fast, speed_in, c, self.width, vw, kw, self.ratio), fast
+            out = steer_commands(fast, speed_in, c, self.width, vw, kw, self.ratio)
+            return out, FilterState(fast)
+        assert gains[1] is not None
+        fast = filter_update(state.fast, readings, gains[0])
         mean = 0.5 * (readings[:, :1] + readings[:, 1:])
-        slow = filter_update(memory[:, 2:], mean, gains[1])
+        slow = filter_update(state.slow, mean, gains[1])
         gain, turn = self.trend_gains(readings.shape[0])
         rise = 0.5 * (fast[:, 0] + fast[:, 1]) - slow[:, 0]
         commands = steer_commands(
@@ -169,7 +185,22 @@ class _Steer(Connection):
             gain * rise,
             turn * np.maximum(-rise, 0.0),
         )
-        return commands, np.concatenate([fast, slow], axis=1)
+        return commands, SteerState(fast, slow)
+
+    def top_speed(self, lo: float, hi: float) -> float:
+        """A bound on the wheel speeds it commands for readings in ``[lo, hi]``: ``V`` and
+        ``omega d / 2`` bounded by their RBFs' absolute weights (capability
+        ``top_speed``)."""
+        rows = np.atleast_2d(np.abs(np.asarray(self._rows()[0]))).max(axis=0)
+        krow = np.atleast_2d(np.abs(np.asarray(self._rows()[1]))).max(axis=0)
+        turn = 0.5 * self.ratio * (hi - lo)
+        return float(np.sum(rows) + turn * np.sum(krow))
+
+    def body_needs(self) -> dict[str, float]:
+        """The body its turn gain is written for (``delta``, ``wheelbase``) and its top
+        speed where set (capability ``body``)."""
+        out = {"delta": self.delta, "wheelbase": self.wheelbase}
+        return out | ({} if self.v_max is None else {"v_max": self.v_max})
 
 
 def _check_body(delta: float, wheelbase: float) -> None:
@@ -209,10 +240,11 @@ class SteerController(_Steer):
     meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
     trend_gain: float = 0.0
     trend_turn: float = 0.0
-
-    kind = "steer"
+    #: the top wheel speed of the body it was made for (speed units), or None
+    v_max: float | None = None
 
     def __post_init__(self) -> None:
+        check_top(self.v_max)
         base = RBFController(self.centres, self.width, self.v_weights)  # checks the basis
         k = np.asarray(self.k_weights, dtype=float)
         if k.shape != (base.n,) or not np.all(np.abs(k) <= MAX_PARAMETER):
@@ -254,6 +286,7 @@ class SteerController(_Steer):
             speed_tau,
             body.delta,
             body.wheelbase,
+            v_max=body.v_max,
         )
 
     def _rows(self) -> tuple[FloatArray, FloatArray]:
@@ -281,6 +314,8 @@ class SteerController(_Steer):
             "delta": self.delta,
             "wheelbase": self.wheelbase,
         }
+        if self.v_max is not None:
+            out["v_max"] = self.v_max
         if self.speed_tau is not None:
             out["speed_tau"] = self.speed_tau
         for key in ("trend_gain", "trend_turn"):
@@ -312,8 +347,6 @@ class SteerBatch(_Steer):
     taus_start: str = "settled"
     trend_gains_: NDArray[np.float64] | None = field(default=None, compare=False)
     trend_turns_: NDArray[np.float64] | None = field(default=None, compare=False)
-
-    kind = "steer"
 
     def __post_init__(self) -> None:
         n = len(self.centres)

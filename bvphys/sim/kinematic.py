@@ -19,11 +19,12 @@ vehicle turns left, towards it (vehicle 3a, positive taxis).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.model.classes import AnyController
-from bvphys.model.drive import unicycle_step
+from bvphys.model.protocol import Controller, checked_wheels
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
 
@@ -32,40 +33,40 @@ FloatArray = NDArray[np.float64]
 
 def sense_and_act(
     world: World,
-    controller: AnyController,
+    controller: Controller,
     sigma: FloatArray | float,
     poses: FloatArray,
     eps: FloatArray,
     h: float,
-    memory: FloatArray | None,
-) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    ctrl_state: Any,
+) -> tuple[FloatArray, FloatArray, Any]:
     """The first half of every model's step: the noisy readings ``(B, 2)`` at poses ``(B,
     3)`` with standard normals ``eps (B, 2)`` (eqs. 1-2), and the controller's commands
-    ``(B, 2)`` (before the body clips them) and new memory
-    (:meth:`~bvphys.model.controllers.Connection.act`)."""
+    ``(B, 2)`` (before the body clips them) and new state (its ``act``)."""
     readings = noisy_readings(world.stimulus, world.vehicle, world.noise, sigma, poses, eps, h)
-    commands, memory = controller.act(memory, readings, h)
-    return readings, commands, memory
+    commands, ctrl_state = controller.act(ctrl_state, readings, h)
+    return readings, checked_wheels(commands, poses.shape[0], controller), ctrl_state
 
 
 def kinematic_step(
     world: World,
-    controller: AnyController,
+    controller: Controller,
     sigma: FloatArray | float,
     poses: FloatArray,
     eps: FloatArray,
     h: float,
-    memory: FloatArray | None = None,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-    """Advance poses ``(B, 3)`` by one step with standard normals ``eps (B, 2)``.
+    ctrl_state: Any = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, Any]:
+    """Advance poses ``(B, 3)`` by one step with standard normals ``eps (B, 2)``: the
+    loop's step on the kinematic body (:func:`bvphys.sim.loop.closed_move`).
 
-    Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2), memory)``; column
-    0 is the left sensor / wheel, column 1 the right one. The controller acts on this
-    step's readings with its ``memory`` (:meth:`~bvphys.model.controllers.Connection.act`:
-    a filtered controller's wheels are ``max(F(s~_i), 0)`` of the filtered readings
-    ``s~ = s~ + K (s - s~)``); the raw readings are returned.
+    Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2), ctrl_state)``;
+    column 0 is the left sensor / wheel, column 1 the right one. The controller acts on
+    this step's readings with its state (a filtered controller's wheels are ``max(F(s~_i),
+    0)`` of the filtered readings ``s~ = s~ + K (s - s~)``); the raw readings are
+    returned.
     """
-    veh = world.vehicle
-    readings, commands, memory = sense_and_act(world, controller, sigma, poses, eps, h, memory)
-    wheels = veh.clip(commands)
-    return unicycle_step(poses, wheels, veh.wheelbase, h), readings, wheels, memory
+    from bvphys.sim.loop import KinematicBody, closed_move
+
+    move = closed_move(KinematicBody(world, sigma, h), controller, world, h)
+    return move(poses, eps, ctrl_state, None)

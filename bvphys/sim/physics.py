@@ -1,11 +1,11 @@
-"""The physics backend: B two-wheeled rigid-body vehicles in one pymunk space.
+"""The physics backend's body: B two-wheeled rigid-body vehicles in one pymunk space.
 
 Each vehicle is a chassis body of mass ``m`` and moment of inertia ``I = m (d/2)^2``
 (mass at the wheels) with two wheels at ``+-d/2`` along its left normal ``e_p``. Per
 control step ``h`` the noisy readings give wheel commands ``v_i = max(F(s_i), 0)``; then,
 in each of ``substeps`` fixed physics sub-steps of ``dt = h / substeps`` (with obstacles,
 more sub-steps where the controller's top speed would otherwise carry the chassis its
-own radius or further in one: see :attr:`PhysicsBatch.substeps`):
+own radius or further in one: see :attr:`Space.substeps`):
 
 * **drive** — each wheel gets a force along the heading ``e_h`` that servoes its ground
   speed ``u_i . e_h`` to the command: ``f_i = k (v_i - u_i . e_h)``, clipped to
@@ -22,6 +22,11 @@ written for all bodies with one :func:`pymunk.batch.set_space_bodies` call per s
 the state is read back with one :func:`pymunk.batch.get_space_bodies` call. There is no
 Python loop over vehicles in the step.
 
+:class:`PhysicsBody` is the body of the closed loop (:mod:`bvphys.sim.loop`): ``sense``
+reads the noisy readings at the bodies' own poses, ``move`` drives them one control step.
+Its state, the bodies, is a :class:`Space` that belongs to one run (the run's
+:class:`~bvphys.sim.state.SimState` holds it; a state's copy copies it).
+
 Vehicles never collide with each other: without obstacles they have no shapes at all;
 with obstacles each vehicle lives in its own *lane*, a copy of the world shifted by a
 multiple of a pitch far larger than any path, holding its own copy of the (static)
@@ -32,7 +37,9 @@ through obstacles, which only stop the body.
 
 from __future__ import annotations
 
+import copy
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pymunk
@@ -41,7 +48,6 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.kernels import HAVE_NUMBA, wheel_forces
-from bvphys.model.classes import AnyController
 from bvphys.model.obstacles import (
     Box,
     Circle,
@@ -51,9 +57,12 @@ from bvphys.model.obstacles import (
     bounds,
     start_inside_obstacle,
 )
-from bvphys.model.seeker import BayesSeeker
-from bvphys.model.steer import SteerBatch, SteerController
+from bvphys.model.protocol import has, require
+from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
+
+if TYPE_CHECKING:  # the run's constants: a type only (backends import this module)
+    from bvphys.sim.backends import RunSpec
 
 FloatArray = NDArray[np.float64]
 
@@ -103,20 +112,58 @@ def _shapes(ob: Obstacle, body: pymunk.Body, off: tuple[float, float]) -> list[p
     raise TypeError(f"unknown obstacle {ob!r}")  # pragma: no cover
 
 
-class PhysicsBatch:
-    """B vehicles in one space; :meth:`drive` advances one control step of length ``h``
-    with commanded wheel speeds (the backend's step in :mod:`bvphys.sim.backends` reads
-    the sensors at :meth:`current_poses` and asks the controller for them).
+def top_speed(world: World, controller: Any, sigma: FloatArray, h: float) -> float:
+    """The largest wheel speed (speed units) ``controller`` commands over the readings it
+    can see: the stimulus range ``[0, peak]`` widened by four noise standard deviations
+    ``4 sigma_max / sqrt(h)`` (the noise form taken at its largest), capped by the
+    body's ``v_max``; the controller's ``top_speed`` (capability ``top_speed``), or
+    the body's ``v_max`` alone where it declares none. Neither is refused."""
+    cap = world.vehicle.v_max
+    if not has(controller, "top_speed"):
+        if cap is None:
+            require(controller, "top_speed", "the physics backend's collision lanes (obstacles)")
+        return float(cap)  # type: ignore[arg-type]
+    peak = world.stimulus.peak
+    g = np.max(np.abs(world.noise.shape(np.array([0.0, peak]))))
+    spread = 4.0 * float(np.max(sigma, initial=0.0)) * g / math.sqrt(h)
+    return min(float(controller.top_speed(-spread, peak + spread)), cap or math.inf)
+
+
+class PhysicsBody:
+    """The physics backend's body in the closed loop (module docstring): ``sense`` at the
+    bodies' own poses, ``move`` one control step of the :class:`Space` the run holds."""
+
+    def __init__(self, spec: RunSpec) -> None:
+        self.spec = spec
+
+    def space(self, poses0: FloatArray) -> Space:
+        """The bodies of a new run at ``poses0 (B, 3)``."""
+        sp = self.spec
+        top = top_speed(sp.world, sp.controller, sp.sigma, sp.h) if sp.world.obstacles else 0.0
+        return Space(sp.world, top, sp.h, poses0, sp.horizon, sp.engine != "numpy")
+
+    def sense(self, poses: FloatArray, space: Space, eps: FloatArray) -> FloatArray:
+        w, sp = self.spec.world, self.spec
+        now = space.current_poses()  # the bodies' own state is the truth
+        return noisy_readings(w.stimulus, w.vehicle, w.noise, sp.sigma, now, eps, sp.h)
+
+    def move(self, poses: FloatArray, space: Space, wheels: FloatArray) -> FloatArray:
+        return space.drive(wheels)
+
+
+class Space:
+    """B vehicles in one pymunk space; :meth:`drive` advances one control step of length
+    ``h`` with commanded wheel speeds.
 
     Args:
         world: stimulus, vehicle geometry, noise form, obstacles, physics constants.
-        controller: the connection function F.
-        sigma: ``(B,)`` noise intensities.
+        top: the largest wheel speed the vehicles will be commanded (speed units; with
+            obstacles it sets the sub-steps and the lanes' pitch, :func:`top_speed`).
         h: control step (time units).
         poses0: start poses ``(B, 3)``.
         horizon: the longest time the vehicles will drive (time units); it only sets
             the pitch of the collision lanes, so that no vehicle can reach another
-            lane's obstacles within it.
+            lane's obstacles within it (:meth:`check_horizon`).
         kernels: compute the wheel forces in the compiled kernel of
             :mod:`bvphys.kernels` (else the numpy reference).
     """
@@ -124,8 +171,7 @@ class PhysicsBatch:
     def __init__(
         self,
         world: World,
-        controller: AnyController,
-        sigma: FloatArray,
+        top: float,
         h: float,
         poses0: FloatArray,
         horizon: float = 60.0,
@@ -133,14 +179,14 @@ class PhysicsBatch:
     ) -> None:
         kernels = kernels and HAVE_NUMBA
         p = world.physics
-        self.world, self.controller, self.sigma, self.h = world, controller, sigma, h
+        self.world, self.h, self.top_speed, self.horizon = world, h, top, horizon
         self.b = b = poses0.shape[0]
         #: sub-steps per control step: ``physics.substeps``, or more where obstacles need
         #: them (one sub-step's travel at the top speed stays under the chassis radius, so
         #: a contact found at the end of a sub-step cannot leave the centre inside a wall)
         self.substeps = p.substeps
         if world.obstacles:
-            self.substeps = max(p.substeps, math.floor(self.top_speed * h / p.radius) + 1)
+            self.substeps = max(p.substeps, math.floor(top * h / p.radius) + 1)
         self.dt = h / self.substeps
         self.m = p.mass
         self.half_d = 0.5 * world.vehicle.wheelbase
@@ -182,12 +228,22 @@ class PhysicsBatch:
                         s.elasticity = p.elasticity
                         s.friction = p.contact_friction
                         space.add(s)
+        self._contacts = np.zeros(b, dtype=np.int64)
+        self.max_drive = p.max_drive_force
+        self.friction_limit = p.friction_limit
+        self._kernels = kernels
+        self._poses: FloatArray | None = None
+        self._index()
+
+    def _index(self) -> None:
+        """The batch calls' buffers and our bodies' rows among the space's (the batch
+        calls visit every body of the space, the static one too when obstacles hang on
+        it, in the space's order)."""
+        b, space = self.b, self.space
         self._buf = pb.Buffer()
         pb.get_space_bodies(space, pb.BodyFields.BODY_ID, self._buf)
         ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp).copy()
-        mine = np.array([bd.id for bd in bodies], dtype=np.uintp)
-        # The batch calls visit every body of the space (the static one too, when obstacles
-        # hang on it), in the space's order: find our rows once.
+        mine = np.array([bd.id for bd in self._bodies], dtype=np.uintp)
         row_of = {int(i): r for r, i in enumerate(ids)}
         self._rows = np.array([row_of[int(i)] for i in mine], dtype=np.intp)
         self._n_rows = ids.size
@@ -197,35 +253,27 @@ class PhysicsBatch:
         self._forces_all = np.zeros((self._n_rows, 3))
         self._forces = self._forces_all[:b] if self._prefix else np.zeros((b, 3))
         self._set = pb.Buffer()
-        self._contacts = np.zeros(b, dtype=np.int64)
-        self.max_drive = p.max_drive_force
-        self.friction_limit = p.friction_limit
-        self._kernels = kernels
-        self._poses: FloatArray | None = None
 
-    @property
-    def top_speed(self) -> float:
-        """The largest wheel speed (speed units) the controller commands over the readings
-        it can see: the stimulus range ``[0, peak]`` widened by four noise standard
-        deviations ``4 sigma_max / sqrt(h)`` (the noise form taken at its largest)."""
-        return min(self._commanded_top(), self.world.vehicle.v_max or math.inf)
+    def copy(self) -> Space:
+        """A space of its own with the same bodies, velocities and contact counts (a
+        :class:`~bvphys.sim.state.SimState` copy shares nothing). pymunk copies its space
+        without the contact solver's cached impulses: continued from a copy, a run with
+        obstacles differs from the uninterrupted one within the solver's tolerance."""
+        new = copy.copy(self)
+        new.space, new._bodies = copy.deepcopy((self.space, self._bodies))
+        new._contacts = self._contacts.copy()
+        new._poses = None if self._poses is None else self._poses.copy()
+        new._index()
+        return new
 
-    def _commanded_top(self) -> float:
-        """The top of :attr:`top_speed` before the body's own ``v_max``: an F(s) over
-        the readings, a seeker's ``v_max``; the steering classes command ``V -+ omega
-        d / 2``, bounded by their RBFs' absolute weights at these readings."""
-        g = np.max(np.abs(self.world.noise.shape(np.array([0.0, self.world.stimulus.peak]))))
-        spread = 4.0 * float(np.max(self.sigma, initial=0.0)) * g / math.sqrt(self.h)
-        s = np.linspace(-spread, self.world.stimulus.peak + spread, 201)
-        ctrl = self.controller
-        if isinstance(ctrl, BayesSeeker):
-            return ctrl.v_max
-        if isinstance(ctrl, SteerController | SteerBatch):
-            rows = np.atleast_2d(np.abs(np.asarray(ctrl.v_weights))).max(axis=0)
-            krow = np.atleast_2d(np.abs(np.asarray(ctrl.k_weights))).max(axis=0)
-            turn = 0.5 * ctrl.ratio * (self.world.stimulus.peak + 2 * spread)
-            return float(np.sum(rows) + turn * np.sum(krow))
-        return float(np.max(ctrl.speed(s)))
+    def check_horizon(self, t: float) -> None:
+        """Refuse driving past the time the lanes were laid out for (with obstacles)."""
+        if self.world.obstacles and t > self.horizon * (1 + 1e-9):
+            raise BvphysError(
+                f"this physics run's collision lanes were laid out for {self.horizon:g} time "
+                f"units; continuing to {t:g} could let a vehicle reach another lane's "
+                "obstacles: run it in one piece of the full duration"
+            )
 
     def _lane_offsets(self, poses0: FloatArray, horizon: float) -> FloatArray:
         if not self.world.obstacles:

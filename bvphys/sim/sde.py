@@ -26,8 +26,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.model.controllers import Controller
+from bvphys.model.controllers import Connection
 from bvphys.model.drive import unicycle_step
+from bvphys.model.filters import FilterState
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.sde import no_backward, vehicle_coefficients
 from bvphys.model.stimulus import Stimulus
@@ -83,7 +84,7 @@ def euler_maruyama(
 
 def sde_step(
     stimulus: Stimulus,
-    controller: Controller,
+    controller: Connection,
     vehicle: VehicleParams,
     noise: NoiseParams,
     sigma: FloatArray | float,
@@ -98,29 +99,31 @@ def sde_step(
 
 def sde_vehicle_step(
     world: World,
-    controller: Controller,
+    controller: Connection,
     sigma: FloatArray | float,
     poses: FloatArray,
     eps: FloatArray,
     h: float,
-    memory: FloatArray | None = None,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    ctrl_state: FilterState | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FilterState | None]:
     """One step of the sde backend from poses ``(B, 3)`` with standard normals ``eps (B,
-    2)``: ``(new poses (B, 3), readings (B, 2), wheels (B, 2), memory)``.
+    2)``: ``(new poses (B, 3), readings (B, 2), wheels (B, 2), ctrl_state)``.
 
-    Without memory it is :func:`sde_step` (eq. 5; the wheels returned are the clipped
-    ``F`` of the step's readings, for the reward). With a filter's memory it is the split
-    step of the 5-D SDE (module docstring): the q-equations' Euler-Maruyama step is the
-    filter's recursion on the step's readings ``S + sigma g eps / sqrt(h)``
-    (:meth:`~bvphys.model.controllers.Connection.act`), then the Euler step of the pose
-    with the commands ``F(q)``; without backward motion (``clip_wheels``) the forward
-    displacement is clipped at 0, as in eq. (5)'s backend, not each wheel."""
+    Without a filter's state it is :func:`sde_step` (eq. 5; the wheels returned are the
+    clipped ``F`` of the step's readings, for the reward). With one it is the split step
+    of the 5-D SDE (module docstring): the q-equations' Euler-Maruyama step is the
+    filter's recursion on the step's readings ``S + sigma g eps / sqrt(h)`` (the
+    controller's ``act``), then the Euler step of the pose with the commands ``F(q)``;
+    without backward motion (``clip_wheels``) the forward displacement is clipped at 0,
+    as in eq. (5)'s backend, not each wheel."""
     veh = world.vehicle
-    readings, commands, new_memory = sense_and_act(world, controller, sigma, poses, eps, h, memory)
-    if memory is None:
+    readings, commands, new_state = sense_and_act(
+        world, controller, sigma, poses, eps, h, ctrl_state
+    )
+    if ctrl_state is None:
         new = sde_step(world.stimulus, controller, veh, world.noise, sigma, poses, eps, h)
         return new, readings, veh.clip(commands), None
     new = unicycle_step(poses, commands, veh.wheelbase, h)
     if veh.clip_wheels:
         new = poses + no_backward(poses, new - poses)
-    return new, readings, commands, new_memory
+    return new, readings, commands, new_state

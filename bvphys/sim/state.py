@@ -2,16 +2,19 @@
 
 :class:`SimState` holds, batch-first, everything a run carries from one step to the next:
 the poses, the episode flags, the summed reward, the contact counts, the controller's
-memory (the filtered readings of a filtered controller; None for a memoryless F) and,
-for the physics backend only, its rigid-body engine. A backend makes one with ``init``
-and advances it with ``step`` (:mod:`bvphys.sim.backends`); :func:`bvphys.sim.simulate`
-returns the last one, and handing it back (``simulate(..., state=...)``) continues the
-run exactly where it stopped: a vehicle stopped in one segment stays stopped, a filter
-keeps its value, the physics bodies keep their velocities.
+state (:mod:`bvphys.model.protocol`: the class's own, e.g. a filter's
+:class:`~bvphys.model.filters.FilterState`; None for a memoryless F) and, for the
+physics backend only, its pymunk ``space`` (the bodies, whose velocities are state
+too). A backend makes one with ``init`` and advances it with ``step``
+(:mod:`bvphys.sim.backends`); :func:`bvphys.sim.simulate` returns the last one, and
+handing it back (``simulate(..., state=...)``) continues the run exactly where it
+stopped: a vehicle stopped in one segment stays stopped, a filter keeps its value, the
+physics bodies keep their velocities.
 
 The dataclass is frozen, its arrays are not: a backend's ``step`` may reuse the arrays of
 the state it is given (as JAX's donated buffers), so :func:`bvphys.sim.simulate` hands
-it a :meth:`SimState.copy` and never touches a caller's state.
+it a :meth:`SimState.copy` and never touches a caller's state. A copy shares nothing
+with the original, the physics space included (:meth:`copy` copies it).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model import tree
 from bvphys.model.philox import step_normals
 
 FloatArray = NDArray[np.float64]
@@ -39,16 +43,16 @@ class SimState:
         lost: ``(B,)`` ever lost the source (heading more than 90 degrees off).
         returns: ``(B,)`` reward of eq. (11) summed so far.
         contacts: ``(B,)`` control steps spent touching an obstacle (physics).
-        memory: ``(B, k)`` the controller's memory (a filtered controller: its filtered
-            readings ``(B, 2)``, NaN before a raw start's first reading), or None.
+        ctrl_state: the controller's state (its ``init`` / ``act``; batch-first), or
+            None.
         steps: control steps taken since the run began (the step noise's counter).
         noise_key: ``(2,)`` uint32, the run's key of the step noise
             (:func:`bvphys.model.philox.step_normals`): with ``steps`` it fixes every
             draw still to come, so a continued run draws what one run would. A
             backend's ``init`` draws it; None in a bare :meth:`start` state, which
             :func:`bvphys.sim.simulate` then keys from its Generator.
-        engine: a backend's own engine state (the physics backend's pymunk bodies, whose
-            velocities are state too), else None.
+        space: the physics backend's pymunk bodies (:class:`bvphys.sim.physics.Space`),
+            else None.
     """
 
     poses: FloatArray
@@ -56,17 +60,17 @@ class SimState:
     lost: BoolArray
     returns: FloatArray
     contacts: NDArray[np.int64]
-    memory: FloatArray | None = None
+    ctrl_state: Any = None
     steps: int = 0
     noise_key: NDArray[np.uint32] | None = None
-    engine: Any = None
+    space: Any = None
 
     @property
     def batch_size(self) -> int:
         return int(self.poses.shape[0])
 
     @classmethod
-    def start(cls, poses: FloatArray, memory: FloatArray | None = None) -> SimState:
+    def start(cls, poses: FloatArray, ctrl_state: Any = None) -> SimState:
         """A fresh state at ``poses (B, 3)``: alive, not lost, no reward, no contacts."""
         b = poses.shape[0]
         return cls(
@@ -75,11 +79,11 @@ class SimState:
             np.zeros(b, dtype=bool),
             np.zeros(b),
             np.zeros(b, dtype=np.int64),
-            memory,
+            ctrl_state,
         )
 
     def copy(self) -> SimState:
-        """The same state in new arrays (the engine, which cannot be copied, is shared)."""
+        """The same state in new arrays and, for physics, a new space (nothing shared)."""
         return replace(
             self,
             poses=self.poses.copy(),
@@ -87,8 +91,9 @@ class SimState:
             lost=self.lost.copy(),
             returns=self.returns.copy(),
             contacts=self.contacts.copy(),
-            memory=None if self.memory is None else self.memory.copy(),
+            ctrl_state=tree.copy(self.ctrl_state),
             noise_key=None if self.noise_key is None else self.noise_key.copy(),
+            space=None if self.space is None else self.space.copy(),
         )
 
     def check(self) -> SimState:
@@ -99,8 +104,9 @@ class SimState:
         for name in ("alive", "lost", "returns", "contacts"):
             if getattr(self, name).shape != (b,):
                 raise BvphysError(f"a state's {name} must have shape ({b},)")
-        if self.memory is not None and self.memory.shape[0] != b:
-            raise BvphysError(f"a state's memory must have {b} rows, got {self.memory.shape}")
+        rows = tree.batch_size(self.ctrl_state)
+        if rows not in (None, b):
+            raise BvphysError(f"a state's controller state must have {b} rows, got {rows}")
         if self.noise_key is not None and np.shape(self.noise_key) != (2,):
             raise BvphysError("a state's noise_key must be two uint32 words")
         return self
@@ -122,9 +128,3 @@ class SimState:
     def columns(self, noise_index: NDArray[np.intp] | None) -> NDArray[np.intp]:
         """``(B,)`` the noise column of each vehicle: ``noise_index``, or b."""
         return np.arange(self.batch_size) if noise_index is None else noise_index
-
-
-def keep_stopped(alive: BoolArray, new: FloatArray, old: FloatArray) -> FloatArray:
-    """``new`` where ``alive`` and ``old`` elsewhere, row by row (B, ...): a stopped
-    vehicle (and its memory) stays as it was."""
-    return np.where(alive.reshape((-1,) + (1,) * (new.ndim - 1)), new, old)

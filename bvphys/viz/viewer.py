@@ -21,8 +21,8 @@ import numpy as np
 from bvphys.errors import BvphysError
 from bvphys.io.scenario import Scenario
 from bvphys.kernels import Record
-from bvphys.model.classes import AnyController
 from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.protocol import Controller
 from bvphys.sim.backends import Backend, RunSpec, make_backend
 from bvphys.sim.rollout import simulate
 from bvphys.sim.state import SimState
@@ -38,7 +38,7 @@ class Panel:
     levels side by side) its own sigma (None: the setup's)."""
 
     label: str
-    controller: AnyController
+    controller: Controller
     sigma: float | None = None
 
 

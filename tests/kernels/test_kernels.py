@@ -45,7 +45,7 @@ def test_numba_engine_agrees_with_numpy(backend, ctrl, terminate):
         p0 = np.tile([-2.8, 1.2, 0.0], (b, 1))
     kw = dict(backend=backend, sigma=0.05, terminate=terminate)
     a = simulate(World(), ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="numpy", **kw)
-    f = simulate(World(), ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="kernels", **kw)
+    f = simulate(World(), ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="compiled", **kw)
     np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
     np.testing.assert_array_equal(f.alive, a.alive)
     np.testing.assert_array_equal(f.lost, a.lost)
@@ -65,7 +65,7 @@ def test_threads_do_not_change_numbers():
         0.05,
         np.random.default_rng(1),
         sigma=0.1,
-        engine="kernels",
+        engine="compiled",
         threads=1,
     )
     two = simulate(
@@ -76,7 +76,7 @@ def test_threads_do_not_change_numbers():
         0.05,
         np.random.default_rng(1),
         sigma=0.1,
-        engine="kernels",
+        engine="compiled",
         threads=2,
     )
     np.testing.assert_array_equal(one.poses, two.poses)
@@ -150,7 +150,7 @@ def test_simd_kernels_agree_with_numpy(backend, ctrl, terminate):
     kw = dict(backend=backend, sigma=sig, terminate=terminate, record=False)
     t_f = 2.0 if ctrl in ("rbf21", "batch16") else 8.0
     a = simulate(World(), c, p0, t_f, 0.05, np.random.default_rng(5), engine="numpy", **kw)
-    f = simulate(World(), c, p0, t_f, 0.05, np.random.default_rng(5), engine="kernels", **kw)
+    f = simulate(World(), c, p0, t_f, 0.05, np.random.default_rng(5), engine="compiled", **kw)
     np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
     np.testing.assert_array_equal(f.alive, a.alive)
     np.testing.assert_array_equal(f.lost, a.lost)
@@ -160,7 +160,7 @@ def test_simd_kernels_agree_with_numpy(backend, ctrl, terminate):
 def test_simd_threads_do_not_change_numbers():
     ctrl = perturbed_rbf(2)
     p0 = np.tile([-2.8, 0.0, 0.0], (3000, 1))  # several chunks
-    kw = dict(sigma=0.1, engine="kernels", record=False)
+    kw = dict(sigma=0.1, engine="compiled", record=False)
     one = simulate(World(), ctrl, p0, 4.0, 0.05, np.random.default_rng(1), threads=1, **kw)
     for threads in (2, 3):  # noise drawn ahead; with 3 also the chunks in parallel
         many = simulate(
@@ -198,7 +198,7 @@ def test_scalar_kernels_agree_with_numpy(backend, record):
     p0 = np.column_stack([rng.uniform(-3, 3, b), rng.uniform(-3, 3, b), rng.uniform(-3, 3, b)])
     kw = dict(backend=backend, sigma=0.05, terminate=True, record=record)
     a = simulate(world, ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="numpy", **kw)
-    f = simulate(world, ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="kernels", **kw)
+    f = simulate(world, ctrl, p0, 8.0, 0.05, np.random.default_rng(5), engine="compiled", **kw)
     np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
     np.testing.assert_array_equal(f.lost, a.lost)
     np.testing.assert_allclose(f.returns, a.returns, atol=1e-9, rtol=0)
@@ -211,7 +211,7 @@ def test_recording_does_not_change_numbers():
         [rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500), rng.uniform(-3, 3, 500)]
     )
     for terminate in (False, True):
-        kw = dict(sigma=0.08, engine="kernels", terminate=terminate)
+        kw = dict(sigma=0.08, engine="compiled", terminate=terminate)
         full = simulate(World(), rbf_batch(500), p0, 6.0, 0.05, np.random.default_rng(3), **kw)
         end = simulate(
             World(), rbf_batch(500), p0, 6.0, 0.05, np.random.default_rng(3), record=False, **kw
@@ -249,10 +249,12 @@ def test_filtered_kernels_agree_with_numpy(name, backend, terminate, record):
         World(), FILTERED[name], p0, 8.0, 0.05, np.random.default_rng(1), engine="numpy", **kw
     )
     b = simulate(
-        World(), FILTERED[name], p0, 8.0, 0.05, np.random.default_rng(1), engine="kernels", **kw
+        World(), FILTERED[name], p0, 8.0, 0.05, np.random.default_rng(1), engine="compiled", **kw
     )
     np.testing.assert_allclose(b.poses, a.poses, atol=1e-9, rtol=0)
-    np.testing.assert_allclose(b.state.memory, a.state.memory, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(
+        b.state.ctrl_state.values, a.state.ctrl_state.values, atol=1e-9, rtol=0
+    )
     np.testing.assert_allclose(b.returns, a.returns, atol=1e-9, rtol=0)
     np.testing.assert_array_equal(b.lost, a.lost)
     if record:
@@ -283,7 +285,7 @@ def test_a_planted_filter_error_in_the_kernels_would_be_caught():
         0.05,
         np.random.default_rng(1),
         sigma=0.1,
-        engine="kernels",
+        engine="compiled",
         record=False,
     )
     assert np.abs(b.final_poses - a.final_poses).max() > 1e-3
@@ -292,7 +294,7 @@ def test_a_planted_filter_error_in_the_kernels_would_be_caught():
 def test_filtered_runs_the_kernels_cannot_take_fall_back_to_numpy():
     """A raw-started filter and a world of two sources run on the numpy engine under
     ``auto`` (with the compiled twin of the step noise, a few ulp from numpy's: the
-    poses to 1e-12); ``engine="kernels"`` says it cannot."""
+    poses to 1e-12); ``engine="compiled"`` says it cannot."""
     from bvphys.errors import BvphysError
     from bvphys.model.stimulus import Source, Stimulus
 
@@ -306,7 +308,7 @@ def test_filtered_runs_the_kernels_cannot_take_fall_back_to_numpy():
         )
         np.testing.assert_allclose(auto.poses, ref.poses, rtol=0, atol=1e-12)
         with pytest.raises(BvphysError, match="kernels do not support"):
-            simulate(world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), engine="kernels")
+            simulate(world, ctrl, p0, 2.0, 0.05, np.random.default_rng(0), engine="compiled")
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
@@ -320,7 +322,7 @@ def test_the_reward_while_stopped_agrees_with_numpy(backend):
         World(), perturbed_rbf(1), p0, 4.0, 0.05, np.random.default_rng(5), engine="numpy", **kw
     )
     f = simulate(
-        World(), perturbed_rbf(1), p0, 4.0, 0.05, np.random.default_rng(5), engine="kernels", **kw
+        World(), perturbed_rbf(1), p0, 4.0, 0.05, np.random.default_rng(5), engine="compiled", **kw
     )
     np.testing.assert_allclose(f.returns, a.returns, atol=1e-9, rtol=0)
     kw["reward_moving_only"] = True

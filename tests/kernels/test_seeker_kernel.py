@@ -13,8 +13,9 @@ import pytest
 
 from bvphys.analysis.evaluate import TABLE2_START
 from bvphys.kernels import HAVE_NUMBA
+from bvphys.model import tree
 from bvphys.model.params import NoiseParams, VehicleParams
-from bvphys.model.seeker import HEAD, BayesSeeker
+from bvphys.model.seeker import BayesSeeker
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
@@ -40,10 +41,10 @@ def test_compiled_seeker_equals_numpy(noise: NoiseParams, planted: bool, monkeyp
     start = np.tile(TABLE2_START, (24, 1)) + np.linspace(0, 0.5, 24)[:, None] * [0, 1, 0.2]
     kw = dict(sigma=0.2, record=True)
     ref = simulate(world, seeker, start, 3.0, 0.05, np.random.default_rng(7), engine="numpy", **kw)
-    out = simulate(world, twin, start, 3.0, 0.05, np.random.default_rng(7), engine="kernels", **kw)
+    out = simulate(world, twin, start, 3.0, 0.05, np.random.default_rng(7), engine="compiled", **kw)
     err = np.abs(out.poses - ref.poses).max()
-    post = np.abs(out.state.memory[:, HEAD:] - ref.state.memory[:, HEAD:])
-    scale = np.abs(ref.state.memory[:, HEAD:]).max()
+    post = np.abs(out.state.ctrl_state.log_posterior - ref.state.ctrl_state.log_posterior)
+    scale = np.abs(ref.state.ctrl_state.log_posterior).max()
     if planted:
         assert err > 1e-3
     else:
@@ -62,4 +63,5 @@ def test_compiled_seeker_keeps_stopped_vehicles_memory() -> None:
     ref = simulate(world, seeker, start, 1.0, 0.05, np.random.default_rng(3), engine="numpy", **kw)
     out = simulate(world, seeker, start, 1.0, 0.05, np.random.default_rng(3), **kw)
     assert ref.state.lost.all()
-    assert np.allclose(out.state.memory, ref.state.memory, rtol=1e-9, atol=1e-9)
+    for a, b in zip(tree.leaves(out.state.ctrl_state), tree.leaves(ref.state.ctrl_state)):
+        assert np.allclose(a, b, rtol=1e-9, atol=1e-9)

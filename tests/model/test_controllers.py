@@ -126,7 +126,7 @@ def test_speed_is_f_clipped_at_zero_for_every_connection():
 
 
 def test_filtering_without_a_filter_is_refused():
-    with pytest.raises(BvphysError, match=r"^this controller keeps no memory at this step size$"):
+    with pytest.raises(BvphysError, match=r"^this controller filters nothing at this step size$"):
         LinearController().filtered(np.zeros((2, 2)), np.ones((2, 2)), 0.05)
 
 
@@ -240,9 +240,9 @@ def test_a_filter_of_unit_gain_keeps_no_memory():
     the same vehicle with tau > h does remember)."""
     from bvphys.model.filters import SensorFilter
 
-    assert not LinearController(filter=SensorFilter(0.05)).keeps_memory(3, 0.05)
-    assert LinearController(filter=SensorFilter(0.05)).memory_gains(3, 0.1) is None
-    assert LinearController(filter=SensorFilter(0.5)).keeps_memory(3, 0.05)
+    assert LinearController(filter=SensorFilter(0.05)).init(np.zeros((3, 2)), 0.05) is None
+    assert LinearController(filter=SensorFilter(0.05)).filter_gains(3, 0.1) is None
+    assert LinearController(filter=SensorFilter(0.5)).init(np.zeros((3, 2)), 0.05) is not None
     np.testing.assert_array_equal(
-        LinearController(filter=SensorFilter(0.5)).memory_gains(2, 0.05), [0.1, 0.1]
+        LinearController(filter=SensorFilter(0.5)).filter_gains(2, 0.05), [0.1, 0.1]
     )

@@ -9,6 +9,7 @@ from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController
 from bvphys.model.filters import SensorFilter, filter_of, filter_update
 from bvphys.model.params import NoiseParams
+from bvphys.model.protocol import Start
 
 H = 0.05
 SIGMA = 0.1
@@ -26,15 +27,17 @@ def run_filter(f: SensorFilter, steps: int, seed: int) -> np.ndarray:
     raw = s_true + scale * rng.standard_normal((N, 2))
     # through the controller protocol, as every backend drives it
     ctrl = LinearController(filter=f)
-    mem = ctrl.init_state(s_true, np.full(N, SIGMA), noise, H, lambda: rng.standard_normal((N, 2)))
+    settle = lambda: rng.standard_normal((N, 2))  # noqa: E731
+    start = Start(raw, s_true, np.zeros((N, 3)), np.full(N, SIGMA), noise, H, settle)
+    mem = ctrl.init_start(start)
     if f.start == "raw":  # no reading yet: the first one is taken as it is
-        assert np.all(np.isnan(mem))
+        assert np.all(np.isnan(mem.values))
         _, mem = ctrl.act(mem, raw, H)
-    out = [mem]
+    out = [mem.values]
     for _ in range(steps):
         raw = s_true + scale * rng.standard_normal((N, 2))
         _, mem = ctrl.act(mem, raw, H)
-        out.append(mem)
+        out.append(mem.values)
     return np.array(out)
 
 

@@ -18,11 +18,12 @@ from bvphys.analysis.evaluate import TABLE2_START, evaluate
 from bvphys.errors import BvphysError
 from bvphys.io.controllers import build_controller, controller_from_json
 from bvphys.model.params import NoiseParams, VehicleParams
-from bvphys.model.seeker import HEAD, BayesSeeker
+from bvphys.model.seeker import BayesSeeker, SeekerState
 from bvphys.model.sensors import sensor_positions
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from tests.starts import start_at
 
 BODY = VehicleParams(v_max=4.0)
 H = 0.05
@@ -42,19 +43,19 @@ def test_without_noise_the_posterior_mean_converges_to_the_source() -> None:
     seeker = BayesSeeker.for_world(world, grid=49)
     start = np.tile(TABLE2_START, (4, 1))
     roll = simulate(world, seeker, start, 4.0, H, 0, sigma=0.0)
-    mx, my, spread = seeker.estimate(roll.state.memory)
+    mx, my, spread = seeker.estimate(roll.state.ctrl_state)
     assert np.all(np.hypot(mx - 0.8, my + 0.6) <= 0.25 * math.sqrt(2) / 2)
     assert np.all(spread < 0.25)
-    mem = seeker.init_state(None, np.zeros(4), world.noise, H, None, poses=start + [0.5, 0, 0])  # type: ignore[arg-type]
+    mem = seeker.init_start(start_at(start + [0.5, 0, 0], world=world))
     wrong = simulate(world, seeker, None, 4.0, H, 0, sigma=0.0, state=_state(start, mem))
-    wx, wy, _ = seeker.estimate(wrong.state.memory)
+    wx, wy, _ = seeker.estimate(wrong.state.ctrl_state)
     assert np.all(np.hypot(wx - 0.8, wy + 0.6) > 0.25)
 
 
-def _state(poses: np.ndarray, memory: np.ndarray):  # type: ignore[no-untyped-def]
+def _state(poses: np.ndarray, ctrl_state: SeekerState):  # type: ignore[no-untyped-def]
     from bvphys.sim.state import SimState
 
-    return SimState.start(poses, memory)
+    return SimState.start(poses, ctrl_state)
 
 
 def _fisher_variance(seeker: BayesSeeker, path: np.ndarray, sigma: float, c: np.ndarray) -> float:
@@ -76,21 +77,19 @@ def _fisher_variance(seeker: BayesSeeker, path: np.ndarray, sigma: float, c: np.
 def _posterior_on_path(
     seeker: BayesSeeker, path: np.ndarray, sigma: float, belief: float, seed: int, b: int
 ) -> np.ndarray:
-    """``(B, 4 + G)``: the posterior after readings along ``path`` from B noise draws,
-    the seeker believing the noise ``belief``."""
+    """The seeker's state after readings along ``path`` from B noise draws, the seeker
+    believing the noise ``belief``."""
     rng = np.random.default_rng(seed)
     world = World()
-    memory = seeker.init_state(
-        None, np.full(b, belief), world.noise, H, None, poses=np.zeros((b, 3))
-    )  # type: ignore[arg-type]
+    state = seeker.init_start(start_at(np.zeros((b, 3)), belief))
     for pose in path:
-        memory[:, :3] = pose
+        state.pose[:] = pose
         xl, yl, xr, yr = sensor_positions(*pose, seeker.delta)
         true = np.array([world.stimulus.value(xl, yl), world.stimulus.value(xr, yr)])
         readings = true + sigma * rng.standard_normal((b, 2)) / math.sqrt(H)
-        memory[:, HEAD:] += seeker.log_likelihood(memory, readings, H)
-        memory[:, HEAD:] -= memory[:, HEAD:].max(axis=1, keepdims=True)
-    return memory
+        state.log_posterior[:] += seeker.log_likelihood(state, readings, H)
+        state.log_posterior[:] -= state.log_posterior.max(axis=1, keepdims=True)
+    return state
 
 
 @pytest.mark.parametrize("planted", [False, True])
@@ -179,12 +178,12 @@ def test_a_shifted_source_is_found_as_well_as_a_centred_one(
 
 
 def test_dead_reckoning_is_exact_on_the_kinematic_backend() -> None:
-    """The pose estimate in the memory is the true pose (same unicycle step, same
+    """The pose estimate in the state is the true pose (same unicycle step, same
     clipping), to rounding."""
     world = _world()
     seeker = BayesSeeker.for_world(world, grid=21)
     roll = simulate(world, seeker, np.tile(TABLE2_START, (8, 1)), 3.0, H, 1, sigma=0.1)
-    assert np.allclose(roll.state.memory[:, :3], roll.final_poses, atol=1e-12)
+    assert np.allclose(roll.state.ctrl_state.pose, roll.final_poses, atol=1e-12)
 
 
 def test_affine_noise_uses_the_hypothesis_own_variance() -> None:
@@ -193,9 +192,7 @@ def test_affine_noise_uses_the_hypothesis_own_variance() -> None:
     prediction equals the reading is not the best one when its variance is larger:
     checked against the Gaussian log density written out."""
     seeker = BayesSeeker(noise=NoiseParams(form="affine", offset=1.0, slope=1.0), grid=5)
-    memory = seeker.init_state(
-        None, np.array([0.1]), seeker.noise, H, None, poses=np.array([[-1.0, 0.5, 0.3]])
-    )  # type: ignore[arg-type]
+    memory = seeker.init_start(start_at(np.array([[-1.0, 0.5, 0.3]]), 0.1))
     readings = np.array([[1.5, 1.2]])
     got = seeker.log_likelihood(memory, readings, H)
     xl, yl, xr, yr = sensor_positions(-1.0, 0.5, 0.3, seeker.delta)
@@ -237,7 +234,7 @@ def test_bad_settings_are_refused_and_files_round_trip() -> None:
         controller_from_json({"type": "bayes", "sigma_belief": 1})
     with pytest.raises(BvphysError, match="no wiring"):
         build_controller("bayes", wiring="contralateral")
-    with pytest.raises(BvphysError, match="start poses"):
-        seeker.init_state(None, np.zeros(1), seeker.noise, H, None)  # type: ignore[arg-type]
+    with pytest.raises(BvphysError, match="start pose"):
+        seeker.init(np.zeros((1, 2)), H)
     with pytest.raises(BvphysError, match="sde backend"):
         simulate(_world(), seeker, np.zeros((1, 3)), 1.0, H, 0, backend="sde")

@@ -18,8 +18,10 @@ from bvphys.io.controllers import controller_from_json
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import NoiseParams, VehicleParams
-from bvphys.model.steer import SteerBatch, SteerController
+from bvphys.model.protocol import Start
+from bvphys.model.steer import SteerBatch, SteerController, SteerState
 from bvphys.model.world import World
+from bvphys.sim import loop
 from bvphys.sim.rollout import simulate
 
 H = 0.05
@@ -71,21 +73,21 @@ def test_the_naive_line_is_the_special_case() -> None:
 
 
 def test_two_timescales_filter_the_speed_slower() -> None:
-    """With filter tau and speed_tau the memory is (B, 3): the fast filtered readings
-    and the slow mean. After n steps of a constant reading r from a start m0 the filter
-    is ``r + (m0 - r)(1 - K)^n`` (solved by hand), K = h / tau each."""
+    """With filter tau and speed_tau the state is a SteerState: the fast filtered readings
+    (B, 2) and the slow mean (B, 1). After n steps of a constant reading r from a start
+    m0 the filter is ``r + (m0 - r)(1 - K)^n`` (solved by hand), K = h / tau each."""
     st = SteerController.naive(filter=SensorFilter(0.25), speed_tau=1.0)
     noise = NoiseParams()
-    start = np.array([[1.0, 1.0]])
-    memory = st.init_state(start, np.zeros(1), noise, H, lambda: np.zeros((1, 2)))
-    assert memory is not None and memory.shape == (1, 3)
+    first = np.array([[1.0, 1.0]])
+    start = Start(first, first, np.zeros((1, 3)), np.zeros(1), noise, H, lambda: np.zeros((1, 2)))
+    memory = st.init_start(start)
+    assert isinstance(memory, SteerState) and memory.fast.shape == (1, 2)
     r = np.array([[3.0, 2.0]])
     for _ in range(10):
         _, memory = st.act(memory, r, H)
-    assert memory is not None
     fast = r[0] + (1.0 - r[0]) * (1 - H / 0.25) ** 10
     slow = 2.5 + (1.0 - 2.5) * (1 - H / 1.0) ** 10
-    assert np.allclose(memory[0], [*fast, slow], rtol=1e-12)
+    assert np.allclose([*memory.fast[0], *memory.slow[0]], [*fast, slow], rtol=1e-12)
 
 
 def test_batch_rows_equal_single_controllers() -> None:
@@ -147,11 +149,13 @@ def test_every_steering_class_is_mirror_symmetric(trend: bool) -> None:
     def run(ctrl, p, e, swap):  # type: ignore[no-untyped-def]
         be = make_backend("kinematic", RunSpec(world, ctrl, sig, H, engine="numpy"))
         state = be.init(pose, np.random.default_rng(1))
-        poses, memory = state.poses, state.memory
+        poses, memory = state.poses, state.ctrl_state
         if swap:
-            poses, memory = p, memory[:, [1, 0, 2]]
+            poses = p
+            memory = SteerState(memory.fast[:, ::-1].copy(), memory.slow.copy())
+        move = loop.closed_move(be.body, ctrl, world, H)
         for e_t in e:  # the model's step with the given (swapped) sensor noise
-            poses, _, _, memory = be.move(poses, e_t, memory)
+            poses, _, _, memory = move(poses, e_t, memory, None)
         return poses
 
     a = run(st, pose, eps, False)

@@ -163,7 +163,7 @@ def test_a_sub_batch_at_its_columns_draws_what_the_whole_batch_draws(backend):
     1e-12, not bit for bit: a vehicle in a vector lane and in the loop's scalar remainder
     may round an ulp apart); the planted twin, the sub-batch at columns 0..99, ends
     elsewhere by the noise itself (> 1e-3)."""
-    for engine in ("kernels", "numpy"):
+    for engine in ("compiled", "numpy"):
         whole = _run(300, engine, backend=backend)
         cols = np.arange(100, 200)
         p0 = whole.poses[0, 100:200]
@@ -179,8 +179,8 @@ def test_a_sub_batch_at_its_columns_draws_what_the_whole_batch_draws(backend):
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
 def test_threads_give_the_bits_of_one_thread(backend):
-    one = _run(1000, "kernels", 1, backend=backend)
-    two = _run(1000, "kernels", 2, backend=backend)
+    one = _run(1000, "compiled", 1, backend=backend)
+    two = _run(1000, "compiled", 2, backend=backend)
     np.testing.assert_array_equal(one.poses, two.poses)
     np.testing.assert_array_equal(one.returns, two.returns)
 
@@ -189,7 +189,7 @@ def test_threads_give_the_bits_of_one_thread(backend):
 def test_the_kernels_draw_in_their_loop_what_numpy_draws(backend):
     """The compiled run's readings are the numpy engine's to 1e-9 (the same draws); the
     planted twin (numpy with another key) differs by the noise itself."""
-    k, n = _run(200, "kernels", backend=backend), _run(200, "numpy", backend=backend)
+    k, n = _run(200, "compiled", backend=backend), _run(200, "numpy", backend=backend)
     np.testing.assert_allclose(k.readings, n.readings, rtol=0, atol=1e-9)
     np.testing.assert_allclose(k.poses, n.poses, rtol=0, atol=1e-9)
     other = _run(200, "numpy", backend=backend, seed=9)

@@ -83,7 +83,7 @@ def test_backends_that_cannot_model_a_contralateral_vehicle_refuse_it():
     with pytest.raises(BvphysError, match="ipsilateral"):
         simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, backend="sde")
     with pytest.raises(BvphysError, match="compiled kernels"):
-        simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, engine="kernels")
+        simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, engine="compiled")
     auto = simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, sigma=0.1)  # numpy engine
     ref = simulate(World(), VEHICLES["2b"], p0, 1.0, 0.05, 0, sigma=0.1, engine="numpy")
     # auto's numpy loop takes the compiled twin of the step noise (a few ulp off numpy's)

@@ -48,7 +48,7 @@ def checks(backend: str, sigma: float, seed: int, tau: float = TAU) -> list[bool
     )
     _, mean, cov = filtered_moments(World(), CTRL, OBLIQUE, sigma, tau, 2.0, H)
     out = [agrees(roll.poses[20], mean[20, :3], cov[20, :3, :3])]
-    full = np.concatenate([roll.poses[40], roll.state.memory], axis=1)
+    full = np.concatenate([roll.poses[40], roll.state.ctrl_state.values], axis=1)
     out.append(agrees(full, mean[40], cov[40]))
     return out
 

@@ -10,7 +10,7 @@ from bvphys.sim.backends import RunSpec, make_backend
 
 class Stepper:
     """The physics backend for B vehicles, stepped one control step per call; ``batch``
-    is its :class:`~bvphys.sim.physics.PhysicsBatch` (the engine state)."""
+    is its :class:`~bvphys.sim.physics.Space` (the bodies)."""
 
     def __init__(self, world, controller, sigma, h, poses0, horizon=60.0, kernels=True, seed=0):
         spec = RunSpec(
@@ -24,7 +24,7 @@ class Stepper:
         self.backend = make_backend("physics", spec)
         # steppers of one seed share their step noise (init draws the key)
         self.state = self.backend.init(np.asarray(poses0, float), np.random.default_rng(seed))
-        self.batch = self.state.engine
+        self.batch = self.state.space
         b = poses0.shape[0]
         self._rec = Record(
             np.empty((1, b, 3)), np.empty((1, b, 2)), np.empty((1, b, 2)), np.empty((1, b), bool)

@@ -24,7 +24,7 @@ from bvphys.model.controllers import LinearController
 from bvphys.model.obstacles import Box, Circle, Obstacle, Polygon, Segment, arena_walls, distance
 from bvphys.model.params import PhysicsParams
 from bvphys.model.world import World
-from bvphys.sim.physics import COLLISION_SLOP, PhysicsBatch
+from bvphys.sim.physics import COLLISION_SLOP, Space, top_speed
 from tests.sim.physics_steps import Stepper
 
 H = 0.05
@@ -176,17 +176,12 @@ def test_sub_steps_shorten_for_fast_vehicles_among_obstacles() -> None:
     and without obstacles nothing changes."""
     walls = tuple(arena_walls(1.0, 1.0))
     five = PhysicsParams(substeps=5)
-    fast = PhysicsBatch(
-        World(obstacles=walls, physics=five), STRAIGHT, np.zeros(1), H, np.zeros((1, 3))
-    )
+
+    def space(world, ctrl):  # type: ignore[no-untyped-def]
+        return Space(world, top_speed(world, ctrl, np.zeros(1), H), H, np.zeros((1, 3)))
+
+    fast = space(World(obstacles=walls, physics=five), STRAIGHT)
     assert fast.substeps == 7 and fast.top_speed * fast.dt < five.radius
     slow = LinearController(0.25, 4.0)
-    assert (
-        PhysicsBatch(
-            World(obstacles=walls, physics=five), slow, np.zeros(1), H, np.zeros((1, 3))
-        ).substeps
-        == 5
-    )
-    assert (
-        PhysicsBatch(World(physics=five), STRAIGHT, np.zeros(1), H, np.zeros((1, 3))).substeps == 5
-    )
+    assert space(World(obstacles=walls, physics=five), slow).substeps == 5
+    assert space(World(physics=five), STRAIGHT).substeps == 5

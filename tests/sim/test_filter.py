@@ -55,7 +55,7 @@ def test_kinematic_wheels_are_F_of_the_recursion_of_the_readings():
         if k:
             q = q + (H / 0.8) * (roll.readings[k] - q)
         np.testing.assert_allclose(roll.wheel_speeds[k], np.maximum(0.3 * (4 - q), 0), rtol=1e-13)
-    np.testing.assert_allclose(roll.state.memory, q, rtol=1e-13)
+    np.testing.assert_allclose(roll.state.ctrl_state.values, q, rtol=1e-13)
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
@@ -115,7 +115,7 @@ def test_auto_engine_runs_a_filtered_controller_in_the_kernels():
     """(Their agreement with numpy: tests/kernels/test_kernels.py.)"""
     ctrl = LinearController(a=0.3, filter=SensorFilter(0.8))
     auto = run(ctrl, engine="auto", record=False).final_poses
-    np.testing.assert_array_equal(auto, run(ctrl, engine="kernels", record=False).final_poses)
+    np.testing.assert_array_equal(auto, run(ctrl, engine="compiled", record=False).final_poses)
     np.testing.assert_allclose(auto, run(ctrl, engine="numpy", record=False).final_poses, atol=1e-9)
 
 

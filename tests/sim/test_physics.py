@@ -127,12 +127,12 @@ def test_lanes_are_apart_by_the_horizon_and_the_engine_picks_the_forces(horizon)
     The wheel forces are compiled unless the numpy engine is asked for."""
     p0 = np.array([[-2.0, 0.3, 0.2], [-1.5, -0.5, 1.0], [-2.5, 0.0, 0.0]])
     spec = RunSpec(wall_world(), LinearController(), np.full(3, 0.05), 0.05, horizon=horizon)
-    batch = make_backend("physics", spec).init(p0, np.random.default_rng(0)).engine
+    batch = make_backend("physics", spec).init(p0, np.random.default_rng(0)).space
     pitch = np.abs(np.diff(batch.offsets, axis=0)).max(axis=1)
     assert np.all(pitch >= 2 * max(4.0, batch.top_speed) * horizon)
     assert batch._kernels is HAVE_NUMBA
     numpy_spec = dataclasses.replace(spec, engine="numpy")
     assert (
-        make_backend("physics", numpy_spec).init(p0, np.random.default_rng(0)).engine._kernels
+        make_backend("physics", numpy_spec).init(p0, np.random.default_rng(0)).space._kernels
         is False
     )

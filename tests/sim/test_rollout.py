@@ -124,7 +124,7 @@ def test_per_vehicle_sigma():
     [
         ({"sigma": -0.1}, "sigma"),
         ({"h": 0.0}, "time step"),
-        ({"t_f": -1.0}, "duration"),
+        ({"duration": -1.0}, "duration"),
         ({"poses0": np.zeros((3, 2))}, "shape"),
         ({"backend": "magic"}, "unknown backend"),
     ],
@@ -134,7 +134,7 @@ def test_bad_arguments(kwargs, fragment):
         "world": W,
         "controller": LinearController(),
         "poses0": starts(3),
-        "t_f": 1.0,
+        "duration": 1.0,
         "h": 0.05,
         "rng": np.random.default_rng(0),
     }
@@ -187,7 +187,7 @@ def test_a_registered_backend_is_listed_and_made_by_its_factory():
             "vehicle.v_max, or run on --backend kinematic or physics",
         ),
         (
-            {"backend": "physics", "engine": "kernels"},
+            {"backend": "physics", "engine": "compiled"},
             "the compiled kernels do not run the physics backend",
         ),
     ],
@@ -217,8 +217,9 @@ def test_the_sde_backend_refuses_a_class_without_f_with_the_fix():
     base = RBFController.fit_line()
     ctrl = SteerController(base.centres, base.width, base.weights, base.weights)
     msg = (
-        f"the sde backend is eqs. (3)-(5) of a connection function F(s); the {ctrl.name} "
-        "controller has none: run it on --backend kinematic or physics"
+        "the sde backend (eqs. 3-5) needs an analytic connection function F(s) with F' and "
+        f"F'' (capability 'connection': F, dF, d2F); the {ctrl.name} controller has none: "
+        "run it on --backend kinematic or physics"
     )
     with pytest.raises(BvphysError, match=f"^{re.escape(msg)}$"):
         simulate(
@@ -270,7 +271,7 @@ def test_unknown_names_and_unmodelled_worlds_are_refused_with_their_lines():
     ):
         simulate(World(), LinearController(), p0, 1.0, 0.05, rng, backend="warp")
     with pytest.raises(
-        BvphysError, match=r"^engine must be one of auto, numpy, kernels, got 'gpu'$"
+        BvphysError, match=r"^engine must be one of auto, numpy, compiled, got 'gpu'$"
     ):
         simulate(World(), LinearController(), p0, 1.0, 0.05, rng, engine="gpu")
     wall = World(obstacles=(Segment((1.0, -1.0), (1.0, 1.0)),))
@@ -283,9 +284,11 @@ def test_unknown_names_and_unmodelled_worlds_are_refused_with_their_lines():
     base = RBFController.fit_line()
     steer = SteerController(base.centres, base.width, base.weights, base.weights)
     with pytest.raises(
-        BvphysError, match=r"^the compiled kernels do not support SteerController here$"
+        BvphysError,
+        match=r"^the compiled kernels do not support SteerController on the kinematic backend "
+        r"here; use engine auto or numpy$",
     ):
-        simulate(World(), steer, p0, 1.0, 0.05, rng, engine="kernels")
+        simulate(World(), steer, p0, 1.0, 0.05, rng, engine="compiled")
 
 
 def test_the_seeker_runs_its_compiled_actor_and_the_numpy_one_alike():

@@ -13,12 +13,13 @@ import pytest
 from bvphys.errors import BvphysError
 from bvphys.kernels import Record
 from bvphys.model.controllers import LinearController, RBFController
-from bvphys.model.filters import SensorFilter
+from bvphys.model.filters import FilterState, SensorFilter
 from bvphys.model.obstacles import Circle
 from bvphys.model.sensors import true_readings
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
-from bvphys.sim.backends import RunSpec, make_backend, reference_block
+from bvphys.sim import loop
+from bvphys.sim.backends import RunSpec, make_backend
 from bvphys.sim.rollout import simulate
 from bvphys.sim.state import SimState
 
@@ -102,8 +103,8 @@ def test_the_settling_draw_is_reproducible_and_its_own():
         simulate(World(), FILTERED, p0, 0.05, H, np.random.default_rng(s), sigma=0.1)
         for s in (1, 1, 2)
     )
-    np.testing.assert_array_equal(a.state.memory, b.state.memory)
-    assert not np.allclose(a.state.memory, c.state.memory)
+    np.testing.assert_array_equal(a.state.ctrl_state.values, b.state.ctrl_state.values)
+    assert not np.allclose(a.state.ctrl_state.values, c.state.ctrl_state.values)
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "sde"])
@@ -143,16 +144,15 @@ def test_a_callers_state_is_never_changed():
     before = head.state.copy()
     simulate(World(), FILTERED, None, 1.0, H, np.random.default_rng(1), state=head.state)
     np.testing.assert_array_equal(head.state.poses, before.poses)
-    np.testing.assert_array_equal(head.state.memory, before.memory)
+    np.testing.assert_array_equal(head.state.ctrl_state.values, before.ctrl_state.values)
 
 
 def test_bad_states_are_refused():
     head = simulate(World(), FILTERED, np.tile(START, (4, 1)), 1.0, H, np.random.default_rng(0))
     rng = np.random.default_rng(0)
-    with pytest.raises(BvphysError, match="the state has none"):
-        simulate(World(), FILTERED, None, 1.0, H, rng, state=SimState.start(np.zeros((4, 3))))
-    with pytest.raises(BvphysError, match="keeps none"):
-        simulate(World(), LinearController(), None, 1.0, H, rng, state=head.state)
+    with pytest.raises(BvphysError, match="controller state must have 4 rows"):
+        bad = SimState.start(np.zeros((4, 3)), FilterState(np.zeros((3, 2))))
+        simulate(World(), FILTERED, None, 1.0, H, rng, state=bad)
     with pytest.raises(BvphysError, match="not both"):
         simulate(World(), FILTERED, np.zeros((4, 3)), 1.0, H, rng, state=head.state)
     with pytest.raises(BvphysError, match="poses"):
@@ -174,7 +174,7 @@ def test_rng_takes_what_numpy_takes(make_seed):
     ref = simulate(World(), FILTERED, p0, 1.0, H, np.random.default_rng(0), sigma=0.1)
     got = simulate(World(), FILTERED, p0, 1.0, H, make_seed(), sigma=0.1)
     np.testing.assert_array_equal(got.final_poses, ref.final_poses)
-    np.testing.assert_array_equal(got.state.memory, ref.state.memory)
+    np.testing.assert_array_equal(got.state.ctrl_state.values, ref.state.ctrl_state.values)
 
 
 def test_a_generator_is_used_as_it_is():
@@ -186,28 +186,27 @@ def test_a_generator_is_used_as_it_is():
     assert not np.array_equal(a.final_poses, b.final_poses)
 
 
-def test_a_stopped_vehicle_keeps_its_memory_when_the_step_writes_memory_in_place():
-    """A compiled twin may update the memory it is handed in place (the seeker's kernel
+def test_a_stopped_vehicle_keeps_its_state_when_the_step_writes_it_in_place():
+    """A compiled twin may update the state it is handed in place (the seeker's kernel
     does): with ``terminate`` the block hands each step a copy, so a vehicle stopped
-    before the block keeps its memory exactly while a live one's changes. The step here
-    adds 1 to its memory in place; without the copy the stopped vehicle's memory would
+    before the block keeps its state exactly while a live one's changes. The step here
+    adds 1 to its state in place; without the copy the stopped vehicle's state would
     grow by 1 a step (and the caller's array with it)."""
-    spec = RunSpec(World(), FILTERED, np.full(2, 0.1), H, terminate=True)
     poses = np.array([[-2.8, 0.0, 0.0], [-2.8, 0.5, 0.0]])  # both head for the source
     memory0 = np.array([[1.0, 2.0], [3.0, 4.0]])
     state = dataclasses.replace(
-        SimState.start(poses, memory0.copy()), alive=np.array([True, False])
+        SimState.start(poses, FilterState(memory0.copy())), alive=np.array([True, False])
     )
-    given = state.memory.copy()
+    given = state.ctrl_state.values.copy()
 
-    def move(p, e, memory):
-        memory += 1.0  # in place
-        return p + np.array([H, 0.0, 0.0]), np.full((2, 2), 1.0), np.ones((2, 2)), memory
+    def move(p, e, cs, space):
+        cs.values[:] += 1.0  # in place
+        return p + np.array([H, 0.0, 0.0]), np.full((2, 2), 1.0), np.ones((2, 2)), cs
 
-    out = reference_block(spec, state, 3, None, move, np.zeros((3, 2, 2)))
-    np.testing.assert_array_equal(out.memory, [[4.0, 5.0], [3.0, 4.0]])
+    out = loop.block(World(), H, True, True, state, np.zeros((3, 2, 2)), move)
+    np.testing.assert_array_equal(out.ctrl_state.values, [[4.0, 5.0], [3.0, 4.0]])
     np.testing.assert_array_equal(out.poses[1], poses[1])  # stopped where it was
-    np.testing.assert_array_equal(state.memory, given)  # the caller's state unchanged
+    np.testing.assert_array_equal(state.ctrl_state.values, given)  # the caller's unchanged
 
 
 def test_no_filter_at_the_step_runs_compiled_with_several_sources():
@@ -219,9 +218,9 @@ def test_no_filter_at_the_step_runs_compiled_with_several_sources():
     p0 = np.tile(START, (20, 1))
     kw = dict(sigma=0.1, record=True)
     unfiltered = LinearController(filter=SensorFilter(H))
-    a = simulate(world, unfiltered, p0, 2.0, H, 3, engine="kernels", **kw)
+    a = simulate(world, unfiltered, p0, 2.0, H, 3, engine="compiled", **kw)
     b = simulate(world, unfiltered, p0, 2.0, H, 3, engine="numpy", **kw)
     np.testing.assert_allclose(a.poses, b.poses, rtol=0, atol=1e-9)
-    assert a.state.memory is None
+    assert a.state.ctrl_state is None
     with pytest.raises(BvphysError, match="do not support"):
-        simulate(world, FILTERED, p0, 2.0, H, 3, engine="kernels", **kw)
+        simulate(world, FILTERED, p0, 2.0, H, 3, engine="compiled", **kw)
