@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from bvphys.model.controllers import Connection
+from bvphys.model.protocol import ConnectionFunction
 
 
 @dataclass(frozen=True)
@@ -29,7 +29,7 @@ class Equilibrium:
 
 
 def equilibrium(
-    controller: Connection,
+    controller: ConnectionFunction,
     s_lo: float = 0.0,
     s_hi: float = 6.0,
     grid: int = 601,

@@ -31,8 +31,8 @@ from numpy.typing import NDArray
 
 from bvphys.analysis.moments import solve_moment_ode
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Connection
 from bvphys.model.params import steps_for
+from bvphys.model.protocol import ConnectionFunction
 from bvphys.model.sensors import sensor_positions
 from bvphys.model.world import World
 
@@ -40,7 +40,7 @@ FloatArray = NDArray[np.float64]
 POSE, Q = slice(0, 3), slice(3, 5)
 
 
-def drift(world: World, controller: Connection, tau: float, z: FloatArray) -> FloatArray:
+def drift(world: World, controller: ConnectionFunction, tau: float, z: FloatArray) -> FloatArray:
     """``f(z)`` ``(5,)`` of the 5-D SDE at ``z (5,)``."""
     x, y, th, ql, qr = z
     d, delta = world.vehicle.wheelbase, world.vehicle.delta
@@ -62,7 +62,7 @@ def diffusion(world: World, sigma: float, tau: float, z: FloatArray) -> FloatArr
     return G
 
 
-def jacobian(world: World, controller: Connection, tau: float, z: FloatArray) -> FloatArray:
+def jacobian(world: World, controller: ConnectionFunction, tau: float, z: FloatArray) -> FloatArray:
     """``J = df/dz`` ``(5, 5)`` at ``z (5,)`` (analytic)."""
     x, y, th, ql, qr = z
     d, half = world.vehicle.wheelbase, 0.5 * world.vehicle.delta
@@ -85,7 +85,7 @@ def jacobian(world: World, controller: Connection, tau: float, z: FloatArray) ->
 
 
 def curvature(
-    world: World, controller: Connection, tau: float, z: FloatArray, P: FloatArray
+    world: World, controller: ConnectionFunction, tau: float, z: FloatArray, P: FloatArray
 ) -> FloatArray:
     """``(1/2) sum_jk d^2 f_i / dz_j dz_k P_jk`` ``(5,)``: the second-order correction of
     the mean, from central differences of the analytic Jacobian (error O(1e-10))."""
@@ -101,7 +101,7 @@ def curvature(
 
 def filtered_moments(
     world: World,
-    controller: Connection,
+    controller: ConnectionFunction,
     pose0: FloatArray,
     sigma: float,
     tau: float,

@@ -28,15 +28,15 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Connection
 from bvphys.model.params import steps_for
+from bvphys.model.protocol import ConnectionFunction
 from bvphys.model.sde import vehicle_coefficients
 from bvphys.sim.rollout import World
 
 FloatArray = NDArray[np.float64]
 
 
-def drift_jacobian(world: World, controller: Connection, pose: FloatArray) -> FloatArray:
+def drift_jacobian(world: World, controller: ConnectionFunction, pose: FloatArray) -> FloatArray:
     """``J = df/d(x, y, theta)`` of the drift of eq. (5) at ``pose (3,)``; returns ``(3, 3)``."""
     x, y, th = (np.asarray(v, dtype=float) for v in pose)
     stim = world.stimulus
@@ -64,7 +64,7 @@ def drift_jacobian(world: World, controller: Connection, pose: FloatArray) -> Fl
 
 
 def drift_curvature(
-    world: World, controller: Connection, pose: FloatArray, P: FloatArray, eps: float = 1e-5
+    world: World, controller: ConnectionFunction, pose: FloatArray, P: FloatArray, eps: float = 1e-5
 ) -> FloatArray:
     """``(1/2) sum_jk d^2 f_i / dy_j dy_k P_jk`` (3,): the second-order correction of the
     mean, from central differences of the analytic Jacobian (error O(eps^2))."""
@@ -81,7 +81,7 @@ def drift_curvature(
 
 
 def _fG(
-    world: World, controller: Connection, sigma: float, m: FloatArray
+    world: World, controller: ConnectionFunction, sigma: float, m: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     f, G = vehicle_coefficients(
         world.stimulus, controller, world.vehicle, world.noise, sigma, m[None, :]
@@ -117,7 +117,7 @@ def solve_moment_ode(
 
 def moments(
     world: World,
-    controller: Connection,
+    controller: ConnectionFunction,
     pose0: FloatArray,
     sigma: float,
     t_f: float,

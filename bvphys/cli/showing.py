@@ -10,32 +10,56 @@ from typing import TYPE_CHECKING
 from bvphys.cli.args import parse_start, positive, sigma_range
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import WIRINGS
+from bvphys.model.protocol import wiring
 from bvphys.sim.backends import backend_names
 
 #: Most panels render and view put side by side (controllers x sigmas).
 MAX_PANELS = 4
-#: controllers by name without a scenario ([controllers] adds more)
-BUILT_IN = ("naive", "line", "rbf", "steer", "bayes")
 
 if TYPE_CHECKING:
     from bvphys.io.scenario import Scenario
     from bvphys.model.protocol import Controller
+    from bvphys.model.world import World
     from bvphys.viz.viewer import Setup
+
+
+def chosen_controller(
+    name: str | None, weights: Path | None, wiring: str | None, world: World
+) -> Controller:
+    """The controller ``--controller`` / ``--weights`` / ``--wiring`` name: the kind (a
+    registry name or a ``package.module:Class`` path; default the file's type, else
+    naive), from the file where one is given (it must hold that kind)."""
+    from bvphys.io.controllers import build_controller, load_controller
+    from bvphys.model import registry
+
+    if name is None and weights is not None:
+        ctrl = load_controller(weights, world)
+        if wiring is not None:
+            return build_controller(
+                registry.name_of(ctrl), file=weights, wiring=wiring, world=world
+            )
+        return ctrl
+    return build_controller(name or "naive", file=weights, wiring=wiring, world=world)
 
 
 def add_what_to_show(p: argparse.ArgumentParser) -> None:
     """The choice of what ``render`` and ``view`` simulate (as ``evaluate`` has it)."""
     p.add_argument(
         "--controller",
-        help="naive | line | rbf | a controller of the scenario (default: its first)",
+        help="a kind (naive | line | rbf | steer | bayes | package.module:Class) or a "
+        "controller of the scenario (default: its first)",
     )
-    p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
+    p.add_argument("--weights", type=Path, help="controller JSON file (its type and parameters)")
     p.add_argument(
         "--wiring",
         choices=WIRINGS,
         help="ipsilateral (3a) or contralateral (2b/3b) for naive | line | rbf",
     )
-    p.add_argument("--compare", metavar="A,B", help="two controllers side by side, same noise")
+    p.add_argument(
+        "--compare",
+        metavar="A,B",
+        help="two controllers side by side, same noise (kinds or the scenario's)",
+    )
     p.add_argument(
         "--sigma",
         type=float,
@@ -53,10 +77,11 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     the controller(s) (``--compare A,B``, else ``--controller``, else the scenario's first
     one), sigma (``--sigma``, else the scenario's ``[noise] sigma`` when it sets one, else
     its first experiment sigma), ``--start``, ``--duration``, ``--backend``. Names are
-    naive | line | rbf (with ``--weights``) or a scenario controller (trained into
-    ``cache`` if it must be). Every input is checked before anything is trained."""
+    a scenario controller (trained into ``cache`` if it must be) or a kind of
+    :mod:`bvphys.model.registry` (with ``--weights`` where it needs parameters). Every
+    input is checked before anything is trained."""
     from bvphys.experiments.common import RunContext, get_controller
-    from bvphys.io.controllers import build_controller
+    from bvphys.model import registry
     from bvphys.viz.viewer import Panel, Setup
 
     ex = scenario.experiment
@@ -66,12 +91,11 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
             raise BvphysError(f"--compare takes two controllers A,B, got {args.compare!r}")
     else:
         names = [args.controller or (ex.controllers[0] if ex.controllers else "naive")]
-    choices = (*BUILT_IN, *scenario.controllers)
     for name in names:
-        if name not in choices:
-            raise BvphysError(f"unknown controller {name!r}; choose from {', '.join(choices)}")
-        if name in ("rbf", "steer") and args.weights is None:
-            raise BvphysError(f"controller {name} needs --weights FILE.json")
+        if name not in scenario.controllers:
+            kind = registry.kind(name)  # a known kind or a class path, else refused
+            if kind.needs_file and args.weights is None:
+                raise BvphysError(f"controller {name} needs --weights FILE.json")
     if args.sigma is not None:
         sigma_range("--sigma", args.sigma)
     positive("--duration", args.duration)
@@ -92,18 +116,14 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     panels = []
     for name in names:
         ctrl: Controller
-        if name in BUILT_IN:
-            ctrl = build_controller(
-                name,
-                file=args.weights if name in ("line", "rbf", "steer") else None,
-                wiring=args.wiring,
-                world=scenario.world,
-            )
-            label = f"{name} ({Path(args.weights).name})" if name in ("rbf", "steer") else name
-            if ctrl.wiring != "ipsilateral":
-                label += f", {ctrl.wiring}"
-        else:
+        if name in scenario.controllers:
             ctrl, label = get_controller(scenario, name, ctx), name
+        else:
+            file = args.weights if registry.kind(name).needs_file or name == "line" else None
+            ctrl = chosen_controller(name, file, args.wiring, scenario.world)
+            label = f"{name} ({Path(file).name})" if file is not None else name
+            if wiring(ctrl) != "ipsilateral":
+                label += f", {wiring(ctrl)}"
         if len(sigmas) > 1:  # one panel per sigma, each labelled with it
             panels += [Panel(f"{label}, sigma {s:g}", ctrl, s) for s in sigmas]
         else:

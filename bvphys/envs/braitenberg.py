@@ -30,6 +30,9 @@ with its termination, creeping straight on earns more than reaching the source.
 - ``action_mode="rbf"``, shape (N,): the weights ``a w_max`` of the paper's RBF F
   (eq. 6), applied to the (filtered) readings; a constant action is a connection
   function.
+- ``action_mode="speeds"``, shape (2,), ``Box(0, v_max, float64)``: the wheel speeds
+  themselves, where a controller plugs in exactly (its policy adapter,
+  :func:`bvphys.envs.evaluation.controller_policy`).
 
 Why ``unicycle`` by default: independent exploration noise on two wheels 0.045 apart
 turns the vehicle by about 2 rad per step, so a Gaussian policy on wheels can only hold
@@ -58,9 +61,17 @@ theta)})`` starts at a given pose (the vector env broadcasts it).
 
 ## Info
 
-``pose``, ``stimulus`` (true S), ``lost`` (heading ever more than 90 degrees off); at an
-episode's end ``is_success`` (true S >= 3.3, Table II). The vector env gives arrays and
-the ``_is_success`` mask.
+``pose``, ``stimulus`` (true S), ``lost`` (heading ever more than 90 degrees off),
+``readings`` (the raw noisy readings, float64); at an episode's end ``is_success`` (true
+S >= 3.3, Table II). The vector env gives arrays and the ``_is_success`` mask.
+
+## The loop
+
+The environment runs the simulators' closed loop (:mod:`bvphys.sim.loop`) with its
+agent at the action seam: the same bodies, the same accounting, and the same step noise
+as ``simulate`` from the same seed (:mod:`bvphys.envs.core`), so the first episode of a
+policy that acts as a controller does is ``simulate``'s trajectory, bit for bit.
+``env.loop`` is that loop (its float64 readings and episode starts).
 
 ## Episode end and time limit
 
@@ -219,13 +230,14 @@ class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
         else:
             pose = self._b.starts(lane)
         self._b.reset(lane, pose)
-        self._frames.record(self._b.poses, restart=True)
+        self._frames.record(self._b.state.poses, restart=True)
         return self._b.obs()[0], self._info(None)
 
     def _info(self, done: bool | None) -> dict[str, Any]:
         info = self._b.info(None if done is None else np.array([done]))
         out = {"pose": info["pose"][0], "stimulus": float(info["stimulus"][0])}
         out["lost"] = bool(info["lost"][0])
+        out["readings"] = info["readings"][0]
         if done:
             out["is_success"] = bool(info["is_success"][0])
         return out
@@ -233,16 +245,23 @@ class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
     def step(self, action: Any) -> tuple[ObsArray, float, bool, bool, dict[str, Any]]:
         a = _check_action(self.action_space, action, self.action_space.shape)
         r, term, trunc = self._b.step(a[None, :])
-        self._frames.record(self._b.poses)
+        self._frames.record(self._b.state.poses)
         done = bool(term[0] or trunc[0])
         return self._b.obs()[0], float(r[0]), bool(term[0]), bool(trunc[0]), self._info(done)
 
     def render(self) -> NDArray[np.uint8] | None:
         """The vehicle, its trail and the field as an ``(H, W, 3)`` uint8 frame."""
-        return self._frames.draw(self._b.poses, self._b.steps * self.params.h)
+        return self._frames.draw(self._b.state.poses, self._b.steps * self.params.h)
 
     def close(self) -> None:
         self._frames.close()
+
+    @property
+    def loop(self) -> Batch:
+        """The closed loop the environment runs (:class:`~bvphys.envs.core.Batch`, one
+        vehicle): its float64 readings, episode starts and :meth:`~Batch.start_of`, what a
+        controller's policy adapter reads (:func:`bvphys.envs.evaluation.controller_policy`)."""
+        return self._b
 
 
 class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
@@ -321,7 +340,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         self._autoreset[lanes] = False
         restart = np.zeros(self.num_envs, dtype=bool)
         restart[lanes] = True
-        self._frames.record(self._b.poses, restart=restart)
+        self._frames.record(self._b.state.poses, restart=restart)
         info = self._b.info()
         if mask is not None:  # the info of the reset sub-environments (Gymnasium's masks)
             for key in [k for k in info if not k.startswith("_")]:
@@ -348,7 +367,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
                 )
             reward, term, trunc = self._b.step(a)
             self._autoreset = term | trunc
-            self._frames.record(self._b.poses)
+            self._frames.record(self._b.state.poses)
             return self._b.obs(), reward, term, trunc, self._b.info(self._autoreset)
         done_before = self._autoreset.copy()
         # the sub-environments that reset this step do not step (as SyncVectorEnv)
@@ -361,7 +380,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
             trunc[idx] = False
         self._autoreset = term | trunc
         info = self._b.info(self._autoreset)
-        self._frames.record(self._b.poses, restart=done_before)
+        self._frames.record(self._b.state.poses, restart=done_before)
         return self._b.obs(), reward, term, trunc, info
 
     def _step_same(
@@ -370,7 +389,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         reward, term, trunc = self._b.step(a)
         done = term | trunc
         idx = np.flatnonzero(done)
-        self._frames.record(self._b.poses)
+        self._frames.record(self._b.state.poses)
         if not len(idx):
             return self._b.obs(), reward, term, trunc, self._b.info()
         final_obs = np.full(self.num_envs, None, dtype=object)
@@ -379,7 +398,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
             final_obs[i] = last[i]
         final_info = self._b.info(done)
         self._restart(idx)
-        self._frames.record(self._b.poses, restart=done)
+        self._frames.record(self._b.state.poses, restart=done)
         info = self._b.info()
         info.update(
             final_obs=final_obs, _final_obs=done.copy(), final_info=final_info, _final_info=done
@@ -390,10 +409,17 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         """The first ``min(num_envs, RENDER_TILES)`` sub-environments tiled in one ``(H,
         W, 3)`` uint8 frame (rgb_array mode): 200 x 200 pixels each, ``ceil(sqrt(N))`` a
         row, each with its trail since its episode began."""
-        return self._frames.draw(self._b.poses, self._b.steps * self.params.h)
+        return self._frames.draw(self._b.state.poses, self._b.steps * self.params.h)
 
     def close_extras(self, **kwargs: Any) -> None:
         self._frames.close()
+
+    @property
+    def loop(self) -> Batch:
+        """The closed loop the environment runs (:class:`~bvphys.envs.core.Batch`): its
+        float64 readings, episode starts and :meth:`~Batch.start_of`, what a controller's
+        policy adapter reads (:func:`bvphys.envs.evaluation.controller_policy`)."""
+        return self._b
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """A setting of every sub-environment (they share :attr:`params`), as Gymnasium's
@@ -419,7 +445,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
                 )
             values = values[0]
         self.params = replace(self.params, **{name: values})  # validated by EnvParams
-        self._b.p = self.params
+        self._b.retune(self.params)
 
 
 #: Settings :meth:`BraitenbergVectorEnv.set_attr` changes while the simulation runs (none

@@ -1,21 +1,37 @@
-"""The batched core of both environments: n vehicles, their readings, filter, reward.
+"""The batched core of both environments: the closed loop with the agent at the action seam.
 
 No Python loop over vehicles: every method works on ``(n, ...)`` arrays. The two
 Gymnasium classes in :mod:`bvphys.envs.braitenberg` are thin shells around it.
 
-The agent acts between sensing and moving, so the environment orders the pieces of the
-simulators' step itself, and calls each of them rather than a copy: the readings
-(:func:`bvphys.model.sensors.add_noise` at :func:`~bvphys.model.sensors.true_readings`),
-the filter (:func:`bvphys.model.filters.filter_update`), the vehicle update
-(:func:`bvphys.model.drive.unicycle_step`, or the physics backend's
-:meth:`~bvphys.sim.physics.PhysicsBatch.drive`), the loss criterion and eq. (11)'s reward
-(:mod:`bvphys.sim.episodes`). The action gives the wheels directly (``wheels`` and
-``unicycle`` modes: not clipped at 0, so a unicycle command may turn a wheel backwards)
-or through the RBF of eq. (6) (``rbf`` mode).
+The environment runs the simulators' own loop (:mod:`bvphys.sim.loop`): the body of the
+backend (:func:`bvphys.sim.backends.make_body`: the kinematic unicycle or the physics
+backend's rigid bodies) senses and moves, :func:`bvphys.sim.loop.account` does eq. (11)'s
+reward and the loss criterion, and the agent's action stands where a controller's
+``act`` would: an episode ends its step where the next one's readings are sensed, so an
+observation carries the readings the next action answers.
+
+**Streams, as simulate has them.** Sub-environment i seeded with ``s_i`` draws its step
+noise as ``simulate(..., rng=s_i, engine=engine)`` draws vehicle 0's in its numpy loop
+(``engine`` the environment's: ``numpy`` the reference, else the compiled twin): the key of
+:func:`bvphys.model.philox.run_key` of ``default_rng(s_i)`` at the counter (step, column
+0), the step counting on through its episodes. A controller's settled start in episode
+e draws what ``default_rng(s_i).spawn(1)`` gives for e = 0 (the child ``SeedSequence(s_i,
+spawn_key=(e,))``). So the first episode after ``reset(seed=s)`` of a policy that acts as
+a controller does (:func:`bvphys.envs.evaluation.controller_policy`, the ``speeds``
+action mode) is ``simulate``'s trajectory from the same seed, start and engine, bit for
+bit, wherever ``simulate`` runs its numpy loop (``engine = "numpy"`` always; the block
+kernels, where they run, agree with it to 1e-9).
+Start poses (:func:`bvphys.sim.episodes.start_poses_from`) and the observation filter's
+settled start come from counter-based streams of their own, keyed by the seed.
+
+The action gives the wheels directly (``wheels``, ``unicycle`` modes: not clipped at 0,
+so a unicycle command may turn a wheel backwards; ``speeds``: the wheel speeds
+themselves, float64) or through the RBF of eq. (6) (``rbf`` mode).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -24,30 +40,51 @@ from numpy.typing import NDArray
 
 from bvphys.envs.params import DIFF_SCALE, OBS_LIMIT, REACH_BONUS, REACH_SCALE, RING, EnvParams
 from bvphys.model.controllers import RBFBatch, RBFController
-from bvphys.model.drive import unicycle_step
 from bvphys.model.filters import filter_update, settled_memory
 from bvphys.model.params import SUCCESS_THRESHOLD
-from bvphys.model.philox import Streams
-from bvphys.model.sensors import add_noise, true_readings
-from bvphys.sim.backends import UNBOUNDED_HORIZON
-from bvphys.sim.episodes import heading_ok, step_reward
+from bvphys.model.philox import Streams, normals, philox4x32, run_key
+from bvphys.model.protocol import Start
+from bvphys.model.sensors import true_readings
+from bvphys.sim import loop
+from bvphys.sim.backends import UNBOUNDED_HORIZON, RunSpec, make_body
+from bvphys.sim.episodes import start_poses_from
+from bvphys.sim.state import SimState
 
-#: The purposes of a vehicle's streams: the readings' noise, the start poses, the
-#: settled filter's start (separate counters: one never shifts another).
-NOISE, START, SETTLE = 0, 1, 2
-PURPOSES = 3
+#: The purposes of a vehicle's own streams: the start poses, the observation filter's
+#: settled start (separate counters: one never shifts another).
+START, SETTLE = 0, 1
+PURPOSES = 2
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 
+class AgentSpeeds:
+    """What the loop knows of an agent's commands: at most ``top`` (speed units; the
+    physics backend sizes its sub-steps and lanes by it, capability ``top_speed``). The
+    agent acts through the environment's action, never through this object."""
+
+    def __init__(self, top: float) -> None:
+        self.top = top
+
+    def init(self, readings: FloatArray, h: float) -> None:  # pragma: no cover - not driven
+        return None
+
+    def act(self, state: Any, readings: FloatArray, h: float) -> Any:  # pragma: no cover
+        raise RuntimeError("an environment's agent acts through its actions")
+
+    def top_speed(self, lo: float, hi: float) -> float:
+        return self.top
+
+
 class Batch:
     """n vehicles stepped together.
 
-    State (batch-first): ``poses (n, 3)``, ``raw (n, 2)`` the noisy readings at the
-    current pose, ``filtered (n, 2)`` what the observation and the rbf mode see (the
-    raw readings without a filter), ``steps (n,)``, ``lost (n,)`` (heading ever more
-    than 90 degrees off).
+    State (batch-first): ``state`` the loop's :class:`~bvphys.sim.state.SimState` of the n
+    vehicles (poses, loss flags, eq. 11's returns, the physics bodies), ``raw (n, 2)``
+    the noisy readings at the current pose, ``filtered (n, 2)`` what the observation
+    and the rbf mode see (the raw readings without a filter), ``steps (n,)`` steps in
+    the episode, ``started (n,)`` whether the current observation is an episode's first.
     """
 
     def __init__(self, n: int, p: EnvParams, limit: int | None = None) -> None:
@@ -56,19 +93,35 @@ class Batch:
         self.limit = limit or p.max_steps
         self.filter = p.sensor_filter
         self.rbf = RBFController.fit_line()
-        self.poses = np.zeros((n, 3))
+        bound = p.v_max + p.turn_max * 0.5 * p.world.vehicle.wheelbase
+        if p.action_mode == "rbf":
+            bound = self.rbf.top_speed(-OBS_LIMIT, OBS_LIMIT) * p.w_max
+        sigma = np.full(n, p.sigma)
+        self.spec = RunSpec(p.world, AgentSpeeds(bound), sigma, p.h, horizon=UNBOUNDED_HORIZON)
+        self.body = make_body(p.backend, self.spec)
+        self.state = SimState.start(np.zeros((n, 3)))
         self.steps = np.zeros(n, dtype=np.int64)
         self.raw = np.zeros((n, 2))
         self.filtered = np.zeros((n, 2))
         self.value = np.zeros(n)  # true S at the pose
-        self.lost = np.zeros(n, dtype=bool)
-        self.physics: Any = None
-        #: each vehicle's counter-based streams (:meth:`seed` keys them)
+        self.started = np.zeros(n, dtype=bool)
+        #: each vehicle's seed, its step noise's key and next counter, its episode count
+        self.seeds = np.zeros(n, dtype=np.int64)
+        self.noise_keys = np.zeros((n, 2), dtype=np.uint32)
+        self.draws = np.zeros(n, dtype=np.uint64)
+        self.episodes = np.full(n, -1, dtype=np.int64)
+        #: each vehicle's counter-based streams of starts and settling (:meth:`seed`)
         self.streams: Streams | None = None
         world = p.world
         self._g0 = world.stimulus.peak
         self._cx, self._cy = world.centre
         self._obs_dim = 2 + int(p.time_left) + 3 * int(p.include_pose)
+
+    def retune(self, p: EnvParams) -> None:
+        """Take the running settings ``p`` (a noise curriculum: the spaces stay)."""
+        self.p = p
+        self.spec = replace(self.spec, sigma=np.full(self.n, p.sigma))
+        self.body = make_body(p.backend, self.spec)
 
     # ---------------------------------------------------------------- spaces
     def observation_space(self) -> spaces.Box:
@@ -82,82 +135,133 @@ class Batch:
         return spaces.Box(low, high, dtype=np.float32)
 
     def action_space(self) -> spaces.Box:
-        """float32 ``[-1, 1]^2`` (wheels, unicycle) or ``[-1, 1]^N`` (rbf)."""
+        """float32 ``[-1, 1]^2`` (wheels, unicycle) or ``[-1, 1]^N`` (rbf); float64
+        ``[0, v_max]^2`` (speeds)."""
+        if self.p.action_mode == "speeds":
+            return spaces.Box(0.0, self.p.v_max, shape=(2,), dtype=np.float64)
         k = self.rbf.n if self.p.action_mode == "rbf" else 2
         return spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
 
     # ---------------------------------------------------------------- randomness
     def seed(self, lanes: NDArray[np.intp], seeds: list[int]) -> None:
-        """Key the vehicles ``lanes`` with ``seeds`` (one int >= 0 each): each vehicle's
-        numbers are its own counter-based stream (:mod:`bvphys.model.philox`), so a
-        vehicle of a batch draws exactly what a batch of one with its seed draws."""
+        """Key the vehicles ``lanes`` with ``seeds`` (one int >= 0 each): the step noise
+        as ``simulate(..., rng=seed)`` keys it, the starts and the observation filter's
+        settling from streams of their own (:mod:`bvphys.model.philox`); a vehicle of a
+        batch draws exactly what a batch of one with its seed draws."""
         if self.streams is None:
             from bvphys.kernels.noise import philox_words  # the compiled twin, same bits
 
-            keys = np.zeros((self.n, 2), dtype=np.uint32)
-            self.streams = Streams(keys, PURPOSES, philox_words)
+            self.streams = Streams(np.zeros((self.n, 2), dtype=np.uint32), PURPOSES, philox_words)
         self.streams.rekey(lanes, seeds)
+        self.seeds[lanes] = seeds
+        self.noise_keys[lanes] = [run_key(np.random.default_rng(int(s))) for s in seeds]
+        self.draws[lanes] = 0
+        self.episodes[lanes] = -1
 
     def _streams(self) -> Streams:
         if self.streams is None:
             raise ValueError("the environment's vehicles have no seeds yet")
         return self.streams
 
+    def _noise(self, lanes: NDArray[np.intp]) -> FloatArray:
+        """``(k, 2)`` the lanes' next step noise (their counters advance by one): the
+        numpy reference (:func:`bvphys.model.philox.step_normals`) with ``engine =
+        "numpy"``, else its compiled twin (:func:`bvphys.kernels.noise.lane_normals`), as
+        ``simulate``'s numpy loop draws it on either engine."""
+        t = self.draws[lanes].copy()
+        self.draws[lanes] += np.uint64(1)
+        keys = self.noise_keys[lanes]
+        if self.p.engine != "numpy":
+            from bvphys.kernels.noise import lane_normals
+
+            out: FloatArray = lane_normals(np.ascontiguousarray(keys), t)
+            return out
+        ctr = np.zeros((len(lanes), 4), dtype=np.uint32)
+        ctr[:, 0] = (t & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+        ctr[:, 1] = (t >> np.uint64(32)).astype(np.uint32)
+        return normals(philox4x32(ctr, keys))
+
     # ---------------------------------------------------------------- episodes
     def starts(self, lanes: NDArray[np.intp]) -> FloatArray:
-        """``(k, 3)`` start poses of the vehicles ``lanes`` from their own start streams:
-        uniform in the square ``centre + [-w, w]^2`` or, for ``ring``, uniform in area on
-        the ring ``RING`` around the centre; headings uniform in ``theta_t +- spread``."""
+        """``(k, 3)`` start poses of the vehicles ``lanes`` from their own start streams
+        (:func:`bvphys.sim.episodes.start_poses_from`): uniform in the square ``centre +
+        [-w, w]^2`` or, for ``ring``, uniform in area on the ring ``RING`` around the
+        centre; headings uniform in ``theta_t +- spread``."""
         p = self.p
         if p.start_pose is not None:
             return np.tile(np.asarray(p.start_pose), (len(lanes), 1))
-        u = self._streams().uniforms(START, lanes, 2)  # (k, 4) in (0, 1]
-        cx, cy = p.world.centre
-        if p.start_kind == "ring":
-            r0, r1 = RING
-            r = np.sqrt(r0**2 + (r1**2 - r0**2) * u[:, 0])
-            phi = np.pi * (2.0 * u[:, 1] - 1.0)
-            dx, dy = r * np.cos(phi), r * np.sin(phi)
-        else:
-            w = p.start_half_width
-            dx, dy = w * (2.0 * u[:, 0] - 1.0), w * (2.0 * u[:, 1] - 1.0)
-        theta_t = np.arctan2(-dy, -dx)
-        theta = theta_t + p.heading_spread * (2.0 * u[:, 2] - 1.0)
-        return np.column_stack([cx + dx, cy + dy, theta])
-
-    def _sense(self, poses: FloatArray, eps: FloatArray) -> tuple[FloatArray, FloatArray]:
-        w = self.p.world
-        s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
-        return s_true, add_noise(s_true, self.p.sigma, w.noise, eps, self.p.h)
+        u = self._streams().uniforms(START, lanes, 2)[:, :3]  # (k, 3) in (0, 1]
+        ring = RING if p.start_kind == "ring" else None
+        return start_poses_from(
+            u, p.world, half_width=p.start_half_width, ring=ring, heading_spread=p.heading_spread
+        )
 
     def reset(self, idx: NDArray[np.intp], poses: FloatArray) -> None:
-        """Start the vehicles ``idx`` at ``poses (len(idx), 3)``. Draws, from each
-        vehicle's own streams: the readings' normals ``(2,)`` (noise), and for a settled
-        filter its start's ``(2,)`` (settling)."""
-        self.poses[idx] = poses
+        """Start the vehicles ``idx`` at ``poses (len(idx), 3)``: a new episode, its first
+        readings drawn from each vehicle's step noise (and, for a settled observation
+        filter, its start's ``(2,)`` from the settling stream)."""
+        st = self.state
+        new_poses = st.poses.copy()
+        new_poses[idx] = poses
+        alive, lost = st.alive.copy(), st.lost.copy()
+        alive[idx], lost[idx] = True, False
+        returns = st.returns.copy()
+        returns[idx] = 0.0
+        space = st.space
+        if space is None and hasattr(self.body, "space"):
+            space = self.body.space(new_poses)
+        elif space is not None:
+            space.place(idx, poses)
+        self.state = replace(
+            st, poses=new_poses, alive=alive, lost=lost, returns=returns, space=space
+        )
         self.steps[idx] = 0
-        self.lost[idx] = False
-        if self.p.backend == "physics":
-            if self.physics is None:
-                from bvphys.sim.physics import PhysicsBatch
-
-                sig = np.full(self.n, self.p.sigma)
-                self.physics = PhysicsBatch(
-                    self.p.world, self.rbf, sig, self.p.h, self.poses, horizon=UNBOUNDED_HORIZON
-                )
-            self.physics.place(idx, poses)
-        s_true, raw = self._sense(poses, self._streams().normals(NOISE, idx))
-        self.raw[idx] = raw
+        self.episodes[idx] += 1
+        self.started[:] = False
+        self.started[idx] = True
+        raw = self.raw.copy()
+        raw[idx] = self._sense(idx)
+        self.raw = raw
         f = self.filter
+        filtered = self.filtered.copy()
         if f is None or f.start == "raw":
-            self.filtered[idx] = raw
+            filtered[idx] = raw[idx]
         else:  # settled (bvphys.model.filters): stationary noise from the env's stream
+            w = self.p.world
+            s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
             eps = self._streams().normals(SETTLE, idx)
             sig = np.full(len(idx), self.p.sigma)
             gains = np.full(len(idx), f.gain(self.p.h))
-            noise = self.p.world.noise
-            self.filtered[idx] = settled_memory(s_true, sig, noise, eps, gains, self.p.h)
+            filtered[idx] = settled_memory(s_true, sig, w.noise, eps, gains, self.p.h)
+        self.filtered = filtered
         self.value[idx] = self.p.world.stimulus.value(poses[:, 0], poses[:, 1])
+
+    def _sense(self, lanes: NDArray[np.intp]) -> FloatArray:
+        """The noisy readings ``(k, 2)`` of the vehicles ``lanes`` at their poses now."""
+        eps = np.zeros((self.n, 2))
+        eps[lanes] = self._noise(lanes)
+        return self.body.sense(self.state.poses, self.state.space, eps)[lanes]
+
+    def start_of(self, lanes: NDArray[np.intp]) -> Start:
+        """What the vehicles ``lanes`` know at their episode's start (a controller's
+        ``init_start``), their settling draw as ``simulate`` makes it
+        (module docstring)."""
+        w, p = self.p.world, self.p
+        poses = self.state.poses[lanes]
+
+        def settle() -> FloatArray:
+            rows = [
+                np.random.default_rng(
+                    np.random.SeedSequence(int(self.seeds[i]), spawn_key=(int(self.episodes[i]),))
+                ).standard_normal((1, 2))
+                for i in lanes  # the few vehicles that start, not the batch
+            ]
+            return np.concatenate(rows, axis=0)
+
+        s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
+        return Start(
+            self.raw[lanes], s_true, poses, np.full(len(lanes), p.sigma), w.noise, p.h, settle
+        )
 
     def obs(self) -> NDArray[np.float32]:
         """``(n, obs_dim)`` float32: ``m = (s~_l + s~_r) / (2 g0)``, ``d = DIFF_SCALE
@@ -172,16 +276,19 @@ class Batch:
             out[:, 2] = 1.0 - self.steps / self.limit
             j = 3
         if self.p.include_pose:
-            out[:, j] = self.poses[:, 0] - self._cx
-            out[:, j + 1] = self.poses[:, 1] - self._cy
-            out[:, j + 2] = np.angle(np.exp(1j * self.poses[:, 2])) / np.pi
+            poses = self.state.poses
+            out[:, j] = poses[:, 0] - self._cx
+            out[:, j + 1] = poses[:, 1] - self._cy
+            out[:, j + 2] = np.angle(np.exp(1j * poses[:, 2])) / np.pi
         np.clip(out, -OBS_LIMIT, OBS_LIMIT, out=out)
         return out
 
     def wheels(self, actions: NDArray[Any]) -> FloatArray:
-        """Wheel speeds ``(n, 2)`` (speed units) for actions in ``[-1, 1]``."""
+        """Wheel speeds ``(n, 2)`` (speed units) for actions in the action space."""
         p = self.p
         a = actions.astype(np.float64)
+        if p.action_mode == "speeds":
+            return a
         if p.action_mode == "wheels":
             return (a + 1.0) * (0.5 * p.v_max)
         if p.action_mode == "unicycle":
@@ -194,33 +301,32 @@ class Batch:
     def step(
         self, actions: NDArray[Any], moving: NDArray[np.intp] | None = None
     ) -> tuple[FloatArray, BoolArray, BoolArray]:
-        """Advance all vehicles one step ``h``; returns reward, terminated, truncated
-        ``(n,)``. Draws the readings' normals ``(2,)`` of each vehicle in ``moving``
-        (default all; the others, about to be reset, draw nothing and their numbers
-        here are thrown away)."""
-        p = self.p
+        """Advance all vehicles one step ``h``: the body moves, the loop accounts (eq. 11
+        on the readings the step started from, the loss criterion), the next readings
+        are sensed. Returns reward, terminated, truncated ``(n,)``. The vehicles in
+        ``moving`` (default all) draw their next readings; the others, about to be
+        reset, draw nothing and their numbers here are thrown away."""
+        p, st = self.p, self.state
         wheels = self.wheels(actions)
-        # eq. (11) is paid on the readings the step starts from
-        paper_reward = step_reward(self.raw, wheels, p.h) if p.objective == "paper" else None
-        if self.physics is not None:
-            self.poses = self.physics.drive(wheels)
-        else:
-            self.poses = unicycle_step(self.poses, wheels, p.world.vehicle.wheelbase, p.h)
+        new = self.body.move(st.poses, st.space, wheels)
+        self.state = loop.account(p.world, p.h, False, True, st, new, self.raw, wheels, None)
+        paper_reward = self.state.returns - st.returns
         self.steps += 1
+        self.started[:] = False
         lanes = np.arange(self.n) if moving is None else moving
-        eps = np.zeros((self.n, 2))
-        eps[lanes] = self._streams().normals(NOISE, lanes)
-        _, self.raw = self._sense(self.poses, eps)
+        raw = self.raw.copy()
+        raw[lanes] = self._sense(lanes)
+        self.raw = raw
         if self.filter is None:
             self.filtered = self.raw
         else:  # the one filter recursion (bvphys.model.filters.filter_update)
             gains = np.full(self.n, self.filter.gain(p.h))
             self.filtered = filter_update(self.filtered, self.raw, gains)
-        value = p.world.stimulus.value(self.poses[:, 0], self.poses[:, 1])
-        off = ~heading_ok(p.world.stimulus, self.poses)
-        self.lost |= off
+        poses = self.state.poses
+        value = p.world.stimulus.value(poses[:, 0], poses[:, 1])
+        off = st.alive & ~self.state.alive  # the heading turned more than 90 degrees off
         end = self.steps >= self.limit
-        if paper_reward is not None:
+        if p.objective == "paper":
             reward, terminated = paper_reward, off
         else:
             reward = REACH_SCALE * (value - self.value)
@@ -230,16 +336,19 @@ class Batch:
         return reward, terminated, end & ~terminated
 
     def info(self, done: BoolArray | None = None) -> dict[str, Any]:
-        """Per vehicle: ``pose``, ``stimulus`` (true S), ``lost``; where ``done``,
-        ``is_success`` (true S >= the success threshold, Table II) and its mask."""
+        """Per vehicle: ``pose``, ``stimulus`` (true S), ``lost``, ``readings`` (the raw
+        noisy readings, float64); where ``done``, ``is_success`` (true S >= the success
+        threshold, Table II) and its mask."""
         every = np.ones(self.n, dtype=bool)
         out: dict[str, Any] = {
-            "pose": self.poses.copy(),
+            "pose": self.state.poses.copy(),
             "_pose": every,
             "stimulus": self.value.copy(),
             "_stimulus": every.copy(),
-            "lost": self.lost.copy(),
+            "lost": self.state.lost.copy(),
             "_lost": every.copy(),
+            "readings": self.raw.copy(),
+            "_readings": every.copy(),
         }
         if done is not None:
             out["is_success"] = (self.value >= SUCCESS_THRESHOLD) & done

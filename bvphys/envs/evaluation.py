@@ -4,7 +4,8 @@ Any policy (an SB3 model, a hand-written rule) maps a batch of observations
 ``(n, obs_dim)`` to actions ``(n, act_dim)``; :func:`success_in_env` runs ``n`` episodes
 of the batched environment from one start pose to t_f and counts ``info["is_success"]``
 (true S >= 3.3 at the end, Table II) with its Wilson 95% interval. Nothing is distilled
-into an F: the policy steers with whatever it observes.
+into an F: the policy steers with whatever it observes. :func:`controller_policy` is the
+adapter that makes any controller of the protocol a policy of the environment's loop.
 """
 
 from __future__ import annotations
@@ -16,16 +17,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.analysis.evaluate import TABLE2_START, wilson_interval
+from bvphys.analysis.evaluate import TABLE2_START
+from bvphys.analysis.stats import wilson_interval
 from bvphys.envs.braitenberg import BraitenbergVectorEnv
 from bvphys.envs.params import DIFF_SCALE
-from bvphys.model.params import NoiseParams
-from bvphys.model.protocol import Controller
+from bvphys.errors import BvphysError
+from bvphys.model import tree
+from bvphys.model.protocol import Controller, checked_wheels, start_state
 from bvphys.model.seeding import run_seed
 
 __all__ = [
     "TABLE2_START",
     "EnvSuccess",
+    "controller_adapter",
     "controller_policy",
     "line_policy",
     "readings_of",
@@ -33,6 +37,8 @@ __all__ = [
 ]
 
 Policy = Callable[[NDArray[np.float32]], NDArray[Any]]
+#: A policy that needs its environment (a controller's adapter): ``make(env) -> policy``.
+PolicyFactory = Callable[[Any], Policy]
 
 
 @dataclass(frozen=True)
@@ -46,7 +52,7 @@ class EnvSuccess:
 
 
 def success_in_env(
-    policy: Policy,
+    policy: Policy | PolicyFactory,
     n: int = 2000,
     seed: int | np.random.SeedSequence = 0,
     start: tuple[float, float, float] = TABLE2_START,
@@ -55,7 +61,9 @@ def success_in_env(
     """Run ``n`` episodes from ``start`` (default Table II's) in one batch.
 
     Args:
-        policy: observations ``(n, obs_dim)`` float32 -> actions ``(n, act_dim)``.
+        policy: observations ``(n, obs_dim)`` float32 -> actions ``(n, act_dim)``; or,
+            marked ``needs_env``, a function of the environment that makes one (a
+            controller's adapter: :func:`controller_adapter`).
         n: episodes (sub-environments), >= 1.
         seed: episode i is the single env seeded with ``seed + i`` (as
             :meth:`BraitenbergVectorEnv.reset` takes an int).
@@ -63,11 +71,12 @@ def success_in_env(
         env_kwargs: :class:`EnvParams` options (``sigma``, ``objective``, ...).
     """
     env = BraitenbergVectorEnv(n, **env_kwargs)
+    act: Any = policy(env) if getattr(policy, "needs_env", False) else policy  # type: ignore[arg-type]
     obs, _ = env.reset(seed=run_seed(seed), options={"pose": start})
     done = np.zeros(n, dtype=bool)
     success = np.zeros(n, dtype=bool)
     for _ in range(env.params.max_steps):
-        obs, _, term, trunc, info = env.step(policy(obs))
+        obs, _, term, trunc, info = env.step(act(obs))
         ended = (term | trunc) & ~done
         success |= ended & info["is_success"]
         done |= ended
@@ -86,6 +95,17 @@ def readings_of(obs: NDArray[np.float32], g0: float = 4.0) -> NDArray[np.float64
     return np.column_stack([m + half, m - half])
 
 
+def controller_adapter(controller: Controller) -> PolicyFactory:
+    """:func:`controller_policy` of ``controller`` for the environment a caller makes
+    (:func:`success_in_env` makes its own): ``adapter(env) -> policy``."""
+
+    def make(env: Any) -> Policy:
+        return controller_policy(controller, env)
+
+    make.needs_env = True  # type: ignore[attr-defined]
+    return make
+
+
 def line_policy(a: float = 1.0, s0: float = 4.0, v_max: float = 4.0) -> Policy:
     """The line ``v_i = a (s0 - s_i)`` as a policy of the ``wheels`` action mode (actions
     ``2 v / v_max - 1``, clipped to ``[-1, 1]``): the naive line for a = 1, s0 = 4."""
@@ -97,46 +117,46 @@ def line_policy(a: float = 1.0, s0: float = 4.0, v_max: float = 4.0) -> Policy:
     return act
 
 
-def controller_policy(
-    controller: Controller,
-    start: tuple[float, float, float] = TABLE2_START,
-    sigma: float = 0.0,
-    h: float = 0.05,
-    v_max: float = 4.0,
-    noise: NoiseParams | None = None,
-) -> Policy:
-    """Any ladder class (an F(s), the steering classes, the Bayesian seeker) as a policy
-    of the ``wheels`` action mode on *raw* readings: make the env with ``filter_tau=0``
-    (its observations then carry this step's readings) and ``action_mode="wheels"``,
-    with the same ``h`` and ``v_max``. The policy keeps the controller's memory between
-    calls; it starts at the first call, every episode from ``start`` (as
-    :func:`success_in_env` runs them): a filter from that first reading (a raw start:
-    the policy never sees a true reading), the seeker from ``start`` (its dead
-    reckoning) believing the noise ``sigma``. One call is one ``act``; the commands
-    are clipped to ``[0, v_max]`` and sent as ``2 v / v_max - 1``. The seeker runs its
-    compiled twin (:mod:`bvphys.kernels.seeker`)."""
-    memory: Any = None
-    started = False
-    form = noise or NoiseParams()
-    if controller.kind == "bayes":  # its compiled twin (the same numbers, to 1e-9)
-        from bvphys.kernels.seeker import compiled_actor
+def controller_policy(controller: Controller, env: Any) -> Policy:
+    """Any controller of the protocol (:mod:`bvphys.model.protocol`: an F(s), the
+    steering classes, the Bayesian seeker, a class of one's own) as a policy of ``env``
+    (a :class:`BraitenbergEnv` or :class:`BraitenbergVectorEnv` made with
+    ``action_mode="speeds"``): at each call it reads the environment's loop
+    (``env.loop``: the float64 readings its sensors gave, which lanes start an episode),
+    starts the controller where an episode starts (``init_start`` with what the vehicle
+    knows there, the settling draw as ``simulate`` makes it, else ``init``), acts, clips
+    the commands to ``[0, v_max]`` as the body does, and returns them as the actions.
+    The observations are not used: the controller sees what it would see in
+    ``simulate``, so an episode equals ``simulate``'s trajectory from the same seed and
+    start, bit for bit, where the simulated world's body clips to the same ``v_max`` and
+    ``simulate`` runs its numpy loop on the environment's ``engine``. Under ``engine =
+    "auto"`` the seeker runs its compiled actor (:mod:`bvphys.kernels.twins`)."""
+    from bvphys.kernels.twins import actor_twin
 
-        controller = compiled_actor(controller)
+    unwrapped = getattr(env, "unwrapped", env)
+    if unwrapped.params.action_mode != "speeds":
+        raise BvphysError(
+            "a controller drives the environment through its wheel speeds: make it with "
+            "action_mode='speeds'"
+        )
+    loop = unwrapped.loop
+    v_max = unwrapped.params.v_max
+    numpy = unwrapped.params.engine == "numpy"
+    actor = controller if numpy else actor_twin(controller) or controller
+    state: Any = None
+    single = not hasattr(unwrapped, "num_envs")
 
-    def act(obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        nonlocal memory, started
-        readings = readings_of(obs)
-        b = readings.shape[0]
-        if not started:
-            poses = np.tile(np.asarray(start, dtype=np.float64), (b, 1))
-
-            def draw() -> NDArray[np.float64]:
-                return np.zeros((b, 2))  # the settled draw's place: start at the reading
-
-            memory = controller.init_state(readings, np.full(b, sigma), form, h, draw, poses)
-            started = True
-        commands, memory = controller.act(memory, readings, h)
-        wheels = np.clip(commands, 0.0, v_max)
-        return (2.0 * wheels / v_max - 1.0).astype(np.float32)
+    def act(obs: NDArray[np.float32]) -> NDArray[np.float64]:
+        nonlocal state
+        lanes = np.flatnonzero(loop.started)
+        if len(lanes):
+            first = start_state(actor, loop.start_of(lanes))
+            if state is None or len(lanes) == loop.n:
+                state = first
+            else:
+                state = tree.put(state, lanes, first)
+        commands, state = actor.act(state, loop.raw, loop.p.h)
+        wheels = np.clip(checked_wheels(commands, loop.n, controller), 0.0, v_max)
+        return wheels[0] if single else wheels
 
     return act

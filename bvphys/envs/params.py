@@ -14,11 +14,11 @@ from bvphys.errors import BvphysError
 from bvphys.model.filters import FILTER_STARTS, SensorFilter, filter_of
 from bvphys.model.params import MAX_LENGTH, MAX_SIGMA, choice, steps_for
 from bvphys.model.world import World
+from bvphys.sim.backends import body_names
 
 OBJECTIVES = ("reach", "paper")
-ACTION_MODES = ("unicycle", "wheels", "rbf")
+ACTION_MODES = ("unicycle", "wheels", "rbf", "speeds")
 STARTS = ("ring", "square")
-BACKENDS = ("kinematic", "physics")
 
 #: reach objective: reward per unit rise of the true stimulus (1 / stimulus unit)
 REACH_SCALE = 10.0
@@ -46,18 +46,23 @@ class EnvParams:
         v_max: top wheel / forward speed (speed units); turn_max: top turn rate of the
             unicycle mode (rad per time unit); w_max: RBF weight bound of the rbf mode.
         objective: ``reach`` (default) or ``paper``.
-        action_mode: ``unicycle`` (default), ``wheels`` or ``rbf``.
+        action_mode: ``unicycle`` (default), ``wheels``, ``rbf`` or ``speeds`` (the wheel
+            speeds themselves, float64: where a controller plugs in exactly).
         filter_tau: low-pass time constant of the observed readings (time units; 0 = raw,
             None = the objective's default: 0.5 for reach, 0 for paper).
         filter_start: ``settled`` or ``raw`` (:mod:`bvphys.model.filters`).
         time_left: append the fraction of the episode left to the observation.
         include_pose: append the true pose (relative to the source, theta / pi).
         start: ``ring`` or ``square`` (None = the objective's default).
-        backend: ``kinematic`` or ``physics``.
+        backend: a backend with a body (:func:`bvphys.sim.backends.body_names`:
+            ``kinematic`` or ``physics``).
         start_half_width, heading_spread: the square start (length units, radians).
         start_pose: ``(x, y, theta)``: every episode starts there (e.g. Table II's, for
             evaluation callbacks), instead of the start distribution.
         world: the stimulus, body and noise form.
+        engine: ``auto`` (the compiled step noise, and a controller adapter's compiled
+            actor) or ``numpy`` (the reference), as :func:`bvphys.sim.simulate`'s numpy
+            loop has them.
     """
 
     sigma: float = 0.08
@@ -78,17 +83,20 @@ class EnvParams:
     heading_spread: float = math.pi / 2
     start_pose: tuple[float, float, float] | None = None
     world: World = field(default_factory=World)
+    engine: str = "auto"
 
     def __post_init__(self) -> None:
         choice("objective", self.objective, OBJECTIVES)
         choice("action_mode", self.action_mode, ACTION_MODES)
         choice("filter_start", self.filter_start, FILTER_STARTS)
+        choice("engine", self.engine, ("auto", "numpy"))
         if self.start is not None:
             choice("start", self.start, STARTS)
-        if self.backend not in BACKENDS:
+        bodies = body_names()
+        if self.backend not in bodies:
             raise BvphysError(
-                f"backend must be one of {', '.join(BACKENDS)} (the sde model has no wheel "
-                f"commands), got {self.backend!r}"
+                f"backend must be one of {', '.join(bodies)} (a backend with a body: the "
+                f"sde model has no wheel commands), got {self.backend!r}"
             )
         for name in ("h", "t_f", "v_max", "turn_max", "w_max", "start_half_width"):
             v = getattr(self, name)

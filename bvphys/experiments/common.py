@@ -134,12 +134,11 @@ def _built(scenario: Scenario, spec: ControllerSpec) -> Controller:
     the scenario's world (the seeker knows it)."""
     return build_controller(
         spec.type,
-        a=spec.a,
-        s0=spec.s0,
         file=scenario.resolve(spec.file) if spec.file else None,
         filter_tau=spec.filter_tau,
         wiring=spec.wiring,
         world=scenario.world,
+        params=spec.params,
     )
 
 

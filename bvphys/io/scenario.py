@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -54,6 +54,7 @@ from bvphys.io.beyond import BeyondParams
 from bvphys.io.ladder import LadderParams
 from bvphys.io.mapping import convert, from_mapping
 from bvphys.io.training import TrainParams, train_params
+from bvphys.model import registry
 from bvphys.model.controllers import check_wiring
 from bvphys.model.filters import SensorFilter
 from bvphys.model.obstacles import (
@@ -174,34 +175,42 @@ class ArenaSection:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """``[controllers.NAME]``: how to get one controller; ``filter_tau`` (seconds) adds a
-    low-pass filter of the readings to a built or loaded one (a trained controller's
-    filter comes from its training scenario)."""
+    """``[controllers.NAME]``: how to get one controller. ``type`` is a kind of
+    :mod:`bvphys.model.registry` (``naive``, ``line``, ``rbf``, ``steer``, ``bayes``, an
+    entry point's name) or a class of one's own, ``package.module:Class``; ``file`` a
+    controller file (relative to the scenario), ``train`` a training scenario to train
+    an RBF with; ``filter_tau`` (seconds) adds a low-pass filter of the readings to a
+    built or loaded one (a trained controller's filter comes from its training
+    scenario); ``params`` are the table's other keys: a line's ``a`` and ``s0``, a class
+    of one's own its constructor's arguments."""
 
     type: str = "naive"
-    a: float = 1.0
-    s0: float = 4.0
     file: str = ""
     train: str = ""
     filter_tau: float | None = None
     #: Braitenberg's wiring: ``ipsilateral`` (3a, the paper's) or ``contralateral`` (2b/3b)
-    wiring: str = "ipsilateral"
+    wiring: str | None = None
+    params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_wiring(self.wiring)
-        if self.wiring != "ipsilateral" and self.train:
+        if self.wiring is not None:
+            check_wiring(self.wiring)
+        if self.wiring not in (None, "ipsilateral") and self.train:
             raise BvphysError("wiring applies to built or loaded controllers, not trained ones")
-        if self.type not in ("naive", "line", "rbf", "steer", "bayes"):
-            raise BvphysError(f"type must be naive, line, rbf, steer or bayes, got {self.type!r}")
-        if self.type == "rbf" and bool(self.file) == bool(self.train):
-            raise BvphysError("an rbf controller needs exactly one of file = ... or train = ...")
-        if self.type in ("steer", "bayes") and self.train:
+        kind = registry.kind(self.type)  # a known name or a class path (imported on use)
+        if self.train and kind.name != "rbf":
             raise BvphysError(
                 f"a {self.type} controller is not trained from a scenario here: give file = "
-                "... (bvphys train --rung writes one), or none for the seeker"
+                "... (bvphys train --rung writes one), or none"
             )
-        if self.type == "steer" and not self.file:
-            raise BvphysError("a steer controller needs file = ... (bvphys train --rung)")
+        if kind.needs_file and bool(self.file) == bool(self.train):
+            what = (
+                "exactly one of file = ... or train = ..." if kind.name == "rbf" else "file = ..."
+            )
+            raise BvphysError(f"a {self.type} controller needs {what}")
+        if self.params and (self.file or self.train):
+            key = sorted(self.params)[0]
+            raise BvphysError(f"{key!r} does not go with file = or train = (the file says it)")
         if self.filter_tau is not None:
             if self.train:
                 raise BvphysError(
@@ -209,6 +218,22 @@ class ControllerSpec:
                     "its training scenario ([training] learn_tau / filter_tau)"
                 )
             SensorFilter(self.filter_tau)
+
+
+def controller_spec(table: Any, where: str) -> ControllerSpec:
+    """One ``[controllers.NAME]`` table: its fixed keys checked (:func:`from_mapping`),
+    the others kept as ``params`` for the kind to check when it is built."""
+    if not isinstance(table, dict):
+        raise BvphysError(f"{where} must be a table, got {table!r}")
+    fixed = {f.name for f in fields(ControllerSpec)} - {"params"}
+    spec: ControllerSpec = from_mapping(
+        ControllerSpec, {k: v for k, v in table.items() if k in fixed}, where
+    )
+    params = {str(k): v for k, v in table.items() if k not in fixed}
+    try:
+        return replace(spec, params=params)
+    except BvphysError as exc:
+        raise BvphysError(f"{where}: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -453,7 +478,10 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
     if "arena" in data:
         arena = from_mapping(ArenaSection, data["arena"], "arena")
         obstacles += arena_walls(arena.half_width, arena.half_height, arena.wall_radius)
-    controllers = convert(data.get("controllers", {}), dict[str, ControllerSpec], "controllers")
+    tables = data.get("controllers", {})
+    if not isinstance(tables, dict):
+        raise BvphysError("controllers must be a table of tables: [controllers.NAME]")
+    controllers = {str(k): controller_spec(t, f"controllers.{k}") for k, t in tables.items()}
     experiment = from_mapping(ExperimentParams, data.get("experiment", {}), "experiment")
     for name in experiment.controllers:
         if name not in controllers and name not in ("naive",):

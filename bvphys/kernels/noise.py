@@ -88,6 +88,22 @@ def step_normals(key: Any, columns: Any, step0: int, steps: int) -> Any:
     return out
 
 
+@njit(**FLAGS)
+def lane_normals(keys: Any, steps: Any) -> Any:
+    """``(B, 2)`` the step noise of B lanes that each have a run of their own: lane i
+    draws column 0 at step ``steps[i]`` under key ``keys[i] (2,)`` (an environment's
+    sub-environments, each one ``simulate`` run; the same calls as :func:`step_normals`)."""
+    b = keys.shape[0]
+    out = np.empty((b, 2))
+    for i in range(b):
+        e0, e1 = step_pair(
+            np.uint64(steps[i]), np.uint64(0), np.uint64(keys[i, 0]), np.uint64(keys[i, 1])
+        )
+        out[i, 0] = e0
+        out[i, 1] = e1
+    return out
+
+
 @njit(cache=True)
 def philox_words(counters: Any, keys: Any) -> Any:
     """``(n, 4)`` uint32 words of Philox4x32-10 for ``counters (n, 4)`` and ``keys (n,

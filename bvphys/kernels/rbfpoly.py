@@ -35,7 +35,6 @@ from numpy.typing import NDArray
 
 from bvphys.kernels.codes import LINE, RBF, form_of, uniform_spacing
 from bvphys.kernels.vecmath import FLAGS, vexp
-from bvphys.model.controllers import Connection
 
 FloatArray = NDArray[np.float64]
 
@@ -51,7 +50,7 @@ _U0 = np.uint64(0)
 _U1 = np.uint64(1)
 
 
-def rbf_poly(controller: Connection) -> tuple[int, FloatArray, FloatArray] | None:
+def rbf_poly(controller: Any) -> tuple[int, FloatArray, FloatArray] | None:
     """``(kind, scalars (6,), coefficients (NMAX, R))`` for the SIMD kernels, or None.
 
     Line: scalars ``[a, s0, 0, 0, 0, 0]``, no coefficients. RBF: scalars ``[c_0, 1/w,

@@ -39,6 +39,15 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.filters import Filtered, FilterState, SensorFilter, filter_update
+from bvphys.model.jsonform import (
+    check_keys,
+    filter_from_json,
+    need,
+    number,
+    numbers,
+    optional_number,
+    provenance,
+)
 from bvphys.model.protocol import Start
 
 FloatArray = NDArray[np.float64]
@@ -190,6 +199,20 @@ class LinearController(Connection):
     def name(self) -> str:
         return "naive" if (self.a, self.s0) == (1.0, 4.0) else f"line(a={self.a:g})"
 
+    @classmethod
+    def from_json(cls, data: dict[str, Any], world: Any = None) -> LinearController:
+        """``{"type": "naive"}`` (the paper's ``4 - s``) or ``{"type": "line", "a": ...,
+        "s0": ...}``, each with optional ``filter``, ``wiring``, ``v_max``."""
+        source = ""
+        kind = data.get("type", "line")
+        common = ("filter", "wiring", "v_max")
+        check_keys(data, common if kind == "naive" else ("a", "s0", *common), source, kind)
+        filt = filter_from_json(data["filter"], source) if "filter" in data else None
+        a = 1.0 if kind == "naive" else number(data.get("a", 1.0), source, "a")
+        s0 = 4.0 if kind == "naive" else number(data.get("s0", 4.0), source, "s0")
+        wiring = data.get("wiring", "ipsilateral")
+        return cls(a, s0, filt, wiring, optional_number(data, "v_max", source))
+
     def to_json(self) -> dict[str, Any]:
         if (self.a, self.s0) == (1.0, 4.0):
             return _with_body(with_filter({"type": "naive"}, self.filter), self)
@@ -330,6 +353,24 @@ class RBFController(Connection):
     @property
     def name(self) -> str:
         return "rbf"
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any], world: Any = None) -> RBFController:
+        """``{"type": "rbf", "centres": [...], "width": w, "weights": [...]}`` with
+        optional ``filter``, ``wiring``, ``v_max``; provenance keys kept as ``meta``."""
+        source = ""
+        keys = ("centres", "width", "weights", "filter", "wiring", "v_max")
+        check_keys(data, keys, source, "rbf")
+        need(data, ("centres", "width", "weights"), source, "rbf")
+        return cls(
+            numbers(data["centres"], source, "centres"),
+            number(data["width"], source, "width"),
+            numbers(data["weights"], source, "weights"),
+            provenance(data),
+            filter_from_json(data["filter"], source) if "filter" in data else None,
+            data.get("wiring", "ipsilateral"),
+            optional_number(data, "v_max", source),
+        )
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {

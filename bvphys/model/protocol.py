@@ -72,6 +72,17 @@ class Controller(Protocol):
         ...
 
 
+class ConnectionFunction(Protocol):
+    """Capability ``connection``: an analytic connection function and its derivatives,
+    each of an array ``s`` of any shape (stimulus units) to that shape (speed units)."""
+
+    def F(self, s: FloatArray) -> FloatArray: ...
+
+    def dF(self, s: FloatArray) -> FloatArray: ...
+
+    def d2F(self, s: FloatArray) -> FloatArray: ...
+
+
 @dataclass(frozen=True)
 class Start:
     """What B vehicles know when they stand at their start, for ``init_start``.

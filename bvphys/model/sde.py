@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.controllers import Connection
 from bvphys.model.params import NoiseParams, VehicleParams
+from bvphys.model.protocol import ConnectionFunction, wiring
 from bvphys.model.stimulus import Stimulus
 
 FloatArray = NDArray[np.float64]
@@ -33,7 +33,7 @@ FloatArray = NDArray[np.float64]
 
 def vehicle_coefficients(
     stimulus: Stimulus,
-    controller: Connection,
+    controller: ConnectionFunction,
     vehicle: VehicleParams,
     noise: NoiseParams,
     sigma: FloatArray | float,
@@ -45,7 +45,7 @@ def vehicle_coefficients(
     for ipsilateral wiring (the paper's vehicle 3a): a contralateral controller is
     refused.
     """
-    if not controller.ipsilateral:
+    if wiring(controller) != "ipsilateral":
         raise BvphysError(
             "eqs. (3)-(5) describe ipsilateral wiring (vehicle 3a); simulate a contralateral "
             "vehicle with the kinematic or physics backend"

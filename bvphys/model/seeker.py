@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.drive import unicycle_step
+from bvphys.model.jsonform import check_keys, number, numbers
 from bvphys.model.params import MAX_LENGTH, NoiseParams, positive
 from bvphys.model.protocol import Start
 from bvphys.model.sensors import sensor_positions
@@ -54,6 +55,19 @@ FloatArray = NDArray[np.float64]
 
 #: Most grid cells per side (the state is ``B x grid^2`` numbers).
 MAX_GRID = 1001
+#: The seeker's keys in a file (its beliefs and policy; the rest is the world's).
+KEYS = (
+    "g0",
+    "eta",
+    "A",
+    "box",
+    "grid",
+    "turn_gain",
+    "speed_gain",
+    "explore_sd",
+    "model_sd",
+    "v_max",
+)
 
 
 @dataclass(frozen=True)
@@ -245,6 +259,37 @@ class BayesSeeker:
     @property
     def name(self) -> str:
         return "bayes"
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any], world: Any = None) -> BayesSeeker:
+        """``{"type": "bayes"}`` with optional beliefs and policy (:data:`KEYS`); what the
+        file leaves out it knows from ``world`` (default: the paper's,
+        :meth:`for_world`)."""
+        from bvphys.model.world import World
+
+        source = ""
+        check_keys(data, KEYS, source, "bayes")
+        over: dict[str, Any] = {}
+        for key in KEYS:
+            if key not in data:
+                continue
+            value = data[key]
+            if key == "grid":
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise BvphysError(f"grid must be an integer, got {value!r}")
+                over[key] = value
+            elif key == "box":
+                over[key] = numbers(value, source, "box")
+                if len(over[key]) != 4:
+                    raise BvphysError("box must be [x_min, x_max, y_min, y_max]")
+            elif key == "A":
+                rows = value if isinstance(value, list) and len(value) == 2 else None
+                if rows is None:
+                    raise BvphysError("A must be [[a11, a12], [a21, a22]]")
+                over[key] = tuple(numbers(r, source, "A's rows") for r in rows)
+            else:
+                over[key] = number(value, source, key)
+        return cls.for_world(world or World(), **over)
 
     def to_json(self) -> dict[str, Any]:
         out = {

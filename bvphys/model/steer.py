@@ -53,6 +53,15 @@ from bvphys.model.filters import (
     filter_gains,
     filter_update,
 )
+from bvphys.model.jsonform import (
+    check_keys,
+    filter_from_json,
+    need,
+    number,
+    numbers,
+    optional_number,
+    provenance,
+)
 from bvphys.model.params import VehicleParams, positive
 from bvphys.model.protocol import Start
 
@@ -291,6 +300,31 @@ class SteerController(_Steer):
 
     def _rows(self) -> tuple[FloatArray, FloatArray]:
         return np.asarray(self.v_weights), np.asarray(self.k_weights)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any], world: Any = None) -> SteerController:
+        """``{"type": "steer", "centres", "width", "v_weights", "k_weights"}`` with optional
+        ``filter``, ``speed_tau``, ``trend_gain``, ``trend_turn``, ``delta``,
+        ``wheelbase``, ``v_max``; provenance keys kept as ``meta``."""
+        source = ""
+        need_keys = ("centres", "width", "v_weights", "k_weights")
+        optional = ("filter", "speed_tau", "delta", "wheelbase", "trend_gain", "trend_turn")
+        check_keys(data, (*need_keys, *optional, "v_max"), source, "steer")
+        need(data, need_keys, source, "steer")
+        return cls(
+            numbers(data["centres"], source, "centres"),
+            number(data["width"], source, "width"),
+            numbers(data["v_weights"], source, "v_weights"),
+            numbers(data["k_weights"], source, "k_weights"),
+            filter_from_json(data["filter"], source) if "filter" in data else None,
+            optional_number(data, "speed_tau", source),
+            number(data.get("delta", 0.1), source, "delta"),
+            number(data.get("wheelbase", 0.045), source, "wheelbase"),
+            provenance(data),
+            number(data.get("trend_gain", 0.0), source, "trend_gain"),
+            number(data.get("trend_turn", 0.0), source, "trend_turn"),
+            optional_number(data, "v_max", source),
+        )
 
     def speed_taus(self, b: int) -> FloatArray | None:
         return None if self.speed_tau is None else np.full(b, self.speed_tau)

@@ -22,7 +22,7 @@ from bvphys.model.world import World, heading_ok
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["heading_ok", "start_poses", "step_reward"]
+__all__ = ["heading_ok", "start_poses", "start_poses_from", "step_reward"]
 
 
 def start_poses(
@@ -39,21 +39,46 @@ def start_poses(
     Positions are uniform in the square ``centre + [-half_width, half_width]^2``, or,
     with ``ring = (r_min, r_max)``, uniform in area on the ring ``r_min <= |x - centre|
     <= r_max`` (length units). Headings are uniform in ``theta_t +- heading_spread``
-    (radians), ``theta_t`` pointing from the start to the centre. Draws: the positions
-    ``(n, 2)`` (or radius then angle), then the heading offsets ``(n,)``, from ``rng``
-    (a Generator, or anything ``np.random.default_rng`` takes).
+    (radians), ``theta_t`` pointing from the start to the centre. Draws: ``(n, 2)``
+    uniforms for the positions (the square's x, y; the ring's radius, then its angle,
+    ``(n,)`` each), then ``(n,)`` for the headings, from ``rng`` (a Generator, or
+    anything ``np.random.default_rng`` takes), mapped by :func:`start_poses_from`.
     """
     rng = as_generator(rng)
+    if ring is None:
+        u = rng.random((n, 2))
+    else:
+        u = np.column_stack([rng.random(n), rng.random(n)])
+    u = np.column_stack([u, rng.random(n)])
+    return start_poses_from(
+        u, world, half_width=half_width, ring=ring, heading_spread=heading_spread
+    )
+
+
+def start_poses_from(
+    u: FloatArray,
+    world: World,
+    *,
+    half_width: float = 3.0,
+    ring: tuple[float, float] | None = None,
+    heading_spread: float = math.pi / 2,
+) -> FloatArray:
+    """:func:`start_poses` from uniforms ``u (n, 3)`` in ``[0, 1)`` (the position's two,
+    the heading's one): each coordinate is ``low + (high - low) u``, as numpy's
+    ``Generator.uniform`` maps its draws (so the two agree bit for bit); the
+    environments map their counter-based uniforms through it too."""
     cx, cy = world.centre
     if ring is None:
-        xy = rng.uniform(-half_width, half_width, size=(n, 2))
+        lo, span = -half_width, half_width - -half_width
+        dx, dy = lo + span * u[:, 0], lo + span * u[:, 1]
     else:
-        r = np.sqrt(rng.uniform(ring[0] ** 2, ring[1] ** 2, size=n))
-        phi = rng.uniform(-np.pi, np.pi, size=n)
-        xy = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
-    x, y = xy[:, 0] + cx, xy[:, 1] + cy
+        r2_lo, r2_span = ring[0] ** 2, ring[1] ** 2 - ring[0] ** 2
+        r = np.sqrt(r2_lo + r2_span * u[:, 0])
+        phi = -np.pi + (np.pi - -np.pi) * u[:, 1]
+        dx, dy = r * np.cos(phi), r * np.sin(phi)
+    x, y = dx + cx, dy + cy
     theta_t = np.arctan2(-(y - cy), -(x - cx))
-    theta = theta_t + rng.uniform(-heading_spread, heading_spread, size=n)
+    theta = theta_t + (-heading_spread + (heading_spread - -heading_spread) * u[:, 2])
     return np.column_stack([x, y, theta])
 
 

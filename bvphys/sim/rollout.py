@@ -184,7 +184,7 @@ def fit_body(world: World, controller: Controller) -> World:
     declares nothing drives the world as it is."""
     if not has(controller, "body"):
         return world
-    needs = dict(controller.body_needs())
+    needs = dict(controller.body_needs())  # type: ignore[attr-defined]
     veh, changes = world.vehicle, {}
     for key, want in needs.items():
         if key not in BODY_KEYS:
@@ -200,7 +200,7 @@ def fit_body(world: World, controller: Controller) -> World:
             )
     if not changes:
         return world
-    return replace(world, vehicle=replace(veh, **changes))
+    return replace(world, vehicle=replace(veh, **changes))  # type: ignore[arg-type]
 
 
 def simulate(

@@ -22,14 +22,15 @@ Euler-Maruyama, and shares every draw with the kinematic backend.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.model.controllers import Connection
 from bvphys.model.drive import unicycle_step
 from bvphys.model.filters import FilterState
 from bvphys.model.params import NoiseParams, VehicleParams
+from bvphys.model.protocol import ConnectionFunction
 from bvphys.model.sde import no_backward, vehicle_coefficients
 from bvphys.model.stimulus import Stimulus
 from bvphys.model.world import World
@@ -84,7 +85,7 @@ def euler_maruyama(
 
 def sde_step(
     stimulus: Stimulus,
-    controller: Connection,
+    controller: ConnectionFunction,
     vehicle: VehicleParams,
     noise: NoiseParams,
     sigma: FloatArray | float,
@@ -99,7 +100,7 @@ def sde_step(
 
 def sde_vehicle_step(
     world: World,
-    controller: Connection,
+    controller: Any,
     sigma: FloatArray | float,
     poses: FloatArray,
     eps: FloatArray,

@@ -32,9 +32,12 @@ HELP = "evaluate one controller (Table I / II figures), JSON"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--controller", choices=KINDS, default="naive", help="which F (default: %(default)s)"
+        "--controller",
+        metavar="KIND",
+        help=f"{' | '.join(KINDS)} | an entry point's name | package.module:Class "
+        "(default: the --weights file's type, else naive)",
     )
-    p.add_argument("--weights", type=Path, help="controller JSON file (rbf or line)")
+    p.add_argument("--weights", type=Path, help="controller JSON file (its type and parameters)")
     p.add_argument(
         "--wiring",
         choices=WIRINGS,
@@ -80,10 +83,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from bvphys.analysis.evaluate import evaluate
-    from bvphys.io.controllers import build_controller
+    from bvphys.cli.showing import chosen_controller
     from bvphys.io.files import atomic_open, to_json_text
     from bvphys.io.scenario import load_scenario
+    from bvphys.model import registry
     from bvphys.model.world import World
+    from bvphys.sim.rollout import fit_body
 
     start = parse_start(args.start)
     sigmas = [s for group in args.sigma for s in group]
@@ -97,14 +102,11 @@ def main(args: argparse.Namespace) -> int:
             f"got {args.h}"
         )
     threads("--threads", args.threads)
-    if args.controller in ("rbf", "steer") and args.weights is None:
-        raise BvphysError(f"--controller {args.controller} needs --weights FILE.json")
     non_negative("--threshold", args.threshold)
     check_file_out("--json", args.json)
     world = load_scenario(args.scenario).world if args.scenario else World()
-    controller = build_controller(
-        args.controller, file=args.weights, wiring=args.wiring, world=world
-    )
+    controller = chosen_controller(args.controller, args.weights, args.wiring, world)
+    world = fit_body(world, controller)  # the body it was made for, or a refusal
     rng = np.random.default_rng(np.random.SeedSequence(seed_of(args)))
     rows = evaluate(
         world,
@@ -120,7 +122,7 @@ def main(args: argparse.Namespace) -> int:
         threads=args.threads,
     )
     doc: dict[str, Any] = {
-        "controller": controller.to_json(),
+        "controller": registry.to_json(controller),
         "backend": args.backend,
         "start": list(start),
         "duration": args.duration,

@@ -19,8 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from bvphys.io.controllers import KINDS
     from bvphys.io.scenario import builtin_dir, builtin_names, load_scenario
+    from bvphys.model.registry import kinds
 
     if args.what in ("all", "scenarios"):
         print(f"scenarios (built in, {builtin_dir()}):")
@@ -30,8 +30,12 @@ def main(args: argparse.Namespace) -> int:
             sc = load_scenario(name)
             print(f"  {name:<{width}}  {sc.experiment.kind:<9}  {sc.description}")
     if args.what in ("all", "controllers"):
-        print("controllers (--controller; a scenario's [controllers] add their own):")
-        width = max(len(k) for k in KINDS)
-        for kind, line in KINDS.items():
-            print(f"  {kind:<{width}}  {line}")
+        print(
+            "controllers (--controller; or package.module:Class; a scenario's [controllers] "
+            "add their own):"
+        )
+        known = kinds()
+        width = max(len(k) for k in known)
+        for kind, k in known.items():
+            print(f"  {kind:<{width}}  {k.help}")
     return 0
