@@ -61,3 +61,8 @@ def verdict(difference: float, se: float, z: float = VERDICT_Z) -> str:
     ``within``."""
     margin = z * se
     return "above" if difference > margin else "below" if -difference > margin else "within"
+
+
+def percent(p: float, se: float) -> str:
+    """``"p ± 2 SE"`` in percent, one decimal (a rate in a report's table)."""
+    return f"{100 * p:.1f} ± {200 * se:.1f}"

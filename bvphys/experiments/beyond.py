@@ -23,8 +23,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START, evaluate
+from bvphys.analysis.evaluate import (
+    TABLE1_START,
+    TABLE2_START,
+    arrivals,
+    evaluate,
+    evaluate_times,
+)
+from bvphys.analysis.stats import VERDICT_Z, binomial_se, paired_se, verdict
 from bvphys.errors import BvphysError
 from bvphys.experiments.common import Result, RunContext, Table, get_controller
 from bvphys.io.beyond import BeyondParams
@@ -37,46 +45,59 @@ from bvphys.model.protocol import Controller
 from bvphys.model.seeding import seed_of
 from bvphys.viz.plots import beyond_frontier_figure, frontier_figure, save_figure, tau_figure
 
-#: verdict margin in combined standard errors (two-sided, about 5% false alarm)
-VERDICT_Z = 2.0
-H = 0.05
 T8 = 8.0
 
 
-def _se(p: float, n: int) -> float:
-    return math.sqrt(max(p * (1 - p), 0.0) / n)
-
-
 def _success_at(
-    world: Any,
+    scenario: Scenario,
     ctrl: Controller,
     sigma: float,
     n: int,
     seed: int,
-    duration: float,
+    durations: tuple[float, ...] = (T8,),
     threads: int = 1,
-) -> float:
-    """Table II success at ``duration`` from the Table II start on noise ``seed``
-    (``threads`` kernel threads: the number does not depend on them)."""
-    rng = np.random.default_rng(seed)
-    row = evaluate(
-        world,
+) -> list[float]:
+    """Table II success at each of ``durations`` of one run from the Table II start on
+    noise ``seed``, with the scenario's step and backend (``threads`` kernel threads:
+    the number does not depend on them)."""
+    rows = evaluate_times(
+        scenario.world,
         ctrl,
         [sigma],
         start=TABLE2_START,
         trajectories=n,
-        duration=duration,
-        h=H,
-        rng=rng,
+        durations=durations,
+        h=scenario.sim.h,
+        rng=np.random.default_rng(seed),
+        backend=scenario.sim.backend,
         threads=threads,
-    )[0]
-    return float(row["success_rate"])
+    )
+    return [float(r[0]["success_rate"]) for r in rows]
 
 
 def _success(
-    world: Any, ctrl: Controller, sigma: float, n: int, seed: int, threads: int = 1
+    scenario: Scenario, ctrl: Controller, sigma: float, n: int, seed: int, threads: int = 1
 ) -> float:
-    return _success_at(world, ctrl, sigma, n, seed, T8, threads)
+    return _success_at(scenario, ctrl, sigma, n, seed, (T8,), threads)[0]
+
+
+def _outcomes(
+    scenario: Scenario, ctrl: Controller, sigma: float, n: int, rng: np.random.Generator
+) -> NDArray[np.bool_]:
+    """``(n,)`` each trajectory's Table II success at 8 s (what :func:`evaluate` counts,
+    per trajectory: the verdicts pair controllers on the same draws)."""
+    got = arrivals(
+        scenario.world,
+        ctrl,
+        np.tile(TABLE2_START, (n, 1)),
+        (T8,),
+        scenario.sim.h,
+        rng,
+        window=0.0,
+        sigma=sigma,
+        backend=scenario.sim.backend,
+    )
+    return got.success(scenario.world)[0]
 
 
 def _line(a: float, tau: float) -> LinearController:
@@ -96,7 +117,7 @@ def line_grid(
             {
                 "a": a,
                 "tau": tau,
-                "success": _success(scenario.world, _line(a, tau), sigma, n, s, threads),
+                "success": _success(scenario, _line(a, tau), sigma, n, s, threads),
             }
             for tau in bp.taus
             for a in bp.lines
@@ -168,6 +189,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     seeds = [seed_of(c) for c in eval_ss.spawn(len(sigmas))]
     t1: dict[str, list[float]] = {k: [] for k in ctrls}
     t2: dict[str, list[float]] = {k: [] for k in ctrls}
+    ok_last: dict[str, NDArray[np.bool_]] = {}  # per trajectory at the last sigma
     for sigma, sd in zip(sigmas, seeds):
         for name, ctrl in ctrls.items():
             r1 = evaluate(
@@ -177,23 +199,17 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 start=TABLE1_START,
                 trajectories=n1,
                 duration=T8,
-                h=H,
+                h=scenario.sim.h,
                 rng=np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(1,))),
+                backend=scenario.sim.backend,
                 threads=ctx.threads,
             )[0]
-            r2 = evaluate(
-                scenario.world,
-                ctrl,
-                [sigma],
-                start=TABLE2_START,
-                trajectories=n2,
-                duration=T8,
-                h=H,
-                rng=np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(2,))),
-                threads=ctx.threads,
-            )[0]
+            rng2 = np.random.default_rng(np.random.SeedSequence(sd, spawn_key=(2,)))
+            ok = _outcomes(scenario, ctrl, sigma, n2, rng2)
             t1[name].append(r1["stimulus_at_mean_final_position"])
-            t2[name].append(r2["success_rate"])
+            t2[name].append(int(np.count_nonzero(ok)) / n2)
+            if sigma == last:
+                ok_last[name] = ok
     paper1 = list(scenario.paper.get("table1_rbf", ()))
     paper2 = list(scenario.paper.get("table2_rbf", ()))
     result = Result(scenario.name, "beyond")
@@ -217,7 +233,10 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
             [
                 [
                     s,
-                    *[f"{100 * t2[k][i]:.1f} ± {200 * _se(t2[k][i], n2):.1f}" for k in names],
+                    *[
+                        f"{100 * t2[k][i]:.1f} ± {200 * binomial_se(t2[k][i], n2):.1f}"
+                        for k in names
+                    ],
                     paper2[i] if i < len(paper2) else "",
                 ]
                 for i, s in enumerate(sigmas)
@@ -234,7 +253,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         curves[sigma] = {
             "taus": list(bp.taus),
             "success": [g["success"] for g in best],
-            "se": [_se(g["success"], bp.select_trajectories) for g in best],
+            "se": [binomial_se(g["success"], bp.select_trajectories) for g in best],
             "a": [g["a"] for g in best],
         }
     figs = out / "figures"
@@ -249,26 +268,24 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     }
     rows = []
     for q in points:
-        p = _success(
-            scenario.world,
-            controller_from_json(q["controller"]),
-            q["sigma"],
-            n2,
-            fseeds[q["sigma"]],
-            ctx.threads,
-        )
+        at = (T8, 20.0) if abs(q["sigma"] - last) < 1e-9 else (T8,)
         ctrl_json = q.pop("controller")
+        got = _success_at(
+            scenario, controller_from_json(ctrl_json), q["sigma"], n2, fseeds[q["sigma"]], at
+        )
+        p = got[0]
         tau = ctrl_json.get("filter", {}).get("tau")
-        rows.append(q | {"success": p, "se": _se(p, n2), "tau": tau, "controller_json": ctrl_json})
+        row = q | {"success": p, "se": binomial_se(p, n2), "tau": tau, "controller_json": ctrl_json}
+        rows.append(row | ({"success20": got[1]} if len(got) > 1 else {}))
     for name in ("naive", names[-1]):
         for s in bp.frontier_sigmas:
-            p = _success(scenario.world, ctrls[name], s, n2, fseeds[s], ctx.threads)
+            p = _success(scenario, ctrls[name], s, n2, fseeds[s], ctx.threads)
             rows.append(
                 {
                     "name": name if name == "naive" else "best filtered line",
                     "sigma": s,
                     "success": p,
-                    "se": _se(p, n2),
+                    "se": binomial_se(p, n2),
                 }
             )
     paper_at = dict(zip(sigmas, paper2))
@@ -283,20 +300,20 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     )
     # the frontier figure (8 s against 20 s) at the last sigma, the filtered runs added
     at_last = [q for q in rows if abs(q["sigma"] - last) < 1e-9 and "controller_json" in q]
-    scatter = []
-    for q in at_last:
-        ctrl = controller_from_json(q["controller_json"])
-        p20 = _success_at(scenario.world, ctrl, last, n2, fseeds[last], 20.0, ctx.threads)
-        scatter.append({"weights": q["name"], "success@8": q["success"], "success@20": p20})
+    scatter = [
+        {"weights": q["name"], "success@8": q["success"], "success@20": q["success20"]}
+        for q in at_last
+    ]
     for q in rows:
         q.pop("controller_json", None)
+        q.pop("success20", None)
     refs = [
         {
             "name": name,
             "success@8": t2[name][-1],
             "success@20": _success_at(
-                scenario.world, ctrls[name], last, n2, fseeds[last], 20.0, ctx.threads
-            ),
+                scenario, ctrls[name], last, n2, fseeds[last], (20.0,), ctx.threads
+            )[0],
         }
         for name in names
     ]
@@ -334,7 +351,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         "best_line": best_line,
         "tau_curves": {f"{s:g}": c for s, c in curves.items()},
         "frontier": rows,
-        "verdicts": _verdicts(t2, bp, n2, paper_at.get(last)),
+        "verdicts": _verdicts(t2, ok_last, bp, n2, paper_at.get(last)),
     }
     result.tables.append(
         Table(
@@ -344,33 +361,41 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 [v["claim"], v["ours"], v["against"], v["margin"], v["verdict"]]
                 for v in result.data["verdicts"]
             ],
-            f"beyond / below: more than {VERDICT_Z:g} combined SE apart (the paper: 50 trials)",
+            f"beyond / below: more than {VERDICT_Z:g} SE apart (combined with the paper's 50 "
+            "trials; paired with ours on the same draws)",
         )
     )
     return result
 
 
 def _verdicts(
-    t2: dict[str, list[float]], bp: BeyondParams, n: int, paper: float | None
+    t2: dict[str, list[float]],
+    ok_last: dict[str, NDArray[np.bool_]],
+    bp: BeyondParams,
+    n: int,
+    paper: float | None,
 ) -> list[dict[str, Any]]:
     """The filtered learnt controller at the last sigma against the paper's RBF value
-    and against our best unfiltered controller."""
+    (its 50 trials: the combined SE) and against our best unfiltered controller (the
+    same draws: the paired SE)."""
     filt, unf = bp.filtered, bp.unfiltered
     ours = t2[filt][-1]
     out = []
-    against = [(f"{unf} (ours, unfiltered)", t2[unf][-1], n)]
+    a, b = ok_last[filt].astype(float), ok_last[unf].astype(float)
+    against = [(f"{unf} (ours, unfiltered)", t2[unf][-1], paired_se(a, b), True)]
     if paper is not None:
-        against.insert(0, ("paper's RBF", paper / 100, 50))
-    for label, p, m in against:
-        margin = VERDICT_Z * math.hypot(_se(ours, n), _se(p, m))
-        verdict = "beyond" if ours - p > margin else "below" if p - ours > margin else "within"
+        se = math.hypot(binomial_se(ours, n), binomial_se(paper / 100, 50))
+        against.insert(0, ("paper's RBF", paper / 100, se, False))
+    for label, p, se, paired in against:
+        word = verdict(ours - p, se)
         out.append(
             {
                 "claim": f"{filt} vs {label}",
                 "ours": round(100 * ours, 2),
                 "against": round(100 * p, 2),
-                "margin": round(100 * margin, 2),
-                "verdict": verdict,
+                "margin": round(100 * VERDICT_Z * se, 2),
+                "paired": paired,
+                "verdict": {"above": "beyond"}.get(word, word),
             }
         )
     return out

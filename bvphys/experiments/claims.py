@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from bvphys.analysis.stats import VERDICT_Z, binomial_se, verdict
+
 Claim = dict[str, Any]
 Data = dict[str, Any]
 
@@ -64,16 +66,17 @@ def _beats(
             if round(ra["sigma"], 3) not in sigmas:
                 continue
             if metric == "success_rate":
-                se = np.sqrt(
-                    ra["success_rate"] * (1 - ra["success_rate"]) / ra["trajectories"]
-                    + rn["success_rate"] * (1 - rn["success_rate"]) / rn["trajectories"]
+                se = np.hypot(
+                    binomial_se(ra["success_rate"], ra["trajectories"]),
+                    binomial_se(rn["success_rate"], rn["trajectories"]),
                 )
             else:
                 se = np.hypot(ra[metric + "_se"], rn[metric + "_se"])
             gap = ra[metric] - rn[metric]
-            ok &= bool(gap > 2 * se)
+            ok &= verdict(gap, se) == "above"
             out.append(f"{ra['sigma']:g}@{dur:g}s {gap:+.3f}")
-    return _verdict(c, ok, "difference (RBF - naive), needs > 2 SE: " + ", ".join(out))
+    need = f"needs > {VERDICT_Z:g} SE"
+    return _verdict(c, ok, f"difference (RBF - naive), {need}: " + ", ".join(out))
 
 
 def rbf_consistent(data: Data, rbf: str) -> Claim:

@@ -4,7 +4,8 @@ paper's RBF column.
 For each sigma and each pair of objective weights (8 s : 20 s) on Table II success,
 CMA-ES trains an RBF controller from the Table II start (several restarts; other
 parametrisations at the last sigma); every controller is then evaluated on held-out
-noise with ``trials_large`` trajectories at 8 s and 20 s. The best success at 8 s over
+noise with ``trials_large`` trajectories at 8 s and 20 s of one run (the scenario's
+``[sim]`` step and backend). The best success at 8 s over
 all runs at a sigma is the frontier's reach there; the paper's Table II RBF value is
 *beyond* it when it exceeds that reach by more than twice the combined standard error
 (the paper's 50 trials and our trajectories), else *within* sampling error. At the last
@@ -24,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from bvphys.analysis.evaluate import evaluate
+from bvphys.analysis.evaluate import evaluate_times
+from bvphys.analysis.stats import VERDICT_Z, binomial_se, percent
 from bvphys.experiments.common import Result, RunContext, Table, get_controller
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.scenario import FrontierParams, Scenario
@@ -34,8 +36,6 @@ from bvphys.model.protocol import Controller
 from bvphys.model.seeding import seed_of
 from bvphys.viz.plots import frontier_figure, save_figure
 
-#: The verdict's margin, in combined standard errors (two-sided, about 5% false alarm).
-VERDICT_Z = 2.0
 DURATIONS = (8.0, 20.0)
 
 
@@ -88,29 +88,22 @@ def _groups(scenario: Scenario, fp: FrontierParams) -> list[dict[str, Any]]:
 def _evaluate(
     scenario: Scenario, ctrl: Controller, sigma: float, seed: int, n: int, threads: int = 1
 ) -> dict[str, dict[str, Any]]:
-    """Success and arrived-and-stayed rates at 8 s and 20 s from the experiment's start,
-    on noise from ``seed`` (the same for every controller at a sigma: paired), with
-    ``threads`` kernel threads."""
-    out = {}
-    for i, dur in enumerate(DURATIONS):
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i,)))
-        start = scenario.experiment.start
-        out[f"{dur:g}"] = evaluate(
-            scenario.world,
-            ctrl,
-            [sigma],
-            start=start,
-            trajectories=n,
-            duration=dur,
-            h=0.05,
-            rng=rng,
-            threads=threads,
-        )[0].to_dict()
-    return out
-
-
-def _se(p: float, n: int) -> float:
-    return math.sqrt(max(p * (1 - p), 0.0) / n)
+    """Success and arrived-and-stayed rates at 8 s and 20 s of one run from the
+    experiment's start, on noise from ``seed`` (the same for every controller at a
+    sigma: paired), with the scenario's step and backend and ``threads`` kernel threads."""
+    rows = evaluate_times(
+        scenario.world,
+        ctrl,
+        [sigma],
+        start=scenario.experiment.start,
+        trajectories=n,
+        durations=DURATIONS,
+        h=scenario.sim.h,
+        rng=np.random.default_rng(seed),
+        backend=scenario.sim.backend,
+        threads=threads,
+    )
+    return {f"{dur:g}": ev[0].to_dict() for dur, ev in zip(DURATIONS, rows)}
 
 
 def verdicts(
@@ -128,7 +121,7 @@ def verdicts(
         p = p_pct / 100
         for dur in ("8", "20"):
             best = max(q[f"success@{dur}"] for q in here)
-            margin = VERDICT_Z * math.hypot(_se(p, 50), _se(best, n))
+            margin = VERDICT_Z * math.hypot(binomial_se(p, 50), binomial_se(best, n))
             row[f"best@{dur}"] = 100 * best
             row[f"margin@{dur}"] = 100 * margin
             row[f"verdict@{dur}"] = "beyond" if p - best > margin else "within"
@@ -226,7 +219,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
 
 
 def _pct(p: float, n: int) -> str:
-    return f"{100 * p:.1f} ± {200 * _se(p, n):.1f}"
+    return percent(p, binomial_se(p, n))
 
 
 def _tables(

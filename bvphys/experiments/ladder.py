@@ -28,18 +28,17 @@ atomically), so a killed run resumes with what it had trained.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START
+from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START, arrivals
+from bvphys.analysis.stats import VERDICT_Z, binomial_se, paired_se, percent, verdict
 from bvphys.errors import BvphysError
 from bvphys.experiments.common import Result, RunContext, Table
 from bvphys.io.controllers import controller_from_json
@@ -48,18 +47,17 @@ from bvphys.io.ladder import RUNGS, LadderParams
 from bvphys.io.progress import say
 from bvphys.io.scenario import Scenario
 from bvphys.learn import ladder as learn
-from bvphys.learn.sweep import make_executor
+from bvphys.learn.sweep import gather, make_executor
 from bvphys.model.controllers import LinearController
-from bvphys.model.params import SUCCESS_THRESHOLD
-from bvphys.model.protocol import Controller
+from bvphys.model.protocol import Controller, has
 from bvphys.model.seeding import seed_of
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.world import World
+from bvphys.sim.backends import body_names
 from bvphys.sim.rollout import simulate
 from bvphys.viz.plots import ladder_figure, save_figure
 
-#: the verdict margin, in standard errors (two-sided, about 5% false alarm)
-VERDICT_Z = 2.0
+#: the control step of a scenario that sets none (the scenario's [sim] h rules)
 H = 0.05
 DURATIONS = (8.0, 20.0)
 #: the sigmas of the quick version (those of the experiment's that it holds, else its first)
@@ -75,50 +73,55 @@ def measure(
     backend: str = "kinematic",
     start: tuple[float, float, float] = TABLE2_START,
     table1: bool = True,
+    h: float = H,
 ) -> dict[str, Any]:
-    """Table II success at 8 s and 20 s (one run from ``start``, continued) and, with
-    ``table1``, Table I's stimulus at the mean final position at 8 s, with ``n``
-    trajectories on the noise of ``seed``: ``{"ok8", "ok20"}`` per-trajectory successes
-    ``(n,)``, the Table I numbers, the contact fraction (physics) and, for the seeker,
-    its dead-reckoning error at 8 s and 20 s (mean distance, length units)."""
+    """Table II success at 8 s and 20 s (one run from ``start``) and, with ``table1``,
+    Table I's stimulus at the mean final position at 8 s, with ``n`` trajectories on
+    the noise of ``seed``: ``{"ok8", "ok20"}`` per-trajectory successes ``(n,)``, the
+    Table I numbers, the contact fraction (physics) and, for a class with a position
+    estimate of its own (capability ``dead_reckoning``: the seeker), its error at 8 s
+    and 20 s (mean distance, length units)."""
     s2, s1 = np.random.SeedSequence(seed).spawn(2)
-    rng = np.random.default_rng(s2)
-    stim = world.stimulus
-    kw: dict[str, Any] = {"sigma": sigma, "record": False, "backend": backend}
-    head = simulate(world, ctrl, np.tile(start, (n, 1)), DURATIONS[0], H, rng, **kw)
-    p8 = head.final_poses
-    tail = simulate(world, ctrl, None, DURATIONS[1] - DURATIONS[0], H, rng, state=head.state, **kw)
-    p20 = tail.final_poses
+    kw: dict[str, Any] = {"sigma": sigma, "backend": backend}
+    reckons = has(ctrl, "dead_reckoning")
+    fn = ctrl.dead_reckoned if reckons else None  # type: ignore[attr-defined]
+    p0 = np.tile(start, (n, 1))
+    got = arrivals(
+        world, ctrl, p0, DURATIONS, h, np.random.default_rng(s2), window=0.0, fn=fn, **kw
+    )
+    ok = got.success(world)
     out: dict[str, Any] = {
-        "ok8": stim.value(p8[:, 0], p8[:, 1]) >= SUCCESS_THRESHOLD,
-        "ok20": stim.value(p20[:, 0], p20[:, 1]) >= SUCCESS_THRESHOLD,
-        "contacts": float(np.mean(tail.state.contacts > 0)),
+        "ok8": ok[0],
+        "ok20": ok[1],
+        "contacts": float(np.mean(got.contacts > 0)),
     }
-    if isinstance(ctrl, BayesSeeker):
-        for d, roll in zip(DURATIONS, (head, tail)):
-            est = roll.state.memory[:, :2]  # type: ignore[index]
-            out[f"drift{d:g}"] = float(np.mean(np.hypot(*(est - roll.final_poses[:, :2]).T)))
+    if reckons:
+        for d, est, poses in zip(DURATIONS, got.values, got.poses):
+            out[f"drift{d:g}"] = float(np.mean(np.hypot(*(est - poses[:, :2]).T)))
     if table1:
         t1 = simulate(
             world,
             ctrl,
             np.tile(TABLE1_START, (n, 1)),
             DURATIONS[0],
-            H,
+            h,
             np.random.default_rng(s1),
+            record=False,
             **kw,
         )
         m = t1.final_poses[:, :2].mean(axis=0)
+        stim = world.stimulus
         out["table1"] = float(stim.value(m[0], m[1]))
         out["table1_mean"] = float(np.mean(stim.value(t1.final_poses[:, 0], t1.final_poses[:, 1])))
     return out
 
 
 def _train_job(
-    rung: str, world: World, sigma: float, lp: LadderParams, seed: int
+    rung: str, world: World, sigma: float, lp: LadderParams, seed: int, h: float, backend: str
 ) -> dict[str, Any]:
     t0 = time.perf_counter()
-    ctrl, history = learn.train(rung, world, sigma, lp.recipe(DURATIONS[0]), seed)
+    recipe = lp.recipe(DURATIONS[0], h)
+    ctrl, history = learn.train(rung, world, sigma, recipe, seed, backend=backend)
     return {"controller": ctrl.to_json(), "history": history, "seconds": time.perf_counter() - t0}
 
 
@@ -131,10 +134,10 @@ def _measure_job(
 
 
 def _bodies_job(
-    world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, start: Any
+    world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, start: Any, h: float
 ) -> dict[str, Any]:
     return _measure_job(
-        world, ctrl_json, sigma, n, seed, backend="physics", start=start, table1=False
+        world, ctrl_json, sigma, n, seed, backend="physics", start=start, table1=False, h=h
     )
 
 
@@ -164,7 +167,8 @@ def _bodies(
         for name, js in ctrls.items():
             if name == "bayes":  # the seeker of that world: it knows no walls either way
                 js = BayesSeeker.for_world(w, grid=lp.grid, box=lp.box).to_json()
-            jobs[(where, name)] = (w, js, lp.bodies_sigma, lp.bodies_trajectories, seed, start)
+            job = (w, js, lp.bodies_sigma, lp.bodies_trajectories, seed, start, scenario.sim.h)
+            jobs[(where, name)] = job
     done = _gather(pool, jobs, _bodies_job)
     rows = []
     for (where, name), r in done.items():
@@ -174,9 +178,9 @@ def _bodies(
                 "world": where,
                 "class": name,
                 "success8": float(np.mean(r["ok8"])),
-                "se8": _se(float(np.mean(r["ok8"])), n),
+                "se8": binomial_se(float(np.mean(r["ok8"])), n),
                 "success20": float(np.mean(r["ok20"])),
-                "se20": _se(float(np.mean(r["ok20"])), n),
+                "se20": binomial_se(float(np.mean(r["ok20"])), n),
                 "contacts": r["contacts"],
                 "drift8": r.get("drift8"),
                 "drift20": r.get("drift20"),
@@ -191,34 +195,13 @@ def _gather(
     fn: Any,
     on_done: Callable[[Any, Any], None] | None = None,
 ) -> dict[Any, Any]:
-    """Run ``fn(*args)`` for every job on the pool, calling ``on_done(key, result)`` as
-    each finishes (so that a kill loses only what was running); a job whose worker died
-    is run again on a fresh pool (twice at most)."""
-    done: dict[Any, Any] = {}
-    for _attempt in range(3):
-        todo = {k: a for k, a in jobs.items() if k not in done}
-        if not todo:
-            break
-        futures = {pool.executor.submit(fn, *a): k for k, a in todo.items()}
-        broken = False
-        for f in cf.as_completed(futures):
-            try:
-                done[futures[f]] = f.result()
-            except cf.process.BrokenProcessPool:
-                broken = True
-                continue
-            if on_done is not None:
-                on_done(futures[f], done[futures[f]])
-        if broken:
-            pool.renew()
-    missing = [k for k in jobs if k not in done]
-    if missing:
-        raise BvphysError(f"ladder jobs failed on every try (workers died): {missing[:3]}")
+    """The jobs on the run's pool (:func:`bvphys.learn.sweep.gather`: retries, dead
+    workers); a job that fails every try stops the ladder with one line."""
+    done, failed = gather(pool, jobs, fn, on_done)
+    if failed:
+        key, why = next(iter(failed.items()))
+        raise BvphysError(f"ladder job {key} failed on every try: {why.splitlines()[-1]}")
     return done
-
-
-def _se(p: float, n: int) -> float:
-    return math.sqrt(max(p * (1 - p), 0.0) / n)
 
 
 def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
@@ -230,6 +213,13 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         sigmas = [s for s in sigmas if s in QUICK_SIGMAS] or sigmas[:1]
         n = min(n, 300)
     world = scenario.world
+    h, backend = scenario.sim.h, scenario.sim.backend
+    if backend not in body_names():
+        raise BvphysError(
+            f"the ladder's classes decide on a body's readings (the steering classes and the "
+            f"seeker have no F(s) for eqs. 3-5): sim.backend = {backend!r} is refused; use "
+            f"one of {', '.join(body_names())}"
+        )
     train_root, eval_root = (seed_of(c) for c in ss.spawn(2))
     learnt = [c for c in lp.classes if c in RUNGS]
     cache = out / "controllers"
@@ -247,7 +237,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                     if path.is_file():
                         controllers[(rung, sigma, k)] = read_json(path, "ladder controller")
                     else:
-                        jobs[(rung, sigma, k)] = (rung, world, sigma, lp, seed)
+                        jobs[(rung, sigma, k)] = (rung, world, sigma, lp, seed, h, backend)
         if jobs:
             say(f"  ladder: {len(jobs)} trainings ({lp.recipe(8.0).budget} episodes each)")
 
@@ -272,7 +262,7 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                     m = lp.seeker_trajectories if c == "bayes" else n
                     ev_jobs[(c, sigma, 0)] = (world, fixed[c], sigma, m, seed)
         say(f"  ladder: {len(ev_jobs)} held-out evaluations")
-        measured = _gather(pool, ev_jobs, _measure_job)
+        measured = _gather(pool, ev_jobs, partial(_measure_job, backend=backend, h=h))
         best = next((c for c in reversed(lp.classes) if c in RUNGS), None)
         at = lp.bodies_sigma
         top = None
@@ -327,8 +317,8 @@ def _bodies_table(rows: list[dict[str, Any]], lp: LadderParams) -> Table:
             [
                 r["world"],
                 r["class"],
-                _pct(r["success8"], r["se8"]),
-                _pct(r["success20"], r["se20"]),
+                percent(r["success8"], r["se8"]),
+                percent(r["success20"], r["se20"]),
                 f"{100 * r['contacts']:.0f}%",
                 f"{drift(r['drift8'])} / {drift(r['drift20'])}" if r["drift8"] is not None else "",
             ]
@@ -358,7 +348,7 @@ def _summarise(
                 row[f"worst{d:g}"] = float(np.min(per_seed))
                 row[f"spread{d:g}"] = float(np.std(per_seed))
                 row[f"seeds{d:g}"] = per_seed
-                row[f"se{d:g}"] = _se(row[f"success{d:g}"], row["n"])
+                row[f"se{d:g}"] = binomial_se(row[f"success{d:g}"], row["n"])
                 row[f"_traj{d:g}"] = np.mean([r[key] for r in runs], axis=0)
             row["table1"] = float(np.mean([r["table1"] for r in runs]))
             row["table1_mean"] = float(np.mean([r["table1_mean"] for r in runs]))
@@ -368,16 +358,6 @@ def _summarise(
         b = limit.get(r["sigma"])
         r["share8"] = r["success8"] / b["success8"] if b and b["success8"] > 0 else None
     return out
-
-
-def _pair_se(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-    """The standard error of ``mean(a) - mean(b)``: paired when both ran on the same
-    draws (equal counts), else unpaired."""
-    if a.size == b.size:
-        return float(np.std(a - b, ddof=1) / math.sqrt(a.size)) if a.size > 1 else 0.0
-    return math.hypot(
-        float(np.std(a, ddof=1)) / math.sqrt(a.size), float(np.std(b, ddof=1)) / math.sqrt(b.size)
-    )
 
 
 def _verdicts(
@@ -392,9 +372,8 @@ def _verdicts(
         for lower, upper in zip(order, order[1:]):
             a, b = at[upper]["_traj8"], at[lower]["_traj8"]
             diff = float(np.mean(a) - np.mean(b))
-            se = _pair_se(a, b)
+            se = paired_se(a, b)
             margin = VERDICT_Z * se
-            verdict = "above" if diff > margin else "below" if -diff > margin else "within"
             out.append(
                 {
                     "sigma": sigma,
@@ -402,17 +381,13 @@ def _verdicts(
                     "difference": round(100 * diff, 2),
                     "margin": round(100 * margin, 2),
                     "paired": bool(a.size == b.size),
-                    "verdict": verdict,
+                    "verdict": verdict(diff, se),
                 }
             )
     for r in rows:  # the per-trajectory arrays are not data to keep
         for d in DURATIONS:
             r.pop(f"_traj{d:g}", None)
     return out
-
-
-def _pct(p: float, se: float) -> str:
-    return f"{100 * p:.1f} ± {200 * se:.1f}"
 
 
 def _tables(rows: list[dict[str, Any]], lp: LadderParams) -> list[Table]:
@@ -433,9 +408,9 @@ def _tables(rows: list[dict[str, Any]], lp: LadderParams) -> list[Table]:
             [
                 r["sigma"],
                 r["class"],
-                _pct(r["success8"], r["se8"]),
+                percent(r["success8"], r["se8"]),
                 f"{100 * r['worst8']:.1f}" if learnt else "",
-                _pct(r["success20"], r["se20"]),
+                percent(r["success20"], r["se20"]),
                 f"{100 * r['worst20']:.1f}" if learnt else "",
                 "" if r["share8"] is None else f"{100 * r['share8']:.1f}%",
                 r["table1"],

@@ -14,7 +14,8 @@ from bvphys.analysis.evaluate import evaluate_tables
 from bvphys.experiments.common import Result, RunContext, Table
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.scenario import Scenario
-from bvphys.model.controllers import LinearController, RBFController
+from bvphys.model.controllers import LinearController
+from bvphys.model.protocol import has
 from bvphys.model.seeding import seed_of
 
 #: What a sweep's table belongs to, by experiment kind.
@@ -193,9 +194,7 @@ def run_sweep(
             if abs(r["sigma"] - sigma) < 1e-12
         ]
         if ctrls:
-            curves[f"sigma = {sigma:g}"] = np.array(
-                [c.F(s) for c in ctrls if isinstance(c, RBFController)]
-            )
+            curves[f"sigma = {sigma:g}"] = np.array([c.F(s) for c in ctrls if has(c, "connection")])
     if curves:
         result.figures += save_figure(fig3_figure(s, curves), figs / f"{scenario.name}_curves")
         result.data["curves"] = {k: v.tolist() for k, v in curves.items()}

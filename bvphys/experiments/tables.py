@@ -7,6 +7,8 @@ the paper's numbers.
   paper's 50) and ``trials_large`` vehicles with Wilson 95% intervals, per duration.
 
 Paper columns come from ``[paper] naive = [...]`` / ``rbf = [...]`` (same order as sigmas).
+Every controller of a scenario meets the same draws at a duration (common random
+numbers), so their differences carry no noise of their own draws.
 """
 
 from __future__ import annotations
@@ -33,14 +35,15 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
     kind = ex.kind
     result = Result(scenario.name, kind)
     stages = _stages(scenario)
-    seeds = ss.spawn(2 * len(stages))
+    # common random numbers: every controller meets the same draws at a duration
+    seeds = ss.spawn(2 * len(ex.durations))
     controllers = {c: get_controller(scenario, c, ctx) for c in ex.controllers}
     if ctx.quick:  # the reduced version: fewer vehicles
         ex = replace(
             ex, trajectories=min(ex.trajectories, 500), trials_large=min(ex.trials_large, 500)
         )
     evals: dict[str, Any] = {}
-    for i, (name, dur) in enumerate(bar(stages, f"{scenario.name}: evaluating")):
+    for name, dur in bar(stages, f"{scenario.name}: evaluating"):
         key = f"{name}@{dur:g}s"
         entry: dict[str, Any] = {}
 
@@ -59,10 +62,11 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 threads=ctx.threads,
             )
 
+        j = ex.durations.index(dur)
         if kind in ("evaluate", "table1"):
-            entry[kind] = run_n(ex.trajectories, np.random.default_rng(seeds[2 * i]))
+            entry[kind] = run_n(ex.trajectories, np.random.default_rng(seeds[2 * j]))
         if kind == "table2":
-            rng = np.random.default_rng(seeds[2 * i + 1])
+            rng = np.random.default_rng(seeds[2 * j + 1])
             entry["table2"] = {
                 "paper_size": run_n(ex.trials, rng),
                 "large": run_n(ex.trials_large, rng),

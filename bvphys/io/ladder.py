@@ -124,15 +124,16 @@ class LadderParams:
             raise BvphysError(f"ladder.bodies_sigma must be in [0, {MAX_SIGMA:g}]")
         self.recipe(8.0)  # checks the training settings
 
-    def recipe(self, duration: float) -> Recipe:
-        """The one training recipe of the learnt classes (episodes ``duration`` long)."""
+    def recipe(self, duration: float, h: float = 0.05) -> Recipe:
+        """The one training recipe of the learnt classes (episodes ``duration`` long,
+        control step ``h``: the scenario's [sim] h)."""
         return Recipe(
             self.generations,
             self.population,
             self.episodes,
             self.step,
             duration,
-            0.05,
+            h,
             self.tau0,
             self.speed_tau0,
             self.shaping,

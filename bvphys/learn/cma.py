@@ -17,6 +17,7 @@ edited checkpoint, another ``cmaes`` version) is refused.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,8 +35,25 @@ FloatArray = NDArray[np.float64]
 BOUNDS = {"rbf": (-100.0, 100.0), "monotone": (-30.0, 8.0)}
 
 
-def new_optimizer(theta0: FloatArray, params: TrainParams) -> CMA:
-    """A CMA-ES at mean ``theta0 (N,)`` with the step ``cmaes.sigma0`` and ``cmaes.population``."""
+@dataclass(frozen=True)
+class Search:
+    """What one CMA-ES run searches: the start ``theta0 (P,)``, ``bounds (P, 2)``, the first
+    step ``sigma0``, the ``population`` and the ``seed`` of its sampler; ``reseed``: the
+    sampler reseeded before every generation from ``SeedSequence(seed, spawn_key=(k,
+    1))`` (so a generation is a pure function of the state and the seed, and a resume
+    replays it), else seeded once with ``seed`` and drawn on."""
+
+    theta0: FloatArray
+    bounds: FloatArray
+    sigma0: float
+    population: int
+    seed: int
+    reseed: bool = True
+
+
+def training_search(theta0: FloatArray, params: TrainParams, seed: int) -> Search:
+    """The trainer's search: the parametrisation's bounds, ``cmaes.sigma0`` and
+    ``cmaes.population``, reseeded every generation."""
     lo, hi = BOUNDS[params.parametrisation]
     n = theta0.size
     bounds = np.tile([lo, hi], (n, 1)).astype(np.float64)
@@ -43,20 +61,27 @@ def new_optimizer(theta0: FloatArray, params: TrainParams) -> CMA:
         bounds[0] = BOUNDS["rbf"]  # the first weight itself
     if params.learn_tau:
         bounds[-1] = LOG_TAU_BOUNDS  # the last parameter is log tau
-    mean = np.clip(theta0, bounds[:, 0] + 1e-9, bounds[:, 1] - 1e-9)
+    return Search(theta0, bounds, params.cmaes.sigma0, params.cmaes.population, seed)
+
+
+def new_optimizer(search: Search) -> CMA:
+    """A CMA-ES at ``search.theta0`` (clipped just inside its bounds)."""
+    b = search.bounds
+    mean = np.clip(search.theta0, b[:, 0] + 1e-9, b[:, 1] - 1e-9)
     return CMA(
         mean=mean,
-        sigma=params.cmaes.sigma0,
-        bounds=bounds,
-        population_size=params.cmaes.population,
-        seed=0,  # reseeded before every generation
+        sigma=search.sigma0,
+        bounds=b,
+        population_size=search.population,
+        seed=0 if search.reseed else search.seed,  # reseeded before every generation
     )
 
 
-def generation(cma: CMA, seed: int, k: int) -> FloatArray:
+def generation(cma: CMA, search: Search, k: int) -> FloatArray:
     """The ``(P, N)`` candidates of generation ``k`` (from 1), sampled with the seed that
-    ``SeedSequence(seed, spawn_key=(k, 1))`` gives."""
-    cma.reseed_rng(seed_of(np.random.SeedSequence(seed, spawn_key=(k, 1))))
+    ``SeedSequence(seed, spawn_key=(k, 1))`` gives where the search reseeds."""
+    if search.reseed:
+        cma.reseed_rng(seed_of(np.random.SeedSequence(search.seed, spawn_key=(k, 1))))
     return np.array([cma.ask() for _ in range(cma.population_size)])
 
 
@@ -65,11 +90,9 @@ def tell(cma: CMA, candidates: FloatArray, fitness: Sequence[float]) -> None:
     cma.tell([(x, float(f)) for x, f in zip(candidates, fitness)])
 
 
-def replay(
-    theta0: FloatArray, params: TrainParams, seed: int, history: list[dict[str, Any]]
-) -> CMA:
+def replay(search: Search, history: list[dict[str, Any]]) -> CMA:
     """The optimiser after the generations of ``history`` (rows with ``fitness``)."""
-    cma = new_optimizer(theta0, params)
+    cma = new_optimizer(search)
     for k, row in enumerate(history, start=1):
-        tell(cma, generation(cma, seed, k), row["fitness"])
+        tell(cma, generation(cma, search, k), row["fitness"])
     return cma

@@ -32,11 +32,12 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from cmaes import CMA
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.io.ladder import RUNGS, Recipe
+from bvphys.learn.cma import Search
+from bvphys.learn.optimizers import Cmaes
 from bvphys.model.controllers import RBFBatch, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import SUCCESS_THRESHOLD
@@ -117,7 +118,9 @@ def controller(
     tau = float(_taus(theta[n : n + 1] if rung == "filtered" else theta[2 * n : 2 * n + 1])[0])
     if rung == "filtered":
         base = _base()
-        return RBFController(base.centres, base.width, tuple(theta[:n]), meta, SensorFilter(tau))
+        filt = SensorFilter(tau)
+        v_max = world.vehicle.v_max
+        return RBFController(base.centres, base.width, tuple(theta[:n]), meta, filt, v_max=v_max)
     speed = float(_taus(theta[2 * n + 1 : 2 * n + 2])[0]) if rung in ("steer2", "trend") else None
     c, w = RBFController.grid()
     veh = world.vehicle
@@ -133,14 +136,21 @@ def controller(
         meta,
         float(theta[2 * n + 2]) if rung == "trend" else 0.0,
         float(theta[2 * n + 3]) if rung == "trend" else 0.0,
+        veh.v_max,
     )
 
 
 def objective(
-    rung: str, world: World, theta: FloatArray, sigma: float, recipe: Recipe, seed: int
+    rung: str,
+    world: World,
+    theta: FloatArray,
+    sigma: float,
+    recipe: Recipe,
+    rng: np.random.Generator | int,
+    backend: str = "kinematic",
 ) -> FloatArray:
     """``(M,)`` the objective of candidates ``theta (M, P)`` on ``recipe.episodes`` shared
-    episodes drawn from ``seed`` (module docstring)."""
+    episodes drawn from ``rng`` (module docstring), on ``backend``."""
     e = recipe.episodes
     m = theta.shape[0]
     ctrl = batch(rung, world, theta, e)
@@ -150,10 +160,11 @@ def objective(
         np.tile(START, (m * e, 1)),
         recipe.duration,
         recipe.h,
-        np.random.default_rng(seed),
+        np.random.default_rng(rng),
         sigma=sigma,
         noise_index=np.tile(np.arange(e), m),
         record=False,
+        backend=backend,
     )
     p = roll.final_poses
     s = world.stimulus.value(p[:, 0], p[:, 1])
@@ -176,27 +187,30 @@ def train(
     recipe: Recipe,
     seed: int,
     progress: Callable[[int, float], None] | None = None,
+    backend: str = "kinematic",
 ) -> tuple[RBFController | SteerController, list[float]]:
-    """Train ``rung`` at noise ``sigma`` with training seed ``seed``: ``(the controller of
-    CMA-ES's final mean, the mean objective of each generation)``. Same seed, same
+    """Train ``rung`` at noise ``sigma`` with training seed ``seed`` on ``backend``:
+    ``(the controller of CMA-ES's final mean, the mean objective of each generation's
+    candidates)``, through the trainer's optimiser protocol
+    (:class:`bvphys.learn.optimizers.Cmaes`; its sampler seeded once from ``seed``,
+    generation k's episodes from ``SeedSequence([seed, 1, k])``). Same seed, same
     controller, bit for bit."""
     x0 = theta0(rung, world, recipe)
-    bounds = _bounds(rung, x0.size)
-    cma = CMA(
-        mean=np.clip(x0, bounds[:, 0] + 1e-9, bounds[:, 1] - 1e-9),
-        sigma=recipe.step,
-        bounds=bounds,
-        population_size=recipe.population,
-        seed=seed_of(np.random.SeedSequence([seed, 0])),
-    )
+    sampler = seed_of(np.random.SeedSequence([seed, 0]))
+    search = Search(x0, _bounds(rung, x0.size), recipe.step, recipe.population, sampler, False)
+    opt = Cmaes(search)
+    phi = np.asarray(opt.cma.mean, dtype=np.float64).copy()
+
+    def returns(rng: np.random.Generator, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        score = objective(rung, world, theta, sigma, recipe, rng, backend)
+        return score, np.ones(theta.shape[0])
+
     history: list[float] = []
     for k in range(1, recipe.generations + 1):
-        cands = np.array([cma.ask() for _ in range(cma.population_size)])
-        episode_seed = seed_of(np.random.SeedSequence([seed, 1, k]))
-        score = objective(rung, world, cands, sigma, recipe, episode_seed)
-        cma.tell([(x, -float(f)) for x, f in zip(cands, score)])
-        history.append(float(score.mean()))
+        rng = np.random.default_rng(seed_of(np.random.SeedSequence([seed, 1, k])))
+        phi, row, _ = opt.step(k, phi, rng, returns)
+        history.append(row["return_candidates"])
         if progress is not None:
             progress(k, history[-1])
     meta = {"sigma": sigma, "seed": seed, "meta": {"rung": rung, "budget": recipe.budget}}
-    return controller(rung, world, cma.mean, meta), history
+    return controller(rung, world, phi, meta), history

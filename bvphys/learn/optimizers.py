@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.io.training import TrainParams
-from bvphys.learn.cma import generation, new_optimizer, replay, tell
+from bvphys.learn.cma import Search, generation, new_optimizer, replay, tell, training_search
 from bvphys.learn.spsa import Adam, perturbations, spsa_gradient
 
 FloatArray = NDArray[np.float64]
@@ -109,9 +109,10 @@ class SpsaAdam:
 
 
 class Cmaes:
-    """CMA-ES (:mod:`bvphys.learn.cma`): generation k's candidates and the current mean on
-    the same episodes; the mean's return is the learning curve, the candidates' returns
-    update the optimiser. Its state is not stored: a resume replays the generations."""
+    """CMA-ES (:mod:`bvphys.learn.cma`) over a :class:`~bvphys.learn.cma.Search`:
+    generation k's candidates and the current mean on the same episodes; the mean's
+    return is the learning curve, the candidates' returns update the optimiser. Its
+    state is not stored: a resume replays the generations (a reseeding search)."""
 
     columns: ClassVar[list[str]] = [
         "iteration",
@@ -122,14 +123,19 @@ class Cmaes:
         "completed",
     ]
 
-    def __init__(self, params: TrainParams, theta0: FloatArray, seed: int) -> None:
-        self.p, self.theta0, self.seed = params, theta0, seed
-        self.cma = new_optimizer(theta0, params)
+    def __init__(self, search: Search) -> None:
+        self.search = search
+        self.cma = new_optimizer(search)
+
+    @classmethod
+    def training(cls, params: TrainParams, theta0: FloatArray, seed: int) -> Cmaes:
+        """The trainer's CMA-ES (:func:`bvphys.learn.cma.training_search`)."""
+        return cls(training_search(theta0, params, seed))
 
     def step(
         self, k: int, phi: FloatArray, rng: np.random.Generator, returns: Objective
     ) -> tuple[FloatArray, dict[str, Any], dict[str, Any]]:
-        cands = generation(self.cma, self.seed, k)
+        cands = generation(self.cma, self.search, k)
         r, completed = returns(rng, np.vstack([phi[None, :], cands]))
         fitness = [-float(v) for v in r[1:]]
         tell(self.cma, cands, fitness)
@@ -153,9 +159,9 @@ class Cmaes:
         """Rebuilt from the checkpoint's generations; refused unless it ends at the
         stored mean (the checkpoint was edited, or made by another ``cmaes``)."""
         for row in history:
-            checked_floats(row.get("fitness"), self.p.cmaes.population, "history fitness", where)
+            checked_floats(row.get("fitness"), self.search.population, "history fitness", where)
         try:
-            cma = replay(self.theta0, self.p, self.seed, history)
+            cma = replay(self.search, history)
         except Exception as exc:  # noqa: BLE001 - any failure of the replay is a refusal
             msg = f"{where} is corrupt: its CMA-ES generations do not replay ({exc})"
             raise BvphysError(msg) from None
@@ -167,8 +173,13 @@ class Cmaes:
         self.cma = cma
 
 
-#: The optimisers by the name of the ``optimizer`` setting.
-OPTIMIZERS: dict[str, type[SpsaAdam] | type[Cmaes]] = {"spsa": SpsaAdam, "cmaes": Cmaes}
+#: The optimisers by the name of the ``optimizer`` setting: ``make(params, theta0, seed)``.
+OPTIMIZERS: dict[str, Callable[[TrainParams, FloatArray, int], Optimizer]] = {
+    "spsa": SpsaAdam,
+    "cmaes": Cmaes.training,
+}
+#: Their history columns, by the same names.
+COLUMNS: dict[str, list[str]] = {"spsa": SpsaAdam.columns, "cmaes": Cmaes.columns}
 
 
 def checked_floats(value: Any, n: int | None, what: str, path: Path) -> FloatArray:

@@ -30,7 +30,7 @@ from bvphys.model.seeding import seed_of
 
 
 @dataclass(frozen=True)
-class RunSpec:
+class SweepRun:
     """One training run of a sweep: the scenario's TOML data, sigma, seed index, directory."""
 
     raw: dict[str, Any]
@@ -46,7 +46,7 @@ class RunSpec:
         return f"sigma_{self.sigma:.3f}/seed_{self.index:02d}"
 
 
-def run_one(spec: RunSpec) -> dict[str, Any]:
+def run_one(spec: SweepRun) -> dict[str, Any]:
     """Train one run (in a worker) and write its ``result.json``; returns the result."""
     from bvphys.analysis.equilibrium import equilibrium
     from bvphys.io.scenario import parse_scenario
@@ -137,6 +137,84 @@ def make_executor(scheduler: str | None, workers: int | None, timeout: float = 1
 ATTEMPTS = 2
 
 
+def gather(
+    pool: Pool,
+    jobs: dict[Any, tuple[Any, ...]],
+    fn: Callable[..., Any],
+    on_done: Callable[[Any, Any], None] | None = None,
+    desc: str = "",
+) -> tuple[dict[Any, Any], dict[Any, str]]:
+    """Run ``fn(*args)`` for every job of ``jobs`` (key -> args) on the pool, at most
+    ``pool.slots`` at once: ``(results by key, failures by key with why)``; ``on_done(key,
+    result)`` as each finishes (so that a kill loses only what was running), a progress
+    bar named ``desc`` where given.
+
+    Failures: a job that raises is tried :data:`ATTEMPTS` times, then reported among the
+    failures. A worker process that dies (killed, out of memory, ``os._exit``) breaks a
+    local pool and loses every job in flight: the pool is rebuilt and the lost jobs go
+    again. Which job killed the worker is not known when several were in flight, so each
+    lost job is then retried *alone*; a job that breaks the pool while alone is blamed
+    (an attempt), so one that always kills its worker ends among the failures while the
+    innocent ones beside it finish. Every experiment's pool of work goes through here.
+    """
+    results: dict[Any, Any] = {}
+    todo: deque[Any] = deque(jobs)
+    failed: dict[Any, str] = {}
+    attempts = dict.fromkeys(jobs, 0)
+    suspects: deque[Any] = deque()  # lost with a dead worker among others: run alone
+    pending: dict[cf.Future[Any], Any] = {}
+    progress = iter(bar(range(len(todo)), desc, total=len(todo))) if desc else iter(())
+
+    def submit(key: Any) -> None:
+        pending[pool.executor.submit(fn, *jobs[key])] = key
+
+    def give_up(key: Any, why: str) -> None:
+        failed[key] = why
+        next(progress, None)
+
+    while todo or suspects or pending:
+        if suspects:
+            if not pending:
+                submit(suspects.popleft())
+        else:
+            while todo and (pool.slots is None or len(pending) < pool.slots):
+                submit(todo.popleft())
+        done_set, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
+        broken = False
+        for fut in done_set:
+            key = pending.pop(fut)
+            try:
+                results[key] = fut.result()
+            except cf.BrokenExecutor:
+                broken = True
+                pending[fut] = key  # handled with the rest of the lost jobs below
+                continue
+            except Exception as exc:  # noqa: BLE001 - a failure of the job itself
+                attempts[key] += 1
+                if attempts[key] < ATTEMPTS:
+                    todo.append(key)
+                else:
+                    give_up(key, "".join(traceback.format_exception_only(exc)).strip())
+                continue
+            next(progress, None)
+            if on_done is not None:
+                on_done(key, results[key])
+        if broken:
+            lost = list(pending.values())
+            pending.clear()
+            pool.renew()
+            if len(lost) == 1:  # it ran alone: its own fault
+                (key,) = lost
+                attempts[key] += 1
+                if attempts[key] < ATTEMPTS:
+                    suspects.append(key)
+                else:
+                    give_up(key, "its worker process died (killed, or out of memory)")
+            else:
+                suspects.extend(lost)
+    return results, failed
+
+
 def sweep(
     raw: dict[str, Any],
     sigmas: Sequence[float],
@@ -166,7 +244,7 @@ def sweep(
     pool = executor if isinstance(executor, Pool) else Pool(executor)
     seeds = seeds_for(seed, sigmas, runs)
     specs = [
-        RunSpec(
+        SweepRun(
             raw,
             float(s),
             j,
@@ -179,7 +257,7 @@ def sweep(
         for j in range(runs)
     ]
     results: dict[str, dict[str, Any]] = {}
-    todo: deque[RunSpec] = deque()
+    jobs: dict[Any, tuple[Any, ...]] = {}
     for spec in specs:
         done = Path(spec.out) / "result.json"
         if done.is_file():
@@ -188,56 +266,9 @@ def sweep(
                 continue
             except BvphysError:
                 pass
-        todo.append(spec)
-    failed: dict[str, str] = {}
-    attempts = {spec.key: 0 for spec in todo}
-    suspects: deque[RunSpec] = deque()  # lost with a dead worker among others: run alone
-    pending: dict[cf.Future[dict[str, Any]], RunSpec] = {}
-    progress = iter(bar(range(len(todo)), "sweep", total=len(todo)))
-
-    def submit(spec: RunSpec) -> None:
-        pending[pool.executor.submit(run_one, spec)] = spec
-
-    def give_up(spec: RunSpec, why: str) -> None:
-        failed[spec.key] = why
-        next(progress, None)
-
-    while todo or suspects or pending:
-        if suspects:
-            if not pending:
-                submit(suspects.popleft())
-        else:
-            while todo and (pool.slots is None or len(pending) < pool.slots):
-                submit(todo.popleft())
-        done_set, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
-        broken = False
-        for fut in done_set:
-            spec = pending.pop(fut)
-            try:
-                results[spec.key] = fut.result()
-                next(progress, None)
-            except cf.BrokenExecutor:
-                broken = True
-                pending[fut] = spec  # handled with the rest of the lost runs below
-            except Exception as exc:  # noqa: BLE001 - a failure of the run itself
-                attempts[spec.key] += 1
-                if attempts[spec.key] < ATTEMPTS:
-                    todo.append(spec)
-                else:
-                    give_up(spec, "".join(traceback.format_exception_only(exc)).strip())
-        if broken:
-            lost = list(pending.values())
-            pending.clear()
-            pool.renew()
-            if len(lost) == 1:  # it ran alone: its own fault
-                (spec,) = lost
-                attempts[spec.key] += 1
-                if attempts[spec.key] < ATTEMPTS:
-                    suspects.append(spec)
-                else:
-                    give_up(spec, "its worker process died (killed, or out of memory)")
-            else:
-                suspects.extend(lost)
+        jobs[spec.key] = (spec,)
+    got, failed = gather(pool, jobs, run_one, desc="sweep")
+    results |= got
     summary = {
         "sigmas": list(sigmas),
         "runs": runs,

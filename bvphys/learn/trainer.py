@@ -42,15 +42,13 @@ from bvphys.learn.objective import (
     start_weights,
     theta_of,
 )
-from bvphys.learn.optimizers import OPTIMIZERS, Optimizer, SpsaAdam, checked_floats
+from bvphys.learn.optimizers import COLUMNS, OPTIMIZERS, Optimizer, SpsaAdam, checked_floats
 from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.seeding import run_seed
 
 FloatArray = NDArray[np.float64]
 
-#: history.csv columns (before the weights) of each optimiser.
-COLUMNS = {name: opt.columns for name, opt in OPTIMIZERS.items()}
 HISTORY_COLUMNS = SpsaAdam.columns
 CHECKPOINT_FORMAT = 1
 #: stands for the history in a checkpoint's text until its rows are spliced in

@@ -38,6 +38,8 @@ json          ``to_json() -> dict``                 controller files
 body          ``body_needs() -> dict``              the body it was made for (``v_max``,
                                                    ``delta``, ``wheelbase``), used and
                                                    checked wherever it drives
+dead_         ``dead_reckoned(state) -> (B, 2)``    the ladder's dead-reckoning error
+reckoning                                          (its estimate against the truth)
 ============  ===================================  =====================================
 
 An optional attribute ``wiring`` (``"ipsilateral"``, the default, or
@@ -121,6 +123,7 @@ CAPABILITIES: dict[str, tuple[tuple[str, ...], str]] = {
     "stack": (("stack",), "one batch of many parameter vectors"),
     "json": (("to_json",), "a JSON form (to_json) for controller files"),
     "body": (("body_needs",), "the body it was made for"),
+    "dead_reckoning": (("dead_reckoned",), "a position estimate of its own"),
 }
 
 

@@ -247,6 +247,10 @@ class BayesSeeker:
         """``(mean x, mean y, spread)`` ``(B,)`` of the posterior in ``state``."""
         return self.posterior_moments(state.log_posterior)
 
+    def dead_reckoned(self, state: SeekerState) -> FloatArray:
+        """``(B, 2)`` where it believes it is (capability ``dead_reckoning``)."""
+        return np.array(state.pose[:, :2])
+
     def top_speed(self, lo: float, hi: float) -> float:
         """Its top wheel speed ``v_max``: it never commands more (capability
         ``top_speed``)."""

@@ -44,7 +44,6 @@ from numpy.typing import NDArray
 
 from bvphys import kernels
 from bvphys.errors import BvphysError
-from bvphys.model import tree
 from bvphys.model.params import MAX_SIGMA, NoiseParams, steps_for
 from bvphys.model.philox import run_key
 from bvphys.model.protocol import Controller, has
@@ -315,7 +314,7 @@ def _run(
     values: list[object] = []
     ts = set(plan.ts.tolist())
     if 0 in ts and fn is not None:
-        values.append(fn(tree.copy(st.ctrl_state)))  # type: ignore[operator]
+        values.append(fn(st.ctrl_state))  # type: ignore[operator]
     for k0, k1, recorded in plan.segments():
         # the numpy loop holds a block's noise: at least a few steps per block, each
         # loads and stores the whole state; the kernels draw in their loop, one block
@@ -336,7 +335,7 @@ def _run(
             i = plan.position(k1)
             path[i], alive_path[i] = st.poses, st.alive
         if k1 in ts and fn is not None:
-            values.append(fn(tree.copy(st.ctrl_state)))  # type: ignore[operator]
+            values.append(fn(st.ctrl_state))  # type: ignore[operator]
     return Rollout(
         t0 + plan.kept.astype(np.float64) * h,
         path,

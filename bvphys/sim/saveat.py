@@ -34,7 +34,10 @@ class SaveAt:
         spans: ``(t0, t1)`` pairs: the poses at every step from ``t0`` to ``t1``.
         window: the trailing span ``(duration - window, duration)`` (clipped at 0).
         fn: ``fn(ctrl_state) -> value``, kept at each time of ``ts`` (a dead-reckoning
-            vehicle's estimate, say); ``Rollout.values`` holds them.
+            vehicle's estimate, say); ``Rollout.values`` holds them. ``fn`` is handed the
+            run's own state, not a copy (a 4000-vehicle posterior is 300 MB): it must
+            return new arrays and keep no reference (a compiled twin updates the state in
+            place).
     """
 
     steps: bool = False
