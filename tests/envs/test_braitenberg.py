@@ -2,6 +2,7 @@
 
 import itertools
 import math
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -10,13 +11,13 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 from bvphys.envs import ENV_ID, BraitenbergEnv, BraitenbergVectorEnv
-from bvphys.envs.core import NOISE, PURPOSES
 from bvphys.envs.params import REACH_BONUS, REACH_SCALE
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController
-from bvphys.model.philox import Streams
+from bvphys.model.philox import run_key
 from bvphys.model.world import World
-from bvphys.sim.backends import RunSpec, make_backend, reference_block
+from bvphys.sim.rollout import simulate
+from bvphys.sim.state import SimState
 
 MODES = list(itertools.product(["reach", "paper"], ["unicycle", "wheels", "rbf"]))
 
@@ -120,24 +121,24 @@ def test_same_seed_same_episode():
 
 @pytest.mark.parametrize("pose", [(-2.8, 0.0, 0.0), (1.5, -2.0, 2.0)])
 def test_paper_objective_return_equals_the_trainer_episode_return(pose):
-    """Same start, same noise (seed 11: the env's vehicle draws its own counter-based
-    noise stream, handed here to the simulator's step as its blocks): with the paper's
-    objective, raw readings and the naive line, the env's return is the trainer's eq.
-    (11) return. The observations are float32, so readings come back to ~1e-7:
-    agreement to 1e-5. A step of noise out of line (the twin) is far off."""
+    """Same start, same noise (seed 11: the env's vehicle draws the step noise
+    ``simulate(..., rng=11)`` draws): with the paper's objective, raw readings and the
+    naive line, the env's return is the trainer's eq. (11) return. The observations
+    are float32, so readings come back to ~1e-7: agreement to 1e-5. A step of noise out
+    of line (the twin: the run keyed alike, started at step 1) is far off."""
     env = BraitenbergEnv(sigma=0.08, objective="paper", action_mode="wheels")
     total, _, _ = episode(env, 11, naive, pose)
-    streams = Streams.of_seeds([11], PURPOSES)
-    eps = np.stack([streams.normals(NOISE, np.array([0])) for _ in range(161)])  # (T+1, 1, 2)
 
-    def trainer_return(noise):
-        spec = RunSpec(World(), LinearController(), np.full(1, 0.08), 0.05, terminate=True)
-        backend = make_backend("kinematic", spec)
-        state = backend.init(np.array([pose]), np.random.default_rng(0))
-        return reference_block(spec, state, len(noise), None, backend.move, noise).returns[0]
+    def trainer_return(shift):
+        kw = dict(sigma=0.08, terminate=True, record=False)
+        if not shift:
+            return simulate(World(), LinearController(), np.array([pose]), 8.0, 0.05, 11, **kw)
+        key = run_key(np.random.default_rng(11))
+        state = replace(SimState.start(np.array([pose])), noise_key=key, steps=1)
+        return simulate(World(), LinearController(), None, 8.0, 0.05, 0, state=state, **kw)
 
-    assert total == pytest.approx(trainer_return(eps[:160]), rel=1e-5)
-    assert total != pytest.approx(trainer_return(eps[1:]), rel=1e-3)
+    assert total == pytest.approx(trainer_return(False).returns[0], rel=1e-5)
+    assert total != pytest.approx(trainer_return(True).returns[0], rel=1e-3)
 
 
 def test_reach_return_telescopes_to_the_final_stimulus_and_the_bonus():
