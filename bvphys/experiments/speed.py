@@ -178,7 +178,7 @@ def table(
         lines.append(f"{backend}:")
         lines.append(" ".join(f"{h:>9}" for h in head))
         for r in (r for r in rows if r["backend"] == backend):
-            vals = [float(r[k]) for k in ("ceiling", "numpy", "compiled", "kernels_threads")]
+            vals = [float(r[k]) for k in ("ceiling", "numpy", "kernels", "kernels_threads")]
             vals.append(float(r["kernels_processes"]))
             vals.append(float(r["kernels_per_candidate"]))
             c, nb = vals[0], vals[2]

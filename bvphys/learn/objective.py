@@ -27,6 +27,7 @@ from scipy.optimize import nnls
 from bvphys.analysis.evaluate import arrivals
 from bvphys.io.training import TrainParams
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
+from bvphys.model.protocol import Controller
 from bvphys.model.world import World
 from bvphys.sim.episodes import start_poses
 from bvphys.sim.rollout import simulate
@@ -133,6 +134,23 @@ def episode_returns(
     m, e = weights.shape[0], starts.shape[0]
     rows = None if taus is None else np.repeat(np.asarray(taus, dtype=np.float64), e)
     ctrl = RBFBatch.stack(base, np.repeat(weights, e, axis=0), rows)
+    return controller_returns(world, ctrl, m, starts, sigmas, rng, params, h)
+
+
+def controller_returns(
+    world: World,
+    ctrl: Controller,
+    m: int,
+    starts: FloatArray,
+    sigmas: FloatArray,
+    rng: np.random.Generator,
+    params: TrainParams,
+    h: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Returns ``(M, E)`` of ``ctrl``, M candidates of E vehicles each (candidate m on rows
+    ``m E .. (m + 1) E``), on the same E episodes ``starts (E, 3)`` with noise
+    intensities ``sigmas (E,)``, and the fraction ``(M,)`` of episodes run to ``t_f``."""
+    e = starts.shape[0]
     kw: dict[str, Any] = dict(
         backend=params.backend,
         sigma=np.tile(sigmas, m),

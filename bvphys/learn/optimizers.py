@@ -11,6 +11,7 @@ trainer (:mod:`bvphys.learn.trainer`) holds no branch on which optimiser runs.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, ClassVar, Protocol
 
@@ -65,7 +66,13 @@ class SpsaAdam:
         "completed",
     ]
 
-    def __init__(self, params: TrainParams, theta0: FloatArray, seed: int) -> None:
+    def __init__(
+        self,
+        params: TrainParams,
+        theta0: FloatArray,
+        seed: int,
+        bounds: FloatArray | None = None,
+    ) -> None:
         self.p = params
         sp = params.spsa
         self.adam = Adam(sp.beta1, sp.beta2, sp.adam_eps)
@@ -128,9 +135,17 @@ class Cmaes:
         self.cma = new_optimizer(search)
 
     @classmethod
-    def training(cls, params: TrainParams, theta0: FloatArray, seed: int) -> Cmaes:
-        """The trainer's CMA-ES (:func:`bvphys.learn.cma.training_search`)."""
-        return cls(training_search(theta0, params, seed))
+    def training(
+        cls,
+        params: TrainParams,
+        theta0: FloatArray,
+        seed: int,
+        bounds: FloatArray | None = None,
+    ) -> Cmaes:
+        """The trainer's CMA-ES (:func:`bvphys.learn.cma.training_search`), in ``bounds``
+        ``(P, 2)`` where the family has its own."""
+        search = training_search(theta0, params, seed)
+        return cls(search if bounds is None else replace(search, bounds=bounds))
 
     def step(
         self, k: int, phi: FloatArray, rng: np.random.Generator, returns: Objective
@@ -173,8 +188,9 @@ class Cmaes:
         self.cma = cma
 
 
-#: The optimisers by the name of the ``optimizer`` setting: ``make(params, theta0, seed)``.
-OPTIMIZERS: dict[str, Callable[[TrainParams, FloatArray, int], Optimizer]] = {
+#: The optimisers by the name of the ``optimizer`` setting: ``make(params, theta0, seed,
+#: bounds)`` (SPSA takes no bounds).
+OPTIMIZERS: dict[str, Callable[[TrainParams, FloatArray, int, FloatArray | None], Optimizer]] = {
     "spsa": SpsaAdam,
     "cmaes": Cmaes.training,
 }

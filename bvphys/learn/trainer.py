@@ -20,10 +20,9 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,17 +33,12 @@ from bvphys.io.mapping import from_mapping
 from bvphys.io.progress import bar, say
 from bvphys.io.scenario import Scenario, parse_scenario
 from bvphys.io.training import TrainParams, override
-from bvphys.learn.objective import (
-    episode_returns,
-    episode_sigmas,
-    episode_starts,
-    split_theta,
-    start_weights,
-    theta_of,
-)
+from bvphys.learn.families import Family, OwnFamily, RBFFamily
+from bvphys.learn.objective import episode_sigmas, episode_starts
 from bvphys.learn.optimizers import COLUMNS, OPTIMIZERS, Optimizer, SpsaAdam, checked_floats
-from bvphys.model.controllers import MAX_PARAMETER, LinearController, RBFController
-from bvphys.model.filters import SensorFilter
+from bvphys.model import registry
+from bvphys.model.controllers import MAX_PARAMETER, RBFController
+from bvphys.model.protocol import Controller
 from bvphys.model.seeding import run_seed
 
 FloatArray = NDArray[np.float64]
@@ -75,30 +69,33 @@ class TrainState:
         return "[" + ", ".join(self.encoded) + "]"
 
 
-def fingerprint(scenario: Scenario, params: TrainParams, seed: int) -> str:
-    """A hash of everything that determines a run's numbers (world, settings, seed)."""
-    text = json.dumps(
-        {
-            "world": repr(scenario.world),
-            "h": scenario.sim.h,
-            "params": params.to_dict(),
-            "seed": seed,
-        },
-        sort_keys=True,
-        default=str,
-    )
+def fingerprint(
+    scenario: Scenario, params: TrainParams, seed: int, family: dict[str, Any] | None = None
+) -> str:
+    """A hash of everything that determines a run's numbers (world, settings, seed, and
+    the controller a family of one's own starts from)."""
+    doc: dict[str, Any] = {
+        "world": repr(scenario.world),
+        "h": scenario.sim.h,
+        "params": params.to_dict(),
+        "seed": seed,
+    }
+    doc |= family or {}
+    text = json.dumps(doc, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 class Trainer:
-    """One training run of an RBF controller on a scenario (SPSA + Adam, or CMA-ES, as
-    ``params.optimizer`` says).
+    """One training run on a scenario (SPSA + Adam, or CMA-ES, as ``params.optimizer``
+    says) of the paper's RBF controller, or of ``controller``, any controller with the
+    capability ``parameters`` (:class:`bvphys.learn.families.OwnFamily`).
 
     Args:
         scenario: the world and noise to train in (``noise.sigma``) and the settings.
         params: the training settings (a preset merged with the scenario's table).
         seed: root seed of the run.
         out: the run directory (checkpoints, history, controller).
+        controller: the start of a controller of one's own (None: the RBF).
     """
 
     def __init__(
@@ -107,31 +104,27 @@ class Trainer:
         params: TrainParams,
         seed: int | np.random.SeedSequence,
         out: Path,
+        controller: Controller | None = None,
     ) -> None:
         self.scenario, self.params, self.out = scenario, params, Path(out)
         #: the run's integer seed (``run_seed``: an int, or a SeedSequence's)
         self.seed = run_seed(seed)
-        line = LinearController(params.init_slope, params.s_max)
-        base = RBFController.fit_line(params.neurons, params.s_max, line)
-        #: the sensor filter the controller starts with (learnt when ``learn_tau``)
-        self.filter = None if params.filter_tau is None else SensorFilter(params.filter_tau)
-        self.base = RBFController(base.centres, base.width, base.weights, filter=self.filter)
-        #: the starting parameters (the weights of the fitted line, parametrised, and
-        #: log tau when tau is learnt)
-        w0 = start_weights(self.base, line, params.parametrisation)
-        self.theta0 = theta_of(w0, params.parametrisation)
-        if params.learn_tau:
-            assert params.filter_tau is not None  # TrainParams refuses learn_tau without it
-            self.theta0 = np.append(self.theta0, math.log(params.filter_tau))
+        self.family: Family = RBFFamily(params) if controller is None else OwnFamily(controller)
+        #: the starting parameters
+        self.theta0 = self.family.theta0
+        rbf = self.family if isinstance(self.family, RBFFamily) else None
+        self.filter = None if rbf is None else rbf.filter
         self.columns = COLUMNS[params.optimizer] + (["tau"] if self.filter else [])
-        self.fp = fingerprint(scenario, params, self.seed)
+        self.fp = fingerprint(scenario, params, self.seed, self.family.describe())
         #: the history rows (one dict per iteration) after :meth:`run`.
         self.history: list[dict[str, Any]] = []
 
     # -- state ----------------------------------------------------------------------
     def new_optimizer(self) -> Optimizer:
-        """The optimiser the settings name, at the run's start."""
-        return OPTIMIZERS[self.params.optimizer](self.params, self.theta0, self.seed)
+        """The optimiser the settings name, at the run's start (in the family's bounds
+        where it has them)."""
+        make = OPTIMIZERS[self.params.optimizer]
+        return make(self.params, self.theta0, self.seed, self.family.bounds())
 
     def fresh(self) -> TrainState:
         return TrainState(0, self.theta0.copy(), self.new_optimizer())
@@ -152,7 +145,7 @@ class Trainer:
                 "preset, options and seed, or use another --out"
             )
         k, phi, history = _state_of(
-            ck, path, self.base.n, self.params, self.columns, self.theta0.size
+            ck, path, self.family, self.params, self.columns, self.theta0.size
         )
         optimizer = self.new_optimizer()
         optimizer.restore(ck.get("adam"), k, phi, history, path)
@@ -180,9 +173,11 @@ class Trainer:
         try:
             scenario = parse_scenario(saved["scenario"], Path(where) if where else None)
             params = from_mapping(TrainParams, saved.get("params"), "checkpoint training")
+            own = saved.get("controller")
+            start = None if own is None else registry.from_json(own, f"{path} controller")
         except BvphysError as exc:
             raise BvphysError(f"{path} is corrupt: {exc}") from None
-        return cls(scenario, params, seed, out)
+        return cls(scenario, params, seed, out, start)
 
     @staticmethod
     def _read(path: Path) -> dict[str, Any]:
@@ -231,7 +226,8 @@ class Trainer:
                     if self.scenario.path is None
                     else str(self.scenario.path),
                     "params": self.params.to_dict(),
-                },
+                }
+                | self.family.describe(),
             },
             indent=None,  # compact: written every few iterations, and grows with the run
         )
@@ -252,50 +248,39 @@ class Trainer:
     def _returns(
         self, rng: np.random.Generator, theta: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        """Mean returns ``(M,)`` of parameters ``theta (M, N)`` on this iteration's
+        """Mean returns ``(M,)`` of parameters ``theta (M, P)`` on this iteration's
         episodes, and the fraction ``(M,)`` of episodes run to the end."""
         p, world = self.params, self.scenario.world
         starts = episode_starts(rng, p.episodes, p, world)
         sigmas = episode_sigmas(rng, p.episodes, p, world.noise.sigma)
-        weights, taus = self.split(theta)
-        returns, completed = episode_returns(
-            world, self.base, weights, starts, sigmas, rng, p, self.scenario.sim.h, taus
+        returns, completed = self.family.returns(
+            world, theta, starts, sigmas, rng, p, self.scenario.sim.h
         )
         return returns.mean(axis=1), completed
 
-    def split(self, theta: FloatArray) -> tuple[FloatArray, Any]:
-        """Weights ``(..., N)`` and learnt taus ``(...,)`` (or None) of ``theta``."""
-        p = self.params
-        return split_theta(theta, self.base.n, p.parametrisation, p.learn_tau)
-
-    def controller_of(self, phi: FloatArray) -> RBFController:
-        """The controller of parameters ``phi``: weights, and the (learnt) filter."""
-        w, tau = self.split(phi)
-        filt = self.filter if tau is None else SensorFilter(float(tau))
-        return RBFController(self.base.centres, self.base.width, tuple(w), filter=filt)
+    def controller_of(self, phi: FloatArray, meta: dict[str, Any] | None = None) -> Controller:
+        """The controller of parameters ``phi`` (the RBF: weights and the learnt filter)."""
+        return self.family.controller(phi, meta)
 
     def _extra(self, phi: FloatArray) -> dict[str, Any]:
-        """The history's weights (and tau) of parameters ``phi``."""
-        ctrl = self.controller_of(phi)
-        out: dict[str, Any] = {"weights": list(ctrl.weights)}
-        if ctrl.filter is not None:
-            out["tau"] = ctrl.filter.tau
-        return out
+        """The history's entries of parameters ``phi`` (the RBF's weights and tau)."""
+        return self.family.entry(phi)
 
     def _row(self, h: dict[str, Any]) -> list[Any]:
-        return [h[c] for c in self.columns] + list(h["weights"])
+        return [h[c] for c in self.columns] + list(h[self.family.key])
 
     # -- the run --------------------------------------------------------------------
-    def run(self, resume: bool = False, desc: str = "training") -> RBFController:
+    def run(self, resume: bool = False, desc: str = "training") -> Controller:
         """Train to ``params.iterations`` (continuing a checkpoint with ``resume``)."""
         state = self.load() if resume else self.fresh()
         if not resume:
             self.out.mkdir(parents=True, exist_ok=True)
             self.save(state)
         hist_path = self.out / "history.csv"
+        prefix = "w" if self.family.key == "weights" else "theta"
         write_csv(
             hist_path,
-            self.columns + [f"w{i}" for i in range(self.base.n)],
+            self.columns + [f"{prefix}{i}" for i in range(self.family.width)],
             [self._row(h) for h in state.history],
         )
         p = self.params
@@ -307,7 +292,6 @@ class Trainer:
                 fh.flush()
                 if state.k % p.checkpoint_every == 0 or state.k == p.iterations:
                     self.save(state)
-        ctrl = self.controller_of(state.phi)
         meta = {
             "scenario": self.scenario.name,
             "seed": self.seed,
@@ -315,8 +299,8 @@ class Trainer:
             "optimizer": p.optimizer,
             "sigma": self.scenario.world.noise.sigma,
         }
-        ctrl = RBFController(ctrl.centres, ctrl.width, ctrl.weights, meta, ctrl.filter)
-        write_json(self.out / "controller.json", ctrl.to_json())
+        ctrl = self.controller_of(state.phi, meta)
+        write_json(self.out / "controller.json", registry.to_json(ctrl))
         self.history = state.history
         return ctrl
 
@@ -324,7 +308,7 @@ class Trainer:
 def _state_of(
     ck: dict[str, Any],
     path: Path,
-    n: int,
+    family: Family,
     params: TrainParams,
     columns: list[str],
     n_params: int | None = None,
@@ -335,6 +319,7 @@ def _state_of(
     k = ck.get("k")
     if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k <= params.iterations:
         raise BvphysError(f"{path} is corrupt: k must be an iteration in 0..{params.iterations}")
+    n = family.width
     n_params = n if n_params is None else n_params  # the weights (+ log tau)
     phi = checked_floats(ck.get("phi"), n_params, "phi", path)
     if np.any(np.abs(phi) > MAX_PARAMETER):
@@ -346,7 +331,7 @@ def _state_of(
         if not isinstance(row, dict) or any(c not in row for c in columns):
             raise BvphysError(f"{path} is corrupt: a history row lacks its columns")
         checked_floats([row[c] for c in columns], None, "history values", path)
-        checked_floats(row.get("weights"), n, "history weights", path)
+        checked_floats(row.get(family.key), n, f"history {family.key}", path)
     return k, phi, list(history)
 
 
@@ -363,9 +348,8 @@ def train_or_load(
     settings is replaced; one that cannot be read is refused)."""
     params = override(scenario.training_for(preset), **overrides)
     trainer = Trainer(scenario, params, seed, out)
-    if trainer.has_own_checkpoint():
-        # resume (or, when it is complete, rewrite controller.json from it: no iterations)
-        return trainer.run(resume=True, desc=f"training {scenario.name}")
-    if (out / "checkpoint.json").is_file():
+    # resume (or, when it is complete, rewrite controller.json from it: no iterations)
+    resume = trainer.has_own_checkpoint()
+    if not resume and (out / "checkpoint.json").is_file():
         say(f"{out}: its checkpoint is from other settings; training afresh")
-    return trainer.run(resume=False, desc=f"training {scenario.name}")
+    return cast(RBFController, trainer.run(resume=resume, desc=f"training {scenario.name}"))

@@ -21,11 +21,14 @@ name or its path.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import re
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any
+
+import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.model.jsonform import PROVENANCE
@@ -168,11 +171,29 @@ def from_json(data: Any, source: str = "controller", world: Any = None) -> Any:
 
 
 def to_json(controller: Any) -> dict[str, Any]:
-    """``controller.to_json()``, or ``{"type": its path}`` for a class without one."""
+    """``controller.to_json()`` (capability ``json``); for a dataclass without one, its
+    path and its fields (the constructor's keyword arguments, as :func:`from_json` takes
+    them back); else ``{"type": its path}``."""
     if has(controller, "json"):
         out: dict[str, Any] = dict(controller.to_json())
         return out
-    return {"type": name_of(controller)}
+    doc: dict[str, Any] = {"type": name_of(controller)}
+    if dataclasses.is_dataclass(controller) and not isinstance(controller, type):
+        for f in dataclasses.fields(controller):
+            if f.init:
+                doc[f.name] = _plain(getattr(controller, f.name))
+    return doc
+
+
+def _plain(value: Any) -> Any:
+    """``value`` in JSON's types (arrays and tuples as lists)."""
+    if isinstance(value, np.ndarray | np.generic):
+        return value.tolist()
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    return value
 
 
 def describe(controller: Any) -> str:

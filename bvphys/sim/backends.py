@@ -41,7 +41,7 @@ with a body, whose loop has an action seam (the environments').
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -54,6 +54,7 @@ from bvphys.model.sensors import true_readings
 from bvphys.model.world import World
 from bvphys.sim import loop
 from bvphys.sim.sde import sde_vehicle_step
+from bvphys.sim.spec import UNBOUNDED_HORIZON, RunSpec
 from bvphys.sim.state import SimState
 
 if TYPE_CHECKING:  # the compiled kernels load with the first step that uses them
@@ -61,51 +62,8 @@ if TYPE_CHECKING:  # the compiled kernels load with the first step that uses the
 
 FloatArray = NDArray[np.float64]
 
-#: ``horizon`` for runs of no set length (the live viewer, the environments): time units.
-UNBOUNDED_HORIZON = 1e6
 #: ``engine`` choices: the numpy reference, the compiled kernels, or kernels where they apply.
 ENGINES = ("auto", "numpy", "compiled")
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """Everything constant over a run (the parameters passed into ``step``).
-
-    Attributes:
-        world: stimulus, body, noise form, obstacles, physics constants.
-        controller: the controller (its parameters; its state is the run's).
-        sigma: ``(B,)`` noise intensities.
-        h: control step (time units).
-        terminate: stop lost vehicles (training episodes) instead of letting them drive on.
-        moving_only: count eq. (11)'s reward only while ``v > 0`` (the paper).
-        horizon: the longest time the vehicles will drive (time units; physics lanes).
-        noise_index: ``(B,)`` the noise column of each vehicle (common random numbers), or
-            None for column b.
-        engine: ``auto`` | ``numpy`` | ``compiled`` (see :func:`bvphys.sim.simulate`).
-        threads: threads for the compiled kernels.
-    """
-
-    world: World
-    controller: Controller
-    sigma: FloatArray
-    h: float
-    terminate: bool = False
-    moving_only: bool = True
-    horizon: float = UNBOUNDED_HORIZON
-    noise_index: NDArray[np.intp] | None = None
-    engine: str = "auto"
-    threads: int = 1
-
-    @property
-    def batch_size(self) -> int:
-        return int(self.sigma.shape[0])
-
-    @property
-    def n_noise(self) -> int:
-        """Columns of standard normals drawn per step (``max(noise_index) + 1`` or B)."""
-        if self.noise_index is None:
-            return self.batch_size
-        return int(self.noise_index.max()) + 1
 
 
 class Backend(Protocol):

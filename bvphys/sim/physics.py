@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pymunk
@@ -61,8 +61,7 @@ from bvphys.model.protocol import has, require
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
 
-if TYPE_CHECKING:  # the run's constants: a type only (backends import this module)
-    from bvphys.sim.backends import RunSpec
+from bvphys.sim.spec import RunSpec
 
 FloatArray = NDArray[np.float64]
 

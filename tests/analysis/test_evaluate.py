@@ -214,50 +214,58 @@ def test_summarize_of_one_and_of_two_vehicles():
 
 @pytest.mark.parametrize("duration", [1.0, 3.0])
 def test_the_window_is_the_last_stretch_of_one_run(duration):
-    """``run_with_window``: the final poses of one recorded run with the same draws, the
-    least true S over its last ``window`` (all of it when the run is shorter), and a state
-    that continues the run; the physics backend takes the one-piece path."""
-    from bvphys.analysis.evaluate import run_with_window
+    """``arrivals``: the final poses of one recorded run with the same draws, the least
+    true S over its last ``window`` (all of it when the run is shorter), and a state
+    that continues the run; at two times of one run, each time's pose and window."""
+    from bvphys.analysis.evaluate import arrivals
     from bvphys.model.params import steps_for
     from bvphys.sim.rollout import simulate
 
     world, ctrl, h, window = World(), LinearController(), 0.05, 2.0
     p0 = np.tile([-2.8, 1.2, 0.0], (6, 1))
     ref = simulate(world, ctrl, p0, duration, h, np.random.default_rng(4), sigma=0.1)
-    got = run_with_window(world, ctrl, p0, duration, h, np.random.default_rng(4), window, sigma=0.1)
-    np.testing.assert_array_equal(got.final_poses, ref.final_poses)
+    rng = np.random.default_rng(4)
+    got = arrivals(world, ctrl, p0, (duration,), h, rng, window=window, sigma=0.1)
+    np.testing.assert_array_equal(got.poses[0], ref.final_poses)
     k0 = steps_for(duration - window, h) if duration > window else 0
     path = ref.poses[k0:]
-    np.testing.assert_array_equal(got.low, world.stimulus.value(path[..., 0], path[..., 1]).min(0))
+    np.testing.assert_array_equal(
+        got.low[0], world.stimulus.value(path[..., 0], path[..., 1]).min(0)
+    )
     assert got.state.steps == ref.state.steps
     more = simulate(world, ctrl, None, 1.0, h, None, state=got.state, sigma=0.1)
     whole = simulate(world, ctrl, p0, duration + 1.0, h, np.random.default_rng(4), sigma=0.1)
     np.testing.assert_array_equal(more.final_poses, whole.final_poses)
-    # a run handed a state continues it
-    cont = run_with_window(world, ctrl, None, 1.0, h, None, window, got.state, sigma=0.1)
-    np.testing.assert_array_equal(cont.final_poses, whole.final_poses)
-    # ... in two pieces too (a continued run longer than the window)
+    # a run handed a state continues it, its times counted from the state
+    cont = arrivals(world, ctrl, None, (1.0,), h, None, window=window, state=got.state, sigma=0.1)
+    np.testing.assert_array_equal(cont.poses[0], whole.final_poses)
+    # two times of one run: each the run's pose there, each window its own
     longer = simulate(world, ctrl, p0, duration + 3.0, h, np.random.default_rng(4), sigma=0.1)
-    cont3 = run_with_window(world, ctrl, None, 3.0, h, None, window, got.state, sigma=0.1)
-    np.testing.assert_array_equal(cont3.final_poses, longer.final_poses)
-    tail = longer.poses[steps_for(duration + 1.0, h) :]
+    rng = np.random.default_rng(4)
+    two = arrivals(world, ctrl, p0, (duration, duration + 3.0), h, rng, window=window, sigma=0.1)
+    n1, n2 = steps_for(duration, h), steps_for(duration + 3.0, h)
+    np.testing.assert_array_equal(two.poses[0], longer.poses[n1])
+    np.testing.assert_array_equal(two.poses[1], longer.poses[n2])
+    tail = longer.poses[n2 - steps_for(window, h) :]
     np.testing.assert_array_equal(
-        cont3.low, world.stimulus.value(tail[..., 0], tail[..., 1]).min(0)
+        two.low[1], world.stimulus.value(tail[..., 0], tail[..., 1]).min(0)
     )
 
 
-def test_the_window_on_the_physics_backend_is_one_recorded_piece():
-    from bvphys.analysis.evaluate import run_with_window
+def test_the_window_on_the_physics_backend_is_the_same_run():
+    from bvphys.analysis.evaluate import arrivals
     from bvphys.sim.rollout import simulate
 
     world, ctrl, h = World(), LinearController(), 0.05
     p0 = np.tile([-2.8, 1.2, 0.0], (3, 1))
     kw = dict(sigma=0.05, backend="physics")
     ref = simulate(world, ctrl, p0, 3.0, h, np.random.default_rng(2), **kw)
-    got = run_with_window(world, ctrl, p0, 3.0, h, np.random.default_rng(2), 2.0, **kw)
-    np.testing.assert_array_equal(got.final_poses, ref.final_poses)
+    got = arrivals(world, ctrl, p0, (3.0,), h, np.random.default_rng(2), window=2.0, **kw)
+    np.testing.assert_array_equal(got.poses[0], ref.final_poses)
     path = ref.poses[20:]
-    np.testing.assert_array_equal(got.low, world.stimulus.value(path[..., 0], path[..., 1]).min(0))
+    np.testing.assert_array_equal(
+        got.low[0], world.stimulus.value(path[..., 0], path[..., 1]).min(0)
+    )
 
 
 def test_evaluate_defaults_and_its_stay_window():

@@ -100,7 +100,7 @@ CASES: list[tuple[str, str]] = [
     ("evaluate --sigma 0.1 --duration 0 --json {out}", "--duration must be > 0"),
     ("evaluate --sigma 0.1 --h 0 --json {out}", "--h must be > 0"),
     ("evaluate --sigma 0.1 --threads 0 --json {out}", "--threads must be >= 1"),
-    ("evaluate --sigma 0.1 --controller rbf --json {out}", "needs --weights"),
+    ("evaluate --sigma 0.1 --controller rbf --json {out}", "needs a weights file (--weights"),
     ("evaluate --sigma 0.1 --controller rbf --weights {tmp}/no.json --json {out}", "not found"),
     # sensor filters (issue 17): a bad tau, a filter on an unknown controller type
     (
@@ -114,7 +114,7 @@ CASES: list[tuple[str, str]] = [
     ("evaluate --sigma 0.1 --controller line --weights {tau_nan} --json {out}", "finite number"),
     (
         "evaluate --sigma 0.1 --controller rbf --weights {tau_cnn} --json {out}",
-        "unknown controller type",
+        "unknown controller 'cnn'",
     ),
     ("run {tau_scenario} --out {out}", "filter tau must be > 0"),
     (
@@ -122,7 +122,7 @@ CASES: list[tuple[str, str]] = [
         "not valid JSON",
     ),
     ("evaluate --sigma 0.1 --controller rbf --weights {ctrl_line} --json {out}", "not a rbf one"),
-    ("evaluate --sigma 0.1 --controller magic --json {out}", "invalid choice"),
+    ("evaluate --sigma 0.1 --controller magic --json {out}", "unknown controller 'magic'"),
     ("evaluate --sigma 0.1 --start=1,2 --json {out}", "--start must be X,Y,THETA"),
     ("evaluate --sigma 0.1 --backend magic --json {out}", "invalid choice"),
     # issue 22: on e0987ed this drove through the wall (success 0.905, contact 0), exit 0

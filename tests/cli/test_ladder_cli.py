@@ -65,7 +65,7 @@ def test_bad_rung_options_are_refused(
 
 def test_evaluate_steer_needs_weights(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", "--controller", "steer", "--sigma", "0.1"]) == 2
-    assert "needs --weights" in capsys.readouterr().err
+    assert "needs a weights file (--weights" in capsys.readouterr().err
 
 
 def test_a_scenario_holds_the_seeker_and_refuses_a_steer_without_file(

@@ -5,8 +5,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
+from bvphys.analysis.stats import VERDICT_Z
 from bvphys.experiments import run_experiment
-from bvphys.experiments.beyond import VERDICT_Z, _verdicts
+from bvphys.experiments.beyond import _verdicts
 from bvphys.experiments.common import RunContext
 from bvphys.io.beyond import BeyondParams
 from bvphys.io.scenario import parse_scenario
@@ -15,20 +18,36 @@ from tests.viz.test_plots import check_png
 BP = BeyondParams(unfiltered="u", filtered="f")
 
 
-def test_verdicts_compare_with_the_combined_error_and_name_the_direction() -> None:
+def _ok(rate: float, n: int) -> np.ndarray:
+    """``(n,)`` outcomes with ``rate`` successes, the first ones (so two of them nest:
+    the pairing of controllers on the same draws)."""
+    return np.arange(n) < round(rate * n)
+
+
+def test_verdicts_compare_with_the_combined_or_paired_error_and_name_the_direction() -> None:
+    """Against the paper's 50 trials the combined SE; against ours on the same draws the
+    paired SE of the per-trajectory outcomes (here nested: the filtered controller
+    succeeds wherever the unfiltered one does)."""
     n = 4000
     t2 = {"u": [0.5, 0.76], "f": [0.5, 0.85]}
-    paper, unf = _verdicts(t2, BP, n, 88.0)
+    ok = {"u": _ok(0.76, n), "f": _ok(0.85, n)}
+    paper, unf = _verdicts(t2, ok, BP, n, 88.0)
     margin = VERDICT_Z * math.hypot(math.sqrt(0.85 * 0.15 / n), math.sqrt(0.88 * 0.12 / 50))
-    assert math.isclose(paper["margin"], round(100 * margin, 2))
+    assert math.isclose(paper["margin"], round(100 * margin, 2)) and not paper["paired"]
     assert paper["verdict"] == "within"  # 3 points below 88, inside 2 combined SE
+    d = ok["f"].astype(float) - ok["u"].astype(float)
+    paired = VERDICT_Z * d.std(ddof=1) / math.sqrt(n)
+    assert math.isclose(unf["margin"], round(100 * paired, 2)) and unf["paired"]
     assert unf["verdict"] == "beyond"  # 9 points above ours, far outside
     # planted: contradicting data flips each verdict
-    low = _verdicts({"u": [0.9, 0.9], "f": [0.5, 0.5]}, BP, n, 88.0)
+    low = _verdicts(
+        {"u": [0.9, 0.9], "f": [0.5, 0.5]}, {"u": _ok(0.9, n), "f": _ok(0.5, n)}, BP, n, 88.0
+    )
     assert [v["verdict"] for v in low] == ["below", "below"]
-    high = _verdicts({"u": [0.5, 0.5], "f": [0.99, 0.99]}, BP, n, 60.0)
-    assert [v["verdict"] for v in high] == ["beyond", "beyond"]
-    assert len(_verdicts(t2, BP, n, None)) == 1  # no paper value: one verdict
+    high = {"u": [0.5, 0.5], "f": [0.99, 0.99]}
+    high_v = _verdicts(high, {"u": _ok(0.5, n), "f": _ok(0.99, n)}, BP, n, 60.0)
+    assert [v["verdict"] for v in high_v] == ["beyond", "beyond"]
+    assert len(_verdicts(t2, ok, BP, n, None)) == 1  # no paper value: one verdict
 
 
 SCENARIO = {

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
+from bvphys.analysis.stats import VERDICT_Z
+from bvphys.analysis.stats import paired_se as _pair_se
 from bvphys.experiments import run_experiment
 from bvphys.experiments.common import RunContext
-from bvphys.experiments.ladder import VERDICT_Z, _pair_se, _verdicts
+from bvphys.experiments.ladder import _verdicts
 from bvphys.io.ladder import LadderParams
 from bvphys.io.scenario import load_scenario, parse_scenario
 from tests.viz.test_plots import check_png

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bvphys.analysis.evaluate import evaluate, run_with_window
+from bvphys.analysis.evaluate import arrivals, evaluate
 from bvphys.cli import main
 from bvphys.errors import BvphysError
 from bvphys.io.scenario import parse_scenario
@@ -56,7 +56,7 @@ def test_cmaes_improves_the_objective_beyond_its_noise(tmp_path: Path) -> None:
         f = roll.final_poses
         return (sc.world.stimulus.value(f[:, 0], f[:, 1]) >= 3.3).astype(float)
 
-    d = success(learnt) - success(t.base)  # same noise: paired
+    d = success(learnt) - success(t.family.base)  # same noise: paired
     se = d.std(ddof=1) / np.sqrt(d.size)
     assert d.mean() > Z * se, (d.mean(), se)
 
@@ -171,16 +171,18 @@ def test_stayed_is_success_that_lasts() -> None:
     assert set(np.unique(r8[0])) <= {0.0, 1.0}
 
 
-def test_split_evaluation_is_the_same_run() -> None:
-    """Simulating the last window apart draws what one run draws: the final poses of the
-    two pieces equal those of one run, bit for bit."""
+def test_the_kept_window_is_the_same_run() -> None:
+    """Keeping only the last window (arrivals) draws what one recorded run draws: the
+    final poses equal those of one run, bit for bit, and the window's least stimulus
+    is that of the recorded path."""
     world = World()
     p0 = np.tile([-2.8, 1.2, 0.0], (500, 1))
     kw = {"sigma": 0.1}
     one = simulate(world, LinearController(), p0, 8.0, 0.05, np.random.default_rng(3), **kw)
-    final, lost, _, low, _ = run_with_window(
-        world, LinearController(), p0, 8.0, 0.05, np.random.default_rng(3), 2.0, **kw
+    got = arrivals(
+        world, LinearController(), p0, (8.0,), 0.05, np.random.default_rng(3), window=2.0, **kw
     )
+    final, lost, low = got.poses[0], got.lost[0], got.low[0]
     assert np.array_equal(final, one.final_poses) and np.array_equal(lost, one.lost)
     s_path = world.stimulus.value(one.poses[120:, :, 0], one.poses[120:, :, 1])
     np.testing.assert_array_equal(low, s_path.min(axis=0))

@@ -212,7 +212,7 @@ def test_training_on_sde_and_physics_improves_beyond_noise(tmp_path, backend):
         f = roll.final_poses
         return (sc.world.stimulus.value(f[:, 0], f[:, 1]) >= 3.3).astype(float)
 
-    d = success(learnt) - success(t.base)
+    d = success(learnt) - success(t.family.base)
     assert d.mean() > 4 * d.std(ddof=1) / np.sqrt(d.size), d.mean()
 
 

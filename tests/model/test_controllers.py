@@ -71,7 +71,7 @@ def test_json_round_trip(tmp_path):
     [
         ({"type": "rbf", "centres": [0, 1], "width": 0.4, "weights": [1]}, "one entry per"),
         ({"type": "rbf", "centres": [0, 1], "width": -1, "weights": [1, 2]}, "width"),
-        ({"type": "mlp"}, "unknown controller type"),
+        ({"type": "mlp"}, "unknown controller 'mlp'"),
         ([1, 2], "JSON object"),
         ({"type": "rbf", "centres": [0, 1], "width": 0.4}, "weights"),
         ({"type": "naive", "bogus": 1}, "unknown key"),

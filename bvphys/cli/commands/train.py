@@ -13,7 +13,9 @@ from bvphys.io.training import OPTIMIZERS, PARAMETRISATIONS, PRESETS
 from bvphys.sim.backends import backend_names
 
 if TYPE_CHECKING:
+    from bvphys.io.scenario import Scenario
     from bvphys.learn.trainer import Trainer
+    from bvphys.model.protocol import Controller
 
 NAME = "train"
 HELP = "train an RBF controller (SPSA + Adam, or CMA-ES)"
@@ -39,6 +41,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="rbf (the weights) | monotone (decreasing weights); default: the scenario's",
     )
     p.add_argument(
+        "--controller",
+        metavar="KIND",
+        help="train a controller of one's own that declares theta, bounds and with_theta "
+        "(package.module:Class, an entry point's name; --weights for its start) instead of "
+        "the RBF; best with --optimizer cmaes",
+    )
+    p.add_argument("--weights", type=Path, help="the controller's start (a controller file)")
+    p.add_argument(
         "--rung",
         choices=RUNGS,
         help="train a ladder class instead (filtered | steer | steer2): CMA-ES from the "
@@ -60,11 +70,16 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.io.scenario import load_scenario
     from bvphys.io.training import override
     from bvphys.learn.trainer import Trainer
+    from bvphys.model.protocol import has
 
     if args.resume is not None and args.out is not None:
         raise BvphysError("give either --out DIR (a new run) or --resume DIR, not both")
     if args.rung is not None:
+        if args.controller is not None or args.weights is not None:
+            raise BvphysError("--rung trains a ladder class: drop --controller / --weights")
         return _train_rung(args)
+    if args.weights is not None and args.controller is None:
+        raise BvphysError("--weights is the start of --controller KIND: give the kind too")
     if args.scenario is None:
         if args.resume is None:
             raise BvphysError("give a training scenario (e.g. train/sigma_0.08) or --resume DIR")
@@ -78,12 +93,13 @@ def main(args: argparse.Namespace) -> int:
         scenario = load_scenario(args.scenario)
         params = override(scenario.training_for(args.preset), **training_overrides(args))
         out = Path(args.resume)
-        trainer = Trainer(scenario, params, seed, out)
+        trainer = Trainer(scenario, params, seed, out, _start(args, scenario))
         trainer.load()  # refuses a missing, corrupt or foreign checkpoint
     else:
         seed = seed_of(args)
         scenario = load_scenario(args.scenario)
         params = override(scenario.training_for(args.preset), **training_overrides(args))
+        start = _start(args, scenario)
         out = Path(args.out or Path("results") / "train" / scenario.name)
         if (out / "checkpoint.json").exists():
             raise BvphysError(
@@ -91,17 +107,30 @@ def main(args: argparse.Namespace) -> int:
                 f"{out} or choose another --out"
             )
         check_writable_dir(out)
-        trainer = Trainer(scenario, params, seed, out)
+        trainer = Trainer(scenario, params, seed, out, start)
     ctrl = trainer.run(resume=args.resume is not None, desc=f"training {scenario.name}")
     from bvphys.viz.plots import history_figure, save_figure
 
     title = f"{scenario.name} ({params.preset})"
     save_figure(history_figure(trainer.history, title=title), out / "history")
-    eq = equilibrium(ctrl)
-    eq_text = "no zero in range" if eq.s is None else f"S = {eq.s:.4f} ({eq.method})"
-    print(f"trained {params.iterations} iterations ({params.preset} preset); equilibrium {eq_text}")
+    eq_text = ""
+    if has(ctrl, "connection"):
+        eq = equilibrium(ctrl)  # type: ignore[arg-type]
+        eq_text = "no zero in range" if eq.s is None else f"S = {eq.s:.4f} ({eq.method})"
+        eq_text = f"; equilibrium {eq_text}"
+    print(f"trained {params.iterations} iterations ({params.preset} preset){eq_text}")
     print(f"controller: {out / 'controller.json'}; history: {out / 'history.csv'}")
     return 0
+
+
+def _start(args: argparse.Namespace, scenario: Scenario) -> Controller | None:
+    """The start of a controller of one's own (``--controller``, ``--weights``), or None
+    for the RBF."""
+    if args.controller is None:
+        return None
+    from bvphys.cli.showing import chosen_controller
+
+    return chosen_controller(args.controller, args.weights, None, scenario.world)
 
 
 def _same_as_the_run(args: argparse.Namespace, trainer: Trainer) -> None:
