@@ -11,6 +11,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The model: model.md
+  - Bring your own vehicle: controllers.md
   - Tutorials:
       - Reproduce the paper: tutorials/reproduce.md
       - Train a controller: tutorials/train.md

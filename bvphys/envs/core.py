@@ -46,8 +46,9 @@ from bvphys.model.philox import Streams, normals, philox4x32, run_key
 from bvphys.model.protocol import Start
 from bvphys.model.sensors import true_readings
 from bvphys.sim import loop
-from bvphys.sim.backends import UNBOUNDED_HORIZON, RunSpec, make_body
+from bvphys.sim.backends import RunSpec, make_body
 from bvphys.sim.episodes import start_poses_from
+from bvphys.sim.spec import UNBOUNDED_HORIZON
 from bvphys.sim.state import SimState
 
 #: The purposes of a vehicle's own streams: the start poses, the observation filter's

@@ -13,7 +13,16 @@ criterion: shared by the trainer and the environments). Imports ``model`` and
 from typing import TYPE_CHECKING
 
 from bvphys._lazy import lazy_exports
-from bvphys.sim.backends import Backend, RunSpec, backend_names, make_backend, register_backend
+from bvphys.sim.backends import (
+    Backend,
+    RunSpec,
+    backend_names,
+    body_names,
+    make_backend,
+    make_body,
+    register_backend,
+)
+from bvphys.sim.saveat import SaveAt
 from bvphys.sim.state import SimState
 
 if TYPE_CHECKING:
@@ -28,9 +37,12 @@ __all__ = [
     "Backend",
     "Rollout",
     "RunSpec",
+    "SaveAt",
     "SimState",
     "backend_names",
+    "body_names",
     "make_backend",
+    "make_body",
     "register_backend",
     "simulate",
 ]

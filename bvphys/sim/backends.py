@@ -49,12 +49,11 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.philox import run_key
-from bvphys.model.protocol import Controller, Start, require, start_state, wiring
+from bvphys.model.protocol import Start, require, start_state, wiring
 from bvphys.model.sensors import true_readings
-from bvphys.model.world import World
 from bvphys.sim import loop
 from bvphys.sim.sde import sde_vehicle_step
-from bvphys.sim.spec import UNBOUNDED_HORIZON, RunSpec
+from bvphys.sim.spec import RunSpec
 from bvphys.sim.state import SimState
 
 if TYPE_CHECKING:  # the compiled kernels load with the first step that uses them

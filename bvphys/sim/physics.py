@@ -60,7 +60,6 @@ from bvphys.model.obstacles import (
 from bvphys.model.protocol import has, require
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
-
 from bvphys.sim.spec import RunSpec
 
 FloatArray = NDArray[np.float64]

@@ -103,3 +103,46 @@ def test_render_compares_the_naive_line_with_the_seeker(tmp_path: Path) -> None:
     args = ["render", "paper/fig5", "--compare", "naive,bayes", "--duration", "0.5"]
     assert main([*args, "--out", str(out)]) == 0
     assert out.stat().st_size > 1000
+
+
+def test_a_ladder_file_is_the_whole_vehicle_it_was_trained_as(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 33: a rung trained on the ladder's body (wheels clipped to v_max = 4)
+    carries that body in its file: the plain ``bvphys evaluate`` (the default world, no
+    top speed) drives it on v_max = 4, giving the ladder world's figure to the count. The
+    planted twin: the same file without its ``v_max`` runs unclipped and gives another
+    figure (the old bug: 63% instead of 97%). A world that contradicts the file's body
+    is refused with one line."""
+    import numpy as np
+
+    from bvphys.analysis.evaluate import evaluate
+    from bvphys.io.controllers import load_controller
+    from bvphys.io.scenario import parse_scenario
+
+    sc = tmp_path / "s.toml"
+    sc.write_text(TINY)
+    out = tmp_path / "run"
+    assert main(["train", str(sc), "--rung", "trend", "--out", str(out), "--seed", "2"]) == 0
+    doc = json.loads((out / "controller.json").read_text())
+    assert doc["v_max"] == 4.0
+    capsys.readouterr()
+    args = ["evaluate", "--sigma", "0.2", "--trajectories", "300", "--start=-2.8,1.2,0"]
+    assert main([*args, "--weights", str(out / "controller.json"), "--quiet"]) == 0
+    plain = json.loads(capsys.readouterr().out)["results"][0]
+    ladder_world = parse_scenario({"vehicle": {"v_max": 4.0}}).world
+    rng = np.random.default_rng(np.random.SeedSequence(0))
+    kw = dict(start=(-2.8, 1.2, 0.0), trajectories=300, rng=rng)
+    want = evaluate(ladder_world, load_controller(out / "controller.json"), [0.2], **kw)[0]
+    assert plain["successes"] == want.successes
+    bare = tmp_path / "bare.json"
+    bare.write_text(json.dumps({k: v for k, v in doc.items() if k != "v_max"}))
+    assert main([*args, "--weights", str(bare), "--quiet"]) == 0
+    unclipped = json.loads(capsys.readouterr().out)["results"][0]
+    assert unclipped["mean_final_pose"] != plain["mean_final_pose"]
+    fast = tmp_path / "fast.toml"
+    fast.write_text('name = "fast"\n[vehicle]\nv_max = 5.0\n')
+    code = main([*args, "--weights", str(out / "controller.json"), "--scenario", str(fast)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "made for a body with vehicle.v_max = 4" in err and err.count("\n") == 1
