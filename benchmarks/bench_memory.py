@@ -2,7 +2,7 @@
 seeker's posterior.
 
 ``python benchmarks/bench_memory.py [--checkout DIR] [--trajectories N] [--grid G]``:
-runs the same evaluation (sigma 0.1, the Table II start, 8 s, seed 0) with the naive line
+runs the same evaluation (sigma 0.1, the default start, 8 s, seed 0) with the naive line
 and with the Bayesian seeker, each in a process of its own, and prints each process's
 peak resident memory (``ru_maxrss``), the posterior's size (``N x G^2`` float64: 301 MB
 at 4000 x 97^2), and the seeker's peak above the naive run's, over the posterior's size:
@@ -14,9 +14,12 @@ older commit's worktree) the same way. Prints figures; asserts nothing.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 CHILD = """
 import resource, sys
@@ -27,14 +30,17 @@ sys.exit(code)
 """
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
 def peak_mib(controller: str, n: int, checkout: str | None, extra: list[str]) -> float:
-    """The peak resident memory (MiB) of one evaluation in a fresh process."""
-    env = dict(os.environ)
-    if checkout:
-        env["PYTHONPATH"] = checkout
+    """The peak resident memory (MiB) of one evaluation in a fresh process that imports
+    bvphys from ``checkout`` (default: this repository), run outside any source tree."""
+    env = dict(os.environ, PYTHONPATH=checkout or str(ROOT))
     args = [sys.executable, "-c", CHILD, "evaluate", "--controller", controller]
-    args += ["--sigma", "0.1", "--trajectories", str(n), "--start=-2.8,1.2,0", "--quiet", *extra]
-    p = subprocess.run(args, capture_output=True, text=True, env=env, check=True)
+    args += ["--sigma", "0.1", "--trajectories", str(n), "--quiet", *extra]
+    run = dict(capture_output=True, text=True, env=env, check=True, cwd=tempfile.gettempdir())
+    p = subprocess.run(args, **run)  # type: ignore[call-overload]
     line = [ln for ln in p.stderr.splitlines() if ln.startswith("peak_kib")][-1]
     return int(line.split()[1]) / 1024
 
@@ -47,9 +53,6 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     extra: list[str] = []
     if a.grid != 97:
-        import json
-        import tempfile
-
         f = tempfile.NamedTemporaryFile("w", suffix=".json", delete=False)
         json.dump({"type": "bayes", "grid": a.grid}, f)
         f.close()
