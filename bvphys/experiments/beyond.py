@@ -30,11 +30,10 @@ from bvphys.analysis.evaluate import (
     TABLE2_START,
     arrivals,
     evaluate,
-    evaluate_times,
 )
 from bvphys.analysis.stats import VERDICT_Z, binomial_se, paired_se, verdict
 from bvphys.errors import BvphysError
-from bvphys.experiments.common import Result, RunContext, Table, get_controller
+from bvphys.experiments.common import Result, RunContext, Table, get_controller, rows_at
 from bvphys.io.beyond import BeyondParams
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.scenario import Scenario
@@ -60,19 +59,8 @@ def _success_at(
     """Table II success at each of ``durations`` of one run from the Table II start on
     noise ``seed``, with the scenario's step and backend (``threads`` kernel threads:
     the number does not depend on them)."""
-    rows = evaluate_times(
-        scenario.world,
-        ctrl,
-        [sigma],
-        start=TABLE2_START,
-        trajectories=n,
-        durations=durations,
-        h=scenario.sim.h,
-        rng=np.random.default_rng(seed),
-        backend=scenario.sim.backend,
-        threads=threads,
-    )
-    return [float(r[0]["success_rate"]) for r in rows]
+    rows = rows_at(scenario, ctrl, sigma, n, seed, durations, TABLE2_START, threads)
+    return [r.success_rate for r in rows]
 
 
 def _success(

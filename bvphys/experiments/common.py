@@ -9,13 +9,14 @@ from typing import Any
 
 import numpy as np
 
+from bvphys.analysis.evaluate import SigmaResult, evaluate_times
 from bvphys.errors import BvphysError
 from bvphys.io.controllers import build_controller
 from bvphys.io.files import write_csv, write_json
 from bvphys.io.scenario import ControllerSpec, Scenario, load_scenario
 from bvphys.io.training import QUICK
 from bvphys.model.protocol import Controller
-from bvphys.model.seeding import seed_of
+from bvphys.model.seeding import RNGLike, seed_of
 
 
 @dataclass
@@ -127,6 +128,36 @@ class RunContext:
         if not self.quick:
             return preset
         return QUICK.get(preset, "quick")
+
+
+def rows_at(
+    scenario: Scenario,
+    ctrl: Controller,
+    sigma: float,
+    n: int,
+    seed: RNGLike,
+    durations: tuple[float, ...],
+    start: tuple[float, float, float],
+    threads: int = 1,
+) -> list[SigmaResult]:
+    """An experiment's evaluation of ``ctrl`` at ``sigma``: ``n`` vehicles from ``start``
+    on the noise of ``seed`` (the same for every controller it is compared with: paired),
+    one run with the scenario's ``[sim]`` step and backend, its figures at each of
+    ``durations`` (time units), one :class:`~bvphys.analysis.evaluate.SigmaResult`
+    each; ``threads`` kernel threads (the numbers do not depend on them)."""
+    rows = evaluate_times(
+        scenario.world,
+        ctrl,
+        [sigma],
+        start=start,
+        trajectories=n,
+        durations=durations,
+        h=scenario.sim.h,
+        rng=np.random.default_rng(seed),
+        backend=scenario.sim.backend,
+        threads=threads,
+    )
+    return [ev[0] for ev in rows]
 
 
 def _built(scenario: Scenario, spec: ControllerSpec) -> Controller:

@@ -25,9 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from bvphys.analysis.evaluate import evaluate_times
 from bvphys.analysis.stats import VERDICT_Z, binomial_se, percent
-from bvphys.experiments.common import Result, RunContext, Table, get_controller
+from bvphys.experiments.common import Result, RunContext, Table, get_controller, rows_at
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.scenario import FrontierParams, Scenario
 from bvphys.learn.sweep import make_executor, sweep
@@ -91,19 +90,9 @@ def _evaluate(
     """Success and arrived-and-stayed rates at 8 s and 20 s of one run from the
     experiment's start, on noise from ``seed`` (the same for every controller at a
     sigma: paired), with the scenario's step and backend and ``threads`` kernel threads."""
-    rows = evaluate_times(
-        scenario.world,
-        ctrl,
-        [sigma],
-        start=scenario.experiment.start,
-        trajectories=n,
-        durations=DURATIONS,
-        h=scenario.sim.h,
-        rng=np.random.default_rng(seed),
-        backend=scenario.sim.backend,
-        threads=threads,
-    )
-    return {f"{dur:g}": ev[0].to_dict() for dur, ev in zip(DURATIONS, rows)}
+    first = np.random.SeedSequence(seed, spawn_key=(0,))  # the 8 s figures' draws as before
+    rows = rows_at(scenario, ctrl, sigma, n, first, DURATIONS, scenario.experiment.start, threads)
+    return {f"{dur:g}": r.to_dict() for dur, r in zip(DURATIONS, rows)}
 
 
 def verdicts(

@@ -8,7 +8,7 @@ One control step of B vehicles (MODEL.md, Section II-A):
    (:mod:`bvphys.model.protocol`; a compiled twin where the kernels have one);
 3. **move** — the body turns the commands, clipped to ``[0, v_max]``, into new poses
    (the unicycle's Euler step, or the physics backend's rigid bodies);
-4. **account** — eq. (11)'s reward while alive (and moving), the loss criterion
+4. **account** (:func:`tally`) — eq. (11)'s reward while alive (and moving), the loss criterion
    (heading more than 90 degrees off the source), stopped vehicles (``terminate``) kept
    where they are with their state, the step written to the record if one is kept.
 
@@ -93,6 +93,35 @@ def closed_move(body: Body, actor: Any, world: World, h: float) -> Move:
     return move
 
 
+def tally(
+    world: World,
+    h: float,
+    terminate: bool,
+    moving_only: bool,
+    poses: FloatArray,
+    alive: BoolArray,
+    lost: BoolArray,
+    returns: FloatArray,
+    ctrl_state: Any,
+    new: FloatArray,
+    readings: FloatArray,
+    wheels: FloatArray,
+    new_ctrl_state: Any,
+) -> tuple[FloatArray, BoolArray, BoolArray, FloatArray, Any]:
+    """The accounting of one step from ``poses (B, 3)`` to ``new`` with ``readings`` and
+    ``wheels (B, 2)``: eq. (11)'s reward while alive, stopped vehicles (``terminate``)
+    kept where they were with their state, the loss criterion. Returns the new ``(poses,
+    alive, lost, returns, controller state)``."""
+    earned = step_reward(readings, wheels, h, moving_only)
+    returns = returns + np.where(alive, earned, 0)
+    if terminate:
+        new = tree.where(alive, new, poses)
+        if new_ctrl_state is not None and ctrl_state is not None:
+            new_ctrl_state = tree.where(alive, new_ctrl_state, ctrl_state)
+    ok = heading_ok(world.stimulus, new)
+    return new, alive & ok, lost | ~ok, returns, new_ctrl_state
+
+
 def account(
     world: World,
     h: float,
@@ -104,25 +133,15 @@ def account(
     wheels: FloatArray,
     ctrl_state: Any,
 ) -> SimState:
-    """``state`` after one step to poses ``new (B, 3)`` with ``readings`` and ``wheels``
-    ``(B, 2)`` and the controller's new state: eq. (11)'s reward while alive, stopped
-    vehicles kept (``terminate``), the loss criterion; ``steps`` advanced by one."""
-    alive = state.alive
-    earned = step_reward(readings, wheels, h, moving_only)
-    returns = state.returns + np.where(alive, earned, 0)
-    if terminate:
-        new = tree.where(alive, new, state.poses)
-        if ctrl_state is not None and state.ctrl_state is not None:
-            ctrl_state = tree.where(alive, ctrl_state, state.ctrl_state)
-    ok = heading_ok(world.stimulus, new)
+    """``state`` after one step (:func:`tally`) to poses ``new (B, 3)`` with ``readings``
+    and ``wheels`` ``(B, 2)`` and the controller's new state; ``steps`` advanced by one."""
+    st = state
+    poses, alive, lost, returns, cs = tally(
+        world, h, terminate, moving_only, st.poses, st.alive, st.lost, st.returns,
+        st.ctrl_state, new, readings, wheels, ctrl_state,
+    )  # fmt: skip
     return replace(
-        state,
-        poses=new,
-        alive=alive & ok,
-        lost=state.lost | ~ok,
-        returns=returns,
-        ctrl_state=ctrl_state,
-        steps=state.steps + 1,
+        st, poses=poses, alive=alive, lost=lost, returns=returns, ctrl_state=cs, steps=st.steps + 1
     )
 
 
@@ -136,18 +155,30 @@ def block(
     move: Move,
     record: Record | None = None,
 ) -> SimState:
-    """``eps.shape[0]`` steps of ``move`` with :func:`account`, each written to
-    ``record`` if given; ``eps (nb, B, 2)`` the block's step noise. A stopped vehicle
-    keeps its state: with ``terminate`` the step is handed a copy of the controller's
-    state (a compiled twin updates its own in place, :mod:`bvphys.kernels.seeker`)."""
+    """``eps.shape[0]`` steps of ``move`` with :func:`tally`, each written to ``record``
+    if given; ``eps (nb, B, 2)`` the block's step noise. A stopped vehicle keeps its
+    state: with ``terminate`` the step is handed a copy of the controller's state (a
+    compiled twin updates its own in place, :mod:`bvphys.kernels.seeker`)."""
+    poses, alive, lost, returns = state.poses, state.alive, state.lost, state.returns
+    cs, space = state.ctrl_state, state.space
     for j in range(eps.shape[0]):
-        cs = state.ctrl_state
         given = tree.copy(cs) if terminate and cs is not None else cs
-        new, readings, wheels, after = move(state.poses, eps[j], given, state.space)
-        state = account(world, h, terminate, moving_only, state, new, readings, wheels, after)
+        new, readings, wheels, after = move(poses, eps[j], given, space)
+        poses, alive, lost, returns, cs = tally(
+            world, h, terminate, moving_only, poses, alive, lost, returns, cs,
+            new, readings, wheels, after,
+        )  # fmt: skip
         if record is not None:
-            record.poses[j] = state.poses
+            record.poses[j] = poses
             record.readings[j] = readings
             record.wheels[j] = wheels
-            record.alive[j] = state.alive
-    return state
+            record.alive[j] = alive
+    return replace(
+        state,
+        poses=poses,
+        alive=alive,
+        lost=lost,
+        returns=returns,
+        ctrl_state=cs,
+        steps=state.steps + eps.shape[0],
+    )
