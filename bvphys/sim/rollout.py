@@ -38,6 +38,7 @@ controller's, one that contradicts it is refused with one line.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,7 +50,7 @@ from bvphys.model.philox import run_key
 from bvphys.model.protocol import Controller, has
 from bvphys.model.seeding import RNGLike, as_generator
 from bvphys.model.world import World
-from bvphys.sim.backends import RunSpec, make_backend
+from bvphys.sim.backends import Backend, RunSpec, make_backend
 from bvphys.sim.saveat import Plan, SaveAt
 from bvphys.sim.state import SimState
 
@@ -287,23 +288,22 @@ def simulate(
         engine,
         threads,
     )
-    engine_ = make_backend(backend, spec)
+    backend_ = make_backend(backend, spec)
     if state is None:
         assert poses is not None
-        st = engine_.init(poses, rng)
+        st = backend_.init(poses, rng)
     else:
         st = _continued(state, h)
     if st.noise_key is None:  # a caller's bare SimState.start: key it from rng
         st = replace(st, noise_key=run_key(rng))
-    return _run(engine_, st, plan, save.fn if save is not None else None, b, h, t0)
+    return _run(backend_, st, plan, save.fn if save is not None else None, b, h, t0)
 
 
 def _run(
-    backend: object, st: SimState, plan: Plan, fn: object, b: int, h: float, t0: float
+    backend: Backend, st: SimState, plan: Plan, fn: Any, b: int, h: float, t0: float
 ) -> Rollout:
     """The run's blocks (:meth:`Plan.segments`), keeping what ``plan`` says."""
-    step = backend.step  # type: ignore[attr-defined]
-    compiled = backend.compiled  # type: ignore[attr-defined]
+    step, compiled = backend.step, backend.compiled
     k_rows = plan.kept.size
     path = np.empty((k_rows, b, 3))
     alive_path = np.empty((k_rows, b), dtype=bool)
@@ -314,7 +314,7 @@ def _run(
     values: list[object] = []
     ts = set(plan.ts.tolist())
     if 0 in ts and fn is not None:
-        values.append(fn(st.ctrl_state))  # type: ignore[operator]
+        values.append(fn(st.ctrl_state))
     for k0, k1, recorded in plan.segments():
         # the numpy loop holds a block's noise: at least a few steps per block, each
         # loads and stores the whole state; the kernels draw in their loop, one block
@@ -335,7 +335,7 @@ def _run(
             i = plan.position(k1)
             path[i], alive_path[i] = st.poses, st.alive
         if k1 in ts and fn is not None:
-            values.append(fn(st.ctrl_state))  # type: ignore[operator]
+            values.append(fn(st.ctrl_state))
     return Rollout(
         t0 + plan.kept.astype(np.float64) * h,
         path,
