@@ -12,6 +12,7 @@ nav:
   - Getting started: getting-started.md
   - The model: model.md
   - Bring your own vehicle: controllers.md
+  - Reliability: reliability.md
   - Tutorials:
       - Reproduce the paper: tutorials/reproduce.md
       - Train a controller: tutorials/train.md

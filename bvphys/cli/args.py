@@ -51,14 +51,20 @@ def seed_of(args: argparse.Namespace) -> int:
     return int(args.seed)
 
 
+#: Most pixels a side of a picture may have (a 4K frame is 3840 wide).
+MAX_PIXELS = 8192
+
+
 def size_of(text: str) -> tuple[int, int]:
-    """``"WIDTHxHEIGHT"`` -> two pixel counts (at least 16 each)."""
+    """``"WIDTHxHEIGHT"`` -> two pixel counts (16 to :data:`MAX_PIXELS` each)."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise BvphysError(f"--size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}") from None
-    if w < 16 or h < 16:
-        raise BvphysError(f"--size must be at least 16x16, got {text!r}")
+    if not (16 <= w <= MAX_PIXELS and 16 <= h <= MAX_PIXELS):
+        raise BvphysError(
+            f"--size must be between 16x16 and {MAX_PIXELS}x{MAX_PIXELS}, got {text!r}"
+        )
     return w, h
 
 
@@ -79,6 +85,11 @@ def add_common(p: argparse.ArgumentParser) -> None:
     """``--seed`` and ``--quiet``, on every command."""
     p.add_argument("--seed", type=int, help=f"root seed (default {DEFAULT_SEED})")
     p.add_argument("--quiet", action="store_true", help="no progress bars or status lines")
+    p.add_argument(
+        "--allow-large",
+        action="store_true",
+        help="run work beyond the limit of about an hour (2e11 vehicle-steps) on purpose",
+    )
 
 
 def at_least(option: str, value: int | None, low: int = 1) -> None:
@@ -129,14 +140,15 @@ def sigma_range(option: str, values: float | list[float] | None) -> None:
 
 
 def check_file_out(option: str, path: Path | None) -> None:
-    """Refuse an output file path that is a directory or cannot be written (creates
-    nothing)."""
+    """Refuse an output file path that is a directory, exists and is not a regular file,
+    or cannot be written (creates nothing)."""
     if path is None:
         return
-    from bvphys.io.files import check_writable_dir
+    from bvphys.io.files import check_target, check_writable_dir
 
     if path.is_dir():
         raise BvphysError(f"{option} {path} is a directory; give a file name")
+    check_target(path)  # a device, a FIFO or a socket is not ours to replace
     check_writable_dir(path.parent)
 
 

@@ -23,6 +23,17 @@ if TYPE_CHECKING:
     from bvphys.viz.viewer import Setup
 
 
+def controller_cache() -> Path:
+    """Where ``render`` and ``view`` keep the controllers they must train (a scenario's
+    ``train = ...``): the user's cache directory (``platformdirs``; ``BVPHYS_CACHE``
+    overrides it), never the working directory or beside an output file."""
+    import os
+
+    from platformdirs import user_cache_dir
+
+    return Path(os.environ.get("BVPHYS_CACHE") or user_cache_dir("bvphys")) / "controllers"
+
+
 def chosen_controller(
     name: str | None, weights: Path | None, wiring: str | None, world: World
 ) -> Controller:

@@ -12,7 +12,7 @@ import numpy as np
 from bvphys.analysis.evaluate import SigmaResult, evaluate_times
 from bvphys.errors import BvphysError
 from bvphys.io.controllers import build_controller
-from bvphys.io.files import write_csv, write_json
+from bvphys.io.files import csv_text, to_json_text
 from bvphys.io.scenario import ControllerSpec, Scenario, load_scenario
 from bvphys.io.training import QUICK
 from bvphys.model.protocol import Controller
@@ -57,6 +57,8 @@ class Result:
     data: dict[str, Any] = field(default_factory=dict)
     figures: list[str] = field(default_factory=list)
     claims: list[dict[str, Any]] = field(default_factory=list)
+    #: more files committed with the results (the report), name -> text
+    extra: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self, seed: int) -> dict[str, Any]:
         return {
@@ -69,15 +71,20 @@ class Result:
             "data": self.data,
         }
 
-    def write(self, out: Path, seed: int) -> None:
-        """``out/results.json`` and ``out/results.csv`` (all tables stacked), atomically."""
-        write_json(out / "results.json", self.to_dict(seed))
+    def files(self, seed: int) -> dict[str, str]:
+        """The result files, name -> text: ``results.json``, ``results.csv`` (all tables
+        stacked) and :attr:`extra`; a run commits them as one unit
+        (:meth:`bvphys.io.rundir.RunDir.commit`)."""
         rows: list[list[Any]] = []
         width = max((len(t.columns) for t in self.tables), default=0)
         for t in self.tables:
             rows.append([t.title] + t.columns + [""] * (width - len(t.columns)))
             rows += [[t.title] + list(r) + [""] * (width - len(r)) for r in t.rows]
-        write_csv(out / "results.csv", ["table"] + [f"c{i}" for i in range(width)], rows)
+        header = ["table"] + [f"c{i}" for i in range(width)]
+        return {
+            "results.json": to_json_text(self.to_dict(seed)),
+            "results.csv": csv_text(header, rows),
+        } | self.extra
 
 
 def paper_column(scenario: Scenario, key: str, n: int) -> list[float | str]:

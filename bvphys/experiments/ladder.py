@@ -42,7 +42,7 @@ from bvphys.analysis.stats import VERDICT_Z, binomial_se, paired_se, percent, ve
 from bvphys.errors import BvphysError
 from bvphys.experiments.common import Result, RunContext, Table
 from bvphys.io.controllers import controller_from_json
-from bvphys.io.files import read_json, write_json
+from bvphys.io.files import MAX_BYTES, read_json, write_json
 from bvphys.io.ladder import RUNGS, LadderParams
 from bvphys.io.progress import say
 from bvphys.io.scenario import Scenario
@@ -189,6 +189,20 @@ def _bodies(
     return sorted(rows, key=lambda r: (r["world"], list(ctrls).index(r["class"])))
 
 
+def _kept(path: Path, world: World) -> dict[str, Any] | None:
+    """A trained controller a killed run kept (its JSON), or None: not there, or not a
+    valid controller file (then trained again, with a warning)."""
+    if not path.exists():
+        return None
+    try:
+        doc = read_json(path, "ladder controller", MAX_BYTES["controller"])
+        controller_from_json(doc, str(path), world)
+    except BvphysError as exc:
+        say(f"warning: {exc}; training it again")
+        return None
+    return dict(doc)
+
+
 def _gather(
     pool: Any,
     jobs: dict[Any, tuple[Any, ...]],
@@ -234,8 +248,9 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                 seed = seed_of(np.random.SeedSequence([train_root, i, k]))
                 for rung in learnt:
                     path = cache / f"{rung}_sigma{sigma:g}_seed{k}.json"
-                    if path.is_file():
-                        controllers[(rung, sigma, k)] = read_json(path, "ladder controller")
+                    kept = _kept(path, world)
+                    if kept is not None:
+                        controllers[(rung, sigma, k)] = kept
                     else:
                         jobs[(rung, sigma, k)] = (rung, world, sigma, lp, seed, h, backend)
         if jobs:

@@ -15,8 +15,8 @@ from bvphys.errors import BvphysError
 from bvphys.experiments.claims import all_claims
 from bvphys.experiments.common import Result, RunContext
 from bvphys.experiments.report import Report, render_html, render_markdown
-from bvphys.io.files import write_text
 from bvphys.io.progress import bar, say
+from bvphys.io.rundir import check_name
 from bvphys.io.scenario import Scenario, load_scenario
 from bvphys.model.seeding import seed_of
 
@@ -56,7 +56,7 @@ def run_suite(
         if sub.experiment.kind in ("suite", "reproduce"):
             raise BvphysError(f"{scenario.path}: a suite cannot contain another suite ({ref})")
         seed = seed_of(child)
-        r = run_experiment(sub, seed, out / sub.name, ctx)
+        r = run_experiment(sub, seed, out / check_name(sub.name, f"{ref}'s name"), ctx)
         result.tables += r.tables
         result.figures += r.figures
         result.claims += r.claims
@@ -88,7 +88,7 @@ def reproduce(out: Path, ctx: RunContext, run_experiment: Runner) -> Result:
     for i, ref in enumerate(bar(PAPER_SCENARIOS, "reproduce", total=len(PAPER_SCENARIOS))):
         sc = load_scenario(ref)
         t0 = time.perf_counter()
-        r = run_experiment(sc, ctx.seed + i, out / sc.name, ctx)
+        r = run_experiment(sc, ctx.seed + i, out / check_name(sc.name, f"{ref}'s name"), ctx)
         dt = time.perf_counter() - t0
         timings.append((sc.name, dt))
         say(f"  {sc.name}: {dt:.1f} s")
@@ -100,7 +100,6 @@ def reproduce(out: Path, ctx: RunContext, run_experiment: Runner) -> Result:
     result.claims = all_claims(data)
     result.data = {"timings": dict(timings), "total_seconds": total, "quick": ctx.quick}
     rep = Report(sections, result.claims, timings, total, ctx, out)
-    write_text(out / "report.md", render_markdown(rep))
-    write_text(out / "report.html", render_html(rep))
+    result.extra = {"report.md": render_markdown(rep), "report.html": render_html(rep)}
     result.figures.append(str(out / "report.md"))
     return result

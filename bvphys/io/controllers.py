@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from bvphys.errors import BvphysError
-from bvphys.io.files import read_json
+from bvphys.io.files import MAX_BYTES, read_json
 from bvphys.model import registry
 from bvphys.model.filters import SensorFilter
 from bvphys.model.protocol import Controller, label
@@ -42,7 +42,8 @@ def controller_from_json(data: Any, source: str = "controller", world: World | N
 
 def load_controller(path: str | Path, world: World | None = None) -> Controller:
     """Read a controller JSON file (see the module docstring for the format)."""
-    ctrl: Controller = controller_from_json(read_json(path, "weights file"), str(path), world)
+    doc = read_json(path, "weights file", MAX_BYTES["controller"])
+    ctrl: Controller = controller_from_json(doc, str(path), world)
     return ctrl
 
 

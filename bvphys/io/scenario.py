@@ -41,6 +41,7 @@ Unknown keys, wrong types and out-of-range values are rejected with a one-line
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
@@ -51,8 +52,10 @@ import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.io.beyond import BeyondParams
+from bvphys.io.files import MAX_BYTES, read_bounded
 from bvphys.io.ladder import LadderParams
 from bvphys.io.mapping import convert, from_mapping
+from bvphys.io.rundir import check_name
 from bvphys.io.training import TrainParams, train_params
 from bvphys.model import registry
 from bvphys.model.controllers import check_wiring
@@ -508,7 +511,11 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
                 raise BvphysError(
                     f"paper.{key} has {len(paper[key])} values for {n} sigmas; give one per sigma"
                 )
-    name = convert(data.get("name", path.stem if path else "scenario"), str, "name")
+    if "name" in data:
+        name = check_name(convert(data["name"], str, "name"), "name")
+    else:  # a file's stem, made a plain name
+        name = re.sub(r"[^A-Za-z0-9._-]", "_", path.stem) if path else "scenario"
+        name = name.strip(".") or "scenario"
     desc = convert(data.get("description", ""), str, "description")
     world = World(stim, vehicle, noise, tuple(obstacles), physics)
     if obstacles:
@@ -541,13 +548,13 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
 def load_scenario(ref: str | Path) -> Scenario:
     """Load and validate a scenario file (a path, or a built-in name like ``paper/table1``)."""
     path = find_scenario(ref)
+    text = read_bounded(path, "scenario", MAX_BYTES["scenario"])
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise BvphysError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise BvphysError(f"cannot read scenario {path}: {exc.strerror}") from None
+    except RecursionError:
+        raise BvphysError(f"{path}: nests too deeply to be a scenario") from None
     try:
         return parse_scenario(data, path)
     except BvphysError as exc:

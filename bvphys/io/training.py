@@ -30,6 +30,9 @@ from bvphys.sim.backends import check_backend
 REWARDS = ("paper", "final", "success", "stayed")
 #: ``[training] optimizer`` choices.
 OPTIMIZERS = ("spsa", "cmaes")
+#: Most iterations one training run may take (200 x the paper's 500): its checkpoint
+#: holds every iteration's row (:data:`bvphys.io.files.MAX_BYTES`).
+MAX_ITERATIONS = 100_000
 #: ``[training] parametrisation`` choices.
 PARAMETRISATIONS = ("rbf", "monotone")
 
@@ -207,6 +210,11 @@ class TrainParams:
                 raise BvphysError(f"training.{key} must be >= 1, got {getattr(self, key)}")
         if self.neurons > 1000:
             raise BvphysError(f"training.neurons must be at most 1000, got {self.neurons}")
+        if self.iterations > MAX_ITERATIONS:
+            raise BvphysError(
+                f"training.iterations must be at most {MAX_ITERATIONS:,} (200 times the "
+                f"paper's 500), got {self.iterations:,}"
+            )
         if 2 * self.spsa.perturbations * self.episodes > MAX_BATCH:
             raise BvphysError(
                 f"training runs 2 x perturbations x episodes = "

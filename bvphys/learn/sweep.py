@@ -13,6 +13,7 @@ that dies breaks a local pool, which is rebuilt and the lost runs retried (see
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import os
 import traceback
 from collections import deque
@@ -25,7 +26,7 @@ import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.io.files import read_json, write_json
-from bvphys.io.progress import bar
+from bvphys.io.progress import bar, say
 from bvphys.model.seeding import seed_of
 
 
@@ -68,6 +69,23 @@ def run_one(spec: SweepRun) -> dict[str, Any]:
     return result
 
 
+def checked_result(doc: Any, spec: SweepRun, where: Path) -> dict[str, Any]:
+    """A run's ``result.json`` as :func:`run_one` writes it, for this very run (its
+    sigma, index and seed), its controller a valid one; anything else is refused."""
+    from bvphys.model import registry
+
+    keys = ("sigma", "index", "seed", "controller", "equilibrium", "method")
+    if not isinstance(doc, dict) or any(k not in doc for k in keys):
+        raise BvphysError(f"{where} is not a run's result (it lacks {', '.join(keys)})")
+    if (doc["sigma"], doc["index"], doc["seed"]) != (spec.sigma, spec.index, spec.seed):
+        raise BvphysError(f"{where} is another run's result")
+    eq = doc["equilibrium"]
+    if eq is not None and (isinstance(eq, bool) or not isinstance(eq, int | float)):
+        raise BvphysError(f"{where}: equilibrium must be a number or null")
+    registry.from_json(doc["controller"], f"{where} controller")
+    return dict(doc)
+
+
 def seeds_for(root: int, sigmas: Sequence[float], runs: int) -> list[list[int]]:
     """Independent seeds per (sigma, run) spawned from one root ``SeedSequence``."""
     ss = np.random.SeedSequence(root)
@@ -99,13 +117,29 @@ class Pool:
             self.client.close()
 
 
+def die_with_parent(parent: int) -> None:
+    """A worker's initializer: the kernel ends the worker when its parent dies
+    (``PR_SET_PDEATHSIG``, Linux), so a killed sweep leaves no worker training on; if
+    the parent is already gone (the race before the call), it exits at once."""
+    import ctypes
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):  # not Linux: the pool's own checks
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent:
+        os._exit(1)
+
+
 def local_pool(workers: int | None) -> Pool:
     """A process pool of ``workers`` processes (default: all cores) that is rebuilt when
-    one of its workers dies."""
+    one of its workers dies; its workers die with this process
+    (:func:`die_with_parent`)."""
     n = workers or os.cpu_count() or 1
+    me = os.getpid()
 
     def build() -> cf.Executor:
-        return cf.ProcessPoolExecutor(max_workers=n)
+        return cf.ProcessPoolExecutor(max_workers=n, initializer=die_with_parent, initargs=(me,))
 
     return Pool(build(), slots=n, rebuild=build)
 
@@ -124,7 +158,7 @@ def make_executor(scheduler: str | None, workers: int | None, timeout: float = 1
         ) from None
     try:
         client = Client(scheduler, timeout=f"{timeout}s")
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise BvphysError(
             f"cannot reach the Dask scheduler at {scheduler} ({exc}); check the "
             "address and that the scheduler is running"
@@ -260,12 +294,12 @@ def sweep(
     jobs: dict[Any, tuple[Any, ...]] = {}
     for spec in specs:
         done = Path(spec.out) / "result.json"
-        if done.is_file():
+        if done.is_file() or done.exists():
             try:
-                results[spec.key] = read_json(done, "run result")
+                results[spec.key] = checked_result(read_json(done, "run result"), spec, done)
                 continue
-            except BvphysError:
-                pass
+            except BvphysError as exc:  # run it again: a bad result never reaches sweep.json
+                say(f"warning: {exc}; running {spec.key} again")
         jobs[spec.key] = (spec,)
     got, failed = gather(pool, jobs, run_one, desc="sweep")
     results |= got

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.io.files import read_json, to_json_text, write_csv, write_json, write_text
 from bvphys.io.mapping import from_mapping
-from bvphys.io.progress import bar, say
+from bvphys.io.progress import bar
 from bvphys.io.scenario import Scenario, parse_scenario
 from bvphys.io.training import TrainParams, override
 from bvphys.learn.families import Family, OwnFamily, RBFFamily
@@ -344,12 +344,16 @@ def train_or_load(
 ) -> RBFController:
     """The controller trained with ``scenario`` into ``out``: the finished run when
     ``out`` holds one with the same settings (its checkpoint is the record), else that
-    run resumed from its checkpoint, else a run from scratch (a checkpoint of other
-    settings is replaced; one that cannot be read is refused)."""
+    run resumed from its checkpoint, else a run from scratch. A checkpoint of other
+    settings is refused, never replaced (it is another run's), and so is one that cannot
+    be read."""
     params = override(scenario.training_for(preset), **overrides)
     trainer = Trainer(scenario, params, seed, out)
     # resume (or, when it is complete, rewrite controller.json from it: no iterations)
     resume = trainer.has_own_checkpoint()
     if not resume and (out / "checkpoint.json").is_file():
-        say(f"{out}: its checkpoint is from other settings; training afresh")
+        raise BvphysError(
+            f"{out} holds a training of other settings (another scenario or options of the "
+            f"name {scenario.name!r}); bvphys never replaces a run: choose another --out"
+        )
     return cast(RBFController, trainer.run(resume=resume, desc=f"training {scenario.name}"))

@@ -163,6 +163,12 @@ class NoiseParams:
 
 #: Table II: success when the true stimulus is at least this (within ~0.9 of the source).
 SUCCESS_THRESHOLD = 3.3
+#: Largest chassis radius (length units): a disc wider than the arena of the stimulus
+#: (the source's field is 1/17 of its peak 8 units out) is no vehicle.
+MAX_RADIUS = 10.0
+#: Most physics sub-steps per control step: the servo is dead-beat in one sub-step, and
+#: 1000 resolve a 4 units/s vehicle to 0.2 mm at h = 0.05.
+MAX_SUBSTEPS = 1000
 #: Most steps one run may take (a guard against a tiny h or a huge duration).
 MAX_STEPS = 10_000_000
 #: Most vehicles one batch may hold (memory: a few hundred MB unrecorded).
@@ -225,8 +231,12 @@ class PhysicsParams:
         positive("physics.mass", self.mass)
         at_most("physics.mass", self.mass, MAX_MASS)
         positive("physics.radius", self.radius)
-        if self.substeps < 1:
-            raise BvphysError(f"physics.substeps must be >= 1, got {self.substeps}")
+        at_most("physics.radius", self.radius, MAX_RADIUS)
+        if not 1 <= self.substeps <= MAX_SUBSTEPS:
+            raise BvphysError(
+                f"physics.substeps must be in 1..{MAX_SUBSTEPS} (a sub-step shorter than "
+                f"h / {MAX_SUBSTEPS} resolves nothing the servo does), got {self.substeps}"
+            )
         if not 0 < self.servo_gain <= 2:
             raise BvphysError(
                 f"physics.servo_gain must be in (0, 2] (stability), got {self.servo_gain}"

@@ -40,6 +40,8 @@ body          ``body_needs() -> dict``              the body it was made for (``
                                                    checked wherever it drives
 dead_         ``dead_reckoned(state) -> (B, 2)``    the ladder's dead-reckoning error
 reckoning                                          (its estimate against the truth)
+state_bytes   ``state_bytes(B) -> int``            a command's memory estimate, checked
+                                                   before it runs
 ============  ===================================  =====================================
 
 An optional attribute ``wiring`` (``"ipsilateral"``, the default, or
@@ -124,6 +126,7 @@ CAPABILITIES: dict[str, tuple[tuple[str, ...], str]] = {
     "json": (("to_json",), "a JSON form (to_json) for controller files"),
     "body": (("body_needs",), "the body it was made for"),
     "dead_reckoning": (("dead_reckoned",), "a position estimate of its own"),
+    "state_bytes": (("state_bytes",), "the memory its state takes for B vehicles"),
 }
 
 

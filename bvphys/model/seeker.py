@@ -247,6 +247,11 @@ class BayesSeeker:
         """``(mean x, mean y, spread)`` ``(B,)`` of the posterior in ``state``."""
         return self.posterior_moments(state.log_posterior)
 
+    def state_bytes(self, b: int) -> int:
+        """Bytes of B vehicles' state: the posterior (``B x grid^2`` float64) and the pose
+        (capability ``state_bytes``)."""
+        return 8 * b * (self.size + 4)
+
     def dead_reckoned(self, state: SeekerState) -> FloatArray:
         """``(B, 2)`` where it believes it is (capability ``dead_reckoning``)."""
         return np.array(state.pose[:, :2])

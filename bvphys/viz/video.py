@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import secrets
 import shutil
 import subprocess
 from collections.abc import Sequence
@@ -11,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.io.files import atomic_open, check_writable_dir
+from bvphys.io.files import atomic_open, check_target, check_writable_dir
 
 Frame = NDArray[np.uint8]
 
@@ -77,8 +78,9 @@ def save_mp4(frames: Sequence[Frame], path: Path, fps: float) -> None:
             "MP4 needs an ffmpeg encoder, and none is installed: install ffmpeg "
             "or `pip install imageio-ffmpeg`, or write a .gif instead"
         )
+    check_target(path)
     h, w, _ = frames[0].shape
-    tmp = path.with_name(f".{path.name}.tmp.mp4")
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
     cmd = [
         exe,
         "-y",
@@ -98,6 +100,8 @@ def save_mp4(frames: Sequence[Frame], path: Path, fps: float) -> None:
         "yuv420p",
         "-vf",
         "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+        "-f",
+        "mp4",
         str(tmp),
     ]
     proc = subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames), capture_output=True)

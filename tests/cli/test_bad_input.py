@@ -169,7 +169,7 @@ CASES: list[tuple[str, str]] = [
     # render
     ("render {good} --out {out}.gif --vehicles 0", "--trajectories must be >= 1"),
     ("render {good} --out {out}.gif --fps 0", "--fps must be a positive number"),
-    ("render {good} --out {out}.gif --size 8x8", "at least 16x16"),
+    ("render {good} --out {out}.gif --size 8x8", "between 16x16 and 8192x8192"),
     ("render {good} --out {out}.gif --size big", "WIDTHxHEIGHT"),
     ("render {good} --out {out}.avi", "avi"),
     ("render {unknown_key} --out {out}.gif", "unknown key"),
@@ -185,7 +185,7 @@ CASES: list[tuple[str, str]] = [
     # view
     ("view {good} --trajectories 0", "--trajectories must be >= 1"),
     ("view {good} --frames 0", "--frames must be >= 1"),
-    ("view {good} --size 1x1", "at least 16x16"),
+    ("view {good} --size 1x1", "between 16x16 and 8192x8192"),
     # bench
     ("bench --batch 0", "--batch must be >= 1"),
     ("bench --threads 0", "--threads must be >= 1"),

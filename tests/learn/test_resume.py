@@ -124,7 +124,7 @@ def test_bvphys_run_reuses_a_half_trained_controller(tmp_path: Path, monkeypatch
         # the CLI turns the interrupt into exit code 130
         assert main(["run", str(toml), "--out", str(tmp_path / "half"), "--quiet"]) == 130
     assert 0 < _k(tmp_path / "half" / "checkpoint.json") < QUICK["iterations"]
-    assert main(["run", str(toml), "--out", str(tmp_path / "half"), "--quiet"]) == 0
+    assert main(["run", str(toml), "--out", str(tmp_path / "half"), "--resume", "--quiet"]) == 0
     ref = json.loads((tmp_path / "ref" / "results.json").read_text())
     half = json.loads((tmp_path / "half" / "results.json").read_text())
     assert half["data"]["controller"] == ref["data"]["controller"]

@@ -226,7 +226,9 @@ def test_killed_sweep_restarts_to_the_same_results(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers
     proc.wait()
     assert not (out / "sweep.json").exists()
-    assert subprocess.run([*cmd, "--out", str(out)], capture_output=True).returncode == 0
+    assert (
+        subprocess.run([*cmd, "--out", str(out), "--resume"], capture_output=True).returncode == 0
+    )
     ref = tmp_path / "ref"
     assert subprocess.run([*cmd, "--out", str(ref)], capture_output=True).returncode == 0
     a = json.loads((out / "sweep.json").read_text())

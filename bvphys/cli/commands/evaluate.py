@@ -82,11 +82,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from bvphys.analysis.evaluate import evaluate
+    from bvphys.analysis.evaluate import STAY_WINDOW, evaluate
     from bvphys.cli.showing import chosen_controller
-    from bvphys.io.files import atomic_open, to_json_text
+    from bvphys.io.budget import check, run_cost
+    from bvphys.io.files import atomic_open, remove_stale, to_json_text
     from bvphys.io.scenario import load_scenario
     from bvphys.model import registry
+    from bvphys.model.params import steps_for
     from bvphys.model.world import World
     from bvphys.sim.rollout import fit_body
 
@@ -107,6 +109,10 @@ def main(args: argparse.Namespace) -> int:
     world = load_scenario(args.scenario).world if args.scenario else World()
     controller = chosen_controller(args.controller, args.weights, args.wiring, world)
     world = fit_body(world, controller)  # the body it was made for, or a refusal
+    n, steps = len(sigmas) * args.trajectories, steps_for(args.duration, args.h)
+    kept = min(steps, steps_for(STAY_WINDOW, args.h)) + 2
+    vs, mem = run_cost(controller, n, steps, kept)
+    check(f"this evaluation ({n:,} vehicles x {steps:,} steps)", vs, mem, args.allow_large)
     rng = np.random.default_rng(np.random.SeedSequence(seed_of(args)))
     rows = evaluate(
         world,
@@ -133,6 +139,7 @@ def main(args: argparse.Namespace) -> int:
     }
     text = to_json_text(doc)
     if args.json:
+        remove_stale(args.json)
         with atomic_open(args.json) as fh:
             fh.write(text)
     sys.stdout.write(text)

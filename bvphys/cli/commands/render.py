@@ -15,7 +15,7 @@ from bvphys.cli.args import (
     seed_of,
     size_of,
 )
-from bvphys.cli.showing import add_what_to_show, setup_from
+from bvphys.cli.showing import add_what_to_show, controller_cache, setup_from
 
 NAME = "render"
 HELP = "render a rollout to a GIF, an MP4 or PNG frames"
@@ -40,9 +40,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from bvphys.io.budget import check, run_cost
+    from bvphys.io.files import remove_stale
+    from bvphys.io.rundir import digest, run_dir
     from bvphys.io.scenario import load_scenario
+    from bvphys.model.params import steps_for
     from bvphys.viz.video import output_kind
-    from bvphys.viz.viewer import render_to_file
+    from bvphys.viz.viewer import MAX_FRAMES, render_to_file
 
     seed = seed_of(args)
     scenario = load_scenario(args.scenario)
@@ -53,6 +57,23 @@ def main(args: argparse.Namespace) -> int:
     at_least("--every", args.every)
     size = size_of(args.size)
     check_file_out("--out", None if str(args.out).endswith("/") else out)
-    st = setup_from(args, scenario, seed, out.parent / ".bvphys-controllers")
-    print(render_to_file(scenario, st, out, args.vehicles, args.fps, seed, size, args.every))
+    st = setup_from(args, scenario, seed, controller_cache())
+    h = scenario.sim.h
+    n_steps = steps_for(st.duration, h)
+    step = args.every or max(1, round(1.0 / (args.fps * h)), -(-n_steps // MAX_FRAMES))
+    frames = n_steps // step + 1
+    b = args.vehicles * len(st.panels)
+    vs, mem = run_cost(st.panels[0].controller, b, n_steps, n_steps + 1)
+    mem += 3 * frames * size[0] * size[1] * 3  # the frames, a panel's and the encoder's copies
+    check(f"this render ({frames} frames of {size[0]}x{size[1]})", vs, mem, args.allow_large)
+    if output_kind(out) == "frames":  # a directory of PNG frames: a run directory
+        owner = {"command": "render", "scenario": scenario.name, "seed": seed}
+        with run_dir(out, owner | {"sha256": digest(vars(args) | {"out": None})}):
+            said = render_to_file(
+                scenario, st, out, args.vehicles, args.fps, seed, size, args.every
+            )
+    else:
+        remove_stale(out)
+        said = render_to_file(scenario, st, out, args.vehicles, args.fps, seed, size, args.every)
+    print(said)
     return 0

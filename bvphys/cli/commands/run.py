@@ -19,19 +19,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="scenario .toml file or built-in name (default: the built-in default)",
     )
     p.add_argument("--out", type=Path, help="output directory (default results/NAME)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out (a killed one, or again: its trainings are reused)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
     from bvphys.experiments import check_inputs, run_experiment
+    from bvphys.experiments.cost import check_scenario
     from bvphys.io.files import check_writable_dir
+    from bvphys.io.rundir import digest, run_dir
     from bvphys.io.scenario import load_scenario
 
     seed = seed_of(args)
     scenario = load_scenario(args.scenario)
     check_inputs(scenario)
+    check_scenario(scenario, allow_large=args.allow_large)
     out = check_writable_dir(args.out or Path("results") / scenario.name)
-    result = run_experiment(scenario, seed, out)
-    result.write(out, seed)
+    owner = {
+        "command": "run",
+        "scenario": scenario.name,
+        "seed": seed,
+        "sha256": digest(scenario.raw),
+    }
+    with run_dir(out, owner, args.resume) as rd:
+        result = run_experiment(scenario, seed, out)
+        rd.commit(result.files(seed))
     for table in result.tables:
         print(table.format())
         print()

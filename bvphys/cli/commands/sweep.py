@@ -28,6 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sigma", type=float, nargs="+", help="sigmas (default: the scenario's)")
     p.add_argument("--iterations", type=int, help="iterations per run (default: the preset's)")
     p.add_argument("--episodes", type=int, help="episodes per iteration (default: the preset's)")
+    p.add_argument(
+        "--resume", action="store_true", help="continue the sweep in --out (finished runs kept)"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -35,8 +38,11 @@ def main(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from bvphys.experiments.cost import training_cost as _training_cost
     from bvphys.experiments.learning import run_sweep
+    from bvphys.io.budget import check
     from bvphys.io.files import check_writable_dir
+    from bvphys.io.rundir import digest, run_dir
     from bvphys.io.scenario import load_scenario
 
     seed = seed_of(args)
@@ -52,18 +58,29 @@ def main(args: argparse.Namespace) -> int:
     if args.sigma:
         ex = replace(ex, sigmas=tuple(args.sigma))
     scenario = replace(scenario, experiment=ex)
+    vs, mem = _training_cost(scenario.training_for(args.preset), overrides, scenario.sim.h)
+    check(
+        f"this sweep ({len(ex.sigmas)} x {ex.runs} runs)",
+        vs * len(ex.sigmas) * ex.runs,
+        mem,
+        args.allow_large,
+    )
     out = check_writable_dir(args.out or Path("results") / "sweep" / scenario.name)
     check_scheduler(args.scheduler)
-    result = run_sweep(
-        scenario,
-        np.random.SeedSequence(seed),
-        out,
-        args.scheduler,
-        args.workers,
-        args.preset,
-        **overrides,
-    )
-    result.write(out, seed)
+    settings = {"raw": scenario.raw, "preset": args.preset, "overrides": overrides}
+    settings |= {"runs": ex.runs, "sigmas": list(ex.sigmas)}
+    owner = {"command": "sweep", "scenario": scenario.name, "seed": seed}
+    with run_dir(out, owner | {"sha256": digest(settings)}, args.resume) as rd:
+        result = run_sweep(
+            scenario,
+            np.random.SeedSequence(seed),
+            out,
+            args.scheduler,
+            args.workers,
+            args.preset,
+            **overrides,
+        )
+        rd.commit(result.files(seed))
     for t in result.tables:
         print(t.format())
     if result.data["failed"]:

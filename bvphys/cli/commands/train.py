@@ -66,7 +66,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from bvphys.analysis.equilibrium import equilibrium
+    from bvphys.experiments.cost import training_cost
+    from bvphys.io.budget import check
     from bvphys.io.files import check_writable_dir
+    from bvphys.io.rundir import run_dir
     from bvphys.io.scenario import load_scenario
     from bvphys.io.training import override
     from bvphys.learn.trainer import Trainer
@@ -108,11 +111,16 @@ def main(args: argparse.Namespace) -> int:
             )
         check_writable_dir(out)
         trainer = Trainer(scenario, params, seed, out, start)
-    ctrl = trainer.run(resume=args.resume is not None, desc=f"training {scenario.name}")
     from bvphys.viz.plots import history_figure, save_figure
 
-    title = f"{scenario.name} ({params.preset})"
-    save_figure(history_figure(trainer.history, title=title), out / "history")
+    vs, mem = training_cost(params, None, scenario.sim.h)
+    check(f"this training ({params.iterations:,} iterations)", vs, mem, args.allow_large)
+    owner = {"command": "train", "scenario": scenario.name, "fingerprint": trainer.fp}
+    resume = args.resume is not None
+    with run_dir(out, owner, resume, known=("checkpoint.json",)):
+        ctrl = trainer.run(resume=resume, desc=f"training {scenario.name}")
+        title = f"{scenario.name} ({params.preset})"
+        save_figure(history_figure(trainer.history, title=title), out / "history")
     eq_text = ""
     if has(ctrl, "connection"):
         eq = equilibrium(ctrl)  # type: ignore[arg-type]
@@ -158,7 +166,8 @@ def _train_rung(args: argparse.Namespace) -> int:
     ``OUT/controller.json`` and ``OUT/history.csv`` (a minute or so: not resumable)."""
     from dataclasses import replace
 
-    from bvphys.io.files import check_writable_dir, write_csv, write_json
+    from bvphys.io.files import check_writable_dir, csv_text, to_json_text
+    from bvphys.io.rundir import digest, run_dir
     from bvphys.io.scenario import load_scenario
     from bvphys.learn.ladder import train
 
@@ -179,9 +188,17 @@ def _train_rung(args: argparse.Namespace) -> int:
     out = Path(args.out or Path("results") / "train" / f"{scenario.name}_{args.rung}")
     check_writable_dir(out)
     seed = seed_of(args)
-    ctrl, history = train(args.rung, scenario.world, sigma, recipe, seed)
-    write_json(out / "controller.json", ctrl.to_json())
-    write_csv(out / "history.csv", ["generation", "objective"], list(enumerate(history, 1)))
+    owner = {"command": "train --rung", "scenario": scenario.name, "rung": args.rung, "seed": seed}
+    owner["sha256"] = digest([scenario.raw, lp.generations, lp.episodes])
+    with run_dir(out, owner) as rd:
+        ctrl, history = train(args.rung, scenario.world, sigma, recipe, seed)
+        rows = list(enumerate(history, 1))
+        rd.commit(
+            {
+                "controller.json": to_json_text(ctrl.to_json()),
+                "history.csv": csv_text(["generation", "objective"], rows),
+            }
+        )
     print(
         f"trained {args.rung} at sigma {sigma:g}: {recipe.generations} generations x "
         f"{recipe.population} x {recipe.episodes} episodes; controller: {out / 'controller.json'}"

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from bvphys.cli.args import MAX_VEHICLES, add_trajectories, at_least, count, seed_of, size_of
-from bvphys.cli.showing import add_what_to_show, setup_from
+from bvphys.cli.showing import add_what_to_show, controller_cache, setup_from
 
 NAME = "view"
 HELP = "a live window (keys: space, right, +/-, up/down, t, r, q)"
@@ -23,6 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from bvphys.io.budget import check, run_cost
     from bvphys.io.scenario import load_scenario
     from bvphys.viz.viewer import view as live_view
 
@@ -31,7 +31,9 @@ def main(args: argparse.Namespace) -> int:
     count("--trajectories", args.vehicles, MAX_VEHICLES)
     at_least("--frames", args.frames)
     size = size_of(args.size)
-    st = setup_from(args, scenario, seed, Path(".bvphys-controllers"))
+    st = setup_from(args, scenario, seed, controller_cache())
+    b = args.vehicles * len(st.panels)
+    check("this view", 0.0, run_cost(st.panels[0].controller, b, 1, 200)[1], args.allow_large)
     print(f"showing {st.describe()}")
     n = live_view(scenario, st, seed, args.vehicles, size, args.frames)
     print(f"closed after {n} frames")
