@@ -116,7 +116,8 @@ def test_values_at_the_edge_are_accepted(make):
         (lambda: PhysicsParams(radius=0.0), "physics.radius must be a positive number, got 0.0"),
         (
             lambda: PhysicsParams(substeps=0),
-            "physics.substeps must be in 1..1000 (a sub-step shorter than h / 1000 resolves nothing the servo does), got 0",
+            "physics.substeps must be in 1..1000 (a sub-step shorter than h / 1000 resolves "
+            "nothing the servo does), got 0",
         ),
         (
             lambda: PhysicsParams(servo_gain=0.0),
