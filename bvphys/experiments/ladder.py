@@ -44,7 +44,7 @@ from bvphys.experiments.common import Result, RunContext, Table
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.files import MAX_BYTES, read_json, write_json
 from bvphys.io.ladder import RUNGS, LadderParams
-from bvphys.io.progress import say
+from bvphys.io.progress import say, warn
 from bvphys.io.scenario import Scenario
 from bvphys.learn import ladder as learn
 from bvphys.learn.sweep import gather, make_executor
@@ -198,7 +198,7 @@ def _kept(path: Path, world: World) -> dict[str, Any] | None:
         doc = read_json(path, "ladder controller", MAX_BYTES["controller"])
         controller_from_json(doc, str(path), world)
     except BvphysError as exc:
-        say(f"warning: {exc}; training it again")
+        warn(f"{exc}; training it again")
         return None
     return dict(doc)
 

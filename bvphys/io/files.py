@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import io
 import json
 import os
@@ -79,6 +80,13 @@ def file_mode() -> int:
     return 0o666 & ~mask
 
 
+#: The errors on creating a file that are the environment's failure (a disk that is
+#: full or failing, the system out of resources: exit 1); any other (a permission, a
+#: read-only or special file system, a path that is no directory) says the user named a
+#: directory bvphys may not write: bad input, exit 2.
+_FAILURES = (errno.EIO, errno.ENOSPC, errno.EDQUOT, errno.ENOMEM, errno.EMFILE, errno.ENFILE)
+
+
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[Any]:
     """Open a temporary file beside ``path``; on success rename it to ``path``.
@@ -90,6 +98,8 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[Any]:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as exc:
+        if exc.errno in _FAILURES:
+            raise  # the disk's failure (EIO, ENOSPC): exit 1, not the user's input
         raise BvphysError(
             f"cannot write to {path.parent}: {exc.strerror}; choose a writable --out directory"
         ) from None
@@ -237,6 +247,8 @@ def check_writable_dir(path: str | os.PathLike[str]) -> Path:
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
+        if exc.errno in _FAILURES:
+            raise  # the disk's failure (EIO, ENOSPC): exit 1, not the user's input
         raise BvphysError(
             f"output directory {path} is not writable ({exc.strerror}); choose another --out"
         ) from None

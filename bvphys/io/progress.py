@@ -35,3 +35,9 @@ def say(msg: str) -> None:
     """A status line on stderr unless quiet."""
     if not _QUIET:
         print(msg, file=sys.stderr, flush=True)
+
+
+def warn(msg: str) -> None:
+    """``bvphys: warning: msg`` on stderr, even when quiet (``--quiet`` silences
+    progress, never what a user must know: a result that was thrown away and redone)."""
+    print(f"bvphys: warning: {msg}", file=sys.stderr, flush=True)

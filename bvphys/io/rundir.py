@@ -27,6 +27,7 @@ What bvphys promises for a directory a command writes (``--out DIR``):
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import os
@@ -83,12 +84,16 @@ def _sha256(path: Path) -> str:
 
 
 def _fsync_dir(path: Path) -> None:
-    with contextlib.suppress(OSError):  # not every file system syncs a directory
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+    """Make the renames in ``path`` durable; a file system that cannot sync a directory
+    says EINVAL (or ENOTSUP), which is no failure; any other error (EIO) is one."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    except OSError as exc:
+        if exc.errno not in (errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+            raise
+    finally:
+        os.close(fd)
 
 
 def stale_temporaries(root: Path) -> list[Path]:
@@ -100,6 +105,39 @@ def stale_temporaries(root: Path) -> list[Path]:
     ]
 
 
+def _journal_entries(root: Path) -> dict[str, dict[str, str]] | None:
+    """The commit journal's entries as :meth:`RunDir.commit` writes them (each result
+    inside ``root``, its temporary the result's own temporary beside it), or None for a
+    journal that is not one: it is written atomically, so a torn or foreign journal was
+    never bvphys's, and it names nothing to move (not a file from elsewhere)."""
+    try:
+        doc = read_json(root / JOURNAL, "commit journal")
+    except BvphysError:
+        return None
+    entries = doc.get("files") if isinstance(doc, dict) else None
+    if not isinstance(entries, dict):
+        return None
+    for name, item in entries.items():
+        if not isinstance(item, dict) or not all(
+            isinstance(item.get(k), str) for k in ("tmp", "sha256")
+        ):
+            return None
+        try:
+            final = confined(root, root / name)
+            tmp = confined(root, root / item["tmp"])
+        except BvphysError:
+            return None
+        prefix = f".{final.name}."
+        if (
+            tmp.parent != final.parent
+            or not tmp.name.startswith(prefix)
+            or not tmp.name.endswith(TEMP_SUFFIX)
+            or tmp.is_symlink()
+        ):
+            return None
+    return entries
+
+
 def recover(root: Path) -> None:
     """Finish or undo what a killed run left in ``root`` (hold its lock): a journal is
     rolled forward (its files renamed into place where their temporaries are whole,
@@ -107,15 +145,11 @@ def recover(root: Path) -> None:
     root = Path(root)
     journal = root / JOURNAL
     if journal.is_file():
-        try:
-            entries = json.loads(journal.read_text())["files"]
-        except (OSError, ValueError, KeyError, TypeError):
-            entries = None
-        if isinstance(entries, dict):
+        entries = _journal_entries(root)
+        if entries is not None:
             done: dict[str, str] = {}
             for name, item in entries.items():
-                final = confined(root, root / name)
-                tmp = root / item["tmp"]
+                final, tmp = root / name, root / item["tmp"]
                 if tmp.is_file() and _sha256(tmp) == item["sha256"]:
                     os.replace(tmp, final)
                 if final.is_file() and _sha256(final) == item["sha256"]:
@@ -216,6 +250,8 @@ class RunDir:
         owner_file = root / OWNER
         if owner_file.is_file():
             saved = read_json(owner_file, "run record")
+            if not isinstance(saved, dict):
+                raise BvphysError(f"{owner_file} is not a bvphys run record; choose another --out")
             if saved != self.owner:
                 what = ", ".join(f"{k} {saved.get(k)!r}" for k in ("command", "scenario", "seed"))
                 raise BvphysError(
@@ -286,16 +322,20 @@ class RunDir:
     def close(self, failed: bool = False) -> None:
         """Release the lock; after a failure, first finish a commit that passed its
         commit point and remove the other temporaries (:func:`recover`), then remove what
-        this run created when nothing but bvphys's bookkeeping is in it."""
-        if failed and self._lock is not None and self.root.is_dir():
-            with contextlib.suppress(OSError):
-                recover(self.root)
-        if self._lock is not None:
-            self._lock.release()
-            self._lock = None
-        if self._token is not None:
-            WRITE_ROOT.reset(self._token)
-            self._token = None
+        this run created when nothing but bvphys's bookkeeping is in it. The lock and
+        the write root are released whatever happens (a recovery the disk refuses is
+        left, journal and all, to the next start)."""
+        try:
+            if failed and self._lock is not None and self.root.is_dir():
+                with contextlib.suppress(OSError, BvphysError):
+                    recover(self.root)
+        finally:
+            if self._lock is not None:
+                self._lock.release()
+                self._lock = None
+            if self._token is not None:
+                WRITE_ROOT.reset(self._token)
+                self._token = None
         if failed:
             self._remove_created()
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from bvphys.errors import BvphysError
 from bvphys.io.files import read_json, write_json
-from bvphys.io.progress import bar, say
+from bvphys.io.progress import bar, warn
 from bvphys.model.seeding import seed_of
 
 
@@ -71,7 +71,9 @@ def run_one(spec: SweepRun) -> dict[str, Any]:
 
 def checked_result(doc: Any, spec: SweepRun, where: Path) -> dict[str, Any]:
     """A run's ``result.json`` as :func:`run_one` writes it, for this very run (its
-    sigma, index and seed), its controller a valid one; anything else is refused."""
+    sigma, index and seed), its controller a valid one and its equilibrium that
+    controller's (recomputed: 601 evaluations of F); anything else is refused."""
+    from bvphys.analysis.equilibrium import equilibrium
     from bvphys.model import registry
 
     keys = ("sigma", "index", "seed", "controller", "equilibrium", "method")
@@ -79,10 +81,23 @@ def checked_result(doc: Any, spec: SweepRun, where: Path) -> dict[str, Any]:
         raise BvphysError(f"{where} is not a run's result (it lacks {', '.join(keys)})")
     if (doc["sigma"], doc["index"], doc["seed"]) != (spec.sigma, spec.index, spec.seed):
         raise BvphysError(f"{where} is another run's result")
-    eq = doc["equilibrium"]
-    if eq is not None and (isinstance(eq, bool) or not isinstance(eq, int | float)):
-        raise BvphysError(f"{where}: equilibrium must be a number or null")
-    registry.from_json(doc["controller"], f"{where} controller")
+    ctrl = registry.from_json(doc["controller"], f"{where} controller")
+    try:
+        eq = equilibrium(ctrl)
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise BvphysError(f"{where}: its controller has no connection function F(s)") from exc
+    # the same root to 1e-9 (a worker on another machine may round F's last bits apart)
+    got = doc["equilibrium"]
+    same = (got is None) == (eq.s is None) and (
+        eq.s is None
+        or (
+            isinstance(got, int | float)
+            and not isinstance(got, bool)
+            and abs(got - eq.s) <= 1e-9 * max(1.0, abs(eq.s))
+        )
+    )
+    if not same or doc["method"] != eq.method:
+        raise BvphysError(f"{where}: its equilibrium is not its controller's")
     return dict(doc)
 
 
@@ -299,7 +314,7 @@ def sweep(
                 results[spec.key] = checked_result(read_json(done, "run result"), spec, done)
                 continue
             except BvphysError as exc:  # run it again: a bad result never reaches sweep.json
-                say(f"warning: {exc}; running {spec.key} again")
+                warn(f"{exc}; running {spec.key} again")
         jobs[spec.key] = (spec,)
     got, failed = gather(pool, jobs, run_one, desc="sweep")
     results |= got

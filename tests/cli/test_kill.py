@@ -10,6 +10,7 @@ kills each command ``KILLS`` times, ``pytest -m slow`` 10 times.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -160,6 +161,36 @@ def test_a_killed_render_leaves_the_old_file_or_the_new_one(tmp_path: Path, dela
     assert got[:6] == b"GIF89a" and (got == old or len(got) > 1000)
     _finish(*args, "--duration", "1", cwd=tmp_path)  # the next start removes a dead one's temp
     assert not list(tmp_path.glob(".r.gif.*.tmp"))
+
+
+def test_two_writers_at_once(tmp_path: Path) -> None:
+    """A second command on a directory another is writing (a long training) is refused
+    with one line (exit 2), leaves the first's run record as it was, and the first goes
+    on."""
+    args = ("train", "train/sigma_0.08", "--preset", "quick", "--iterations", "100000")
+    first = _cli(*args, "--out", "t", cwd=tmp_path)
+    ck = tmp_path / "t" / "checkpoint.json"
+    deadline = time.monotonic() + 120
+    while not ck.is_file() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    try:
+        assert first.poll() is None, "the first training ended"
+        for argv, says in (
+            (("train", "--resume", "t"), "another bvphys run is writing"),
+            ((*args, "--out", "t"), "--resume"),
+        ):
+            record = (tmp_path / "t" / OWNER).read_bytes()
+            second = _cli(*argv, cwd=tmp_path)
+            _, err = second.communicate(timeout=120)
+            lines = err.decode().splitlines()
+            assert second.returncode == 2, lines
+            assert len(lines) == 1 and says in lines[0], lines
+            assert (tmp_path / "t" / OWNER).read_bytes() == record  # the first's, kept
+            assert first.poll() is None
+    finally:
+        first.send_signal(signal.SIGKILL)
+        first.wait()
+    json.loads(ck.read_text())  # the first writer's checkpoint, whole
 
 
 @pytest.mark.slow

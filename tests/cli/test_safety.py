@@ -76,7 +76,11 @@ def test_a_training_of_other_settings_is_not_replaced(tmp_path):
 
 
 def test_a_device_is_not_replaced(tmp_path, capsys):
-    """c02481f replaced ``--json /dev/full`` (as root) with a JSON file, exit 0."""
+    """c02481f replaced ``--json /dev/full`` (as root) with a JSON file, exit 0 (run on
+    that code as root, this test replaces the machine's /dev/full: restore it with
+    ``mknod -m 666 /dev/full c 1 7``)."""
+    if not Path("/dev/full").is_char_device():
+        pytest.skip("/dev/full is not a device on this machine")
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
     for target in ("/dev/full", str(fifo)):
