@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from bvphys.model.protocol import ConnectionFunction
 
@@ -61,6 +60,8 @@ def equilibrium(
         if abs(x_new - x) < tol * max(1.0, abs(x)):
             return Equilibrium(x_new, "newton", it)
         x = x_new
+    from scipy.optimize import brentq  # lazily: scipy.optimize costs ~0.25 s at import
+
     return Equilibrium(
         float(brentq(lambda v: float(controller.F(np.array(v))), a, b, xtol=tol)), "bracket"
     )

@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import binomtest
 
 from bvphys.errors import BvphysError
 
@@ -31,6 +30,8 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     """The Wilson score interval ``(lo, hi)`` of ``successes`` of ``n`` (default 95%)."""
     if n <= 0:
         raise BvphysError("a success rate needs at least one trial")
+    from scipy.stats import binomtest  # lazily: scipy.stats costs ~0.3 s at every CLI start
+
     ci = binomtest(int(successes), int(n)).proportion_ci(confidence, method="wilson")
     return float(ci.low), float(ci.high)
 
