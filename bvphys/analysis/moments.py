@@ -25,7 +25,6 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from bvphys.errors import BvphysError
 from bvphys.model.params import steps_for
@@ -99,6 +98,8 @@ def solve_moment_ode(
     (rtol 1e-9, atol 1e-12), sampled at ``times``; returns ``mean (T, D)`` and the
     symmetrised ``cov (T, D, D)``."""
     d = m0.size
+    from scipy.integrate import solve_ivp  # lazily: ~0.35 s at every CLI start
+
     sol = solve_ivp(
         rhs,
         (0.0, float(times[-1])),

@@ -18,15 +18,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from cmaes import CMA
 from numpy.typing import NDArray
 
 from bvphys.io.training import TrainParams
 from bvphys.learn.objective import LOG_TAU_BOUNDS
 from bvphys.model.seeding import seed_of
+
+if TYPE_CHECKING:  # cmaes imports scipy.stats (~0.9 s): loaded when a CMA-ES starts
+    from cmaes import CMA
 
 FloatArray = NDArray[np.float64]
 
@@ -68,6 +70,8 @@ def new_optimizer(search: Search) -> CMA:
     """A CMA-ES at ``search.theta0`` (clipped just inside its bounds)."""
     b = search.bounds
     mean = np.clip(search.theta0, b[:, 0] + 1e-9, b[:, 1] - 1e-9)
+    from cmaes import CMA
+
     return CMA(
         mean=mean,
         sigma=search.sigma0,

@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import nnls
 
 from bvphys.analysis.evaluate import arrivals
 from bvphys.io.training import TrainParams
@@ -81,6 +80,8 @@ def start_weights(base: RBFController, line: LinearController, parametrisation: 
     tails = np.cumsum(phi[:, ::-1], axis=1)[:, ::-1]  # column j: sum of phi_i, i >= j
     total = tails[:, 0]
     design = np.column_stack([total, -total, -tails[:, 1:]])
+    from scipy.optimize import nnls  # lazily, as scipy.optimize is slow to import
+
     x, _ = nnls(design, line.F(s))
     w0 = x[0] - x[1]
     return np.asarray(np.concatenate([[w0], w0 - np.cumsum(x[2:])]), dtype=np.float64)

@@ -15,12 +15,14 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import os
+import socket
 import traceback
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 
@@ -171,6 +173,7 @@ def make_executor(scheduler: str | None, workers: int | None, timeout: float = 1
         raise BvphysError(
             "--scheduler needs dask.distributed: pip install 'bvphys[dask]'"
         ) from None
+    _probe(scheduler, timeout)
     try:
         client = Client(scheduler, timeout=f"{timeout}s")
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
@@ -180,6 +183,26 @@ def make_executor(scheduler: str | None, workers: int | None, timeout: float = 1
         ) from None
     # pure=False: a retry is a new task
     return Pool(client.get_executor(pure=False), client=client)
+
+
+def _probe(scheduler: str, timeout: float) -> None:
+    """Refuse at once a ``tcp://`` scheduler address where nothing listens: Dask's
+    ``Client`` would retry a refused connection for the whole ``timeout`` (seconds).
+    Other addresses (TLS, in-process, a malformed port) are left to ``Client``."""
+    parts = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        return
+    if parts.scheme != "tcp" or host is None or port is None:
+        return
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as exc:
+        raise BvphysError(
+            f"cannot reach the Dask scheduler at {scheduler} ({exc.strerror or exc}); "
+            "check the address and that the scheduler is running"
+        ) from None
 
 
 #: Tries of a run that raises (or that alone was running when a worker died).

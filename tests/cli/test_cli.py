@@ -189,7 +189,12 @@ def test_unwritable_output_directory(tmp_path):
     assert len(err.strip().splitlines()) == 1
 
 
-def test_bench_prints_rates(capsys, tmp_path):
+def test_bench_prints_rates(capsys, tmp_path, monkeypatch):
+    import bvphys.experiments.speed as speed
+
+    # the layout is under test, not the rates: 100x less work per timed run, 2 repeats
+    monkeypatch.setattr(speed, "WORK", speed.WORK // 100)
+    monkeypatch.setattr(speed, "REPEATS", 2)
     js = tmp_path / "bench.json"
     assert main(["bench", "--batch", "200", "--threads", "2", "--quiet", "--json", str(js)]) == 0
     rows = json.loads(js.read_text())["rows"]  # --json on every command that measures

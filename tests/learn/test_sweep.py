@@ -66,6 +66,21 @@ def test_unreachable_scheduler():
         make_executor("tcp://127.0.0.1:9", None, timeout=2.0)
 
 
+def test_a_refused_scheduler_is_refused_before_dask_waits(monkeypatch):
+    """Nothing listens on port 9: the probe says so at once, without the Client (which
+    would retry for the whole timeout)."""
+    import distributed
+
+    def never(*args, **kwargs):
+        raise AssertionError("Client must not be reached")
+
+    monkeypatch.setattr(distributed, "Client", never)
+    with pytest.raises(BvphysError, match="cannot reach the Dask scheduler"):
+        make_executor("tcp://127.0.0.1:9", None, timeout=60.0)
+    with pytest.raises(BvphysError, match="cannot reach the Dask scheduler"):
+        make_executor("127.0.0.1:9", None, timeout=60.0)  # Dask's scheme-less form
+
+
 def test_sweep_cli_bad_scheduler(tmp_path, capsys, monkeypatch):
     # the CLI waits 10 s for a scheduler; 1 s here gives the same refusal
     import bvphys.learn.sweep as sweep_module
