@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from bvphys.kernels import simd
 from bvphys.kernels.codes import form_of
-from bvphys.kernels.rbfpoly import SHORT, horner_terms, rbf_poly
+from bvphys.kernels.rbfpoly import SHORT, horner_terms, rbf_poly, simd_form
 from bvphys.kernels.scalar import (
     HAVE_NUMBA,
     _block_parallel,
@@ -74,6 +74,15 @@ _NO_RECORD = Record(
 )
 
 
+def owned(a: Any, dtype: Any = np.float64) -> Any:
+    """``a`` as a C-contiguous, writable array of ``dtype`` (copied only where it is not).
+
+    Numba types an array by its dtype, layout *and* whether it is read-only, and compiles
+    a kernel once per type: a read-only ``sigma`` (a ``np.broadcast_to`` view, a frozen
+    array) once compiled the SIMD block kernels a second time, about two minutes."""
+    return np.require(a, dtype, ["C_CONTIGUOUS", "WRITEABLE"])
+
+
 def supported(controller: Any, world: World, filtered: bool | None = None) -> bool:
     """Whether the block kernels can run ``controller`` (a line, or an RBF / RBF batch
     with equally spaced centres, ipsilateral) in ``world``. A controller that filters
@@ -87,7 +96,8 @@ def supported(controller: Any, world: World, filtered: bool | None = None) -> bo
     if not veh.clip_wheels or veh.v_max is not None:
         return False
     if has_filter(controller) if filtered is None else filtered:
-        return world.stimulus.params_array().shape[0] == 1
+        # only the SIMD kernels filter: one source, and an F their polynomial form holds
+        return world.stimulus.params_array().shape[0] == 1 and simd_form(controller) is not None
     return True
 
 
@@ -142,7 +152,7 @@ class KernelPlan:
         key = None if noise is None else noise.tobytes()
         if self._noise_key != (b, key):
             cols = np.arange(b) if noise is None else noise
-            self._noise = np.ascontiguousarray(cols, dtype=np.uint64)
+            self._noise = owned(cols, np.uint64)
             self._noise_key = (b, key)
         return self._noise
 
@@ -175,6 +185,8 @@ def plan(
     split = gains is not None and backend == "sde"
     floor = -math.inf if split else 0.0
     poly = rbf_poly(controller) if st.shape[0] == 1 else None
+    if gains is not None and poly is None:  # the scalar kernels would drop the filter
+        raise ValueError("filtered controllers run in the SIMD kernels only (see supported)")
     return KernelPlan(
         sde=backend == "sde" and not split,
         kind=code[0],
@@ -188,11 +200,11 @@ def plan(
         d=d,
         h=h,
         par=np.array([nc0, nc1, delta, d, h, sqrt_h, 1.0 / sqrt_h, floor]),
-        sigma=np.ascontiguousarray(sigma, dtype=np.float64),
+        sigma=owned(sigma),
         terminate=terminate,
         moving_only=moving_only,
         threads=threads,
-        gains=None if gains is None else np.ascontiguousarray(gains, dtype=np.float64),
+        gains=None if gains is None else owned(gains),
     )
 
 

@@ -132,8 +132,9 @@ def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
     if spec.engine == "numpy" or not _have_numba():
         return state.normals(nb, spec.noise_index)
     from bvphys.kernels.noise import step_normals
+    from bvphys.kernels.runner import owned
 
-    cols = np.ascontiguousarray(state.columns(spec.noise_index), dtype=np.uint64)
+    cols = owned(state.columns(spec.noise_index), np.uint64)
     out: FloatArray = step_normals(state.key(), cols, state.steps, nb)
     return out
 

@@ -144,7 +144,7 @@ def _sigma_array(sigma: FloatArray | float | None, noise: NoiseParams, b: int) -
         raise BvphysError(
             f"sigma (noise intensity) must be a finite number in [0, {MAX_SIGMA:g}], got {bad}"
         )
-    return np.ascontiguousarray(sig)
+    return np.array(sig, dtype=np.float64)  # a writable copy (see kernels.runner.owned)
 
 
 def check_poses(poses0: FloatArray) -> FloatArray:
