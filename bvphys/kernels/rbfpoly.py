@@ -50,6 +50,19 @@ _U0 = np.uint64(0)
 _U1 = np.uint64(1)
 
 
+def simd_form(controller: Any) -> int | None:
+    """LINE or RBF where the SIMD kernels' polynomial form represents ``controller``
+    (:func:`rbf_poly` is not None), else None; cheap (no coefficients are built)."""
+    form = form_of(controller)
+    if form != RBF:
+        return form
+    n = len(controller.centres)
+    spacing = uniform_spacing(controller.centres)
+    if n > NMAX or spacing is None:
+        return None
+    return form if 0.5 * (n - 1) * (spacing / controller.width) <= MK_MAX else None
+
+
 def rbf_poly(controller: Any) -> tuple[int, FloatArray, FloatArray] | None:
     """``(kind, scalars (6,), coefficients (NMAX, R))`` for the SIMD kernels, or None.
 
@@ -59,7 +72,7 @@ def rbf_poly(controller: Any) -> tuple[int, FloatArray, FloatArray] | None:
     R = B for an :class:`RBFBatch`). None if the centres are not uniform, N > NMAX or
     ``m kappa > MK_MAX``.
     """
-    form = form_of(controller)
+    form = simd_form(controller)
     if form == LINE:
         line = np.array([controller.a, controller.s0, 0.0, 0.0, 0.0, 0.0])
         return LINE, line, np.zeros((NMAX, 1))
@@ -67,14 +80,9 @@ def rbf_poly(controller: Any) -> tuple[int, FloatArray, FloatArray] | None:
         return None
     c = controller.centres_array
     n = c.size
-    spacing = uniform_spacing(controller.centres)
-    if n > NMAX or spacing is None:
-        return None
-    kappa = spacing / controller.width
+    kappa = uniform_spacing(controller.centres) / controller.width
     m = 0.5 * (n - 1)
     mk = m * kappa
-    if mk > MK_MAX:
-        return None
     w = np.atleast_2d(np.asarray(controller.weights, dtype=np.float64))  # (R, N)
     j = np.arange(n, dtype=np.float64)
     a = np.exp(-0.5 * ((j - m) * kappa) ** 2)

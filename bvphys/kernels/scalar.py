@@ -109,7 +109,9 @@ if HAVE_NUMBA:
         phi0 = math.exp(-0.5 * e * e)
         q = cp[-1]  # exp(-kappa^2), precomputed
         up = math.exp(kappa * e - 0.5 * kappa * kappa)
-        down = q / up
+        # not q / up: up underflows to 0 for a reading far below the centres (narrow
+        # Gaussians), and numba raises ZeroDivisionError where numpy would give inf
+        down = math.exp(-kappa * e - 0.5 * kappa * kappa)
         inv_w = 1.0 / w
         f = cp[3 + i0] * phi0
         f1 = 0.0
