@@ -19,6 +19,7 @@ nav:
       - Compare controllers: tutorials/compare.md
       - The ladder to the information limit: tutorials/ladder.md
       - RL with Stable-Baselines3: tutorials/rl.md
+  - The kernels and the reference: kernels.md
   - Mutation testing: mutation.md
   - API reference:
       - bvphys: reference/bvphys.md

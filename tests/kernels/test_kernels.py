@@ -330,3 +330,78 @@ def test_the_reward_while_stopped_agrees_with_numpy(backend):
         World(), perturbed_rbf(1), p0, 4.0, 0.05, np.random.default_rng(5), engine="numpy", **kw
     )
     assert np.abs(d.returns - a.returns).max() > 1e-6
+
+
+def test_a_filter_on_an_rbf_the_simd_form_cannot_hold_runs_numpy():
+    """Found by the differential tests (issue 35): a filtered RBF whose polynomial form
+    the SIMD kernels cannot hold (narrow Gaussians, m kappa > MK_MAX) ran in the scalar
+    kernels, which have no filter: the filter was dropped (poses 2-7 apart after 1 s).
+    Now ``compiled`` refuses it and ``auto`` runs numpy, equal to 1e-9."""
+    from bvphys.errors import BvphysError
+
+    narrow = RBFController(tuple(np.linspace(0, 6, 5)), 0.25, (3.0, 2.0, 1.0, 0.0, -1.0))
+    filt = RBFController(narrow.centres, narrow.width, narrow.weights, filter=SensorFilter(1.0))
+    assert rbfpoly.rbf_poly(filt) is None
+    p0 = np.tile([-2.8, 1.2, 0.0], (3, 1))
+    kw = dict(sigma=0.1, record=False)
+    ref = simulate(World(), filt, p0, 1.0, 0.05, np.random.default_rng(0), engine="numpy", **kw)
+    auto = simulate(World(), filt, p0, 1.0, 0.05, np.random.default_rng(0), engine="auto", **kw)
+    np.testing.assert_allclose(auto.poses, ref.poses, atol=1e-9, rtol=0)
+    with pytest.raises(BvphysError, match="do not support"):
+        simulate(World(), filt, p0, 1.0, 0.05, np.random.default_rng(0), engine="compiled", **kw)
+    with pytest.raises(ValueError, match="SIMD kernels only"):
+        kernels.plan("kinematic", World(), filt, np.zeros(3), 0.05, False, gains=np.full(3, 0.05))
+    # the twin: what the scalar kernels ran, the unfiltered F, is far from the reference
+    dropped = simulate(
+        World(), narrow, p0, 1.0, 0.05, np.random.default_rng(0), engine="compiled", **kw
+    )
+    assert np.abs(dropped.final_poses - ref.final_poses).max() > 1e-3
+
+
+GENERAL = {
+    "one source": Stimulus(
+        (Source(centre=(0.4, -0.3), g0=3.5, eta=0.8, A=((1.6, 0.5), (0.5, 0.7))),)
+    ),
+    "two sources": Stimulus(
+        (
+            Source(centre=(0.4, -0.3), g0=3.5, eta=0.8, A=((1.6, 0.5), (0.5, 0.7))),
+            Source(centre=(-1.5, 1.0), g0=1.5, eta=1.5, A=((0.8, -0.3), (-0.3, 1.2))),
+        )
+    ),
+}
+
+
+@pytest.mark.parametrize("noise", ["affine", "proportional"])
+@pytest.mark.parametrize("stimulus", list(GENERAL))
+@pytest.mark.parametrize("backend", ["kinematic", "sde"])
+@pytest.mark.parametrize("ctrl", ["line", "rbf", "rbf21", "batch16"])
+def test_kernels_agree_with_numpy_in_a_general_world(ctrl, backend, stimulus, noise):
+    """Issue 35: beyond ``World()`` (constant noise, A = I at the origin): a shifted,
+    anisotropic source with off-diagonal A (one: the SIMD kernels; two: the scalar
+    ones), noise whose intensity grows with the reading (the sde step's noise-slope
+    terms), 21 and 16 centres (the long Horner loop). 2 s from the Table II start,
+    sigma 0.05-0.06, every pose to the issue's 1e-9. Deterministic (fixed draws); the
+    engines were 3e-15 to 6e-11 apart over the 32 cases, while a 1e-8 start difference
+    grows 8- to 2e4-fold in the reference itself (the worst vehicle of the perturbed
+    16-centre batch, sde): what is measured is the kernels, not the conditioning."""
+    from bvphys.model.params import NoiseParams
+
+    world = World(
+        stimulus=GENERAL[stimulus],
+        noise=NoiseParams(form=noise, offset=0.6, slope=0.3),
+    )
+    b = 61
+    wide = RBFController.fit_line(21)
+    c = {
+        "line": LinearController(a=0.8, s0=3.5),
+        "rbf": perturbed_rbf(3),
+        "rbf21": wide.with_weights(wide.weights_array + np.linspace(-0.3, 0.3, 21)),
+        "batch16": rbf_batch(b, n=16),
+    }[ctrl]
+    p0 = np.tile([-2.8, 1.2, 0.0], (b, 1))
+    kw = dict(backend=backend, sigma=np.linspace(0.05, 0.06, b), record=False)
+    a = simulate(world, c, p0, 2.0, 0.05, np.random.default_rng(2), engine="numpy", **kw)
+    f = simulate(world, c, p0, 2.0, 0.05, np.random.default_rng(2), engine="compiled", **kw)
+    np.testing.assert_allclose(f.poses, a.poses, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(f.returns, a.returns, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(f.lost, a.lost)
