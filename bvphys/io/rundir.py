@@ -260,8 +260,8 @@ class RunDir:
                 )
             if not self.resume and before:
                 raise BvphysError(
-                    f"{root} already holds this run's results; continue it with --resume "
-                    f"{root} or choose another --out"
+                    f"{root} already holds this run's results; run the same command with "
+                    "--resume to continue it, or choose another --out"
                 )
             return
         if self.resume and any((root / k).is_file() for k in self.known):
