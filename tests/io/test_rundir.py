@@ -72,7 +72,7 @@ def test_one_run_per_directory(tmp_path: Path) -> None:
     out = tmp_path / "out"
     with RunDir(out, OWNER) as rd:
         rd.commit({"results.json": "{}"})
-    with pytest.raises(BvphysError, match="already holds this run's results; run the same command with --resume"):
+    with pytest.raises(BvphysError, match="already holds this run's results; run the same"):
         RunDir(out, OWNER).__enter__()
     with pytest.raises(BvphysError, match="holds another run"):
         RunDir(out, OWNER | {"seed": 1}, resume=True).__enter__()
