@@ -100,17 +100,24 @@ def _pending(out: Path) -> set[Path]:
     return {out / item["tmp"] for item in entries.values() if (out / item["tmp"]).is_file()}
 
 
+def _reference(tmp, monkeypatch, faults, command, scenario):
+    """``(scenario file, reference output, n)``: an undisturbed ``command`` on
+    ``scenario`` in ``tmp``, with the ``n`` write calls it made counted (the working
+    directory ``tmp`` again after, the counters removed)."""
+    monkeypatch.chdir(tmp)
+    sc = tmp / f"{command}.toml"
+    sc.write_text(scenario)
+    ref = tmp / "ref"
+    counter = faults()
+    assert main([command, str(sc), "--out", str(ref), "--quiet"]) == 0
+    monkeypatch.undo()
+    monkeypatch.chdir(tmp)
+    return sc, ref, counter.calls
+
+
 @pytest.mark.parametrize("stay", [False, True], ids=["once", "from-then-on"])
 def test_every_write_of_a_run_fails_cleanly(tmp_path, capsys, monkeypatch, faults, stay):
-    monkeypatch.chdir(tmp_path)
-    sc = tmp_path / "s.toml"
-    sc.write_text(TABLE)
-    ref = tmp_path / "ref"
-    counter = faults()
-    assert main(["run", str(sc), "--out", str(ref), "--quiet"]) == 0
-    n = counter.calls
-    monkeypatch.undo()
-    monkeypatch.chdir(tmp_path)
+    sc, ref, n = _reference(tmp_path, monkeypatch, faults, "run", TABLE)
     expected = _files(ref)
     assert n >= 10 and MANIFEST in expected  # run.json, the results, the journal, ...
     for k in range(1, n + 1):
@@ -140,15 +147,7 @@ def test_every_write_of_a_run_fails_cleanly(tmp_path, capsys, monkeypatch, fault
 
 
 def test_every_write_of_a_training_fails_cleanly(tmp_path, capsys, monkeypatch, faults):
-    monkeypatch.chdir(tmp_path)
-    sc = tmp_path / "t.toml"
-    sc.write_text(TRAIN)
-    ref = tmp_path / "ref"
-    counter = faults()
-    assert main(["train", str(sc), "--out", str(ref), "--quiet"]) == 0
-    n = counter.calls
-    monkeypatch.undo()
-    monkeypatch.chdir(tmp_path)
+    sc, ref, n = _reference(tmp_path, monkeypatch, faults, "train", TRAIN)
     controller = (ref / "controller.json").read_bytes()
     for k in range(1, n + 1):
         out = tmp_path / f"out{k}"
