@@ -1,7 +1,7 @@
-"""Peak memory of ``bvphys evaluate --controller bayes --trajectories 4000`` against the
+"""Peak memory of ``bvphys evaluate --controller bayes --vehicles 4000`` against the
 seeker's posterior.
 
-``python benchmarks/bench_memory.py [--checkout DIR] [--trajectories N] [--grid G]``:
+``python benchmarks/bench_memory.py [--checkout DIR] [--vehicles N] [--grid G]``:
 runs the same evaluation (sigma 0.1, the default start, 8 s, seed 0) with the naive line
 and with the Bayesian seeker, each in a process of its own, and prints each process's
 peak resident memory (``ru_maxrss``), the posterior's size (``N x G^2`` float64: 301 MB
@@ -38,7 +38,7 @@ def peak_mib(controller: str, n: int, checkout: str | None, extra: list[str]) ->
     bvphys from ``checkout`` (default: this repository), run outside any source tree."""
     env = dict(os.environ, PYTHONPATH=checkout or str(ROOT))
     args = [sys.executable, "-c", CHILD, "evaluate", "--controller", controller]
-    args += ["--sigma", "0.1", "--trajectories", str(n), "--quiet", *extra]
+    args += ["--sigma", "0.1", "--vehicles", str(n), "--quiet", *extra]
     run = dict(capture_output=True, text=True, env=env, check=True, cwd=tempfile.gettempdir())
     p = subprocess.run(args, **run)  # type: ignore[call-overload]
     line = [ln for ln in p.stderr.splitlines() if ln.startswith("peak_kib")][-1]
@@ -48,7 +48,7 @@ def peak_mib(controller: str, n: int, checkout: str | None, extra: list[str]) ->
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--checkout", help="a bvphys source tree to measure instead of this one")
-    ap.add_argument("--trajectories", type=int, default=4000)
+    ap.add_argument("--vehicles", dest="trajectories", type=int, default=4000)
     ap.add_argument("--grid", type=int, default=97, help="the seeker's cells per side")
     a = ap.parse_args(argv)
     extra: list[str] = []

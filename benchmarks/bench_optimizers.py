@@ -3,7 +3,7 @@ weighted Table II objective (success at 8 s and 20 s): trains each, then evaluat
 the same held-out trajectories from the Table II start. Prints a table; the README's
 "SPSA against the frontier" quotes it.
 
-    python benchmarks/bench_optimizers.py [--trajectories 4000] [--out DIR]
+    python benchmarks/bench_optimizers.py [--vehicles 4000] [--out DIR]
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def steps(p: TrainParams) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--trajectories", type=int, default=4000)
+    ap.add_argument("--vehicles", dest="trajectories", type=int, default=4000)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="bvphys-opt-"))

@@ -140,7 +140,7 @@ def main(argv: list[str] | None = None) -> None:
     t = sub.add_parser("table")
     t.add_argument("--jobs", type=int, default=2)
     for p in (g, t):
-        p.add_argument("--trajectories", type=int, default=4000)
+        p.add_argument("--vehicles", dest="trajectories", type=int, default=4000)
     args = ap.parse_args(argv)
     if args.what == "gap":
         gap(args.controllers, args.sigma, args.trajectories)

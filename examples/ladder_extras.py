@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> None:
     s = sub.add_parser("starts")
     s.add_argument("folder", type=Path)
     s.add_argument("--sigma", type=float, default=0.1)
-    s.add_argument("--trajectories", type=int, default=1000)
+    s.add_argument("--vehicles", dest="trajectories", type=int, default=1000)
     b = sub.add_parser("budget")
     b.add_argument("--generations", type=int, default=200)
     b.add_argument("--seeds", type=int, default=5)

@@ -1,7 +1,7 @@
 """Train PPO (Stable-Baselines3) on bvphys/Braitenberg3a-v0 and judge it in the environment.
 
     pip install torch==2.13.0 '.[rl]'     # SB3 and a CPU torch
-    python examples/sb3_ppo.py --sigma 0.08 --json ppo.json      # 3 minutes of training
+    python examples/sb3_ppo.py --sigma 0.08 --out ppo.json      # 3 minutes of training
 
 The environment is the default re-posed one (``objective="reach"``, ``action_mode=
 "unicycle"``, readings low-pass filtered with tau = 0.5 s and started settled, time left
@@ -18,12 +18,12 @@ seed and N give the same JSON, bit for bit, on any machine) or, without it, unti
 wall-clock ``--budget-minutes`` are spent (SB3 has no time limit; a small callback adds
 one). The kept policy is then evaluated on 2000 fresh episodes from the Table II start
 (-2.8, 1.2, 0), success = true S >= 3.3 at 8 s, with its Wilson 95% interval. Prints one
-line; ``--json OUT`` writes ``{"algorithm", "sigma", "timesteps", "success_rate",
+line; ``--out OUT`` writes ``{"algorithm", "sigma", "timesteps", "success_rate",
 "success_ci95", "validation", ...}`` (and ``wall_s`` in budget mode only, so that a
 ``--timesteps`` run's JSON depends on nothing but its inputs).
 
-    python examples/sb3_ppo.py --timesteps 500000 --seed 0 --json a.json
-    python examples/sb3_ppo.py --timesteps 500000 --seed 0 --json b.json   # same JSON
+    python examples/sb3_ppo.py --timesteps 500000 --seed 0 --out a.json
+    python examples/sb3_ppo.py --timesteps 500000 --seed 0 --out b.json   # same JSON
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--envs", type=int, default=64, help="sub-environments (default 64)")
     ap.add_argument("--check-every", type=int, default=4, help="rollouts between validations")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", type=Path, default=None, help="write the result here")
+    ap.add_argument("--out", type=Path, default=None, help="write the result here")
     ap.add_argument(
         "--save",
         type=Path,
@@ -69,8 +69,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.timesteps is not None and args.timesteps < 1:
         print("sb3_ppo: error: --timesteps must be >= 1")
         return 2
-    if args.json is not None and not args.json.parent.is_dir():
-        print(f"sb3_ppo: error: folder {args.json.parent} does not exist; create it first")
+    if args.out is not None and not args.out.parent.is_dir():
+        print(f"sb3_ppo: error: folder {args.out.parent} does not exist; create it first")
         return 2
     if args.save.exists() and args.save.is_dir():
         print(f"sb3_ppo: error: --save {args.save} is a folder; name a .zip file")
@@ -113,10 +113,10 @@ def main(argv: list[str] | None = None) -> int:
     args.save.parent.mkdir(parents=True, exist_ok=True)  # inputs checked above
     model.save(args.save)
     print(f"model: {args.save}")
-    if args.json is not None:
-        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
+    if args.out is not None:
+        tmp = args.out.with_suffix(args.out.suffix + ".tmp")
         tmp.write_text(json.dumps(out, indent=2))
-        tmp.replace(args.json)
+        tmp.replace(args.out)
     return 0
 
 

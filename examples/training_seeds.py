@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("scenario")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
-    ap.add_argument("--trajectories", type=int, default=4000)
+    ap.add_argument("--vehicles", dest="trajectories", type=int, default=4000)
     ap.add_argument("--jobs", type=int, default=2, help="trainings at once (processes)")
     ap.add_argument("--zero", action="store_true", help="also judge at sigma = 0 (8 s)")
     ap.add_argument("--keep", type=Path, default=None, help="write each controller here")

@@ -32,7 +32,7 @@ def test_cross_backend_gap_prints_both_backends_with_and_without_clipping(
 ) -> None:
     path = tmp_path / "naive.json"
     write_json(path, LinearController().to_json())
-    cross_backend.main(["gap", str(path), "--trajectories", "100"])
+    cross_backend.main(["gap", str(path), "--vehicles", "100"])
     lines = capsys.readouterr().out.strip().splitlines()
     assert [("clip True" in ln, "clip False" in ln) for ln in lines] == [
         (True, False),

@@ -18,28 +18,51 @@ DEFAULT_SCENARIO = "default"
 DEFAULT_SEED = 0
 
 
+def plain(text: str | None) -> str | None:
+    """A docstring as plain help text: ``code`` and :role:`name` markup dropped."""
+    import re
+
+    if text is None:
+        return None
+    text = re.sub(r":[a-z]+:`~?([^`]+)`(\\ )?", r"\1", text)
+    return text.replace("``", "")
+
+
 class Parser(argparse.ArgumentParser):
-    r"""An ``ArgumentParser`` whose usage errors become one-line :class:`BvphysError`\ s."""
+    r"""An ``ArgumentParser`` whose usage errors become one-line :class:`BvphysError`\ s,
+    and that takes each option by its one full name (no abbreviations: ``--h`` is not
+    ``--help``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         raise BvphysError(f"{message} (see '{self.prog} --help')")
 
 
-def parse_start(text: str) -> tuple[float, float, float]:
-    """``"X,Y,THETA"`` -> three floats."""
-    parts = text.split(",")
-    try:
-        vals = tuple(float(p) for p in parts)
-    except ValueError:
-        vals = ()
+def add_start(p: argparse.ArgumentParser, default: str) -> None:
+    """``--start X Y THETA``: three numbers (a negative X needs no ``=``)."""
+    p.add_argument(
+        "--start",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "THETA"),
+        help=f"start pose: x, y and heading in rad (default: {default})",
+    )
+
+
+def parse_start(vals: list[float]) -> tuple[float, float, float]:
+    """The three numbers of ``--start``, checked finite and within reach."""
+    text = " ".join(f"{v:g}" for v in vals)
     if len(vals) != 3 or not all(np.isfinite(vals)):
-        raise BvphysError(f"--start must be X,Y,THETA (three numbers), got {text!r}")
+        raise BvphysError(f"--start must be X Y THETA (three finite numbers), got {text!r}")
     if not all(abs(v) <= params.MAX_LENGTH for v in vals):
         raise BvphysError(
             f"--start must be within {params.MAX_LENGTH:g} of the origin in x and y (farther "
             f"no stimulus matters) and theta at most {params.MAX_LENGTH:g} rad, got {text!r}"
         )
-    return vals[0], vals[1], vals[2]
+    return float(vals[0]), float(vals[1]), float(vals[2])
 
 
 def seed_of(args: argparse.Namespace) -> int:
@@ -68,17 +91,21 @@ def size_of(text: str) -> tuple[int, int]:
     return w, h
 
 
-def add_trajectories(p: argparse.ArgumentParser, default: int, what: str, dest: str) -> None:
-    """The vehicle count, ``--trajectories`` in every command (``--vehicles`` its alias)."""
+def add_vehicles(p: argparse.ArgumentParser, default: int, what: str, dest: str) -> None:
+    """The vehicle count, ``--vehicles N`` in every command."""
     p.add_argument(
-        "--trajectories",
         "--vehicles",
         dest=dest,
         metavar="N",
         type=int,
         default=default,
-        help=f"{what} (default: %(default)s; --vehicles is an alias)",
+        help=f"{what} (default: %(default)s)",
     )
+
+
+def add_out_file(p: argparse.ArgumentParser, what: str) -> None:
+    """``--out FILE``: the one output option of a command that writes one file."""
+    p.add_argument("--out", type=Path, metavar="FILE", help=f"also write {what} here (atomically)")
 
 
 def add_common(p: argparse.ArgumentParser) -> None:

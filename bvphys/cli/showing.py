@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bvphys.cli.args import parse_start, positive, sigma_range
+from bvphys.cli.args import add_start, parse_start, positive, sigma_range
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import WIRINGS
 from bvphys.model.protocol import wiring
@@ -43,6 +43,8 @@ def chosen_controller(
     from bvphys.io.controllers import build_controller, load_controller
     from bvphys.model import registry
 
+    if name == "line" and weights is None:  # its a and s0 have no option of their own
+        raise BvphysError("a line controller needs a weights file (--weights FILE.json)")
     if name is None and weights is not None:
         ctrl = load_controller(weights, world)
         if wiring is not None:
@@ -78,7 +80,7 @@ def add_what_to_show(p: argparse.ArgumentParser) -> None:
         help="noise intensities, a panel each (default: the scenario's)",
     )
     p.add_argument("--backend", choices=backend_names(), help="default: the scenario's")
-    p.add_argument("--start", help="start pose X,Y,THETA (write --start=-2.8,1.2,0)")
+    add_start(p, "the scenario's")
     p.add_argument("--duration", type=float, help="time units (default: the scenario's)")
     p.add_argument("--no-trails", action="store_true", help="do not draw trails")
 
@@ -96,6 +98,8 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     from bvphys.viz.viewer import Panel, Setup
 
     ex = scenario.experiment
+    if args.compare is not None and args.controller is not None:
+        raise BvphysError("give --controller C or --compare A,B, not both")
     if args.compare is not None:
         names = [n.strip() for n in args.compare.split(",")]
         if len(names) != 2 or not all(names):

@@ -82,6 +82,8 @@ def build_controller(
     if s0 is not None:
         given["s0"] = s0
     if file is not None:
+        if not k.takes_file:
+            raise BvphysError(f"the {k.name} controller takes no weights file; leave out --weights")
         if given:
             raise BvphysError(f"give the {kind} controller's parameters in --weights or inline")
         ctrl = load_controller(file, world)

@@ -42,12 +42,13 @@ _PATH = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 @dataclass(frozen=True)
 class Kind:
     """A controller kind: its ``name``, ``target`` (``"module:Class"``), ``help`` line and
-    whether its parameters need a file (``--weights``) to exist at all."""
+    whether its parameters need a file (``--weights``) to exist at all, or take none."""
 
     name: str
     target: str
     help: str
     needs_file: bool = False
+    takes_file: bool = True
 
     def load(self) -> Any:
         """The class (imported now)."""
@@ -60,6 +61,7 @@ BUILT_IN: tuple[Kind, ...] = (
         "naive",
         "bvphys.model.controllers:LinearController",
         "the paper's naive line F(s) = 4 - s (Section III-C)",
+        takes_file=False,
     ),
     Kind(
         "line",

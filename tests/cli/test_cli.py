@@ -36,9 +36,9 @@ def test_evaluate_json(tmp_path, capsys):
             "--sigma",
             "0",
             "0.05",
-            "--trajectories",
+            "--vehicles",
             "50",
-            "--json",
+            "--out",
             str(out),
             "--quiet",
         ]
@@ -72,9 +72,9 @@ def test_evaluate_with_weights_file(tmp_path):
         str(w),
         "--sigma",
         "0.1",
-        "--trajectories",
+        "--vehicles",
         "20",
-        "--json",
+        "--out",
         str(tmp_path / "o.json"),
         "--quiet",
     ]
@@ -103,7 +103,7 @@ def test_evaluate_with_weights_file(tmp_path):
 
 def test_evaluate_without_json_writes_nothing(tmp_path):
     code, out, err = run_cli(
-        "evaluate", "--sigma", "0.05", "--trajectories", "10", "--quiet", cwd=tmp_path
+        "evaluate", "--sigma", "0.05", "--vehicles", "10", "--quiet", cwd=tmp_path
     )
     assert code == 0, err
     assert json.loads(out)["results"][0]["trajectories"] == 10
@@ -126,9 +126,9 @@ def test_run_writes_results(tmp_path):
 BAD = [
     (["run", "nonexistent.toml"], "scenario file not found"),
     (["evaluate", "--sigma", "-0.1"], "--sigma must be >= 0"),
-    (["evaluate", "--sigma", "0.1", "--start", "1,2"], "--start must be X,Y,THETA"),
-    (["evaluate", "--sigma", "0.1", "--start", "a,b,c"], "--start must be X,Y,THETA"),
-    (["evaluate", "--sigma", "0.1", "--h", "0"], "--h must be > 0"),
+    (["evaluate", "--sigma", "0.1", "--start", "1", "2"], "--start: expected 3 arguments"),
+    (["evaluate", "--sigma", "0.1", "--start", "a", "b", "c"], "invalid float value"),
+    (["evaluate", "--sigma", "0.1", "--dt", "0"], "--dt must be > 0"),
     (
         ["evaluate", "--controller", "rbf", "--weights", "missing.json", "--sigma", "0.1"],
         "not found",
@@ -196,7 +196,7 @@ def test_bench_prints_rates(capsys, tmp_path, monkeypatch):
     monkeypatch.setattr(speed, "WORK", speed.WORK // 100)
     monkeypatch.setattr(speed, "REPEATS", 2)
     js = tmp_path / "bench.json"
-    assert main(["bench", "--batch", "200", "--threads", "2", "--quiet", "--json", str(js)]) == 0
+    assert main(["bench", "--batch", "200", "--threads", "2", "--quiet", "--out", str(js)]) == 0
     rows = json.loads(js.read_text())["rows"]  # --json on every command that measures
     assert [(r["backend"], r["batch"]) for r in rows] == [("kinematic", 200), ("sde", 200)]
     out = capsys.readouterr().out.splitlines()
@@ -226,7 +226,7 @@ def test_list_names_every_builtin_scenario_and_controller(capsys):
 def test_baseline_takes_several_sigmas(tmp_path):
     js = tmp_path / "b.json"
     argv = ["baseline", "--sigma", "0.05", "0.1", "--a", "0.5", "1.0", "--duration", "8"]
-    assert main([*argv, "--trajectories", "50", "--trials", "50", "--json", str(js)]) == 0
+    assert main([*argv, "--vehicles", "50", "--table2-vehicles", "50", "--out", str(js)]) == 0
     res = json.loads(js.read_text())["results"]
     assert [r["sigma"] for r in res] == [0.05, 0.1] and all(len(r["rows"]) == 2 for r in res)
 

@@ -235,7 +235,7 @@ def test_a_corrupt_controller_file_is_one_line(tmp_path, capsys, monkeypatch):
     sc.write_text(TRAIN)
     assert main(["train", str(sc), "--out", str(tmp_path / "c"), "--quiet"]) == 0
     site = tmp_path / "c" / "controller.json"
-    argv = ["evaluate", "--weights", str(site), "--sigma", "0.1", "--trajectories", "4"]
+    argv = ["evaluate", "--weights", str(site), "--sigma", "0.1", "--vehicles", "4"]
     _check_read(capsys, site, argv, site.read_bytes())
 
 

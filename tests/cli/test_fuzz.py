@@ -40,7 +40,7 @@ PATHS = [
     "binary.json",
 ]
 #: Small runs, given first so that a drawn option after them wins (argparse's last).
-SMALL_EVAL = ["--trajectories", "3", "--duration", "0.5", "--sigma", "0.1"]
+SMALL_EVAL = ["--vehicles", "3", "--duration", "0.5", "--sigma", "0.1"]
 SMALL_TRAIN = ["--preset", "quick", "--iterations", "1", "--episodes", "4", "--quiet"]
 SMALL_RENDER = ["--duration", "0.2", "--vehicles", "2", "--quiet"]
 NAMES = ["t", "../up", "", "..", "a/b", "ok-name.1", "/abs", "x" * 300, "é"]
@@ -103,7 +103,7 @@ def _check(argv: list[str], tmp: Path) -> None:
     named = [work] + [
         (work / argv[i + 1]).resolve()
         for i, a in enumerate(argv[:-1])
-        if a in ("--out", "--json") and argv[i + 1]
+        if a in ("--out", "--out") and argv[i + 1]
     ]
     changed = {k for k in set(before) | set(after) if before.get(k) != after.get(k)}
     for k in changed:
@@ -122,9 +122,9 @@ def _argv() -> st.SearchStrategy[list[str]]:
     evaluate = st.tuples(
         st.just("evaluate"),
         st.lists(st.sampled_from(["--sigma", "0.1"]) | num, min_size=0, max_size=3),
-        st.sampled_from(["--trajectories", "--duration", "--h", "--threshold"]),
+        st.sampled_from(["--vehicles", "--duration", "--dt", "--threshold"]),
         num,
-        st.sampled_from(["--json", "--weights", "--scenario", "--controller"]),
+        st.sampled_from(["--out", "--weights", "--scenario", "--controller"]),
         path | st.sampled_from(["naive", "bayes", "x:Y", "tests.vehicles:Smoothed"]),
     ).map(lambda t: [t[0], *SMALL_EVAL, *t[1], t[2], t[3], t[4], t[5]])
     scenario = st.sampled_from(["s.toml"] * len(PATHS) + PATHS)  # mostly a good one

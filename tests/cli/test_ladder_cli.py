@@ -36,7 +36,7 @@ def test_train_a_rung_then_evaluate_it(tmp_path: Path, capsys: pytest.CaptureFix
     assert ctrl["type"] == "steer" and "speed_tau" in ctrl and ctrl["filter"]["tau"] > 0
     assert (out / "history.csv").read_text().count("\n") == 3  # header + 2 generations
     capsys.readouterr()
-    args = ["evaluate", "--sigma", "0.1", "--trajectories", "20", "--scenario", str(sc)]
+    args = ["evaluate", "--sigma", "0.1", "--vehicles", "20", "--scenario", str(sc)]
     assert main([*args, "--controller", "steer", "--weights", str(out / "controller.json")]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["controller"]["type"] == "steer"
@@ -127,7 +127,7 @@ def test_a_ladder_file_is_the_whole_vehicle_it_was_trained_as(
     doc = json.loads((out / "controller.json").read_text())
     assert doc["v_max"] == 4.0
     capsys.readouterr()
-    args = ["evaluate", "--sigma", "0.2", "--trajectories", "300", "--start=-2.8,1.2,0"]
+    args = ["evaluate", "--sigma", "0.2", "--vehicles", "300", "--start", "-2.8", "1.2", "0"]
     assert main([*args, "--weights", str(out / "controller.json"), "--quiet"]) == 0
     plain = json.loads(capsys.readouterr().out)["results"][0]
     ladder_world = parse_scenario({"vehicle": {"v_max": 4.0}}).world

@@ -22,8 +22,8 @@ def test_evaluate_runs_a_class_by_its_path(tmp_path, capsys):
     """The JSON names the class and its fields, and its numbers are the controller's
     own: the success count equals a simulate run of the same draws by hand."""
     out = tmp_path / "e.json"
-    args = ["evaluate", "--controller", OWN, "--sigma", "0.05", "--trajectories", "40"]
-    assert main([*args, "--start=-2.8,1.2,0", "--json", str(out), "--quiet"]) == 0
+    args = ["evaluate", "--controller", OWN, "--sigma", "0.05", "--vehicles", "40"]
+    assert main([*args, "--start", "-2.8", "1.2", "0", "--out", str(out), "--quiet"]) == 0
     doc = json.loads(out.read_text())
     assert doc["controller"] == {"type": OWN, "a": 1.0, "s0": 4.0, "k": 0.2}
     rng = np.random.default_rng(np.random.SeedSequence(0))
@@ -39,7 +39,7 @@ def test_a_weights_file_of_ones_own(tmp_path, capsys):
     f = tmp_path / "mine.json"
     f.write_text(json.dumps({"type": OWN, "a": 0.7, "k": 0.5}))
     assert load_controller(f) == Smoothed(a=0.7, k=0.5)
-    args = ["evaluate", "--weights", str(f), "--sigma", "0.05", "--trajectories", "10"]
+    args = ["evaluate", "--weights", str(f), "--sigma", "0.05", "--vehicles", "10"]
     assert main([*args, "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["controller"]["a"] == 0.7
 

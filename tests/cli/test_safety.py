@@ -84,7 +84,7 @@ def test_a_device_is_not_replaced(tmp_path, capsys):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
     for target in ("/dev/full", str(fifo)):
-        args = ["evaluate", "--sigma", "0.1", "--trajectories", "5", "--json", target]
+        args = ["evaluate", "--sigma", "0.1", "--vehicles", "5", "--out", target]
         assert main(args) == 2
         _one_line(capsys, "not a regular file")
     assert Path("/dev/full").exists() and not Path("/dev/full").is_file()
@@ -138,7 +138,7 @@ def test_inputs_that_are_not_regular_files_are_refused_before_reading(tmp_path, 
     ("args", "fragment"),
     [
         (
-            ["evaluate", "--controller", "bayes", "--sigma", "0.1", "--trajectories", "1000000"],
+            ["evaluate", "--controller", "bayes", "--sigma", "0.1", "--vehicles", "1000000"],
             "GiB of memory",
         ),
         (
@@ -146,7 +146,7 @@ def test_inputs_that_are_not_regular_files_are_refused_before_reading(tmp_path, 
                 "evaluate",
                 "--sigma",
                 *["0.1"] * 10,
-                "--trajectories",
+                "--vehicles",
                 "100000",
                 "--duration",
                 "100000",
@@ -196,7 +196,7 @@ def test_the_work_limit_is_passed_on_purpose(tmp_path, capsys, monkeypatch):
     import bvphys.io.budget as budget
 
     monkeypatch.setattr(budget, "MAX_VEHICLE_STEPS", 1e4)
-    args = ["evaluate", "--sigma", "0.1", "--trajectories", "1000", "--duration", "1"]
+    args = ["evaluate", "--sigma", "0.1", "--vehicles", "1000", "--duration", "1"]
     assert main(args) == 2
     _one_line(capsys, "--allow-large")
     assert main([*args, "--allow-large"]) == 0
@@ -230,7 +230,7 @@ def test_a_full_disk_is_one_line_and_leaves_no_empty_output(tmp_path, capsys, mo
     _one_line(capsys, "No space left on device")
     assert not out.exists()
     js = tmp_path / "e.json"
-    assert main(["evaluate", "--sigma", "0.1", "--trajectories", "5", "--json", str(js)]) == 1
+    assert main(["evaluate", "--sigma", "0.1", "--vehicles", "5", "--out", str(js)]) == 1
     _one_line(capsys, "No space left on device")
     assert not js.exists()
     gif = tmp_path / "r.gif"

@@ -95,7 +95,7 @@ def test_the_ppo_example_writes_its_json_and_model(tmp_path):
     from examples.sb3_ppo import main
 
     out, model = tmp_path / "ppo.json", tmp_path / "m" / "model.zip"
-    argv = ["--budget-minutes", "0.05", "--envs", "8", "--json", str(out), "--save", str(model)]
+    argv = ["--budget-minutes", "0.05", "--envs", "8", "--out", str(out), "--save", str(model)]
     assert main(argv) == 0
     res = json.loads(out.read_text())
     keys = {"algorithm", "sigma", "timesteps", "wall_s", "success_rate", "success_ci95"}
@@ -116,7 +116,7 @@ def test_the_ppo_example_is_reproducible_in_timesteps(tmp_path):
     for i in range(2):
         out = tmp_path / f"r{i}.json"
         argv = ["--timesteps", "16384", "--envs", "8", "--check-every", "2", "--seed", "3"]
-        assert main([*argv, "--json", str(out), "--save", str(tmp_path / f"m{i}.zip")]) == 0
+        assert main([*argv, "--out", str(out), "--save", str(tmp_path / f"m{i}.zip")]) == 0
         outs.append(out.read_text())
     assert outs[0] == outs[1] and "wall_s" not in outs[0]
 
@@ -128,7 +128,7 @@ def test_the_ppo_example_refuses_bad_input_and_writes_nothing(tmp_path, bad, cap
     from examples.sb3_ppo import main
 
     out = tmp_path / "x.json"
-    assert main([*bad, "--json", str(out), "--save", str(tmp_path / "m" / "a.zip")]) == 2
+    assert main([*bad, "--out", str(out), "--save", str(tmp_path / "m" / "a.zip")]) == 2
     assert "sb3_ppo: error:" in capsys.readouterr().out
     assert list(tmp_path.iterdir()) == []
 

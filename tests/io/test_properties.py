@@ -223,11 +223,11 @@ def test_mutated_or_truncated_scenario_files_through_the_cli(
             str(tmp / "s.toml"),
             "--sigma",
             "0.05",
-            "--trajectories",
+            "--vehicles",
             "5",
             "--duration",
             "0.5",
-            "--json",
+            "--out",
             str(out),
             "--quiet",
         ]

@@ -103,8 +103,8 @@ def test_wiring_round_trips_through_json_and_is_checked():
 
 
 def test_the_cli_takes_a_wiring_and_refuses_it_on_sde(capsys):
-    argv = ["evaluate", "--sigma", "0.02", "--trajectories", "50", "--wiring", "contralateral"]
-    assert main([*argv, "--start=-2.8,1.2,0", "--quiet"]) == 0
+    argv = ["evaluate", "--sigma", "0.02", "--vehicles", "50", "--wiring", "contralateral"]
+    assert main([*argv, "--start", "-2.8", "1.2", "0", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["controller"]["wiring"] == "contralateral"
     assert main([*argv, "--backend", "sde", "--quiet"]) == 2
     assert "ipsilateral" in capsys.readouterr().err

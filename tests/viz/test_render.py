@@ -278,7 +278,7 @@ def test_with_noise_the_vehicles_of_a_frame_spread_out(tmp_path):
         (["--every", "0"], "--every must be >= 1"),
         (["--sigma", "-1"], "--sigma must be >= 0"),
         (["--duration", "0"], "--duration must be a positive number"),
-        (["--start=1,2"], "--start must be X,Y,THETA"),
+        (["--start", "1", "2"], "--start: expected 3 arguments"),
     ],
 )
 def test_render_choices_are_checked_before_anything_is_written(tmp_path, capsys, extra, fragment):

@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from bvphys.cli.args import add_trajectories, check_file_out, count, positive, seed_of, sigma_range
+from bvphys.cli.args import (
+    add_out_file,
+    add_vehicles,
+    check_file_out,
+    count,
+    positive,
+    seed_of,
+    sigma_range,
+)
 
 NAME = "baseline"
 HELP = "grid search of the best line F = a (4 - s)"
@@ -21,11 +28,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--a", type=float, nargs="+", help="grid of a (default 0.1 ... 1.0)")
     p.add_argument("--duration", type=float, nargs="+", default=[8.0, 20.0], help="default: 8 20")
-    add_trajectories(p, 4000, "Table I vehicles", "trajectories")
+    add_vehicles(p, 4000, "Table I vehicles per sigma and a", "trajectories")
     p.add_argument(
-        "--trials", type=int, default=2000, help="Table II trials (default: %(default)s)"
+        "--table2-vehicles",
+        dest="trials",
+        metavar="N",
+        type=int,
+        default=2000,
+        help="Table II vehicles per sigma and a (default: %(default)s)",
     )
-    p.add_argument("--json", type=Path, help="also write the results here (atomically)")
+    add_out_file(p, "the results as JSON")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -40,9 +52,9 @@ def main(args: argparse.Namespace) -> int:
         positive("--a", a)
     for d in args.duration:
         positive("--duration", d)
-    count("--trajectories", args.trajectories)
-    count("--trials", args.trials)
-    check_file_out("--json", args.json)
+    count("--vehicles", args.trajectories)
+    count("--table2-vehicles", args.trials)
+    check_file_out("--out", args.out)
     grid = args.a or list(DEFAULT_GRID)
     results = []
     for i, sigma in enumerate(args.sigma):
@@ -72,6 +84,6 @@ def main(args: argparse.Namespace) -> int:
         best = ", ".join(f"{k}: a = {v['a']:g}" for k, v in g["best"].items())
         title = f"line F = a (4 - s), sigma = {sigma:g}"
         print(Table(title, cols, rows, f"best: {best}").format())
-    if args.json:  # one grid search per sigma, in the order given
-        write_json(args.json, {"seed": seed, "results": results})
+    if args.out:  # one grid search per sigma, in the order given
+        write_json(args.out, {"seed": seed, "results": results})
     return 0

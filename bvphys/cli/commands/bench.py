@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from bvphys.cli.args import check_file_out, count, seed_of, threads
+from bvphys.cli.args import add_out_file, check_file_out, count, seed_of, threads
 from bvphys.model.params import MAX_BATCH
 
 NAME = "bench"
@@ -17,7 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--threads", type=int, default=2, help="threads for the threaded column (default: 2)"
     )
-    p.add_argument("--json", type=Path, help="also write the figures here (atomically)")
+    add_out_file(p, "the figures as JSON")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -28,10 +27,10 @@ def main(args: argparse.Namespace) -> int:
     for b in args.batch:
         count("--batch", b, MAX_BATCH)
     threads("--threads", args.threads)
-    check_file_out("--json", args.json)
+    check_file_out("--out", args.out)
     rows = measure(tuple(args.batch), args.threads)
     for line in table(tuple(args.batch), args.threads, rows):
         print(line, flush=True)
-    if args.json:
-        write_json(args.json, {"unit": "vehicle-steps per second", "rows": rows})
+    if args.out:
+        write_json(args.out, {"unit": "vehicle-steps per second", "rows": rows})
     return 0

@@ -11,7 +11,9 @@ from typing import Any
 import numpy as np
 
 from bvphys.cli.args import (
-    add_trajectories,
+    add_out_file,
+    add_start,
+    add_vehicles,
     check_file_out,
     count,
     non_negative,
@@ -51,14 +53,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         required=True,
         help="noise intensity; repeat or give several",
     )
-    p.add_argument(
-        "--start",
-        default="-2.8,0,0",
-        help="start pose X,Y,THETA (default -2.8,0,0); write --start=-2.8,1.2,0 when X is negative",
-    )
-    add_trajectories(p, 4000, "vehicles per sigma", "trajectories")
+    add_start(p, "-2.8 0 0")
+    add_vehicles(p, 4000, "vehicles per sigma", "trajectories")
     p.add_argument("--duration", type=float, default=8.0, help="time units (default 8)")
-    p.add_argument("--h", type=float, default=0.05, help="time step (default 0.05)")
+    p.add_argument("--dt", dest="h", type=float, default=0.05, help="time step h (default 0.05)")
     p.add_argument(
         "--threshold",
         type=float,
@@ -72,7 +70,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="simulator (default: %(default)s)",
     )
     p.add_argument("--scenario", help="take the world (stimulus, vehicle, noise form) from it")
-    p.add_argument("--json", type=Path, help="also write the JSON here (atomically)")
+    add_out_file(p, "the JSON")
     p.add_argument(
         "--threads",
         type=int,
@@ -92,20 +90,20 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.model.world import World
     from bvphys.sim.rollout import fit_body
 
-    start = parse_start(args.start)
+    start = parse_start(args.start) if args.start is not None else (-2.8, 0.0, 0.0)
     sigmas = [s for group in args.sigma for s in group]
     sigma_range("--sigma", sigmas)
-    count("--trajectories", args.trajectories)
+    count("--vehicles", args.trajectories)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise BvphysError(f"--duration must be > 0, got {args.duration}")
     if not (math.isfinite(args.h) and 0 < args.h <= args.duration):
         raise BvphysError(
-            f"--h must be > 0 and no longer than the run (--duration {args.duration:g}), "
+            f"--dt must be > 0 and no longer than the run (--duration {args.duration:g}), "
             f"got {args.h}"
         )
     threads("--threads", args.threads)
     non_negative("--threshold", args.threshold)
-    check_file_out("--json", args.json)
+    check_file_out("--out", args.out)
     world = load_scenario(args.scenario).world if args.scenario else World()
     controller = chosen_controller(args.controller, args.weights, args.wiring, world)
     world = fit_body(world, controller)  # the body it was made for, or a refusal
@@ -138,9 +136,9 @@ def main(args: argparse.Namespace) -> int:
         "results": rows,
     }
     text = to_json_text(doc)
-    if args.json:
-        remove_stale(args.json)
-        with atomic_open(args.json) as fh:
+    if args.out:
+        remove_stale(args.out)
+        with atomic_open(args.out) as fh:
             fh.write(text)
     sys.stdout.write(text)
     return 0

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from bvphys.cli.args import (
     MAX_VEHICLES,
-    add_trajectories,
+    add_vehicles,
     at_least,
     check_file_out,
     count,
@@ -24,7 +24,7 @@ HELP = "render a rollout to a GIF, an MP4 or PNG frames"
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario .toml file or built-in name")
     p.add_argument("--out", required=True, help="FILE.gif, FILE.mp4 or DIR/ (PNG frames)")
-    add_trajectories(p, 20, "vehicles per panel", "vehicles")
+    add_vehicles(p, 20, "vehicles per panel", "vehicles")
     p.add_argument(
         "--fps", type=float, default=20.0, help="frames per second (default: %(default)s)"
     )
@@ -52,7 +52,7 @@ def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = Path(args.out)
     output_kind(out)  # a known extension, or a directory for PNG frames
-    count("--trajectories", args.vehicles, MAX_VEHICLES)
+    count("--vehicles", args.vehicles, MAX_VEHICLES)
     positive("--fps", args.fps)
     at_least("--every", args.every)
     size = size_of(args.size)

@@ -64,13 +64,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _training_scenario(name: str) -> Scenario:
+    """The scenario ``train`` was given, refused unless it says how to train
+    (a ``[training]`` table): a table or figure scenario is not trained at sigma 0 by
+    default without a word."""
+    from bvphys.io.scenario import load_scenario
+
+    scenario = load_scenario(name)
+    if "training" not in scenario.raw:
+        raise BvphysError(
+            f"{name} is not a training scenario (it has no [training] table): give one such "
+            "as train/sigma_0.08, or --rung for the ladder"
+        )
+    return scenario
+
+
 def main(args: argparse.Namespace) -> int:
     from bvphys.analysis.equilibrium import equilibrium
     from bvphys.experiments.cost import training_cost
     from bvphys.io.budget import check
     from bvphys.io.files import check_writable_dir
     from bvphys.io.rundir import run_dir
-    from bvphys.io.scenario import load_scenario
     from bvphys.io.training import override
     from bvphys.learn.trainer import Trainer
     from bvphys.model.protocol import has
@@ -93,14 +107,14 @@ def main(args: argparse.Namespace) -> int:
         scenario, params = trainer.scenario, trainer.params
     elif args.resume is not None:
         seed = seed_of(args)
-        scenario = load_scenario(args.scenario)
+        scenario = _training_scenario(args.scenario)
         params = override(scenario.training_for(args.preset), **training_overrides(args))
         out = Path(args.resume)
         trainer = Trainer(scenario, params, seed, out, _start(args, scenario))
         trainer.load()  # refuses a missing, corrupt or foreign checkpoint
     else:
         seed = seed_of(args)
-        scenario = load_scenario(args.scenario)
+        scenario = _training_scenario(args.scenario)
         params = override(scenario.training_for(args.preset), **training_overrides(args))
         start = _start(args, scenario)
         out = Path(args.out or Path("results") / "train" / scenario.name)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from bvphys.cli.args import MAX_VEHICLES, add_trajectories, at_least, count, seed_of, size_of
+from bvphys.cli.args import MAX_VEHICLES, add_vehicles, at_least, count, seed_of, size_of
 from bvphys.cli.showing import add_what_to_show, controller_cache, setup_from
 
 NAME = "view"
@@ -13,7 +13,7 @@ HELP = "a live window (keys: space, right, +/-, up/down, t, r, q)"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario .toml file or built-in name")
-    add_trajectories(p, 20, "vehicles per panel", "vehicles")
+    add_vehicles(p, 20, "vehicles per panel", "vehicles")
     p.add_argument(
         "--size", default="800x700", help="WIDTHxHEIGHT in pixels (default: %(default)s)"
     )
@@ -28,7 +28,7 @@ def main(args: argparse.Namespace) -> int:
 
     seed = seed_of(args)
     scenario = load_scenario(args.scenario)
-    count("--trajectories", args.vehicles, MAX_VEHICLES)
+    count("--vehicles", args.vehicles, MAX_VEHICLES)
     at_least("--frames", args.frames)
     size = size_of(args.size)
     st = setup_from(args, scenario, seed, controller_cache())
