@@ -2,6 +2,8 @@ site_name: bvphys
 site_description: Simulate, train and analyse stochastic Braitenberg vehicles
 docs_dir: docs
 strict: true
+exclude_docs: |
+  gen_pages.py
 theme:
   name: material
   features:
@@ -10,23 +12,43 @@ theme:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
-  - The model: model.md
-  - Bring your own vehicle: controllers.md
-  - Reliability: reliability.md
+  - Concepts:
+      - The model: model.md
+      - The backends: backends.md
+      - Bring your own vehicle: controllers.md
+      - The ladder to the information limit: research/ladder.md
   - Tutorials:
       - Reproduce the paper: tutorials/reproduce.md
       - Train a controller: tutorials/train.md
       - Compare controllers: tutorials/compare.md
-      - The ladder to the information limit: tutorials/ladder.md
+      - Climb the ladder: tutorials/ladder.md
       - RL with Stable-Baselines3: tutorials/rl.md
-  - The kernels and the reference: kernels.md
-  - Mutation testing: mutation.md
-  - API reference:
-      - bvphys: reference/bvphys.md
-      - Simulation (one state, one step): reference/sim.md
-      - Controllers and the model: reference/model.md
-      - Learning: reference/learn.md
-      - Environments: reference/envs.md
+  - Reference:
+      - Command line (every option): cli.md
+      - The commands in practice: commands.md
+      - Scenario files: scenarios.md
+      - Scenario files (every key): scenario-files.md
+      - What a run writes: outputs.md
+      - API:
+          - bvphys: reference/bvphys.md
+          - Simulation (one state, one step): reference/sim.md
+          - Controllers and the model: reference/model.md
+          - Learning: reference/learn.md
+          - Environments: reference/envs.md
+  - Research:
+      - The paper reproduced: research/paper.md
+      - Learning: research/learning.md
+      - The frontier of any F(s): research/frontier.md
+      - The clipping gap: research/clipping-gap.md
+      - Beyond the paper: research/beyond.md
+      - Methods on equal budgets: research/methods.md
+  - Gymnasium and Stable-Baselines3: gymnasium.md
+  - Performance: performance.md
+  - Reliability: reliability.md
+  - Contributing:
+      - Development: contributing.md
+      - The kernels and the reference: kernels.md
+      - Mutation testing: mutation.md
 markdown_extensions:
   - admonition
   - pymdownx.highlight
@@ -35,6 +57,9 @@ markdown_extensions:
       permalink: true
 plugins:
   - search
+  - gen-files:
+      scripts:
+        - docs/gen_pages.py
   - mkdocstrings:
       handlers:
         python:

@@ -18,30 +18,30 @@ subpackages, each importing only those below it (checked by ``lint-imports``)::
 
 Main entry points:
 
-* :func:`simulate` — one interface over the ``kinematic``, ``sde`` and ``physics``
-  backends, returning a :class:`Rollout` (batch-first: poses ``(K, B, 3)`` at the kept
-  steps, :class:`SaveAt`) and the final :class:`SimState` (``simulate(...,
+* `simulate` — one interface over the ``kinematic``, ``sde`` and ``physics``
+  backends, returning a `Rollout` (batch-first: poses ``(K, B, 3)`` at the kept
+  steps, `SaveAt`) and the final `SimState` (``simulate(...,
   state=roll.state)`` continues the run).
-* :class:`Controller` — the protocol a controller implements (``init``, ``act``), with
-  the capabilities a class may add (:mod:`bvphys.model.protocol`); the kinds by name
-  (:mod:`bvphys.model.registry`: built-ins, ``package.module:Class``, entry points).
-* :func:`make_backend` and :class:`RunSpec` — a backend's pure ``init`` / ``step`` over
-  a :class:`SimState`, for loops of your own (the live viewer is one).
-* :class:`World`, :class:`Stimulus`, :class:`VehicleParams`, :class:`NoiseParams` —
+* `Controller` — the protocol a controller implements (``init``, ``act``), with
+  the capabilities a class may add (`bvphys.model.protocol`); the kinds by name
+  (`bvphys.model.registry`: built-ins, ``package.module:Class``, entry points).
+* `make_backend` and `RunSpec` — a backend's pure ``init`` / ``step`` over
+  a `SimState`, for loops of your own (the live viewer is one).
+* `World`, `Stimulus`, `VehicleParams`, `NoiseParams` —
   the model as frozen dataclasses.
-* :class:`LinearController` (the naive line ``F(s) = 4 - s``) and
-  :class:`RBFController` (eq. 6).
-* :func:`load_scenario` — a TOML scenario (a path or a built-in name).
-* :func:`evaluate` — Table I / Table II figures of a controller, as an
-  :class:`Evaluation` of :class:`SigmaResult` rows (``to_dict()``, ``table()``).
-* :class:`Trainer` — SPSA (eqs. 8-9) + Adam (eq. 10) or CMA-ES on the return (eqs. 7,
-  11), with its settings :class:`TrainParams` (:func:`train_params` merges a preset and
-  a ``[training]`` table; the optimisers' own :class:`SpsaSettings`,
-  :class:`CmaesSettings`); the RBF, or any controller that declares ``theta``.
-* :class:`SensorFilter` — beyond the paper: a low-pass filter of the readings any
-  controller may carry (``filter=``); :func:`filtered_moments`, the 5-D moment equations.
-* The ladder (beyond the paper): :class:`SteerController` (decoupled speed and
-  steering, optionally on two timescales) and :class:`BayesSeeker` (a grid posterior
+* `LinearController` (the naive line ``F(s) = 4 - s``) and
+  `RBFController` (eq. 6).
+* `load_scenario` — a TOML scenario (a path or a built-in name).
+* `evaluate` — Table I / Table II figures of a controller, as an
+  `Evaluation` of `SigmaResult` rows (``to_dict()``, ``table()``).
+* `Trainer` — SPSA (eqs. 8-9) + Adam (eq. 10) or CMA-ES on the return (eqs. 7,
+  11), with its settings `TrainParams` (`train_params` merges a preset and
+  a ``[training]`` table; the optimisers' own `SpsaSettings`,
+  `CmaesSettings`); the RBF, or any controller that declares ``theta``.
+* `SensorFilter` — beyond the paper: a low-pass filter of the readings any
+  controller may carry (``filter=``); `filtered_moments`, the 5-D moment equations.
+* The ladder (beyond the paper): `SteerController` (decoupled speed and
+  steering, optionally on two timescales) and `BayesSeeker` (a grid posterior
   over the source: the reference for what the sensors know).
 
 Glossary (one name per concept):
@@ -51,7 +51,7 @@ pose                ``(x, y, theta)``: position (length units) and heading (radi
 readings            the two noisy sensor readings ``(left, right)`` (stimulus units)
 wheels              the commanded wheel speeds ``(left, right)`` (speed units); the body
                     clips them to ``[0, v_max]``
-controller          an object with ``init`` / ``act`` (:class:`Controller`); its
+controller          an object with ``init`` / ``act`` (`Controller`); its
                     *parameters* are its frozen fields
 controller state    what a controller carries from one step to the next (its own type:
                     a filter's ``FilterState``, the seeker's ``SeekerState``);
@@ -62,14 +62,14 @@ capability          an optional part of the protocol a class declares by having 
 kind                a controller's name in the registry (``naive``, ``rbf``, ...)
 body                what senses and moves: the kinematic unicycle or the physics
                     backend's rigid bodies
-backend             a simulator behind :func:`make_backend`: ``kinematic``, ``sde``,
+backend             a simulator behind `make_backend`: ``kinematic``, ``sde``,
                     ``physics``
 engine              the compute path: ``numpy`` (the reference), ``compiled`` (numba),
                     ``auto`` (compiled where it applies)
 twin                compiled code held to its numpy reference at 1e-9 (the block kernels,
                     the seeker's actor)
 space               the physics backend's pymunk bodies of one run (``SimState.space``)
-run                 one :func:`simulate` call; its ``duration`` (time units), step ``h``
+run                 one `simulate` call; its ``duration`` (time units), step ``h``
 RunSpec             a run's constants; a sweep's training job is a ``SweepRun``
 horizon             the longest time a physics run's collision lanes are laid out for
 t_f                 a training or environment episode's length (the paper's symbol)

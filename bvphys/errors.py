@@ -1,6 +1,6 @@
 """The one exception type for bad user input.
 
-The CLI turns a :class:`BvphysError` into a single line on stderr and exit code 2;
+The CLI turns a `BvphysError` into a single line on stderr and exit code 2;
 anything else is a bug and keeps its traceback.
 """
 

@@ -1,10 +1,10 @@
 """Equilibrium analysis of a learnt connection function (Fig. 2).
 
 The vehicle comes to rest where its wheels stop: at the first stimulus value, going up
-from far away (low s), where ``F(s) = 0``. :func:`equilibrium` scans ``[s_lo, s_hi]`` for
+from far away (low s), where ``F(s) = 0``. `equilibrium` scans ``[s_lo, s_hi]`` for
 the first sign change from positive to non-positive, refines the zero by
 Newton–Raphson from the bracket's midpoint (the paper's method), and falls back to
-Brent's method (:func:`scipy.optimize.brentq`) if a Newton step leaves the bracket or
+Brent's method (`scipy.optimize.brentq`) if a Newton step leaves the bracket or
 stalls. When F has no zero in range the result says so (``method = "none"``) and
 ``s`` is None.
 """

@@ -16,9 +16,9 @@ poses we report
   had its heading more than 90 degrees off the source.
 
 All sigmas run as one batch, so an 11-sigma table costs one pass, and each is one run
-that keeps its trailing ``stay_window`` (:class:`~bvphys.sim.saveat.SaveAt`);
-:func:`evaluate_times` gives the figures at several times of one run (success at 8 s
-and 20 s), from :func:`arrivals`, the one routine for success and arrival at several
+that keeps its trailing ``stay_window`` (`SaveAt`);
+`evaluate_times` gives the figures at several times of one run (success at 8 s
+and 20 s), from `arrivals`, the one routine for success and arrival at several
 times that every experiment uses.
 """
 
@@ -95,7 +95,7 @@ def _stayed(window_min: FloatArray, threshold: float) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class Arrivals:
-    """Where B vehicles are at J times of one run (:func:`arrivals`).
+    """Where B vehicles are at J times of one run (`arrivals`).
 
     Attributes:
         times: ``(J,)`` the times (time units).
@@ -141,7 +141,7 @@ def arrivals(
     state: SimState | None = None,
     **kw: Any,
 ) -> Arrivals:
-    """One run of B vehicles (as :func:`simulate` takes them, ``kw`` its options) to the
+    """One run of B vehicles (as `simulate` takes them, ``kw`` its options) to the
     last of ``times`` (time units), keeping the poses at each time and every step of the
     ``window`` before it (clipped at the run's start): the poses, the least true
     stimulus over each window, and ``fn`` of the controller state at each time."""
@@ -166,9 +166,9 @@ def arrivals(
 
 @dataclass(frozen=True)
 class SigmaResult:
-    """Table I / II figures of one controller at one sigma (:func:`evaluate`'s rows).
+    """Table I / II figures of one controller at one sigma (`evaluate`'s rows).
 
-    Dict-style access (``row["success_rate"]``) and :meth:`to_dict` (the JSON form) give
+    Dict-style access (``row["success_rate"]``) and `to_dict` (the JSON form) give
     the same fields.
 
     Attributes:
@@ -222,9 +222,9 @@ _ROW_FIELDS = frozenset(f.name for f in fields(SigmaResult))
 
 @dataclass(frozen=True)
 class Evaluation(Sequence[SigmaResult]):
-    """What :func:`evaluate` returns: one :class:`SigmaResult` per sigma, in order (a
-    sequence: ``result[0]``, ``len(result)``, iteration), with :meth:`to_dict` (the JSON
-    form: a list of dicts) and :meth:`table` (a text table)."""
+    """What `evaluate` returns: one `SigmaResult` per sigma, in order (a
+    sequence: ``result[0]``, ``len(result)``, iteration), with `to_dict` (the JSON
+    form: a list of dicts) and `table` (a text table)."""
 
     rows: tuple[SigmaResult, ...]
 
@@ -280,10 +280,10 @@ def evaluate(
     ``rng`` (a Generator, or anything ``np.random.default_rng`` takes) (``threads`` for
     the compiled kernels; the numbers do not depend on it; ``stay_window`` for the
     arrived-and-stayed rate, time units; ``engine`` as in
-    :func:`bvphys.sim.rollout.simulate`).
+    `bvphys.sim.rollout.simulate`).
 
-    Returns an :class:`Evaluation`: one :class:`SigmaResult` per sigma (see
-    :func:`summarize` for the figures).
+    Returns an `Evaluation`: one `SigmaResult` per sigma (see
+    `summarize` for the figures).
     """
     return evaluate_times(
         world,
@@ -318,8 +318,8 @@ def evaluate_times(
     stay_window: float = STAY_WINDOW,
     engine: str = "auto",
 ) -> tuple[Evaluation, ...]:
-    """:func:`evaluate` at each of ``durations`` (time units) of one run: one
-    :class:`Evaluation` per duration, the later ones continuing the earlier (success
+    """`evaluate` at each of ``durations`` (time units) of one run: one
+    `Evaluation` per duration, the later ones continuing the earlier (success
     at 8 s and at 20 s of the same vehicles)."""
     if trajectories < 1:
         raise BvphysError(f"trajectories must be >= 1, got {trajectories}")
@@ -378,8 +378,8 @@ def evaluate_tables(
     ss: RNGLike,
     backend: str = "kinematic",
 ) -> tuple[Evaluation, Evaluation]:
-    """Table I (``trajectories`` from :data:`TABLE1_START`) and Table II (``trials`` from
-    :data:`TABLE2_START`) figures per sigma, each with its own child stream of ``ss``
+    """Table I (``trajectories`` from `TABLE1_START`) and Table II (``trials`` from
+    `TABLE2_START`) figures per sigma, each with its own child stream of ``ss``
     (anything ``np.random.default_rng`` takes: a SeedSequence, an int, a Generator)."""
     s1, s2 = as_generator(ss).spawn(2)
     t1 = evaluate(

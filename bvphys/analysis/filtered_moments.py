@@ -1,7 +1,7 @@
 """Moments of the 5-D SDE of a vehicle with a sensor filter (beyond the paper).
 
 State ``z = (x, y, theta, q_l, q_r)``: the pose and the two filtered readings
-(:mod:`bvphys.sim.sde`):
+(`bvphys.sim.sde`):
 
     dx = v cos(theta) dt,  dy = v sin(theta) dt,  dtheta = omega dt,
     dq_i = (S(x_i) - q_i) / tau dt + sigma g(S(x_i)) / tau dW_i,
@@ -112,7 +112,7 @@ def filtered_moments(
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Mean and covariance of ``(x, y, theta, q_l, q_r)`` from ``pose0 (3,)`` with a
     settled filter of time constant ``tau`` (seconds); see the module docstring.
-    ``order=2`` (default) adds the curvature correction :func:`curvature` to the mean
+    ``order=2`` (default) adds the curvature correction `curvature` to the mean
     (Gaussian closure): the x mean of a vehicle whose heading spreads is a second-order
     effect (``E cos(theta) ~ 1 - P_theta_theta / 2``).
 

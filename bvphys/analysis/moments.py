@@ -4,10 +4,10 @@ Linearising the closed-loop SDE about its mean ``m(t)`` (MODEL.md):
 
     dm/dt = f(m),    dP/dt = J P + P J^T + G G^T,
 
-``f`` the drift and ``G (3, 2)`` the diffusion of :func:`bvphys.model.sde.vehicle_coefficients`,
+``f`` the drift and ``G (3, 2)`` the diffusion of `bvphys.model.sde.vehicle_coefficients`,
 ``J = df/dy`` its Jacobian (analytic, below). Two integrators:
 
-* ``method="ode"`` — the continuous equations with :func:`scipy.integrate.solve_ivp`
+* ``method="ode"`` — the continuous equations with `scipy.integrate.solve_ivp`
   (RK45, tight tolerances), sampled every ``h``. At sigma = 0 the mean is the noise-free
   trajectory, the red dashed line of Fig. 4.
 * ``method="discrete"`` — the same approximation of the Euler–Maruyama scheme with step

@@ -1,13 +1,13 @@
 """The statistics every experiment shares: binomial intervals, standard errors, verdicts.
 
-* :func:`wilson_interval` — the Wilson score interval of a binomial proportion
+* `wilson_interval` — the Wilson score interval of a binomial proportion
   (scipy's ``binomtest(...).proportion_ci(method="wilson")``);
-* :func:`binomial_se` — ``sqrt(p (1 - p) / n)``, the standard error of a rate;
-* :func:`paired_se` — the standard error of ``mean(a) - mean(b)`` when both ran on the
+* `binomial_se` — ``sqrt(p (1 - p) / n)``, the standard error of a rate;
+* `paired_se` — the standard error of ``mean(a) - mean(b)`` when both ran on the
   same draws (per-trajectory outcomes, equal counts): ``sd(a - b) / sqrt(n)``, which
-  common random numbers make small; :func:`unpaired_se` when they did not;
-* :func:`verdict` — ``above`` / ``below`` / ``within``: a difference beyond ``z``
-  standard errors either way (:data:`VERDICT_Z` = 2: a two-sided false alarm of about
+  common random numbers make small; `unpaired_se` when they did not;
+* `verdict` — ``above`` / ``below`` / ``within``: a difference beyond ``z``
+  standard errors either way (`VERDICT_Z` = 2: a two-sided false alarm of about
   4.6% per verdict under a normal error).
 """
 

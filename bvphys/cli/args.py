@@ -1,5 +1,5 @@
 """Argument helpers shared by the command modules and the parser: the option validators
-(thin wrappers of the one set in :mod:`bvphys.model.params`, taking None for an option
+(thin wrappers of the one set in `bvphys.model.params`, taking None for an option
 not given), ``--seed`` / ``--quiet``, the training overrides and the scheduler check."""
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def plain(text: str | None) -> str | None:
 
 
 class Parser(argparse.ArgumentParser):
-    r"""An ``ArgumentParser`` whose usage errors become one-line :class:`BvphysError`\ s,
+    r"""An ``ArgumentParser`` whose usage errors become one-line `BvphysError`s,
     and that takes each option by its one full name (no abbreviations: ``--h`` is not
     ``--help``)."""
 
@@ -79,7 +79,7 @@ MAX_PIXELS = 8192
 
 
 def size_of(text: str) -> tuple[int, int]:
-    """``"WIDTHxHEIGHT"`` -> two pixel counts (16 to :data:`MAX_PIXELS` each)."""
+    """``"WIDTHxHEIGHT"`` -> two pixel counts (16 to `MAX_PIXELS` each)."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:

@@ -1,20 +1,16 @@
-"""The ``bvphys`` command line: :func:`main`.
+"""The ``bvphys`` command line: `main`.
 
 Every failure is one line on stderr (``bvphys: error: ...``), no traceback, and an exit
 code that says whose it is:
 
-=====  ======================================================================
-code   meaning
-=====  ======================================================================
-0      done
-1      the environment failed: the disk is full or read-only, a permission, out of
-       memory, a worker lost; or bvphys itself (an internal error: please report it)
-2      bad input: an option, a scenario, a file; nothing was created
-130    interrupted (Ctrl-C)
-=====  ======================================================================
+- `0`: done
+- `1`: the environment failed: the disk is full or read-only, a permission, out of memory, a
+  worker lost; or bvphys itself (an internal error: please report it)
+- `2`: bad input: an option, a scenario, a file; nothing was created
+- `130`: interrupted (Ctrl-C)
 
 ``BVPHYS_TRACEBACK=1`` shows the traceback of an unexpected error instead. Results are
-committed as one unit (:mod:`bvphys.io.rundir`).
+committed as one unit (`bvphys.io.rundir`).
 """
 
 from __future__ import annotations

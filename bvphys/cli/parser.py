@@ -1,5 +1,5 @@
 """The ``bvphys`` argument parser, assembled from the command modules' registry
-(:data:`bvphys.cli.commands.COMMANDS`): each command adds its own options; ``--seed``
+(`bvphys.cli.commands.COMMANDS`): each command adds its own options; ``--seed``
 and ``--quiet`` are on every one."""
 
 from __future__ import annotations

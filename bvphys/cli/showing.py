@@ -1,4 +1,4 @@
-"""What ``render`` and ``view`` show: their shared options and the :class:`Setup` built
+"""What ``render`` and ``view`` show: their shared options and the `Setup` built
 from them over a scenario's defaults."""
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     one), sigma (``--sigma``, else the scenario's ``[noise] sigma`` when it sets one, else
     its first experiment sigma), ``--start``, ``--duration``, ``--backend``. Names are
     a scenario controller (trained into ``cache`` if it must be) or a kind of
-    :mod:`bvphys.model.registry` (with ``--weights`` where it needs parameters). Every
+    `bvphys.model.registry` (with ``--weights`` where it needs parameters). Every
     input is checked before anything is trained."""
     from bvphys.experiments.common import RunContext, get_controller
     from bvphys.model import registry

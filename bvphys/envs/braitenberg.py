@@ -1,6 +1,6 @@
 """Gymnasium environments of the stochastic Braitenberg vehicle 3a.
 
-:class:`BraitenbergEnv` (one vehicle) and :class:`BraitenbergVectorEnv` (a batch stepped
+`BraitenbergEnv` (one vehicle) and `BraitenbergVectorEnv` (a batch stepped
 as one array, no Python loop over sub-environments), registered as
 ``bvphys/Braitenberg3a-v0`` (``gym.make`` / ``gym.make_vec``).
 
@@ -32,14 +32,14 @@ with its termination, creeping straight on earns more than reaching the source.
   function.
 - ``action_mode="speeds"``, shape (2,), ``Box(0, v_max, float64)``: the wheel speeds
   themselves, where a controller plugs in exactly (its policy adapter,
-  :func:`bvphys.envs.evaluation.controller_policy`).
+  `bvphys.envs.evaluation.controller_policy`).
 
 Why ``unicycle`` by default: independent exploration noise on two wheels 0.045 apart
 turns the vehicle by about 2 rad per step, so a Gaussian policy on wheels can only hold
 a straight line with both wheels saturated.
 
 An action outside the space, of the wrong shape, or not finite raises
-:class:`InvalidActionError`, which is both Gymnasium's ``gymnasium.error.InvalidAction``
+`InvalidActionError`, which is both Gymnasium's ``gymnasium.error.InvalidAction``
 and a ``ValueError`` (no silent clipping).
 
 ## Observation space
@@ -48,7 +48,7 @@ and a ``ValueError`` (no silent clipping).
 the peak), ``d = 5 (s~_l - s~_r)`` (the scaled left-right difference), then with
 ``time_left=True`` (default) the fraction of the episode left in ``[0, 1]``, then with
 ``include_pose=True`` the true pose relative to the source ``(x, y, theta / pi)``. The
-readings ``s~`` are low-pass filtered (:mod:`bvphys.model.filters`) with ``filter_tau``
+readings ``s~`` are low-pass filtered (`bvphys.model.filters`) with ``filter_tau``
 (default 0.5 s for ``reach``, raw readings for ``paper``; ``filter_start="settled"``).
 Values are clipped to ``+-100`` (never reached at the noise levels accepted).
 
@@ -67,9 +67,9 @@ S >= 3.3, Table II). The vector env gives arrays and the ``_is_success`` mask.
 
 ## The loop
 
-The environment runs the simulators' closed loop (:mod:`bvphys.sim.loop`) with its
+The environment runs the simulators' closed loop (`bvphys.sim.loop`) with its
 agent at the action seam: the same bodies, the same accounting, and the same step noise
-as ``simulate`` from the same seed (:mod:`bvphys.envs.core`), so the first episode of a
+as ``simulate`` from the same seed (`bvphys.envs.core`), so the first episode of a
 policy that acts as a controller does is ``simulate``'s trajectory, bit for bit.
 ``env.loop`` is that loop (its float64 readings and episode starts).
 
@@ -93,11 +93,11 @@ autoreset: reset ended sub-environments with ``reset(options={"reset_mask": mask
 stepping one that ended is refused). Every info key has its ``_key`` mask.
 
 **Seeds, as Gymnasium's SyncVectorEnv.** Each vehicle draws its own counter-based random
-streams (:mod:`bvphys.model.philox`) keyed by its seed: with ``reset(seed=[s_0, ...])``
+streams (`bvphys.model.philox`) keyed by its seed: with ``reset(seed=[s_0, ...])``
 (one per sub-environment) or ``reset(seed=s)`` (sub-environment i gets ``s + i``),
 sub-environment i is the single environment reset with its seed, episode for episode
 through its autoresets (tested against ``SyncVectorEnv``). ``render()`` tiles the first
-:data:`RENDER_TILES` sub-environments. :meth:`BraitenbergVectorEnv.set_attr` changes a
+`RENDER_TILES` sub-environments. `BraitenbergVectorEnv.set_attr` changes a
 running setting (a noise curriculum).
 
 The same seed gives the same episodes, bit for bit.
@@ -142,7 +142,7 @@ class InvalidActionError(gym.error.InvalidAction, ValueError):
 
 
 def _check_action(space: Any, action: Any, shape: tuple[int, ...] | None) -> NDArray[Any]:
-    """The action as an array of ``shape``; raises :class:`InvalidActionError` if its
+    """The action as an array of ``shape``; raises `InvalidActionError` if its
     shape is wrong or an entry is not finite or outside ``space`` (no silent clipping)."""
     a = np.asarray(action)
     if a.shape != shape:
@@ -156,7 +156,7 @@ def _check_action(space: Any, action: Any, shape: tuple[int, ...] | None) -> NDA
 
 class _Frames:
     """The render state of the drawn vehicles (the first ``lanes`` of the batch): a lazily
-    made renderer per tile and each vehicle's trail; :meth:`draw` tiles them in a grid."""
+    made renderer per tile and each vehicle's trail; `draw` tiles them in a grid."""
 
     def __init__(self, params: EnvParams, render_mode: str | None, lanes: int = 1) -> None:
         if render_mode not in (None, "rgb_array"):
@@ -258,9 +258,9 @@ class BraitenbergEnv(gym.Env[ObsArray, ObsArray]):
 
     @property
     def loop(self) -> Batch:
-        """The closed loop the environment runs (:class:`~bvphys.envs.core.Batch`, one
-        vehicle): its float64 readings, episode starts and :meth:`~Batch.start_of`, what a
-        controller's policy adapter reads (:func:`bvphys.envs.evaluation.controller_policy`)."""
+        """The closed loop the environment runs (`Batch`, one
+        vehicle): its float64 readings, episode starts and `start_of`, what a
+        controller's policy adapter reads (`bvphys.envs.evaluation.controller_policy`)."""
         return self._b
 
 
@@ -416,13 +416,13 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
 
     @property
     def loop(self) -> Batch:
-        """The closed loop the environment runs (:class:`~bvphys.envs.core.Batch`): its
-        float64 readings, episode starts and :meth:`~Batch.start_of`, what a controller's
-        policy adapter reads (:func:`bvphys.envs.evaluation.controller_policy`)."""
+        """The closed loop the environment runs (`Batch`): its
+        float64 readings, episode starts and `start_of`, what a controller's
+        policy adapter reads (`bvphys.envs.evaluation.controller_policy`)."""
         return self._b
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
-        """A setting of every sub-environment (they share :attr:`params`), as Gymnasium's
+        """A setting of every sub-environment (they share `params`), as Gymnasium's
         vector envs give it: one value per sub-environment."""
         if not hasattr(self.params, name):
             raise BvphysError(f"unknown setting {name!r}; the settings are EnvParams' fields")
@@ -430,7 +430,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
 
     def set_attr(self, name: str, values: Any) -> None:
         """Change a setting of the running simulation (a noise curriculum, say): one of
-        :data:`SETTABLE`, one value (or a list of one per sub-environment, all equal: the
+        `SETTABLE`, one value (or a list of one per sub-environment, all equal: the
         batch shares its settings). Takes effect from the next step; anything else is
         refused, never silently ignored."""
         if name not in SETTABLE:
@@ -448,7 +448,7 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
         self._b.retune(self.params)
 
 
-#: Settings :meth:`BraitenbergVectorEnv.set_attr` changes while the simulation runs (none
+#: Settings `BraitenbergVectorEnv.set_attr` changes while the simulation runs (none
 #: of them changes the spaces).
 SETTABLE = ("sigma", "v_max", "turn_max", "w_max", "start_half_width", "heading_spread")
 

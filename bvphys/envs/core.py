@@ -1,11 +1,11 @@
 """The batched core of both environments: the closed loop with the agent at the action seam.
 
 No Python loop over vehicles: every method works on ``(n, ...)`` arrays. The two
-Gymnasium classes in :mod:`bvphys.envs.braitenberg` are thin shells around it.
+Gymnasium classes in `bvphys.envs.braitenberg` are thin shells around it.
 
-The environment runs the simulators' own loop (:mod:`bvphys.sim.loop`): the body of the
-backend (:func:`bvphys.sim.backends.make_body`: the kinematic unicycle or the physics
-backend's rigid bodies) senses and moves, :func:`bvphys.sim.loop.account` does eq. (11)'s
+The environment runs the simulators' own loop (`bvphys.sim.loop`): the body of the
+backend (`bvphys.sim.backends.make_body`: the kinematic unicycle or the physics
+backend's rigid bodies) senses and moves, `bvphys.sim.loop.account` does eq. (11)'s
 reward and the loss criterion, and the agent's action stands where a controller's
 ``act`` would: an episode ends its step where the next one's readings are sensed, so an
 observation carries the readings the next action answers.
@@ -13,15 +13,15 @@ observation carries the readings the next action answers.
 **Streams, as simulate has them.** Sub-environment i seeded with ``s_i`` draws its step
 noise as ``simulate(..., rng=s_i, engine=engine)`` draws vehicle 0's in its numpy loop
 (``engine`` the environment's: ``numpy`` the reference, else the compiled twin): the key of
-:func:`bvphys.model.philox.run_key` of ``default_rng(s_i)`` at the counter (step, column
+`bvphys.model.philox.run_key` of ``default_rng(s_i)`` at the counter (step, column
 0), the step counting on through its episodes. A controller's settled start in episode
 e draws what ``default_rng(s_i).spawn(1)`` gives for e = 0 (the child ``SeedSequence(s_i,
 spawn_key=(e,))``). So the first episode after ``reset(seed=s)`` of a policy that acts as
-a controller does (:func:`bvphys.envs.evaluation.controller_policy`, the ``speeds``
+a controller does (`bvphys.envs.evaluation.controller_policy`, the ``speeds``
 action mode) is ``simulate``'s trajectory from the same seed, start and engine, bit for
 bit, wherever ``simulate`` runs its numpy loop (``engine = "numpy"`` always; the block
 kernels, where they run, agree with it to 1e-9).
-Start poses (:func:`bvphys.sim.episodes.start_poses_from`) and the observation filter's
+Start poses (`bvphys.sim.episodes.start_poses_from`) and the observation filter's
 settled start come from counter-based streams of their own, keyed by the seed.
 
 The action gives the wheels directly (``wheels``, ``unicycle`` modes: not clipped at 0,
@@ -81,7 +81,7 @@ class AgentSpeeds:
 class Batch:
     """n vehicles stepped together.
 
-    State (batch-first): ``state`` the loop's :class:`~bvphys.sim.state.SimState` of the n
+    State (batch-first): ``state`` the loop's `SimState` of the n
     vehicles (poses, loss flags, eq. 11's returns, the physics bodies), ``raw (n, 2)``
     the noisy readings at the current pose, ``filtered (n, 2)`` what the observation
     and the rbf mode see (the raw readings without a filter), ``steps (n,)`` steps in
@@ -111,7 +111,7 @@ class Batch:
         self.noise_keys = np.zeros((n, 2), dtype=np.uint32)
         self.draws = np.zeros(n, dtype=np.uint64)
         self.episodes = np.full(n, -1, dtype=np.int64)
-        #: each vehicle's counter-based streams of starts and settling (:meth:`seed`)
+        #: each vehicle's counter-based streams of starts and settling (`seed`)
         self.streams: Streams | None = None
         world = p.world
         self._g0 = world.stimulus.peak
@@ -147,7 +147,7 @@ class Batch:
     def seed(self, lanes: NDArray[np.intp], seeds: list[int]) -> None:
         """Key the vehicles ``lanes`` with ``seeds`` (one int >= 0 each): the step noise
         as ``simulate(..., rng=seed)`` keys it, the starts and the observation filter's
-        settling from streams of their own (:mod:`bvphys.model.philox`); a vehicle of a
+        settling from streams of their own (`bvphys.model.philox`); a vehicle of a
         batch draws exactly what a batch of one with its seed draws."""
         if self.streams is None:
             from bvphys.kernels.noise import philox_words  # the compiled twin, same bits
@@ -166,8 +166,8 @@ class Batch:
 
     def _noise(self, lanes: NDArray[np.intp]) -> FloatArray:
         """``(k, 2)`` the lanes' next step noise (their counters advance by one): the
-        numpy reference (:func:`bvphys.model.philox.step_normals`) with ``engine =
-        "numpy"``, else its compiled twin (:func:`bvphys.kernels.noise.lane_normals`), as
+        numpy reference (`bvphys.model.philox.step_normals`) with ``engine =
+        "numpy"``, else its compiled twin (`bvphys.kernels.noise.lane_normals`), as
         ``simulate``'s numpy loop draws it on either engine."""
         t = self.draws[lanes].copy()
         self.draws[lanes] += np.uint64(1)
@@ -185,7 +185,7 @@ class Batch:
     # ---------------------------------------------------------------- episodes
     def starts(self, lanes: NDArray[np.intp]) -> FloatArray:
         """``(k, 3)`` start poses of the vehicles ``lanes`` from their own start streams
-        (:func:`bvphys.sim.episodes.start_poses_from`): uniform in the square ``centre +
+        (`bvphys.sim.episodes.start_poses_from`): uniform in the square ``centre +
         [-w, w]^2`` or, for ``ring``, uniform in area on the ring ``RING`` around the
         centre; headings uniform in ``theta_t +- spread``."""
         p = self.p

@@ -1,10 +1,10 @@
 """Judge a policy in the environment itself: Table II success from one start.
 
 Any policy (an SB3 model, a hand-written rule) maps a batch of observations
-``(n, obs_dim)`` to actions ``(n, act_dim)``; :func:`success_in_env` runs ``n`` episodes
+``(n, obs_dim)`` to actions ``(n, act_dim)``; `success_in_env` runs ``n`` episodes
 of the batched environment from one start pose to t_f and counts ``info["is_success"]``
 (true S >= 3.3 at the end, Table II) with its Wilson 95% interval. Nothing is distilled
-into an F: the policy steers with whatever it observes. :func:`controller_policy` is the
+into an F: the policy steers with whatever it observes. `controller_policy` is the
 adapter that makes any controller of the protocol a policy of the environment's loop.
 """
 
@@ -63,12 +63,12 @@ def success_in_env(
     Args:
         policy: observations ``(n, obs_dim)`` float32 -> actions ``(n, act_dim)``; or,
             marked ``needs_env``, a function of the environment that makes one (a
-            controller's adapter: :func:`controller_adapter`).
+            controller's adapter: `controller_adapter`).
         n: episodes (sub-environments), >= 1.
         seed: episode i is the single env seeded with ``seed + i`` (as
-            :meth:`BraitenbergVectorEnv.reset` takes an int).
+            `BraitenbergVectorEnv.reset` takes an int).
         start: the start pose ``(x, y, theta)``.
-        env_kwargs: :class:`EnvParams` options (``sigma``, ``objective``, ...).
+        env_kwargs: `EnvParams` options (``sigma``, ``objective``, ...).
     """
     env = BraitenbergVectorEnv(n, **env_kwargs)
     act: Any = policy(env) if getattr(policy, "needs_env", False) else policy  # type: ignore[arg-type]
@@ -96,8 +96,8 @@ def readings_of(obs: NDArray[np.float32], g0: float = 4.0) -> NDArray[np.float64
 
 
 def controller_adapter(controller: Controller) -> PolicyFactory:
-    """:func:`controller_policy` of ``controller`` for the environment a caller makes
-    (:func:`success_in_env` makes its own): ``adapter(env) -> policy``."""
+    """`controller_policy` of ``controller`` for the environment a caller makes
+    (`success_in_env` makes its own): ``adapter(env) -> policy``."""
 
     def make(env: Any) -> Policy:
         return controller_policy(controller, env)
@@ -118,9 +118,9 @@ def line_policy(a: float = 1.0, s0: float = 4.0, v_max: float = 4.0) -> Policy:
 
 
 def controller_policy(controller: Controller, env: Any) -> Policy:
-    """Any controller of the protocol (:mod:`bvphys.model.protocol`: an F(s), the
+    """Any controller of the protocol (`bvphys.model.protocol`: an F(s), the
     steering classes, the Bayesian seeker, a class of one's own) as a policy of ``env``
-    (a :class:`BraitenbergEnv` or :class:`BraitenbergVectorEnv` made with
+    (a `BraitenbergEnv` or `BraitenbergVectorEnv` made with
     ``action_mode="speeds"``): at each call it reads the environment's loop
     (``env.loop``: the float64 readings its sensors gave, which lanes start an episode),
     starts the controller where an episode starts (``init_start`` with what the vehicle
@@ -130,7 +130,7 @@ def controller_policy(controller: Controller, env: Any) -> Policy:
     ``simulate``, so an episode equals ``simulate``'s trajectory from the same seed and
     start, bit for bit, where the simulated world's body clips to the same ``v_max`` and
     ``simulate`` runs its numpy loop on the environment's ``engine``. Under ``engine =
-    "auto"`` the seeker runs its compiled actor (:mod:`bvphys.kernels.twins`)."""
+    "auto"`` the seeker runs its compiled actor (`bvphys.kernels.twins`)."""
     from bvphys.kernels.twins import actor_twin
 
     unwrapped = getattr(env, "unwrapped", env)

@@ -2,7 +2,7 @@
 
 Every option is picked by name; an unknown value names the choices. ``None`` for
 ``filter_tau`` and ``start`` means "the objective's default" (table in
-:mod:`bvphys.envs.braitenberg`).
+`bvphys.envs.braitenberg`).
 """
 
 from __future__ import annotations
@@ -50,18 +50,18 @@ class EnvParams:
             speeds themselves, float64: where a controller plugs in exactly).
         filter_tau: low-pass time constant of the observed readings (time units; 0 = raw,
             None = the objective's default: 0.5 for reach, 0 for paper).
-        filter_start: ``settled`` or ``raw`` (:mod:`bvphys.model.filters`).
+        filter_start: ``settled`` or ``raw`` (`bvphys.model.filters`).
         time_left: append the fraction of the episode left to the observation.
         include_pose: append the true pose (relative to the source, theta / pi).
         start: ``ring`` or ``square`` (None = the objective's default).
-        backend: a backend with a body (:func:`bvphys.sim.backends.body_names`:
+        backend: a backend with a body (`bvphys.sim.backends.body_names`:
             ``kinematic`` or ``physics``).
         start_half_width, heading_spread: the square start (length units, radians).
         start_pose: ``(x, y, theta)``: every episode starts there (e.g. Table II's, for
             evaluation callbacks), instead of the start distribution.
         world: the stimulus, body and noise form.
         engine: ``auto`` (the compiled step noise, and a controller adapter's compiled
-            actor) or ``numpy`` (the reference), as :func:`bvphys.sim.simulate`'s numpy
+            actor) or ``numpy`` (the reference), as `bvphys.sim.simulate`'s numpy
             loop has them.
     """
 

@@ -1,19 +1,19 @@
-"""A Stable-Baselines3 ``VecEnv`` over the batched :class:`BraitenbergVectorEnv`.
+"""A Stable-Baselines3 ``VecEnv`` over the batched `BraitenbergVectorEnv`.
 
 Needs the ``rl`` extra (``pip install 'bvphys[rl]'``; stable-baselines3 and torch);
-importing :mod:`bvphys.envs` alone never imports it.
+importing `bvphys.envs` alone never imports it.
 
 SB3 wants the reset in the step that ends an episode, with the last observation of the
 ended episode in ``info["terminal_observation"]``: the adapter runs the vector env in
 Gymnasium's ``SAME_STEP`` autoreset mode, which is exactly that, so no sample is a dummy
 step. Each ended episode's info also has ``TimeLimit.truncated`` (truncated and not
 terminated, for SB3's bootstrapping), ``is_success`` (SB3 logs ``rollout/success_rate``
-from it), the true ``stimulus`` and ``lost``; :class:`SB3VecEnv` is SB3's own
+from it), the true ``stimulus`` and ``lost``; `SB3VecEnv` is SB3's own
 ``VecMonitor`` over the adapter, which adds ``episode`` ``{"r", "l", "t"}``.
 
 Seeds: ``VecEnv.seed(s)`` gives SB3's list ``[s, s+1, ...]``: at the next ``reset()``
 sub-environment i is the single env seeded with ``s + i``
-(:meth:`BraitenbergVectorEnv.reset`).
+(`BraitenbergVectorEnv.reset`).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ VALIDATION_EPISODES = 500
 
 class _Adapter(VecEnv):
     """SB3's VecEnv interface over one batched vector environment (the arguments of
-    :class:`SB3VecEnv`, which wraps it in SB3's own ``VecMonitor``)."""
+    `SB3VecEnv`, which wraps it in SB3's own ``VecMonitor``)."""
 
     def __init__(
         self, env: BraitenbergVectorEnv | None = None, num_envs: int = 64, **kwargs: Any
@@ -115,7 +115,7 @@ class _Adapter(VecEnv):
         self, attr_name: str, value: Any, indices: None | int | Iterable[int] = None
     ) -> None:
         """Change a setting of the running simulation for the whole batch
-        (:meth:`bvphys.envs.BraitenbergVectorEnv.set_attr`: sigma and the other settable
+        (`bvphys.envs.BraitenbergVectorEnv.set_attr`: sigma and the other settable
         ones; anything else, or a subset of the sub-environments, is refused)."""
         if indices is not None and sorted(self._indices(indices)) != list(range(self.num_envs)):
             raise BvphysError(
@@ -145,14 +145,14 @@ class _Adapter(VecEnv):
 
 
 class SB3VecEnv(VecMonitor):
-    """SB3's VecEnv over one batched :class:`BraitenbergVectorEnv`, already in SB3's own
+    """SB3's VecEnv over one batched `BraitenbergVectorEnv`, already in SB3's own
     ``VecMonitor`` (the episode statistics SB3 computes): ``evaluate_policy`` reads the
     true episode returns without warning, and wrapping it in ``VecMonitor`` again (as
     SB3's examples do) changes nothing and warns nothing. ``env`` is the vector env.
 
     Args:
-        env: a :class:`BraitenbergVectorEnv` in ``same_step`` autoreset mode; or None to
-            make one from ``num_envs`` and ``kwargs`` (any :class:`EnvParams` option).
+        env: a `BraitenbergVectorEnv` in ``same_step`` autoreset mode; or None to
+            make one from ``num_envs`` and ``kwargs`` (any `EnvParams` option).
         num_envs: sub-environments when ``env`` is None.
     """
 
@@ -224,7 +224,7 @@ def table2_eval_callback(
     reward goes to ``best_dir/best_model.zip`` (RL is not monotone). The reach
     objective's return is ``10 (S_T - S_0) + 10 [success]``, so the best mean reward is
     close to the best success rate. Without ``best_dir`` nothing is saved and
-    :func:`success_curve` is empty."""
+    `success_curve` is empty."""
     eval_env = SB3VecEnv(
         num_envs=min(episodes, 100), sigma=sigma, start_pose=TABLE2_START, **env_kwargs
     )
@@ -248,10 +248,10 @@ def learn_keeping_best(
     timesteps: int | None = None,
     budget_s: float | None = None,
 ) -> tuple[Any, int, list[tuple[int, float]]]:
-    """Train ``model`` (an SB3 algorithm on an :class:`SB3VecEnv`) for ``timesteps``
+    """Train ``model`` (an SB3 algorithm on an `SB3VecEnv`) for ``timesteps``
     env-steps (reproducible) or, without them, for ``budget_s`` seconds of wall clock,
     validating on the Table II task every ``every`` vector steps
-    (:func:`table2_eval_callback`); returns the kept model (the best validation's, or
+    (`table2_eval_callback`); returns the kept model (the best validation's, or
     the last if none ran), the env-steps trained and the validation curve."""
     if (timesteps is None) == (budget_s is None):
         raise BvphysError("train for either a number of timesteps or a wall-clock budget")

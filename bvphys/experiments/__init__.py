@@ -1,8 +1,8 @@
 """One runner per table and figure of the paper, each driven by a scenario.
 
-:func:`run_experiment` dispatches on ``scenario.experiment.kind`` (the runner module
-that :data:`bvphys.io.scenario.EXPERIMENT_KINDS` names) and returns a
-:class:`~bvphys.experiments.common.Result` (tables to print, data to save, figures).
+`run_experiment` dispatches on ``scenario.experiment.kind`` (the runner module
+that `bvphys.io.scenario.EXPERIMENT_KINDS` names) and returns a
+`Result` (tables to print, data to save, figures).
 """
 
 from __future__ import annotations

@@ -72,7 +72,7 @@ def _success(
 def _outcomes(
     scenario: Scenario, ctrl: Controller, sigma: float, n: int, rng: np.random.Generator
 ) -> NDArray[np.bool_]:
-    """``(n,)`` each trajectory's Table II success at 8 s (what :func:`evaluate` counts,
+    """``(n,)`` each trajectory's Table II success at 8 s (what `evaluate` counts,
     per trajectory: the verdicts pair controllers on the same draws)."""
     got = arrivals(
         scenario.world,

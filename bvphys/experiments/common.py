@@ -73,8 +73,8 @@ class Result:
 
     def files(self, seed: int) -> dict[str, str]:
         """The result files, name -> text: ``results.json``, ``results.csv`` (all tables
-        stacked) and :attr:`extra`; a run commits them as one unit
-        (:meth:`bvphys.io.rundir.RunDir.commit`)."""
+        stacked) and `extra`; a run commits them as one unit
+        (`bvphys.io.rundir.RunDir.commit`)."""
         rows: list[list[Any]] = []
         width = max((len(t.columns) for t in self.tables), default=0)
         for t in self.tables:
@@ -150,7 +150,7 @@ def rows_at(
     """An experiment's evaluation of ``ctrl`` at ``sigma``: ``n`` vehicles from ``start``
     on the noise of ``seed`` (the same for every controller it is compared with: paired),
     one run with the scenario's ``[sim]`` step and backend, its figures at each of
-    ``durations`` (time units), one :class:`~bvphys.analysis.evaluate.SigmaResult`
+    ``durations`` (time units), one `SigmaResult`
     each; ``threads`` kernel threads (the numbers do not depend on them)."""
     rows = evaluate_times(
         scenario.world,
@@ -185,7 +185,7 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller
 
     A controller with ``train = "..."`` is trained with that scenario into
     ``ctx.cache/TRAINING_SCENARIO_NAME/`` (reused when already there); the others are
-    made by :func:`bvphys.io.controllers.build_controller`.
+    made by `bvphys.io.controllers.build_controller`.
     """
     spec = scenario.controllers.get(name)
     if spec is None:

@@ -1,4 +1,4 @@
-"""What a scenario's experiment will cost, estimated before it runs (:mod:`bvphys.io.budget`):
+"""What a scenario's experiment will cost, estimated before it runs (`bvphys.io.budget`):
 its vehicle-steps and the memory of its largest batch.
 
 The estimates follow each runner's loops (the reduced ``--quick`` version's sizes
@@ -19,7 +19,7 @@ from bvphys.model.seeker import BayesSeeker
 def training_cost(
     params: TrainParams, overrides: dict[str, object] | None, h: float
 ) -> tuple[float, float]:
-    """:func:`_training` of ``params`` with the command line's ``overrides``."""
+    """`_training` of ``params`` with the command line's ``overrides``."""
     from bvphys.io.training import override
 
     return _training(override(params, **(overrides or {})), h)
@@ -101,6 +101,6 @@ def estimate(scenario: Scenario, quick: bool = False) -> tuple[float, float]:
 
 def check_scenario(scenario: Scenario, quick: bool = False, allow_large: bool = False) -> None:
     """Refuse a scenario whose experiment is too large for this machine (memory) or, unless
-    allowed, for the work limit (:func:`bvphys.io.budget.check`)."""
+    allowed, for the work limit (`bvphys.io.budget.check`)."""
     vs, mem = estimate(scenario, quick)
     check(f"scenario {scenario.name} ({scenario.experiment.kind})", vs, mem, allow_large)

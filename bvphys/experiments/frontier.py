@@ -12,7 +12,7 @@ all runs at a sigma is the frontier's reach there; the paper's Table II RBF valu
 sigma the figure places the CMA-ES points beside the lines a (4 - s), the naive line,
 the SPSA controllers and the paper's RBF value.
 
-Runs go through :func:`bvphys.learn.sweep.sweep` (one sweep per weight pair and variant):
+Runs go through `bvphys.learn.sweep.sweep` (one sweep per weight pair and variant):
 they run in parallel, survive dead workers and resume after a kill.
 """
 

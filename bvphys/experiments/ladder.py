@@ -1,11 +1,11 @@
 """The ladder to the information limit (kind ``ladder``, issue 24).
 
 Every class of ``[ladder] classes`` on the same held-out draws at every experiment sigma:
-the paper's naive line, the learnt rungs (:mod:`bvphys.learn.ladder`: filtered F(s),
+the paper's naive line, the learnt rungs (`bvphys.learn.ladder`: filtered F(s),
 decoupled speed and steering, the same on two timescales, and with the reading's trend
 in its speed and turn), each trained at that sigma
 with ``seeds`` training seeds on one recipe and budget, and the Bayesian seeker
-(:mod:`bvphys.model.seeker`), the reference for what the sensors know.
+(`bvphys.model.seeker`), the reference for what the sensors know.
 
 Measured per controller and sigma, on one run per start (noise from the sigma's
 evaluation seed, the same for every class of equal trajectory count):
@@ -209,7 +209,7 @@ def _gather(
     fn: Any,
     on_done: Callable[[Any, Any], None] | None = None,
 ) -> dict[Any, Any]:
-    """The jobs on the run's pool (:func:`bvphys.learn.sweep.gather`: retries, dead
+    """The jobs on the run's pool (`bvphys.learn.sweep.gather`: retries, dead
     workers); a job that fails every try stops the ladder with one line."""
     done, failed = gather(pool, jobs, fn, on_done)
     if failed:
@@ -379,7 +379,7 @@ def _verdicts(
     rows: list[dict[str, Any]], sigmas: list[float], lp: LadderParams
 ) -> list[dict[str, Any]]:
     """For each sigma and each class after the first: does it separate from the class
-    below it on the ladder (success at 8 s), beyond :data:`VERDICT_Z` SE?"""
+    below it on the ladder (success at 8 s), beyond `VERDICT_Z` SE?"""
     out = []
     for sigma in sigmas:
         at = {r["class"]: r for r in rows if r["sigma"] == sigma}

@@ -1,6 +1,6 @@
 """The reproduction report: ``report.md`` and ``report.html`` with our numbers beside the
-paper's and a computed verdict for each claim (:func:`render_markdown`,
-:func:`render_html` of a :class:`Report`)."""
+paper's and a computed verdict for each claim (`render_markdown`,
+`render_html` of a `Report`)."""
 
 from __future__ import annotations
 

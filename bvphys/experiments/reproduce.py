@@ -1,6 +1,6 @@
 """Suites (several scenarios in turn) and ``bvphys reproduce``: every paper scenario in
-turn, then the report (:mod:`bvphys.experiments.report`) with a computed verdict for
-each claim (:mod:`bvphys.experiments.claims`)."""
+turn, then the report (`bvphys.experiments.report`) with a computed verdict for
+each claim (`bvphys.experiments.claims`)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from bvphys.io.scenario import Scenario, load_scenario
 from bvphys.model.seeding import seed_of
 
 #: ``run_experiment(scenario, seed, out, ctx) -> Result``: the dispatcher of
-#: :mod:`bvphys.experiments`, handed in (it dispatches to this module too).
+#: `bvphys.experiments`, handed in (it dispatches to this module too).
 Runner = Callable[[Scenario, int, Path, RunContext], Result]
 
 

@@ -1,12 +1,12 @@
 """Speed measurements shared by ``bvphys bench`` and ``benchmarks/bench_speed.py``.
 
-:func:`ceiling` is the random-number limit: the fill rate of
+`ceiling` is the random-number limit: the fill rate of
 ``Generator.standard_normal`` into a preallocated ``(B, 2)`` array, halved (two normals per
-vehicle-step). :func:`rate` is vehicle-steps per second of one backend and engine with
+vehicle-step). `rate` is vehicle-steps per second of one backend and engine with
 a perturbed RBF controller from random poses (compilation excluded), or with
-``per_candidate`` an :class:`~bvphys.model.controllers.RBFBatch` of B rows of weights (one
+``per_candidate`` an `RBFBatch` of B rows of weights (one
 controller per vehicle, as CMA-ES and SPSA batches run); with ``threads`` the same run
-(same numbers) on more threads; :func:`rate_processes` runs independent batches (their
+(same numbers) on more threads; `rate_processes` runs independent batches (their
 own seeds) in several processes at once, as a sweep does.
 """
 
@@ -150,7 +150,7 @@ def table(
     threads: int = 2,
     rows: list[dict[str, float | int | str]] | None = None,
 ) -> list[str]:
-    """Lines of the speed table (M vehicle-steps/s) of :func:`measure`'s rows (measured
+    """Lines of the speed table (M vehicle-steps/s) of `measure`'s rows (measured
     here when not given): the ceiling; numpy and numba, one core; numba with ``threads``
     threads (the same numbers) and in ``threads`` processes (independent batches); the
     ratios; one controller per vehicle (``cand``), and per batch size the per-candidate

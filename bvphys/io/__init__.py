@@ -2,7 +2,7 @@
 controller files, atomic file writing, progress output.
 
 ``mapping`` (TOML tables to dataclasses, unknown keys refused), ``scenario``
-(:func:`load_scenario`), ``training`` (``[training]`` and the presets), ``controllers``
+(`load_scenario`), ``training`` (``[training]`` and the presets), ``controllers``
 (controller JSON files, controllers by name), ``files`` (atomic writes, JSON, CSV),
 ``progress`` (progress bars). Sits above ``sim`` (it checks backend names against the
 registry) and below ``analysis``.

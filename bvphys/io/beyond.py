@@ -13,24 +13,18 @@ from bvphys.model.params import MAX_SIGMA, positive
 class BeyondParams:
     """``[beyond]``: what the experiment of issue 17 grids and trains.
 
-    ==================  ======================  ========================================
-    key                 default                 meaning
-    ==================  ======================  ========================================
-    taus                0 0.2 ... 2.0           filter time constants (s) of the line
-                                                grid and of the success-against-tau plot
-                                                (0 = no filter)
-    lines               0.15 0.2 0.3 0.45 0.6   slopes a of the filtered lines a (4 - s~)
-                        1.0
-    tau_sigmas          [0.06, 0.1]             sigmas of the success-against-tau plot
-    select_trajectories 2000                    trajectories per grid point (own seed)
-    frontier_sigmas     [0.04, 0.06, 0.08, 0.1] sigmas of the filtered frontier
-    generations         150                     CMA-ES generations per frontier run
-    episodes            500                     episodes per candidate
-    population          16                      candidates per generation
-    tau0                0.8                     the filtered runs' starting tau (s)
-    unfiltered          cmaes_010               [controllers] name of our best unfiltered
-    filtered            filtered_010            ... and of the filtered learnt one
-    ==================  ======================  ========================================
+    - `taus` (default 0 0.2 ... 2.0): filter time constants (s) of the line grid and of the
+      success-against-tau plot (0 = no filter)
+    - `lines` (default 0.15 0.2 0.3 0.45 0.6 1.0): slopes a of the filtered lines a (4 - s~)
+    - `tau_sigmas` (default [0.06, 0.1]): sigmas of the success-against-tau plot
+    - `select_trajectories` (default 2000): trajectories per grid point (own seed)
+    - `frontier_sigmas` (default [0.04, 0.06, 0.08, 0.1]): sigmas of the filtered frontier
+    - `generations` (default 150): CMA-ES generations per frontier run
+    - `episodes` (default 500): episodes per candidate
+    - `population` (default 16): candidates per generation
+    - `tau0` (default 0.8): the filtered runs' starting tau (s)
+    - `unfiltered` (default cmaes_010): [controllers] name of our best unfiltered
+    - `filtered` (default filtered_010): ... and of the filtered learnt one
     """
 
     taus: tuple[float, ...] = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0)

@@ -6,7 +6,7 @@ runs and checked against the machine and the model.
   margin: asking for more is refused, whatever the options, since the run would be
   killed or swap for hours.
 * **Work** — the vehicle-steps (vehicles x steps, summed over a command's runs) are
-  bounded by :data:`MAX_VEHICLE_STEPS`, about an hour of the compiled kernels on one
+  bounded by `MAX_VEHICLE_STEPS`, about an hour of the compiled kernels on one
   core; ``--allow-large`` (or ``BVPHYS_ALLOW_LARGE=1``) passes it on purpose.
 
 Each refusal is one line with the estimate and the limit.
@@ -62,8 +62,8 @@ def allowed(flag: bool = False) -> bool:
 
 def check(what: str, vehicle_steps: float, memory: float, allow_large: bool = False) -> None:
     """Refuse ``what`` (a command's work, named in the message) when its ``memory``
-    (bytes) exceeds :data:`MEMORY_SHARE` of the available memory, or its
-    ``vehicle_steps`` exceed :data:`MAX_VEHICLE_STEPS` unless allowed."""
+    (bytes) exceeds `MEMORY_SHARE` of the available memory, or its
+    ``vehicle_steps`` exceed `MAX_VEHICLE_STEPS` unless allowed."""
     free = available_memory()
     if memory > MEMORY_SHARE * free:
         raise BvphysError(

@@ -1,4 +1,4 @@
-"""Controller files and controllers by name (the kinds of :mod:`bvphys.model.registry`).
+"""Controller files and controllers by name (the kinds of `bvphys.model.registry`).
 
 Controller files are JSON objects with a ``"type"``: ``{"type": "naive"}``, ``{"type":
 "line", "a": 1.0, "s0": 4.0}``, ``{"type": "rbf", "centres": [...], "width": 0.4,
@@ -12,7 +12,7 @@ class of one's own, the other keys its constructor's arguments). Extra keys
 are provenance. Every F(s) type and ``steer`` may add a sensor filter, ``"filter":
 {"tau": 0.8}`` (seconds, > 0; optional ``"start": "settled" | "raw"``), and ``v_max``,
 the top wheel speed of the body it was made for (the body that drives it must agree).
-:func:`build_controller` is the one way a controller is made from a name (the CLI's
+`build_controller` is the one way a controller is made from a name (the CLI's
 ``--controller``, a scenario's ``[controllers.NAME]``).
 """
 
@@ -30,12 +30,12 @@ from bvphys.model.protocol import Controller, label
 from bvphys.model.world import World
 
 #: Controller kinds by name, each with the line ``bvphys list`` shows (the built-in ones;
-#: :func:`bvphys.model.registry.kinds` adds those of entry points).
+#: `bvphys.model.registry.kinds` adds those of entry points).
 KINDS: dict[str, str] = {k.name: k.help for k in registry.BUILT_IN}
 
 
 def controller_from_json(data: Any, source: str = "controller", world: World | None = None) -> Any:
-    """Build a controller from its JSON form (:func:`bvphys.model.registry.from_json`); a
+    """Build a controller from its JSON form (`bvphys.model.registry.from_json`); a
     Bayesian seeker knows ``world`` (default: the paper's) apart from what the file sets."""
     return registry.from_json(data, source, world)
 
@@ -67,7 +67,7 @@ def build_controller(
     world: World | None = None,
     params: dict[str, Any] | None = None,
 ) -> Controller:
-    """The controller ``kind`` (a name of :func:`bvphys.model.registry.kinds` or a
+    """The controller ``kind`` (a name of `bvphys.model.registry.kinds` or a
     ``package.module:Class`` path): from ``file`` where given (its type must be
     ``kind``), else from ``params`` (the JSON form's keys: a line's ``a`` and ``s0``, a
     class of one's own its constructor's arguments); ``naive`` is the paper's ``4 - s``,

@@ -6,10 +6,10 @@ half-written file. The file gets the mode a plain ``open`` would give it, ``0o66
 less the user's umask (0644 under the usual 022), not the temporary file's 0600, so
 collaborators and workers on a shared file system can read the results. Only regular
 files are bvphys's to replace: a target that exists and is not one (a directory, a
-device, a FIFO, a socket) is refused; inside a run (:mod:`bvphys.io.rundir`) every path
-written is checked to resolve inside the run's directory (:func:`confined`).
+device, a FIFO, a socket) is refused; inside a run (`bvphys.io.rundir`) every path
+written is checked to resolve inside the run's directory (`confined`).
 
-Every file read is a regular file, read with a size bound (:func:`read_bounded`: the
+Every file read is a regular file, read with a size bound (`read_bounded`: the
 largest legitimate file of its kind) and decoded as UTF-8, each failure one line.
 """
 
@@ -34,7 +34,7 @@ import numpy as np
 from bvphys.errors import BvphysError
 
 _UMASK_LOCK = threading.Lock()
-#: The directory of the run in progress (:class:`bvphys.io.rundir.RunDir`), where every
+#: The directory of the run in progress (`bvphys.io.rundir.RunDir`), where every
 #: path written must resolve; None outside a run.
 WRITE_ROOT: ContextVar[Path | None] = ContextVar("bvphys_write_root", default=None)
 
@@ -214,9 +214,9 @@ def read_bounded(path: str | os.PathLike[str], what: str, limit: int) -> str:
 
 
 def read_json(path: str | os.PathLike[str], what: str = "file", limit: int | None = None) -> Any:
-    """Read a JSON file (bounded as :func:`read_bounded`: ``limit`` bytes, by default the
+    """Read a JSON file (bounded as `read_bounded`: ``limit`` bytes, by default the
     bound of its kind ``what``), turning a missing, oversized, non-UTF-8, too deeply
-    nested or malformed file into a :class:`BvphysError`."""
+    nested or malformed file into a `BvphysError`."""
     path = Path(path)
     text = read_bounded(path, what, limit or MAX_BYTES.get(what, 16 << 20))
     try:

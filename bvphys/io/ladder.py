@@ -9,7 +9,7 @@ from bvphys.errors import BvphysError
 from bvphys.model.params import MAX_SIGMA
 from bvphys.model.seeker import MAX_GRID
 
-#: the learnt rungs, in ladder order (:mod:`bvphys.learn.ladder`)
+#: the learnt rungs, in ladder order (`bvphys.learn.ladder`)
 RUNGS = ("filtered", "steer", "steer2", "trend")
 
 
@@ -65,25 +65,21 @@ CLASSES = ("naive", *RUNGS, "bayes")
 class LadderParams:
     """``[ladder]``: which classes climb the ladder and how the learnt ones are trained.
 
-    ===================  ===============  ==============================================
-    key                  default          meaning
-    ===================  ===============  ==============================================
-    classes              all six          naive, filtered, steer, steer2, trend, bayes
-    seeds                5                training seeds per learnt class and sigma
-    generations          100              CMA-ES generations per training
-    population           16               candidates per generation
-    episodes             250              episodes per candidate per generation
-    step                 0.4              CMA-ES's first step size
-    tau0, speed_tau0     0.5, 2.0         the learnt time constants' start (s)
-    shaping              0.5              final stimulus / peak added to success
-    grid                 97               the seeker's cells per side
-    box                  [-6, 6, -6, 6]   the seeker's uniform prior (length units)
-    seeker_trajectories  4000             the seeker's held-out trajectories per sigma
-    bodies_sigma         0.1              sigma of the physics-backend measurements
-    bodies_trajectories  200              trajectories per physics measurement (0: none)
-    obstacles            obstacles/wall   a scenario whose obstacles and start test what
-                                          the seeker does not know ("": none)
-    ===================  ===============  ==============================================
+    - `classes` (default all six): naive, filtered, steer, steer2, trend, bayes
+    - `seeds` (default 5): training seeds per learnt class and sigma
+    - `generations` (default 100): CMA-ES generations per training
+    - `population` (default 16): candidates per generation
+    - `episodes` (default 250): episodes per candidate per generation
+    - `step` (default 0.4): CMA-ES's first step size
+    - `tau0, speed_tau0` (default 0.5, 2.0): the learnt time constants' start (s)
+    - `shaping` (default 0.5): final stimulus / peak added to success
+    - `grid` (default 97): the seeker's cells per side
+    - `box` (default [-6, 6, -6, 6]): the seeker's uniform prior (length units)
+    - `seeker_trajectories` (default 4000): the seeker's held-out trajectories per sigma
+    - `bodies_sigma` (default 0.1): sigma of the physics-backend measurements
+    - `bodies_trajectories` (default 200): trajectories per physics measurement (0: none)
+    - `obstacles` (default obstacles/wall): a scenario whose obstacles and start test what
+      the seeker does not know ("": none)
 
     The other classes use ``experiment.trajectories`` held-out trajectories per sigma.
     """

@@ -1,9 +1,9 @@
 """TOML tables into frozen dataclasses: type checking and coercion, unknown keys refused.
 
-:func:`from_mapping` builds a dataclass from a table using its annotations
-(:func:`convert` handles numbers, strings, booleans, literals, tuples, dicts, nested
+`from_mapping` builds a dataclass from a table using its annotations
+(`convert` handles numbers, strings, booleans, literals, tuples, dicts, nested
 dataclasses and unions) and names the offending key in a one-line
-:class:`~bvphys.errors.BvphysError`.
+`BvphysError`.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def _type_name(tp: Any) -> str:
 
 def convert(value: Any, tp: Any, where: str) -> Any:
     """Check ``value`` against type annotation ``tp`` and convert it (lists to tuples,
-    ints to floats, tables to dataclasses). Raises :class:`BvphysError` naming ``where``."""
+    ints to floats, tables to dataclasses). Raises `BvphysError` naming ``where``."""
     origin = get_origin(tp)
     if tp is Any:
         return value

@@ -2,9 +2,9 @@
 
 What bvphys promises for a directory a command writes (``--out DIR``):
 
-* **Confinement.** Every path written resolves inside ``DIR`` (:func:`confined`, the one
+* **Confinement.** Every path written resolves inside ``DIR`` (`confined`, the one
   check), and every name that becomes a path (a scenario's ``name``, a training
-  scenario's) is a plain name (:func:`check_name`: letters, digits, ``.``, ``_``, ``-``;
+  scenario's) is a plain name (`check_name`: letters, digits, ``.``, ``_``, ``-``;
   not empty, not ``.`` or ``..``).
 * **One run per directory.** ``DIR/run.json`` records which run owns it (the command,
   the scenario, the seed). Another run is refused with one line naming ``--resume`` or
@@ -12,12 +12,12 @@ What bvphys promises for a directory a command writes (``--out DIR``):
   other files and no run is refused too.
 * **One writer.** An advisory lock on ``DIR/.bvphys.lock`` (``filelock``; released by the
   system when the process dies): a second writer is refused with one line.
-* **Results as one unit** (:meth:`RunDir.commit`). The result files are written under
+* **Results as one unit** (`RunDir.commit`). The result files are written under
   temporary names (each fsynced), then a journal naming them is written atomically (the
   commit point), then each is renamed into place and ``manifest.json`` (their SHA-256)
   replaces the journal. A run killed before the commit point leaves the old set; one
   killed after it is rolled forward by the next start in that directory
-  (:func:`recover`). Either way a reader finds one set, never a mix; :func:`verify`
+  (`recover`). Either way a reader finds one set, never a mix; `verify`
   checks the manifest.
 * **Clean starts.** The temporaries of a dead run are removed when the next run starts
   in the directory; a start that fails (bad input, a full disk) removes the directory
@@ -106,7 +106,7 @@ def stale_temporaries(root: Path) -> list[Path]:
 
 
 def _journal_entries(root: Path) -> dict[str, dict[str, str]] | None:
-    """The commit journal's entries as :meth:`RunDir.commit` writes them (each result
+    """The commit journal's entries as `RunDir.commit` writes them (each result
     inside ``root``, its temporary the result's own temporary beside it), or None for a
     journal that is not one: it is written atomically, so a torn or foreign journal was
     never bvphys's, and it names nothing to move (not a file from elsewhere)."""
@@ -321,7 +321,7 @@ class RunDir:
 
     def close(self, failed: bool = False) -> None:
         """Release the lock; after a failure, first finish a commit that passed its
-        commit point and remove the other temporaries (:func:`recover`), then remove what
+        commit point and remove the other temporaries (`recover`), then remove what
         this run created when nothing but bvphys's bookkeeping is in it. The lock and
         the write root are released whatever happens (a recovery the disk refuses is
         left, journal and all, to the next start)."""
@@ -357,6 +357,6 @@ class RunDir:
 def run_dir(
     root: Path, owner: Mapping[str, Any], resume: bool = False, known: tuple[str, ...] = ()
 ) -> Iterator[RunDir]:
-    """``with run_dir(out, owner, resume) as rd:`` — :class:`RunDir`."""
+    """``with run_dir(out, owner, resume) as rd:`` — `RunDir`."""
     with RunDir(root, owner, resume, known) as rd:
         yield rd

@@ -35,7 +35,7 @@ A scenario is data. Every table is optional and defaults to the paper (MODEL.md)
     naive = [3.979, ...]
 
 Unknown keys, wrong types and out-of-range values are rejected with a one-line
-:class:`~bvphys.errors.BvphysError` naming the key and the file.
+`BvphysError` naming the key and the file.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ MAX_PER_SIGMA = 1_000_000
 MAX_PUBLISHED = 1e3
 MAX_RUNS = 10_000
 
-#: Every experiment kind and the module of :mod:`bvphys.experiments` whose ``run`` runs
+#: Every experiment kind and the module of `bvphys.experiments` whose ``run`` runs
 #: it: the one list (the scenario check here, the dispatch in ``run_experiment``).
 EXPERIMENT_KINDS: dict[str, str] = {
     "evaluate": "tables",
@@ -114,8 +114,11 @@ EXPERIMENT_KINDS: dict[str, str] = {
 class SimParams:
     """Time stepping: step ``h`` and duration ``t_f`` (time units), and the backend."""
 
+    #: time step (time units; MODEL.md's 0.05)
     h: float = 0.05
+    #: run length t_f (time units)
     duration: float = 8.0
+    #: `kinematic` (the reference), `sde` (eqs. 3-5) or `physics` (pymunk)
     backend: str = "kinematic"
 
     def __post_init__(self) -> None:
@@ -150,10 +153,15 @@ def obstacle_from_mapping(table: Any, where: str) -> Obstacle:
 class StimulusSection:
     """``[stimulus]``: one source (``g0, eta, A, centre``) or ``[[stimulus.sources]]``."""
 
+    #: peak stimulus of the one source (stimulus units; the paper's 4), > 0
     g0: float = 4.0
+    #: fall-off rate (1 / length^2; the paper's 0.25), > 0
     eta: float = 0.25
+    #: 2x2 symmetric positive definite shape matrix (the paper's identity)
     A: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
+    #: the source's position (length units)
     centre: tuple[float, float] = (0.0, 0.0)
+    #: several sources, summed (each a `[[stimulus.sources]]` table); replaces the keys above
     sources: tuple[Source, ...] = ()
 
     def build(self) -> Stimulus:
@@ -166,8 +174,11 @@ class StimulusSection:
 class ArenaSection:
     """``[arena]``: walls around ``[-half_width, half_width] x [-half_height, half_height]``."""
 
+    #: the walls' x extent from the origin (length units)
     half_width: float = 4.0
+    #: the walls' y extent from the origin (length units)
     half_height: float = 4.0
+    #: the walls' half-thickness (length units)
     wall_radius: float = 0.05
 
     def __post_init__(self) -> None:
@@ -179,7 +190,7 @@ class ArenaSection:
 @dataclass(frozen=True)
 class ControllerSpec:
     """``[controllers.NAME]``: how to get one controller. ``type`` is a kind of
-    :mod:`bvphys.model.registry` (``naive``, ``line``, ``rbf``, ``steer``, ``bayes``, an
+    `bvphys.model.registry` (``naive``, ``line``, ``rbf``, ``steer``, ``bayes``, an
     entry point's name) or a class of one's own, ``package.module:Class``; ``file`` a
     controller file (relative to the scenario), ``train`` a training scenario to train
     an RBF with; ``filter_tau`` (seconds) adds a low-pass filter of the readings to a
@@ -187,12 +198,18 @@ class ControllerSpec:
     scenario); ``params`` are the table's other keys: a line's ``a`` and ``s0``, a class
     of one's own its constructor's arguments."""
 
+    #: a kind (`naive`, `line`, `rbf`, `steer`, `bayes`), an entry point's name or
+    #: `package.module:Class`
     type: str = "naive"
+    #: a controller file, relative to the scenario
     file: str = ""
+    #: a training scenario to train an RBF controller with (instead of `file`)
     train: str = ""
+    #: low-pass filter the readings with this time constant (s), > 0
     filter_tau: float | None = None
     #: Braitenberg's wiring: ``ipsilateral`` (3a, the paper's) or ``contralateral`` (2b/3b)
     wiring: str | None = None
+    #: the table's other keys: a line's `a` and `s0`, a class of one's own its arguments
     params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -224,7 +241,7 @@ class ControllerSpec:
 
 
 def controller_spec(table: Any, where: str) -> ControllerSpec:
-    """One ``[controllers.NAME]`` table: its fixed keys checked (:func:`from_mapping`),
+    """One ``[controllers.NAME]`` table: its fixed keys checked (`from_mapping`),
     the others kept as ``params`` for the kind to check when it is built."""
     if not isinstance(table, dict):
         raise BvphysError(f"{where} must be a table, got {table!r}")
@@ -243,22 +260,18 @@ def controller_spec(table: Any, where: str) -> ControllerSpec:
 class ExperimentParams:
     """``[experiment]``: what ``bvphys run`` does with the scenario.
 
-    ==============  =================  ==================================================
-    key             default            meaning
-    ==============  =================  ==================================================
-    kind            table1             one of EXPERIMENT_KINDS
-    sigmas          0, 0.01 ... 0.1    noise intensities to evaluate / train at
-    start           [-2.8, 0, 0]       start pose x, y, theta
-    trajectories    4000               vehicles per sigma (Table I, Fig. 4)
-    trials          50                 vehicles per sigma (Table II, paper size)
-    trials_large    2000               vehicles per sigma (Table II, tight interval)
-    durations       [8, 20]            durations to report (time units)
-    threshold       3.3                success: final true stimulus >= threshold
-    controllers     ["naive"]          names from [controllers]
-    runs            10                 training runs (seeds) per sigma (Figs. 2-3)
-    scenarios       []                 (suite) scenario files to run in turn
-    quick           false              (reproduce) the reduced version
-    ==============  =================  ==================================================
+    - `kind` (default table1): one of EXPERIMENT_KINDS
+    - `sigmas` (default 0, 0.01 ... 0.1): noise intensities to evaluate / train at
+    - `start` (default [-2.8, 0, 0]): start pose x, y, theta
+    - `trajectories` (default 4000): vehicles per sigma (Table I, Fig. 4)
+    - `trials` (default 50): vehicles per sigma (Table II, paper size)
+    - `trials_large` (default 2000): vehicles per sigma (Table II, tight interval)
+    - `durations` (default [8, 20]): durations to report (time units)
+    - `threshold` (default 3.3): success: final true stimulus >= threshold
+    - `controllers` (default ["naive"]): names from [controllers]
+    - `runs` (default 10): training runs (seeds) per sigma (Figs. 2-3)
+    - `scenarios` (default []): (suite) scenario files to run in turn
+    - `quick` (default false): (reproduce) the reduced version
     """
 
     kind: str = "table1"
@@ -310,21 +323,17 @@ class ExperimentParams:
 class FrontierParams:
     """``[frontier]``: the CMA-ES runs that map what any F(s) reaches (kind ``frontier``).
 
-    ==================  ====================  ===========================================
-    key                 default               meaning
-    ==================  ====================  ===========================================
-    weights             1:0 3:1 1:1 1:3 0:1   objective weights (8 s : 20 s) of Table II
-                                              success, one CMA-ES run set per pair
-    restarts            2                     runs (seeds) per sigma and weight pair
-    verdict_sigmas      [0.07, 0.09]          more sigmas, run with the extreme weights
-                                              only (for the verdicts at sigma >= 0.07)
-    generations         80                    CMA-ES generations per run
-    episodes            300                   episodes per candidate (common to all)
-    population          16                    candidates per generation
-    variants            neurons=21, monotone  other parametrisations, at the last sigma
-    variant_weights     1:0 1:1 0:1           their objective weights
-    lines               0.1 ... 1.0           slopes a of the lines a (4 - s) shown
-    ==================  ====================  ===========================================
+    - `weights` (default 1:0 3:1 1:1 1:3 0:1): objective weights (8 s : 20 s) of Table II
+      success, one CMA-ES run set per pair
+    - `restarts` (default 2): runs (seeds) per sigma and weight pair
+    - `verdict_sigmas` (default [0.07, 0.09]): more sigmas, run with the extreme weights
+      only (for the verdicts at sigma >= 0.07)
+    - `generations` (default 80): CMA-ES generations per run
+    - `episodes` (default 300): episodes per candidate (common to all)
+    - `population` (default 16): candidates per generation
+    - `variants` (default neurons=21, monotone): other parametrisations, at the last sigma
+    - `variant_weights` (default 1:0 1:1 0:1): their objective weights
+    - `lines` (default 0.1 ... 1.0): slopes a of the lines a (4 - s) shown
     """
 
     weights: tuple[tuple[float, float], ...] = (
@@ -377,7 +386,7 @@ class Scenario:
     ladder: LadderParams = field(default_factory=LadderParams)
 
     def training_for(self, preset: str | None = None) -> TrainParams:
-        """The training settings: :attr:`training` (the scenario's preset with its
+        """The training settings: `training` (the scenario's preset with its
         ``[training]`` keys on top), or, given another ``preset``, that preset with the
         same explicit keys on top (they always win)."""
         if preset is None or preset == self.training.preset:
@@ -401,7 +410,8 @@ class Scenario:
         )
 
 
-_TOP_KEYS = {
+#: The keys a scenario file may have at its top level.
+TOP_KEYS = {
     "format_version",
     "name",
     "description",
@@ -453,7 +463,7 @@ def find_scenario(ref: str | Path) -> Path:
 
 
 def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
-    """Validate a parsed TOML document into a :class:`Scenario`."""
+    """Validate a parsed TOML document into a `Scenario`."""
     version = data.get("format_version", FORMAT_VERSION)
     if not isinstance(version, int) or isinstance(version, bool) or version < 1:
         raise BvphysError(f"format_version must be an integer >= 1, got {version!r}")
@@ -462,10 +472,10 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
             f"scenario format version {version} is newer than this bvphys reads "
             f"({FORMAT_VERSION}); upgrade bvphys"
         )
-    unknown = sorted(set(data) - _TOP_KEYS)
+    unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
         raise BvphysError(
-            f"unknown key {unknown[0]!r}; allowed top-level keys: {', '.join(sorted(_TOP_KEYS))}"
+            f"unknown key {unknown[0]!r}; allowed top-level keys: {', '.join(sorted(TOP_KEYS))}"
         )
     stim = from_mapping(StimulusSection, data.get("stimulus", {}), "stimulus").build()
     vehicle = from_mapping(VehicleParams, data.get("vehicle", {}), "vehicle")

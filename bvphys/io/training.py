@@ -1,8 +1,8 @@
 """``[training]``: the settings of a training run and the named recipes (presets).
 
-:class:`TrainParams` is the one place the trainer reads its settings from; a scenario's
+`TrainParams` is the one place the trainer reads its settings from; a scenario's
 ``[training]`` table is merged onto its preset when the scenario is loaded
-(:func:`train_params`), so ``Scenario.training`` is what runs. ``c_k`` and ``alpha_k``
+(`train_params`), so ``Scenario.training`` is what runs. ``c_k`` and ``alpha_k``
 are the SPSA and Adam schedules these settings define.
 """
 
@@ -26,12 +26,12 @@ from bvphys.model.params import (
 )
 from bvphys.sim.backends import check_backend
 
-#: ``[training] reward`` choices (see :class:`TrainParams`).
+#: ``[training] reward`` choices (see `TrainParams`).
 REWARDS = ("paper", "final", "success", "stayed")
 #: ``[training] optimizer`` choices.
 OPTIMIZERS = ("spsa", "cmaes")
 #: Most iterations one training run may take (200 x the paper's 500): its checkpoint
-#: holds every iteration's row (:data:`bvphys.io.files.MAX_BYTES`).
+#: holds every iteration's row (`bvphys.io.files.MAX_BYTES`).
 MAX_ITERATIONS = 100_000
 #: ``[training] parametrisation`` choices.
 PARAMETRISATIONS = ("rbf", "monotone")
@@ -41,17 +41,13 @@ PARAMETRISATIONS = ("rbf", "monotone")
 class SpsaSettings:
     """``[training.spsa]``: SPSA (eqs. 8-9) and Adam (eq. 10).
 
-    ==================  ========  =====================================================
-    key                 default   meaning
-    ==================  ========  =====================================================
-    perturbations       1         perturbations P per iteration
-    c0                  0.7       C0 in c_k = C0 / k^gamma
-    gamma               0.101     gamma (Spall's value; not printed in the paper)
-    alpha               0.001     Adam step size
-    alpha_final         (none)    if given: alpha decays geometrically to it by the end
-    beta1, beta2        0.9 .999  Adam moment decay rates
-    adam_eps            1e-8      Adam epsilon
-    ==================  ========  =====================================================
+    - `perturbations` (default 1): perturbations P per iteration
+    - `c0` (default 0.7): C0 in c_k = C0 / k^gamma
+    - `gamma` (default 0.101): gamma (Spall's value; not printed in the paper)
+    - `alpha` (default 0.001): Adam step size
+    - `alpha_final` (default (none)): if given: alpha decays geometrically to it by the end
+    - `beta1, beta2` (default 0.9 .999): Adam moment decay rates
+    - `adam_eps` (default 1e-8): Adam epsilon
     """
 
     perturbations: int = 1
@@ -81,12 +77,8 @@ class SpsaSettings:
 class CmaesSettings:
     """``[training.cmaes]``: CMA-ES (the ``cmaes`` package).
 
-    ==================  ========  =====================================================
-    key                 default   meaning
-    ==================  ========  =====================================================
-    population          16        candidates per generation
-    sigma0              0.3       initial step size (parameter units)
-    ==================  ========  =====================================================
+    - `population` (default 16): candidates per generation
+    - `sigma0` (default 0.3): initial step size (parameter units)
     """
 
     population: int = 16
@@ -111,59 +103,50 @@ MOVED = {
 @dataclass(frozen=True)
 class TrainParams:
     """``[training]``: the objective and the run; the optimisers' own settings are the
-    tables ``[training.spsa]`` (:class:`SpsaSettings`) and ``[training.cmaes]``
-    (:class:`CmaesSettings`). Defaults are the paper's recipe (Section III: SPSA + Adam
+    tables ``[training.spsa]`` (`SpsaSettings`) and ``[training.cmaes]``
+    (`CmaesSettings`). Defaults are the paper's recipe (Section III: SPSA + Adam
     on the reward of eq. 11). A setting that is not used is absent (None), never a
     sentinel number.
 
-    ==================  ========  =====================================================
-    key                 default   meaning
-    ==================  ========  =====================================================
-    preset              paper     name of the recipe these values came from
-    optimizer           spsa      ``spsa`` (SPSA + Adam, eqs. 8-10) or ``cmaes``
-                                  (CMA-ES from the ``cmaes`` package)
-    parametrisation     rbf       ``rbf``: the weights of eq. (6) are the parameters;
-                                  ``monotone``: w_0 and log-decrements
-                                  w_i = w_{i-1} - exp(z_i), so the weights decrease
-    neurons             11        RBF neurons N on [0, s_max]
-    init_slope          1.0       initial weights: the least-squares fit of the line
-                                  init_slope * (s_max - s) (1 = the naive line, MODEL.md)
-    s_max               4.0       top of the RBF range = S(0)
-    iterations          500       iterations (SPSA steps or CMA-ES generations)
-    episodes            330       episodes per evaluation of R (each candidate)
-    t_f                 8.0       episode length (time units)
-    start_half_width    3.0       starts uniform in [-w, w]^2 ...
-    start_r_min/max     (none)    ... or, if both given, uniform on the ring
-                                  r_min <= |x| <= r_max around the source
-    heading_spread      pi/2      theta_0 uniform in theta_t +- spread
-    start_pose          (none)    if [x, y, theta]: every episode starts there (e.g.
-                                  the Table II start), instead of the random starts
-    sigma_low/high      (none)    if both given: each episode's sigma ~ U[low, high]
-                                  (else the scenario's noise.sigma ...)
-    sigma_spread        0         (... or U[sigma, sigma + spread] if > 0)
-    terminate           true      end an episode when the heading is > 90 deg off
-    reward_moving_only  true      reward (eq. 11) only while v > 0 (the paper)
-    reward              paper     ``paper``: eq. (11) summed over the episode;
-                                  ``final``: the true stimulus at the final position
-                                  (what Table I measures); ``success``: 1 if that is
-                                  >= success_threshold, else 0 (Table II);
-                                  ``stayed``: 1 if S >= success_threshold at every
-                                  step of the last stay_window before the time
-    success_threshold   3.3       for reward = success / stayed
-    stay_window         2.0       for reward = stayed (time units)
-    reward_times        (none)    for final / success: average the reward over these
-                                  times (e.g. [8, 20], both table durations); default
-                                  [t_f]
-    reward_weights      (none)    weights of reward_times (normalised; default equal)
-    backend             kinematic simulator of the episodes
-    checkpoint_every    25        iterations between checkpoints
-    filter_tau          (none)    if given: F acts on readings low-pass filtered with
-                                  this time constant (seconds, started settled;
-                                  beyond the paper) ...
-    learn_tau           false     ... learnt with the weights as log tau, from
-                                  filter_tau (both optimisers)
-    spsa, cmaes         {}        the optimisers' tables (above)
-    ==================  ========  =====================================================
+    - `preset` (default paper): name of the recipe these values came from
+    - `optimizer` (default spsa): ``spsa`` (SPSA + Adam, eqs. 8-10) or ``cmaes`` (CMA-ES
+      from the ``cmaes`` package)
+    - `parametrisation` (default rbf): ``rbf``: the weights of eq. (6) are the parameters;
+      ``monotone``: w_0 and log-decrements w_i = w_{i-1} - exp(z_i), so the weights decrease
+    - `neurons` (default 11): RBF neurons N on [0, s_max]
+    - `init_slope` (default 1.0): initial weights: the least-squares fit of the line
+      init_slope * (s_max - s) (1 = the naive line, MODEL.md)
+    - `s_max` (default 4.0): top of the RBF range = S(0)
+    - `iterations` (default 500): iterations (SPSA steps or CMA-ES generations)
+    - `episodes` (default 330): episodes per evaluation of R (each candidate)
+    - `t_f` (default 8.0): episode length (time units)
+    - `start_half_width` (default 3.0): starts uniform in [-w, w]^2 ...
+    - `start_r_min/max` (default (none)): ... or, if both given, uniform on the ring r_min
+      <= |x| <= r_max around the source
+    - `heading_spread` (default pi/2): theta_0 uniform in theta_t +- spread
+    - `start_pose` (default (none)): if [x, y, theta]: every episode starts there (e.g. the
+      Table II start), instead of the random starts
+    - `sigma_low/high` (default (none)): if both given: each episode's sigma ~ U[low, high]
+      (else the scenario's noise.sigma ...)
+    - `sigma_spread` (default 0): (... or U[sigma, sigma + spread] if > 0)
+    - `terminate` (default true): end an episode when the heading is > 90 deg off
+    - `reward_moving_only` (default true): reward (eq. 11) only while v > 0 (the paper)
+    - `reward` (default paper): ``paper``: eq. (11) summed over the episode; ``final``: the
+      true stimulus at the final position (what Table I measures); ``success``: 1 if that is
+      >= success_threshold, else 0 (Table II); ``stayed``: 1 if S >= success_threshold at
+      every step of the last stay_window before the time
+    - `success_threshold` (default 3.3): for reward = success / stayed
+    - `stay_window` (default 2.0): for reward = stayed (time units)
+    - `reward_times` (default (none)): for final / success: average the reward over these
+      times (e.g. [8, 20], both table durations); default [t_f]
+    - `reward_weights` (default (none)): weights of reward_times (normalised; default equal)
+    - `backend` (default kinematic): simulator of the episodes
+    - `checkpoint_every` (default 25): iterations between checkpoints
+    - `filter_tau` (default (none)): if given: F acts on readings low-pass filtered with
+      this time constant (seconds, started settled; beyond the paper) ...
+    - `learn_tau` (default false): ... learnt with the weights as log tau, from filter_tau
+      (both optimisers)
+    - `spsa, cmaes` (default {}): the optimisers' tables (above)
     """
 
     preset: str = "paper"
@@ -271,7 +254,7 @@ class TrainParams:
 
     @property
     def time_weights(self) -> tuple[float, ...]:
-        """Normalised weights of :attr:`times` (equal unless ``reward_weights`` is set)."""
+        """Normalised weights of `times` (equal unless ``reward_weights`` is set)."""
         if not self.reward_weights:
             return tuple(1.0 / len(self.times) for _ in self.times)
         given = self.reward_times or (self.t_f,)

@@ -1,10 +1,10 @@
 """All compiled (numba) code of bvphys, behind one entry.
 
-:func:`plan` builds the typed :class:`KernelPlan` of a run, :func:`run_block` advances a
-:class:`BlockState` through a block of steps (SIMD kernels where they apply, scalar ones
-otherwise), :func:`supported` says whether a controller can run compiled, and
-:func:`wheel_forces` is the physics backend's drive and friction kernel. The numpy code
-in :mod:`bvphys.sim` is the reference these agree with (to 1e-9, tested).
+`plan` builds the typed `KernelPlan` of a run, `run_block` advances a
+`BlockState` through a block of steps (SIMD kernels where they apply, scalar ones
+otherwise), `supported` says whether a controller can run compiled, and
+`wheel_forces` is the physics backend's drive and friction kernel. The numpy code
+in `bvphys.sim` is the reference these agree with (to 1e-9, tested).
 
 Modules: ``codes`` (controller kind codes), ``scalar`` (any number of sources),
 ``simd`` (one source, vectorised), ``rbfpoly`` (eq. 6 as a polynomial), ``vecmath``

@@ -1,13 +1,13 @@
 """The step noise inside the kernels: Philox4x32-10 and Box-Muller, one call per vehicle
 and step, written so that LLVM vectorises it over the vehicles (SIMD lanes).
 
-The twin of the numpy reference :func:`bvphys.model.philox.step_normals`: the counter
+The twin of the numpy reference `bvphys.model.philox.step_normals`: the counter
 ``(t mod 2^32, t div 2^32, column, 0)`` under the run's key, ten rounds of 32 x 32 -> 64
 bit products (uint64 arithmetic on values below 2^32, which LLVM turns into AVX-512's
 ``vpmuludq``; the Weyl key schedule depends on the round only, so it is hoisted out of
 the loop over vehicles), the words (0, 1) and (2, 3) as two 53-bit uniforms in (0, 1],
 and the pair ``sqrt(-2 ln u1) (cos, sin)(2 pi u2)`` with the polynomial ``vlog`` and
-``vsincos`` of :mod:`bvphys.kernels.vecmath` (no libm call, no branch). The words agree
+``vsincos`` of `bvphys.kernels.vecmath` (no libm call, no branch). The words agree
 with the reference bit for bit; the normals to a few ulp (the reference uses numpy's
 log, cos and sin), tested.
 """
@@ -73,8 +73,8 @@ def step_pair(t: Any, col: Any, k0: Any, k1: Any) -> tuple[float, float]:
 @njit(**FLAGS)
 def step_normals(key: Any, columns: Any, step0: int, steps: int) -> Any:
     """``(steps, B, 2)`` the step noise of ``columns (B,)`` from ``step0`` under ``key
-    (2,)``: the compiled twin of :func:`bvphys.model.philox.step_normals` (tests,
-    benchmarks; the kernels call :func:`step_pair` in their loop instead)."""
+    (2,)``: the compiled twin of `bvphys.model.philox.step_normals` (tests,
+    benchmarks; the kernels call `step_pair` in their loop instead)."""
     b = columns.shape[0]
     out = np.empty((steps, b, 2))
     k0 = np.uint64(key[0])
@@ -92,7 +92,7 @@ def step_normals(key: Any, columns: Any, step0: int, steps: int) -> Any:
 def lane_normals(keys: Any, steps: Any) -> Any:
     """``(B, 2)`` the step noise of B lanes that each have a run of their own: lane i
     draws column 0 at step ``steps[i]`` under key ``keys[i] (2,)`` (an environment's
-    sub-environments, each one ``simulate`` run; the same calls as :func:`step_normals`)."""
+    sub-environments, each one ``simulate`` run; the same calls as `step_normals`)."""
     b = keys.shape[0]
     out = np.empty((b, 2))
     for i in range(b):
@@ -107,7 +107,7 @@ def lane_normals(keys: Any, steps: Any) -> Any:
 @njit(cache=True)
 def philox_words(counters: Any, keys: Any) -> Any:
     """``(n, 4)`` uint32 words of Philox4x32-10 for ``counters (n, 4)`` and ``keys (n,
-    2)`` (uint32): the compiled twin of :func:`bvphys.model.philox.philox4x32`, for the
+    2)`` (uint32): the compiled twin of `bvphys.model.philox.philox4x32`, for the
     small batches where numpy's per-call overhead dominates (an environment resetting a
     few sub-environments draws every step)."""
     n = counters.shape[0]

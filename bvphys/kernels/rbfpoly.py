@@ -1,4 +1,4 @@
-"""The RBF of eq. (6) as a polynomial, for the SIMD kernels (:mod:`bvphys.kernels.simd`).
+"""The RBF of eq. (6) as a polynomial, for the SIMD kernels (`bvphys.kernels.simd`).
 
 With centres ``c_j = c_0 + j Delta`` (``j = 0 .. N-1``), width ``w``, ``kappa = Delta /
 w``, ``z = (s - c_0) / w``, the middle index ``m = (N - 1) / 2`` and ``u = z - m kappa``,
@@ -15,13 +15,13 @@ two exponentials and a Horner polynomial per reading instead of N exponentials. 
 rounding error is bounded by ``2N eps sum_j |w_j phi_j|``, the same bound as the direct
 sum. ``P_1`` and ``P_2`` come from ``P_0``'s own coefficients by Horner's scheme with
 derivatives (``P_1 = E P_0'``, ``P_2 = E P_0' + E^2 P_0''``), so a vehicle with its own
-weights (an :class:`RBFBatch`) loads one row of N coefficients, not three. ``u`` is
+weights (an `RBFBatch`) loads one row of N coefficients, not three. ``u`` is
 clamped to ``|u| <= m kappa + 12``: beyond that every basis function is below ``exp(-72)
 = 5e-32``, so the clamp changes F by less than ``2 N max|w_j| e^-72``; inside it no term
-overflows or underflows while ``m kappa <= 10`` (checked by :func:`rbf_poly`, else the
-scalar kernels run). The polynomial is padded to :data:`NMAX` coefficients (leading
-zeros); the kernels run Horner's loop over :data:`SHORT` of them where the controller
-has at most that many centres (the paper's 11), else over all :data:`NMAX`, each length
+overflows or underflows while ``m kappa <= 10`` (checked by `rbf_poly`, else the
+scalar kernels run). The polynomial is padded to `NMAX` coefficients (leading
+zeros); the kernels run Horner's loop over `SHORT` of them where the controller
+has at most that many centres (the paper's 11), else over all `NMAX`, each length
 compiled as its own unrolled loop.
 """
 
@@ -52,7 +52,7 @@ _U1 = np.uint64(1)
 
 def simd_form(controller: Any) -> int | None:
     """LINE or RBF where the SIMD kernels' polynomial form represents ``controller``
-    (:func:`rbf_poly` is not None), else None; cheap (no coefficients are built)."""
+    (`rbf_poly` is not None), else None; cheap (no coefficients are built)."""
     form = form_of(controller)
     if form != RBF:
         return form
@@ -69,7 +69,7 @@ def rbf_poly(controller: Any) -> tuple[int, FloatArray, FloatArray] | None:
     Line: scalars ``[a, s0, 0, 0, 0, 0]``, no coefficients. RBF: scalars ``[c_0, 1/w,
     kappa, m kappa, -(m kappa + ZPAD), m kappa + ZPAD]``; coefficients ``w_j a_j`` of
     ``P_0`` (``P_1``, ``P_2`` follow from them), one column per weight row (R = 1 shared,
-    R = B for an :class:`RBFBatch`). None if the centres are not uniform, N > NMAX or
+    R = B for an `RBFBatch`). None if the centres are not uniform, N > NMAX or
     ``m kappa > MK_MAX``.
     """
     form = simd_form(controller)
@@ -100,8 +100,8 @@ def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
 
 
 def horner_terms(coef: FloatArray) -> int:
-    """:data:`SHORT` if every column of ``coef (NMAX, R)`` has its nonzero coefficients
-    among the first SHORT, else :data:`NMAX`: the Horner loop the kernels run."""
+    """`SHORT` if every column of ``coef (NMAX, R)`` has its nonzero coefficients
+    among the first SHORT, else `NMAX`: the Horner loop the kernels run."""
     return SHORT if not np.any(coef[SHORT:]) else NMAX
 
 

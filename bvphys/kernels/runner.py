@@ -1,11 +1,11 @@
-"""The one entry to the compiled code: :func:`plan` a run, then :func:`run_block` it.
+"""The one entry to the compiled code: `plan` a run, then `run_block` it.
 
-A :class:`KernelPlan` is the typed bundle of everything constant over a run (backend,
+A `KernelPlan` is the typed bundle of everything constant over a run (backend,
 controller coefficients, stimulus, noise form, geometry, step, flags), built once from
-the model's objects; :func:`run_block` advances a :class:`BlockState` through one block
-of steps, in the SIMD kernels of :mod:`bvphys.kernels.simd` where they apply (one
+the model's objects; `run_block` advances a `BlockState` through one block
+of steps, in the SIMD kernels of `bvphys.kernels.simd` where they apply (one
 source, a line or an RBF with uniform centres) and in the scalar kernels of
-:mod:`bvphys.kernels.scalar` otherwise. The positional argument lists of the numba
+`bvphys.kernels.scalar` otherwise. The positional argument lists of the numba
 functions appear only here, once per kernel.
 """
 
@@ -50,7 +50,7 @@ class BlockState(NamedTuple):
 class Noise(NamedTuple):
     """A block's step noise, by its counters: the run's ``key (2,)`` uint32, the first
     step ``step0`` (the state's step count) and the block's ``steps``
-    (:func:`bvphys.model.philox.step_normals`; the kernels compute it in their loop)."""
+    (`bvphys.model.philox.step_normals`; the kernels compute it in their loop)."""
 
     key: NDArray[np.uint32]
     step0: int
@@ -103,7 +103,7 @@ def supported(controller: Any, world: World, filtered: bool | None = None) -> bo
 
 @dataclass
 class KernelPlan:
-    """Everything constant over a compiled run (see :func:`plan`).
+    """Everything constant over a compiled run (see `plan`).
 
     Attributes:
         sde: the sde backend (else kinematic).
@@ -111,14 +111,14 @@ class KernelPlan:
         poly: the SIMD kernels' ``(kind, scalars, coefficients)``, or None where they
             do not apply.
         short: the SIMD kernels run the short Horner loop
-            (:func:`bvphys.kernels.rbfpoly.horner_terms`).
+            (`bvphys.kernels.rbfpoly.horner_terms`).
         st: stimulus sources ``(K, 7)``.
         nc0, nc1: noise form ``sigma(s) = sigma (nc0 + nc1 s)``.
         delta, d, h: sensor separation, wheelbase (length), step (time).
         par: ``(nc0, nc1, delta, d, h, sqrt h, 1/sqrt h, wheel floor)`` for the SIMD
             kernels (the floor is 0, or -inf for the filtered sde split step).
         sigma: ``(B,)`` noise intensities.
-        terminate, moving_only, threads: as in :func:`bvphys.sim.rollout`.
+        terminate, moving_only, threads: as in `bvphys.sim.rollout`.
     """
 
     sde: bool
@@ -168,9 +168,9 @@ def plan(
     moving_only: bool = True,
     gains: FloatArray | None = None,
 ) -> KernelPlan:
-    """The :class:`KernelPlan` of a run of ``backend`` (``kinematic`` or ``sde``) with
+    """The `KernelPlan` of a run of ``backend`` (``kinematic`` or ``sde``) with
     ``controller`` in ``world``, noise intensities ``sigma (B,)`` and step ``h``;
-    ``gains (B,)``: the sensor filter's K per vehicle (its state goes to :func:`run_block`)."""
+    ``gains (B,)``: the sensor filter's K per vehicle (its state goes to `run_block`)."""
     code = controller_code(controller)
     if code is None or not HAVE_NUMBA:
         raise ValueError("controller not supported by the compiled kernels")

@@ -1,13 +1,13 @@
 """Scalar compiled (numba) kernels for the kinematic and SDE backends, and the physics
 backend's wheel forces.
 
-The numpy code in :mod:`bvphys.sim.kinematic` and :mod:`bvphys.model.sde` is the reference;
+The numpy code in `bvphys.sim.kinematic` and `bvphys.model.sde` is the reference;
 these kernels compute the same steps vehicle by vehicle in compiled loops, with the
-step noise computed in the loop (:func:`bvphys.kernels.noise.step_pair`, the reference's
+step noise computed in the loop (`bvphys.kernels.noise.step_pair`, the reference's
 counter-based draws).
 They agree with the reference to rounding (tested to 1e-9 in every pose). They take
-any number of sources; :mod:`bvphys.kernels.runner` uses the faster SIMD kernels of
-:mod:`bvphys.kernels.simd` where those apply.
+any number of sources; `bvphys.kernels.runner` uses the faster SIMD kernels of
+`bvphys.kernels.simd` where those apply.
 
 The RBF of eq. (6) has equally spaced centres ``c_i = c_0 + i Delta``; with
 ``z = (s - c_0) / w`` and ``kappa = Delta / w`` the basis obeys
@@ -40,7 +40,7 @@ FloatArray = NDArray[np.float64]
 def controller_code(controller: Any) -> tuple[int, FloatArray] | None:
     """``(kind, params (R, P))`` for the kernels, or None if the controller is not supported.
 
-    One row (R = 1) is shared by all vehicles; an :class:`RBFBatch` gives one row per
+    One row (R = 1) is shared by all vehicles; an `RBFBatch` gives one row per
     vehicle. Line: ``[a, s0]``. RBF: ``[c0, spacing, width, w_0 ... w_{N-1},
     exp(-kappa^2)]`` (uniform centres only). The kernels wire each sensor to its own
     wheel: a contralateral controller runs on the numpy engine.
@@ -206,7 +206,7 @@ if HAVE_NUMBA:
     @njit(cache=True)
     def _chunk(b0: int, b1: int, cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         """Vehicles ``b0 .. b1-1`` through the block's steps: ``cfg`` the run's constants
-        (:func:`bvphys.kernels.runner.run_block` builds the bundle), ``state = (poses (B,
+        (`bvphys.kernels.runner.run_block` builds the bundle), ``state = (poses (B,
         3), alive, lost, returns (B,))`` updated in place, ``draws = (k0, k1, step0,
         steps, columns (B,))`` the noise key, the block's steps and each vehicle's noise
         column, ``rec`` the recording arrays (empty when not recording). The inner loop runs over

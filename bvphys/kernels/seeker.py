@@ -1,16 +1,16 @@
 """The Bayesian seeker's step, compiled: the posterior update is the ladder's hot loop.
 
-:class:`CompiledSeeker` wraps a :class:`bvphys.model.seeker.BayesSeeker` and has its
-``init_start`` / ``act``; ``act`` runs :func:`_step` over the batch (numba, one vehicle
+`CompiledSeeker` wraps a `bvphys.model.seeker.BayesSeeker` and has its
+``init_start`` / ``act``; ``act`` runs `_step` over the batch (numba, one vehicle
 after another, the G hypotheses of each vectorised). It computes what the numpy
 reference computes, in the same order per hypothesis (held to it at 1e-9 in
 ``tests/kernels/test_seeker_kernel.py``); the sums over hypotheses are in another order
 (numpy sums pairwise), which moves the result by rounding only.
 
 Per vehicle, four passes over the G hypotheses: the log-likelihood update (the field of
-each hypothesis by :func:`bvphys.kernels.scalar.stim1`, a division per sensor; the
+each hypothesis by `bvphys.kernels.scalar.stim1`, a division per sensor; the
 reading variance's log only where the noise is not constant), the
-maximum, the shift and ``e^L`` (:func:`bvphys.kernels.vecmath.vexp`; 0 below e^-700, so
+maximum, the shift and ``e^L`` (`bvphys.kernels.vecmath.vexp`; 0 below e^-700, so
 that no subnormal number slows the sums), the five weighted sums. The maximum and the
 sums are reductions, compiled with reassociation allowed (so that LLVM vectorises
 them); the passes with ``vexp`` keep IEEE order (its rounding trick needs it).
@@ -80,7 +80,7 @@ if HAVE_NUMBA:
     def _update_constant(
         row: Any, gx: Any, gy: Any, par: Any, pts: Any, sl: float, sr: float, h: float
     ) -> None:  # pragma: no cover - compiled
-        """:func:`_update` where the noise is constant (one variance for every hypothesis,
+        """`_update` where the noise is constant (one variance for every hypothesis,
         so its log is a constant the shift to a maximum of 0 removes)."""
         g0, eta, a11, a12, a22 = par[0], par[1], par[2], par[3], par[4]
         u = par[5] * par[7]
@@ -93,7 +93,7 @@ if HAVE_NUMBA:
 
     @njit(**NO_NRT)
     def _shift_exp(v: Any, top: float, w: Any) -> None:  # pragma: no cover - compiled
-        """``v -= top``, ``w = e^v``, and 0 below :data:`CUTOFF` (a weight under 1e-304:
+        """``v -= top``, ``w = e^v``, and 0 below `CUTOFF` (a weight under 1e-304:
         ``e^v`` times a coordinate would be subnormal, which the CPU computes some 100
         times slower; numpy's weight there differs from 0 by less than 1e-304 of a sum
         that is at least 1)."""
@@ -139,7 +139,7 @@ if HAVE_NUMBA:
         sums: Any,
     ) -> None:  # pragma: no cover - compiled
         """One step of every vehicle, the state's ``pose (B, 3)`` and ``logpost (B, G)``
-        in place (see :meth:`BayesSeeker.act`; ``sigma (B,)`` read); ``par`` = (g0, eta,
+        in place (see `BayesSeeker.act`; ``sigma (B,)`` read); ``par`` = (g0, eta,
         a11, a12, a22, nc0, nc1, delta, d, v_max, turn_gain, speed_gain, explore_sd,
         model_sd^2)."""
         half_delta = 0.5 * par[7]
@@ -183,13 +183,13 @@ if HAVE_NUMBA:
 
 
 class CompiledSeeker:
-    """The compiled twin of a :class:`BayesSeeker`: the same ``init_start`` and an ``act``
-    that runs :func:`_step` (module docstring) on the state's own arrays, in place (a
+    """The compiled twin of a `BayesSeeker`: the same ``init_start`` and an ``act``
+    that runs `_step` (module docstring) on the state's own arrays, in place (a
     4000-vehicle posterior is 300 MB: a fresh array each step spends more time on memory
     traffic than on the arithmetic, and a copy doubles the run's memory). So the state
     it is handed is the one it returns, changed: the twin belongs to one run, whose loop
     passes each step's state on and never reads an older one (the loop copies the state
-    of stopped vehicles first, :func:`bvphys.sim.loop.block`). Anything else is the
+    of stopped vehicles first, `bvphys.sim.loop.block`). Anything else is the
     seeker's."""
 
     def __init__(self, seeker: BayesSeeker) -> None:
@@ -227,7 +227,7 @@ class CompiledSeeker:
     def act(
         self, state: SeekerState, readings: FloatArray, h: float
     ) -> tuple[FloatArray, SeekerState]:
-        """As :meth:`BayesSeeker.act`, compiled, the state's arrays updated in place."""
+        """As `BayesSeeker.act`, compiled, the state's arrays updated in place."""
         own = _own(state)
         commands = np.empty((own.pose.shape[0], 2))
         _step(
@@ -259,5 +259,5 @@ def _own(state: SeekerState) -> SeekerState:
 
 def compiled_seeker(seeker: BayesSeeker) -> CompiledSeeker | None:
     """The compiled twin of ``seeker`` (the kernels' actor registry,
-    :mod:`bvphys.kernels.twins`), or None without numba."""
+    `bvphys.kernels.twins`), or None without numba."""
     return CompiledSeeker(seeker) if HAVE_NUMBA else None

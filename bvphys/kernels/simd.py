@@ -1,15 +1,15 @@
 """Vectorised (SIMD) kernels for the common case: one light source, a line or a
 uniform-centre RBF controller (recorded or not).
 
-The scalar kernels in :mod:`bvphys.kernels.scalar` handle every case; these compute the same
+The scalar kernels in `bvphys.kernels.scalar` handle every case; these compute the same
 steps with the vehicles in structure-of-arrays form, so that LLVM turns the loop over
 vehicles into AVX/AVX-512 code: no branches (masks become selects), no libm calls
-(:mod:`bvphys.kernels.vecmath`), no loop inside the loop body. The step noise is computed
-in the loop too, counter-based (:mod:`bvphys.kernels.noise`: Philox4x32-10 and
+(`bvphys.kernels.vecmath`), no loop inside the loop body. The step noise is computed
+in the loop too, counter-based (`bvphys.kernels.noise`: Philox4x32-10 and
 Box-Muller on the lanes, the draws of the numpy reference), so no noise array exists; the
 kernels agree with the reference to rounding (tested to 1e-9 in every pose).
 
-The RBF is evaluated in the polynomial form of :mod:`bvphys.kernels.rbfpoly`.
+The RBF is evaluated in the polynomial form of `bvphys.kernels.rbfpoly`.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ CHUNK = 128
 # column (an integer, exact as a double below 2^53).
 X, Y, TH, COS, SIN, RET, ALIVE, LOST, SIG, EL, ER, RDL, RDR, VL, VR, QL, QR, GN, COL = range(19)
 #: First row of a vehicle's own polynomial coefficients (an RBFBatch): NMAX rows (those
-#: of P_0; P_1 and P_2 follow from them, :mod:`bvphys.kernels.rbfpoly`).
+#: of P_0; P_1 and P_2 follow from them, `bvphys.kernels.rbfpoly`).
 COEF = 19
 ROWS = COEF + NMAX
 
@@ -85,7 +85,7 @@ def _step(
     gain GN): an unfiltered vehicle has K = 1 and q = 0, which gives ``q = s`` exactly,
     so no branch is needed. The wheels are ``max(F(q), floor)`` with ``floor = par[7]``:
     0 (no backward wheel), or -inf for the filtered sde backend, whose 5-D split step
-    (:func:`bvphys.sim.sde.filtered_sde_step`) commands F(q) itself and clips the
+    (`bvphys.sim.sde.filtered_sde_step`) commands F(q) itself and clips the
     forward displacement instead; that clip, ``max(v, 0)``, never binds when both wheels
     are >= 0, so one kinematic update serves both."""
     cx, cy, g0, eta, a11, a12, a22 = src[0], src[1], src[2], src[3], src[4], src[5], src[6]
@@ -312,11 +312,11 @@ def _chunk(
     st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, draws: Any, rec: Any
 ) -> None:
     """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form
-    (the bundles ``cfg``, ``state``, ``rec``: :func:`block_serial`).
+    (the bundles ``cfg``, ``state``, ``rec``: `block_serial`).
 
     The active vehicles sit in slots ``0 .. m-1`` of the state ``st (ROWS * CHUNK,)``,
     their indices in ``ix``. Each step first draws the slots' noise into rows EL, ER
-    (:func:`_draw`), then runs the vectorised loop. With
+    (`_draw`), then runs the vectorised loop. With
     ``terminate`` finished vehicles are frozen, so once a quarter of the slots hold
     finished ones they are written back and the rest moved down: the loop runs over the
     vehicles still driving (in training most episodes end within a few steps). ``draws =
@@ -408,9 +408,9 @@ def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     moving_only, record, filt, gains)``: the backend (sde or kinematic), the controller
     kind and whether each vehicle has its own coefficients, ``noise (B,)`` the column each
     vehicle draws from (common random numbers), ``short``: Horner over
-    :data:`~bvphys.kernels.rbfpoly.SHORT` terms (else NMAX),
+    `SHORT` terms (else NMAX),
     ``sigma (B,)``, ``src (7,)`` the source (cx, cy, g0, eta, a11, a12, a22), ``sc, cf``
-    from :func:`bvphys.kernels.rbfpoly.rbf_poly`, ``par`` = nc0, nc1, delta, wheelbase, h,
+    from `bvphys.kernels.rbfpoly.rbf_poly`, ``par`` = nc0, nc1, delta, wheelbase, h,
     sqrt(h), 1/sqrt(h), the wheel floor (0, or -inf for the filtered sde step), the
     flags, and with ``filt`` the sensor filter's gains ``(B,)``. ``state = (poses (B, 3),
     alive, lost, returns (B,), filtered (B, 2))`` is updated in place; ``draws = (k0, k1,
@@ -428,7 +428,7 @@ def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
 
 @njit(nogil=True, parallel=True, **FLAGS)
 def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
-    """:func:`block_serial` with the chunks shared among numba's threads (vehicles are
+    """`block_serial` with the chunks shared among numba's threads (vehicles are
     independent and their noise counter-based, so the numbers do not depend on the
     thread count)."""
     n = state[0].shape[0]
@@ -472,9 +472,9 @@ _READY: set[Any] = set()
 
 
 def run_block(threads: int, cfg: Any, state: Any, draws: Any, rec: Any) -> None:
-    """:func:`block_serial` (``threads == 1``) or :func:`block_parallel` with the given
+    """`block_serial` (``threads == 1``) or `block_parallel` with the given
     bundles; the first call in a process compiles (or loads from the cache) the kernel
-    at :data:`VECTOR_WIDTH`."""
+    at `VECTOR_WIDTH`."""
     fn: Any = block_serial if threads == 1 else block_parallel
     if fn in _READY:  # a set lookup: numba's ``signatures`` hashes every type (~0.1 ms)
         fn(cfg, state, draws, rec)

@@ -3,12 +3,12 @@ outside the controller registry that looks at a controller's class.
 
 Two kinds of twin:
 
-* **the block kernels** (:func:`bvphys.kernels.run_block`) compile the whole closed loop
+* **the block kernels** (`bvphys.kernels.run_block`) compile the whole closed loop
   of the ``kinematic`` and ``sde`` backends for the classes of
-  :data:`bvphys.kernels.codes.FORMS` (a line, an RBF with uniform centres), by exact
+  `bvphys.kernels.codes.FORMS` (a line, an RBF with uniform centres), by exact
   class: a user's subclass that changes F runs on the numpy engine;
 * **an actor twin** compiles a controller's ``act`` alone, which then runs inside the
-  numpy loop of any body (:data:`ACTORS`: the Bayesian seeker's posterior update).
+  numpy loop of any body (`ACTORS`: the Bayesian seeker's posterior update).
 
 Both are held to the numpy reference at 1e-9 (``tests/kernels``).
 """
@@ -41,7 +41,7 @@ def actor_twin(controller: Any) -> Any | None:
 def block_twin(backend: str, world: World, controller: Any, ctrl_state: Any) -> bool:
     """Whether the block kernels run ``controller``'s loop on ``backend`` from a state
     ``ctrl_state``: a memoryless F anywhere they apply, a filter's
-    :class:`~bvphys.model.filters.FilterState` in the SIMD kernels once it has a value
+    `FilterState` in the SIMD kernels once it has a value
     (a raw start, NaN until its first reading, keeps the numpy engine)."""
     if backend not in BLOCK_BACKENDS:
         return False

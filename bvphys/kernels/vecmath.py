@@ -7,17 +7,17 @@ loop over vehicles into AVX/AVX-512 code. They are inlined into their caller.
 
 Accuracy (tested against numpy in ``tests/test_vecmath.py``):
 
-- :func:`vexp`: ``x = n ln2 + r`` with ``|r| <= ln2 / 2`` (Cody-Waite, ``ln2`` in two
+- `vexp`: ``x = n ln2 + r`` with ``|r| <= ln2 / 2`` (Cody-Waite, ``ln2`` in two
   parts), ``e^r`` by its Taylor polynomial of degree 13 (truncation below
   ``0.347^14 / 14! = 3e-18``), times ``2^n`` assembled from the exponent bits. About 1
   ulp for ``-708 <= x <= 709``; arguments outside are clamped to that range (callers keep
   their arguments well inside it).
-- :func:`vsincos`: ``x = n pi/2 + r`` with ``|r| <= pi/4`` (Cody-Waite, ``pi/2`` in three
+- `vsincos`: ``x = n pi/2 + r`` with ``|r| <= pi/4`` (Cody-Waite, ``pi/2`` in three
   parts of 33 bits so ``n * part`` is exact for ``|n| < 2^20``, i.e. ``|x| < 1.6e6``), then
   the Taylor polynomials of sin (to ``r^15``) and cos (to ``r^16``): truncation below
   ``(pi/4)^17 / 17! = 5e-17``; the quadrant ``n mod 4`` picks and signs them. About 1-2
   ulp in that range; headings in the simulations stay far inside it.
-- :func:`vlog`: ``x = 2^e m`` with ``m`` in ``[sqrt(1/2), sqrt(2))`` (from the exponent
+- `vlog`: ``x = 2^e m`` with ``m`` in ``[sqrt(1/2), sqrt(2))`` (from the exponent
   bits), ``ln m = 2 atanh(f)``, ``f = (m - 1) / (m + 1)``, ``|f| <= 0.1716``, by its odd
   series to ``f^23`` (truncation below ``0.1716^25 / 25 = 3e-21`` relative), plus ``e ln2``
   in two parts. About 1 ulp for positive normal ``x`` (the Box-Muller transform of the

@@ -4,11 +4,11 @@ The optimiser comes from the ``cmaes`` package (Optuna's maintainers; numpy only
 ask/tell interface, bounds, a reseedable sampler). ``pycma`` is the reference
 implementation but larger, and its state is harder to reproduce bit for bit; with
 ``cmaes`` each generation's sampler is reseeded from the run's ``SeedSequence``
-(:func:`generation`), so a generation is a pure function of the optimiser's state and
+(`generation`), so a generation is a pure function of the optimiser's state and
 the run's seed.
 
 Resume without pickles: a checkpoint stores each generation's fitness values, and
-:func:`replay` rebuilds the exact optimiser state by asking and telling the same
+`replay` rebuilds the exact optimiser state by asking and telling the same
 generations again (no episode is simulated). That uses only ``cmaes``'s public API and
 reproduces its state bit for bit; a replay that does not end at the stored mean (an
 edited checkpoint, another ``cmaes`` version) is refused.

@@ -1,11 +1,11 @@
 """What the trainer trains: a family of controllers indexed by parameters ``theta (P,)``.
 
-* :class:`RBFFamily` — the paper's RBF of eq. (6) in a parametrisation
-  (:mod:`bvphys.learn.objective`: ``rbf`` or ``monotone`` weights, optionally the
+* `RBFFamily` — the paper's RBF of eq. (6) in a parametrisation
+  (`bvphys.learn.objective`: ``rbf`` or ``monotone`` weights, optionally the
   filter's log tau); its M candidates run as one batch (an
-  :class:`~bvphys.model.controllers.RBFBatch`);
-* :class:`OwnFamily` — any controller that declares ``theta``, ``bounds`` and
-  ``with_theta`` (capability ``parameters``, :mod:`bvphys.model.protocol`): a class of
+  `RBFBatch`);
+* `OwnFamily` — any controller that declares ``theta``, ``bounds`` and
+  ``with_theta`` (capability ``parameters``, `bvphys.model.protocol`): a class of
   one's own, trained by CMA-ES (or SPSA) with no edit to bvphys. Its M candidates run
   as one batch where the class can ``stack`` them, else each on its own, every one on
   the same episodes (the same starts, the same generator state: common random numbers).
@@ -40,7 +40,7 @@ FloatArray = NDArray[np.float64]
 
 
 class Family(Protocol):
-    """What :class:`bvphys.learn.trainer.Trainer` trains (module docstring)."""
+    """What `bvphys.learn.trainer.Trainer` trains (module docstring)."""
 
     #: the start ``(P,)``
     theta0: FloatArray

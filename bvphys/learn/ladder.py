@@ -5,15 +5,11 @@ map ``theta (M, P) -> controller of M * E vehicles`` so that a CMA-ES generation
 one ``simulate`` on shared episodes (common random numbers: the same start and noise
 for every candidate). The rungs (MODEL.md, "The ladder"):
 
-=============  ==============================================  ======================
-rung           controller                                      theta
-=============  ==============================================  ======================
-``filtered``   F(s~) of eq. (6) on filtered readings           11 weights, log tau
-``steer``      V(s~m), K(s~m) (s~l - s~r) / delta               11 + 11 weights,
-                                                               log tau
-``steer2``     the same, the speed on a slower filter          + log speed_tau
-``trend``      steer2, speed and turn on the reading's trend   + the trend gains U, Q
-=============  ==============================================  ======================
+- ```filtered``` (controller F(s~) of eq. (6) on filtered readings): 11 weights, log tau
+- ```steer``` (controller V(s~m), K(s~m) (s~l - s~r) / delta): 11 + 11 weights, log tau
+- ```steer2``` (controller the same, the speed on a slower filter): + log speed_tau
+- ```trend``` (controller steer2, speed and turn on the reading's trend): + the trend gains
+  U, Q
 
 Every rung starts at the naive line (its least-squares fit) with tau0 (and
 speed_tau0); none knows the field's formula. The objective (to maximise) is Table II's
@@ -21,7 +17,7 @@ task: from the Table II start, ``duration`` s, success ``S >= 3.3`` at the end p
 ``shaping`` times the final stimulus over the peak (a slope where success is flat);
 each generation draws fresh episodes from the training seed. The result is CMA-ES's
 final *mean*, not its best sample (a sample's score is a noisy draw). Held-out
-evaluation is the experiment's (:mod:`bvphys.experiments.ladder`), on other draws.
+evaluation is the experiment's (`bvphys.experiments.ladder`), on other draws.
 """
 
 from __future__ import annotations
@@ -192,7 +188,7 @@ def train(
     """Train ``rung`` at noise ``sigma`` with training seed ``seed`` on ``backend``:
     ``(the controller of CMA-ES's final mean, the mean objective of each generation's
     candidates)``, through the trainer's optimiser protocol
-    (:class:`bvphys.learn.optimizers.Cmaes`; its sampler seeded once from ``seed``,
+    (`bvphys.learn.optimizers.Cmaes`; its sampler seeded once from ``seed``,
     generation k's episodes from ``SeedSequence([seed, 1, k])``). Same seed, same
     controller, bit for bit."""
     x0 = theta0(rung, world, recipe)

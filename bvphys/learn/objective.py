@@ -45,7 +45,7 @@ def split_theta(
 ) -> tuple[FloatArray, FloatArray | None]:
     """The RBF weights ``(..., n)`` and, when tau is learnt, the time constants
     ``(...,)`` (seconds) of parameters ``theta (..., n [+ 1])``: the last entry is
-    ``log tau``, clipped to :data:`LOG_TAU_BOUNDS`."""
+    ``log tau``, clipped to `LOG_TAU_BOUNDS`."""
     w = weights_of(theta[..., :n], parametrisation)
     if not learn_tau:
         return w, None
@@ -62,7 +62,7 @@ def weights_of(theta: FloatArray, parametrisation: str) -> FloatArray:
 
 def theta_of(weights: FloatArray, parametrisation: str) -> FloatArray:
     """Parameters ``(N,)`` of decreasing ``weights`` (``rbf``: the weights themselves;
-    ``monotone``: decrements below :data:`MIN_DECREMENT` are raised to it)."""
+    ``monotone``: decrements below `MIN_DECREMENT` are raised to it)."""
     if parametrisation == "rbf":
         return np.asarray(weights, dtype=np.float64).copy()
     w = np.asarray(weights, dtype=np.float64)
@@ -92,7 +92,7 @@ def episode_starts(
 ) -> FloatArray:
     """``(n, 3)`` start poses of the training episodes: ``params.start_pose`` for all of
     them if it is set (no draws), else random ones (Section II-A) placed around and aimed
-    at the stimulus' primary centre: :func:`bvphys.sim.episodes.start_poses` with the
+    at the stimulus' primary centre: `bvphys.sim.episodes.start_poses` with the
     square, ring and heading spread of ``params``."""
     if params.start_pose:
         return np.tile(np.asarray(params.start_pose, dtype=np.float64), (n, 1))

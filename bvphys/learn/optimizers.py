@@ -1,11 +1,11 @@
 """The optimisers of the trainer behind one protocol: SPSA + Adam and CMA-ES.
 
-An :class:`Optimizer` turns the parameters of iteration k into those of k + 1, given the
+An `Optimizer` turns the parameters of iteration k into those of k + 1, given the
 iteration's generator and the objective (``returns(rng, theta (M, P)) -> (mean returns
 (M,), completed (M,))``, all M vectors on the same episodes). It names its history
 columns, writes its own part of a checkpoint and restores itself from one, so the
-trainer (:mod:`bvphys.learn.trainer`) holds no branch on which optimiser runs.
-:data:`OPTIMIZERS` is the registry the ``optimizer`` setting names.
+trainer (`bvphys.learn.trainer`) holds no branch on which optimiser runs.
+`OPTIMIZERS` is the registry the ``optimizer`` setting names.
 """
 
 from __future__ import annotations
@@ -116,7 +116,7 @@ class SpsaAdam:
 
 
 class Cmaes:
-    """CMA-ES (:mod:`bvphys.learn.cma`) over a :class:`~bvphys.learn.cma.Search`:
+    """CMA-ES (`bvphys.learn.cma`) over a `Search`:
     generation k's candidates and the current mean on the same episodes; the mean's
     return is the learning curve, the candidates' returns update the optimiser. Its
     state is not stored: a resume replays the generations (a reseeding search)."""
@@ -142,7 +142,7 @@ class Cmaes:
         seed: int,
         bounds: FloatArray | None = None,
     ) -> Cmaes:
-        """The trainer's CMA-ES (:func:`bvphys.learn.cma.training_search`), in ``bounds``
+        """The trainer's CMA-ES (`bvphys.learn.cma.training_search`), in ``bounds``
         ``(P, 2)`` where the family has its own."""
         search = training_search(theta0, params, seed)
         return cls(search if bounds is None else replace(search, bounds=bounds))

@@ -1,13 +1,13 @@
 """Many training runs over sigma x seed on any ``concurrent.futures.Executor``.
 
-Local processes by default (:class:`concurrent.futures.ProcessPoolExecutor`, all cores),
+Local processes by default (`concurrent.futures.ProcessPoolExecutor`, all cores),
 or a Dask cluster: ``distributed.Client(address).get_executor()`` behaves as an Executor.
 Each run trains in ``OUT/runs/sigma_S/seed_K/`` and writes ``result.json`` there as soon
 as it finishes (atomically); a restarted sweep skips runs whose result is there and
 resumes half-trained runs from their checkpoints. A run that raises is retried once,
 then reported in ``OUT/sweep.json`` under ``failed`` — never dropped silently; a worker
 that dies breaks a local pool, which is rebuilt and the lost runs retried (see
-:func:`sweep`).
+`sweep`).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def run_one(spec: SweepRun) -> dict[str, Any]:
 
 
 def checked_result(doc: Any, spec: SweepRun, where: Path) -> dict[str, Any]:
-    """A run's ``result.json`` as :func:`run_one` writes it, for this very run (its
+    """A run's ``result.json`` as `run_one` writes it, for this very run (its
     sigma, index and seed), its controller a valid one and its equilibrium that
     controller's (recomputed: 601 evaluations of F); anything else is refused."""
     from bvphys.analysis.equilibrium import equilibrium
@@ -151,7 +151,7 @@ def die_with_parent(parent: int) -> None:
 def local_pool(workers: int | None) -> Pool:
     """A process pool of ``workers`` processes (default: all cores) that is rebuilt when
     one of its workers dies; its workers die with this process
-    (:func:`die_with_parent`)."""
+    (`die_with_parent`)."""
     n = workers or os.cpu_count() or 1
     me = os.getpid()
 
@@ -162,7 +162,7 @@ def local_pool(workers: int | None) -> Pool:
 
 
 def make_executor(scheduler: str | None, workers: int | None, timeout: float = 10.0) -> Pool:
-    """A local process pool (:func:`local_pool`), or a Dask client's executor on the
+    """A local process pool (`local_pool`), or a Dask client's executor on the
     scheduler at ``scheduler``; ``timeout`` seconds to reach it. Dask reschedules the
     tasks of a dead worker itself (a task that kills several is then retried here)."""
     if scheduler is None:
@@ -221,7 +221,7 @@ def gather(
     result)`` as each finishes (so that a kill loses only what was running), a progress
     bar named ``desc`` where given.
 
-    Failures: a job that raises is tried :data:`ATTEMPTS` times, then reported among the
+    Failures: a job that raises is tried `ATTEMPTS` times, then reported among the
     failures. A worker process that dies (killed, out of memory, ``os._exit``) breaks a
     local pool and loses every job in flight: the pool is rebuilt and the lost jobs go
     again. Which job killed the worker is not known when several were in flight, so each
@@ -299,7 +299,7 @@ def sweep(
 ) -> dict[str, Any]:
     """Run (or finish) the sweep; returns and writes ``out/sweep.json``.
 
-    Failures: a run that raises is tried :data:`ATTEMPTS` times, then reported under
+    Failures: a run that raises is tried `ATTEMPTS` times, then reported under
     ``failed``. A worker process that dies (killed, out of memory, ``os._exit``) breaks
     a local pool and loses every run in flight: the pool is rebuilt and the lost runs go
     again. Which run killed the worker is not known when several were in flight, so each

@@ -1,6 +1,6 @@
 """Learning the RBF connection function: SPSA + Adam (eqs. 8-10) or CMA-ES.
 
-Both optimisers work on the same objective (:mod:`bvphys.learn.objective`): at
+Both optimisers work on the same objective (`bvphys.learn.objective`): at
 iteration k all the weight vectors of the step (SPSA's 2P perturbed vectors; a CMA-ES
 generation's candidates and its mean) run as one batch of vehicles on the *same* E
 episodes (start poses and noise: common random numbers). Randomness of iteration k comes
@@ -11,8 +11,8 @@ Files in the run directory: ``checkpoint.json`` (every ``checkpoint_every`` iter
 and at the end, atomically: the parameters, the optimiser's state, the history),
 ``history.csv`` (one row per iteration, appended as it goes), ``controller.json`` (the
 learnt controller, with the scenario and seed). The trainer draws nothing:
-:attr:`Trainer.history` holds the rows after :meth:`Trainer.run`, and the caller plots
-them (:func:`bvphys.viz.plots.history_figure`).
+`Trainer.history` holds the rows after `Trainer.run`, and the caller plots
+them (`bvphys.viz.plots.history_figure`).
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ _HISTORY = "\u0000bvphys-history\u0000"
 @dataclass
 class TrainState:
     """Where a run is: ``k`` iterations done, parameters ``phi (P,)``, the optimiser
-    (:mod:`bvphys.learn.optimizers`, its own state inside), the history rows."""
+    (`bvphys.learn.optimizers`, its own state inside), the history rows."""
 
     k: int
     phi: FloatArray
@@ -62,7 +62,7 @@ class TrainState:
     encoded: list[str] = field(default_factory=list, repr=False, compare=False)
 
     def history_json(self) -> str:
-        """The JSON text of :attr:`history` (what ``json.dumps`` gives for the list),
+        """The JSON text of `history` (what ``json.dumps`` gives for the list),
         encoding only the rows added since the last call."""
         for row in self.history[len(self.encoded) :]:
             self.encoded.append(to_json_text(row, indent=None)[:-1])
@@ -88,7 +88,7 @@ def fingerprint(
 class Trainer:
     """One training run on a scenario (SPSA + Adam, or CMA-ES, as ``params.optimizer``
     says) of the paper's RBF controller, or of ``controller``, any controller with the
-    capability ``parameters`` (:class:`bvphys.learn.families.OwnFamily`).
+    capability ``parameters`` (`bvphys.learn.families.OwnFamily`).
 
     Args:
         scenario: the world and noise to train in (``noise.sigma``) and the settings.
@@ -116,7 +116,7 @@ class Trainer:
         self.filter = None if rbf is None else rbf.filter
         self.columns = COLUMNS[params.optimizer] + (["tau"] if self.filter else [])
         self.fp = fingerprint(scenario, params, self.seed, self.family.describe())
-        #: the history rows (one dict per iteration) after :meth:`run`.
+        #: the history rows (one dict per iteration) after `run`.
         self.history: list[dict[str, Any]] = []
 
     # -- state ----------------------------------------------------------------------

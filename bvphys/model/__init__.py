@@ -3,7 +3,7 @@
 ``params`` (vehicle, noise and physics constants, the step count), ``stimulus`` (S, its
 gradient and Hessian), ``sensors`` (eqs. 1-2), ``controllers`` (F, F', F'': the naive
 line and the RBF of eq. 6), ``drive`` (the unicycle), ``sde`` (the coefficients of
-eqs. 3-5), ``obstacles`` (shapes as geometry), ``world`` (:class:`World`, the loss
+eqs. 3-5), ``obstacles`` (shapes as geometry), ``world`` (`World`, the loss
 criterion).
 """
 

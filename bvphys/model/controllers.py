@@ -1,26 +1,26 @@
 """Connection functions v = F(s) from a sensor reading to its own (ipsilateral) wheel.
 
-* :class:`LinearController` — ``F(s) = a (s0 - s)``; ``a = 1, s0 = 4`` is the paper's
+* `LinearController` — ``F(s) = a (s0 - s)``; ``a = 1, s0 = 4`` is the paper's
   naive controller ``F(s) = 4 - s`` (Section III-C).
-* :class:`RBFController` — eq. (6): ``F(s) = sum_i w_i exp(-(s - c_i)^2 / (2 width^2))``
+* `RBFController` — eq. (6): ``F(s) = sum_i w_i exp(-(s - c_i)^2 / (2 width^2))``
   with N = 11 centres equally spaced on ``[0, S(0)] = [0, 4]`` and ``width`` = spacing
   (MODEL.md). ``F'`` and ``F''`` are analytic.
 
 All methods take an array ``s`` of any shape (stimulus units) and return that shape
-(speed units). Wheels never turn backwards: :meth:`speed` is ``max(F(s), 0)``.
+(speed units). Wheels never turn backwards: `speed` is ``max(F(s), 0)``.
 
-Each controller has ``to_json``; files are read back by :mod:`bvphys.io.controllers`.
+Each controller has ``to_json``; files are read back by `bvphys.io.controllers`.
 
-**Controllers are parameters plus state** (the protocol of :mod:`bvphys.model.protocol`).
+**Controllers are parameters plus state** (the protocol of `bvphys.model.protocol`).
 A controller object is frozen: its parameters. What it remembers between steps, its
-*state*, lives in the simulation state (:class:`bvphys.sim.state.SimState`) and goes
+*state*, lives in the simulation state (`bvphys.sim.state.SimState`) and goes
 through the protocol's pure methods: ``init`` / ``init_start`` make it, ``act(state,
 readings (B, 2), h) -> (commands (B, 2), state)`` advances it (the commands are the wheel
 speeds before the body clips them, speed units). A memoryless F has the state None.
 
 Beyond the paper, any controller may carry a sensor ``filter``
-(:class:`bvphys.model.filters.SensorFilter`; an :class:`RBFBatch` per-vehicle ``taus``):
-its state is then a :class:`~bvphys.model.filters.FilterState`, the filtered readings
+(`bvphys.model.filters.SensorFilter`; an `RBFBatch` per-vehicle ``taus``):
+its state is then a `FilterState`, the filtered readings
 ``s~ (B, 2)``, and F acts on them instead of the raw ones. In JSON it is the optional
 key ``"filter": {"tau": 0.8}`` (seconds; ``"start": "raw"`` to start from one raw
 reading instead of settled). The analytic ``F, F', F''`` (capability ``connection``)
@@ -92,7 +92,7 @@ class Connection(Filtered):
     gives ``F`` (with ``dF``, ``d2F``) and its filter (``filter`` or per-vehicle
     ``taus``), and may be wired contralaterally (``wiring``: the left reading drives the
     right wheel). Its state is None (no filter) or a
-    :class:`~bvphys.model.filters.FilterState`."""
+    `FilterState`."""
 
     #: the default wiring (a subclass with a ``wiring`` field overrides it per instance)
     wiring: str = "ipsilateral"
@@ -119,7 +119,7 @@ class Connection(Filtered):
 
     def init_start(self, start: Start) -> FilterState | None:
         """The start from what the vehicle knows (capability ``start``): None without a
-        filter, else the filter started as :attr:`filter_start` says (settled: one
+        filter, else the filter started as `filter_start` says (settled: one
         ``start.settle()`` draw; raw: NaN until the first reading)."""
         gains = self.filter_gains(start.batch_size, start.h)
         return None if gains is None else FilterState(self.first_filtered(start, len(gains), gains))

@@ -78,7 +78,7 @@ class SensorFilter:
 
 def filter_of(tau: float | None, start: str = "settled") -> SensorFilter | None:
     """The filter for a time constant, or None (no filter) for ``tau`` None or 0; any
-    other value is checked by :class:`SensorFilter`."""
+    other value is checked by `SensorFilter`."""
     if tau is None or (not isinstance(tau, bool) and tau == 0):
         return None
     return SensorFilter(tau, start)
@@ -110,7 +110,7 @@ def settled_memory(
 
 def raw_memory(b: int) -> FloatArray:
     """A raw start ``(B, 2)``: NaN, meaning "no reading yet": the first
-    :func:`filter_update` takes that step's reading as it is."""
+    `filter_update` takes that step's reading as it is."""
     return np.full((b, 2), np.nan)
 
 
@@ -141,7 +141,7 @@ class FilterState:
 
 class Filtered:
     """The readings' filter of a controller (a mixin): a subclass gives
-    :meth:`filter_taus` (or has a ``filter``) and :attr:`filter_start`; this gives the
+    `filter_taus` (or has a ``filter``) and `filter_start`; this gives the
     gains and the filter's first state."""
 
     def filter_taus(self, b: int) -> FloatArray | None:

@@ -1,7 +1,7 @@
 """The checks a controller's JSON form goes through (its ``from_json``): numbers, lists
 of numbers, the filter, the keys allowed. Each refusal is one line naming the key
-(:class:`~bvphys.errors.BvphysError`); the registry puts the file's name before it
-(:func:`bvphys.model.registry.from_json`). ``source`` (optional) is such a prefix."""
+(`BvphysError`); the registry puts the file's name before it
+(`bvphys.model.registry.from_json`). ``source`` (optional) is such a prefix."""
 
 from __future__ import annotations
 

@@ -3,17 +3,13 @@
 Obstacles are plain frozen dataclasses, built from a scenario's ``[[obstacles]]``
 array of tables. All lengths in world length units, angles in radians:
 
-=========  ====================================================  ======================
-type       keys                                                  shape
-=========  ====================================================  ======================
-segment    ``a = [x, y]``, ``b = [x, y]``, ``radius``             a wall (capsule)
-box        ``centre = [x, y]``, ``size = [w, h]``, ``angle``      a rotated rectangle
-circle     ``centre = [x, y]``, ``radius``                       a disc
-polygon    ``points = [[x, y], ...]`` (convex, >= 3 points)      a convex polygon
-=========  ====================================================  ======================
+- `segment` (keys ``a = [x, y]``, ``b = [x, y]``, ``radius``): a wall (capsule)
+- `box` (keys ``centre = [x, y]``, ``size = [w, h]``, ``angle``): a rotated rectangle
+- `circle` (keys ``centre = [x, y]``, ``radius``): a disc
+- `polygon` (keys ``points = [[x, y], ...]`` (convex, >= 3 points)): a convex polygon
 
 An ``arena`` (``[arena] half_width, half_height``) adds four walls around the origin.
-:func:`distance` is the signed distance to a shape's surface (the physics backend's
+`distance` is the signed distance to a shape's surface (the physics backend's
 pymunk shapes are built from the same data, and a test holds the two against each other).
 Sensors are not occluded: light passes through obstacles (they only stop the body).
 """
@@ -45,8 +41,11 @@ def _finite(what: str, *values: float) -> None:
 class Segment:
     """A wall from ``a`` to ``b`` with half-thickness ``radius``."""
 
+    #: one end (x, y), length units
     a: Point
+    #: the other end
     b: Point
+    #: half-thickness (length units), > 0
     radius: float = 0.02
 
     def __post_init__(self) -> None:
@@ -63,8 +62,11 @@ class Segment:
 class Box:
     """A rectangle of ``size = (width, height)`` centred at ``centre``, rotated by ``angle``."""
 
+    #: its centre (x, y), length units
     centre: Point
+    #: (width, height), both > 0
     size: Point
+    #: rotation (rad, counter-clockwise)
     angle: float = 0.0
 
     def __post_init__(self) -> None:
@@ -86,7 +88,9 @@ class Box:
 class Circle:
     """A disc of ``radius`` at ``centre``."""
 
+    #: its centre (x, y), length units
     centre: Point
+    #: its radius (length units), > 0
     radius: float
 
     def __post_init__(self) -> None:
@@ -102,6 +106,7 @@ class Circle:
 class Polygon:
     """A convex polygon through ``points`` (counter-clockwise or clockwise)."""
 
+    #: at least 3 vertices (x, y) of a convex polygon, either orientation
     points: tuple[Point, ...]
 
     def __post_init__(self) -> None:

@@ -2,21 +2,17 @@
 
 The paper's defaults (and ``MODEL.md``'s choices for what the paper leaves out) live
 here, once, as dataclass defaults. Scenario files override them
-(:mod:`bvphys.io.scenario`). Derived values are properties, never stored copies.
+(`bvphys.io.scenario`). Derived values are properties, never stored copies.
 
-============  ==========  =======  ===============================================
-section       key         default  meaning (units)
-============  ==========  =======  ===============================================
-vehicle       delta       0.1      sensor separation (length)
-vehicle       wheelbase   0.045    wheel separation d (length); MODEL.md fit
-vehicle       v_max       none     top wheel speed (speed); the ladder's body: 4
-noise         sigma       0.0      noise intensity (stimulus * sqrt(time)), eq. (1)
-noise         form        constant sigma(s) = sigma * (offset + slope * s)
-physics       mass, ...            the rigid-body backend (:class:`PhysicsParams`)
-============  ==========  =======  ===============================================
+- `vehicle` (key delta; default 0.1): sensor separation (length)
+- `vehicle` (key wheelbase; default 0.045): wheel separation d (length); MODEL.md fit
+- `vehicle` (key v_max; default none): top wheel speed (speed); the ladder's body: 4
+- `noise` (key sigma; default 0.0): noise intensity (stimulus * sqrt(time)), eq. (1)
+- `noise` (key form; default constant): sigma(s) = sigma * (offset + slope * s)
+- `physics` (key mass, ...): the rigid-body backend (`PhysicsParams`)
 
 The time step and duration (``[sim]``) are scenario settings
-(:class:`bvphys.io.scenario.SimParams`); :func:`steps_for` is the one step count.
+(`bvphys.io.scenario.SimParams`); `steps_for` is the one step count.
 """
 
 from __future__ import annotations
@@ -127,9 +123,13 @@ class NoiseParams:
     ``eps ~ N(0, 1)`` (MODEL.md).
     """
 
+    #: noise intensity (the paper's sigma; 0 = noise-free)
     sigma: float = 0.0
+    #: `constant` (offset 1, slope 0), `proportional` (0, 1) or `affine` (offset and slope below)
     form: Literal["constant", "proportional", "affine"] = "constant"
+    #: the affine form's constant part
     offset: float = 1.0
+    #: the affine form's part proportional to the true stimulus
     slope: float = 0.0
 
     def __post_init__(self) -> None:
@@ -176,7 +176,7 @@ MAX_BATCH = 10_000_000
 
 
 def steps_for(duration: float, h: float) -> int:
-    """``round(duration / h)``, at least 1; refuses more than :data:`MAX_STEPS`."""
+    """``round(duration / h)``, at least 1; refuses more than `MAX_STEPS`."""
     n = duration / h
     if not n <= MAX_STEPS:
         raise BvphysError(
@@ -190,27 +190,22 @@ def steps_for(duration: float, h: float) -> int:
 class PhysicsParams:
     """Constants of the pymunk backend (SI-like: length units, seconds, kg).
 
-    ==================  =========  ==============================================
-    key                 default    meaning
-    ==================  =========  ==============================================
-    mass                0.5        chassis mass m (kg)
-    radius              0.03       chassis disc radius (length); the collision shape
-    substeps            10         physics sub-steps per control step h (at least;
-                                   more among obstacles for fast controllers)
-    servo_gain          1.0        drive gain as a fraction of the dead-beat gain
-                                   ``m / (2 dt)`` (1 = stiff: the wheel reaches its
-                                   command in one sub-step); force per wheel
-                                   ``k (v_cmd - u_wheel)``
-    max_drive_force     inf        bound on each wheel's drive force (N)
-    friction_limit      inf        bound on each wheel's lateral friction force (N);
-                                   0 = no grip, the vehicle slides freely
-    lateral_gain        1.0        lateral friction as a fraction of the dead-beat
-                                   gain; cancels the wheel's sideways velocity
-    elasticity          0.0        restitution of chassis-obstacle contacts
-    contact_friction    0.5        Coulomb friction of chassis-obstacle contacts
-    start_at_rest       false      start from rest instead of rolling at the first
-                                   commanded speeds (the kinematic model's start)
-    ==================  =========  ==============================================
+    - `mass` (default 0.5): chassis mass m (kg)
+    - `radius` (default 0.03): chassis disc radius (length); the collision shape
+    - `substeps` (default 10): physics sub-steps per control step h (at least; more among
+      obstacles for fast controllers)
+    - `servo_gain` (default 1.0): drive gain as a fraction of the dead-beat gain ``m / (2
+      dt)`` (1 = stiff: the wheel reaches its command in one sub-step); force per wheel ``k
+      (v_cmd - u_wheel)``
+    - `max_drive_force` (default inf): bound on each wheel's drive force (N)
+    - `friction_limit` (default inf): bound on each wheel's lateral friction force (N); 0 =
+      no grip, the vehicle slides freely
+    - `lateral_gain` (default 1.0): lateral friction as a fraction of the dead-beat gain;
+      cancels the wheel's sideways velocity
+    - `elasticity` (default 0.0): restitution of chassis-obstacle contacts
+    - `contact_friction` (default 0.5): Coulomb friction of chassis-obstacle contacts
+    - `start_at_rest` (default false): start from rest instead of rolling at the first
+      commanded speeds (the kinematic model's start)
 
     The moment of inertia is ``m (d/2)^2`` (mass at the wheels): with it the same
     gain is dead-beat for both the forward and the turning mode.

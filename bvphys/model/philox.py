@@ -14,22 +14,22 @@ ship. The implementation is checked against Random123's published known answers
 One call maps a 128-bit counter (four 32-bit words) and a 64-bit key (two words) to four
 32-bit words: ten rounds of ``(c0, c1, c2, c3) -> (hi(M1 c2) ^ c1 ^ k0, lo(M1 c2),
 hi(M0 c0) ^ c3 ^ k1, lo(M0 c0))``, the key bumped by the Weyl constants between rounds.
-:func:`normals` turns each call into two standard normals (Box-Muller on two 53-bit
+`normals` turns each call into two standard normals (Box-Muller on two 53-bit
 uniforms, exact in distribution, no rejection, no branch).
 
-**Streams.** :class:`Streams` holds B lanes: a key per lane (from its seed through
+**Streams.** `Streams` holds B lanes: a key per lane (from its seed through
 ``SeedSequence``) and a counter per lane and purpose; word 2 of the counter is the
 purpose (step noise, starts, ...), words 0-1 the draw number, so purposes never share
 numbers and a lane's draws do not depend on any other lane.
 
-**Step noise** (the simulators, :func:`step_normals`): one run has one key (:func:`run_key`,
+**Step noise** (the simulators, `step_normals`): one run has one key (`run_key`,
 drawn from the run's ``numpy`` Generator), and the two sensors' normals of vehicle
 column ``j`` at control step ``t`` are the Box-Muller pair of the call with counter ``(t
 mod 2^32, t div 2^32, j, 0)``: keyed by (seed, vehicle, step, sensor), so they do not
 depend on the backend, the engine, how the batch is split (a sub-batch placed at its
 columns with ``noise_index`` draws what the whole batch draws there), the thread count
 or where a run is continued. The compiled kernels compute the same calls inside their
-step loop (:mod:`bvphys.kernels.noise`); this module is their reference.
+step loop (`bvphys.kernels.noise`); this module is their reference.
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ def step_normals(key: U32, columns: NDArray[np.integer], step0: int, steps: int)
 
 
 #: ``philox(counters (n, 4), keys (n, 2)) -> (n, 4)``: the numpy reference or its
-#: compiled twin (:func:`bvphys.kernels.noise.philox_words`), the same bits.
+#: compiled twin (`bvphys.kernels.noise.philox_words`), the same bits.
 Philox = Callable[[U32, U32], U32]
 
 

@@ -11,38 +11,33 @@ A controller is an object with two methods, nothing else required (no base class
 right)`` (speed units) before the body clips them to ``[0, v_max]``. ``init`` gets the
 readings of the first step (the same ones the first ``act`` gets) and returns the
 class's own state: None for a memoryless F(s), an array, or a frozen dataclass (or
-tuple, dict) of batch-first arrays (:mod:`bvphys.model.tree`); nothing outside the class
+tuple, dict) of batch-first arrays (`bvphys.model.tree`); nothing outside the class
 looks inside it. ``act`` must not change the state it is given unless the class owns it
-(a compiled twin may update its own buffers in place, :mod:`bvphys.kernels.seeker`).
+(a compiled twin may update its own buffers in place, `bvphys.kernels.seeker`).
 
 **Capabilities** are declared by having the methods (or attributes) below and are looked
-up with :func:`has` / :func:`require`, never with ``isinstance``; a class that lacks what
+up with `has` / `require`, never with ``isinstance``; a class that lacks what
 a caller needs is refused with one line naming the capability.
 
-============  ===================================  =====================================
-capability    what the class has                   who needs it
-============  ===================================  =====================================
-start         ``init_start(Start) -> state``       a start that knows more than the first
-                                                   readings (a settled filter; the
-                                                   seeker's dead reckoning); preferred
-                                                   over ``init`` where present
-connection    ``F, dF, d2F`` of ``s`` (any shape)   the sde backend, the moment equations,
-                                                   the equilibrium of Fig. 2
-top_speed     ``top_speed(lo, hi) -> float``       the physics backend's lanes and
-                                                   sub-steps with obstacles
-parameters    ``theta (P,)``, ``bounds (P, 2)``,    the trainer's CMA-ES
-              ``with_theta(theta) -> controller``
-stack         ``stack(thetas (M, P), repeats)``    one batch for M candidates (else each
-                                                   candidate runs on its own)
-json          ``to_json() -> dict``                 controller files
-body          ``body_needs() -> dict``              the body it was made for (``v_max``,
-                                                   ``delta``, ``wheelbase``), used and
-                                                   checked wherever it drives
-dead_         ``dead_reckoned(state) -> (B, 2)``    the ladder's dead-reckoning error
-reckoning                                          (its estimate against the truth)
-state_bytes   ``state_bytes(B) -> int``            a command's memory estimate, checked
-                                                   before it runs
-============  ===================================  =====================================
+- `start` (what the class has ``init_start(Start) -> state``): a start that knows more than
+  the first readings (a settled filter; the seeker's dead reckoning); preferred over
+  ``init`` where present
+- `connection` (what the class has ``F, dF, d2F`` of ``s`` (any shape)): the sde backend,
+  the moment equations, the equilibrium of Fig. 2
+- `top_speed` (what the class has ``top_speed(lo, hi) -> float``): the physics backend's
+  lanes and sub-steps with obstacles
+- `parameters` (what the class has ``theta (P,)``, ``bounds (P, 2)``, ``with_theta(theta) ->
+  controller``): the trainer's CMA-ES
+- `stack` (what the class has ``stack(thetas (M, P), repeats)``): one batch for M candidates
+  (else each candidate runs on its own)
+- `json` (what the class has ``to_json() -> dict``): controller files
+- `body` (what the class has ``body_needs() -> dict``): the body it was made for (``v_max``,
+  ``delta``, ``wheelbase``), used and checked wherever it drives
+- `dead_` (what the class has ``dead_reckoned(state) -> (B, 2)``): the ladder's
+  dead-reckoning error
+- `reckoning`: (its estimate against the truth)
+- `state_bytes` (what the class has ``state_bytes(B) -> int``): a command's memory estimate,
+  checked before it runs
 
 An optional attribute ``wiring`` (``"ipsilateral"``, the default, or
 ``"contralateral"``) says how readings map to wheels (the sde backend needs
@@ -131,7 +126,7 @@ CAPABILITIES: dict[str, tuple[tuple[str, ...], str]] = {
 
 
 def has(controller: Any, capability: str) -> bool:
-    """Whether ``controller`` declares ``capability`` (:data:`CAPABILITIES`)."""
+    """Whether ``controller`` declares ``capability`` (`CAPABILITIES`)."""
     attrs, _ = CAPABILITIES[capability]
     return all(getattr(controller, a, None) is not None for a in attrs)
 

@@ -109,7 +109,7 @@ def _import(target: str, name: str) -> Any:
 
 
 def _entry_points() -> dict[str, Kind]:
-    """The kinds other distributions declare (group :data:`ENTRY_POINTS`)."""
+    """The kinds other distributions declare (group `ENTRY_POINTS`)."""
     out = {}
     for ep in entry_points(group=ENTRY_POINTS):
         if ep.name not in _BY_NAME:
@@ -174,7 +174,7 @@ def from_json(data: Any, source: str = "controller", world: Any = None) -> Any:
 
 def to_json(controller: Any) -> dict[str, Any]:
     """``controller.to_json()`` (capability ``json``); for a dataclass without one, its
-    path and its fields (the constructor's keyword arguments, as :func:`from_json` takes
+    path and its fields (the constructor's keyword arguments, as `from_json` takes
     them back); else ``{"type": its path}``."""
     if has(controller, "json"):
         out: dict[str, Any] = dict(controller.to_json())
@@ -199,5 +199,5 @@ def _plain(value: Any) -> Any:
 
 
 def describe(controller: Any) -> str:
-    """A one-line label: :func:`bvphys.model.protocol.label`."""
+    """A one-line label: `bvphys.model.protocol.label`."""
     return label(controller)

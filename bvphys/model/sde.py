@@ -14,8 +14,8 @@ of the left and right sensors (``dW_i = sqrt(h) eps_i``). With ``F = F(S(x))``,
 
 so the drift is ``f (B, 3)`` and the diffusion ``G (B, 3, 2)`` with columns for
 ``(dW_l, dW_r)``. The forward displacement ``v h`` is clipped at 0 like the wheels
-(MODEL.md): the vehicle never moves backwards (:func:`no_backward`). The solver and the
-backend's step are in :mod:`bvphys.sim.sde`.
+(MODEL.md): the vehicle never moves backwards (`no_backward`). The solver and the
+backend's step are in `bvphys.sim.sde`.
 """
 
 from __future__ import annotations

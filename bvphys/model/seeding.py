@@ -1,8 +1,8 @@
-"""Seeds: one :class:`numpy.random.SeedSequence` at the root, integers for children.
+"""Seeds: one `numpy.random.SeedSequence` at the root, integers for children.
 
 A run's randomness comes from one root ``SeedSequence``; where a child needs a plain
 integer seed (a training run, a sweep run, an experiment of a suite) it is
-:func:`seed_of` of a spawned child, so the integer carries the child's full entropy
+`seed_of` of a spawned child, so the integer carries the child's full entropy
 position and the same root always gives the same seeds.
 """
 
@@ -38,7 +38,7 @@ def as_generator(seed: RNGLike) -> np.random.Generator:
 
 def run_seed(seed: int | np.random.SeedSequence) -> int:
     """The integer seed of a resumable run (a trainer's, an environment batch's): an int
-    >= 0 as it is, a ``SeedSequence`` as :func:`seed_of` of it. A Generator is refused:
+    >= 0 as it is, a ``SeedSequence`` as `seed_of` of it. A Generator is refused:
     its state cannot be written into a checkpoint, so the run could not be resumed."""
     if isinstance(seed, np.random.SeedSequence):
         return seed_of(seed)

@@ -3,16 +3,12 @@
 It knows the field's form and parameters (one source ``g0 / (1 + eta q)``, ``q = (x -
 c)^T A (x - c)``), the noise form and intensity, its body (delta, d, v_max) and step h,
 and its own commanded wheels; it does not know the source's centre ``c``. Its state is a
-:class:`SeekerState`:
+`SeekerState`:
 
-=================  =====================================================  ============
-field              meaning                                                units
-=================  =====================================================  ============
-``pose (B, 3)``    dead-reckoned pose ``(x, y, theta)``                   length, rad
-``sigma (B,)``     the noise intensity sigma it believes                  stim sqrt(t)
-``log_posterior``  ``(B, G)`` log posterior over ``c`` on a ``grid x       (nats, max 0)
-                   grid`` lattice of the prior box, row-major in y then x
-=================  =====================================================  ============
+- ```pose (B, 3)``` (meaning dead-reckoned pose ``(x, y, theta)``): length, rad
+- ```sigma (B,)``` (meaning the noise intensity sigma it believes): stim sqrt(t)
+- ```log_posterior``` (meaning ``(B, G)`` log posterior over ``c`` on a ``grid x grid``
+  lattice of the prior box, row-major in y then x): (nats, max 0)
 
 Each step (eqs. 1-2): at the sensor positions its pose estimate predicts, every cell's
 centre predicts the readings ``S_c(x_l), S_c(x_r)``; the log posterior gains the two
@@ -30,7 +26,7 @@ and friction make it drift; it knows no walls).
 The prior is uniform on ``box`` (default ``[-6, 6]^2``, a scenario parameter). A better
 policy (information-seeking) can only raise what this one reaches: its success is a
 lower bound on the limit. This numpy code is the reference; the compiled twin
-(:mod:`bvphys.kernels.seeker`) is held to it at 1e-9.
+(`bvphys.kernels.seeker`) is held to it at 1e-9.
 """
 
 from __future__ import annotations
@@ -271,9 +267,9 @@ class BayesSeeker:
 
     @classmethod
     def from_json(cls, data: dict[str, Any], world: Any = None) -> BayesSeeker:
-        """``{"type": "bayes"}`` with optional beliefs and policy (:data:`KEYS`); what the
+        """``{"type": "bayes"}`` with optional beliefs and policy (`KEYS`); what the
         file leaves out it knows from ``world`` (default: the paper's,
-        :meth:`for_world`)."""
+        `for_world`)."""
         from bvphys.model.world import World
 
         source = ""

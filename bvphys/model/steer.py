@@ -6,7 +6,7 @@ difference of its filtered readings ``s~l, s~r`` (stimulus units) and commands
     v = V(s~m),    omega = K(s~m) (s~l - s~r) / delta,    s~m = (s~l + s~r) / 2,
 
 wheels ``(v - omega d / 2, v + omega d / 2)`` (speed units), clipped by the body as every
-wheel is (:meth:`bvphys.model.params.VehicleParams.clip`). ``V`` (speed units) and ``K``
+wheel is (`bvphys.model.params.VehicleParams.clip`). ``V`` (speed units) and ``K``
 (rad per time unit per stimulus unit per length unit, times delta) are RBF networks of
 eq. (6) on the same centres. With ``V(s) = 4 - s`` and ``K = delta / d`` it is the
 paper's naive line 3a exactly (before clipping): ``F(s_l), F(s_r)`` has mean ``4 - s_m``
@@ -32,7 +32,7 @@ the difference: trained from the Table II start it learnt "turn right while gain
 100% from that start and 0% from its mirror image, (-2.8, -1.2).)
 
 Nothing here knows the field's formula: ``V``, ``K``, the time constants are learnt
-(:mod:`bvphys.learn.ladder`). :class:`SteerBatch` holds one parameter row per vehicle
+(`bvphys.learn.ladder`). `SteerBatch` holds one parameter row per vehicle
 (a CMA-ES generation in one batch).
 """
 
@@ -107,8 +107,8 @@ class SteerState:
 class _Steer(Filtered):
     """The state and act of both steering classes (module docstring); a subclass gives
     the RBF rows and the time constants. The state is None (no filter), a
-    :class:`~bvphys.model.filters.FilterState` (the fast filter alone) or a
-    :class:`SteerState` (with the speed's slower filter)."""
+    `FilterState` (the fast filter alone) or a
+    `SteerState` (with the speed's slower filter)."""
 
     centres: tuple[float, ...]
     width: float

@@ -5,7 +5,7 @@ Section III-B of the paper:
     S(x) = g0 / (1 + eta * (x - c)^T A (x - c))
 
 with ``g0 = 4`` (stimulus units), ``eta = 0.25`` (1/length^2), ``A = I`` and the source
-``c`` at the origin. A :class:`Stimulus` holds K such sources and sums them. Value,
+``c`` at the origin. A `Stimulus` holds K such sources and sums them. Value,
 gradient and Hessian are analytic (the SDE model of eqs. 3-5 needs ``grad S``; the
 moment equations need the Hessian).
 
@@ -95,7 +95,7 @@ class Source:
 
 @dataclass(frozen=True)
 class Stimulus:
-    """A sum of :class:`Source` fields. The default is the paper's single light at the origin.
+    """A sum of `Source` fields. The default is the paper's single light at the origin.
 
     ``S(x) = sum_k g0_k / (1 + eta_k q_k)``, ``q_k = (x - c_k)^T A_k (x - c_k)``.
     """

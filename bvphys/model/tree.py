@@ -1,11 +1,11 @@
 """Batch-first trees: the operations the closed loop needs on a controller's state.
 
-A controller's state (:mod:`bvphys.model.protocol`) is the class's own: None, an array,
-a frozen dataclass of arrays (the filter's :class:`~bvphys.model.filters.FilterState`,
-the seeker's :class:`~bvphys.model.seeker.SeekerState`), or tuples, lists and dicts of
+A controller's state (`bvphys.model.protocol`) is the class's own: None, an array,
+a frozen dataclass of arrays (the filter's `FilterState`,
+the seeker's `SeekerState`), or tuples, lists and dicts of
 those. Every array leaf is batch-first: row ``b`` belongs to vehicle ``b``. The loop
 never looks inside: it copies a state, keeps the rows of stopped vehicles
-(:func:`where`), takes and puts the rows of a few vehicles (an environment's resets)
+(`where`), takes and puts the rows of a few vehicles (an environment's resets)
 through the functions here, as JAX's ``tree_map`` does for pytrees.
 """
 
@@ -24,7 +24,7 @@ from bvphys.errors import BvphysError
 def tree_map(fn: Callable[..., Any], tree: Any, *rest: Any) -> Any:
     """``fn`` applied to every array leaf of ``tree`` (and the matching leaves of
     ``rest``, trees of the same structure); None stays None. Dataclasses are rebuilt
-    with :func:`dataclasses.replace` (frozen ones too), tuples, lists and dicts as such."""
+    with `dataclasses.replace` (frozen ones too), tuples, lists and dicts as such."""
     if tree is None:
         return None
     if isinstance(tree, np.ndarray):

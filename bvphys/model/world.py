@@ -1,7 +1,7 @@
 """The world a vehicle lives in, as data: stimulus, body, noise, obstacles, physics.
 
-:class:`World` bundles everything but the controller; every simulator takes one. The
-loss criterion of Section II-A (:func:`heading_ok`) is a property of the world's
+`World` bundles everything but the controller; every simulator takes one. The
+loss criterion of Section II-A (`heading_ok`) is a property of the world's
 stimulus, so it lives here too.
 """
 

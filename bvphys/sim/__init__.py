@@ -1,9 +1,9 @@
-"""Simulation: one state, one step, and :func:`simulate` looping over it.
+"""Simulation: one state, one step, and `simulate` looping over it.
 
-``state`` (:class:`SimState`: poses, flags, reward, contacts, the controller's memory),
+``state`` (`SimState`: poses, flags, reward, contacts, the controller's memory),
 ``backends`` (the registry of ``init`` / ``step`` backends: kinematic, sde, physics; the
-one episode bookkeeping :func:`~bvphys.sim.backends.reference_block`), ``rollout``
-(:func:`simulate`, the loop and the recording, and :class:`Rollout`), ``kinematic`` and
+one episode bookkeeping `reference_block`), ``rollout``
+(`simulate`, the loop and the recording, and `Rollout`), ``kinematic`` and
 ``sde`` (numpy reference steps), ``physics`` (pymunk, imported only when the physics
 backend is asked for), ``episodes`` (start poses, the reward of eq. 11, the loss
 criterion: shared by the trainer and the environments). Imports ``model`` and

@@ -1,40 +1,36 @@
 """The simulator backends behind one registry, each a pure ``init`` / ``step`` pair.
 
-A run's constants are one frozen :class:`RunSpec` (world, controller, noise intensities,
-step, flags). A backend is made for it by :func:`make_backend` and has the brax / gymnax
+A run's constants are one frozen `RunSpec` (world, controller, noise intensities,
+step, flags). A backend is made for it by `make_backend` and has the brax / gymnax
 shape:
 
 * ``init(poses0 (B, 3), rng) -> SimState``: the start, with the controller's state
-  (its ``init_start`` or ``init``, :mod:`bvphys.model.protocol`, from the first step's
+  (its ``init_start`` or ``init``, `bvphys.model.protocol`, from the first step's
   readings; a settled filter draws from a child stream of ``rng`` spawned for it, never
   from the step noise);
 * ``step(state, nb, record=None) -> SimState``: ``nb`` control steps. The step noise is
   a function of the state (its ``noise_key`` and step count) and of the vehicle's
-  column ``noise_index[b]`` (default b): :func:`bvphys.model.philox.step_normals` in
+  column ``noise_index[b]`` (default b): `bvphys.model.philox.step_normals` in
   the numpy engine, the same counter-based draws computed inside the compiled kernels'
   loop (no noise array), so every backend and engine draws the same numbers.
 
-=============  =============================================================
-name           model
-=============  =============================================================
-``kinematic``  noisy readings, ``v_i = max(F(s_i), 0)``, Euler unicycle step
-``sde``        the closed-loop SDE of eqs. (3)-(5), Euler–Maruyama
-``physics``    pymunk rigid bodies with wheel forces and obstacles
-=============  =============================================================
+- ```kinematic```: noisy readings, ``v_i = max(F(s_i), 0)``, Euler unicycle step
+- ```sde```: the closed-loop SDE of eqs. (3)-(5), Euler–Maruyama
+- ```physics```: pymunk rigid bodies with wheel forces and obstacles
 
-The closed loop is written once (:mod:`bvphys.sim.loop`): the kinematic and physics
-bodies (:class:`~bvphys.sim.loop.KinematicBody`, :class:`bvphys.sim.physics.PhysicsBody`)
+The closed loop is written once (`bvphys.sim.loop`): the kinematic and physics
+bodies (`KinematicBody`, `bvphys.sim.physics.PhysicsBody`)
 behind ``sense`` and ``move``, the sde backend's fused step
-(:func:`bvphys.sim.sde.sde_vehicle_step`), the accounting (reward of eq. 11, loss,
+(`bvphys.sim.sde.sde_vehicle_step`), the accounting (reward of eq. 11, loss,
 stopping, recording) around them. The compiled twins are chosen by the kernels' dispatch
-on (backend, controller class) (:mod:`bvphys.kernels.twins`): the block kernels for the
+on (backend, controller class) (`bvphys.kernels.twins`): the block kernels for the
 whole loop where they apply, a compiled actor (the seeker's) inside the numpy loop.
 Backends are pure: they cache nothing from the states they see.
 
 A backend that cannot model something a world holds refuses it: ``kinematic`` and
 ``sde`` have no bodies to collide, so a world with obstacles gets one line naming the
-physics backend. :func:`register_backend` adds a backend; :func:`backend_names` is the
-one list of names (the CLI's choices, the scenario checks), :func:`body_names` those
+physics backend. `register_backend` adds a backend; `backend_names` is the
+one list of names (the CLI's choices, the scenario checks), `body_names` those
 with a body, whose loop has an action seam (the environments').
 """
 
@@ -75,7 +71,7 @@ class Backend(Protocol):
     def step(self, state: SimState, nb: int, record: kernels.Record | None = None) -> SimState: ...
 
     def compiled(self, state: SimState) -> bool:
-        """Whether :meth:`step` runs in the compiled block kernels for this state."""
+        """Whether `step` runs in the compiled block kernels for this state."""
         ...
 
 
@@ -114,9 +110,9 @@ def initial_state(
     sense: Callable[[FloatArray, Any, FloatArray], FloatArray],
     space: Any = None,
 ) -> SimState:
-    """A fresh :class:`SimState` at ``poses (B, 3)``: the run's noise key
-    (:func:`bvphys.model.philox.run_key`), then the controller's first state from what
-    it knows there (:func:`start_of`), its readings those of step 0 (``sense(poses,
+    """A fresh `SimState` at ``poses (B, 3)``: the run's noise key
+    (`bvphys.model.philox.run_key`), then the controller's first state from what
+    it knows there (`start_of`), its readings those of step 0 (``sense(poses,
     space, eps)`` with step 0's normals: what the first ``act`` gets)."""
     state = replace(SimState.start(poses), noise_key=run_key(rng), space=space)
     first = sense(state.poses, space, step_noise(spec, state, 1)[0])
@@ -126,8 +122,8 @@ def initial_state(
 
 def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
     """``(nb, B, 2)`` the state's next ``nb`` steps of noise for the numpy loop: the
-    numpy reference (:meth:`SimState.normals`) with ``engine = "numpy"``, else its
-    compiled twin (:func:`bvphys.kernels.noise.step_normals`, the same words, normals
+    numpy reference (`SimState.normals`) with ``engine = "numpy"``, else its
+    compiled twin (`bvphys.kernels.noise.step_normals`, the same words, normals
     to a few ulp; ten times faster)."""
     if spec.engine == "numpy" or not _have_numba():
         return state.normals(nb, spec.noise_index)
@@ -152,7 +148,7 @@ def numpy_block(
     record: kernels.Record | None,
     move: loop.Move,
 ) -> SimState:
-    """``nb`` steps of ``move`` in the numpy loop (:func:`bvphys.sim.loop.block`) on the
+    """``nb`` steps of ``move`` in the numpy loop (`bvphys.sim.loop.block`) on the
     state's step noise."""
     eps = step_noise(spec, state, nb)
     sp = spec
@@ -166,7 +162,7 @@ def _check_engine(spec: RunSpec) -> None:
 
 class _Reference:
     """A numpy model with a compiled twin (``kinematic``, ``sde``): the block kernels run
-    a block where they cover the case (:func:`bvphys.kernels.twins.block_twin`, asked for
+    a block where they cover the case (`bvphys.kernels.twins.block_twin`, asked for
     each block), else the numpy loop."""
 
     name = ""
@@ -278,7 +274,7 @@ class Sde(_Reference):
 
 
 class Physics:
-    """pymunk rigid bodies (:class:`bvphys.sim.physics.PhysicsBody`; the state's ``space``
+    """pymunk rigid bodies (`bvphys.sim.physics.PhysicsBody`; the state's ``space``
     holds them); ``engine = "numpy"`` computes the wheel forces in numpy instead of the
     kernel."""
 

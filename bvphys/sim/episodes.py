@@ -2,12 +2,12 @@
 
 One source for the trainer, the simulator and the Gymnasium environments:
 
-* :func:`start_poses` — the training starts of Section II-A: positions uniform in a
+* `start_poses` — the training starts of Section II-A: positions uniform in a
   square (or on a ring) *around the stimulus' primary centre*, headings uniform within
   ``theta_t +- spread`` of the direction ``theta_t`` from the vehicle to that centre.
-* :func:`step_reward` — eq. (11) for one step: ``(s_l + s_r) h`` of the noisy readings,
+* `step_reward` — eq. (11) for one step: ``(s_l + s_r) h`` of the noisy readings,
   counted only while the vehicle moves forward (``v_l + v_r > 0``) unless told otherwise.
-* :func:`heading_ok` (re-exported from :mod:`bvphys.model.world`) — the loss criterion.
+* `heading_ok` (re-exported from `bvphys.model.world`) — the loss criterion.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def start_poses(
     (radians), ``theta_t`` pointing from the start to the centre. Draws: ``(n, 2)``
     uniforms for the positions (the square's x, y; the ring's radius, then its angle,
     ``(n,)`` each), then ``(n,)`` for the headings, from ``rng`` (a Generator, or
-    anything ``np.random.default_rng`` takes), mapped by :func:`start_poses_from`.
+    anything ``np.random.default_rng`` takes), mapped by `start_poses_from`.
     """
     rng = as_generator(rng)
     if ring is None:
@@ -63,7 +63,7 @@ def start_poses_from(
     ring: tuple[float, float] | None = None,
     heading_spread: float = math.pi / 2,
 ) -> FloatArray:
-    """:func:`start_poses` from uniforms ``u (n, 3)`` in ``[0, 1)`` (the position's two,
+    """`start_poses` from uniforms ``u (n, 3)`` in ``[0, 1)`` (the position's two,
     the heading's one): each coordinate is ``low + (high - low) u``, as numpy's
     ``Generator.uniform`` maps its draws (so the two agree bit for bit); the
     environments map their counter-based uniforms through it too."""

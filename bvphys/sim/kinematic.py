@@ -2,16 +2,11 @@
 
 One explicit Euler step of length ``h`` (MODEL.md):
 
-==========  ===============================================  =========
-quantity    formula                                          units
-==========  ===============================================  =========
-readings    ``s_i = S(x_i) + sigma(S(x_i)) eps_i / sqrt(h)``  stimulus
-wheels      ``v_i = max(F(s_i), 0)``                          speed
-forward     ``v = (v_l + v_r) / 2``                          speed
-turn rate   ``omega = (v_r - v_l) / d``                      rad/time
-update      ``x += v cos(theta) h``, ``y += v sin(theta) h``,
-            ``theta += omega h``
-==========  ===============================================  =========
+- `readings` (formula ``s_i = S(x_i) + sigma(S(x_i)) eps_i / sqrt(h)``): stimulus
+- `wheels` (formula ``v_i = max(F(s_i), 0)``): speed
+- `forward` (formula ``v = (v_l + v_r) / 2``): speed
+- `turn rate` (formula ``omega = (v_r - v_l) / d``): rad/time
+- `update` (formula ``x += v cos(theta) h``, ``y += v sin(theta) h``, ``theta += omega h``):
 
 With the source on the left, ``s_l > s_r`` so ``v_l < v_r`` and ``omega > 0``: the
 vehicle turns left, towards it (vehicle 3a, positive taxis).
@@ -58,7 +53,7 @@ def kinematic_step(
     ctrl_state: Any = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, Any]:
     """Advance poses ``(B, 3)`` by one step with standard normals ``eps (B, 2)``: the
-    loop's step on the kinematic body (:func:`bvphys.sim.loop.closed_move`).
+    loop's step on the kinematic body (`bvphys.sim.loop.closed_move`).
 
     Returns ``(new_poses (B, 3), readings (B, 2), wheel_speeds (B, 2), ctrl_state)``;
     column 0 is the left sensor / wheel, column 1 the right one. The controller acts on

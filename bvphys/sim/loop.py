@@ -5,18 +5,18 @@ One control step of B vehicles (MODEL.md, Section II-A):
 1. **sense** — the body's noisy readings ``(B, 2)`` at its poses with this step's
    standard normals (eqs. 1-2);
 2. **act** — the controller's ``act(state, readings, h) -> (commands, state)``
-   (:mod:`bvphys.model.protocol`; a compiled twin where the kernels have one);
+   (`bvphys.model.protocol`; a compiled twin where the kernels have one);
 3. **move** — the body turns the commands, clipped to ``[0, v_max]``, into new poses
    (the unicycle's Euler step, or the physics backend's rigid bodies);
-4. **account** (:func:`tally`) — eq. (11)'s reward while alive (and moving), the loss criterion
+4. **account** (`tally`) — eq. (11)'s reward while alive (and moving), the loss criterion
    (heading more than 90 degrees off the source), stopped vehicles (``terminate``) kept
    where they are with their state, the step written to the record if one is kept.
 
-A :class:`Body` does steps 1 and 3 (:class:`KinematicBody` here; the physics body in
-:mod:`bvphys.sim.physics`); :func:`closed_move` joins them around a controller into a
-:data:`Move`, the fused form the sde backend's eqs. (3)-(5) have too; :func:`block` runs
-steps with :func:`account`. The Gymnasium environments run the same pieces with their
-agent at the action seam (:mod:`bvphys.envs.core`).
+A `Body` does steps 1 and 3 (`KinematicBody` here; the physics body in
+`bvphys.sim.physics`); `closed_move` joins them around a controller into a
+`Move`, the fused form the sde backend's eqs. (3)-(5) have too; `block` runs
+steps with `account`. The Gymnasium environments run the same pieces with their
+agent at the action seam (`bvphys.envs.core`).
 """
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def account(
     wheels: FloatArray,
     ctrl_state: Any,
 ) -> SimState:
-    """``state`` after one step (:func:`tally`) to poses ``new (B, 3)`` with ``readings``
+    """``state`` after one step (`tally`) to poses ``new (B, 3)`` with ``readings``
     and ``wheels`` ``(B, 2)`` and the controller's new state; ``steps`` advanced by one."""
     st = state
     poses, alive, lost, returns, cs = tally(
@@ -155,10 +155,10 @@ def block(
     move: Move,
     record: Record | None = None,
 ) -> SimState:
-    """``eps.shape[0]`` steps of ``move`` with :func:`tally`, each written to ``record``
+    """``eps.shape[0]`` steps of ``move`` with `tally`, each written to ``record``
     if given; ``eps (nb, B, 2)`` the block's step noise. A stopped vehicle keeps its
     state: with ``terminate`` the step is handed a copy of the controller's state (a
-    compiled twin updates its own in place, :mod:`bvphys.kernels.seeker`)."""
+    compiled twin updates its own in place, `bvphys.kernels.seeker`)."""
     poses, alive, lost, returns = state.poses, state.alive, state.lost, state.returns
     cs, space = state.ctrl_state, state.space
     for j in range(eps.shape[0]):

@@ -5,7 +5,7 @@ Each vehicle is a chassis body of mass ``m`` and moment of inertia ``I = m (d/2)
 control step ``h`` the noisy readings give wheel commands ``v_i = max(F(s_i), 0)``; then,
 in each of ``substeps`` fixed physics sub-steps of ``dt = h / substeps`` (with obstacles,
 more sub-steps where the controller's top speed would otherwise carry the chassis its
-own radius or further in one: see :attr:`Space.substeps`):
+own radius or further in one: see `Space.substeps`):
 
 * **drive** — each wheel gets a force along the heading ``e_h`` that servoes its ground
   speed ``u_i . e_h`` to the command: ``f_i = k (v_i - u_i . e_h)``, clipped to
@@ -18,14 +18,14 @@ own radius or further in one: see :attr:`Space.substeps`):
   grip at all.
 
 The wheel forces become one force and torque per body (``tau = (d/2)(f_r - f_l)``),
-written for all bodies with one :func:`pymunk.batch.set_space_bodies` call per sub-step;
-the state is read back with one :func:`pymunk.batch.get_space_bodies` call. There is no
+written for all bodies with one `pymunk.batch.set_space_bodies` call per sub-step;
+the state is read back with one `pymunk.batch.get_space_bodies` call. There is no
 Python loop over vehicles in the step.
 
-:class:`PhysicsBody` is the body of the closed loop (:mod:`bvphys.sim.loop`): ``sense``
+`PhysicsBody` is the body of the closed loop (`bvphys.sim.loop`): ``sense``
 reads the noisy readings at the bodies' own poses, ``move`` drives them one control step.
-Its state, the bodies, is a :class:`Space` that belongs to one run (the run's
-:class:`~bvphys.sim.state.SimState` holds it; a state's copy copies it).
+Its state, the bodies, is a `Space` that belongs to one run (the run's
+`SimState` holds it; a state's copy copies it).
 
 Vehicles never collide with each other: without obstacles they have no shapes at all;
 with obstacles each vehicle lives in its own *lane*, a copy of the world shifted by a
@@ -129,7 +129,7 @@ def top_speed(world: World, controller: Any, sigma: FloatArray, h: float) -> flo
 
 class PhysicsBody:
     """The physics backend's body in the closed loop (module docstring): ``sense`` at the
-    bodies' own poses, ``move`` one control step of the :class:`Space` the run holds."""
+    bodies' own poses, ``move`` one control step of the `Space` the run holds."""
 
     def __init__(self, spec: RunSpec) -> None:
         self.spec = spec
@@ -150,20 +150,20 @@ class PhysicsBody:
 
 
 class Space:
-    """B vehicles in one pymunk space; :meth:`drive` advances one control step of length
+    """B vehicles in one pymunk space; `drive` advances one control step of length
     ``h`` with commanded wheel speeds.
 
     Args:
         world: stimulus, vehicle geometry, noise form, obstacles, physics constants.
         top: the largest wheel speed the vehicles will be commanded (speed units; with
-            obstacles it sets the sub-steps and the lanes' pitch, :func:`top_speed`).
+            obstacles it sets the sub-steps and the lanes' pitch, `top_speed`).
         h: control step (time units).
         poses0: start poses ``(B, 3)``.
         horizon: the longest time the vehicles will drive (time units); it only sets
             the pitch of the collision lanes, so that no vehicle can reach another
-            lane's obstacles within it (:meth:`check_horizon`).
+            lane's obstacles within it (`check_horizon`).
         kernels: compute the wheel forces in the compiled kernel of
-            :mod:`bvphys.kernels` (else the numpy reference).
+            `bvphys.kernels` (else the numpy reference).
     """
 
     def __init__(
@@ -254,7 +254,7 @@ class Space:
 
     def copy(self) -> Space:
         """A space of its own with the same bodies, velocities and contact counts (a
-        :class:`~bvphys.sim.state.SimState` copy shares nothing). pymunk copies its space
+        `SimState` copy shares nothing). pymunk copies its space
         without the contact solver's cached impulses: continued from a copy, a run with
         obstacles differs from the uninterrupted one within the solver's tolerance."""
         new = copy.copy(self)

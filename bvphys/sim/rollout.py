@@ -1,18 +1,18 @@
-"""One ``simulate`` for every backend, returning a :class:`Rollout` and the final state.
+"""One ``simulate`` for every backend, returning a `Rollout` and the final state.
 
 ``simulate(world, controller, poses0 (B, 3), duration, h, rng, backend=...)`` integrates
 B vehicles for ``T = round(duration / h)`` steps: the backend's ``init``, then its
-``step`` over blocks of steps, keeping what ``save`` (:class:`~bvphys.sim.saveat.SaveAt`)
+``step`` over blocks of steps, keeping what ``save`` (`SaveAt`)
 asks for: every step, given times, spans, or the start and the end alone (the run is the
 same whatever is kept, so no caller splits a run to observe it). The noise of one step
 is ``(B, 2)`` standard normals (left, right), counter-based: Philox4x32-10 keyed by the
 run's key (two words drawn from ``rng``, the run's only use of it for the steps) at the
-counter (step, vehicle column), :func:`bvphys.model.philox.step_normals`. Every backend
+counter (step, vehicle column), `bvphys.model.philox.step_normals`. Every backend
 turns them into sensor noise (kinematic, physics) or Wiener increments ``sqrt(h) eps``
 (sde), and every engine computes the same draws (the compiled kernels inside their
 loop), so the same seed gives the same draws on any backend, engine, thread count or
 batch split, and trajectories can be compared one by one. A settled sensor filter draws
-its start from a child stream of ``rng`` (:func:`bvphys.sim.backends.start_of`), so runs
+its start from a child stream of ``rng`` (`bvphys.sim.backends.start_of`), so runs
 that differ only in the controller share their step noise exactly.
 
 A run continues from where another stopped by handing over its final state:
@@ -29,7 +29,7 @@ it drives on and ``lost`` records that it ever lost the source. The reward of a 
 is eq. (11): the sum of the two noisy readings times ``h``, counted while the vehicle
 is alive and moves forward (``v > 0``).
 
-**The body a controller was made for** (capability ``body``, :func:`fit_body`): a
+**The body a controller was made for** (capability ``body``, `fit_body`): a
 controller that declares a top speed or a body geometry (a ladder class, a trained file)
 drives a world whose vehicle agrees with it: a world that sets none takes the
 controller's, one that contradicts it is refused with one line.
@@ -70,8 +70,8 @@ ENDS = SaveAt()
 
 @dataclass
 class Rollout:
-    """The result of :func:`simulate` for B vehicles over T steps: the K kept steps
-    (:class:`~bvphys.sim.saveat.SaveAt`; every step, K = T + 1, by default).
+    """The result of `simulate` for B vehicles over T steps: the K kept steps
+    (`SaveAt`; every step, K = T + 1, by default).
 
     Attributes:
         times: ``(K,)`` the kept steps' times (time units, from the run's start).
@@ -80,8 +80,8 @@ class Rollout:
             else ``(0, B, 2)``.
         wheel_speeds: ``(T, B, 2)`` wheel speeds, likewise.
         alive: ``(K, B)`` not yet lost.
-        state: the :class:`~bvphys.sim.state.SimState` at the end: hand it to the next
-            :func:`simulate` as ``state`` to continue the run.
+        state: the `SimState` at the end: hand it to the next
+            `simulate` as ``state`` to continue the run.
         steps: ``(K,)`` the kept steps' indices (0 .. T, from this run's start).
         values: ``SaveAt.fn`` of the controller state at each of ``SaveAt.ts``.
         h: the control step (time units).
@@ -226,8 +226,8 @@ def simulate(
 
     Args:
         world: stimulus, vehicle geometry, noise form (and obstacles, physics constants);
-            fitted to the body the controller was made for (:func:`fit_body`).
-        controller: any controller of the protocol (:mod:`bvphys.model.protocol`): its
+            fitted to the body the controller was made for (`fit_body`).
+        controller: any controller of the protocol (`bvphys.model.protocol`): its
             parameters; its state is the run's.
         poses0: start poses ``(B, 3)``; None to continue ``state``.
         duration: time units; ``T = round(duration / h)`` steps.
@@ -236,15 +236,15 @@ def simulate(
             step noise is counter-based under it, module docstring) and a settled
             filter's start (a child stream of it); a Generator, or anything
             ``np.random.default_rng`` takes (an int seed, a SeedSequence, None).
-        backend: a name of :func:`bvphys.sim.backends.backend_names`: ``kinematic`` |
+        backend: a name of `bvphys.sim.backends.backend_names`: ``kinematic`` |
             ``sde`` | ``physics``. ``kinematic`` and ``sde`` refuse a world with obstacles.
         sigma: noise intensity, scalar or per vehicle ``(B,)``; default ``world.noise.sigma``.
         terminate: stop lost vehicles (training episodes) instead of letting them drive on.
         record: keep every step (the default), or only the start and the end.
-        save: what to keep instead (:class:`~bvphys.sim.saveat.SaveAt`: every step,
+        save: what to keep instead (`SaveAt`: every step,
             given times, spans, a trailing window); overrides ``record``.
         engine: ``numpy`` (the reference), ``compiled`` (the compiled kernels of
-            :mod:`bvphys.kernels`, same numbers to rounding) or ``auto`` (the kernels
+            `bvphys.kernels`, same numbers to rounding) or ``auto`` (the kernels
             where the backend and controller allow them).
         threads: threads for the compiled kernels (vehicles are independent and their
             draws are counter-based, so the result does not depend on it).
@@ -254,7 +254,7 @@ def simulate(
             draws there.
         reward_moving_only: count the reward only while ``v > 0`` (the paper); if false,
             at every alive step.
-        state: a :attr:`Rollout.state` to continue from (its poses, flags, reward,
+        state: a `Rollout.state` to continue from (its poses, flags, reward,
             contacts and the controller's state: a vehicle stopped with ``terminate``
             stays stopped, a filter keeps its value); it is copied, never changed.
             Without it the backend's ``init`` starts the run.
@@ -302,7 +302,7 @@ def simulate(
 def _run(
     backend: Backend, st: SimState, plan: Plan, fn: Any, b: int, h: float, t0: float
 ) -> Rollout:
-    """The run's blocks (:meth:`Plan.segments`), keeping what ``plan`` says."""
+    """The run's blocks (`Plan.segments`), keeping what ``plan`` says."""
     step, compiled = backend.step, backend.compiled
     k_rows = plan.kept.size
     path = np.empty((k_rows, b, 3))

@@ -1,6 +1,6 @@
 """What a run keeps (diffrax's ``SaveAt``): every step, given times, spans, finals only.
 
-:func:`bvphys.sim.simulate` runs once and keeps what :class:`SaveAt` asks for, so no
+`bvphys.sim.simulate` runs once and keeps what `SaveAt` asks for, so no
 caller splits a run to observe it: evaluation's arrival window is a trailing span, the
 ladder's success at 8 s and 20 s two times of one run, the trainer's reward times and
 their windows times and spans of one run. The start (step 0) and the end (step T) are
@@ -25,7 +25,7 @@ IntArray = NDArray[np.intp]
 
 @dataclass(frozen=True)
 class SaveAt:
-    """What :func:`~bvphys.sim.simulate` keeps of a run (times in time units from the
+    """What `simulate` keeps of a run (times in time units from the
     run's start; a time is kept at the step nearest it, ``round(t / h)``).
 
     Attributes:
@@ -54,7 +54,7 @@ class SaveAt:
             raise BvphysError("a SaveAt span (t0, t1) needs t0 <= t1")
 
     def plan(self, n: int, h: float) -> Plan:
-        """The kept steps of a run of ``n`` steps of ``h`` (:class:`Plan`)."""
+        """The kept steps of a run of ``n`` steps of ``h`` (`Plan`)."""
         for t in self.ts:
             if steps_for(t, h) > n if t > 0 else False:
                 raise BvphysError(f"SaveAt time {t:g} is after the run's end ({n * h:g})")
@@ -77,7 +77,7 @@ class SaveAt:
 @dataclass(frozen=True)
 class Plan:
     """The kept steps of one run: ``kept (K,)`` the sorted step indices whose poses are
-    kept (0 and ``n`` among them), ``ts (J,)`` those of :attr:`SaveAt.ts`, ``readings``
+    kept (0 and ``n`` among them), ``ts (J,)`` those of `SaveAt.ts`, ``readings``
     whether the readings and wheels of every step are kept too."""
 
     n: int
@@ -89,7 +89,7 @@ class Plan:
         """``(k0, k1, recorded)``: the run cut at the kept steps into blocks from step
         ``k0`` to ``k1``. Between two kept steps further apart than one step a block is
         unrecorded (only its end is kept); a run of consecutive kept steps is one
-        recorded block (every step it reaches kept), cut at the times of :attr:`ts` (where
+        recorded block (every step it reaches kept), cut at the times of `ts` (where
         ``fn`` looks at the state)."""
         ts = set(self.ts.tolist())
         kept = self.kept.tolist()

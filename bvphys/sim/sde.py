@@ -1,9 +1,9 @@
 """The ``sde`` backend: Euler–Maruyama for the closed-loop SDE of eqs. (3)-(5).
 
-:func:`em_step` / :func:`euler_maruyama` integrate any ``dy = f dt + G dW`` given as
+`em_step` / `euler_maruyama` integrate any ``dy = f dt + G dW`` given as
 batch-first coefficients ``f (B, D)``, ``G (B, D, M)`` (torchsde's convention);
-:func:`sde_step` is one step of the vehicle's SDE with the coefficients of
-:func:`bvphys.model.sde.vehicle_coefficients` and ``dW = sqrt(h) eps``.
+`sde_step` is one step of the vehicle's SDE with the coefficients of
+`bvphys.model.sde.vehicle_coefficients` and ``dW = sqrt(h) eps``.
 
 With a sensor filter (beyond the paper) the closed loop is the 5-D SDE of the pose and
 the two filtered readings ``q_i``:
@@ -12,7 +12,7 @@ the two filtered readings ``q_i``:
     dq_i = (S(x_i) - q_i) / tau dt + sigma g(S(x_i)) / tau dW_i,
 
 with ``v, omega`` from ``F(q_l), F(q_r)``: the pose is noise-free, the readings are
-Ornstein-Uhlenbeck processes driven by the field. :func:`sde_vehicle_step` integrates it
+Ornstein-Uhlenbeck processes driven by the field. `sde_vehicle_step` integrates it
 by Lie splitting: the Euler-Maruyama step of the q-equations (which is exactly the
 filter's recursion with ``K = h / tau`` and the step's readings, ``dW = sqrt(h) eps``),
 then the Euler step of the pose with the new ``q``. The split is first order, like
@@ -110,7 +110,7 @@ def sde_vehicle_step(
     """One step of the sde backend from poses ``(B, 3)`` with standard normals ``eps (B,
     2)``: ``(new poses (B, 3), readings (B, 2), wheels (B, 2), ctrl_state)``.
 
-    Without a filter's state it is :func:`sde_step` (eq. 5; the wheels returned are the
+    Without a filter's state it is `sde_step` (eq. 5; the wheels returned are the
     clipped ``F`` of the step's readings, for the reward). With one it is the split step
     of the 5-D SDE (module docstring): the q-equations' Euler-Maruyama step is the
     filter's recursion on the step's readings ``S + sigma g eps / sqrt(h)`` (the

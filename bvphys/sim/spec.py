@@ -1,4 +1,4 @@
-"""A run's constants: one frozen :class:`RunSpec` (the parameters ``step`` is given)."""
+"""A run's constants: one frozen `RunSpec` (the parameters ``step`` is given)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ class RunSpec:
         horizon: the longest time the vehicles will drive (time units; physics lanes).
         noise_index: ``(B,)`` the noise column of each vehicle (common random numbers), or
             None for column b.
-        engine: ``auto`` | ``numpy`` | ``compiled`` (see :func:`bvphys.sim.simulate`).
+        engine: ``auto`` | ``numpy`` | ``compiled`` (see `bvphys.sim.simulate`).
         threads: threads for the compiled kernels.
     """
 

@@ -1,20 +1,20 @@
 """The one explicit state of B simulated vehicles (brax / gymnax shape).
 
-:class:`SimState` holds, batch-first, everything a run carries from one step to the next:
+`SimState` holds, batch-first, everything a run carries from one step to the next:
 the poses, the episode flags, the summed reward, the contact counts, the controller's
-state (:mod:`bvphys.model.protocol`: the class's own, e.g. a filter's
-:class:`~bvphys.model.filters.FilterState`; None for a memoryless F) and, for the
+state (`bvphys.model.protocol`: the class's own, e.g. a filter's
+`FilterState`; None for a memoryless F) and, for the
 physics backend only, its pymunk ``space`` (the bodies, whose velocities are state
 too). A backend makes one with ``init`` and advances it with ``step``
-(:mod:`bvphys.sim.backends`); :func:`bvphys.sim.simulate` returns the last one, and
+(`bvphys.sim.backends`); `bvphys.sim.simulate` returns the last one, and
 handing it back (``simulate(..., state=...)``) continues the run exactly where it
 stopped: a vehicle stopped in one segment stays stopped, a filter keeps its value, the
 physics bodies keep their velocities.
 
 The dataclass is frozen, its arrays are not: a backend's ``step`` may reuse the arrays of
-the state it is given (as JAX's donated buffers), so :func:`bvphys.sim.simulate` hands
-it a :meth:`SimState.copy` and never touches a caller's state. A copy shares nothing
-with the original, the physics space included (:meth:`copy` copies it).
+the state it is given (as JAX's donated buffers), so `bvphys.sim.simulate` hands
+it a `SimState.copy` and never touches a caller's state. A copy shares nothing
+with the original, the physics space included (`copy` copies it).
 """
 
 from __future__ import annotations
@@ -47,11 +47,11 @@ class SimState:
             None.
         steps: control steps taken since the run began (the step noise's counter).
         noise_key: ``(2,)`` uint32, the run's key of the step noise
-            (:func:`bvphys.model.philox.step_normals`): with ``steps`` it fixes every
+            (`bvphys.model.philox.step_normals`): with ``steps`` it fixes every
             draw still to come, so a continued run draws what one run would. A
-            backend's ``init`` draws it; None in a bare :meth:`start` state, which
-            :func:`bvphys.sim.simulate` then keys from its Generator.
-        space: the physics backend's pymunk bodies (:class:`bvphys.sim.physics.Space`),
+            backend's ``init`` draws it; None in a bare `start` state, which
+            `bvphys.sim.simulate` then keys from its Generator.
+        space: the physics backend's pymunk bodies (`bvphys.sim.physics.Space`),
             else None.
     """
 
@@ -114,11 +114,11 @@ class SimState:
     def normals(self, steps: int, columns: NDArray[np.intp] | None = None) -> FloatArray:
         """``(steps, B, 2)`` the step noise of the next ``steps`` control steps (vehicle b
         drawing column ``columns[b]``, default b): the numpy reference of the draws
-        every engine makes (:func:`bvphys.model.philox.step_normals`)."""
+        every engine makes (`bvphys.model.philox.step_normals`)."""
         return step_normals(self.key(), self.columns(columns), self.steps, steps)
 
     def key(self) -> NDArray[np.uint32]:
-        """The run's noise key; a state without one (a bare :meth:`start`) cannot step."""
+        """The run's noise key; a state without one (a bare `start`) cannot step."""
         if self.noise_key is None:
             raise BvphysError(
                 "this state has no noise key: make it with a backend's init or simulate"

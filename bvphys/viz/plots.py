@@ -1,6 +1,6 @@
 """Matplotlib figures (Agg, imported lazily): each function takes data and returns a Figure.
 
-Library code never calls ``plt.show()``; :func:`save_figure` writes PNG and PDF atomically.
+Library code never calls ``plt.show()``; `save_figure` writes PNG and PDF atomically.
 """
 
 from __future__ import annotations

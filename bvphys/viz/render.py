@@ -1,6 +1,6 @@
 """pygame-ce rendering of vehicles over the stimulus field: offscreen or in a window.
 
-:class:`Renderer` draws one frame from poses ``(B, 3)``: the stimulus heat map with the
+`Renderer` draws one frame from poses ``(B, 3)``: the stimulus heat map with the
 success level set ``S = threshold`` drawn on it (both computed once and cached as a
 Surface), obstacles as the physics backend has them (segments with their radius, boxes,
 circles, polygons, arena walls), trails (one ``pygame.draw.lines`` call per vehicle),
@@ -10,7 +10,7 @@ sensors), an orange ring on vehicles touching an obstacle, the source, a title a
 status line (time, sigma).
 
 ``render_mode="rgb_array"`` (Gymnasium's convention) draws to an offscreen
-``pygame.Surface`` and :meth:`Renderer.rgb_array` returns ``(H, W, 3)`` uint8;
+``pygame.Surface`` and `Renderer.rgb_array` returns ``(H, W, 3)`` uint8;
 ``render_mode="human"`` opens a window. pygame is imported only here, and only when a
 Renderer is made: headless runs never need a display.
 """
@@ -155,7 +155,7 @@ class Renderer:
         title: str | None = None,
     ) -> Any:
         """Draw one frame: poses ``(B, 3)``, wheel speeds ``(B, 2)``, trails ``(L, B, 2)``,
-        body colours ``(B, 3)`` (default: :data:`GOING`), a title line at the top."""
+        body colours ``(B, 3)`` (default: `GOING`), a title line at the top."""
         pg, surf = self.pg, self.surface
         surf.blit(self._heat, (0, 0))
         self._draw_obstacles()
@@ -250,8 +250,8 @@ class Renderer:
 
 
 def outcome_colors(world: World, poses: FloatArray, alive: NDArray[np.bool_], threshold: float):
-    """``(B, 3)`` body colours of poses ``(B, 3)``: :data:`REACHED` where the true stimulus
-    is >= ``threshold``, else :data:`LOST` where ``alive`` is false, else :data:`GOING`;
+    """``(B, 3)`` body colours of poses ``(B, 3)``: `REACHED` where the true stimulus
+    is >= ``threshold``, else `LOST` where ``alive`` is false, else `GOING`;
     and the count reached."""
     s = world.stimulus.value(poses[:, 0], poses[:, 1])
     reached = s >= threshold

@@ -1,6 +1,6 @@
 """``bvphys render`` (a rollout to GIF / MP4 / PNG frames) and ``bvphys view`` (live window).
 
-Both take a scenario (its world and step) and a :class:`Setup`: one or two controllers
+Both take a scenario (its world and step) and a `Setup`: one or two controllers
 (side by side, on the same starts and noise draws), the start pose, sigma, duration and
 backend to show (the CLI builds it from the scenario and its options). Vehicles are
 coloured by outcome (reached S >= 3.3 / lost / still going) and each panel's title counts
@@ -133,7 +133,7 @@ def render_to_file(
 class LiveRun:
     """The live window's simulation: one backend per panel, all on the same starts and
     noise draws, advanced one control step at a time through the backends' ``step``
-    (the same step as :func:`simulate`: with the same seed the panels follow exactly
+    (the same step as `simulate`: with the same seed the panels follow exactly
     the vehicles a ``simulate`` call with ``default_rng(SeedSequence(seed))`` gives)."""
 
     def __init__(self, scenario: Scenario, st: Setup, seed: int, vehicles: int) -> None:
@@ -199,7 +199,7 @@ def view(
     max_frames: int | None = None,
 ) -> int:
     """The live window, one panel per controller side by side (the same starts and noise
-    draws, :class:`LiveRun`); returns the number of frames shown. Closes cleanly on quit."""
+    draws, `LiveRun`); returns the number of frames shown. Closes cleanly on quit."""
     from bvphys.viz.render import Renderer, outcome_colors
 
     window = Renderer(

@@ -176,7 +176,7 @@ def _same_as_the_run(args: argparse.Namespace, trainer: Trainer) -> None:
 
 
 def _train_rung(args: argparse.Namespace) -> int:
-    """``--rung``: one ladder training (:func:`bvphys.learn.ladder.train`), written as
+    """``--rung``: one ladder training (`bvphys.learn.ladder.train`), written as
     ``OUT/controller.json`` and ``OUT/history.csv`` (a minute or so: not resumable)."""
     from dataclasses import replace
 
