@@ -5,5 +5,6 @@ anything else is a bug and keeps its traceback.
 """
 
 
-class BvphysError(Exception):
-    """A problem with the user's input (scenario, file, flag), with the fix in the message."""
+class BvphysError(ValueError):
+    """A problem with the user's input (scenario, file, flag), with the fix in the message;
+    a `ValueError`, so code that catches bad values catches it too."""

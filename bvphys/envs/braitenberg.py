@@ -285,7 +285,10 @@ class BraitenbergVectorEnv(VectorEnv[ObsArray, ObsArray, Any]):
             raise BvphysError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if max_episode_steps is not None and max_episode_steps < 1:
             raise BvphysError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
-        mode = autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
+        if isinstance(autoreset_mode, AutoresetMode):  # Gymnasium's member, by its name
+            mode: Any = {v: k for k, v in AUTORESET_MODES.items()}[autoreset_mode]
+        else:
+            mode = autoreset_mode
         if mode not in AUTORESET_MODES:
             raise BvphysError(
                 f"autoreset_mode must be one of {', '.join(AUTORESET_MODES)}, got {mode!r}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,8 +44,78 @@ class Table:
             out.append(self.note)
         return "\n".join(out)
 
+    @property
+    def id(self) -> str:
+        """A stable id: the title made a slug (``table-i-naive-8-s-...``)."""
+        return re.sub(r"[^a-z0-9]+", "-", self.title.lower()).strip("-")
+
     def to_dict(self) -> dict[str, Any]:
-        return {"title": self.title, "columns": self.columns, "rows": self.rows, "note": self.note}
+        return {
+            "id": self.id,
+            "title": self.title,
+            "columns": self.columns,
+            "rows": self.rows,
+            "note": self.note,
+        }
+
+    def tidy(self) -> list[list[Any]]:
+        """The table in long form, one row per value: `TIDY_COLUMNS`. The first
+        column is the row's key (e.g. ``sigma``); a column named ``±...`` is the error of
+        the column before it (not a row of its own); ``n`` is the sample size a column
+        (``ours n=50``) or the title (``4000 trajectories``) states, else blank; a cell
+        that is not a number goes to ``text`` with ``value`` blank."""
+        title_n = re.search(r"(\d+) (?:trajectories|vehicles|draws|runs)", self.title)
+        out: list[list[Any]] = []
+        for i, row in enumerate(self.rows):
+            for j in range(1, len(self.columns)):
+                col = self.columns[j]
+                if col.startswith("±") or j >= len(row):
+                    continue
+                value, text = _number(row[j])
+                err: Any = ""
+                if j + 1 < len(self.columns) and self.columns[j + 1].startswith("±"):
+                    err = _number(row[j + 1])[0] if j + 1 < len(row) else ""
+                col_n = re.search(r"n=(\d+)", col)
+                n = col_n.group(1) if col_n else title_n.group(1) if title_n else ""
+                key = f"{self.columns[0]}={row[0]}" if row else ""
+                out.append([self.id, i, key, col, value, err, n, text])
+        return out
+
+
+def provenance() -> dict[str, str]:
+    """What made the numbers: bvphys's version and those of Python and the numeric
+    libraries (no clock or host, so the same run writes the same file)."""
+    import platform
+
+    import numba
+    import scipy
+
+    from bvphys import __version__
+
+    return {
+        "bvphys": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "numba": numba.__version__,
+    }
+
+
+#: The columns of a run's ``results.csv`` (`Table.tidy`).
+TIDY_COLUMNS = ("table_id", "row", "key", "column", "value", "error", "n", "text")
+
+
+def _number(v: Any) -> tuple[Any, str]:
+    """``(value, text)`` of a cell: a number (or a numeric string) as a float and no
+    text; anything else no value and its text."""
+    if isinstance(v, bool):
+        return "", str(v)
+    if isinstance(v, int | float):
+        return float(v), ""
+    try:
+        return float(str(v)), ""
+    except ValueError:
+        return "", str(v)
 
 
 @dataclass
@@ -60,30 +131,35 @@ class Result:
     #: more files committed with the results (the report), name -> text
     extra: dict[str, str] = field(default_factory=dict)
 
+    def table_ids(self) -> list[str]:
+        """Each table's id (`Table.id`), made unique within the run (``-2``, ``-3``)."""
+        seen: dict[str, int] = {}
+        ids = []
+        for t in self.tables:
+            seen[t.id] = seen.get(t.id, 0) + 1
+            ids.append(t.id if seen[t.id] == 1 else f"{t.id}-{seen[t.id]}")
+        return ids
+
     def to_dict(self, seed: int) -> dict[str, Any]:
         return {
             "scenario": self.scenario,
             "kind": self.kind,
             "seed": seed,
-            "tables": [t.to_dict() for t in self.tables],
+            "provenance": provenance(),
+            "tables": [t.to_dict() | {"id": i} for t, i in zip(self.tables, self.table_ids())],
             "claims": self.claims,
             "figures": self.figures,
             "data": self.data,
         }
 
     def files(self, seed: int) -> dict[str, str]:
-        """The result files, name -> text: ``results.json``, ``results.csv`` (all tables
-        stacked) and `extra`; a run commits them as one unit
-        (`bvphys.io.rundir.RunDir.commit`)."""
-        rows: list[list[Any]] = []
-        width = max((len(t.columns) for t in self.tables), default=0)
-        for t in self.tables:
-            rows.append([t.title] + t.columns + [""] * (width - len(t.columns)))
-            rows += [[t.title] + list(r) + [""] * (width - len(r)) for r in t.rows]
-        header = ["table"] + [f"c{i}" for i in range(width)]
+        """The result files, name -> text: ``results.json`` (tables with their ids),
+        ``results.csv`` (every table in tidy long form, `Table.tidy`) and `extra`; a
+        run commits them as one unit (`bvphys.io.rundir.RunDir.commit`)."""
+        rows = [[i, *r[1:]] for t, i in zip(self.tables, self.table_ids()) for r in t.tidy()]
         return {
             "results.json": to_json_text(self.to_dict(seed)),
-            "results.csv": csv_text(header, rows),
+            "results.csv": csv_text(TIDY_COLUMNS, rows),
         } | self.extra
 
 

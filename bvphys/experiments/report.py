@@ -4,7 +4,6 @@ paper's and a computed verdict for each claim (`render_markdown`,
 
 from __future__ import annotations
 
-import html
 import os
 import platform
 from dataclasses import dataclass
@@ -15,9 +14,13 @@ from typing import Any
 from bvphys.experiments.common import Result, RunContext, Table
 
 
+def _cell(v: Any) -> str:
+    """One Markdown table cell: floats to 3 decimals, a ``|`` escaped."""
+    return (f"{v:.3f}" if isinstance(v, float) else str(v)).replace("|", "\\|")
+
+
 def _md_table(t: Table) -> str:
-    def cell(v: Any) -> str:
-        return f"{v:.3f}" if isinstance(v, float) else str(v)
+    cell = _cell
 
     lines = [
         f"**{t.title}**",
@@ -63,7 +66,10 @@ def render_markdown(rep: Report) -> str:
     lines = ["# bvphys: reproduction of Gillespie et al. (2019)", ""]
     lines += _header(rep.ctx, rep.total) + [""]
     lines += ["## Claims", "", "| verdict | claim | evidence |", "|---|---|---|"]
-    lines += [f"| {c['verdict']} | {c['claim']} | {c['evidence']} |" for c in rep.claims]
+    lines += [
+        "| " + " | ".join(_cell(c[k]) for k in ("verdict", "claim", "evidence")) + " |"
+        for c in rep.claims
+    ]
     lines += ["", "## Stages", "", "| stage | seconds |", "|---|---|"]
     lines += [f"| {n} | {t:.1f} |" for n, t in rep.timings]
     for name, r in rep.sections:
@@ -77,49 +83,21 @@ def render_markdown(rep: Report) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The report page's style (the body is the Markdown report, rendered).
+_STYLE = (
+    "body{font-family:sans-serif;max-width:1100px;margin:auto}"
+    "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
+    "padding:2px 6px;text-align:right}blockquote{background:#fff4d6;padding:4px 12px}"
+)
+
+
 def render_html(rep: Report) -> str:
-    e = html.escape
-    parts = [
+    """``report.html``: the Markdown report (`render_markdown`) rendered by markdown-it-py
+    (CommonMark with tables), so both files say the same and no markup is shown raw."""
+    from markdown_it import MarkdownIt
+
+    body = MarkdownIt("commonmark").enable("table").render(render_markdown(rep))
+    return (
         "<!doctype html><html><head><meta charset='utf-8'><title>bvphys reproduction"
-        "</title><style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
-        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
-        "padding:2px 6px;text-align:right}.supported{color:#070}"
-        ".not{color:#a00}</style></head><body>",
-        "<h1>bvphys: reproduction of Gillespie et al. (2019)</h1>",
-    ]
-    parts += [f"<p>{e(line.lstrip('> '))}</p>" for line in _header(rep.ctx, rep.total)]
-    parts.append("<h2>Claims</h2><table><tr><th>verdict</th><th>claim</th><th>evidence</th></tr>")
-    for c in rep.claims:
-        cls = "supported" if c["verdict"] == "supported" else "not"
-        parts.append(
-            f"<tr><td class='{cls}'>{e(c['verdict'])}</td><td>{e(c['claim'])}</td>"
-            f"<td>{e(c['evidence'])}</td></tr>"
-        )
-    parts.append("</table><h2>Stages</h2><table>")
-    parts += [f"<tr><td>{e(n)}</td><td>{t:.1f} s</td></tr>" for n, t in rep.timings]
-    parts.append("</table>")
-    for name, r in rep.sections:
-        parts.append(f"<h2>{e(name)}</h2>")
-        for t in r.tables:
-            parts.append(
-                f"<p><b>{e(t.title)}</b></p><table><tr>"
-                + "".join(f"<th>{e(c)}</th>" for c in t.columns)
-                + "</tr>"
-            )
-            for row in t.rows:
-                parts.append(
-                    "<tr>"
-                    + "".join(
-                        f"<td>{v:.3f}</td>" if isinstance(v, float) else f"<td>{e(str(v))}</td>"
-                        for v in row
-                    )
-                    + "</tr>"
-                )
-            parts.append("</table>")
-            if t.note:
-                parts.append(f"<p><i>{e(t.note)}</i></p>")
-        for f in r.figures:
-            if f.endswith(".png"):
-                parts.append(f"<img src='{e(os.path.relpath(f, rep.out))}' width='600'>")
-    parts.append("</body></html>")
-    return "\n".join(parts) + "\n"
+        f"</title><style>{_STYLE}</style></head><body>\n{body}</body></html>\n"
+    )

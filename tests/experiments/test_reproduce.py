@@ -3,7 +3,10 @@
 import json
 import re
 
+import pytest
+
 from bvphys.cli import main
+from bvphys.experiments.common import TIDY_COLUMNS
 from tests.viz.test_plots import check_png
 
 
@@ -13,6 +16,20 @@ def test_quick_reproduction(tmp_path, capsys):
     md = (out / "report.md").read_text()
     html = (out / "report.html").read_text()
     assert "REDUCED RUN" in md and "REDUCED RUN" in html
+    # issue 38: a short summary that names the report; the HTML rendered, no raw markup
+    printed = capsys.readouterr().out.splitlines()
+    assert len(printed) <= 40 and printed[1].startswith("REDUCED RUN")
+    assert any(str(out / "report.md") in line for line in printed)
+    assert "**" not in html and "<strong>REDUCED RUN" in html and "<table>" in html
+    # the results are tidy: one row per value, with the tables' ids (pandas reads it)
+    pd = pytest.importorskip("pandas")
+    frame = pd.read_csv(out / "results.csv")
+    assert list(frame.columns) == list(TIDY_COLUMNS)
+    ids = {t["id"] for t in json.loads((out / "results.json").read_text())["tables"]}
+    assert set(frame["table_id"]) == ids and len(ids) >= 20
+    t1 = frame[frame["table_id"].str.startswith("table-i-naive-8-s")]
+    ours = t1[(t1["column"] == "ours") & (t1["key"] == "sigma=0.0")]
+    assert len(ours) == 1 and 3.9 < float(ours["value"].iloc[0]) <= 4.0
     for title in (
         "Table I",
         "Table II",

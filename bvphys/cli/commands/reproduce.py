@@ -45,10 +45,9 @@ def main(args: argparse.Namespace) -> int:
     with run_dir(out, owner, args.resume) as rd:
         result = reproduce_paper(out, ctx)
         rd.commit(result.files(seed))
-    for c in result.claims:
-        print(f"[{c['verdict']}] {c['claim']} — {c['evidence']}")
-    print(
-        f"report: {out / 'report.md'} and {out / 'report.html'} "
-        f"({result.data['total_seconds']:.0f} s)"
-    )
+    from bvphys.cli.commands.run import summary
+
+    for line in summary("reproduce", seed, bool(args.quick), result, out):
+        print(line)
+    print(f"({result.data['total_seconds']:.0f} s in all)")
     return 0
