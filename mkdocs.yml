@@ -30,11 +30,13 @@ nav:
       - Scenario files (every key): scenario-files.md
       - What a run writes: outputs.md
       - API:
+          - Every export: reference/api.md
           - bvphys: reference/bvphys.md
           - Simulation (one state, one step): reference/sim.md
           - Controllers and the model: reference/model.md
           - Learning: reference/learn.md
           - Environments: reference/envs.md
+          - Analysis and scenarios: reference/analysis.md
   - Research:
       - The paper reproduced: research/paper.md
       - Learning: research/learning.md

@@ -32,33 +32,12 @@ if os.environ.get("BVPHYS_TEST_WARM_KERNELS"):
 
 def pytest_sessionstart(session: object) -> None:
     """Compile (or load from the on-disk cache) every kernel the tests run, once, before
-    the first test. In a fresh clone the cache is empty, and the CLI tests' processes
-    (some killed at random points, some several at once) would each compile what it
-    lacks; here it is written once, and they all load it."""
-    import time
+    the first test (`bvphys.sim.warm.ensure_compiled`, as the CLI does). In a fresh
+    clone the cache is empty, and the CLI tests' processes (some killed at random
+    points, some several at once) would each compile what it lacks; here it is written
+    once, and they all load it."""
+    from bvphys.sim.warm import ensure_compiled
 
-    import numpy as np
-
-    from bvphys.kernels import HAVE_NUMBA
-
-    if not HAVE_NUMBA:
-        return
-    from bvphys.model.controllers import LinearController
-    from bvphys.model.params import VehicleParams
-    from bvphys.model.seeker import BayesSeeker
-    from bvphys.model.stimulus import Source, Stimulus
-    from bvphys.model.world import World
-    from bvphys.sim.rollout import simulate
-
-    t = time.perf_counter()
-    two = World(stimulus=Stimulus((Source(), Source(centre=(1.0, 0.0)))))
-    p0 = np.zeros((2, 3))
-    for world in (World(), two):  # the SIMD kernels, then the scalar ones
-        for threads in (1, 2):
-            simulate(world, LinearController(), p0, 0.1, 0.05, 0, sigma=0.1, threads=threads)
-    body = World(vehicle=VehicleParams(v_max=4.0))
-    simulate(body, BayesSeeker.for_world(body, grid=5), p0, 0.1, 0.05, 0, sigma=0.1)
-    simulate(World(), LinearController(), p0, 0.1, 0.05, 0, sigma=0.1, backend="physics")
-    took = time.perf_counter() - t
-    if took > 5:
+    took = ensure_compiled(say=None)
+    if took is not None:
         print(f"\nbvphys: the numba kernels compiled in {took:.0f} s (cached for later runs)")

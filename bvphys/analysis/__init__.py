@@ -7,6 +7,6 @@ linear-noise moment equations of eq. 5), ``equilibrium`` (the zero of F, Fig. 2)
 
 from bvphys.analysis.equilibrium import Equilibrium, equilibrium
 from bvphys.analysis.evaluate import evaluate, evaluate_tables
-from bvphys.analysis.moments import moments
+from bvphys.analysis.moments import Moments, moments
 
-__all__ = ["Equilibrium", "equilibrium", "evaluate", "evaluate_tables", "moments"]
+__all__ = ["Equilibrium", "Moments", "equilibrium", "evaluate", "evaluate_tables", "moments"]

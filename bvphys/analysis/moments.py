@@ -22,6 +22,7 @@ the linearisation holds). Shapes: ``times (T+1,)``, ``mean (T+1, 3)``, ``cov (T+
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +34,16 @@ from bvphys.model.sde import vehicle_coefficients
 from bvphys.sim.rollout import World
 
 FloatArray = NDArray[np.float64]
+
+
+class Moments(NamedTuple):
+    """What `moments` returns (a named tuple: ``times, mean, cov = moments(...)`` works):
+    ``times (T+1,)`` on the grid ``k h``, the pose's ``mean (T+1, 3)`` and ``cov (T+1, 3,
+    3)``."""
+
+    times: FloatArray
+    mean: FloatArray
+    cov: FloatArray
 
 
 def drift_jacobian(world: World, controller: ConnectionFunction, pose: FloatArray) -> FloatArray:
@@ -126,7 +137,7 @@ def moments(
     method: str = "discrete",
     cov0: FloatArray | None = None,
     order: int = 1,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+) -> Moments:
     """Mean and covariance of the pose from ``pose0 (3,)`` (covariance ``cov0``, default 0).
 
     ``order=1`` is the linear-noise approximation. ``order=2`` adds the curvature
@@ -134,7 +145,8 @@ def moments(
     on the paper's axis start the mean of x is a second-order effect
     (``E cos(theta) ~ 1 - P_theta_theta / 2``) that the linear approximation misses.
 
-    Returns ``(times (T+1,), mean (T+1, 3), cov (T+1, 3, 3))`` on the grid ``k h``.
+    Returns `Moments`: ``times (T+1,)`` on the grid ``k h``, ``mean (T+1, 3)``,
+    ``cov (T+1, 3, 3)``.
     """
     if not sigma >= 0:  # NaN too
         raise BvphysError(f"sigma must be >= 0, got {sigma}")
@@ -158,7 +170,7 @@ def moments(
                 f = f + drift_curvature(world, controller, mean[k], cov[k])
             mean[k + 1] = mean[k] + h * f
             cov[k + 1] = A @ cov[k] @ A.T + h * (G @ G.T)
-        return times, mean, cov
+        return Moments(times, mean, cov)
     if method == "ode":
 
         def rhs(t: float, z: FloatArray) -> FloatArray:
@@ -170,5 +182,5 @@ def moments(
             dP = J @ P + P @ J.T + G @ G.T
             return np.concatenate([f, dP.ravel()])
 
-        return (times, *solve_moment_ode(rhs, m0, P0, times))
+        return Moments(times, *solve_moment_ode(rhs, m0, P0, times))
     raise BvphysError(f"method must be discrete or ode, got {method!r}")

@@ -201,3 +201,11 @@ def check_scheduler(scheduler: str | None) -> None:
         from bvphys.learn.sweep import make_executor
 
         make_executor(scheduler, None).close()
+
+
+def compiled(args: argparse.Namespace) -> None:
+    """The numba kernels compiled once for this install, before the command's work, with
+    one line saying so (none with ``--quiet``; `bvphys.sim.warm.ensure_compiled`)."""
+    from bvphys.sim import warm
+
+    warm.ensure_compiled(None if getattr(args, "quiet", False) else warm._say)

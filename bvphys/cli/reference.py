@@ -1,4 +1,5 @@
-"""The command-line reference, generated from the parser itself.
+"""The generated reference pages: the command line from the parser itself, and the
+public API from the package's exports (`api_reference`).
 
 `cli_reference` writes one Markdown page from `bvphys.cli.parser.build_parser`:
 every command, its usage line, its description and every option with its arguments,
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Iterator
+from pathlib import Path
 
 from bvphys.cli.parser import build_parser
 
@@ -90,3 +92,45 @@ def option_strings() -> dict[str, list[str]]:
         name: [s for a in sub._actions for s in a.option_strings]
         for name, sub in _commands(build_parser()).items()
     }
+
+
+def documented_modules(reference_dir: Path) -> dict[str, str]:
+    """Module -> the page of ``reference_dir`` that renders it (``::: module`` lines)."""
+    out: dict[str, str] = {}
+    for page in sorted(reference_dir.glob("*.md")):
+        for line in page.read_text().splitlines():
+            if line.startswith("::: "):
+                out.setdefault(line[4:].strip(), page.name)
+    return out
+
+
+def api_reference(pages: dict[str, str]) -> str:
+    """The index of the public API (Markdown for mkdocstrings): every name of
+    ``bvphys.__all__`` with the module that defines it and a link to its entry; a name
+    whose module no page of ``pages`` (`documented_modules`) renders is rendered here."""
+    import bvphys
+
+    exports = dict(bvphys._EXPORTS) | {"BvphysError": "bvphys.errors"}
+    names = sorted(set(bvphys.__all__) - {"__version__"}, key=str.lower)
+    out = [
+        "# Every export",
+        "",
+        "Every name `bvphys` exports (`from bvphys import NAME`), with the module that "
+        "defines it; generated when the docs are built, so none is left out.",
+        "",
+        "| name | defined in |",
+        "|---|---|",
+    ]
+    here = []
+    for name in names:
+        module = exports[name]
+        target = f"{module}.{name}"
+        page = pages.get(module)
+        if page is None:
+            here.append(target)
+        link = f"{page}#{target}" if page else f"#{target}"
+        out.append(f"| [`{name}`]({link}) | `{module}` |")
+    if here:
+        out += ["", "## Documented here", ""]
+        out += [f"::: {t}\n    options:\n      show_root_heading: true\n" for t in here]
+    return "\n".join(out) + "\n"

@@ -165,7 +165,14 @@ def run_sweep(
                 f"{r['with_zero']}/{r['runs']}",
             ]
         )
-    note = f"failed runs: {', '.join(summary['failed'])}" if summary["failed"] else ""
+    note = (
+        "S* is where the learnt F(s) crosses zero (searched on [0, 6]; 'with zero' counts "
+        "the runs that have one); an S* above the peak g0 = 4 is a level the true stimulus "
+        "never reaches, so such a vehicle does not stop at the source: F > 0 there, it "
+        "drives through and circles back"
+    )
+    if summary["failed"]:
+        note += f"; failed runs: {', '.join(summary['failed'])}"
     result.tables.append(
         Table(
             f"{scenario.name}: stimulus at the RBF zero crossing ({_FIGURE.get(ex.kind, 'sweep')})",

@@ -1,4 +1,6 @@
-"""Progress bars (tqdm) that switch themselves off when output is not a terminal."""
+"""Progress on stderr: tqdm bars on a terminal, and periodic lines when stderr is a file
+or a pipe (a log), so a long run piped to a file is never silent for minutes; none with
+``--quiet``. Sweep workers show none (their parent's one bar counts their runs)."""
 
 from __future__ import annotations
 
@@ -17,18 +19,41 @@ def set_quiet(quiet: bool) -> None:
     _QUIET = quiet
 
 
+#: Seconds between two progress lines when stderr is not a terminal.
+EVERY = 15.0
+
+
 def enabled() -> bool:
     return not _QUIET and sys.stderr.isatty()
 
 
 def bar(iterable: Iterable[T], desc: str, total: int | None = None, **kw: Any) -> Iterator[T]:
-    """Wrap ``iterable`` in a tqdm bar on stderr (with time left), or pass it through."""
-    if not enabled():
+    """Wrap ``iterable`` in a tqdm bar on stderr (with time left); when stderr is not a
+    terminal, a line ``desc: k/total (p%), elapsed, about N s left`` every `EVERY`
+    seconds instead; nothing when quiet."""
+    if _QUIET:
         yield from iterable
+        return
+    if not sys.stderr.isatty():
+        yield from _lines(iterable, desc, total)
         return
     from tqdm import tqdm
 
     yield from tqdm(iterable, desc=desc, total=total, leave=False, dynamic_ncols=True, **kw)
+
+
+def _lines(iterable: Iterable[T], desc: str, total: int | None) -> Iterator[T]:
+    import time
+
+    t0 = last = time.monotonic()
+    for k, item in enumerate(iterable):
+        now = time.monotonic()
+        if k and now - last >= EVERY:
+            last = now
+            done = f"{k}/{total} ({100 * k / total:.0f}%)" if total else f"{k}"
+            left = f", about {(now - t0) * (total - k) / k:.0f} s left" if total else ""
+            print(f"{desc}: {done}, {now - t0:.0f} s{left}", file=sys.stderr, flush=True)
+        yield item
 
 
 def say(msg: str) -> None:

@@ -137,9 +137,14 @@ class Pool:
 def die_with_parent(parent: int) -> None:
     """A worker's initializer: the kernel ends the worker when its parent dies
     (``PR_SET_PDEATHSIG``, Linux), so a killed sweep leaves no worker training on; if
-    the parent is already gone (the race before the call), it exits at once."""
+    the parent is already gone (the race before the call), it exits at once. A worker
+    shows no progress of its own: the sweep's one bar, in the parent, counts its runs."""
     import ctypes
     import signal
+
+    from bvphys.io import progress as worker_progress
+
+    worker_progress.set_quiet(True)
 
     with contextlib.suppress(OSError, AttributeError):  # not Linux: the pool's own checks
         libc = ctypes.CDLL(None, use_errno=True)

@@ -219,7 +219,7 @@ class Trainer:
                 # from the history and stores nothing here)
                 "adam": state.optimizer.checkpoint(),
                 "history": _HISTORY,
-                # what `bvphys train --resume DIR` alone rebuilds the run from
+                # what `bvphys train --out DIR --resume` alone rebuilds the run from
                 "resume": {
                     "scenario": self.scenario.raw,
                     "scenario_path": None

@@ -209,7 +209,7 @@ def simulate(
     poses0: FloatArray | None,
     duration: float,
     h: float,
-    rng: RNGLike,
+    rng: RNGLike = None,
     *,
     backend: str = "kinematic",
     sigma: FloatArray | float | None = None,
@@ -235,7 +235,9 @@ def simulate(
         rng: the only source of randomness: the run's noise key (two 32-bit draws; the
             step noise is counter-based under it, module docstring) and a settled
             filter's start (a child stream of it); a Generator, or anything
-            ``np.random.default_rng`` takes (an int seed, a SeedSequence, None).
+            ``np.random.default_rng`` takes (an int seed, a SeedSequence; None, the
+            default as in numpy: fresh entropy, a different run each time). Positional
+            or ``rng=`` by keyword, as in `bvphys.evaluate`.
         backend: a name of `bvphys.sim.backends.backend_names`: ``kinematic`` |
             ``sde`` | ``physics``. ``kinematic`` and ``sde`` refuse a world with obstacles.
         sigma: noise intensity, scalar or per vehicle ``(B,)``; default ``world.noise.sigma``.

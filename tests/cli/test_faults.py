@@ -158,7 +158,8 @@ def test_every_write_of_a_training_fails_cleanly(tmp_path, capsys, monkeypatch, 
         assert code == 1, k  # the disk failed: the environment, not the input
         assert "Input/output error" in _one_line(capsys), k
         assert not stale_temporaries(tmp_path), k
-        again = ["train", "--resume", str(out)] if (out / "checkpoint.json").exists() else None
+        ckpt = (out / "checkpoint.json").exists()
+        again = ["train", "--out", str(out), "--resume"] if ckpt else None
         again = again or ["train", str(sc), "--out", str(out)]
         assert main([*again, "--quiet"]) == 0, (k, capsys.readouterr().err)
         assert (out / "controller.json").read_bytes() == controller, k
@@ -215,7 +216,7 @@ def test_a_corrupt_checkpoint_is_one_line(tmp_path, capsys, monkeypatch, full):
     out = tmp_path / "out"
     assert main(["train", str(sc), "--out", str(out), "--quiet"]) == 0
     site = out / "checkpoint.json"
-    _check_read(capsys, site, ["train", "--resume", str(out)], site.read_bytes(), full)
+    _check_read(capsys, site, ["train", "--out", str(out), "--resume"], site.read_bytes(), full)
 
 
 def test_a_corrupt_run_record_is_one_line(tmp_path, capsys, monkeypatch):

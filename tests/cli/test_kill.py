@@ -96,7 +96,7 @@ def test_a_killed_training_resumes_and_leaves_no_temporaries(tmp_path: Path, del
     _kill_after(_cli(*args, "--out", "t", cwd=tmp_path), delay)
     out = tmp_path / "t"
     if (out / "checkpoint.json").is_file():
-        _finish("train", "--resume", "t", cwd=tmp_path)
+        _finish("train", "--out", "t", "--resume", cwd=tmp_path)
     else:
         _finish(*args, "--out", "t2", cwd=tmp_path)
         out = tmp_path / "t2"
@@ -176,7 +176,7 @@ def test_two_writers_at_once(tmp_path: Path) -> None:
     try:
         assert first.poll() is None, "the first training ended"
         for argv, says in (
-            (("train", "--resume", "t"), "another bvphys run is writing"),
+            (("train", "--out", "t", "--resume"), "another bvphys run is writing"),
             ((*args, "--out", "t"), "--resume"),
         ):
             record = (tmp_path / "t" / OWNER).read_bytes()

@@ -49,7 +49,7 @@ def test_train_a_rung_then_evaluate_it(tmp_path: Path, capsys: pytest.CaptureFix
     ("extra", "message"),
     [
         (["--rung", "steer", "--preset", "paper"], "drop --preset"),
-        (["--rung", "steer", "--resume", "x"], "not both"),
+        (["--rung", "steer", "--resume"], "drop --resume"),
         (["--rung", "memory"], "invalid choice"),
     ],
 )

@@ -82,6 +82,6 @@ def test_train_runs_cmaes_on_its_theta(tmp_path, capsys):
     assert 0.05 <= trained.a <= 5.0 and 2.0 <= trained.s0 <= 6.0
     header = (out / "history.csv").read_text().splitlines()[0]
     assert header.endswith("theta0,theta1")
-    assert main(["train", "--resume", str(out), "--quiet"]) == 0
+    assert main(["train", "--out", str(out), "--resume", "--quiet"]) == 0
     assert load_controller(out / "controller.json") == trained
     capsys.readouterr()

@@ -104,7 +104,7 @@ def test_a_file_that_is_no_text_is_one_line(tmp_path, capsys, content, fragment)
     f.write_bytes(content if isinstance(content, bytes) else content.encode())
     for args in (
         ["evaluate", "--weights", str(f), "--sigma", "0.1"],
-        ["train", "--resume", str(tmp_path)],
+        ["train", "--out", str(tmp_path), "--resume"],
     ):
         if args[0] == "train":
             (tmp_path / "checkpoint.json").write_bytes(f.read_bytes())

@@ -125,3 +125,16 @@ def test_readme_python_example_runs(capsys: pytest.CaptureFixture[str]) -> None:
     exec(compile(block, "README.md", "exec"), {})  # noqa: S102 - the README's own example
     out = capsys.readouterr().out
     assert "(161, 1000, 3)" in out and "success %" in out
+
+
+def test_every_export_is_in_the_api_reference() -> None:
+    import bvphys
+    from bvphys.cli.reference import api_reference, documented_modules
+
+    pages = documented_modules(ROOT / "docs" / "reference")
+    page = api_reference(pages)
+    for name in set(bvphys.__all__) - {"__version__"}:
+        assert f"[`{name}`](" in page, name
+        module = dict(bvphys._EXPORTS).get(name, "bvphys.errors")
+        assert module in pages or f"::: {module}.{name}" in page, f"{name} documented nowhere"
+    assert "evaluate" in bvphys.__all__ and "bvphys.analysis.evaluate" in pages

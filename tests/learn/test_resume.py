@@ -56,7 +56,7 @@ def test_sigkill_at_three_random_points_then_resume_is_bit_identical(tmp_path: P
     targets = sorted(np.random.default_rng(2026).choice(np.arange(5, 200), 3, replace=False))
     killed = []
     for i, target in enumerate(targets):
-        extra = ("--out", str(run)) if i == 0 else ("--resume", str(run))
+        extra = ("--out", str(run)) if i == 0 else ("--out", str(run), "--resume")
         proc = subprocess.Popen(_train_cmd(sc, *extra))
         deadline = time.time() + 240
         while proc.poll() is None and _k(ck) < target and time.time() < deadline:
@@ -67,7 +67,7 @@ def test_sigkill_at_three_random_points_then_resume_is_bit_identical(tmp_path: P
         killed.append(_k(ck))
     assert not (run / "controller.json").exists()
     assert all(0 < k < 240 for k in killed) and killed == sorted(killed)
-    assert subprocess.run(_train_cmd(sc, "--resume", str(run))).returncode == 0
+    assert subprocess.run(_train_cmd(sc, "--out", str(run), "--resume")).returncode == 0
     a = json.loads((run / "controller.json").read_text())
     b = json.loads((ref / "controller.json").read_text())
     assert a["weights"] == b["weights"]
@@ -179,12 +179,12 @@ def test_resume_dir_alone_continues_with_the_checkpoints_own_options(
     assert _k(run / "checkpoint.json") == 3
     sc.unlink()  # the checkpoint alone must be enough
     capsys.readouterr()
-    assert main(["train", "--resume", str(run), "--iterations", "9"]) == 2
+    assert main(["train", "--out", str(run), "--resume", "--iterations", "9"]) == 2
     err = capsys.readouterr().err
     assert "--iterations 9 (the run has 8)" in err and len(err.strip().splitlines()) == 1
-    assert main(["train", "--resume", str(run), "--seed", "6"]) == 2
+    assert main(["train", "--out", str(run), "--resume", "--seed", "6"]) == 2
     assert "--seed 6 (the run has 5)" in capsys.readouterr().err
-    assert main(["train", "--resume", str(run), "--seed", "5", "--quiet"]) == 0
+    assert main(["train", "--out", str(run), "--resume", "--seed", "5", "--quiet"]) == 0
     a = json.loads((run / "controller.json").read_text())
     b = json.loads((ref / "controller.json").read_text())
     assert a["weights"] == b["weights"]

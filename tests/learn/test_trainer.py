@@ -141,7 +141,7 @@ def test_killed_cli_run_resumes_to_the_same_weights(tmp_path):
     assert not (run / "controller.json").exists()
     killed_at = json.loads(ck.read_text())["k"]
     assert 0 < killed_at < 80
-    code = main(["train", str(sc), "--resume", str(run), "--seed", "5", "--quiet"])
+    code = main(["train", str(sc), "--out", str(run), "--resume", "--seed", "5", "--quiet"])
     assert code == 0
     a = json.loads((ref / "controller.json").read_text())
     b = json.loads((run / "controller.json").read_text())
@@ -161,7 +161,7 @@ def test_bad_training_input(tmp_path, capsys):
     run = tmp_path / "run"
     assert main(["train", str(other), "--out", str(run), "--quiet"]) == 0
     before = (run / "checkpoint.json").read_bytes()
-    assert main(["train", str(sc), "--resume", str(run), "--quiet"]) == 2
+    assert main(["train", str(sc), "--out", str(run), "--resume", "--quiet"]) == 2
     assert "different run" in capsys.readouterr().err
     assert (run / "checkpoint.json").read_bytes() == before
     # and an existing run is not overwritten by a fresh one

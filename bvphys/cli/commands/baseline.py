@@ -8,6 +8,7 @@ from bvphys.cli.args import (
     add_out_file,
     add_vehicles,
     check_file_out,
+    compiled,
     count,
     positive,
     seed_of,
@@ -55,6 +56,7 @@ def main(args: argparse.Namespace) -> int:
     count("--vehicles", args.trajectories)
     count("--table2-vehicles", args.trials)
     check_file_out("--out", args.out)
+    compiled(args)
     grid = args.a or list(DEFAULT_GRID)
     results = []
     for i, sigma in enumerate(args.sigma):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from bvphys.cli.args import add_out_file, check_file_out, count, seed_of, threads
+from bvphys.cli.args import add_out_file, check_file_out, compiled, count, seed_of, threads
 from bvphys.model.params import MAX_BATCH
 
 NAME = "bench"
@@ -28,6 +28,7 @@ def main(args: argparse.Namespace) -> int:
         count("--batch", b, MAX_BATCH)
     threads("--threads", args.threads)
     check_file_out("--out", args.out)
+    compiled(args)
     rows = measure(tuple(args.batch), args.threads)
     for line in table(tuple(args.batch), args.threads, rows):
         print(line, flush=True)

@@ -15,6 +15,7 @@ from bvphys.cli.args import (
     add_start,
     add_vehicles,
     check_file_out,
+    compiled,
     count,
     non_negative,
     parse_start,
@@ -111,6 +112,7 @@ def main(args: argparse.Namespace) -> int:
     kept = min(steps, steps_for(STAY_WINDOW, args.h)) + 2
     vs, mem = run_cost(controller, n, steps, kept)
     check(f"this evaluation ({n:,} vehicles x {steps:,} steps)", vs, mem, args.allow_large)
+    compiled(args)
     rng = np.random.default_rng(np.random.SeedSequence(seed_of(args)))
     rows = evaluate(
         world,

@@ -10,6 +10,7 @@ from bvphys.cli.args import (
     add_vehicles,
     at_least,
     check_file_out,
+    compiled,
     count,
     positive,
     seed_of,
@@ -57,6 +58,7 @@ def main(args: argparse.Namespace) -> int:
     at_least("--every", args.every)
     size = size_of(args.size)
     check_file_out("--out", None if str(args.out).endswith("/") else out)
+    compiled(args)
     st = setup_from(args, scenario, seed, controller_cache())
     h = scenario.sim.h
     n_steps = steps_for(st.duration, h)

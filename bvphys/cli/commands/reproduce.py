@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bvphys.cli.args import check_scheduler, seed_of, threads
+from bvphys.cli.args import check_scheduler, compiled, seed_of, threads
 
 NAME = "reproduce"
 HELP = "every table and figure of the paper, and a report"
@@ -42,6 +42,7 @@ def main(args: argparse.Namespace) -> int:
     check_scheduler(args.scheduler)
     ctx = RunContext(seed, out / "controllers", args.scheduler, args.workers, args.quick)
     owner = {"command": "reproduce", "quick": bool(args.quick), "seed": seed}
+    compiled(args)
     with run_dir(out, owner, args.resume) as rd:
         result = reproduce_paper(out, ctx)
         rd.commit(result.files(seed))

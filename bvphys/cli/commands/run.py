@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bvphys.cli.args import DEFAULT_SCENARIO, seed_of
+from bvphys.cli.args import DEFAULT_SCENARIO, compiled, seed_of
 
 if TYPE_CHECKING:
     from bvphys.experiments.common import Result
@@ -51,6 +51,7 @@ def main(args: argparse.Namespace) -> int:
         "seed": seed,
         "sha256": digest(scenario.raw),
     }
+    compiled(args)
     with run_dir(out, owner, args.resume) as rd:
         result = run_experiment(scenario, seed, out)
         rd.commit(result.files(seed))

@@ -8,6 +8,7 @@ from pathlib import Path
 from bvphys.cli.args import (
     at_least,
     check_scheduler,
+    compiled,
     seed_of,
     sigma_range,
     threads,
@@ -70,6 +71,7 @@ def main(args: argparse.Namespace) -> int:
     settings = {"raw": scenario.raw, "preset": args.preset, "overrides": overrides}
     settings |= {"runs": ex.runs, "sigmas": list(ex.sigmas)}
     owner = {"command": "sweep", "scenario": scenario.name, "seed": seed}
+    compiled(args)
     with run_dir(out, owner | {"sha256": digest(settings)}, args.resume) as rd:
         result = run_sweep(
             scenario,

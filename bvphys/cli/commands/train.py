@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bvphys.cli.args import seed_of, training_overrides
+from bvphys.cli.args import compiled, seed_of, training_overrides
 from bvphys.errors import BvphysError
 from bvphys.io.ladder import RUNGS
 from bvphys.io.training import OPTIMIZERS, PARAMETRISATIONS, PRESETS
@@ -25,7 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "scenario",
         nargs="?",
-        help="training scenario (e.g. train/sigma_0.08); with --resume DIR alone, the run's own",
+        help="training scenario (e.g. train/sigma_0.08); with --out DIR --resume alone, the "
+        "run's own",
     )
     p.add_argument(
         "--preset",
@@ -58,9 +59,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="run directory (default results/train/NAME)")
     p.add_argument(
         "--resume",
-        type=Path,
-        metavar="DIR",
-        help="continue the run in DIR (its checkpoint knows its scenario, options and seed)",
+        action="store_true",
+        help="continue the run in --out (its checkpoint knows its scenario, options and seed)",
     )
 
 
@@ -89,8 +89,6 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.learn.trainer import Trainer
     from bvphys.model.protocol import has
 
-    if args.resume is not None and args.out is not None:
-        raise BvphysError("give either --out DIR (a new run) or --resume DIR, not both")
     if args.rung is not None:
         if args.controller is not None or args.weights is not None:
             raise BvphysError("--rung trains a ladder class: drop --controller / --weights")
@@ -98,18 +96,21 @@ def main(args: argparse.Namespace) -> int:
     if args.weights is not None and args.controller is None:
         raise BvphysError("--weights is the start of --controller KIND: give the kind too")
     if args.scenario is None:
-        if args.resume is None:
-            raise BvphysError("give a training scenario (e.g. train/sigma_0.08) or --resume DIR")
-        out = Path(args.resume)
+        if not args.resume or args.out is None:
+            raise BvphysError(
+                "give a training scenario (e.g. train/sigma_0.08), or --out DIR --resume to "
+                "continue the run in DIR"
+            )
+        out = Path(args.out)
         trainer = Trainer.from_checkpoint(out)  # its own scenario, settings and seed
         _same_as_the_run(args, trainer)
         trainer.load()
         scenario, params = trainer.scenario, trainer.params
-    elif args.resume is not None:
+    elif args.resume:
         seed = seed_of(args)
         scenario = _training_scenario(args.scenario)
         params = override(scenario.training_for(args.preset), **training_overrides(args))
-        out = Path(args.resume)
+        out = Path(args.out or Path("results") / "train" / scenario.name)
         trainer = Trainer(scenario, params, seed, out, _start(args, scenario))
         trainer.load()  # refuses a missing, corrupt or foreign checkpoint
     else:
@@ -121,7 +122,7 @@ def main(args: argparse.Namespace) -> int:
         if (out / "checkpoint.json").exists():
             raise BvphysError(
                 f"{out} already holds a training run; continue it with --resume "
-                f"{out} or choose another --out"
+                "(the same command) or choose another --out"
             )
         check_writable_dir(out)
         trainer = Trainer(scenario, params, seed, out, start)
@@ -130,7 +131,8 @@ def main(args: argparse.Namespace) -> int:
     vs, mem = training_cost(params, None, scenario.sim.h)
     check(f"this training ({params.iterations:,} iterations)", vs, mem, args.allow_large)
     owner = {"command": "train", "scenario": scenario.name, "fingerprint": trainer.fp}
-    resume = args.resume is not None
+    resume = bool(args.resume)
+    compiled(args)
     with run_dir(out, owner, resume, known=("checkpoint.json",)):
         ctrl = trainer.run(resume=resume, desc=f"training {scenario.name}")
         title = f"{scenario.name} ({params.preset})"
@@ -156,7 +158,8 @@ def _start(args: argparse.Namespace, scenario: Scenario) -> Controller | None:
 
 
 def _same_as_the_run(args: argparse.Namespace, trainer: Trainer) -> None:
-    """Refuse an option given with ``--resume DIR`` alone that differs from the run's."""
+    """Refuse an option given with ``--out DIR --resume`` alone that differs from the
+    run's."""
     params, seed = trainer.params, trainer.seed
     given = training_overrides(args)
     if args.preset is not None:
@@ -186,8 +189,8 @@ def _train_rung(args: argparse.Namespace) -> int:
     from bvphys.learn.ladder import train
 
     given = [k for k in ("preset", "backend", "optimizer", "parametrisation") if getattr(args, k)]
-    if args.resume is not None or given:
-        what = "--resume" if args.resume is not None else f"--{given[0]}"
+    if args.resume or given:
+        what = "--resume" if args.resume else f"--{given[0]}"
         raise BvphysError(f"--rung trains with the ladder's own recipe: drop {what}")
     if args.scenario is None:
         raise BvphysError("--rung needs a scenario (e.g. paper/ladder) for its world and recipe")
@@ -204,6 +207,7 @@ def _train_rung(args: argparse.Namespace) -> int:
     seed = seed_of(args)
     owner = {"command": "train --rung", "scenario": scenario.name, "rung": args.rung, "seed": seed}
     owner["sha256"] = digest([scenario.raw, lp.generations, lp.episodes])
+    compiled(args)
     with run_dir(out, owner) as rd:
         ctrl, history = train(args.rung, scenario.world, sigma, recipe, seed)
         rows = list(enumerate(history, 1))

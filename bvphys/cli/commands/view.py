@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from bvphys.cli.args import MAX_VEHICLES, add_vehicles, at_least, count, seed_of, size_of
+from bvphys.cli.args import MAX_VEHICLES, add_vehicles, at_least, compiled, count, seed_of, size_of
 from bvphys.cli.showing import add_what_to_show, controller_cache, setup_from
 
 NAME = "view"
@@ -31,6 +31,7 @@ def main(args: argparse.Namespace) -> int:
     count("--vehicles", args.vehicles, MAX_VEHICLES)
     at_least("--frames", args.frames)
     size = size_of(args.size)
+    compiled(args)
     st = setup_from(args, scenario, seed, controller_cache())
     b = args.vehicles * len(st.panels)
     check("this view", 0.0, run_cost(st.panels[0].controller, b, 1, 200)[1], args.allow_large)

@@ -1,0 +1,118 @@
+"""The compiled kernels, compiled once and up front.
+
+numba compiles a kernel on its first call and caches it on disk (``cache=True``), so a
+fresh install's first run would pause for minutes, silently, wherever it first
+simulates, and each worker process of a sweep would compile again. `ensure_compiled`
+does it once, before any work, with one line saying so: it compiles (or loads) every
+variant a command may run (`compile_all`: the SIMD and the scalar kernels, serial and
+threaded, the seeker's twin, the physics forces), then leaves a marker in the user's
+cache directory (``platformdirs``; ``BVPHYS_CACHE`` overrides it) keyed by the kernels'
+source, numba's version and where bvphys is installed, so later runs skip it at once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+
+def _say(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def marker() -> Path:
+    """The file that says this install's kernels are compiled and cached."""
+    import numba
+    from platformdirs import user_cache_dir
+
+    import bvphys.kernels as kernels
+
+    src = Path(kernels.__file__).parent
+    h = hashlib.sha256(f"{numba.__version__} {sys.version} {src}".encode())
+    for p in sorted(src.glob("*.py")):
+        h.update(p.read_bytes())
+    root = Path(os.environ.get("BVPHYS_CACHE") or user_cache_dir("bvphys"))
+    return root / "kernels" / h.hexdigest()[:16]
+
+
+def _cached() -> int:
+    """How many of numba's cache index files the kernels have (a cache deleted since the
+    marker was written is compiled again); a large number where numba's cache lives
+    elsewhere (``NUMBA_CACHE_DIR``), which is not checked."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return 1 << 30
+    import bvphys.kernels as kernels
+
+    return len(list((Path(kernels.__file__).parent / "__pycache__").glob("*.nbi")))
+
+
+def _recorded(done: Path) -> int:
+    try:
+        return int(done.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 1 << 30
+
+
+#: The parts of `compile_all`, each a set of kernels another process can compile at
+#: the same time (numba caches each function in its own index file).
+PARTS = ("serial", "threaded", "others")
+
+
+def compile_all(parts: tuple[str, ...] = PARTS) -> None:
+    """Compile (or load from the on-disk cache) every kernel variant, in this process:
+    ``serial`` the SIMD kernels (one source) and the scalar ones (two sources) on one
+    thread, ``threaded`` the same on two, ``others`` the Bayesian seeker's twin and the
+    physics wheel forces."""
+    from bvphys.model.controllers import LinearController
+    from bvphys.model.params import VehicleParams
+    from bvphys.model.seeker import BayesSeeker
+    from bvphys.model.stimulus import Source, Stimulus
+    from bvphys.model.world import World
+    from bvphys.sim.rollout import simulate
+
+    two = World(stimulus=Stimulus((Source(), Source(centre=(1.0, 0.0)))))
+    p0 = np.zeros((2, 3))
+    for part, n in (("serial", 1), ("threaded", 2)):
+        if part in parts:
+            for world in (World(), two):  # the SIMD kernels, then the scalar ones
+                simulate(world, LinearController(), p0, 0.1, 0.05, 0, sigma=0.1, threads=n)
+    if "others" in parts:
+        body = World(vehicle=VehicleParams(v_max=4.0))
+        simulate(body, BayesSeeker.for_world(body, grid=5), p0, 0.1, 0.05, 0, sigma=0.1)
+        simulate(World(), LinearController(), p0, 0.1, 0.05, 0, sigma=0.1, backend="physics")
+
+
+def ensure_compiled(say: Callable[[str], None] | None = _say) -> float | None:
+    """Compile every kernel once for this install (`compile_all`), saying so in one line
+    before and one after (``say``; None: silently); at once when the marker says it is
+    done. Returns the seconds it took, or None when nothing was to do (no numba, or
+    already compiled)."""
+    from bvphys.kernels import HAVE_NUMBA
+
+    if not HAVE_NUMBA:
+        return None
+    done = marker()
+    if done.exists() and _cached() >= _recorded(done):
+        return None
+    if say is not None:
+        say(
+            "bvphys: compiling the numba kernels, once for this install (about 3 minutes "
+            "on 2 cores; cached for every later run) ..."
+        )
+    t = time.perf_counter()
+    compile_all()
+    took = time.perf_counter() - t
+    try:
+        done.parent.mkdir(parents=True, exist_ok=True)
+        done.write_text(f"{_cached()} cache indexes; compiled in {took:.0f} s\n")
+    except OSError:  # a read-only cache: compile again next time, no harm
+        pass
+    if say is not None:
+        say(f"bvphys: kernels compiled in {took:.0f} s")
+    return took
