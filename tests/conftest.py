@@ -36,8 +36,16 @@ def pytest_sessionstart(session: object) -> None:
     clone the cache is empty, and the CLI tests' processes (some killed at random
     points, some several at once) would each compile what it lacks; here it is written
     once, and they all load it."""
-    from bvphys.sim.warm import ensure_compiled
+    import time
 
-    took = ensure_compiled(say=None)
-    if took is not None:
+    from bvphys.kernels import HAVE_NUMBA
+    from bvphys.sim.warm import PARTS, compile_all, ensure_compiled
+
+    if not HAVE_NUMBA:
+        return
+    t = time.perf_counter()
+    ensure_compiled(say=None)  # what every command compiles up front, and its marker
+    compile_all((*PARTS, "sde"))  # and the variants compiled on first use
+    took = time.perf_counter() - t
+    if took > 5:
         print(f"\nbvphys: the numba kernels compiled in {took:.0f} s (cached for later runs)")

@@ -203,9 +203,13 @@ def check_scheduler(scheduler: str | None) -> None:
         make_executor(scheduler, None).close()
 
 
-def compiled(args: argparse.Namespace) -> None:
+def compiled(args: argparse.Namespace, sde: bool = False) -> None:
     """The numba kernels compiled once for this install, before the command's work, with
-    one line saying so (none with ``--quiet``; `bvphys.sim.warm.ensure_compiled`)."""
+    one line saying so (none with ``--quiet``; `bvphys.sim.warm.ensure_compiled`); the
+    sde backend's too where the command runs it (``--backend sde``, or ``sde``)."""
     from bvphys.sim import warm
 
-    warm.ensure_compiled(None if getattr(args, "quiet", False) else warm._say)
+    say = None if getattr(args, "quiet", False) else warm._say
+    warm.ensure_compiled(say)
+    if sde or getattr(args, "backend", None) == "sde":
+        warm.ensure_compiled(say, ("sde",))

@@ -307,12 +307,23 @@ def _draw(st: Any, m: int, t: Any, k0: Any, k1: Any) -> None:
         st[ER * CHUNK + i] = er
 
 
-@njit(**NO_NRT)
+@njit(inline="always", **FLAGS)
 def _chunk(
-    st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, draws: Any, rec: Any
+    sde: bool,
+    st: Any,
+    ix: Any,
+    b0: int,
+    b1: int,
+    cfg: Any,
+    cf0: Any,
+    state: Any,
+    draws: Any,
+    rec: Any,
 ) -> None:
     """Vehicles ``b0 .. b1-1`` through the block's steps, in structure-of-arrays form
-    (the bundles ``cfg``, ``state``, ``rec``: `block_serial`).
+    (the bundles ``cfg``, ``state``, ``rec``: `block_serial`), for one backend: ``sde``
+    is a compile-time constant of the caller (`_VARIANTS`), so a kinematic run never
+    compiles the sde loops, nor an sde run the kinematic ones.
 
     The active vehicles sit in slots ``0 .. m-1`` of the state ``st (ROWS * CHUNK,)``,
     their indices in ``ix``. Each step first draws the slots' noise into rows EL, ER
@@ -324,7 +335,8 @@ def _chunk(
     counter and the block's length. With
     ``record`` every vehicle stays (frozen ones are recorded too, as in the reference)
     and each step is written to ``rp (steps, B, 3)``, ``rr, rw (steps, B, 2)``, ``ra``."""
-    sde, kind, own, noise, short, sigma, src, sc, cf, par = cfg[:10]
+    kind, own, noise, short = cfg[1], cfg[2], cfg[3], cfg[4]
+    sigma, src, sc, cf, par = cfg[5], cfg[6], cfg[7], cfg[8], cfg[9]
     terminate, moving_only, record, filt, gains = cfg[10:]
     poses, alive, lost, returns, filtered = state
     rp, rr, rw, ra = rec
@@ -342,31 +354,17 @@ def _chunk(
             break
         _draw(st, m, np.uint64(step0 + t), k0, k1)
         # one loop per case, each with compile-time flags, so each vectorises on its own
-        if sde:
-            if not rbf:
-                _steps(m, True, False, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
-            elif own:
-                if short:
-                    _steps(
-                        m, True, True, True, st, cf0, src, sc, par, terminate, moving_only, SHORT
-                    )
-                else:
-                    _steps(m, True, True, True, st, cf0, src, sc, par, terminate, moving_only, NMAX)
-            elif short:
-                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
-            else:
-                _steps(m, True, True, False, st, cf0, src, sc, par, terminate, moving_only, NMAX)
-        elif not rbf:
-            _steps(m, False, False, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
+        if not rbf:
+            _steps(m, sde, False, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
         elif own:
             if short:
-                _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only, SHORT)
+                _steps(m, sde, True, True, st, cf0, src, sc, par, terminate, moving_only, SHORT)
             else:
-                _steps(m, False, True, True, st, cf0, src, sc, par, terminate, moving_only, NMAX)
+                _steps(m, sde, True, True, st, cf0, src, sc, par, terminate, moving_only, NMAX)
         elif short:
-            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
+            _steps(m, sde, True, False, st, cf0, src, sc, par, terminate, moving_only, SHORT)
         else:
-            _steps(m, False, True, False, st, cf0, src, sc, par, terminate, moving_only, NMAX)
+            _steps(m, sde, True, False, st, cf0, src, sc, par, terminate, moving_only, NMAX)
         if record:
             for k in range(m):
                 b = ix[k]
@@ -398,11 +396,31 @@ def _chunk(
         _store(st, ix, k, poses, alive, lost, returns, filt, filtered)
 
 
-# The serial and parallel block functions: the same loop over chunks, compiled apart
-# (numba caches one function per set of flags, so one body cannot be compiled twice).
+# The chunk for each backend, and the serial and parallel block functions over each:
+# the same loop over chunks, compiled apart (numba caches one function per set of
+# flags), so a run compiles only its backend's loops. Measured from a cold cache
+# (`benchmarks/bench_compile.py`, 2026-12-20): one chunk of all ten loops took about
+# 85 s, the kinematic one alone about 60 s, the sde one on its first use about 90 s;
+# finer variants (each Horner length apart) cost more in all, each compiling the
+# shared parts again.
+@njit(**NO_NRT)
+def _chunk_kinematic(
+    st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, draws: Any, rec: Any
+) -> None:
+    _chunk(False, st, ix, b0, b1, cfg, cf0, state, draws, rec)
+
+
+@njit(**NO_NRT)
+def _chunk_sde(
+    st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, draws: Any, rec: Any
+) -> None:
+    _chunk(True, st, ix, b0, b1, cfg, cf0, state, draws, rec)
+
+
 @njit(nogil=True, **FLAGS)
 def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
-    """All vehicles through a block of steps, chunk by chunk, on the calling thread.
+    """All vehicles through a block of steps, chunk by chunk, on the calling thread
+    (the kinematic backend; `block_serial_sde` the other).
 
     ``cfg = (sde, kind, own, noise, short, sigma, src, sc, cf, par, terminate,
     moving_only, record, filt, gains)``: the backend (sde or kinematic), the controller
@@ -423,7 +441,7 @@ def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     ix = np.empty(CHUNK, dtype=np.int64)
     cf0 = np.ascontiguousarray(cfg[8][:, 0])
     for b0 in range(0, n, CHUNK):
-        _chunk(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, draws, rec)
+        _chunk_kinematic(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, draws, rec)
 
 
 @njit(nogil=True, parallel=True, **FLAGS)
@@ -436,7 +454,38 @@ def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     for k in prange((n + CHUNK - 1) // CHUNK):
         st = np.empty(ROWS * CHUNK)
         ix = np.empty(CHUNK, dtype=np.int64)
-        _chunk(st, ix, k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, cf0, state, draws, rec)
+        b0, b1 = k * CHUNK, min(k * CHUNK + CHUNK, n)
+        _chunk_kinematic(st, ix, b0, b1, cfg, cf0, state, draws, rec)
+
+
+@njit(nogil=True, **FLAGS)
+def block_serial_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
+    n = state[0].shape[0]
+    st = np.empty(ROWS * CHUNK)
+    ix = np.empty(CHUNK, dtype=np.int64)
+    cf0 = np.ascontiguousarray(cfg[8][:, 0])
+    for b0 in range(0, n, CHUNK):
+        _chunk_sde(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, draws, rec)
+
+
+@njit(nogil=True, parallel=True, **FLAGS)
+def block_parallel_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
+    n = state[0].shape[0]
+    cf0 = np.ascontiguousarray(cfg[8][:, 0])
+    for k in prange((n + CHUNK - 1) // CHUNK):
+        st = np.empty(ROWS * CHUNK)
+        ix = np.empty(CHUNK, dtype=np.int64)
+        b0, b1 = k * CHUNK, min(k * CHUNK + CHUNK, n)
+        _chunk_sde(st, ix, b0, b1, cfg, cf0, state, draws, rec)
+
+
+#: (threaded, sde) -> the block function of that variant.
+_VARIANTS: dict[tuple[bool, bool], Any] = {
+    (False, False): block_serial,
+    (True, False): block_parallel,
+    (False, True): block_serial_sde,
+    (True, True): block_parallel_sde,
+}
 
 
 @contextmanager
@@ -472,10 +521,11 @@ _READY: set[Any] = set()
 
 
 def run_block(threads: int, cfg: Any, state: Any, draws: Any, rec: Any) -> None:
-    """`block_serial` (``threads == 1``) or `block_parallel` with the given
-    bundles; the first call in a process compiles (or loads from the cache) the kernel
-    at `VECTOR_WIDTH`."""
-    fn: Any = block_serial if threads == 1 else block_parallel
+    """The block function of the run's variant (`_VARIANTS`: serial with ``threads ==
+    1``, the backend ``cfg[0]``) with the given bundles; the
+    first call in a process compiles (or loads from the cache) that kernel at
+    `VECTOR_WIDTH`."""
+    fn: Any = _VARIANTS[threads > 1, bool(cfg[0])]
     if fn in _READY:  # a set lookup: numba's ``signatures`` hashes every type (~0.1 ms)
         fn(cfg, state, draws, rec)
         return

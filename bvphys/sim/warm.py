@@ -26,15 +26,16 @@ def _say(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
-def marker() -> Path:
-    """The file that says this install's kernels are compiled and cached."""
+def marker(parts: tuple[str, ...] = ()) -> Path:
+    """The file that says this install's kernels (those of ``parts``, default `PARTS`)
+    are compiled and cached."""
     import numba
     from platformdirs import user_cache_dir
 
     import bvphys.kernels as kernels
 
     src = Path(kernels.__file__).parent
-    h = hashlib.sha256(f"{numba.__version__} {sys.version} {src}".encode())
+    h = hashlib.sha256(f"{numba.__version__} {sys.version} {src} {parts or PARTS}".encode())
     for p in sorted(src.glob("*.py")):
         h.update(p.read_bytes())
     root = Path(os.environ.get("BVPHYS_CACHE") or user_cache_dir("bvphys"))
@@ -59,8 +60,10 @@ def _recorded(done: Path) -> int:
         return 1 << 30
 
 
-#: The parts of `compile_all`, each a set of kernels another process can compile at
-#: the same time (numba caches each function in its own index file).
+#: The parts of `compile_all` a command compiles up front: what nearly every run uses
+#: (the kinematic backend). The ``sde`` variants (the SIMD kernels of the sde backend)
+#: compile on their first use instead (about 90 s on 2 cores; measured with
+#: `benchmarks/bench_compile.py`); the test session compiles them too.
 PARTS = ("serial", "threaded", "others")
 
 
@@ -68,7 +71,8 @@ def compile_all(parts: tuple[str, ...] = PARTS) -> None:
     """Compile (or load from the on-disk cache) every kernel variant, in this process:
     ``serial`` the SIMD kernels (one source) and the scalar ones (two sources) on one
     thread, ``threaded`` the same on two, ``others`` the Bayesian seeker's twin and the
-    physics wheel forces."""
+    physics wheel forces, ``sde`` the SIMD kernels' sde variants on one and two
+    threads."""
     from bvphys.model.controllers import LinearController
     from bvphys.model.params import VehicleParams
     from bvphys.model.seeker import BayesSeeker
@@ -86,27 +90,40 @@ def compile_all(parts: tuple[str, ...] = PARTS) -> None:
         body = World(vehicle=VehicleParams(v_max=4.0))
         simulate(body, BayesSeeker.for_world(body, grid=5), p0, 0.1, 0.05, 0, sigma=0.1)
         simulate(World(), LinearController(), p0, 0.1, 0.05, 0, sigma=0.1, backend="physics")
+    if "sde" in parts:
+        for n in (1, 2):
+            simulate(
+                World(), LinearController(), p0, 0.1, 0.05, 0, sigma=0.1, backend="sde", threads=n
+            )
 
 
-def ensure_compiled(say: Callable[[str], None] | None = _say) -> float | None:
-    """Compile every kernel once for this install (`compile_all`), saying so in one line
-    before and one after (``say``; None: silently); at once when the marker says it is
-    done. Returns the seconds it took, or None when nothing was to do (no numba, or
-    already compiled)."""
+#: What `ensure_compiled` says it compiles, and about how long it takes (2 cores,
+#: measured from a cold cache on 2026-12-20: 67 s and 102 s).
+_WHAT = {PARTS: ("the numba kernels", 1.0), ("sde",): ("the sde backend's numba kernels", 1.5)}
+
+
+def ensure_compiled(
+    say: Callable[[str], None] | None = _say, parts: tuple[str, ...] = PARTS
+) -> float | None:
+    """Compile the kernels of ``parts`` once for this install (`compile_all`), saying so
+    in one line before and one after (``say``; None: silently); at once when the marker
+    says it is done. Returns the seconds it took, or None when nothing was to do (no
+    numba, or already compiled)."""
     from bvphys.kernels import HAVE_NUMBA
 
     if not HAVE_NUMBA:
         return None
-    done = marker()
+    done = marker(parts)
     if done.exists() and _cached() >= _recorded(done):
         return None
+    what, minutes = _WHAT.get(parts, ("the numba kernels", 1.5))
     if say is not None:
         say(
-            "bvphys: compiling the numba kernels, once for this install (about 3 minutes "
-            "on 2 cores; cached for every later run) ..."
+            f"bvphys: compiling {what}, once for this install (about {minutes:g} minutes on "
+            "2 cores; cached for every later run) ..."
         )
     t = time.perf_counter()
-    compile_all()
+    compile_all(parts)
     took = time.perf_counter() - t
     try:
         done.parent.mkdir(parents=True, exist_ok=True)
@@ -114,5 +131,5 @@ def ensure_compiled(say: Callable[[str], None] | None = _say) -> float | None:
     except OSError:  # a read-only cache: compile again next time, no harm
         pass
     if say is not None:
-        say(f"bvphys: kernels compiled in {took:.0f} s")
+        say(f"bvphys: {what} compiled in {took:.0f} s")
     return took

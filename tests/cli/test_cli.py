@@ -110,7 +110,7 @@ def test_evaluate_without_json_writes_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_run_writes_results(tmp_path):
+def test_run_writes_results(tmp_path, capsys):
     sc = tmp_path / "t.toml"
     sc.write_text(
         '[experiment]\nkind = "table1"\nsigmas = [0.0, 0.1]\ntrajectories = 30\n'
@@ -120,7 +120,16 @@ def test_run_writes_results(tmp_path):
     assert code == 0
     doc = json.loads((tmp_path / "out" / "results.json").read_text())
     assert doc["tables"][0]["rows"][0][1] == 3.979
+    assert doc["provenance"]["bvphys"] and doc["tables"][0]["id"].startswith("table-i")
     assert (tmp_path / "out" / "results.csv").exists()
+    # issue 38: a summary, not the tables (those with --tables); it says where the numbers are
+    printed = capsys.readouterr().out.splitlines()
+    assert len(printed) <= 40 and not any("---" in line for line in printed)
+    assert printed[0] == "bvphys run t (seed 0): 1 table"
+    assert str(tmp_path / "out" / "results.csv") in printed[-1]
+    again = ["run", str(sc), "--out", str(tmp_path / "out"), "--resume", "--tables", "--quiet"]
+    assert main(again) == 0
+    assert any("---" in line for line in capsys.readouterr().out.splitlines())
 
 
 BAD = [

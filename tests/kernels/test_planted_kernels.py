@@ -39,7 +39,7 @@ PLANTS = {
         1,
     ),
     # the long Horner loop cut to 13 terms: RBFs of more than 13 centres lose terms
-    "Horner beyond 12 centres": ("simd.py", ", NMAX)", ", SHORT + 1)", 4),
+    "Horner beyond 12 centres": ("simd.py", ", NMAX)", ", SHORT + 1)", 2),
 }
 
 DEFAULT_TESTS = ["tests/kernels/test_differential.py", "tests/kernels/test_kernels.py"]

@@ -51,7 +51,7 @@ def main(args: argparse.Namespace) -> int:
         "seed": seed,
         "sha256": digest(scenario.raw),
     }
-    compiled(args)
+    compiled(args, sde=scenario.sim.backend == "sde")
     with run_dir(out, owner, args.resume) as rd:
         result = run_experiment(scenario, seed, out)
         rd.commit(result.files(seed))
@@ -74,7 +74,8 @@ def summary(name: str, seed: int, quick: bool, result: Result, out: Path) -> lis
     import shutil
 
     width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
-    lines = [f"bvphys run {name} (seed {seed}): {len(result.tables)} tables"]
+    n = len(result.tables)
+    lines = [f"bvphys run {name} (seed {seed}): {n} table{'' if n == 1 else 's'}"]
     if quick:
         lines.append(
             "REDUCED RUN: short training, fewer runs and vehicles; its verdicts show that "
