@@ -375,13 +375,14 @@ def evaluate_tables(
     trajectories: int,
     trials: int,
     h: float,
-    ss: RNGLike,
+    rng: RNGLike = None,
     backend: str = "kinematic",
 ) -> tuple[Evaluation, Evaluation]:
     """Table I (``trajectories`` from `TABLE1_START`) and Table II (``trials`` from
-    `TABLE2_START`) figures per sigma, each with its own child stream of ``ss``
-    (anything ``np.random.default_rng`` takes: a SeedSequence, an int, a Generator)."""
-    s1, s2 = as_generator(ss).spawn(2)
+    `TABLE2_START`) figures per sigma, each with its own child stream of ``rng``
+    (anything ``np.random.default_rng`` takes: a SeedSequence, an int, a Generator; None,
+    numpy's default, fresh entropy), as `evaluate` and `simulate` take it."""
+    s1, s2 = as_generator(rng).spawn(2)
     t1 = evaluate(
         world,
         controller,

@@ -81,6 +81,12 @@ BUILT_IN: tuple[Kind, ...] = (
         needs_file=True,
     ),
     Kind(
+        "recurrent",
+        "bvphys.model.recurrent:RecurrentController",
+        "a learnt-memory vehicle (a mirror-symmetric GRU): --weights FILE.json, or its "
+        "designed start without one",
+    ),
+    Kind(
         "bayes",
         "bvphys.model.seeker:BayesSeeker",
         "the Bayesian seeker: a grid posterior over the source, the ladder's limit",

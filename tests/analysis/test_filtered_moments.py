@@ -31,7 +31,7 @@ from bvphys.analysis.filtered_moments import (
 )
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import RBFController
-from bvphys.model.params import NoiseParams
+from bvphys.model.params import NoiseParams, steps_for
 from bvphys.model.sensors import sensor_positions
 from bvphys.model.world import World
 from tests.analysis.finite_differences import half_curvature
@@ -161,7 +161,23 @@ def test_bad_arguments_are_refused_with_their_line(kw, message):
 
 
 def test_the_edges_of_the_arguments_are_accepted():
+    """At each edge the result is a run on its grid: ``T + 1`` times ``k h``, a finite
+    5-D mean starting at the pose, and a symmetric covariance that stays positive
+    semi-definite (to rounding), starting with none in the pose (the filter's block
+    starts settled: the filtered noise's stationary variance); sigma = 0 leaves the
+    covariance 0 throughout (no noise, no spread)."""
     pose = np.array([-2.5, 0.8, 0.6])
     for kw in ({"sigma": 0.0}, {"tau": 0.0501}, {"order": 1}, {"t_f": 1e-9}):
         args = dict(sigma=0.01, tau=TAU, t_f=0.2, h=0.05) | kw
-        filtered_moments(WORLD, RIPPLED, pose, **args)
+        times, mean, cov = filtered_moments(WORLD, RIPPLED, pose, **args)
+        n = steps_for(args["t_f"], args["h"])  # at least one step
+        assert times.shape == (n + 1,) and mean.shape == (n + 1, 5), kw
+        assert cov.shape == (n + 1, 5, 5), kw
+        np.testing.assert_allclose(times, 0.05 * np.arange(n + 1), rtol=0, atol=1e-15)
+        assert np.all(np.isfinite(mean)) and np.all(np.isfinite(cov)), kw
+        np.testing.assert_array_equal(mean[0, :3], pose)
+        np.testing.assert_array_equal(cov[0, :3], 0.0)
+        np.testing.assert_allclose(cov, cov.transpose(0, 2, 1), rtol=0, atol=1e-15)
+        assert np.linalg.eigvalsh(cov).min() > -1e-12, kw
+        if kw == {"sigma": 0.0}:
+            np.testing.assert_array_equal(cov, 0.0)

@@ -190,7 +190,7 @@ def test_resume_dir_alone_continues_with_the_checkpoints_own_options(
     assert a["weights"] == b["weights"]
     assert (run / "history.csv").read_text() == (ref / "history.csv").read_text()
     assert main(["train"]) == 2
-    assert "or --resume DIR" in capsys.readouterr().err
+    assert "or --out DIR --resume" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("optimizer", ["spsa", "cmaes"])

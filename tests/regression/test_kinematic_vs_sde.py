@@ -6,14 +6,17 @@ with the standard error of that difference (5-100 times smaller than that of two
 independent ensembles). Tests fail at 4 paired standard errors (two-sided false alarm
 about 6e-5 each under a normal approximation); seeds are stated.
 
-The gap and its cause (README, "Kinematic against sde"): the kinematic backend clips each
+The gap and its cause (docs, research/clipping-gap.md): the kinematic backend clips each
 wheel at zero (MODEL.md), eq. (5) has no per-wheel clipping. With clipping switched off
 (``VehicleParams(clip_wheels=False)``, which also drops the sde backend's forward clip)
 the two agree to the paired error; with it, the kinematic vehicles end closer to the
 source: +0.0289 (paired SE 0.0039) in mean final S at sigma = 0.1 and +0.0174 (0.0031)
 at sigma = 0.06, measured on 16000 trajectories with seeds 101-104 (not the seeds below;
 with the earlier numpy-Generator noise the same runs gave +0.0387 (0.0040) and +0.0156
-(0.0030), within their Monte Carlo error of these). The size check runs 16000 paired
+(0.0030), within their Monte Carlo error of these). The size is held to MODEL.md's
+stated gap (+0.02 at 0.06, +0.035 at 0.1, each +- 0.005), as the power suite holds it:
+the 4-SE band of the difference (our paired SE and the stated allowance) resolves a
+size error of about 0.025 at 0.1. The size check runs 16000 paired
 trajectories (seed 8): at sigma = 0.1 the gap is then about 7 SE, so "clearly there"
 (> 4 SE) fails by chance with probability below 1e-3.
 """
@@ -28,13 +31,15 @@ from bvphys.model.controllers import Controller, LinearController
 from bvphys.model.params import VehicleParams
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from tests.regression.stated import CLIPPING_GAP
 
 Z = 4.0
 N = 4000
 P0 = np.array([-2.8, 0.0, 0.0])
-#: The gap stated in the README and above (measured with seeds 101-104).
-STATED_GAP = {0.06: 0.0174, 0.1: 0.0289}
-STATED_SE = {0.06: 0.0031, 0.1: 0.0039}
+#: The gap MODEL.md states (`tests.regression.stated`): sigma -> (gap, allowance). Our own
+#: measurement (+0.0289, paired SE 0.0039, at 0.1; +0.0174 (0.0031) at 0.06, seeds
+#: 101-104) is not the target.
+STATED = CLIPPING_GAP
 #: Trajectories of the gap's size check (SE ~ 0.0039 at sigma = 0.1).
 N_GAP = 16_000
 
@@ -100,7 +105,8 @@ def test_clipping_explains_the_gap_and_its_size_holds(sigma: float) -> None:
     gap, se = paired_gap(World(), World(), sigma, seed=8, n=N_GAP)
     assert gap > 0
     # the same size as stated (independent seeds): 4 SE of the difference of the two
-    assert abs(gap - STATED_GAP[sigma]) <= Z * np.hypot(se, STATED_SE[sigma]), (gap, se)
+    stated, allowance = STATED[sigma]
+    assert abs(gap - stated) <= Z * np.hypot(se, allowance), (gap, se)
     if sigma == 0.1:
         assert gap > Z * se  # clearly there at high noise
 

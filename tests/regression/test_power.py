@@ -72,6 +72,7 @@ from bvphys.model.controllers import LinearController
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
+from tests.regression.stated import CLIPPING_GAP
 from tests.regression.test_moments_vs_ensembles import NOISE, OBLIQUE, agrees, predicted
 from tests.regression.test_moments_vs_ensembles import N as N_MOMENTS
 
@@ -80,9 +81,8 @@ pytestmark = pytest.mark.power
 Z = 4.0
 H = 0.05
 #: MODEL.md ("Clipping and the SDE"): the clipped vehicle ends closer, mean final S about
-#: +0.035 at sigma = 0.1; "about" read as +-0.005 (the stated digit). A specification's
-#: number, not one this code produced (issue 23).
-GAP, GAP_SE = 0.035, 0.005
+#: +0.035 at sigma = 0.1 (`tests.regression.stated`, the one source of it).
+GAP, GAP_SE = CLIPPING_GAP[0.1]
 #: MODEL.md ("Wheelbase"): d = 0.045 fits the paper's Table I with an RMSE of about 0.1.
 RMSE_CALIBRATED = 0.1
 

@@ -1,0 +1,122 @@
+"""The learnt-memory vehicle (`bvphys.model.recurrent`, issue 36): mirror-symmetric by
+construction, a controller like any other (files, the registry, both bodies, the
+trainer), and a designed start that reaches the source without noise.
+
+Deterministic except where a seed is named; the symmetry is checked bit for bit on
+single steps and to rounding over closed loops."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from bvphys.errors import BvphysError
+from bvphys.io.controllers import controller_from_json
+from bvphys.model.params import VehicleParams
+from bvphys.model.recurrent import RecurrentController, RecurrentState, theta_size
+from bvphys.model.world import World
+from bvphys.sim import loop
+from bvphys.sim.rollout import simulate
+
+H = 0.05
+WORLD = World(vehicle=VehicleParams(v_max=4.0))
+
+
+def _random(seed: int, hidden: int = 4, odd: int = 2, scale: float = 1.5) -> RecurrentController:
+    theta = np.random.default_rng(seed).normal(0.0, scale, theta_size(hidden, odd))
+    return RecurrentController(hidden, odd, tuple(theta))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_swapping_the_sensors_swaps_the_wheels_bit_for_bit(seed: int) -> None:
+    """Over 60 steps of random readings and random weights (seeded), the run on the
+    swapped readings commands the swapped wheels exactly, and its even memory is the
+    same and its odd memory negated, every step."""
+    ctrl = _random(seed)
+    s = np.random.default_rng(100 + seed).uniform(0.0, 4.5, (60, 5, 2))
+    a, b = ctrl.init(s[0], H), ctrl.init(s[0, :, ::-1], H)
+    for t in range(60):
+        wa, a = ctrl.act(a, s[t], H)
+        wb, b = ctrl.act(b, s[t, :, ::-1].copy(), H)
+        np.testing.assert_array_equal(wb, wa[:, ::-1])
+        np.testing.assert_array_equal(b.e, a.e)
+        np.testing.assert_array_equal(b.q, -a.q)
+
+
+def test_a_planted_handedness_is_caught() -> None:
+    """Planted twin: a turn of its own (a bias on the right wheel) breaks the check."""
+
+    class Handed(RecurrentController):
+        def act(self, state, readings, h):  # type: ignore[no-untyped-def]
+            w, st = super().act(state, readings, h)
+            return w + [[0.0, 0.01]], st
+
+    ctrl = _random(0)
+    hd = Handed(**{f.name: getattr(ctrl, f.name) for f in dataclasses.fields(ctrl)})
+    s = np.random.default_rng(5).uniform(0.0, 4.5, (1, 3, 2))
+    wa, _ = hd.act(hd.init(s[0], H), s[0], H)
+    wb, _ = hd.act(hd.init(s[0], H), s[0, :, ::-1].copy(), H)
+    assert not np.array_equal(wb, wa[:, ::-1])
+
+
+def test_the_mirrored_closed_loop_is_the_mirrored_run() -> None:
+    """The mirror image of a run (y -> -y, theta -> -theta, the sensors' noise swapped)
+    is the mirrored run, to rounding, over 80 steps of the numpy loop."""
+    from bvphys.sim.backends import RunSpec, make_backend
+
+    ctrl = _random(3, scale=1.0)
+    pose = np.array([[-2.8, 1.2, 0.3], [-1.0, 2.0, -0.4]])
+    eps = np.random.default_rng(0).standard_normal((80, 2, 2))
+
+    def run(p, e):  # type: ignore[no-untyped-def]
+        be = make_backend("kinematic", RunSpec(WORLD, ctrl, np.full(2, 0.1), H, engine="numpy"))
+        state = be.init(p, np.random.default_rng(1))
+        poses, memory = state.poses, state.ctrl_state
+        move = loop.closed_move(be.body, ctrl, WORLD, H)
+        for e_t in e:
+            poses, _, _, memory = move(poses, e_t, memory, None)
+        return poses
+
+    a = run(pose, eps)
+    b = run(pose * [1, -1, -1], eps[..., ::-1].copy())
+    assert np.allclose(b, a * [1, -1, -1], atol=1e-12)
+
+
+def test_the_designed_start_reaches_the_source_without_noise() -> None:
+    """sigma = 0: every vehicle from the Table II start ends within S >= 3.3 at 8 s
+    (deterministic: all 4 vehicles are the same run)."""
+    roll = simulate(WORLD, RecurrentController(), np.tile([-2.8, 1.2, 0.0], (4, 1)), 8.0, H, 0)
+    f = roll.final_poses
+    assert np.all(WORLD.stimulus.value(f[:, 0], f[:, 1]) >= 3.3)
+
+
+def test_files_round_trip_and_bad_ones_are_refused() -> None:
+    ctrl = _random(4, hidden=3, odd=1)
+    back = controller_from_json(json.loads(json.dumps(ctrl.to_json())))
+    assert back == ctrl and isinstance(back, RecurrentController)
+    assert np.array_equal(back.with_theta(back.theta).theta, ctrl.theta)
+    assert ctrl.bounds.shape == (theta_size(3, 1), 2)
+    assert controller_from_json({"type": "recurrent"}) == RecurrentController()
+    with pytest.raises(BvphysError, match=f"has {theta_size(4, 2)} weights, got 3"):
+        RecurrentController(weights=(1.0, 2.0, 3.0))
+    with pytest.raises(BvphysError, match="unknown key 'gain'"):
+        controller_from_json({"type": "recurrent", "gain": 1})
+    with pytest.raises(BvphysError, match="finite"):
+        RecurrentController(weights=(float("nan"),) * theta_size(4, 2))
+
+
+def test_it_drives_both_bodies_and_its_state_is_its_own() -> None:
+    """The designed start, noise-free, reaches the source on the physics body too (its
+    wheel servos lag the kinematic body, so the paths differ by a few hundredths); its
+    state is its own dataclass; the sde backend, which needs an F(s), refuses it."""
+    start = np.tile([-2.8, 1.2, 0.0], (2, 1))
+    for backend in ("kinematic", "physics"):
+        roll = simulate(WORLD, RecurrentController(), start, 8.0, H, 0, backend=backend)
+        f = roll.final_poses
+        assert np.all(WORLD.stimulus.value(f[:, 0], f[:, 1]) >= 3.3), backend
+        assert isinstance(roll.state.ctrl_state, RecurrentState)
+    with pytest.raises(BvphysError, match="sde"):
+        simulate(WORLD, RecurrentController(), start, 1.0, H, 0, backend="sde")
