@@ -97,9 +97,9 @@ def compile_all(parts: tuple[str, ...] = PARTS) -> None:
             )
 
 
-#: What `ensure_compiled` says it compiles, and about how long it takes (2 cores,
-#: measured from a cold cache on 2026-12-20: 67 s and 102 s).
-_WHAT = {PARTS: ("the numba kernels", 1.0), ("sde",): ("the sde backend's numba kernels", 1.5)}
+#: What `ensure_compiled` says it compiles, and about how long it takes in seconds (2
+#: cores, measured from a cold cache on 2026-12-20: 67-78 s and 102 s).
+_WHAT = {PARTS: ("the numba kernels", 75), ("sde",): ("the sde backend's numba kernels", 100)}
 
 
 def ensure_compiled(
@@ -116,11 +116,11 @@ def ensure_compiled(
     done = marker(parts)
     if done.exists() and _cached() >= _recorded(done):
         return None
-    what, minutes = _WHAT.get(parts, ("the numba kernels", 1.5))
+    what, seconds = _WHAT.get(parts, ("the numba kernels", 100))
     if say is not None:
         say(
-            f"bvphys: compiling {what}, once for this install (about {minutes:g} minutes on "
-            "2 cores; cached for every later run) ..."
+            f"bvphys: compiling {what}, once for this install (about {seconds} s on 2 "
+            "cores; cached for every later run) ..."
         )
     t = time.perf_counter()
     compile_all(parts)
