@@ -458,8 +458,11 @@ def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         _chunk_kinematic(st, ix, b0, b1, cfg, cf0, state, draws, rec)
 
 
+# The sde pair repeats the kinematic pair's few lines with the other chunk on purpose: a
+# shared body choosing the chunk by a flag would make numba type (and compile) both.
 @njit(nogil=True, **FLAGS)
 def block_serial_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
+    """`block_serial` for the sde backend (`_chunk_sde`)."""
     n = state[0].shape[0]
     st = np.empty(ROWS * CHUNK)
     ix = np.empty(CHUNK, dtype=np.int64)
@@ -470,6 +473,7 @@ def block_serial_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
 
 @njit(nogil=True, parallel=True, **FLAGS)
 def block_parallel_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
+    """`block_parallel` for the sde backend (`_chunk_sde`)."""
     n = state[0].shape[0]
     cf0 = np.ascontiguousarray(cfg[8][:, 0])
     for k in prange((n + CHUNK - 1) // CHUNK):

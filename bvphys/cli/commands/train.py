@@ -142,7 +142,8 @@ def main(args: argparse.Namespace) -> int:
         eq = equilibrium(ctrl)  # type: ignore[arg-type]
         eq_text = "no zero in range" if eq.s is None else f"S = {eq.s:.4f} ({eq.method})"
         eq_text = f"; equilibrium {eq_text}"
-    print(f"trained {params.iterations} iterations ({params.preset} preset){eq_text}")
+    how = f"{params.preset} preset, {params.optimizer}"
+    print(f"trained {params.iterations} iterations ({how}){eq_text}")
     print(f"controller: {out / 'controller.json'}; history: {out / 'history.csv'}")
     return 0
 
