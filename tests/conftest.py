@@ -22,12 +22,9 @@ if os.environ.get("BVPHYS_TEST_WARM_KERNELS"):
     # Mutation testing (.ci/mutation) forks one process per mutant from a server that has
     # collected the tests: the compiled kernels loaded here, once, are inherited by every
     # mutant's process instead of each loading them from the on-disk cache again.
-    from bvphys.kernels import HAVE_NUMBA
+    from bvphys.sim.warm import compile_all
 
-    if HAVE_NUMBA:
-        from bvphys.kernels import warm_up
-
-        warm_up()
+    compile_all()  # loaded into this process (not only cached): the forks inherit them
 
 
 def pytest_sessionstart(session: object) -> None:
@@ -38,14 +35,11 @@ def pytest_sessionstart(session: object) -> None:
     once, and they all load it."""
     import time
 
-    from bvphys.kernels import HAVE_NUMBA
-    from bvphys.sim.warm import PARTS, compile_all, ensure_compiled
+    from bvphys.sim.warm import ensure_compiled
 
-    if not HAVE_NUMBA:
-        return
     t = time.perf_counter()
     ensure_compiled(say=None)  # what every command compiles up front, and its marker
-    compile_all((*PARTS, "sde"))  # and the variants compiled on first use
+    ensure_compiled(say=None, parts=("sde",))  # and what the sde backend compiles on use
     took = time.perf_counter() - t
     if took > 5:
         print(f"\nbvphys: the numba kernels compiled in {took:.0f} s (cached for later runs)")

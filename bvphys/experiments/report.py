@@ -20,7 +20,6 @@ def _cell(v: Any) -> str:
 
 
 def _md_table(t: Table) -> str:
-    cell = _cell
 
     lines = [
         f"**{t.title}**",
@@ -28,7 +27,7 @@ def _md_table(t: Table) -> str:
         "| " + " | ".join(t.columns) + " |",
         "|" + "---|" * len(t.columns),
     ]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in t.rows]
+    lines += ["| " + " | ".join(_cell(v) for v in row) + " |" for row in t.rows]
     if t.note:
         lines += ["", f"_{t.note}_"]
     return "\n".join(lines)

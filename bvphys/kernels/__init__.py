@@ -20,7 +20,6 @@ from bvphys.kernels.runner import (
     plan,
     run_block,
     supported,
-    warm_up,
 )
 from bvphys.kernels.scalar import HAVE_NUMBA, wheel_forces
 
@@ -33,6 +32,5 @@ __all__ = [
     "plan",
     "run_block",
     "supported",
-    "warm_up",
     "wheel_forces",
 ]

@@ -27,9 +27,8 @@ from bvphys.kernels.scalar import (
     _block_parallel,
     _block_serial,
     controller_code,
-    wheel_forces,
 )
-from bvphys.model.controllers import Connection, LinearController
+from bvphys.model.controllers import Connection
 from bvphys.model.filters import has_filter
 from bvphys.model.world import World
 
@@ -275,18 +274,3 @@ def run_block(
         record,
     )
     fn(bundle, tuple(state), (*counters, cols), tuple(r))
-
-
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) the serial kernels in this process.
-
-    Called before a pool of worker processes starts, so the workers find a finished
-    cache instead of all compiling, and writing it, at once."""
-    from bvphys.model.stimulus import Source, Stimulus
-
-    two = Stimulus((Source(), Source(centre=(1.0, 0.0))))
-    for stim in (Stimulus(), two):  # the SIMD kernel, then the scalar one
-        p = plan("kinematic", World(stimulus=stim), LinearController(), np.zeros(1), 0.05, True)
-        state = BlockState(np.zeros((1, 3)), np.ones(1, bool), np.zeros(1, bool), np.zeros(1))
-        run_block(p, state, Noise(np.zeros(2, np.uint32), 0, 1))
-    wheel_forces(np.zeros((1, 6)), np.zeros((1, 2)), 0.02, 1.0, 1.0, 1.0, 1.0, np.zeros((1, 3)))

@@ -458,8 +458,11 @@ def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         _chunk_kinematic(st, ix, b0, b1, cfg, cf0, state, draws, rec)
 
 
-# The sde pair repeats the kinematic pair's few lines with the other chunk on purpose: a
-# shared body choosing the chunk by a flag would make numba type (and compile) both.
+# The sde pair repeats the kinematic pair's few lines with the other chunk. A shared
+# inline body choosing the chunk by a constant flag does compile only the one chunk, but
+# took longer to compile from a cold cache (108 s against 79 s for the kinematic
+# kernels, one measurement each on 2026-12-20, the second beside other work), so the
+# plain repetition stays until a cleaner measurement says otherwise.
 @njit(nogil=True, **FLAGS)
 def block_serial_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """`block_serial` for the sde backend (`_chunk_sde`)."""

@@ -312,12 +312,9 @@ def sweep(
     (an attempt), so a run that always kills its worker ends under ``failed`` while the
     innocent runs beside it finish.
     """
-    from bvphys.kernels import HAVE_NUMBA
+    from bvphys.sim.warm import ensure_compiled
 
-    if HAVE_NUMBA:  # fill the compiled-kernel cache once, before the workers need it
-        from bvphys.kernels import warm_up
-
-        warm_up()
+    ensure_compiled(None)  # fill the kernel cache once, before the workers need it
     pool = executor if isinstance(executor, Pool) else Pool(executor)
     seeds = seeds_for(seed, sigmas, runs)
     specs = [

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import check_top
 from bvphys.model.jsonform import check_keys, number, numbers, optional_number
+from bvphys.model.params import VehicleParams
 
 FloatArray = NDArray[np.float64]
 
@@ -248,18 +249,18 @@ class RecurrentController:
         where the file does not say it."""
         keys = ("hidden", "odd", "weights", "delta", "wheelbase", "v_top", "v_max")
         check_keys(data, keys, "", "recurrent")
-        hidden, odd = data.get("hidden", 4), data.get("odd", 2)
+        hidden, odd = data.get("hidden", cls.hidden), data.get("odd", cls.odd)
         for key, val in (("hidden", hidden), ("odd", odd)):
             if isinstance(val, bool) or not isinstance(val, int):
                 raise BvphysError(f"{key} must be an integer, got {val!r}")
-        body = world.vehicle if world is not None else None
+        body = world.vehicle if world is not None else VehicleParams()
         return cls(
             hidden,
             odd,
             numbers(data["weights"], "", "weights") if "weights" in data else (),
-            number(data.get("delta", body.delta if body else 0.1), "", "delta"),
-            number(data.get("wheelbase", body.wheelbase if body else 0.045), "", "wheelbase"),
-            number(data.get("v_top", 4.0), "", "v_top"),
-            optional_number(data, "v_max", "") if "v_max" in data else 4.0,
+            number(data.get("delta", body.delta), "", "delta"),
+            number(data.get("wheelbase", body.wheelbase), "", "wheelbase"),
+            number(data.get("v_top", cls.v_top), "", "v_top"),
+            optional_number(data, "v_max", "") if "v_max" in data else cls.v_max,
             meta=dict(data.get("meta", {})),
         )

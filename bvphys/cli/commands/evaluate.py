@@ -54,7 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         required=True,
         help="noise intensity; repeat or give several",
     )
-    add_start(p, "-2.8 0 0")
+    add_start(p, "-2.8 0 0, Table I's")
     add_vehicles(p, 4000, "vehicles per sigma", "trajectories")
     p.add_argument("--duration", type=float, default=8.0, help="time units (default 8)")
     p.add_argument("--dt", dest="h", type=float, default=0.05, help="time step h (default 0.05)")
@@ -81,7 +81,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from bvphys.analysis.evaluate import STAY_WINDOW, evaluate
+    from bvphys.analysis.evaluate import STAY_WINDOW, TABLE1_START, evaluate
     from bvphys.cli.showing import chosen_controller
     from bvphys.io.budget import check, run_cost
     from bvphys.io.files import atomic_open, remove_stale, to_json_text
@@ -91,7 +91,7 @@ def main(args: argparse.Namespace) -> int:
     from bvphys.model.world import World
     from bvphys.sim.rollout import fit_body
 
-    start = parse_start(args.start) if args.start is not None else (-2.8, 0.0, 0.0)
+    start = parse_start(args.start) if args.start is not None else TABLE1_START
     sigmas = [s for group in args.sigma for s in group]
     sigma_range("--sigma", sigmas)
     count("--vehicles", args.trajectories)
