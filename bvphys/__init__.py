@@ -40,6 +40,9 @@ Main entry points:
   `CmaesSettings`); the RBF, or any controller that declares ``theta``.
 * `SensorFilter` — beyond the paper: a low-pass filter of the readings any
   controller may carry (``filter=``); `filtered_moments`, the 5-D moment equations.
+* Swarms (beyond the paper): `Swarm` (N vehicles per world that collide and may see
+  each other's `VehicleLight`, on the physics backend; `crowd_start` the ring of
+  starts), and the PettingZoo environment ``bvphys.envs.swarm_v0``.
 * The ladder (beyond the paper): `SteerController` (decoupled speed and
   steering, optionally on two timescales) and `BayesSeeker` (a grid posterior
   over the source: the reference for what the sensors know).
@@ -71,6 +74,8 @@ twin                compiled code held to its numpy reference at 1e-9 (the block
 space               the physics backend's pymunk bodies of one run (``SimState.space``)
 run                 one `simulate` call; its ``duration`` (time units), step ``h``
 RunSpec             a run's constants; a sweep's training job is a ``SweepRun``
+swarm               N vehicles in one world (``World.swarm``): M worlds of N are a batch of
+                    B = M N, batch-first over worlds x vehicles
 horizon             the longest time a physics run's collision lanes are laid out for
 t_f                 a training or environment episode's length (the paper's symbol)
 SaveAt              what a run keeps: every step, given times, spans, the ends
@@ -101,6 +106,9 @@ _EXPORTS = {
     "Source": "bvphys.model.stimulus",
     "Stimulus": "bvphys.model.stimulus",
     "World": "bvphys.model.world",
+    "Swarm": "bvphys.model.swarm",
+    "VehicleLight": "bvphys.model.swarm",
+    "crowd_start": "bvphys.model.swarm",
     "SensorFilter": "bvphys.model.filters",
     "SteerController": "bvphys.model.steer",
     "BayesSeeker": "bvphys.model.seeker",
@@ -142,6 +150,7 @@ if TYPE_CHECKING:
     from bvphys.model.seeker import BayesSeeker
     from bvphys.model.steer import SteerController
     from bvphys.model.stimulus import Source, Stimulus
+    from bvphys.model.swarm import Swarm, VehicleLight, crowd_start
     from bvphys.model.world import World
     from bvphys.sim.backends import RunSpec, make_backend
     from bvphys.sim.rollout import Rollout, simulate
@@ -177,11 +186,14 @@ __all__ = [
     "Source",
     "Start",
     "Stimulus",
+    "Swarm",
     "Trainer",
+    "VehicleLight",
     "VehicleParams",
     "World",
     "__version__",
     "build_controller",
+    "crowd_start",
     "evaluate",
     "evaluate_tables",
     "filtered_moments",

@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.model.philox import run_key
 from bvphys.model.protocol import Start, require, start_state, wiring
-from bvphys.model.sensors import true_readings
+from bvphys.model.world import sensed
 from bvphys.sim import loop
 from bvphys.sim.sde import sde_vehicle_step
 from bvphys.sim.spec import RunSpec
@@ -99,7 +99,7 @@ def start_of(
         eps = rng.spawn(1)[0].standard_normal((spec.n_noise, 2))
         return eps if spec.noise_index is None else eps[spec.noise_index]
 
-    s_true = true_readings(w.stimulus, poses, w.vehicle.delta)
+    s_true = sensed(w, poses)
     return Start(readings, s_true, poses, spec.sigma, w.noise, spec.h, settle)
 
 
@@ -125,13 +125,24 @@ def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
     numpy reference (`SimState.normals`) with ``engine = "numpy"``, else its
     compiled twin (`bvphys.kernels.noise.step_normals`, the same words, normals
     to a few ulp; ten times faster)."""
-    if spec.engine == "numpy" or not _have_numba():
-        return state.normals(nb, spec.noise_index)
+    return draw_normals(spec.engine, state.key(), state.columns(spec.noise_index), state.steps, nb)
+
+
+def draw_normals(
+    engine: str, key: NDArray[np.uint32], columns: NDArray[np.intp], step0: int, nb: int
+) -> FloatArray:
+    """``(nb, B, 2)`` the step noise of the vehicles in ``columns (B,)`` at control steps
+    ``step0 ..`` under ``key (2,)``: `bvphys.model.philox.step_normals` with ``engine =
+    "numpy"``, else its compiled twin (what `step_noise` draws; the swarm environment
+    draws it too)."""
+    if engine == "numpy" or not _have_numba():
+        from bvphys.model.philox import step_normals as reference
+
+        return reference(key, columns, step0, nb)
     from bvphys.kernels.noise import step_normals
     from bvphys.kernels.runner import owned
 
-    cols = owned(state.columns(spec.noise_index), np.uint64)
-    out: FloatArray = step_normals(state.key(), cols, state.steps, nb)
+    out: FloatArray = step_normals(key, owned(columns, np.uint64), step0, nb)
     return out
 
 
@@ -160,6 +171,17 @@ def _check_engine(spec: RunSpec) -> None:
         raise BvphysError(f"engine must be one of {', '.join(ENGINES)}, got {spec.engine!r}")
 
 
+def _refuse_swarm(spec: RunSpec, name: str) -> None:
+    """One line for a backend without bodies or vehicle lights given a swarm that needs
+    them (or a dark world)."""
+    sw = spec.world.swarm
+    if sw is not None and (sw.interacts or not sw.fixed_light):
+        raise BvphysError(
+            f"the {name} backend has no bodies to collide and no vehicle lights: this "
+            f"world's {sw.size} vehicles touch or see each other; use --backend physics"
+        )
+
+
 class _Reference:
     """A numpy model with a compiled twin (``kinematic``, ``sde``): the block kernels run
     a block where they cover the case (`bvphys.kernels.twins.block_twin`, asked for
@@ -175,6 +197,7 @@ class _Reference:
                 f"this world's {len(spec.world.obstacles)} obstacle(s); use --backend physics "
                 "(or a world without obstacles)"
             )
+        _refuse_swarm(spec, self.name)
         self.spec = spec
         self.body = loop.KinematicBody(spec.world, spec.sigma, spec.h)
         act = actor(spec)
@@ -248,6 +271,7 @@ class Sde(_Reference):
     name = "sde"
 
     def __init__(self, spec: RunSpec) -> None:
+        _refuse_swarm(spec, self.name)
         fix = "run it on --backend kinematic or physics"
         require(spec.controller, "connection", "the sde backend (eqs. 3-5)", fix)
         if wiring(spec.controller) != "ipsilateral":
@@ -284,8 +308,13 @@ class Physics:
         _check_engine(spec)
         if spec.engine == "compiled":
             raise BvphysError("the compiled kernels do not run the physics backend")
-        from bvphys.sim.physics import PhysicsBody  # pymunk only when asked for
+        from bvphys.sim.physics import PhysicsBody, colliding  # pymunk only when asked for
 
+        if spec.terminate and colliding(spec.world):
+            raise BvphysError(
+                "a stopped vehicle of a swarm would still be a body among the others: run "
+                "a swarm world without terminate (the swarm environment stops lost vehicles)"
+            )
         self.spec = spec
         self.body = PhysicsBody(spec)
         self._move = loop.closed_move(self.body, actor(spec), spec.world, spec.h)

@@ -32,7 +32,7 @@ from bvphys.model import tree
 from bvphys.model.drive import unicycle_step
 from bvphys.model.protocol import checked_wheels
 from bvphys.model.sensors import noisy_readings
-from bvphys.model.world import World, heading_ok
+from bvphys.model.world import World, still_on
 from bvphys.sim.episodes import step_reward
 from bvphys.sim.state import SimState
 
@@ -118,7 +118,7 @@ def tally(
         new = tree.where(alive, new, poses)
         if new_ctrl_state is not None and ctrl_state is not None:
             new_ctrl_state = tree.where(alive, new_ctrl_state, ctrl_state)
-    ok = heading_ok(world.stimulus, new)
+    ok = still_on(world, new)
     return new, alive & ok, lost | ~ok, returns, new_ctrl_state
 
 

@@ -27,12 +27,17 @@ reads the noisy readings at the bodies' own poses, ``move`` drives them one cont
 Its state, the bodies, is a `Space` that belongs to one run (the run's
 `SimState` holds it; a state's copy copies it).
 
-Vehicles never collide with each other: without obstacles they have no shapes at all;
-with obstacles each vehicle lives in its own *lane*, a copy of the world shifted by a
+Outside a swarm, vehicles never collide with each other: without obstacles they have no
+shapes at all; with obstacles each vehicle lives in its own *lane*, a copy of the world shifted by a
 multiple of a pitch far larger than any path, holding its own copy of the (static)
 obstacles, so the broad phase never pairs two vehicles (cost O(B), not O(B^2)); their
 chassis discs also share a shape-filter group. Sensors are not occluded: the light passes
 through obstacles, which only stop the body.
+
+In a swarm whose vehicles collide (`bvphys.model.swarm`), a `Space` is one world: its
+N chassis discs collide with each other and the obstacles (no lanes, a smaller collision
+slop, sub-steps short enough that two vehicles closing at twice the top speed cannot pass
+through each other in one); `bvphys.sim.crowd.Crowd` steps M such worlds together.
 """
 
 from __future__ import annotations
@@ -48,18 +53,21 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.kernels import HAVE_NUMBA, wheel_forces
-from bvphys.model.obstacles import (
-    Box,
-    Circle,
-    Obstacle,
-    Polygon,
-    Segment,
-    bounds,
-    start_inside_obstacle,
+from bvphys.model.obstacles import start_inside_obstacle
+from bvphys.model.world import World, sensed_noisy
+from bvphys.sim.contact import (
+    COLLISION_SLOP,
+    CROWD_BIAS,
+    ITERATIONS,
+    SKIN,
+    VEHICLE_GROUP,
+    Lanes,
+    check_apart,
+    colliding,
+    lane_offsets,
+    obstacle_shapes,
+    top_speed,
 )
-from bvphys.model.protocol import has, require
-from bvphys.model.sensors import noisy_readings
-from bvphys.model.world import World
 from bvphys.sim.spec import RunSpec
 
 FloatArray = NDArray[np.float64]
@@ -87,44 +95,6 @@ def _state_columns() -> NDArray[np.intp] | None:
 
 
 _COLS = _state_columns()
-#: Collision slop of the space (length): overlap allowed before contacts push back.
-COLLISION_SLOP = 1e-4
-#: Solver iterations per step.
-ITERATIONS = 20
-#: Shape-filter group shared by all chassis: shapes of one group never collide.
-VEHICLE_GROUP = 1
-
-
-def _shapes(ob: Obstacle, body: pymunk.Body, off: tuple[float, float]) -> list[pymunk.Shape]:
-    ox, oy = off
-    if isinstance(ob, Segment):
-        return [
-            pymunk.Segment(
-                body, (ob.a[0] + ox, ob.a[1] + oy), (ob.b[0] + ox, ob.b[1] + oy), ob.radius
-            )
-        ]
-    if isinstance(ob, Circle):
-        return [pymunk.Circle(body, ob.radius, (ob.centre[0] + ox, ob.centre[1] + oy))]
-    if isinstance(ob, Box | Polygon):
-        return [pymunk.Poly(body, [(x + ox, y + oy) for x, y in ob.vertices()])]
-    raise TypeError(f"unknown obstacle {ob!r}")  # pragma: no cover
-
-
-def top_speed(world: World, controller: Any, sigma: FloatArray, h: float) -> float:
-    """The largest wheel speed (speed units) ``controller`` commands over the readings it
-    can see: the stimulus range ``[0, peak]`` widened by four noise standard deviations
-    ``4 sigma_max / sqrt(h)`` (the noise form taken at its largest), capped by the
-    body's ``v_max``; the controller's ``top_speed`` (capability ``top_speed``), or
-    the body's ``v_max`` alone where it declares none. Neither is refused."""
-    cap = world.vehicle.v_max
-    if not has(controller, "top_speed"):
-        if cap is None:
-            require(controller, "top_speed", "the physics backend's collision lanes (obstacles)")
-        return float(cap)  # type: ignore[arg-type]
-    peak = world.stimulus.peak
-    g = np.max(np.abs(world.noise.shape(np.array([0.0, peak]))))
-    spread = 4.0 * float(np.max(sigma, initial=0.0)) * g / math.sqrt(h)
-    return min(float(controller.top_speed(-spread, peak + spread)), cap or math.inf)
 
 
 class PhysicsBody:
@@ -134,16 +104,24 @@ class PhysicsBody:
     def __init__(self, spec: RunSpec) -> None:
         self.spec = spec
 
-    def space(self, poses0: FloatArray) -> Space:
-        """The bodies of a new run at ``poses0 (B, 3)``."""
+    def space(self, poses0: FloatArray) -> Any:
+        """The bodies of a new run at ``poses0 (B, 3)``: a `Space`, or a
+        `bvphys.sim.crowd.Crowd` of one space per world where vehicles collide."""
         sp = self.spec
-        top = top_speed(sp.world, sp.controller, sp.sigma, sp.h) if sp.world.obstacles else 0.0
-        return Space(sp.world, top, sp.h, poses0, sp.horizon, sp.engine != "numpy")
+        w = sp.world
+        needs = bool(w.obstacles) or colliding(w)
+        top = top_speed(w, sp.controller, sp.sigma, sp.h) if needs else 0.0
+        if colliding(w):
+            from bvphys.sim.crowd import Crowd
+
+            return Crowd(w, top, sp.h, poses0, sp.horizon, sp.engine != "numpy")
+        lanes = Lanes(sp.noise_index, sp.lane_extent)
+        return Space(w, top, sp.h, poses0, sp.horizon, sp.engine != "numpy", lanes)
 
     def sense(self, poses: FloatArray, space: Space, eps: FloatArray) -> FloatArray:
         w, sp = self.spec.world, self.spec
         now = space.current_poses()  # the bodies' own state is the truth
-        return noisy_readings(w.stimulus, w.vehicle, w.noise, sp.sigma, now, eps, sp.h)
+        return sensed_noisy(w, sp.sigma, now, eps, sp.h)
 
     def move(self, poses: FloatArray, space: Space, wheels: FloatArray) -> FloatArray:
         return space.drive(wheels)
@@ -162,6 +140,7 @@ class Space:
         horizon: the longest time the vehicles will drive (time units); it only sets
             the pitch of the collision lanes, so that no vehicle can reach another
             lane's obstacles within it (`check_horizon`).
+        lanes: the lanes' columns and extent (`Lanes`; default the batch's own).
         kernels: compute the wheel forces in the compiled kernel of
             `bvphys.kernels` (else the numpy reference).
     """
@@ -174,8 +153,10 @@ class Space:
         poses0: FloatArray,
         horizon: float = 60.0,
         kernels: bool = True,
+        lanes: Lanes | None = None,
     ) -> None:
         kernels = kernels and HAVE_NUMBA
+        self._lanes = lanes or Lanes()
         p = world.physics
         self.world, self.h, self.top_speed, self.horizon = world, h, top, horizon
         self.b = b = poses0.shape[0]
@@ -183,9 +164,21 @@ class Space:
         #: them (one sub-step's travel at the top speed stays under the chassis radius, so
         #: a contact found at the end of a sub-step cannot leave the centre inside a wall)
         self.substeps = p.substeps
-        if world.obstacles:
+        #: one world of vehicles colliding with each other (a `bvphys.sim.crowd` member)
+        self.collide = collide = colliding(world)
+        if collide:
+            # two vehicles close at up to twice the top speed
+            self.substeps = max(p.substeps, math.floor(2 * top * h / p.radius) + 1)
+        elif world.obstacles:
             self.substeps = max(p.substeps, math.floor(top * h / p.radius) + 1)
         self.dt = h / self.substeps
+        #: the chassis shapes' contact skin (length): where vehicles collide, each disc's
+        #: shape is ``radius + skin`` with ``skin`` one sub-step's travel at the top speed,
+        #: so that two vehicles closing at twice the top speed are found touching before
+        #: their discs overlap (pymunk finds contacts at the end of a sub-step and has no
+        #: speculative contacts); the collision slop is ``skin`` too, so the contact
+        #: stops the approach at once and pushes apart only what overlaps beyond it
+        self.skin = SKIN * top * self.dt if collide else 0.0
         self.m = p.mass
         self.half_d = 0.5 * world.vehicle.wheelbase
         self.k = p.servo_gain * p.mass / (2 * self.dt)
@@ -196,23 +189,32 @@ class Space:
                 f"start position {bad} is inside an obstacle (chassis radius {p.radius}); "
                 "move the start or the obstacle"
             )
+        if collide:
+            check_apart(poses0, p.radius)
         self.space = space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.damping = 1.0
-        space.collision_slop = COLLISION_SLOP
+        space.collision_slop = self.skin if collide else COLLISION_SLOP
+        if collide:  # a pile pushed by the servos: correct overlap faster than the default
+            space.collision_bias = (1.0 - CROWD_BIAS) ** (1.0 / self.dt)
         space.iterations = ITERATIONS
-        self.offsets = self._lane_offsets(poses0, horizon)
+        shaped = bool(world.obstacles) or collide
+        self._shaped = shaped
+        lanes_on = bool(world.obstacles) and not collide  # one world needs none
+        self.offsets = (
+            lane_offsets(world, self._lanes, top, poses0, horizon) if lanes_on else np.zeros((b, 2))
+        )
         moment = p.mass * self.half_d**2
         bodies = []
         shapes: list[pymunk.Shape] = []
-        filt = pymunk.ShapeFilter(group=VEHICLE_GROUP)
+        filt = pymunk.ShapeFilter(group=0 if collide else VEHICLE_GROUP)
         for i in range(b):  # construction only; the step has no per-vehicle loop
             body = pymunk.Body(p.mass, moment)
             body.position = (poses0[i, 0] + self.offsets[i, 0], poses0[i, 1] + self.offsets[i, 1])
             body.angle = float(poses0[i, 2])
             bodies.append(body)
-            if world.obstacles:
-                shape = pymunk.Circle(body, p.radius)
+            if shaped:
+                shape = pymunk.Circle(body, p.radius + self.skin)
                 shape.filter = filt
                 shape.elasticity = p.elasticity
                 shape.friction = p.contact_friction
@@ -222,7 +224,9 @@ class Space:
         if world.obstacles:
             for lane in np.unique(self.offsets, axis=0):
                 for ob in world.obstacles:
-                    for s in _shapes(ob, space.static_body, (float(lane[0]), float(lane[1]))):
+                    for s in obstacle_shapes(
+                        ob, space.static_body, (float(lane[0]), float(lane[1]))
+                    ):
                         s.elasticity = p.elasticity
                         s.friction = p.contact_friction
                         space.add(s)
@@ -266,24 +270,12 @@ class Space:
 
     def check_horizon(self, t: float) -> None:
         """Refuse driving past the time the lanes were laid out for (with obstacles)."""
-        if self.world.obstacles and t > self.horizon * (1 + 1e-9):
+        if self.world.obstacles and not self.collide and t > self.horizon * (1 + 1e-9):
             raise BvphysError(
                 f"this physics run's collision lanes were laid out for {self.horizon:g} time "
                 f"units; continuing to {t:g} could let a vehicle reach another lane's "
                 "obstacles: run it in one piece of the full duration"
             )
-
-    def _lane_offsets(self, poses0: FloatArray, horizon: float) -> FloatArray:
-        if not self.world.obstacles:
-            return np.zeros((self.b, 2))
-        v_max = max(4.0, self.top_speed)
-        box = bounds(self.world.obstacles)
-        assert box is not None
-        extent = max(abs(v) for v in box + tuple(np.abs(poses0[:, :2]).max(axis=0)))
-        pitch = 2.0 * (extent + v_max * horizon) + 10.0
-        cols = int(math.ceil(math.sqrt(self.b)))
-        idx = np.arange(self.b)
-        return np.column_stack([(idx % cols) * pitch, (idx // cols) * pitch]).astype(float)
 
     def state(self) -> FloatArray:
         """``(B, 6)``: x, y, theta, vx, vy, omega (lane offsets removed)."""
@@ -362,7 +354,7 @@ class Space:
         touched = np.zeros(self.b, dtype=bool)
         for _ in range(self.substeps):
             self._substep(wheels)
-            if self.world.obstacles:
+            if self._shaped:
                 touched |= self._touching()
         self._contacts += touched
         self._poses = self.poses()

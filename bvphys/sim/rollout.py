@@ -221,6 +221,7 @@ def simulate(
     noise_index: NDArray[np.intp] | None = None,
     reward_moving_only: bool = True,
     state: SimState | None = None,
+    lane_extent: float | None = None,
 ) -> Rollout:
     """Simulate B vehicles from ``poses0 (B, 3)`` (or ``state``) for ``duration`` time units.
 
@@ -260,6 +261,9 @@ def simulate(
             contacts and the controller's state: a vehicle stopped with ``terminate``
             stays stopped, a filter keeps its value); it is copied, never changed.
             Without it the backend's ``init`` starts the run.
+        lane_extent: the physics lanes' farthest start (length units; obstacles), or
+            None for the batch's own: a shard of a batch (`bvphys.sim.shards`) given
+            the whole batch's gets the lanes, and so the numbers, the whole batch has.
     """
     if not (np.isfinite(h) and h > 0):
         raise BvphysError(f"the time step h must be > 0, got {h}")
@@ -289,6 +293,7 @@ def simulate(
         _noise_index(noise_index, b),
         engine,
         threads,
+        lane_extent,
     )
     backend_ = make_backend(backend, spec)
     if state is None:

@@ -32,6 +32,8 @@ class RunSpec:
             None for column b.
         engine: ``auto`` | ``numpy`` | ``compiled`` (see `bvphys.sim.simulate`).
         threads: threads for the compiled kernels.
+        lane_extent: the farthest start from the origin the physics lanes are laid out
+            for (length units), or None for the batch's own (`bvphys.sim.physics.Lanes`).
     """
 
     world: World
@@ -44,6 +46,7 @@ class RunSpec:
     noise_index: NDArray[np.intp] | None = None
     engine: str = "auto"
     threads: int = 1
+    lane_extent: float | None = None
 
     @property
     def batch_size(self) -> int:

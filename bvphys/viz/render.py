@@ -6,7 +6,8 @@ Surface), obstacles as the physics backend has them (segments with their radius,
 circles, polygons, arena walls), trails (one ``pygame.draw.lines`` call per vehicle),
 each vehicle at a readable size (a body of at least ``MIN_BODY_PX`` pixels coloured by
 its outcome so far: reached / lost / still going, two wheels, a heading line, both
-sensors), an orange ring on vehicles touching an obstacle, the source, a title and a
+sensors), an orange ring on vehicles touching an obstacle (or, in a swarm, another
+vehicle; a swarm's trails each in a colour of their own), the source, a title and a
 status line (time, sigma).
 
 ``render_mode="rgb_array"`` (Gymnasium's convention) draws to an offscreen
@@ -47,6 +48,17 @@ GOING = (255, 255, 255)  # neither yet
 CONTACT = (255, 170, 0)  # touching an obstacle (flashed)
 SUCCESS_LINE = (235, 235, 235)  # the level set S = threshold (the success radius)
 WHEEL = (30, 30, 30)
+#: Trail colours of a swarm's vehicles (one per vehicle, cycling).
+PALETTE = (
+    (120, 200, 255),
+    (255, 180, 80),
+    (140, 240, 140),
+    (240, 120, 200),
+    (250, 250, 120),
+    (170, 140, 255),
+    (100, 230, 220),
+    (255, 130, 110),
+)
 #: Smallest chassis radius drawn (pixels), whatever the window size.
 MIN_BODY_PX = 6
 
@@ -134,6 +146,10 @@ class Renderer:
         cols, rows = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5, indexing="ij")
         xy = self.to_world(np.stack([cols, rows], axis=-1))
         stim = self.world.stimulus
+        if not self.world.fixed_light:  # a dark swarm world: only the vehicles shine
+            return self.pg.surfarray.make_surface(
+                np.broadcast_to(np.array(BACKGROUND, dtype=np.uint8), (w, h, 3)).copy()
+            )
         s = stim.value(xy[..., 0], xy[..., 1])
         rgb = colormap(s / max(stim.peak, 1e-12))  # (W, H, 3)
         # the success level set: pixels within about one pixel's change of S of it
@@ -162,10 +178,13 @@ class Renderer:
         poses = np.atleast_2d(poses)
         if trails is not None and trails.shape[0] > 1:
             pts = self.to_screen(trails)
+            own = self.world.swarm is not None  # a colour per vehicle tells them apart
             for b in range(pts.shape[1]):
-                pg.draw.lines(surf, TRAIL, False, pts[:, b].tolist(), 1)
-        cx, cy = self.to_screen(np.array(self.world.stimulus.primary_centre))
-        pg.draw.circle(surf, SOURCE, (int(cx), int(cy)), 4)
+                col = PALETTE[b % len(PALETTE)] if own else TRAIL
+                pg.draw.lines(surf, col, False, pts[:, b].tolist(), 1)
+        if self.world.fixed_light:
+            cx, cy = self.to_screen(np.array(self.world.stimulus.primary_centre))
+            pg.draw.circle(surf, SOURCE, (int(cx), int(cy)), 4)
         self._draw_vehicles(poses, wheels, v_max, colors)
         label = f"t = {t:5.2f}" + ("" if sigma is None else f"   sigma = {sigma:.3f}")
         y = 8
@@ -179,12 +198,22 @@ class Renderer:
         return surf
 
     def touching(self, poses: FloatArray) -> NDArray[np.bool_]:
-        """``(B,)``: the chassis overlaps (or touches, within 5 mm) an obstacle."""
-        if not self.world.obstacles:
-            return np.zeros(len(poses), dtype=bool)
+        """``(B,)``: the chassis overlaps (or touches, within 5 mm) an obstacle or, in a
+        swarm whose vehicles collide, another vehicle of its world (within 5 mm plus the
+        contact skin, a sub-step's travel: `bvphys.sim.physics.Space`)."""
         xy = np.atleast_2d(poses)[:, :2]
-        gap = np.min([distance(ob, xy) for ob in self.world.obstacles], axis=0)
-        return np.asarray(gap <= self.world.physics.radius + 5e-3)
+        r = self.world.physics.radius
+        hit = np.zeros(len(xy), dtype=bool)
+        if self.world.obstacles:
+            gap = np.min([distance(ob, xy) for ob in self.world.obstacles], axis=0)
+            hit |= gap <= r + 5e-3
+        sw = self.world.swarm
+        if sw is not None and sw.collide and sw.size > 1 and len(xy) % sw.size == 0:
+            p = xy.reshape(-1, sw.size, 2)
+            d = np.hypot(p[:, :, None, 0] - p[:, None, :, 0], p[:, :, None, 1] - p[:, None, :, 1])
+            d[:, np.arange(sw.size), np.arange(sw.size)] = np.inf
+            hit |= (d.min(axis=2) <= 2 * r + 1e-2).reshape(-1)
+        return hit
 
     def _draw_obstacles(self) -> None:
         pg, surf = self.pg, self.surface
