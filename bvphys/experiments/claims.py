@@ -228,6 +228,27 @@ def ladder_claims(data: Data) -> list[Claim]:
     return out
 
 
+def swarm_claims(data: Data) -> list[Claim]:
+    """Braitenberg's patterns (Vehicles, chapters 2-3): each wiring of the mutual study
+    with an expected pattern makes it, by the study's computed verdict (the change of
+    the Clark-Evans ratio beyond 2 SE over worlds, `bvphys.experiments.mutual`)."""
+    rows = data.get("swarm_mutual", {}).get("rows", [])
+    out = []
+    for r in rows:
+        if not r.get("expect"):
+            continue
+        c = f"Swarm: {r['class']} vehicles seeing each other's light {r['expect']} (Braitenberg)"
+        out.append(
+            _verdict(
+                c,
+                bool(r["as_described"]),
+                f"Clark-Evans R {r['R'][0]:.2f} -> {r['R'][-1]:.2f}, change "
+                f"{r['change']:+.2f} ± {2 * r['change_se']:.2f} (2 SE): {r['pattern']}",
+            )
+        )
+    return out
+
+
 def all_claims(data: Data, rbfs: tuple[str, ...] = ("rbf_paper", "rbf_best")) -> list[Claim]:
     """Every claim, for each RBF variant."""
     fns: list[Callable[[Data], Claim]] = [
@@ -258,4 +279,4 @@ def all_claims(data: Data, rbfs: tuple[str, ...] = ("rbf_paper", "rbf_best")) ->
         ]
     if "ladder" in data:
         out += ladder_claims(data)
-    return out
+    return out + swarm_claims(data)

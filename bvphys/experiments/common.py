@@ -243,7 +243,7 @@ def rows_at(
     return [ev[0] for ev in rows]
 
 
-def _built(scenario: Scenario, spec: ControllerSpec) -> Controller:
+def built_controller(scenario: Scenario, spec: ControllerSpec) -> Controller:
     """A ``[controllers.NAME]`` that is not trained: built or loaded from its file, in
     the scenario's world (the seeker knows it)."""
     return build_controller(
@@ -269,7 +269,7 @@ def get_controller(scenario: Scenario, name: str, ctx: RunContext) -> Controller
             return build_controller("naive")
         raise BvphysError(f"no [controllers.{name}] in {scenario.path}")
     if not spec.train:
-        return _built(scenario, spec)
+        return built_controller(scenario, spec)
     from bvphys.learn.trainer import train_or_load
 
     train_path = scenario.resolve(spec.train)
@@ -287,7 +287,7 @@ def check_controllers(scenario: Scenario) -> None:
         if spec is None:
             continue
         if spec.file:
-            _built(scenario, spec)
+            built_controller(scenario, spec)
         elif spec.train:
             path = scenario.resolve(spec.train)
             load_scenario(path if path.is_file() else spec.train)

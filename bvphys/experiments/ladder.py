@@ -29,7 +29,6 @@ atomically), so a killed run resumes with what it had trained.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
@@ -41,13 +40,12 @@ from bvphys.analysis.evaluate import TABLE1_START, TABLE2_START, arrivals
 from bvphys.analysis.stats import VERDICT_Z, binomial_se, paired_se, percent, verdict
 from bvphys.errors import BvphysError
 from bvphys.experiments.common import Result, RunContext, Table
+from bvphys.experiments.trained import run_jobs, train_rungs
 from bvphys.io.controllers import controller_from_json
-from bvphys.io.files import MAX_BYTES, read_json, write_json
 from bvphys.io.ladder import RUNGS, LadderParams
-from bvphys.io.progress import say, warn
+from bvphys.io.progress import say
 from bvphys.io.scenario import Scenario
-from bvphys.learn import ladder as learn
-from bvphys.learn.sweep import gather, make_executor
+from bvphys.learn.sweep import make_executor
 from bvphys.model.controllers import LinearController
 from bvphys.model.protocol import Controller, has
 from bvphys.model.seeding import seed_of
@@ -116,15 +114,6 @@ def measure(
     return out
 
 
-def _train_job(
-    rung: str, world: World, sigma: float, lp: LadderParams, seed: int, h: float, backend: str
-) -> dict[str, Any]:
-    t0 = time.perf_counter()
-    recipe = lp.recipe(DURATIONS[0], h)
-    ctrl, history = learn.train(rung, world, sigma, recipe, seed, backend=backend)
-    return {"controller": ctrl.to_json(), "history": history, "seconds": time.perf_counter() - t0}
-
-
 def _measure_job(
     world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, **kw: Any
 ) -> dict[str, Any]:
@@ -169,7 +158,7 @@ def _bodies(
                 js = BayesSeeker.for_world(w, grid=lp.grid, box=lp.box).to_json()
             job = (w, js, lp.bodies_sigma, lp.bodies_trajectories, seed, start, scenario.sim.h)
             jobs[(where, name)] = job
-    done = _gather(pool, jobs, _bodies_job)
+    done = run_jobs(pool, jobs, _bodies_job, what="ladder job")
     rows = []
     for (where, name), r in done.items():
         n = r["ok8"].size
@@ -187,35 +176,6 @@ def _bodies(
             }
         )
     return sorted(rows, key=lambda r: (r["world"], list(ctrls).index(r["class"])))
-
-
-def _kept(path: Path, world: World) -> dict[str, Any] | None:
-    """A trained controller a killed run kept (its JSON), or None: not there, or not a
-    valid controller file (then trained again, with a warning)."""
-    if not path.exists():
-        return None
-    try:
-        doc = read_json(path, "ladder controller", MAX_BYTES["controller"])
-        controller_from_json(doc, str(path), world)
-    except BvphysError as exc:
-        warn(f"{exc}; training it again")
-        return None
-    return dict(doc)
-
-
-def _gather(
-    pool: Any,
-    jobs: dict[Any, tuple[Any, ...]],
-    fn: Any,
-    on_done: Callable[[Any, Any], None] | None = None,
-) -> dict[Any, Any]:
-    """The jobs on the run's pool (`bvphys.learn.sweep.gather`: retries, dead
-    workers); a job that fails every try stops the ladder with one line."""
-    done, failed = gather(pool, jobs, fn, on_done)
-    if failed:
-        key, why = next(iter(failed.items()))
-        raise BvphysError(f"ladder job {key} failed on every try: {why.splitlines()[-1]}")
-    return done
 
 
 def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
@@ -236,32 +196,13 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         )
     train_root, eval_root = (seed_of(c) for c in ss.spawn(2))
     learnt = [c for c in lp.classes if c in RUNGS]
-    cache = out / "controllers"
     t_start = time.perf_counter()
     pool = make_executor(ctx.scheduler, ctx.workers)
     try:
         # 1. the trainings (kept on disk: a killed run resumes from them)
-        controllers: dict[tuple[str, float, int], dict[str, Any]] = {}
-        jobs = {}
-        for i, sigma in enumerate(sigmas):
-            for k in range(lp.seeds):
-                seed = seed_of(np.random.SeedSequence([train_root, i, k]))
-                for rung in learnt:
-                    path = cache / f"{rung}_sigma{sigma:g}_seed{k}.json"
-                    kept = _kept(path, world)
-                    if kept is not None:
-                        controllers[(rung, sigma, k)] = kept
-                    else:
-                        jobs[(rung, sigma, k)] = (rung, world, sigma, lp, seed, h, backend)
-        if jobs:
-            say(f"  ladder: {len(jobs)} trainings ({lp.recipe(8.0).budget} episodes each)")
-
-        def keep(key: tuple[str, float, int], r: dict[str, Any]) -> None:
-            rung, sigma, k = key
-            write_json(cache / f"{rung}_sigma{sigma:g}_seed{k}.json", r["controller"])
-            controllers[key] = r["controller"]
-
-        _gather(pool, jobs, _train_job, keep)
+        controllers = train_rungs(
+            pool, learnt, sigmas, lp, world, h, backend, train_root, out / "controllers"
+        )
         t_train = time.perf_counter() - t_start
         # 2. the held-out evaluations: every class on each sigma's draws
         seeker = BayesSeeker.for_world(world, grid=lp.grid, box=lp.box)
@@ -277,7 +218,9 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                     m = lp.seeker_trajectories if c == "bayes" else n
                     ev_jobs[(c, sigma, 0)] = (world, fixed[c], sigma, m, seed)
         say(f"  ladder: {len(ev_jobs)} held-out evaluations")
-        measured = _gather(pool, ev_jobs, partial(_measure_job, backend=backend, h=h))
+        measured = run_jobs(
+            pool, ev_jobs, partial(_measure_job, backend=backend, h=h), what="ladder job"
+        )
         best = next((c for c in reversed(lp.classes) if c in RUNGS), None)
         at = lp.bodies_sigma
         top = None

@@ -74,6 +74,8 @@ PAPER_SCENARIOS = (
     "paper/frontier",
     "paper/beyond",
     "paper/ladder",
+    "swarm/crowd",
+    "swarm/mutual",
 )
 
 

@@ -53,9 +53,11 @@ import numpy as np
 from bvphys.errors import BvphysError
 from bvphys.io.beyond import BeyondParams
 from bvphys.io.files import MAX_BYTES, read_bounded
+from bvphys.io.ladder import CLASSES as LADDER_CLASSES
 from bvphys.io.ladder import LadderParams
 from bvphys.io.mapping import convert, from_mapping
 from bvphys.io.rundir import check_name
+from bvphys.io.swarm import SwarmStudyParams
 from bvphys.io.training import TrainParams, train_params
 from bvphys.model import registry
 from bvphys.model.controllers import check_wiring
@@ -105,6 +107,8 @@ EXPERIMENT_KINDS: dict[str, str] = {
     "frontier": "frontier",
     "beyond": "beyond",
     "ladder": "ladder",
+    "crowd": "crowd",
+    "mutual": "mutual",
     "reproduce": "reproduce",
     "suite": "reproduce",
 }
@@ -384,6 +388,7 @@ class Scenario:
     frontier: FrontierParams = field(default_factory=FrontierParams)
     beyond: BeyondParams = field(default_factory=BeyondParams)
     ladder: LadderParams = field(default_factory=LadderParams)
+    swarm: SwarmStudyParams = field(default_factory=SwarmStudyParams)
 
     def training_for(self, preset: str | None = None) -> TrainParams:
         """The training settings: `training` (the scenario's preset with its
@@ -429,6 +434,7 @@ TOP_KEYS = {
     "frontier",
     "beyond",
     "ladder",
+    "swarm",
 }
 
 
@@ -537,6 +543,13 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
     frontier = from_mapping(FrontierParams, data.get("frontier", {}), "frontier")
     beyond = from_mapping(BeyondParams, data.get("beyond", {}), "beyond")
     ladder = from_mapping(LadderParams, data.get("ladder", {}), "ladder")
+    swarm = from_mapping(SwarmStudyParams, data.get("swarm", {}), "swarm")
+    for c in swarm.classes if experiment.kind in ("crowd", "mutual") else ():
+        if c not in LADDER_CLASSES and c not in controllers:
+            raise BvphysError(
+                f"swarm.classes names {c!r}: neither a ladder class "
+                f"({', '.join(LADDER_CLASSES)}) nor a [controllers.{c}]"
+            )
     return Scenario(
         name,
         desc,
@@ -552,6 +565,7 @@ def parse_scenario(data: dict[str, Any], path: Path | None = None) -> Scenario:
         frontier,
         beyond,
         ladder,
+        swarm,
     )
 
 

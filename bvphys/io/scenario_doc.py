@@ -30,6 +30,7 @@ from bvphys.io.scenario import (
     SimParams,
     StimulusSection,
 )
+from bvphys.io.swarm import SwarmStudyParams
 from bvphys.io.training import CmaesSettings, SpsaSettings, TrainParams
 from bvphys.model.obstacles import OBSTACLE_TYPES
 from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
@@ -53,6 +54,7 @@ TABLES: tuple[tuple[str, type[Any]], ...] = (
     ("frontier", FrontierParams),
     ("beyond", BeyondParams),
     ("ladder", LadderParams),
+    ("swarm", SwarmStudyParams),
 )
 
 #: The top-level keys that are values, not tables.
