@@ -17,6 +17,7 @@ nav:
       - The backends: backends.md
       - Bring your own vehicle: controllers.md
       - The ladder to the information limit: research/ladder.md
+      - "Swarms: vehicles that meet": swarms.md
   - Tutorials:
       - Reproduce the paper: tutorials/reproduce.md
       - Train a controller: tutorials/train.md
@@ -44,6 +45,7 @@ nav:
       - The clipping gap: research/clipping-gap.md
       - Beyond the paper: research/beyond.md
       - Methods on equal budgets: research/methods.md
+      - Swarms measured: research/swarms.md
   - Gymnasium and Stable-Baselines3: gymnasium.md
   - Performance: performance.md
   - Reliability: reliability.md
