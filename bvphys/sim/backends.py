@@ -19,7 +19,7 @@ shape:
 - ```physics```: pymunk rigid bodies with wheel forces and obstacles
 
 The closed loop is written once (`bvphys.sim.loop`): the kinematic and physics
-bodies (`KinematicBody`, `bvphys.sim.physics.PhysicsBody`)
+bodies (`KinematicBody`, `bvphys.sim.bodies.PhysicsBody`)
 behind ``sense`` and ``move``, the sde backend's fused step
 (`bvphys.sim.sde.sde_vehicle_step`), the accounting (reward of eq. 11, loss,
 stopping, recording) around them. The compiled twins are chosen by the kernels' dispatch
@@ -125,6 +125,8 @@ def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
     numpy reference (`SimState.normals`) with ``engine = "numpy"``, else its
     compiled twin (`bvphys.kernels.noise.step_normals`, the same words, normals
     to a few ulp; ten times faster)."""
+    if spec.engine == "numpy" or not _have_numba():
+        return state.normals(nb, spec.noise_index)
     return draw_normals(spec.engine, state.key(), state.columns(spec.noise_index), state.steps, nb)
 
 
@@ -298,7 +300,7 @@ class Sde(_Reference):
 
 
 class Physics:
-    """pymunk rigid bodies (`bvphys.sim.physics.PhysicsBody`; the state's ``space``
+    """pymunk rigid bodies (`bvphys.sim.bodies.PhysicsBody`; the state's ``space``
     holds them); ``engine = "numpy"`` computes the wheel forces in numpy instead of the
     kernel."""
 
@@ -308,7 +310,8 @@ class Physics:
         _check_engine(spec)
         if spec.engine == "compiled":
             raise BvphysError("the compiled kernels do not run the physics backend")
-        from bvphys.sim.physics import PhysicsBody, colliding  # pymunk only when asked for
+        from bvphys.sim.bodies import PhysicsBody  # pymunk only when asked for
+        from bvphys.sim.contact import colliding
 
         if spec.terminate and colliding(spec.world):
             raise BvphysError(
@@ -381,7 +384,7 @@ def make_body(name: str, spec: RunSpec) -> loop.Body:
 
 
 def _physics_body(spec: RunSpec) -> loop.Body:
-    from bvphys.sim.physics import PhysicsBody
+    from bvphys.sim.bodies import PhysicsBody
 
     return PhysicsBody(spec)
 

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import Any
 
 import numpy as np
 import pymunk
@@ -54,7 +53,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.kernels import HAVE_NUMBA, wheel_forces
 from bvphys.model.obstacles import start_inside_obstacle
-from bvphys.model.world import World, sensed_noisy
+from bvphys.model.world import World
 from bvphys.sim.contact import (
     COLLISION_SLOP,
     CROWD_BIAS,
@@ -66,9 +65,7 @@ from bvphys.sim.contact import (
     colliding,
     lane_offsets,
     obstacle_shapes,
-    top_speed,
 )
-from bvphys.sim.spec import RunSpec
 
 FloatArray = NDArray[np.float64]
 
@@ -95,36 +92,6 @@ def _state_columns() -> NDArray[np.intp] | None:
 
 
 _COLS = _state_columns()
-
-
-class PhysicsBody:
-    """The physics backend's body in the closed loop (module docstring): ``sense`` at the
-    bodies' own poses, ``move`` one control step of the `Space` the run holds."""
-
-    def __init__(self, spec: RunSpec) -> None:
-        self.spec = spec
-
-    def space(self, poses0: FloatArray) -> Any:
-        """The bodies of a new run at ``poses0 (B, 3)``: a `Space`, or a
-        `bvphys.sim.crowd.Crowd` of one space per world where vehicles collide."""
-        sp = self.spec
-        w = sp.world
-        needs = bool(w.obstacles) or colliding(w)
-        top = top_speed(w, sp.controller, sp.sigma, sp.h) if needs else 0.0
-        if colliding(w):
-            from bvphys.sim.crowd import Crowd
-
-            return Crowd(w, top, sp.h, poses0, sp.horizon, sp.engine != "numpy")
-        lanes = Lanes(sp.noise_index, sp.lane_extent)
-        return Space(w, top, sp.h, poses0, sp.horizon, sp.engine != "numpy", lanes)
-
-    def sense(self, poses: FloatArray, space: Space, eps: FloatArray) -> FloatArray:
-        w, sp = self.spec.world, self.spec
-        now = space.current_poses()  # the bodies' own state is the truth
-        return sensed_noisy(w, sp.sigma, now, eps, sp.h)
-
-    def move(self, poses: FloatArray, space: Space, wheels: FloatArray) -> FloatArray:
-        return space.drive(wheels)
 
 
 class Space:

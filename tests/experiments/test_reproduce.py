@@ -39,6 +39,8 @@ def test_quick_reproduction(tmp_path, capsys):
         "Fig. 5",
         "Frontier",
         "The ladder",
+        "A crowd on one source",
+        "see each other's light",
     ):
         assert title in md, title
     # every figure is linked and exists, and looks like a figure
@@ -63,6 +65,9 @@ def test_quick_reproduction(tmp_path, capsys):
     # issue 24: the ladder's four targets are judged (reduced run: their verdicts on 300)
     ladder = [c for c in doc["claims"] if c["claim"].startswith("Ladder:")]
     assert len(ladder) == 4 and all(c["verdict"] != "not run" for c in ladder)
+    # issue 37: Braitenberg's four patterns are judged (reduced run: two worlds of 20)
+    swarm = [c for c in doc["claims"] if c["claim"].startswith("Swarm:")]
+    assert len(swarm) == 4
 
 
 def test_reproduce_bad_output_dir(tmp_path, capsys):

@@ -24,7 +24,8 @@ from bvphys.model.controllers import LinearController
 from bvphys.model.obstacles import Box, Circle, Obstacle, Polygon, Segment, arena_walls, distance
 from bvphys.model.params import PhysicsParams
 from bvphys.model.world import World
-from bvphys.sim.physics import COLLISION_SLOP, Space, top_speed
+from bvphys.sim.contact import COLLISION_SLOP, top_speed
+from bvphys.sim.physics import Space
 from tests.sim.physics_steps import Stepper
 
 H = 0.05

@@ -52,8 +52,9 @@ def test_contacts_only_for_vehicles_that_touch_and_no_vehicle_interaction():
     p0 = np.array([[-2.0, 0.0, 0.0], [-2.0, 0.0, np.pi], [-2.0, 0.0, 0.0]])
     r = simulate(w, LinearController(), p0, 2.0, 0.05, np.random.default_rng(0), backend="physics")
     assert r.contacts[0] > 0 and r.contacts[1] == 0
-    # two vehicles at the same start do not collide with each other: identical paths
-    np.testing.assert_array_equal(r.poses[:, 0], r.poses[:, 2])
+    # two vehicles at the same start do not collide with each other: the same paths, up
+    # to the rounding of their lanes' offsets (a collision would differ by millimetres)
+    np.testing.assert_allclose(r.poses[:, 0], r.poses[:, 2], rtol=0, atol=1e-9)
     single = simulate(
         w, LinearController(), p0[:1], 2.0, 0.05, np.random.default_rng(0), backend="physics"
     )

@@ -191,3 +191,33 @@ def test_what_cannot_model_a_swarm_refuses_it() -> None:
     b = bvphys.simulate(World(vehicle=VehicleParams(v_max=V_MAX)), LinearController(), p, 1.0,
                         H, rng=0, backend="kinematic")  # fmt: skip
     assert np.array_equal(a.poses, b.poses)
+
+
+def _ladder_classes() -> list:
+    """One controller of every ladder class (the learnt ones at their naive start), the
+    recurrent vehicle and Braitenberg's contralateral wiring."""
+    from bvphys.io.ladder import RUNGS, LadderParams
+    from bvphys.learn import ladder as learn
+    from bvphys.model.recurrent import RecurrentController
+    from bvphys.model.seeker import BayesSeeker
+
+    world = World(vehicle=VehicleParams(v_max=V_MAX))
+    recipe = LadderParams().recipe(8.0)
+    out = [LinearController(), LinearController(wiring="contralateral")]
+    out += [learn.controller(r, world, learn.theta0(r, world, recipe), {}) for r in RUNGS]
+    out += [BayesSeeker.for_world(world, grid=21), RecurrentController()]
+    return out
+
+
+@pytest.mark.parametrize("ctrl", _ladder_classes(), ids=lambda c: type(c).__name__)
+def test_every_class_drives_a_swarm_vehicle_unchanged(ctrl) -> None:
+    """In a lit crowd of 6 (two worlds of 3) each class runs as it is, and world 1 moves
+    as it does alone (the classes' own states, compiled actors included, stay per row)."""
+    world = _crowd_world(3, light=VehicleLight())
+    one = crowd_start(3, TABLE2)
+    poses = np.concatenate([one, one + [0.1, 0.0, 0.3]])
+    both = bvphys.simulate(world, ctrl, poses, 1.0, 0.05, rng=1, backend="physics", sigma=0.1)
+    alone = bvphys.simulate(world, ctrl, poses[3:], 1.0, 0.05, rng=1, backend="physics",
+                            sigma=0.1, noise_index=np.arange(3, 6))  # fmt: skip
+    assert np.array_equal(both.poses[:, 3:], alone.poses)
+    assert np.all(np.isfinite(both.poses)) and not np.array_equal(both.poses[0], both.poses[-1])
