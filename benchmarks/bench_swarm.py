@@ -44,7 +44,7 @@ def _rate(world: World, p0: np.ndarray, duration: float, reps: int = 2) -> float
     return best
 
 
-def main(b: int = 1000, duration: float = 4.0) -> None:
+def main(b: int = 1000, duration: float = 8.0) -> None:
     print(f"physics, h = {H}, 10 sub-steps, {os.cpu_count()} cores; control-steps/s")
     rng = np.random.default_rng(0)
     open_p0 = np.column_stack([rng.uniform(-3, 3, (b, 2)), rng.uniform(-3, 3, b)])
@@ -66,26 +66,30 @@ def main(b: int = 1000, duration: float = 4.0) -> None:
               f"per vehicle ({r_lanes / r:.2f}x slower than the lanes)")  # fmt: skip
     workers = min(2, os.cpu_count() or 1)
     with cf.ProcessPoolExecutor(workers) as ex:
-        kw = {"backend": "physics", "sigma": 0.1, "record": False}
-        simulate_sharded(
-            walled,
-            LinearController(),
-            lanes_p0[:256],
-            H,
-            H,
-            rng=0,
-            executor=ex,
-            shards=workers,
-            **kw,
-        )  # fmt: skip  (warm the workers)
+        for label, w, p0, r1 in (
+            ("no obstacles", World(vehicle=BODY), open_p0, r_open),
+            ("lanes (wall)", walled, lanes_p0, r_lanes),
+        ):
+            r_many, same = _sharded(ex, workers, w, p0, duration)
+            print(f"  {label} in {workers} shards {r_many / 1e6:6.3f} M "
+                  f"({r_many / r1:.2f}x one process; same numbers: {same})")  # fmt: skip
+
+
+def _sharded(ex, workers: int, world: World, p0: np.ndarray, duration: float):
+    """Best of two sharded runs (the workers warmed first), and whether the final
+    poses equal one process's."""
+    kw = {"backend": "physics", "sigma": 0.1, "record": False}
+    ctrl = LinearController()
+    simulate_sharded(world, ctrl, p0[:256], H, H, rng=0, executor=ex, shards=workers, **kw)
+    best, many = 0.0, None
+    for _ in range(2):
         t = time.perf_counter()
-        many = simulate_sharded(walled, LinearController(), lanes_p0, duration, H, rng=1,
-                                executor=ex, shards=workers, **kw)  # fmt: skip
-        r_shards = b * round(duration / H) / (time.perf_counter() - t)
-    one = bvphys.simulate(walled, LinearController(), lanes_p0, duration, H, rng=1, **kw)
-    same = np.array_equal(one.final_poses, many.final_poses)
-    print(f"  lanes in {workers} shards        {r_shards / 1e6:6.3f} M "
-          f"({r_shards / r_lanes:.2f}x one process; same numbers: {same})")  # fmt: skip
+        many = simulate_sharded(world, ctrl, p0, duration, H, rng=1, executor=ex,
+                                shards=workers, **kw)  # fmt: skip
+        best = max(best, p0.shape[0] * round(duration / H) / (time.perf_counter() - t))
+    one = bvphys.simulate(world, ctrl, p0, duration, H, rng=1, **kw)
+    assert many is not None
+    return best, bool(np.array_equal(one.final_poses, many.final_poses))
 
 
 if __name__ == "__main__":

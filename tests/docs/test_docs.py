@@ -138,3 +138,13 @@ def test_every_export_is_in_the_api_reference() -> None:
         module = dict(bvphys._EXPORTS).get(name, "bvphys.errors")
         assert module in pages or f"::: {module}.{name}" in page, f"{name} documented nowhere"
     assert "evaluate" in bvphys.__all__ and "bvphys.analysis.evaluate" in pages
+
+
+@pytest.mark.parametrize("page", ["swarms.md", "backends.md"])
+def test_the_manuals_python_examples_run(page: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Every Python block of these pages runs as written (issue 37's pages)."""
+    text = (ROOT / "docs" / page).read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks
+    for i, block in enumerate(blocks):
+        exec(compile(block, f"{page}[{i}]", "exec"), {"__name__": "__main__"})  # noqa: S102
