@@ -76,6 +76,7 @@ _STATE = (
     | pb.BodyFields.ANGULAR_VELOCITY
 )
 _FORCES = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+_ARBITER_BODIES = pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID
 
 
 def _state_columns() -> NDArray[np.intp] | None:
@@ -222,6 +223,7 @@ class Space:
         self._forces_all = np.zeros((self._n_rows, 3))
         self._forces = self._forces_all[:b] if self._prefix else np.zeros((b, 3))
         self._set = pb.Buffer()
+        self._arb = pb.Buffer()
 
     def copy(self) -> Space:
         """A space of its own with the same bodies, velocities and contact counts (a
@@ -300,19 +302,17 @@ class Space:
             [f_long * c - f_lat * s, f_long * s + f_lat * c, self.half_d * (f[:, 1] - f[:, 0])]
         )
 
-    def _touching(self) -> NDArray[np.bool_]:
-        buf = pb.Buffer()
-        pb.get_space_arbiters(
-            self.space, pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID, buf
-        )
+    def _touching(self, hit: NDArray[np.bool_]) -> None:
+        """Mark in ``hit (B,)`` the vehicles in a contact now (one batch call; the buffer
+        is kept: this runs every sub-step)."""
+        buf = self._arb
+        buf.clear()
+        pb.get_space_arbiters(self.space, _ARBITER_BODIES, buf)
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
-        hit = np.zeros(self.b, dtype=bool)
         if ids.size:
-            pos = np.searchsorted(self._ids_sorted, ids)
-            pos = np.clip(pos, 0, self.b - 1)
+            pos = np.minimum(np.searchsorted(self._ids_sorted, ids), self.b - 1)
             found = self._ids_sorted[pos] == ids
             hit[self._index_of_sorted[pos[found]]] = True
-        return hit
 
     def drive(self, wheels: FloatArray) -> FloatArray:
         """One control step with commanded wheel speeds ``(B, 2)``; returns poses ``(B, 3)``."""
@@ -322,7 +322,7 @@ class Space:
         for _ in range(self.substeps):
             self._substep(wheels)
             if self._shaped:
-                touched |= self._touching()
+                self._touching(touched)
         self._contacts += touched
         self._poses = self.poses()
         return self._poses.copy()
