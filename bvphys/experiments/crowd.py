@@ -9,7 +9,8 @@ arrive (first S >= 3.3), whether it touched another vehicle.
 
 **Statistics.** The vehicles of one world are not independent (they push each other),
 so a share's standard error is taken over worlds: the spread of the M worlds' shares
-over sqrt(M) (the binomial SE where M = 1, which then understates it). Every class
+over sqrt(M), never below the binomial SE of the vehicle runs (at the share shrunk by
+half a run, so that 100 % has an error too). Every class
 sees the same noise at the same N (same seed: the comparisons between classes at one N
 are paired). The verdict of N against N = 1 for a class compares two independent runs:
 ``verdict(p_N - p_1, sqrt(se_N^2 + se_1^2))`` (beyond 2 SE either way), and says the
@@ -74,13 +75,19 @@ def crowd_job(
     return out
 
 
-def _share(ok: np.ndarray, n: int) -> tuple[float, float]:
-    """A share and its SE over worlds (module docstring) of per-vehicle flags ``(M N,)``."""
+def _share(ok: np.ndarray, n: int, runs: int = 1) -> tuple[float, float]:
+    """A share and its SE of per-vehicle flags ``(M N,)``, or their mean over ``runs``
+    training seeds: the SE over worlds (module docstring), never below the binomial SE
+    of the ``M N runs`` vehicle runs at the share shrunk by half a run, ``(k + 1/2) /
+    (n + 1)`` (so that worlds all at 100 %, a world-level SE of 0, still resolve only
+    what that many runs can)."""
     per_world = ok.reshape(-1, n).mean(axis=1)
     p = float(per_world.mean())
+    total = ok.size * runs
+    floor = binomial_se((float(ok.sum()) * runs + 0.5) / (total + 1), total)
     if per_world.size == 1:
-        return p, binomial_se(p, ok.size)
-    return p, float(per_world.std(ddof=1) / np.sqrt(per_world.size))
+        return p, floor
+    return p, max(floor, float(per_world.std(ddof=1) / np.sqrt(per_world.size)))
 
 
 def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunContext) -> Result:
@@ -157,7 +164,7 @@ def _rows(
                 row["worlds"] = int(runs[0]["touched"].size // n)
                 for d in durations:
                     mean_ok = np.mean([r[f"ok{d:g}"] for r in runs], axis=0)
-                    row[f"success{d:g}"], row[f"se{d:g}"] = _share(mean_ok, n)
+                    row[f"success{d:g}"], row[f"se{d:g}"] = _share(mean_ok, n, len(runs))
                     row[f"worst{d:g}"] = min(float(np.mean(r[f"ok{d:g}"])) for r in runs)
                 arrive = np.concatenate([r["arrive"] for r in runs])
                 got = arrive[np.isfinite(arrive)]

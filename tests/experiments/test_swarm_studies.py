@@ -42,12 +42,18 @@ def test_clark_evans_knows_lattices_and_random_points() -> None:
 
 def test_world_shares_and_their_standard_error() -> None:
     """A share's SE is over worlds: two worlds of 4 at 1/2 and 1 give SE 1/4 (the
-    binomial SE of the 8 vehicles, 0.153, would understate it)."""
+    binomial SE of the 8 vehicles, 0.158, would understate it); one world, or worlds
+    that all agree, fall back to the binomial SE at (k + 1/2) / (n + 1), never 0."""
     ok = np.array([1, 1, 0, 0, 1, 1, 1, 1], dtype=bool)
     p, se = _share(ok, 4)
     assert (p, se) == (0.75, pytest.approx(0.25))
-    one = _share(ok, 8)  # one world: the binomial SE
-    assert one[1] == pytest.approx(math.sqrt(0.75 * 0.25 / 8))
+    one = _share(ok, 8)
+    assert one[1] == pytest.approx(math.sqrt(6.5 / 9 * 2.5 / 9 / 8))
+    full = _share(np.ones(400, dtype=bool), 10)
+    assert full[0] == 1.0 and full[1] == pytest.approx(math.sqrt(400.5 / 401 * 0.5 / 401 / 400))
+    # three seeds' mean: the floor counts their 1200 runs
+    seeds = _share(np.ones(400), 10, 3)
+    assert seeds[1] == pytest.approx(math.sqrt(1200.5 / 1201 * 0.5 / 1201 / 1200))
 
 
 def test_crowding_verdicts_name_the_direction() -> None:
