@@ -76,9 +76,11 @@ def render_markdown(rep: Report) -> str:
         for t in r.tables:
             lines += [_md_table(t), ""]
         for f in r.figures:
+            rel = os.path.relpath(f, rep.out)
             if f.endswith(".png"):
-                rel = os.path.relpath(f, rep.out)
                 lines += [f"![{name}]({rel})", ""]
+            elif f.endswith(".gif"):  # an animation: linked, not inlined
+                lines += [f"[animation: {os.path.basename(f)}]({rel})", ""]
     return "\n".join(lines) + "\n"
 
 

@@ -68,6 +68,8 @@ def test_quick_reproduction(tmp_path, capsys):
     # issue 37: Braitenberg's four patterns are judged (reduced run: two worlds of 20)
     swarm = [c for c in doc["claims"] if c["claim"].startswith("Swarm:")]
     assert len(swarm) == 4
+    gifs = re.findall(r"\[animation: [^\]]+\]\(([^)]+\.gif)\)", md)
+    assert len(gifs) >= 2 and all((out / g).stat().st_size > 0 for g in gifs)
 
 
 def test_reproduce_bad_output_dir(tmp_path, capsys):
