@@ -2,8 +2,8 @@
 
 A vehicle with no shape (a world without obstacles, outside a colliding swarm) touches
 nothing: in pymunk its sub-step is the drive servo and lateral friction of
-`bvphys.sim.physics` (the forces of `bvphys.kernels.scalar.wheel_forces`, the same
-expressions in the same order) and then Chipmunk's semi-implicit Euler step, which
+`bvphys.sim.physics` (`bvphys.kernels.scalar.servo_forces`, the one source of the
+forces `wheel_forces` computes for pymunk) and then Chipmunk's semi-implicit Euler step, which
 `cpSpaceStep` runs as positions first, with the velocities the step starts with
 (``p + (v + v_bias) dt``, ``a + (w + w_bias) dt``, the biases zero for a body without
 contacts), then velocities (``v damping + (g + f m_inv) dt``, ``w damping + t i_inv
@@ -23,6 +23,8 @@ from bvphys.kernels.scalar import HAVE_NUMBA
 
 if HAVE_NUMBA:
     from numba import njit
+
+    from bvphys.kernels.scalar import servo_forces
 
     @njit(cache=True)
     def free_substeps(
@@ -49,18 +51,10 @@ if HAVE_NUMBA:
             for _ in range(substeps):
                 c = math.cos(th)
                 s = math.sin(th)
-                v_long = vx * c + vy * s
-                v_lat = -vx * s + vy * c
-                fl = k * (v_cmd[b, 0] - (v_long - om * half_d))
-                fr = k * (v_cmd[b, 1] - (v_long + om * half_d))
-                fl = min(max(fl, -max_drive), max_drive)
-                fr = min(max(fr, -max_drive), max_drive)
-                g = min(max(-k_lat * v_lat, -friction_limit), friction_limit)
-                f_long = fl + fr
-                f_lat = 2.0 * g
-                fx = f_long * c - f_lat * s
-                fy = f_long * s + f_lat * c
-                tq = half_d * (fr - fl)
+                fx, fy, tq = servo_forces(
+                    c, s, vx, vy, om, v_cmd[b, 0], v_cmd[b, 1], half_d, k, k_lat, max_drive,
+                    friction_limit,
+                )  # fmt: skip
                 x = x + (vx + bias) * dt
                 y = y + (vy + bias) * dt
                 th = th + (om + bias) * dt

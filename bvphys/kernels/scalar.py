@@ -324,6 +324,36 @@ if HAVE_NUMBA:
         for k in prange((n + CHUNK - 1) // CHUNK):
             _chunk(k * CHUNK, min(k * CHUNK + CHUNK, n), cfg, state, draws, rec)
 
+    @njit(inline="always")
+    def servo_forces(
+        c: float,
+        s: float,
+        vx: float,
+        vy: float,
+        om: float,
+        vl: float,
+        vr: float,
+        half_d: float,
+        k: float,
+        k_lat: float,
+        max_drive: float,
+        friction_limit: float,
+    ) -> tuple[float, float, float]:
+        """``(fx, fy, torque)`` on a chassis heading ``(c, s) = (cos theta, sin theta)``
+        moving at ``(vx, vy, om)`` with wheel commands ``(vl, vr)``: the drive servo and
+        the lateral friction of `bvphys.sim.physics` (one source for both kernels that
+        use it, `wheel_forces` and `bvphys.kernels.bodies.free_substeps`)."""
+        v_long = vx * c + vy * s
+        v_lat = -vx * s + vy * c
+        fl = k * (vl - (v_long - om * half_d))
+        fr = k * (vr - (v_long + om * half_d))
+        fl = min(max(fl, -max_drive), max_drive)
+        fr = min(max(fr, -max_drive), max_drive)
+        g = min(max(-k_lat * v_lat, -friction_limit), friction_limit)
+        f_long = fl + fr
+        f_lat = 2.0 * g
+        return f_long * c - f_lat * s, f_long * s + f_lat * c, half_d * (fr - fl)
+
     @njit(cache=True)
     def wheel_forces(
         st: Any,
@@ -340,18 +370,13 @@ if HAVE_NUMBA:
         for b in range(st.shape[0]):
             c = math.cos(st[b, 2])
             s = math.sin(st[b, 2])
-            v_long = st[b, 3] * c + st[b, 4] * s
-            v_lat = -st[b, 3] * s + st[b, 4] * c
-            fl = k * (v_cmd[b, 0] - (v_long - st[b, 5] * half_d))
-            fr = k * (v_cmd[b, 1] - (v_long + st[b, 5] * half_d))
-            fl = min(max(fl, -max_drive), max_drive)
-            fr = min(max(fr, -max_drive), max_drive)
-            g = min(max(-k_lat * v_lat, -friction_limit), friction_limit)
-            f_long = fl + fr
-            f_lat = 2.0 * g
-            out[b, 0] = f_long * c - f_lat * s
-            out[b, 1] = f_long * s + f_lat * c
-            out[b, 2] = half_d * (fr - fl)
+            fx, fy, tq = servo_forces(
+                c, s, st[b, 3], st[b, 4], st[b, 5], v_cmd[b, 0], v_cmd[b, 1], half_d, k,
+                k_lat, max_drive, friction_limit,
+            )  # fmt: skip
+            out[b, 0] = fx
+            out[b, 1] = fy
+            out[b, 2] = tq
 
     @njit(cache=True)
     def rbf_values(cp: Any, s: Any) -> Any:
