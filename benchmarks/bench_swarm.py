@@ -4,7 +4,8 @@
 physics step (sensing, noise, the controller, the sub-steps, the bookkeeping), the naive
 line, sigma 0.1, h = 0.05, 10 sub-steps:
 
-- B = 1000 vehicles without obstacles and in lanes (the wall scenario's obstacles);
+- B = 1000 vehicles without obstacles (the compiled free bodies, and before them the
+  bodies in pymunk, in the same run) and in lanes (the wall scenario's obstacles);
 - one shared world of 100 colliding vehicles (and of 100 that also see each other's
   light), per vehicle: the issue's "within 2x of the lanes" asks the ratio printed;
 - the lanes' batch in one process against 2 shards on 2 worker processes
@@ -44,6 +45,23 @@ def _rate(world: World, p0: np.ndarray, duration: float, reps: int = 2) -> float
     return best
 
 
+def _in_pymunk(world: World, p0: np.ndarray, duration: float) -> float:
+    """The same run with the bodies in a pymunk space (what the backend did before the
+    compiled free bodies: the wheel forces compiled, four pymunk calls per sub-step)."""
+    from bvphys.sim import bodies, physics
+
+    def space(self: bodies.PhysicsBody, poses0: np.ndarray) -> physics.Space:
+        sp = self.spec
+        return physics.Space(sp.world, 0.0, sp.h, poses0, sp.horizon, True)
+
+    saved = bodies.PhysicsBody.space
+    bodies.PhysicsBody.space = space  # type: ignore[method-assign]
+    try:
+        return _rate(world, p0, duration)
+    finally:
+        bodies.PhysicsBody.space = saved  # type: ignore[method-assign]
+
+
 def main(b: int = 1000, duration: float = 8.0) -> None:
     print(f"physics, h = {H}, 10 sub-steps, {os.cpu_count()} cores; control-steps/s")
     rng = np.random.default_rng(0)
@@ -52,9 +70,12 @@ def main(b: int = 1000, duration: float = 8.0) -> None:
     lanes_p0 = np.tile(wall.experiment.start, (b, 1))
     bvphys.simulate(World(), LinearController(), open_p0[:2], H, H, rng=0, backend="physics")
     r_open = _rate(World(vehicle=BODY), open_p0, duration)
+    r_before = _in_pymunk(World(vehicle=BODY), open_p0, duration)
     walled = World(vehicle=BODY, obstacles=wall.world.obstacles)
     r_lanes = _rate(walled, lanes_p0, duration)
-    print(f"  B = {b}, no obstacles        {r_open / 1e6:6.3f} M")
+    print(f"  B = {b}, no obstacles        {r_open / 1e6:6.3f} M (compiled free bodies)")
+    print(f"  ... the bodies in pymunk    {r_before / 1e6:6.3f} M (before; "
+          f"{r_open / r_before:.2f}x)")  # fmt: skip
     print(f"  B = {b}, lanes (wall)        {r_lanes / 1e6:6.3f} M")
     n = 100
     crowd = np.concatenate([crowd_start(n, (-2.8, 1.2, 0.0))] * max(1, b // n))
