@@ -214,6 +214,8 @@ class SwarmVectorEnv:
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, shape, np.float64)
         self.action_space = spaces.Box(0.0, self.params.v_max, shape, np.float64)
         self.radius = self.params.world.physics.radius
+        #: no window: the batched form does not render (a `SwarmParallelEnv` does)
+        self.render_mode: str | None = None
 
     def _shape(self, a: NDArray[Any]) -> NDArray[Any]:
         return a.reshape(self.num_worlds, self.n_vehicles, *a.shape[1:])
