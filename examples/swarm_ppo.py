@@ -6,11 +6,14 @@
 `bvphys.envs.swarm_sb3.SwarmSB3VecEnv`: M = 8 physics worlds of N = 10 colliding
 vehicles from the crowd ring (MODEL.md), sigma 0.1, h = 0.05, 8-s episodes, each
 vehicle one of SB3's sub-environments (parameter sharing); observation the filtered
-readings (tau 0.5 s) and the time left, action forward speed and turn (the single
-vehicle environment's ``unicycle`` mode). PPO: the settings of
+readings (tau 0.5 s) and no clock (with the time left and a start always the same
+relative to the source, PPO learns an open-loop path instead), action forward speed and
+turn (the single vehicle environment's ``unicycle`` mode). PPO: the settings of
 `bvphys.envs.sb3.ppo_settings` with one episode (160 steps) per rollout. Judged after
 training, deterministic, on fresh draws (seed 10000) at N = 1 (200 worlds of one),
-10 (20 worlds) and 30 (7 worlds), two episodes each: success = true S >= 3.3 at 8 s.
+10 (20 worlds) and 30 (7 worlds) on the ring it was trained on, and at N = 1 and 10 on
+the ring through the Table I start (-2.8, 0, 0), which it never saw; two episodes
+each: success = true S >= 3.3 at 8 s.
 Prints one line per N; ``--out`` writes them as JSON. Reproducible: the same seed and
 ``--timesteps`` give the same JSON.
 """
@@ -32,14 +35,23 @@ from bvphys.envs.sb3 import ppo_settings
 from bvphys.envs.swarm_sb3 import SwarmSB3VecEnv
 
 SETTINGS: dict[str, Any] = {"sigma": 0.1, "h": 0.05, "t_f": 8.0}
-#: the crowds judged: (vehicles per world, worlds)
-JUDGED = ((1, 200), (10, 20), (30, 7))
+#: the crowds judged: (vehicles per world, worlds, the pose the ring rotates): the ring
+#: trained on (Table II's start) and one the policy never saw (Table I's)
+JUDGED = (
+    (1, 200, (-2.8, 1.2, 0.0)),
+    (10, 20, (-2.8, 1.2, 0.0)),
+    (30, 7, (-2.8, 1.2, 0.0)),
+    (1, 200, (-2.8, 0.0, 0.0)),
+    (10, 20, (-2.8, 0.0, 0.0)),
+)
 
 
-def judge(model: PPO, n: int, worlds: int, episodes: int = 2) -> dict[str, float]:
+def judge(
+    model: PPO, n: int, worlds: int, ring: tuple[float, float, float], episodes: int = 2
+) -> dict[str, Any]:
     """The deterministic policy's success and mean final S over ``episodes`` episodes
-    of ``worlds`` worlds of ``n``, on the noise of seed 10000."""
-    env = SwarmSB3VecEnv(worlds, n_vehicles=n, **SETTINGS)
+    of ``worlds`` worlds of ``n`` on the ring through ``ring``, noise of seed 10000."""
+    env = SwarmSB3VecEnv(worlds, n_vehicles=n, ring_start=ring, **SETTINGS)
     env.seed(10_000)
     obs = env.reset()
     ok: list[bool] = []
@@ -54,6 +66,7 @@ def judge(model: PPO, n: int, worlds: int, episodes: int = 2) -> dict[str, float
                 break
     return {
         "N": n,
+        "ring": list(ring),
         "vehicles": len(ok),
         "success": float(np.mean(ok)),
         "final_S": float(np.mean(s)),
@@ -74,9 +87,10 @@ def main() -> None:
     t = time.perf_counter()
     model.learn(args.timesteps)
     wall = time.perf_counter() - t
-    rows = [judge(model, n, m) for n, m in JUDGED]
+    rows = [judge(model, n, m, ring) for n, m, ring in JUDGED]
     for r in rows:
-        print(f"seed {args.seed}: N = {r['N']:3d}: {100 * r['success']:.1f}% of {r['vehicles']}")
+        print(f"seed {args.seed}: ring through {tuple(r['ring'])}, N = {r['N']:3d}: "
+              f"{100 * r['success']:.1f}% of {r['vehicles']}")  # fmt: skip
     print(f"({args.timesteps} steps, {wall:.0f} s of training)")
     if args.out:
         doc = {"seed": args.seed, "timesteps": args.timesteps, "settings": SETTINGS, "rows": rows}

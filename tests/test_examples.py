@@ -45,3 +45,19 @@ def test_cross_backend_gap_prints_both_backends_with_and_without_clipping(
 def test_ladder_extras_says_when_a_folder_has_no_controllers(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="no trend controllers at sigma 0.1"):
         ladder_extras.main(["starts", str(tmp_path)])
+
+
+def test_swarm_ppo_judges_a_policy_on_both_rings() -> None:
+    """The swarm example's judgement runs (an untrained policy: the numbers are rates)."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("torch")
+    from stable_baselines3 import PPO
+
+    from bvphys.envs.swarm_sb3 import SwarmSB3VecEnv
+    from examples import swarm_ppo
+
+    model = PPO("MlpPolicy", SwarmSB3VecEnv(1, n_vehicles=2, **swarm_ppo.SETTINGS), seed=0,
+                device="cpu")  # fmt: skip
+    for _, _, ring in swarm_ppo.JUDGED[::3]:
+        row = swarm_ppo.judge(model, 2, 1, ring, episodes=1)
+        assert row["vehicles"] == 2 and 0.0 <= row["success"] <= 1.0 and row["ring"] == list(ring)

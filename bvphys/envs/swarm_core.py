@@ -56,9 +56,11 @@ class SwarmParams:
         light: the light each vehicle emits (`bvphys.model.swarm.VehicleLight`), or
             None for dark vehicles.
         fixed_light: whether the world's own source shines.
-        start: ``crowd`` (MODEL.md's ring through the Table II start; N = 1 is that
-            start) or ``scatter`` (uniform in ``centre + [-w, w]^2``, headings uniform,
+        start: ``crowd`` (MODEL.md's ring through ``ring_start``; N = 1 is that start)
+            or ``scatter`` (uniform in ``centre + [-w, w]^2``, headings uniform,
             no two chassis overlapping; a stream of its own per episode).
+        ring_start: the pose ``(x, y, theta)`` whose rotations about the source make the
+            crowd ring (default the Table II start, MODEL.md's crowd start).
         scatter_half_width: w of the scatter starts (length units).
         terminate_lost: end a vehicle's episode when it loses the fixed light (heading
             more than 90 degrees off, Section II-A): it stops where it is and stays, a
@@ -77,6 +79,7 @@ class SwarmParams:
     light: VehicleLight | None = None
     fixed_light: bool = True
     start: str = "crowd"
+    ring_start: tuple[float, float, float] = TABLE2_START
     scatter_half_width: float = 2.5
     terminate_lost: bool = True
     engine: str = "auto"
@@ -90,6 +93,8 @@ class SwarmParams:
         if not (math.isfinite(self.v_max) and self.v_max > 0):
             raise BvphysError(f"v_max must be > 0, got {self.v_max}")
         choice("start", self.start, STARTS)
+        if len(self.ring_start) != 3 or not all(math.isfinite(v) for v in self.ring_start):
+            raise BvphysError(f"ring_start must be a pose (x, y, theta), got {self.ring_start}")
         choice("engine", self.engine, ENGINES[:2])
         if not (math.isfinite(self.scatter_half_width) and self.scatter_half_width > 0):
             raise BvphysError("scatter_half_width must be > 0")
@@ -170,7 +175,7 @@ class SwarmWorlds:
         """``(M N, 3)`` the start poses of this episode."""
         p, w = self.p, self.world
         if p.start == "crowd":
-            one = crowd_start(self.n, TABLE2_START, w.centre)
+            one = crowd_start(self.n, p.ring_start, w.centre)
             return np.tile(one, (self.m, 1))
         out = []
         r = w.physics.radius

@@ -6,9 +6,12 @@ sub-environments, so a standard algorithm (PPO, SAC) learns one policy that all 
 vehicles share (parameter sharing, the usual baseline for homogeneous swarms).
 
 - **Observation** (float32, as the single-vehicle environment's): ``m = (s~_l + s~_r) /
-  (2 g0)``, ``d = 5 (s~_l - s~_r)``, the fraction of the episode left; ``s~`` the
-  readings low-pass filtered with time constant ``tau`` (seconds; 0: the raw readings),
-  started at the first readings.
+  (2 g0)``, ``d = 5 (s~_l - s~_r)`` and, with ``time_left``, the fraction of the episode
+  left; ``s~`` the readings low-pass filtered with time constant ``tau`` (seconds; 0:
+  the raw readings), started at the first readings. The time left is off by default:
+  with it and a start that is always the same relative to the source (the crowd ring),
+  a policy can learn an open-loop path by the clock instead of using the sensors
+  (measured: docs, "Swarms").
 - **Action**: ``[-1, 1]^2`` float32, as the single-vehicle environment's ``unicycle``
   mode: forward speed ``(a_0 + 1) v_max / 2`` and turn rate ``a_1 turn_max``, the wheels
   ``u -+ a_1 turn_max d / 2`` (clipped by the body to ``[0, v_max]``).
@@ -46,12 +49,18 @@ class SwarmSB3VecEnv(VecEnv):
         num_worlds: M.
         tau: the observed readings' filter time constant (seconds; 0 = raw).
         turn_max: the turn rate of a full turn action (rad per time unit).
+        time_left: observe the fraction of the episode left.
         **settings: `bvphys.envs.swarm_core.SwarmParams` fields (``n_vehicles``,
             ``sigma``, ``h``, ``light``, ...); ``terminate_lost`` must stay false.
     """
 
     def __init__(
-        self, num_worlds: int = 8, tau: float = 0.5, turn_max: float = 3.0, **settings: Any
+        self,
+        num_worlds: int = 8,
+        tau: float = 0.5,
+        turn_max: float = 3.0,
+        time_left: bool = False,
+        **settings: Any,
     ) -> None:
         if settings.setdefault("terminate_lost", False):
             raise BvphysError(
@@ -62,26 +71,26 @@ class SwarmSB3VecEnv(VecEnv):
         p = self.env.params
         self._gain = SensorFilter(tau).gain(p.h) if tau > 0 else 1.0
         self._turn = turn_max
+        self._time_left = time_left
         self._g0 = max(p.sim_world.stimulus.peak if p.fixed_light else 1.0, 1e-12)
         self._limit = p.max_steps
         self._steps = 0
         self._filtered = np.zeros((num_worlds * p.n_vehicles, 2))
         self._actions: NDArray[Any] | None = None
         self._seed: int | None = None
-        obs = spaces.Box(
-            np.array([-OBS_LIMIT, -OBS_LIMIT, 0.0], dtype=np.float32),
-            np.array([OBS_LIMIT, OBS_LIMIT, 1.0], dtype=np.float32),
-            dtype=np.float32,
-        )
+        low = [-OBS_LIMIT, -OBS_LIMIT, 0.0][: 2 + time_left]
+        high = [OBS_LIMIT, OBS_LIMIT, 1.0][: 2 + time_left]
+        obs = spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
         act = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         super().__init__(num_worlds * p.n_vehicles, obs, act)
 
     def _obs(self) -> F32:
         f = self._filtered
-        out = np.empty((self.num_envs, 3), dtype=np.float32)
+        out = np.empty((self.num_envs, 2 + self._time_left), dtype=np.float32)
         out[:, 0] = (f[:, 0] + f[:, 1]) * (0.5 / self._g0)
         out[:, 1] = (f[:, 0] - f[:, 1]) * DIFF_SCALE
-        out[:, 2] = 1.0 - self._steps / self._limit
+        if self._time_left:
+            out[:, 2] = 1.0 - self._steps / self._limit
         np.clip(out[:, :2], -OBS_LIMIT, OBS_LIMIT, out=out[:, :2])
         return out
 

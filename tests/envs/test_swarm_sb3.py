@@ -31,8 +31,9 @@ def _episode(env: SwarmSB3VecEnv, actions: np.ndarray) -> tuple[list, list]:
 
 @pytest.mark.filterwarnings("error")
 def test_the_batch_ends_together_hands_over_last_observations_and_starts_again() -> None:
-    env = SwarmSB3VecEnv(3, **KW)
+    env = SwarmSB3VecEnv(3, time_left=True, **KW)
     assert env.num_envs == 12 and env.observation_space.shape == (3,)
+    assert SwarmSB3VecEnv(3, **KW).observation_space.shape == (2,)  # no clock by default
     env.seed(5)
     acts = np.random.default_rng(0).uniform(-1, 1, (10, 12, 2)).astype(np.float32)
     obs, steps = _episode(env, acts)
