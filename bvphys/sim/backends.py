@@ -176,11 +176,11 @@ def _check_engine(spec: RunSpec) -> None:
 def _refuse_swarm(spec: RunSpec, name: str) -> None:
     """One line for a backend without bodies or vehicle lights given a swarm that needs
     them (or a dark world)."""
-    sw = spec.world.swarm
-    if sw is not None and (sw.interacts or not sw.fixed_light):
+    w = spec.world
+    if w.swarm is not None and (w.interacts or not w.fixed_light):
         raise BvphysError(
             f"the {name} backend has no bodies to collide and no vehicle lights: this "
-            f"world's {sw.size} vehicles touch or see each other; use --backend physics"
+            f"world's {w.swarm.size} vehicles touch or see each other; use --backend physics"
         )
 
 
@@ -192,6 +192,8 @@ class _Reference:
     name = ""
 
     def __init__(self, spec: RunSpec) -> None:
+        _refuse_swarm(spec, self.name)
+        self._check(spec)
         _check_engine(spec)
         if spec.world.obstacles:
             raise BvphysError(
@@ -199,7 +201,6 @@ class _Reference:
                 f"this world's {len(spec.world.obstacles)} obstacle(s); use --backend physics "
                 "(or a world without obstacles)"
             )
-        _refuse_swarm(spec, self.name)
         self.spec = spec
         self.body = loop.KinematicBody(spec.world, spec.sigma, spec.h)
         act = actor(spec)
@@ -207,6 +208,9 @@ class _Reference:
         self._compiled_actor = act is not spec.controller
         self._move = self._numpy_move(act)
         self._plan: kernels.KernelPlan | None = None  # made from the spec alone
+
+    def _check(self, spec: RunSpec) -> None:
+        """Refuse what this model cannot run (after the swarm check, before the rest)."""
 
     def _numpy_move(self, act: Any) -> loop.Move:  # pragma: no cover - subclasses
         raise NotImplementedError
@@ -272,8 +276,7 @@ class Sde(_Reference):
 
     name = "sde"
 
-    def __init__(self, spec: RunSpec) -> None:
-        _refuse_swarm(spec, self.name)
+    def _check(self, spec: RunSpec) -> None:
         fix = "run it on --backend kinematic or physics"
         require(spec.controller, "connection", "the sde backend (eqs. 3-5)", fix)
         if wiring(spec.controller) != "ipsilateral":
@@ -286,7 +289,6 @@ class Sde(_Reference):
                 "the sde backend is eqs. (3)-(5), which have no top wheel speed; set no "
                 "vehicle.v_max, or run on --backend kinematic or physics"
             )
-        super().__init__(spec)
 
     def _numpy_move(self, act: Any) -> loop.Move:
         sp = self.spec
