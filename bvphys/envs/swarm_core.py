@@ -30,7 +30,7 @@ from bvphys.envs.params import OBS_LIMIT, REACH_BONUS, REACH_SCALE
 from bvphys.errors import BvphysError
 from bvphys.model.params import MAX_SIGMA, SUCCESS_THRESHOLD, VehicleParams, choice, steps_for
 from bvphys.model.philox import run_key
-from bvphys.model.swarm import Swarm, VehicleLight, crowd_start
+from bvphys.model.swarm import Swarm, VehicleLight, crowd_start, nearest
 from bvphys.model.world import World, sensed, still_on
 from bvphys.sim.backends import ENGINES, draw_normals, make_body
 from bvphys.sim.spec import UNBOUNDED_HORIZON, RunSpec
@@ -257,10 +257,8 @@ def scatter(
     for _ in range(1000):
         xy = rng.uniform(-half_width, half_width, size=(n, 2)) + (cx, cy)
         th = rng.uniform(-math.pi, math.pi, size=n)
-        d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-        np.fill_diagonal(d, np.inf)
         poses = np.column_stack([xy, th])
-        if d.min(initial=np.inf) > 2.5 * radius and (
+        if nearest(xy, n).min() > 2.5 * radius and (
             start_inside_obstacle(world.obstacles, poses, radius) is None
         ):
             return poses

@@ -44,8 +44,6 @@ from bvphys.model.seeding import seed_of
 from bvphys.model.swarm import crowd_start
 from bvphys.model.world import World
 
-FloatArray = np.ndarray
-
 
 def crowd_job(
     world: World,

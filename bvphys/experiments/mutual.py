@@ -42,6 +42,7 @@ from bvphys.io.scenario import Scenario
 from bvphys.learn.sweep import make_executor
 from bvphys.model.params import steps_for
 from bvphys.model.seeding import seed_of
+from bvphys.model.swarm import nearest
 from bvphys.model.world import World
 
 VERDICTS = {"below": "cluster", "above": "spread"}
@@ -49,10 +50,7 @@ VERDICTS = {"below": "cluster", "above": "spread"}
 
 def clark_evans(poses: np.ndarray, n: int, area: float) -> np.ndarray:
     """``(..., M)`` the Clark-Evans ratio of each world of poses ``(..., M N, 3)``."""
-    p = poses[..., :2].reshape(*poses.shape[:-2], -1, n, 2)
-    d = np.hypot(p[..., :, None, 0] - p[..., None, :, 0], p[..., :, None, 1] - p[..., None, :, 1])
-    d[..., np.arange(n), np.arange(n)] = np.inf
-    nn = d.min(axis=-1).mean(axis=-1)
+    nn = nearest(poses[..., :2], n).mean(axis=-1)
     out: np.ndarray = nn / (0.5 * np.sqrt(area / n))
     return out
 

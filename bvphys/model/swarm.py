@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.params import positive
+from bvphys.model.sensors import sensor_positions
 from bvphys.model.stimulus import MAX_FIELD
 
 FloatArray = NDArray[np.float64]
@@ -119,15 +120,24 @@ def light_readings(swarm: Swarm, poses: FloatArray, delta: float) -> FloatArray:
     if swarm.light is None or swarm.size == 1:
         return np.zeros((b, 2))
     n, m = swarm.size, swarm.worlds(b)
-    half = 0.5 * delta
-    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    sx = np.stack([poses[:, 0] - half * s, poses[:, 0] + half * s], axis=1)  # (B, 2)
-    sy = np.stack([poses[:, 1] + half * c, poses[:, 1] - half * c], axis=1)
+    xl, yl, xr, yr = sensor_positions(poses[:, 0], poses[:, 1], poses[:, 2], delta)
+    sx = np.stack([xl, xr], axis=1)  # (B, 2): left, right
+    sy = np.stack([yl, yr], axis=1)
     dx = sx.reshape(m, n, 2, 1) - poses[:, 0].reshape(m, 1, 1, n)  # (M, N, 2, N)
     dy = sy.reshape(m, n, 2, 1) - poses[:, 1].reshape(m, 1, 1, n)
     lit = swarm.light.g0 / (1.0 + swarm.light.eta * (dx * dx + dy * dy))
     own = np.eye(n, dtype=bool)[None, :, None, :]
     out: FloatArray = np.where(own, 0.0, lit).sum(axis=3).reshape(b, 2)
+    return out
+
+
+def nearest(xy: FloatArray, n: int) -> FloatArray:
+    """``(..., M, N)`` each vehicle's distance to the nearest other vehicle of its world,
+    for centres ``xy (..., M N, 2)`` of worlds of ``n`` (length units; inf alone)."""
+    p = xy.reshape(*xy.shape[:-2], -1, n, 2)
+    d = np.hypot(p[..., :, None, 0] - p[..., None, :, 0], p[..., :, None, 1] - p[..., None, :, 1])
+    d[..., np.arange(n), np.arange(n)] = np.inf
+    out: FloatArray = d.min(axis=-1)
     return out
 
 
@@ -152,4 +162,5 @@ __all__ = [
     "VehicleLight",
     "crowd_start",
     "light_readings",
+    "nearest",
 ]

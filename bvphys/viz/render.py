@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.model.obstacles import Box, Circle, Polygon, Segment, bounds, distance
 from bvphys.model.params import SUCCESS_THRESHOLD
+from bvphys.model.swarm import nearest
 from bvphys.model.world import World
 
 FloatArray = NDArray[np.float64]
@@ -209,10 +210,7 @@ class Renderer:
             hit |= gap <= r + 5e-3
         sw = self.world.swarm
         if sw is not None and sw.collide and sw.size > 1 and len(xy) % sw.size == 0:
-            p = xy.reshape(-1, sw.size, 2)
-            d = np.hypot(p[:, :, None, 0] - p[:, None, :, 0], p[:, :, None, 1] - p[:, None, :, 1])
-            d[:, np.arange(sw.size), np.arange(sw.size)] = np.inf
-            hit |= (d.min(axis=2) <= 2 * r + 1e-2).reshape(-1)
+            hit |= (nearest(xy, sw.size) <= 2 * r + 1e-2).reshape(-1)
         return hit
 
     def _draw_obstacles(self) -> None:
