@@ -39,13 +39,14 @@ class PhysicsBody:
         of pymunk's step `bvphys.sim.freebodies.FreeBodies`."""
         sp = self.spec
         w = sp.world
-        needs = bool(w.obstacles) or colliding(w)
+        collide = colliding(w)
+        needs = bool(w.obstacles) or collide
         top = top_speed(w, sp.controller, sp.sigma, sp.h) if needs else 0.0
         if not needs and sp.engine != "numpy" and HAVE_NUMBA:
             from bvphys.sim.freebodies import FreeBodies  # pymunk's step, compiled
 
             return FreeBodies(w, top, sp.h, poses0)
-        if colliding(w):
+        if collide:
             return Crowd(w, top, sp.h, poses0, sp.horizon, sp.engine != "numpy")
         lanes = Lanes(sp.noise_index, sp.lane_extent)
         return Space(w, top, sp.h, poses0, sp.horizon, sp.engine != "numpy", lanes)

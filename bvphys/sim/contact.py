@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.obstacles import Box, Circle, Obstacle, Polygon, Segment, bounds
+from bvphys.model.params import PhysicsParams
 from bvphys.model.protocol import has, require
 from bvphys.model.world import World
 
@@ -38,6 +39,12 @@ SKIN = 1.0
 CROWD_BIAS = 0.3
 #: Shape-filter group shared by all chassis: shapes of one group never collide.
 VEHICLE_GROUP = 1
+
+
+def servo_gains(p: PhysicsParams, dt: float) -> tuple[float, float]:
+    """``(k, k_lat)``: the drive servo's and the lateral friction's gains (force per
+    speed) at sub-step ``dt``, each its fraction of the dead-beat gain ``m / (2 dt)``."""
+    return p.servo_gain * p.mass / (2 * dt), p.lateral_gain * p.mass / (2 * dt)
 
 
 def check_apart(poses: FloatArray, radius: float) -> None:

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from bvphys.kernels.bodies import free_substeps
 from bvphys.model.world import World
+from bvphys.sim.contact import servo_gains
 
 FloatArray = NDArray[np.float64]
 
@@ -41,8 +42,7 @@ class FreeBodies:
         self.substeps = p.substeps
         self.dt = h / self.substeps
         self.half_d = 0.5 * world.vehicle.wheelbase
-        self.k = p.servo_gain * p.mass / (2 * self.dt)
-        self.k_lat = p.lateral_gain * p.mass / (2 * self.dt)
+        self.k, self.k_lat = servo_gains(p, self.dt)
         self.m_inv = 1.0 / p.mass
         self.i_inv = 1.0 / (p.mass * self.half_d**2)
         self.max_drive, self.friction_limit = p.max_drive_force, p.friction_limit

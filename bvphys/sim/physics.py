@@ -65,6 +65,7 @@ from bvphys.sim.contact import (
     colliding,
     lane_offsets,
     obstacle_shapes,
+    servo_gains,
 )
 
 FloatArray = NDArray[np.float64]
@@ -149,8 +150,7 @@ class Space:
         self.skin = SKIN * top * self.dt if collide else 0.0
         self.m = p.mass
         self.half_d = 0.5 * world.vehicle.wheelbase
-        self.k = p.servo_gain * p.mass / (2 * self.dt)
-        self.k_lat = p.lateral_gain * p.mass / (2 * self.dt)
+        self.k, self.k_lat = servo_gains(p, self.dt)
         bad = start_inside_obstacle(world.obstacles, poses0, p.radius)
         if bad is not None:
             raise BvphysError(
@@ -168,7 +168,8 @@ class Space:
         space.iterations = ITERATIONS
         shaped = bool(world.obstacles) or collide
         self._shaped = shaped
-        lanes_on = bool(world.obstacles) and not collide  # one world needs none
+        #: each vehicle in a lane of its own (obstacles; one colliding world needs none)
+        self.lanes_on = lanes_on = bool(world.obstacles) and not collide
         self.offsets = (
             lane_offsets(world, self._lanes, top, poses0, horizon) if lanes_on else np.zeros((b, 2))
         )
@@ -239,7 +240,7 @@ class Space:
 
     def check_horizon(self, t: float) -> None:
         """Refuse driving past the time the lanes were laid out for (with obstacles)."""
-        if self.world.obstacles and not self.collide and t > self.horizon * (1 + 1e-9):
+        if self.lanes_on and t > self.horizon * (1 + 1e-9):
             raise BvphysError(
                 f"this physics run's collision lanes were laid out for {self.horizon:g} time "
                 f"units; continuing to {t:g} could let a vehicle reach another lane's "
