@@ -19,47 +19,47 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from bvphys.kernels.scalar import HAVE_NUMBA
+from numba import njit
 
-if HAVE_NUMBA:
-    from numba import njit
+from bvphys.kernels.scalar import servo_forces
 
-    from bvphys.kernels.scalar import servo_forces
 
-    @njit(cache=True)
-    def free_substeps(
-        st: Any,
-        v_cmd: Any,
-        half_d: float,
-        k: float,
-        k_lat: float,
-        max_drive: float,
-        friction_limit: float,
-        m_inv: float,
-        i_inv: float,
-        dt: float,
-        substeps: int,
-    ) -> None:
-        """Advance the state ``st (B, 6)`` = x, y, theta, vx, vy, omega in place by
-        ``substeps`` sub-steps of ``dt`` with commanded wheel speeds ``v_cmd (B, 2)``."""
-        damping = 1.0
-        gx = 0.0
-        bias = 0.0
-        for b in range(st.shape[0]):
-            x, y, th = st[b, 0], st[b, 1], st[b, 2]
-            vx, vy, om = st[b, 3], st[b, 4], st[b, 5]
-            for _ in range(substeps):
-                c = math.cos(th)
-                s = math.sin(th)
-                fx, fy, tq = servo_forces(
-                    c, s, vx, vy, om, v_cmd[b, 0], v_cmd[b, 1], half_d, k, k_lat, max_drive,
-                    friction_limit,
-                )  # fmt: skip
-                x = x + (vx + bias) * dt
-                y = y + (vy + bias) * dt
-                th = th + (om + bias) * dt
-                vx = vx * damping + (gx + fx * m_inv) * dt
-                vy = vy * damping + (gx + fy * m_inv) * dt
-                om = om * damping + tq * i_inv * dt
-            st[b, 0], st[b, 1], st[b, 2] = x, y, th
-            st[b, 3], st[b, 4], st[b, 5] = vx, vy, om
+def free_substeps(
+    st: Any,
+    v_cmd: Any,
+    half_d: float,
+    k: float,
+    k_lat: float,
+    max_drive: float,
+    friction_limit: float,
+    m_inv: float,
+    i_inv: float,
+    dt: float,
+    substeps: int,
+) -> None:
+    """Advance the state ``st (B, 6)`` = x, y, theta, vx, vy, omega in place by
+    ``substeps`` sub-steps of ``dt`` with commanded wheel speeds ``v_cmd (B, 2)``."""
+    damping = 1.0
+    gx = 0.0
+    bias = 0.0
+    for b in range(st.shape[0]):
+        x, y, th = st[b, 0], st[b, 1], st[b, 2]
+        vx, vy, om = st[b, 3], st[b, 4], st[b, 5]
+        for _ in range(substeps):
+            c = math.cos(th)
+            s = math.sin(th)
+            fx, fy, tq = servo_forces(
+                c, s, vx, vy, om, v_cmd[b, 0], v_cmd[b, 1], half_d, k, k_lat, max_drive,
+                friction_limit,
+            )  # fmt: skip
+            x = x + (vx + bias) * dt
+            y = y + (vy + bias) * dt
+            th = th + (om + bias) * dt
+            vx = vx * damping + (gx + fx * m_inv) * dt
+            vy = vy * damping + (gx + fy * m_inv) * dt
+            om = om * damping + tq * i_inv * dt
+        st[b, 0], st[b, 1], st[b, 2] = x, y, th
+        st[b, 3], st[b, 4], st[b, 5] = vx, vy, om
+
+
+free_substeps = njit(cache=True)(free_substeps)

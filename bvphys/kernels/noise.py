@@ -32,7 +32,6 @@ _ULP53 = 2.0**-53
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(inline="always", **FLAGS)
 def philox(c0: Any, c1: Any, c2: Any, c3: Any, k0: Any, k1: Any) -> tuple[Any, Any, Any, Any]:
     """Philox4x32-10 of the counter ``(c0, c1, c2, c3)`` under the key ``(k0, k1)``
     (uint64 holding 32-bit words); the four output words, uint64 below 2^32."""
@@ -51,7 +50,9 @@ def philox(c0: Any, c1: Any, c2: Any, c3: Any, k0: Any, k1: Any) -> tuple[Any, A
     return c0, c1, c2, c3
 
 
-@njit(inline="always", **FLAGS)
+philox = njit(inline="always", **FLAGS)(philox)
+
+
 def box_muller(w0: Any, w1: Any, w2: Any, w3: Any) -> tuple[float, float]:
     """Two standard normals from four words: uniforms ``((w0 w1) >> 11 + 1) 2^-53`` and
     ``((w2 w3) >> 11 + 1) 2^-53`` in (0, 1], then Box-Muller (cos first)."""
@@ -62,7 +63,9 @@ def box_muller(w0: Any, w1: Any, w2: Any, w3: Any) -> tuple[float, float]:
     return rad * cs, rad * sn
 
 
-@njit(inline="always", **FLAGS)
+box_muller = njit(inline="always", **FLAGS)(box_muller)
+
+
 def step_pair(t: Any, col: Any, k0: Any, k1: Any) -> tuple[float, float]:
     """The (left, right) normals of vehicle column ``col`` at step ``t`` (uint64) under the
     key ``(k0, k1)``."""
@@ -70,7 +73,9 @@ def step_pair(t: Any, col: Any, k0: Any, k1: Any) -> tuple[float, float]:
     return box_muller(w0, w1, w2, w3)
 
 
-@njit(**FLAGS)
+step_pair = njit(inline="always", **FLAGS)(step_pair)
+
+
 def step_normals(key: Any, columns: Any, step0: int, steps: int) -> Any:
     """``(steps, B, 2)`` the step noise of ``columns (B,)`` from ``step0`` under ``key
     (2,)``: the compiled twin of `bvphys.model.philox.step_normals` (tests,
@@ -88,7 +93,9 @@ def step_normals(key: Any, columns: Any, step0: int, steps: int) -> Any:
     return out
 
 
-@njit(**FLAGS)
+step_normals = njit(**FLAGS)(step_normals)
+
+
 def lane_normals(keys: Any, steps: Any) -> Any:
     """``(B, 2)`` the step noise of B lanes that each have a run of their own: lane i
     draws column 0 at step ``steps[i]`` under key ``keys[i] (2,)`` (an environment's
@@ -104,7 +111,9 @@ def lane_normals(keys: Any, steps: Any) -> Any:
     return out
 
 
-@njit(cache=True)
+lane_normals = njit(**FLAGS)(lane_normals)
+
+
 def philox_words(counters: Any, keys: Any) -> Any:
     """``(n, 4)`` uint32 words of Philox4x32-10 for ``counters (n, 4)`` and ``keys (n,
     2)`` (uint32): the compiled twin of `bvphys.model.philox.philox4x32`, for the
@@ -124,3 +133,6 @@ def philox_words(counters: Any, keys: Any) -> Any:
         for j in range(4):
             out[i, j] = np.uint32(w[j])
     return out
+
+
+philox_words = njit(cache=True)(philox_words)

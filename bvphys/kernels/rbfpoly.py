@@ -92,11 +92,13 @@ def rbf_poly(controller: Any) -> tuple[int, FloatArray, FloatArray] | None:
     return RBF, scal, coef
 
 
-@njit(inline="always", **FLAGS)
 def _rbf_prep(sc: Any, s: float) -> tuple[float, float, float]:
     """``(z, p(u), E)`` of a reading ``s`` (u clamped)."""
     u = min(max((s - sc[0]) * sc[1] - sc[3], sc[4]), sc[5])
     return u + sc[3], vexp(-0.5 * u * u - sc[3] * u), vexp(sc[2] * u)
+
+
+_rbf_prep = njit(inline="always", **FLAGS)(_rbf_prep)
 
 
 def horner_terms(coef: FloatArray) -> int:
@@ -105,7 +107,6 @@ def horner_terms(coef: FloatArray) -> int:
     return SHORT if not np.any(coef[SHORT:]) else NMAX
 
 
-@njit(inline="always", **FLAGS)
 def _derivs(sc: Any, z: float, p: float, e: float, p0: float, d1: float, d2: float) -> Any:
     """``(F, F', F'')`` from ``z, p(u), E`` and Horner's ``P_0, P_0', P_0''/2`` at E."""
     p1 = e * d1
@@ -117,7 +118,9 @@ def _derivs(sc: Any, z: float, p: float, e: float, p0: float, d1: float, d2: flo
     return p * p0, f1, f2
 
 
-@njit(inline="always", **FLAGS)
+_derivs = njit(inline="always", **FLAGS)(_derivs)
+
+
 def poly_F012(
     rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, n: int, s: float
 ) -> tuple[float, float, float]:
@@ -135,7 +138,9 @@ def poly_F012(
     return _derivs(sc, z, p, e, p0, d1, d2)
 
 
-@njit(inline="always", **FLAGS)
+poly_F012 = njit(inline="always", **FLAGS)(poly_F012)
+
+
 def poly_F2(
     rbf: bool, sc: Any, ca: Any, base: Any, stride: Any, n: int, sl: float, sr: float
 ) -> tuple[float, float]:
@@ -154,7 +159,9 @@ def poly_F2(
     return pl * a, pr * b
 
 
-@njit(inline="always", **FLAGS)
+poly_F2 = njit(inline="always", **FLAGS)(poly_F2)
+
+
 def poly_F2_012(
     rbf: bool,
     sc: Any,
@@ -190,7 +197,9 @@ def poly_F2_012(
     return pl * a, pr * b, f0, f1, f2
 
 
-@njit(**FLAGS)
+poly_F2_012 = njit(inline="always", **FLAGS)(poly_F2_012)
+
+
 def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
     """``(n, 3)``: F, F', F'' of the polynomial form (column 0 of ``cf``) at ``s (n,)``."""
     out = np.empty((s.shape[0], 3))
@@ -201,3 +210,6 @@ def rbf_values(sc: Any, cf: Any, s: Any) -> Any:
         out[i, 1] = f1
         out[i, 2] = f2
     return out
+
+
+rbf_values = njit(**FLAGS)(rbf_values)

@@ -62,7 +62,6 @@ COEF = 19
 ROWS = COEF + NMAX
 
 
-@njit(inline="always", **FLAGS)
 def _step(
     i: Any,
     sde: bool,
@@ -185,7 +184,9 @@ def _step(
     st[LOST * CHUNK + i] = 1.0 if off else st[LOST * CHUNK + i]
 
 
-@njit(inline="always", **FLAGS)
+_step = njit(inline="always", **FLAGS)(_step)
+
+
 def _steps(
     m: int,
     sde: bool,
@@ -228,7 +229,9 @@ def _steps(
             _step(i, sde, rbf, st, cf, _U0, _U1, src, sc, par, terminate, moving_only, n)
 
 
-@njit(inline="always", **FLAGS)
+_steps = njit(inline="always", **FLAGS)(_steps)
+
+
 def _load(
     st: Any,
     ix: Any,
@@ -270,7 +273,9 @@ def _load(
     ix[k] = b
 
 
-@njit(inline="always", **FLAGS)
+_load = njit(inline="always", **FLAGS)(_load)
+
+
 def _store(
     st: Any,
     ix: Any,
@@ -295,7 +300,9 @@ def _store(
     lost[b] = st[LOST * CHUNK + k] != 0.0
 
 
-@njit(inline="always", **FLAGS)
+_store = njit(inline="always", **FLAGS)(_store)
+
+
 def _draw(st: Any, m: int, t: Any, k0: Any, k1: Any) -> None:
     """The step-``t`` noise of slots ``0 .. m-1`` into rows EL, ER, each slot drawing
     its column (row COL): every access affine in the slot, so the loop vectorises (a
@@ -307,7 +314,9 @@ def _draw(st: Any, m: int, t: Any, k0: Any, k1: Any) -> None:
         st[ER * CHUNK + i] = er
 
 
-@njit(inline="always", **FLAGS)
+_draw = njit(inline="always", **FLAGS)(_draw)
+
+
 def _chunk(
     sde: bool,
     st: Any,
@@ -396,6 +405,9 @@ def _chunk(
         _store(st, ix, k, poses, alive, lost, returns, filt, filtered)
 
 
+_chunk = njit(inline="always", **FLAGS)(_chunk)
+
+
 # The chunk for each backend, and the serial and parallel block functions over each:
 # the same loop over chunks, compiled apart (numba caches one function per set of
 # flags), so a run compiles only its backend's loops. Measured from a cold cache
@@ -403,21 +415,24 @@ def _chunk(
 # 85 s, the kinematic one alone about 60 s, the sde one on its first use about 90 s;
 # finer variants (each Horner length apart) cost more in all, each compiling the
 # shared parts again.
-@njit(**NO_NRT)
 def _chunk_kinematic(
     st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, draws: Any, rec: Any
 ) -> None:
     _chunk(False, st, ix, b0, b1, cfg, cf0, state, draws, rec)
 
 
-@njit(**NO_NRT)
+_chunk_kinematic = njit(**NO_NRT)(_chunk_kinematic)
+
+
 def _chunk_sde(
     st: Any, ix: Any, b0: int, b1: int, cfg: Any, cf0: Any, state: Any, draws: Any, rec: Any
 ) -> None:
     _chunk(True, st, ix, b0, b1, cfg, cf0, state, draws, rec)
 
 
-@njit(nogil=True, **FLAGS)
+_chunk_sde = njit(**NO_NRT)(_chunk_sde)
+
+
 def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """All vehicles through a block of steps, chunk by chunk, on the calling thread
     (the kinematic backend; `block_serial_sde` the other).
@@ -444,7 +459,9 @@ def block_serial(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         _chunk_kinematic(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, draws, rec)
 
 
-@njit(nogil=True, parallel=True, **FLAGS)
+block_serial = njit(nogil=True, **FLAGS)(block_serial)
+
+
 def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """`block_serial` with the chunks shared among numba's threads (vehicles are
     independent and their noise counter-based, so the numbers do not depend on the
@@ -458,12 +475,14 @@ def block_parallel(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         _chunk_kinematic(st, ix, b0, b1, cfg, cf0, state, draws, rec)
 
 
+block_parallel = njit(nogil=True, parallel=True, **FLAGS)(block_parallel)
+
+
 # The sde pair repeats the kinematic pair's few lines with the other chunk. A shared
 # inline body choosing the chunk by a constant flag does compile only the one chunk, but
 # took longer to compile from a cold cache (108 s against 79 s for the kinematic
 # kernels, one measurement each on 2026-12-20, the second beside other work), so the
 # plain repetition stays until a cleaner measurement says otherwise.
-@njit(nogil=True, **FLAGS)
 def block_serial_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """`block_serial` for the sde backend (`_chunk_sde`)."""
     n = state[0].shape[0]
@@ -474,7 +493,9 @@ def block_serial_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         _chunk_sde(st, ix, b0, min(b0 + CHUNK, n), cfg, cf0, state, draws, rec)
 
 
-@njit(nogil=True, parallel=True, **FLAGS)
+block_serial_sde = njit(nogil=True, **FLAGS)(block_serial_sde)
+
+
 def block_parallel_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
     """`block_parallel` for the sde backend (`_chunk_sde`)."""
     n = state[0].shape[0]
@@ -484,6 +505,9 @@ def block_parallel_sde(cfg: Any, state: Any, draws: Any, rec: Any) -> None:
         ix = np.empty(CHUNK, dtype=np.int64)
         b0, b1 = k * CHUNK, min(k * CHUNK + CHUNK, n)
         _chunk_sde(st, ix, b0, b1, cfg, cf0, state, draws, rec)
+
+
+block_parallel_sde = njit(nogil=True, parallel=True, **FLAGS)(block_parallel_sde)
 
 
 #: (threaded, sde) -> the block function of that variant.

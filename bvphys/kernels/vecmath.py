@@ -32,10 +32,11 @@ only floating-point contraction (FMA), never reassociation: ``fastmath={"contrac
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any
 
 from llvmlite import ir
-from numba import njit, types
+from numba import config, njit, types
 from numba.extending import intrinsic
 
 #: Compiler flags for every kernel built on these functions: FMA contraction only, and
@@ -77,7 +78,10 @@ C2, C4, C6, C8, C10, C12, C14, C16 = (
 )
 
 
-def _f64_bits_typer(typingctx: Any, x: Any) -> Any:
+# The two typers run inside numba's compiler only (the mutation run's Python source uses
+# the twins below instead), so they are not mutated: a wrong bitcast would break every
+# compiled kernel test.
+def _f64_bits_typer(typingctx: Any, x: Any) -> Any:  # pragma: no mutate block
     """The IEEE bit pattern of a float64 as an int64 (an LLVM bitcast, no conversion)."""
     sig = types.int64(types.float64)
 
@@ -87,7 +91,7 @@ def _f64_bits_typer(typingctx: Any, x: Any) -> Any:
     return sig, codegen
 
 
-def _bits_f64_typer(typingctx: Any, x: Any) -> Any:
+def _bits_f64_typer(typingctx: Any, x: Any) -> Any:  # pragma: no mutate block
     """The float64 whose IEEE bit pattern is the int64 ``x``."""
     sig = types.float64(types.int64)
 
@@ -100,8 +104,21 @@ def _bits_f64_typer(typingctx: Any, x: Any) -> Any:
 _f64_bits: Any = intrinsic(_f64_bits_typer)
 _bits_f64: Any = intrinsic(_bits_f64_typer)
 
+# Under NUMBA_DISABLE_JIT the kernels run as Python (the mutation run, .ci/mutation): an
+# intrinsic cannot, so the two bitcasts get Python twins there.
+if config.DISABLE_JIT:  # type: ignore[attr-defined]
+    _MASK64 = (1 << 64) - 1
 
-@njit(**FLAGS)
+    def _f64_bits(x: float) -> int:
+        """Python twin of the bitcast: the int64 whose bits are the float64 ``x``."""
+        return int(struct.unpack("<q", struct.pack("<d", float(x)))[0])
+
+    def _bits_f64(b: int) -> float:
+        """Python twin of the bitcast: ``b`` wrapped to 64 bits, as a float64 (numba's
+        int64 arithmetic wraps; Python's integers do not)."""
+        return float(struct.unpack("<d", struct.pack("<Q", int(b) & _MASK64))[0])
+
+
 def vexp(x: float) -> float:
     """``e^x``, about 1 ulp, for ``x`` clamped to ``[-708, 709]``."""
     x = min(max(x, _EXP_MIN), _EXP_MAX)
@@ -126,7 +143,9 @@ def vexp(x: float) -> float:
     return p * _bits_f64((_f64_bits(t) + 1023) << 52)
 
 
-@njit(**FLAGS)
+vexp = njit(**FLAGS)(vexp)
+
+
 def vsincos(x: float) -> tuple[float, float]:
     """``(sin x, cos x)``, about 1-2 ulp for ``|x| < 1.6e6``."""
     t = x * _2_OVER_PI + _SHIFT
@@ -161,7 +180,9 @@ def vsincos(x: float) -> tuple[float, float]:
     return s_out, c_out
 
 
-@njit(**FLAGS)
+vsincos = njit(**FLAGS)(vsincos)
+
+
 def vlog(x: float) -> float:
     """``ln x``, about 1 ulp, for positive normal ``x`` (module docstring)."""
     bits = _f64_bits(x)
@@ -187,24 +208,33 @@ def vlog(x: float) -> float:
     return fe * _LN2_HI + (2.0 * f + (2.0 * f * s * p + fe * _LN2_LO))
 
 
-@njit(**FLAGS)
+vlog = njit(**FLAGS)(vlog)
+
+
 def vlog_array(x: Any, out: Any) -> None:
     """``out[i] = vlog(x[i])`` for 1-D arrays (tests, benchmarks)."""
     for i in range(x.shape[0]):
         out[i] = vlog(x[i])
 
 
-@njit(**FLAGS)
+vlog_array = njit(**FLAGS)(vlog_array)
+
+
 def vexp_array(x: Any, out: Any) -> None:
     """``out[i] = vexp(x[i])`` for 1-D arrays (tests, benchmarks)."""
     for i in range(x.shape[0]):
         out[i] = vexp(x[i])
 
 
-@njit(**FLAGS)
+vexp_array = njit(**FLAGS)(vexp_array)
+
+
 def vsincos_array(x: Any, s_out: Any, c_out: Any) -> None:
     """``s_out[i], c_out[i] = vsincos(x[i])`` for 1-D arrays (tests, benchmarks)."""
     for i in range(x.shape[0]):
         s, c = vsincos(x[i])
         s_out[i] = s
         c_out[i] = c
+
+
+vsincos_array = njit(**FLAGS)(vsincos_array)

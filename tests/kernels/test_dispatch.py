@@ -12,6 +12,7 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
+import numba
 import numpy as np
 import pytest
 
@@ -139,6 +140,7 @@ def test_the_type_check_can_fail() -> None:
     assert _typeof(SIGMAS["strided"]) != _typeof(CANONICAL)
 
 
+@pytest.mark.skipif(bool(numba.config.DISABLE_JIT), reason="NUMBA_DISABLE_JIT: nothing is compiled")
 def test_a_run_compiles_the_simd_kernel_for_one_type_only() -> None:
     """After runs with a scalar and a read-only per-vehicle sigma, every signature the
     serial SIMD kernel holds in this process has the writable, contiguous sigma."""
