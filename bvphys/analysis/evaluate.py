@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from bvphys.analysis.stats import wilson_interval
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import SUCCESS_THRESHOLD, steps_for
 from bvphys.model.protocol import Controller
 from bvphys.model.seeding import RNGLike, as_generator
@@ -323,7 +324,7 @@ def evaluate_times(
     at 8 s and at 20 s of the same vehicles)."""
     if trajectories < 1:
         raise BvphysError(f"trajectories must be >= 1, got {trajectories}")
-    sig = np.atleast_1d(np.asarray(sigmas, dtype=float))
+    sig = np.atleast_1d(as_float64(sigmas))
     if sig.ndim != 1 or sig.size == 0:
         raise BvphysError("give at least one sigma")
     if np.any(sig < 0) or not np.all(np.isfinite(sig)):
@@ -331,7 +332,7 @@ def evaluate_times(
     if len(start) != 3:
         raise BvphysError(f"the start pose must be X,Y,THETA, got {list(start)}")
     b = trajectories * sig.size
-    poses0 = np.tile(np.asarray(start, dtype=float), (b, 1))
+    poses0 = np.tile(as_float64(start), (b, 1))
     got = arrivals(
         world,
         controller,

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from bvphys.analysis.moments import solve_moment_ode
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import steps_for
 from bvphys.model.protocol import ConnectionFunction
 from bvphys.model.sensors import sensor_positions
@@ -126,7 +127,7 @@ def filtered_moments(
         raise BvphysError("need h > 0, t_f > 0 and tau > h (a filter that filters)")
     n = steps_for(t_f, h)
     times = np.arange(n + 1, dtype=np.float64) * h
-    p0 = np.asarray(pose0, dtype=float).reshape(3)
+    p0 = as_float64(pose0).reshape(3)
     xl, yl, xr, yr = sensor_positions(p0[0], p0[1], p0[2], world.vehicle.delta)
     s0 = np.array([world.stimulus.value(xl, yl), world.stimulus.value(xr, yr)], dtype=float)
     m0 = np.concatenate([p0, s0])

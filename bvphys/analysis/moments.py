@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import steps_for
 from bvphys.model.protocol import ConnectionFunction
 from bvphys.model.sde import vehicle_coefficients
@@ -48,7 +49,7 @@ class Moments(NamedTuple):
 
 def drift_jacobian(world: World, controller: ConnectionFunction, pose: FloatArray) -> FloatArray:
     """``J = df/d(x, y, theta)`` of the drift of eq. (5) at ``pose (3,)``; returns ``(3, 3)``."""
-    x, y, th = (np.asarray(v, dtype=float) for v in pose)
+    x, y, th = (as_float64(v) for v in pose)
     stim = world.stimulus
     delta, d = world.vehicle.delta, world.vehicle.wheelbase
     c, s = np.cos(th), np.sin(th)
@@ -156,8 +157,8 @@ def moments(
         raise BvphysError("h and t_f must be > 0")
     n = steps_for(t_f, h)
     times = np.arange(n + 1, dtype=np.float64) * h
-    m0 = np.asarray(pose0, dtype=float).reshape(3)
-    P0 = np.zeros((3, 3)) if cov0 is None else np.asarray(cov0, dtype=float)
+    m0 = as_float64(pose0).reshape(3)
+    P0 = np.zeros((3, 3)) if cov0 is None else as_float64(cov0)
     if method == "discrete":
         mean = np.empty((n + 1, 3))
         cov = np.empty((n + 1, 3, 3))

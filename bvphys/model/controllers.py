@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.filters import Filtered, FilterState, SensorFilter, filter_update
+from bvphys.model.floats import as_float64
 from bvphys.model.jsonform import (
     check_keys,
     filter_from_json,
@@ -64,7 +65,7 @@ def rbf_terms(s: FloatArray, centres: FloatArray, width: float, order: int) -> F
     """The terms of eq. (6) and its derivatives before the weights, shape ``s.shape + (N,)``:
     order 0 ``phi_i(s) = exp(-(s - c_i)^2 / (2 w^2))``, order 1 ``phi_i' = -phi_i (s - c_i)
     / w^2``, order 2 ``phi_i'' = phi_i ((s - c_i)^2 / w^4 - 1 / w^2)``."""
-    d = np.asarray(s, dtype=float)[..., None] - centres
+    d = as_float64(s)[..., None] - centres
     if order == 0:
         z = d / width
         return np.exp(-0.5 * z * z)
@@ -181,15 +182,15 @@ class LinearController(Connection):
 
     def F(self, s: FloatArray) -> FloatArray:
         """Wheel speed command before clipping."""
-        return self.a * (self.s0 - s)
+        return self.a * (self.s0 - as_float64(s))
 
     def dF(self, s: FloatArray) -> FloatArray:
         """``F'(s) = -a``."""
-        return np.full_like(np.asarray(s, dtype=float), -self.a)
+        return np.full_like(as_float64(s), -self.a)
 
     def d2F(self, s: FloatArray) -> FloatArray:
         """``F''(s) = 0``."""
-        return np.zeros_like(np.asarray(s, dtype=float))
+        return np.zeros_like(as_float64(s))
 
     def speed(self, s: FloatArray) -> FloatArray:
         """``max(F(s), 0)``: the wheel never turns backwards."""
@@ -266,8 +267,8 @@ class RBFController(Connection):
     def __post_init__(self) -> None:
         check_wiring(self.wiring)
         check_top(self.v_max)
-        c = np.asarray(self.centres, dtype=float)
-        w = np.asarray(self.weights, dtype=float)
+        c = as_float64(self.centres)
+        w = as_float64(self.weights)
         if c.ndim != 1 or c.size == 0:
             raise BvphysError("RBF centres must be a non-empty list of numbers")
         if w.shape != c.shape:
@@ -312,7 +313,7 @@ class RBFController(Connection):
 
     def with_weights(self, weights: FloatArray) -> RBFController:
         """Same centres, width, filter, wiring and body, new weights ``(N,)``."""
-        w = tuple(np.asarray(weights, float))
+        w = tuple(as_float64(weights))
         return RBFController(
             self.centres, self.width, w, filter=self.filter, wiring=self.wiring, v_max=self.v_max
         )
@@ -419,7 +420,7 @@ class RBFBatch(Connection):
         """``(B,)`` each vehicle's time constant (seconds), or None."""
         if self.taus is None:
             return None
-        return np.broadcast_to(np.asarray(self.taus, dtype=np.float64), (b,))
+        return np.broadcast_to(as_float64(self.taus), (b,))
 
     @property
     def filter_start(self) -> str:

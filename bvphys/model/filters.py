@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import NoiseParams
 from bvphys.model.protocol import Start
 from bvphys.model.sensors import add_noise
@@ -87,7 +88,7 @@ def filter_of(tau: float | None, start: str = "settled") -> SensorFilter | None:
 def filter_gains(taus: FloatArray, h: float) -> FloatArray:
     """``K = min(h / tau, 1)`` per vehicle for time constants ``taus (B,)`` (seconds) and
     the step ``h``; ``(B,)``, dimensionless."""
-    taus = np.asarray(taus, dtype=np.float64)
+    taus = as_float64(taus)
     if taus.ndim != 1 or not np.all(np.isfinite(taus)) or np.any(taus <= 0):
         raise BvphysError("filter time constants must be a (B,) array of numbers > 0")
     return np.minimum(h / taus, 1.0)
@@ -105,7 +106,7 @@ def settled_memory(
     stationary noise (standard deviation ``sigma g(S) sqrt(K / ((2 - K) h))``) drawn with
     the standard normals ``eps (B, 2)``; ``sigma, gains (B,)``."""
     scales = np.sqrt(gains / (2.0 - gains))
-    return add_noise(s_true, np.asarray(sigma, dtype=np.float64) * scales, noise, eps, h)
+    return add_noise(s_true, as_float64(sigma) * scales, noise, eps, h)
 
 
 def raw_memory(b: int) -> FloatArray:

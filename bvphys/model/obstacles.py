@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import MAX_LENGTH, positive
 
 Point = tuple[float, float]
@@ -110,7 +111,7 @@ class Polygon:
     points: tuple[Point, ...]
 
     def __post_init__(self) -> None:
-        pts = np.asarray(self.points, dtype=float)
+        pts = as_float64(self.points)
         if not np.all(np.isfinite(pts)):
             raise BvphysError("polygon points must be finite numbers")
         if pts.ndim != 2 or pts.shape[0] < 3:
@@ -149,7 +150,7 @@ def _segment_distance(xy: FloatArray, a: Point, b: Point) -> FloatArray:
 def distance(ob: Obstacle, xy: FloatArray) -> FloatArray:
     """``(n,)`` signed distance (length units) from points ``xy (n, 2)`` to the obstacle's
     surface: positive outside, negative inside (segments count their radius)."""
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    xy = as_float64(xy).reshape(-1, 2)
     if isinstance(ob, Segment):
         return _segment_distance(xy, ob.a, ob.b) - ob.radius
     if isinstance(ob, Circle):
@@ -175,7 +176,7 @@ def start_inside_obstacle(
     overlaps an obstacle, or None. Pure geometry: loading a scenario needs no pymunk."""
     if not obstacles:
         return None
-    xy = np.asarray(poses0, dtype=float)[:, :2]
+    xy = as_float64(poses0)[:, :2]
     clash = np.zeros(xy.shape[0], dtype=bool)
     for ob in obstacles:
         clash |= distance(ob, xy) < radius

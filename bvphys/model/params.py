@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 
 #: Largest noise intensity (and noise-form coefficient) accepted: stimulus sqrt(time).
 #: Beyond it every reading is noise and the arithmetic overflows.
@@ -158,7 +159,7 @@ class NoiseParams:
 
     def dshape(self, s: NDArray[np.float64]) -> NDArray[np.float64]:
         """``g'(s)``; same shape as ``s``."""
-        return np.full_like(np.asarray(s, dtype=float), self.coefficients[1])
+        return np.full_like(as_float64(s), self.coefficients[1])
 
 
 #: Table II: success when the true stimulus is at least this (within ~0.9 of the source).

@@ -54,6 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import NoiseParams
 
 FloatArray = NDArray[np.float64]
@@ -172,7 +173,7 @@ def start_state(controller: Any, start: Start) -> Any:
 def checked_wheels(wheels: Any, b: int, who: Any) -> FloatArray:
     """The wheel commands an ``act`` returned as a float64 ``(B, 2)`` array, or a one-line
     refusal naming the controller (a user's class may return anything)."""
-    w = np.asarray(wheels, dtype=np.float64)
+    w = as_float64(wheels)
     if w.shape != (b, 2):
         raise BvphysError(
             f"the {label(who)} controller's act returned wheels of shape {w.shape}; "

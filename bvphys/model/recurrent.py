@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.controllers import check_top
+from bvphys.model.floats import as_float64
 from bvphys.model.jsonform import check_keys, number, numbers, optional_number
 from bvphys.model.params import VehicleParams
 
@@ -141,9 +142,7 @@ class RecurrentController:
         if not (self.delta > 0 and self.wheelbase > 0 and self.v_top > 0):
             raise BvphysError("delta, wheelbase and v_top must be > 0")
         check_top(self.v_max)
-        object.__setattr__(
-            self, "_w", _split(np.asarray(self.weights, float), self.hidden, self.odd)
-        )
+        object.__setattr__(self, "_w", _split(as_float64(self.weights), self.hidden, self.odd))
 
     @staticmethod
     def start(hidden: int = 4, odd: int = 2) -> FloatArray:
@@ -172,7 +171,7 @@ class RecurrentController:
     ) -> tuple[FloatArray, RecurrentState]:
         """Wheel commands ``(B, 2)`` from the readings ``(B, 2)`` and the new memory."""
         w = self._w  # type: ignore[attr-defined]
-        s = np.asarray(readings, dtype=float)
+        s = as_float64(readings)
         m = 0.5 * (s[:, 0] + s[:, 1])
         g = (s[:, 0] - s[:, 1]) / self.delta
         x = np.stack([np.tanh(0.5 * (m - 2.0)), np.tanh(0.25 * g) ** 2], axis=1)
@@ -192,7 +191,7 @@ class RecurrentController:
     @property
     def theta(self) -> FloatArray:
         """The learnt parameters ``(P,)`` (capability ``parameters``)."""
-        return np.asarray(self.weights, float)
+        return as_float64(self.weights)
 
     @property
     def bounds(self) -> FloatArray:
@@ -205,7 +204,7 @@ class RecurrentController:
         return RecurrentController(
             self.hidden,
             self.odd,
-            tuple(float(v) for v in np.asarray(theta, float)),
+            tuple(float(v) for v in as_float64(theta)),
             self.delta,
             self.wheelbase,
             self.v_top,

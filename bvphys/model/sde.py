@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.protocol import ConnectionFunction, wiring
 from bvphys.model.stimulus import Stimulus
@@ -50,14 +51,15 @@ def vehicle_coefficients(
             "eqs. (3)-(5) describe ipsilateral wiring (vehicle 3a); simulate a contralateral "
             "vehicle with the kinematic or physics backend"
         )
+    poses = as_float64(poses)
     x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
     c, s = np.cos(th), np.sin(th)
     S = stimulus.value(x, y)
     gx, gy = stimulus.grad(x, y)
     gp = -s * gx + c * gy
     F, F1, F2 = controller.F(S), controller.dF(S), controller.d2F(S)
-    sig = np.asarray(sigma, dtype=float) * noise.shape(S)
-    dsig = np.asarray(sigma, dtype=float) * noise.dshape(S)
+    sig = as_float64(sigma) * noise.shape(S)
+    dsig = as_float64(sigma) * noise.dshape(S)
     delta, d = vehicle.delta, vehicle.wheelbase
     D1 = 0.25 * delta**2 * F2 * sig * gp * gp + F1 * sig
     D2 = 0.5 * delta * gp * (F1 * dsig + F2 * sig)

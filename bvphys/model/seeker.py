@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
 from bvphys.model.drive import unicycle_step
+from bvphys.model.floats import as_float64
 from bvphys.model.jsonform import check_keys, number, numbers
 from bvphys.model.params import MAX_LENGTH, NoiseParams, positive
 from bvphys.model.protocol import Start
@@ -123,7 +124,7 @@ class BayesSeeker:
             isinstance(self.grid, int) and 2 <= self.grid <= MAX_GRID
         ):
             raise BvphysError(f"bayes grid must be an integer in 2..{MAX_GRID}, got {self.grid!r}")
-        a = np.asarray(self.A, dtype=float)
+        a = as_float64(self.A)
         if a.shape != (2, 2) or not np.allclose(a, a.T) or np.any(np.linalg.eigvalsh(a) <= 0):
             raise BvphysError("bayes A must be a symmetric positive definite 2x2 matrix")
         object.__setattr__(self, "A", ((a[0, 0], a[0, 1]), (a[1, 0], a[1, 1])))

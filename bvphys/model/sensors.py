@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from bvphys.model.floats import as_float64
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.stimulus import Stimulus
 
@@ -28,6 +29,7 @@ def sensor_positions(
     x: FloatArray, y: FloatArray, theta: FloatArray, delta: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """``(x_l, y_l, x_r, y_r)`` of the two sensors; each the shape of ``x`` (length units)."""
+    x, y, theta = as_float64(x), as_float64(y), as_float64(theta)
     half = 0.5 * delta
     c = np.cos(theta)
     s = np.sin(theta)
@@ -56,7 +58,7 @@ def add_noise(
         eps: standard normals ``(B, 2)``.
         h: time step.
     """
-    sig = np.asarray(sigma, dtype=float)
+    sig = as_float64(sigma)
     if sig.ndim == 1:
         sig = sig[:, None]
     return s_true + (sig / np.sqrt(h)) * noise.shape(s_true) * eps

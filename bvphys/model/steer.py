@@ -53,6 +53,7 @@ from bvphys.model.filters import (
     filter_gains,
     filter_update,
 )
+from bvphys.model.floats import as_float64
 from bvphys.model.jsonform import (
     check_keys,
     filter_from_json,
@@ -255,7 +256,7 @@ class SteerController(_Steer):
     def __post_init__(self) -> None:
         check_top(self.v_max)
         base = RBFController(self.centres, self.width, self.v_weights)  # checks the basis
-        k = np.asarray(self.k_weights, dtype=float)
+        k = as_float64(self.k_weights)
         if k.shape != (base.n,) or not np.all(np.abs(k) <= MAX_PARAMETER):
             raise BvphysError(
                 f"steer k_weights must be {base.n} finite numbers (one per centre), got {k.size}"

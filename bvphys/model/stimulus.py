@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import MAX_LENGTH
 
 #: Largest size of a field parameter (g0, eta, the entries of A): beyond it S and its
@@ -36,7 +37,7 @@ PAPER_ETA = 0.25
 
 
 def _as_tuple2(v: Any, name: str) -> tuple[float, float]:
-    arr = np.asarray(v, dtype=float)
+    arr = as_float64(v)
     if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.abs(arr).max() > MAX_LENGTH:
         raise BvphysError(
             f"{name} must be a pair [x, y] of finite numbers of at most {MAX_LENGTH:g} in "
@@ -63,7 +64,7 @@ class Source:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "centre", _as_tuple2(self.centre, "source centre"))
-        a = np.asarray(self.A, dtype=float)
+        a = as_float64(self.A)
         if a.shape != (2, 2):
             raise BvphysError(f"stimulus matrix A must be 2x2, got shape {a.shape}")
         if not np.all(np.isfinite(a)) or np.abs(a).max() > MAX_FIELD:
@@ -126,6 +127,7 @@ class Stimulus:
     # -- field ----------------------------------------------------------------------
     def value(self, x: FloatArray, y: FloatArray) -> FloatArray:
         """S at points ``(x, y)``; any equal shapes."""
+        x, y = as_float64(x), as_float64(y)
         out: FloatArray | None = None
         for src in self.sources:
             dx = x - src.centre[0]
@@ -138,6 +140,7 @@ class Stimulus:
 
     def grad(self, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``(dS/dx, dS/dy)`` at ``(x, y)``: ``-2 g0 eta A r / (1 + eta q)^2`` per source."""
+        x, y = as_float64(x), as_float64(y)
         gx: Any = 0.0
         gy: Any = 0.0
         for src in self.sources:
@@ -156,6 +159,7 @@ class Stimulus:
 
         Per source: ``H = -2 g0 eta A / u^2 + 8 g0 eta^2 (A r)(A r)^T / u^3``, ``u = 1 + eta q``.
         """
+        x, y = as_float64(x), as_float64(y)
         hxx: Any = 0.0
         hxy: Any = 0.0
         hyy: Any = 0.0
@@ -174,7 +178,7 @@ class Stimulus:
 
     def __call__(self, points: FloatArray) -> FloatArray:
         """S at ``points`` of shape ``(..., 2)``."""
-        p = np.asarray(points, dtype=float)
+        p = as_float64(points)
         return self.value(p[..., 0], p[..., 1])
 
     def params_array(self) -> FloatArray:

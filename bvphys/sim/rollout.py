@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 
 from bvphys import kernels
 from bvphys.errors import BvphysError
+from bvphys.model.floats import as_float64
 from bvphys.model.params import MAX_SIGMA, NoiseParams, steps_for
 from bvphys.model.philox import run_key
 from bvphys.model.protocol import Controller, has
@@ -138,7 +139,7 @@ class Rollout:
 
 
 def _sigma_array(sigma: FloatArray | float | None, noise: NoiseParams, b: int) -> FloatArray:
-    sig = np.broadcast_to(np.asarray(noise.sigma if sigma is None else sigma, float), (b,))
+    sig = np.broadcast_to(as_float64(noise.sigma if sigma is None else sigma), (b,))
     if np.any(~np.isfinite(sig)) or np.any(sig < 0) or np.any(sig > MAX_SIGMA):
         bad = sig[~(np.isfinite(sig) & (sig >= 0) & (sig <= MAX_SIGMA))][0]
         raise BvphysError(
