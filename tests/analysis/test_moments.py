@@ -194,3 +194,56 @@ def test_a_failed_integration_says_so():
     the error names the moment equations and the solver's own reason."""
     with pytest.raises(RuntimeError, match="moment equations failed: Required step size"):
         solve_moment_ode(lambda t, z: z**2, np.ones(1), np.ones((1, 1)), np.array([0.5, 2.0]))
+
+
+def _discrete_errors(ctrl, p0, t_f, hs, sigma=0.1):
+    """Largest error of the discrete recursion's mean and covariance against the ODE
+    (RK45 at tight tolerances, its own error below 1e-8 here) at ``t_f``, per step h."""
+    _, m_ode, P_ode = moments(W, ctrl, p0, sigma, t_f, min(hs), method="ode")
+    errs = []
+    for h in hs:
+        _, m, P = moments(W, ctrl, p0, sigma, t_f, h)
+        errs.append(
+            (
+                np.abs(m[-1] - m_ode[-1]).max(),
+                np.abs(P[-1] - P_ode[-1]).max() / np.abs(P_ode[-1]).max(),
+            )
+        )
+    return np.array(errs)
+
+
+ORDER_HS = (0.04, 0.02, 0.01)
+
+
+@pytest.mark.parametrize("ctrl", [LinearController(), RBFController.fit_line()])
+def test_the_discrete_recursion_converges_at_first_order(ctrl):
+    """The discrete recursion is Euler's scheme for the moment ODE: its error is C h +
+    O(h^2), so halving h halves it. Measured order ``log2(e(h) / e(h/2))`` over h = 0.04,
+    0.02, 0.01 (2 s from an off-axis start, sigma 0.1) must lie in [0.8, 1.2] for the mean
+    and the covariance: the O(h^2) remainder shifts the estimate by about ``(C2 / C1) h``,
+    so the band admits a remainder ratio ``C2 / C1`` up to 5 at h = 0.04 (the measured
+    estimates, 1.02-1.05, halve their distance to 1 with h as they should), while a
+    recursion that is not consistent with the ODE (a wrong coefficient, a missing
+    transpose) has an error that does not shrink with h (order near 0, the planted twin).
+    Deterministic."""
+    e = _discrete_errors(ctrl, np.array([-2.8, 0.6, 0.3]), 2.0, ORDER_HS)
+    orders = np.log2(e[:-1] / e[1:])
+    assert np.all((orders > 0.8) & (orders < 1.2)), orders
+
+
+def test_the_order_check_catches_an_inconsistent_recursion(monkeypatch):
+    """Planted twin: the discrete recursion with 2% too much diffusion (the ODE keeps the
+    right one, computed first) has a covariance error that stays as h shrinks."""
+    import importlib
+
+    mom = importlib.import_module("bvphys.analysis.moments")
+    p0 = np.array([-2.8, 0.6, 0.3])
+    _, _, P_ode = moments(W, LinearController(), p0, 0.1, 2.0, min(ORDER_HS), method="ode")
+    real = mom._fG
+    monkeypatch.setattr(mom, "_fG", lambda *a: (real(*a)[0], real(*a)[1] * np.sqrt(1.02)))
+    errs = []
+    for h in ORDER_HS:
+        _, _, P = moments(W, LinearController(), p0, 0.1, 2.0, h)
+        errs.append(np.abs(P[-1] - P_ode[-1]).max() / np.abs(P_ode[-1]).max())
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert not np.all((orders > 0.8) & (orders < 1.2)), orders
