@@ -33,6 +33,10 @@ Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 ea
   (``tests/regression/test_heading_spread.py``: 40000 vehicles, Z SE plus 1% for the
   O(delta^2) terms; it resolves a 4% change): it sees 1/d^2, h and sigma^2.
 
+* ``heading_printed``: the same one-step heading variance against eq. (5) written out
+  from the paper's printed equations (F = 4 - s, constant noise: ``2 h sigma^2 / d^2``,
+  exact for a linear F after one step; Z SE only, resolving 2.8%): a reference that
+  never calls the code's coefficients; it sees 1/d^2, h and sigma^2.
 * ``eq4_terms``: the code's eq. (4)-(5) coefficients for a curved F and affine noise
   against finite differences (``tests/model/test_sde_terms.py``, rtol 1e-5: it resolves
   1e-4 relative); it sees the shared coefficients only.
@@ -50,10 +54,19 @@ Checks (each fails at Z = 4 standard errors: two-sided false alarm about 6e-5 ea
   stay inside 50 trials' sampling error (about 7 points a row), and a flipped D2 is zero
   for the naive line the paper's tables use.
 
-The expected table of catches is pinned (:data:`PINNED`): each planted error is caught
-by the checks named for it and passes the others, so a check that stops catching what
-it caught (or starts failing the shipped model) fails the suite. The wheelbase, the
-step, sigma and a flipped D2 are each caught by at least two checks.
+The whole table is computed twice, with the simulator under test on ``engine="numpy"``
+and on the default engine (the compiled kernels); on the kernels the swapped sensors are
+planted as a negative separation (the kernels read it from the world) and D2's sign stays
+in the numpy references that take it (the kernels' own D2 terms are planted in
+``tests/kernels/test_planted_kernels.py``).
+
+The expected table of catches is pinned (:data:`PINNED`), the same on both engines:
+each planted error is caught by the checks named for it and passes the others, so a
+check that stops catching what it caught (or starts failing the shipped model) fails
+the suite. The wheelbase, the
+step, sigma and a flipped D2 are each caught by at least two checks, one of them with a
+reference independent of the code's SDE coefficients (``heading_printed``,
+``eq4_terms``).
 """
 
 from __future__ import annotations
@@ -111,10 +124,27 @@ class Model:
     """The simulator under test: a world, a sigma factor, a step, sensors swapped, or
     (``d2_flipped``) the shared SDE coefficients with D2's sign flipped."""
 
-    def __init__(self, world=None, sigma_factor=1.0, h=H, swapped=False, d2_flipped=False):
+    def __init__(
+        self, world=None, sigma_factor=1.0, h=H, swapped=False, d2_flipped=False, engine="numpy"
+    ):
         self.world = world or World()
         self.sigma_factor, self.h, self.swapped = sigma_factor, h, swapped
-        self.d2_flipped = d2_flipped
+        self.d2_flipped, self.engine = d2_flipped, engine
+
+    def on(self, engine: str) -> Model:
+        """The same plant run on another engine."""
+        return Model(self.world, self.sigma_factor, self.h, self.swapped, self.d2_flipped, engine)
+
+    def world_for(self, world: World) -> World:
+        """``world`` as the simulator under test runs it: on the compiled engine the
+        swapped sensors are a negative separation (the kernels read the sensors' offsets
+        from the world, not from ``sensor_positions``; ``x -+ (delta / 2) e_p`` with
+        -delta puts each sensor where the other was), set past the validation."""
+        if not self.swapped or self.engine == "numpy":
+            return world
+        vehicle = replace(world.vehicle)
+        object.__setattr__(vehicle, "delta", -vehicle.delta)
+        return replace(world, vehicle=vehicle)
 
     def plant(self, mp) -> None:
         """Swap the left and right sensor positions, or flip D2 where eq. (5)'s
@@ -124,7 +154,7 @@ class Model:
 
             for name in _SDE_USERS:
                 mp.setattr(importlib.import_module(name), "vehicle_coefficients", _d2_flipped)
-        if not self.swapped:
+        if not self.swapped or self.engine != "numpy":
             return
         real = sensors.sensor_positions
 
@@ -135,7 +165,7 @@ class Model:
         mp.setattr(sensors, "sensor_positions", swapped)
 
     def run(self, p0, t, sigma, seed, backend="kinematic", record=False, world=None, mp=None):
-        w = world or self.world
+        w = self.world_for(world or self.world)
         if mp is not None:
             self.plant(mp)
         try:
@@ -149,7 +179,7 @@ class Model:
                 sigma=sigma * self.sigma_factor,
                 backend=backend,
                 record=record,
-                engine="numpy",
+                engine=self.engine,
             )
         finally:
             if mp is not None:
@@ -196,7 +226,7 @@ def _naive_table(m: Model, mp, scenario: str, n: int, seed: int):
     m.plant(mp)
     try:
         rows = evaluate(
-            m.world,
+            m.world_for(m.world),
             LinearController(),
             [s * m.sigma_factor for s in sc.experiment.sigmas],
             start=tuple(sc.experiment.start),
@@ -204,7 +234,7 @@ def _naive_table(m: Model, mp, scenario: str, n: int, seed: int):
             duration=8.0,
             h=m.h,
             rng=np.random.default_rng(seed),
-            engine="numpy",
+            engine=m.engine,
         )
     finally:
         mp.undo()
@@ -250,6 +280,31 @@ def heading_var(m: Model, mp) -> bool:
     return var_agrees(measured, predicted_var(World(), H))
 
 
+#: The paper's naive line F(s) = 4 - s (Sec. III), so F' = -1 and F'' = 0, with its
+#: constant noise sigma(s) = sigma; MODEL.md's wheelbase d = 0.045. Written out here, not
+#: read from the code.
+PAPER_F_SLOPE, MODEL_WHEELBASE = -1.0, 0.045
+
+
+def heading_var_printed(m: Model, mp) -> bool:
+    """One step of the simulator under test against eq. (5)'s heading variance written
+    out from the paper's printed equations, not from the code's coefficients: eq. (4) with
+    F' = -1, F'' = 0 and sigma' = 0 gives D1 = -sigma, D2 = 0, so D+ = D- = -sigma and eq.
+    (5)'s heading row gives ``Var(theta_h) = h (D+^2 + D-^2) / d^2 = 2 h sigma^2 / d^2``.
+    For a linear F and constant noise this is exact after one step from a common start
+    (the heading's change is linear in the two readings' noise, the clip off: F ~ 1.6
+    here), so the allowance is Z standard errors of a variance, ``Var sqrt(2 / (N - 1))``
+    (0.7%; it resolves a 2.8% change: sigma 5% off moves it 10%, the wheelbase 20% off
+    31%, a doubled step 100%)."""
+    from tests.regression.test_heading_spread import POSE, SIGMA
+    from tests.regression.test_heading_spread import N as N_HEAD
+
+    roll = m.run(np.tile(POSE, (N_HEAD, 1)), m.h, SIGMA, 8, mp=mp)
+    measured = float(np.var(roll.final_poses[:, 2], ddof=1))
+    printed = 2.0 * H * (PAPER_F_SLOPE * SIGMA) ** 2 / MODEL_WHEELBASE**2
+    return abs(measured - printed) <= Z * printed * np.sqrt(2.0 / (N_HEAD - 1))
+
+
 def eq4_terms(m: Model, mp) -> bool:
     """Eq. (4)-(5)'s coefficients as the code computes them (a curved F, affine noise)
     against finite differences of F, S and sigma(s) (``tests/model/test_sde_terms.py``:
@@ -275,7 +330,7 @@ def cov_forward_turn(m: Model, mp) -> bool:
     m.plant(mp)
     try:
         roll = simulate(
-            replace(m.world, noise=hs.AFFINE),
+            m.world_for(replace(m.world, noise=hs.AFFINE)),
             hs.RIPPLED,
             np.tile(hs.CURVED_POSE, (hs.N, 1)),
             m.h,
@@ -283,7 +338,7 @@ def cov_forward_turn(m: Model, mp) -> bool:
             np.random.default_rng(9),
             sigma=hs.SIGMA_CURVED * m.sigma_factor,
             record=False,
-            engine="numpy",
+            engine=m.engine,
         )
         shipped = World(noise=hs.AFFINE)
         dp, dm = hs._d_pm(shipped, hs.RIPPLED)
@@ -304,6 +359,7 @@ CHECKS: dict[str, Callable[[Model, pytest.MonkeyPatch], bool]] = {
     "moments": moment_check,
     "naive_vs_paper": naive_vs_paper,
     "heading_var": heading_var,
+    "heading_printed": heading_var_printed,
     "table2_chi2": table2_chi2,
     "eq4_terms": eq4_terms,
     "cov_fwd_turn": cov_forward_turn,
@@ -323,8 +379,8 @@ PLANTED = {
 #: check must pass it). Measured 2026-12-16 and kept: a change is a change of a check.
 PINNED: dict[str, set[str]] = {
     "shipped model": set(),
-    "wheelbase +20%": {"moments", "heading_var", "cov_fwd_turn"},
-    "sigma +5%": {"paired_sde", "clip_gap", "moments", "heading_var"},
+    "wheelbase +20%": {"moments", "heading_var", "heading_printed", "cov_fwd_turn"},
+    "sigma +5%": {"paired_sde", "clip_gap", "moments", "heading_var", "heading_printed"},
     "delta +20%": {"paired_sde", "clip_gap", "moments", "naive_vs_paper", "cov_fwd_turn"},
     "clipping removed": {"clip_gap"},
     "sensors swapped": {
@@ -335,17 +391,21 @@ PINNED: dict[str, set[str]] = {
         "table2_chi2",
         "cov_fwd_turn",
     },
-    "h doubled": {"moments", "heading_var", "cov_fwd_turn"},
+    "h doubled": {"moments", "heading_var", "heading_printed", "cov_fwd_turn"},
     "D2 flipped": {"eq4_terms", "cov_fwd_turn"},
 }
 
 
-@pytest.fixture(scope="module")
-def catches():
+@pytest.fixture(scope="module", params=["numpy", "auto"])
+def catches(request):
+    """The table of catches with the simulator under test on ``engine`` (numpy, and the
+    default, which runs the compiled kernels)."""
+    engine = request.param
     mp = pytest.MonkeyPatch()
-    table = {"shipped model": {c: fn(Model(), mp) for c, fn in CHECKS.items()}}
+    table = {"shipped model": {c: fn(Model(engine=engine), mp) for c, fn in CHECKS.items()}}
     for name, model in PLANTED.items():
-        table[name] = {c: fn(model, mp) for c, fn in CHECKS.items()}
+        table[name] = {c: fn(model.on(engine), mp) for c, fn in CHECKS.items()}
+    print(f"\nengine={engine}")
     width = max(map(len, table)) + 2
     print("\n" + "planted error".ljust(width) + "  ".join(c.rjust(14) for c in CHECKS))
     for name, row in table.items():
@@ -371,6 +431,17 @@ def test_the_catch_table_is_the_pinned_one(catches):
 @pytest.mark.parametrize("planted", ["wheelbase +20%", "h doubled", "sigma +5%", "D2 flipped"])
 def test_the_named_plants_are_caught_by_two_checks(catches, planted):
     assert sum(not ok for ok in catches[planted].values()) >= 2
+
+
+#: The checks whose reference never calls the code's SDE coefficients
+#: (`bvphys.model.sde.vehicle_coefficients`): eq. (5) written out from the paper, and
+#: finite differences of F, S and sigma(s).
+INDEPENDENT = {"heading_printed", "eq4_terms"}
+
+
+@pytest.mark.parametrize("planted", ["wheelbase +20%", "h doubled", "sigma +5%", "D2 flipped"])
+def test_the_named_plants_are_caught_by_an_independent_reference(catches, planted):
+    assert any(not catches[planted][c] for c in INDEPENDENT), catches[planted]
 
 
 def test_every_check_catches_something(catches):
