@@ -1,0 +1,48 @@
+"""The swarm's small helpers against hand-computed numbers (`bvphys.model.swarm`):
+nearest-neighbour distances, the crowd's ring of starts about any centre, the light's
+bounds. Deterministic."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bvphys.errors import BvphysError
+from bvphys.model.stimulus import MAX_FIELD
+from bvphys.model.swarm import VehicleLight, crowd_start, nearest
+
+
+def test_nearest_is_each_vehicles_distance_to_its_nearest_world_mate():
+    # two worlds of three; world 0 on a 3-4-5 triangle, world 1 on a line
+    xy = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 4.0], [0.0, 0.0], [1.0, 0.0], [3.0, 0.0]])
+    got = nearest(xy, 3)
+    np.testing.assert_array_equal(got, [[3.0, 3.0, 4.0], [1.0, 1.0, 2.0]])
+    # a leading axis (times) is kept: (T, M N, 2) -> (T, M, N)
+    both = nearest(np.stack([xy, 2.0 * xy]), 3)
+    assert both.shape == (2, 2, 3)
+    np.testing.assert_array_equal(both[1], 2.0 * got)
+    # a vehicle alone in its world has no neighbour
+    assert np.all(np.isinf(nearest(np.array([[0.0, 0.0], [5.0, 5.0]]), 1)))
+
+
+def test_the_crowd_ring_turns_the_first_pose_about_the_centre():
+    first = (-2.8, 1.2, 0.3)
+    got = crowd_start(4, first, centre=(1.0, -2.0))
+    # quarter turns of (-3.8, 3.2) about (1, -2): (-3.8, 3.2), (-3.2, -3.8), (3.8, -3.2),
+    # (3.2, 3.8); headings 0.3 + k pi / 2, wrapped to (-pi, pi]
+    want_xy = np.array([[-2.8, 1.2], [-2.2, -5.8], [4.8, -5.2], [4.2, 1.8]])
+    np.testing.assert_allclose(got[:, :2], want_xy, atol=1e-12)
+    want_th = [0.3, 0.3 + math.pi / 2, 0.3 + math.pi - 2 * math.pi, 0.3 - math.pi / 2]
+    np.testing.assert_allclose(got[:, 2], want_th, atol=1e-12)
+    np.testing.assert_array_equal(crowd_start(1, first), [first])
+    with pytest.raises(BvphysError, match=r"^a crowd needs at least one vehicle, got 0$"):
+        crowd_start(0, first)
+
+
+def test_the_light_is_bounded_by_the_fields_cap():
+    assert VehicleLight(g0=MAX_FIELD, eta=MAX_FIELD).g0 == MAX_FIELD
+    message = r"^swarm.light.eta must be at most 1e\+06, got 2000000.0$"
+    with pytest.raises(BvphysError, match=message):
+        VehicleLight(eta=2 * MAX_FIELD)

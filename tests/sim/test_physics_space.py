@@ -1,0 +1,76 @@
+"""The physics space's bookkeeping against what its docstrings state (`bvphys.sim.
+physics.Space`): placing vehicles, copying a space, the lanes' horizon, the servo's
+force bounds. Deterministic (no noise)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bvphys.errors import BvphysError
+from bvphys.model.obstacles import Circle
+from bvphys.model.params import PhysicsParams
+from bvphys.model.world import World
+from bvphys.sim.physics import Space
+
+H = 0.05
+POSES = np.array([[-2.8, 1.2, 0.3], [1.0, -0.5, -2.0], [0.5, 2.0, 1.0]])
+
+
+def lanes_space() -> Space:
+    """Three vehicles among an obstacle, so each sits in its own lane (an offset)."""
+    world = World(obstacles=(Circle(centre=(3.0, 3.0), radius=0.2),))
+    return Space(world, 2.0, H, POSES, horizon=4.0)
+
+
+def test_place_moves_vehicles_to_rest_at_their_poses_in_their_lanes():
+    sp = lanes_space()
+    assert np.any(sp.offsets != 0)  # the lanes are really apart
+    sp.drive(np.full((3, 2), 1.5))
+    new = np.array([[0.25, -0.75, 2.5], [-1.5, 0.5, -0.5]])
+    sp.place(np.array([2, 0]), new)
+    st = sp.state()
+    np.testing.assert_allclose(st[[2, 0], :3], new, atol=1e-12)
+    np.testing.assert_array_equal(st[[2, 0], 3:], 0.0)  # at rest
+    assert np.any(st[1, 3:] != 0)  # the other vehicle keeps moving
+    np.testing.assert_allclose(sp.poses(), st[:, :3], atol=0)
+
+
+def test_a_copy_shares_nothing_and_continues_alike():
+    sp = lanes_space()
+    sp.drive(np.full((3, 2), 1.0))
+    twin = sp.copy()
+    np.testing.assert_array_equal(twin.state(), sp.state())
+    np.testing.assert_array_equal(twin.contact_counts(), sp.contact_counts())
+    sp._contacts[0] += 5  # the counts are the copy's own too
+    assert twin.contact_counts()[0] == sp.contact_counts()[0] - 5
+    twin.drive(np.full((3, 2), 2.0))
+    assert not np.array_equal(twin.state(), sp.state())  # the original did not move
+    sp.drive(np.full((3, 2), 2.0))
+    np.testing.assert_allclose(twin.state(), sp.state(), atol=1e-9)
+
+
+def test_the_lanes_refuse_a_run_past_their_horizon_with_the_fix():
+    sp = lanes_space()
+    sp.check_horizon(4.0)
+    sp.check_horizon(4.0 * (1 + 5e-10))  # rounding of the time grid is no overrun
+    with pytest.raises(BvphysError) as err:
+        sp.check_horizon(4.01)
+    assert str(err.value) == (
+        "this physics run's collision lanes were laid out for 4 time units; continuing to "
+        "4.01 could let a vehicle reach another lane's obstacles: run it in one piece of "
+        "the full duration"
+    )
+    Space(World(), 2.0, H, POSES, horizon=4.0).check_horizon(100.0)  # no lanes: no limit
+
+
+def test_the_servo_and_the_friction_are_bounded_both_ways():
+    """A command far above and far below the wheels' speed saturates the drive at
+    +-max_drive; a fast sideways slip saturates the friction at +-friction_limit."""
+    phys = PhysicsParams(max_drive_force=0.7, friction_limit=0.3)
+    sp = Space(World(physics=phys), 2.0, H, POSES[:2])
+    st = np.array([[0.0, 0.0, 0.0, 0.0, 50.0, 0.0], [0.0, 0.0, 0.0, 0.0, -50.0, 0.0]])
+    f = sp._forces_numpy(st, np.array([[100.0, 100.0], [-100.0, -100.0]]))
+    # heading 0: the drive is along x (two wheels), the friction along y against the slip
+    np.testing.assert_allclose(f[:, 0], [2 * 0.7, -2 * 0.7])
+    np.testing.assert_allclose(f[:, 1], [-2 * 0.3, 2 * 0.3])
