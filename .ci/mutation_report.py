@@ -36,6 +36,7 @@ from typing import Any
 
 EQUIVALENT = Path("docs/mutation_equivalent.toml")
 KERNEL_PASS = Path(".mutation-kernels")
+CONSTANTS = Path(".mutation-constants/constants.json")
 TARGET = 0.90
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}
 PASSES = {
@@ -248,6 +249,32 @@ def main() -> int:
     for name, _, change, why in survivors:
         if why is not None:
             out(f"- `{name}`: `{change}`: {why}\n")
+    if CONSTANTS.is_file():
+        found = json.loads(CONSTANTS.read_text())
+        rows_c = found["constants"]
+        caught = sum(r["caught"] for r in rows_c)
+        out(
+            f"\n## Named constants ({caught} of {len(rows_c)} caught)\n\n"
+            "mutmut mutates code inside functions only; `.ci/mutation_constants.py` changes "
+            "each named numeric constant and class-level default of the reference pass's "
+            "modules (an integer n -> n + 1, a float x -> x + 1, a bound of 100 or more "
+            "doubled) and runs the tier on it (the unchanged tier: "
+            f"{found['clean_seconds']:.0f} s). An argued survivor is keyed "
+            "`constant:MODULE:NAME` in `docs/mutation_equivalent.toml`.\n\n"
+            "| module | constant | change | verdict |\n|---|---|---|---|\n"
+        )
+        for r in rows_c:
+            key = f"constant:{r['module']}:{r['name']}"
+            entry = argued.get(key)
+            if r["caught"]:
+                verdict = f"caught by `{r['by']}`"
+            elif entry is not None and entry.get("change") == r["change"]:
+                used.add(key)
+                verdict = f"equivalent: {entry['why']}"
+            else:
+                verdict = "**survived**"
+                ok = False
+            out(f"| `{r['module']}` | `{r['name']}` | `{r['change']}` | {verdict} |\n")
     stale = sorted(set(argued) - used)
     if stale:
         out(f"\n## Arguments that no longer match a surviving mutant ({len(stale)})\n\n")

@@ -1,0 +1,75 @@
+"""Re-check a finished pass's survivors against tests written after it ran.
+
+mutmut chooses each mutant's tests from the run's first traced test run, so a test
+written to answer a survivor is not run against it until a fresh run. This runs the
+given test files against every survivor (and every mutant with no tests) of the pass in
+the working directory, the way mutmut runs a mutant (``MUTANT_UNDER_TEST`` set, the
+tests inside ``mutants/``), and records a failing run as killed (mutmut's exit code 1)
+in the pass's ``.meta`` files; the report then counts it as any other kill. The test
+files are copied into ``mutants/tests`` first. Two mutants run at a time.
+
+    python .ci/mutation_recheck.py tests/experiments/test_claims_text.py ...
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+SURVIVED = {0, 33}  # survived, no tests
+
+
+def main() -> int:
+    tests = sys.argv[1:]
+    if not tests:
+        print("usage: mutation_recheck.py TEST_FILE ...", file=sys.stderr)
+        return 2
+    root = Path("mutants")
+    for t in tests:
+        dst = root / t
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(t, dst)
+    metas = sorted(root.rglob("*.py.meta"))
+    todo = []
+    for meta in metas:
+        data = json.loads(meta.read_text())
+        for name, code in data["exit_code_by_key"].items():
+            if code in SURVIVED:
+                todo.append((meta, name))
+
+    def run(item: tuple[Path, str]) -> tuple[Path, str, bool]:
+        meta, name = item
+        env = {**os.environ, "MUTANT_UNDER_TEST": name}
+        done = subprocess.run(
+            [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+            cwd=root,
+            env=env,
+            capture_output=True,
+            timeout=600,
+            check=False,
+        )
+        return meta, name, done.returncode == 1
+
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(run, todo))
+    killed: dict[Path, list[str]] = {}
+    for meta, name, dead in results:
+        if dead:
+            killed.setdefault(meta, []).append(name)
+    for meta, names in killed.items():
+        data = json.loads(meta.read_text())
+        for name in names:
+            data["exit_code_by_key"][name] = 1
+        meta.write_text(json.dumps(data, indent=4))
+    n = sum(len(v) for v in killed.values())
+    print(f"mutation recheck: {n} of {len(todo)} survivors killed by {len(tests)} test files")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
