@@ -1,0 +1,70 @@
+"""`arrivals` and `Rollout.at / between` against a recorded run of the same draws: the
+poses at each asked time, the least stimulus over each window, who was lost by then, the
+controller state's ``fn`` values; and the refusals with their lines. Deterministic."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bvphys.analysis.evaluate import arrivals
+from bvphys.errors import BvphysError
+from bvphys.model.controllers import LinearController
+from bvphys.model.world import World
+from bvphys.sim.rollout import simulate
+from bvphys.sim.saveat import SaveAt
+
+W, C, H = World(), LinearController(), 0.05
+P0 = np.array([[-2.8, 1.2, 0.0], [-1.0, 0.5, 3.0], [2.9, -2.9, 0.5]])
+
+
+def test_arrivals_are_the_recorded_runs_poses_windows_and_losses():
+    kw = dict(sigma=0.3, terminate=True)
+    got = arrivals(W, C, P0, [1.0, 3.0], H, 7, window=0.5, **kw)
+    full = simulate(W, C, P0, 3.0, H, 7, record=True, **kw)
+    for j, t in enumerate((1.0, 3.0)):
+        k = round(t / H)
+        np.testing.assert_array_equal(got.poses[j], full.poses[k])
+        seg = full.poses[k - 10 : k + 1]
+        np.testing.assert_array_equal(
+            got.low[j], W.stimulus.value(seg[..., 0], seg[..., 1]).min(axis=0)
+        )
+        np.testing.assert_array_equal(got.lost[j], ~full.alive[k])
+    assert got.times == (1.0, 3.0)
+    # the window is clipped at the run's start
+    early = arrivals(W, C, P0, [0.2], H, 7, window=0.5, **kw)
+    seg = full.poses[:5]
+    np.testing.assert_array_equal(
+        early.low[0], W.stimulus.value(seg[..., 0], seg[..., 1]).min(axis=0)
+    )
+
+
+def test_arrivals_keep_fn_of_the_controller_state_at_each_time():
+    calls = []
+
+    def fn(state):
+        calls.append(state)
+        return len(calls)
+
+    got = arrivals(W, C, P0, [0.5, 1.0], H, 3, fn=fn)
+    assert got.values == (1, 2)
+
+
+@pytest.mark.parametrize("times", [[], [0.0], [1.0, -1.0]])
+def test_arrivals_refuse_times_not_after_the_start(times):
+    with pytest.raises(BvphysError) as err:
+        arrivals(W, C, P0, times, H, 3)
+    assert str(err.value) == f"arrival times must be > 0, got {[float(t) for t in times]}"
+
+
+def test_a_rollout_gives_the_kept_poses_and_refuses_the_others():
+    roll = simulate(W, C, P0, 2.0, H, 3, save=SaveAt(ts=(1.0,), spans=((0.5, 1.5),)))
+    full = simulate(W, C, P0, 2.0, H, 3, record=True)
+    np.testing.assert_array_equal(roll.at(1.0), full.poses[20])
+    np.testing.assert_array_equal(roll.between(0.5, 1.5), full.poses[10:31])
+    np.testing.assert_array_equal(roll.between(1.5, 1.5), full.poses[30:31])
+    with pytest.raises(BvphysError) as err:
+        roll.at(1.75)
+    assert str(err.value) == "the run kept no poses at t = 1.75: ask for it with SaveAt"
+    with pytest.raises(BvphysError):
+        roll.at(2.5)  # beyond every kept step
