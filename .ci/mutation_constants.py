@@ -6,10 +6,13 @@ never mutated. This pass does it: for every numeric constant at the top level of
 module of the reference pass, or as a class-level default there, it changes the literal
 in a copy of the committed tree (an integer ``n -> n + 1`` as mutmut changes a number;
 a float ``x -> x + 1``, or ``x -> 2 x`` for a bound of 100 or more, where one unit is
-below any test's resolution by design), runs the reference pass's test tier on it with
-``-x`` (stopping at the first failure) and restores it. A constant is *caught* when the
+below any test's resolution by design), runs a tier on it with ``-x`` (stopping at the
+first failure) and restores it. The tier is the module's own tests by the repository's
+convention (``tests/<package>/test_<module>*.py``) and the paper-number checks that
+every model constant reaches (Table I and II against the paper, the heading's spread):
+the reference pass's whole tier takes minutes per constant. A constant is *caught* when the
 tier fails, with the first failing test named; the tier must pass on the unchanged copy
-first. Results go to ``.mutation-constants/constants.json`` for the report.
+first (per module). Results go to ``.mutation-constants/constants.json`` for the report.
 
     python .ci/mutation_constants.py            (from the repository root)
 """
@@ -64,8 +67,17 @@ def changed(literal: str) -> str:
     return repr(value * 2.0 if abs(value) >= 100 else value + 1.0)
 
 
-def tier(pyproject: dict) -> list[str]:
-    return list(pyproject["tool"]["mutmut"]["pytest_add_cli_args_test_selection"])
+def tier(module: str) -> list[str]:
+    """The tests of ``module`` by the repository's convention (``tests/<package>/
+    test_<module>*.py``), and the paper-number checks every model constant reaches
+    (Table I against the paper at 8 s, the heading's spread)."""
+    package, stem = Path(module).parent.name, Path(module).stem
+    own = sorted(str(p) for p in Path("tests", package).glob(f"test_{stem}*.py"))
+    return [
+        *own,
+        "tests/regression/test_naive_tables.py",
+        "tests/regression/test_heading_spread.py",
+    ]
 
 
 def run_tier(args: list[str], timeout: float) -> tuple[bool, str]:
@@ -86,19 +98,27 @@ def main() -> int:
     modules = list(pyproject["tool"]["mutmut"]["only_mutate"])
     if not COPY.is_dir():
         copy_tree(COPY)
-    args = tier(pyproject)
-    start = time.monotonic()
-    ok, why = run_tier(args, timeout=3600)
-    clean = time.monotonic() - start
-    if not ok:
-        print(f"mutation constants: error: the tier fails unchanged: {why}", file=sys.stderr)
-        return 2
     results = []
+    cleans = 0.0
     for module in modules:
+        found = constants(Path(module))
+        if not found:
+            continue
+        args = tier(module)
+        start = time.monotonic()
+        ok, why = run_tier(args, timeout=3600)
+        clean = time.monotonic() - start
+        cleans += clean
+        if not ok:
+            print(
+                f"mutation constants: error: {module}'s tier fails unchanged: {why}",
+                file=sys.stderr,
+            )
+            return 2
         path = COPY / module
         original = path.read_text()
         lines = original.splitlines(keepends=True)
-        for name, line, c0, c1, literal in constants(Path(module)):
+        for name, line, c0, c1, literal in found:
             new = changed(literal)
             row = lines[line - 1]
             assert row[c0:c1] == literal or ast.literal_eval(row[c0:c1]) == ast.literal_eval(
@@ -123,7 +143,7 @@ def main() -> int:
             )
             print(f"{module} {name} {literal} -> {new}: {'caught' if not survived else 'SURVIVED'}")
     (COPY / "constants.json").write_text(
-        json.dumps({"clean_seconds": round(clean, 1), "constants": results}, indent=1)
+        json.dumps({"clean_seconds": round(cleans, 1), "constants": results}, indent=1)
     )
     return 0
 

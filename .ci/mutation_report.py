@@ -258,8 +258,8 @@ def main() -> int:
             "mutmut mutates code inside functions only; `.ci/mutation_constants.py` changes "
             "each named numeric constant and class-level default of the reference pass's "
             "modules (an integer n -> n + 1, a float x -> x + 1, a bound of 100 or more "
-            "doubled) and runs the tier on it (the unchanged tier: "
-            f"{found['clean_seconds']:.0f} s). An argued survivor is keyed "
+            "doubled) and runs its module's tests and the paper-number checks on it (unchanged: "
+            f"{found['clean_seconds']:.0f} s in all). An argued survivor is keyed "
             "`constant:MODULE:NAME` in `docs/mutation_equivalent.toml`.\n\n"
             "| module | constant | change | verdict |\n|---|---|---|---|\n"
         )
