@@ -100,3 +100,14 @@ def test_the_top_speed_is_the_largest_clipped_command():
         Connection.speed(base, np.array([0.0, 10.0])),
         np.maximum(base.F(np.array([0.0, 10.0])), 0.0),
     )
+
+
+def test_new_weights_keep_the_rest_of_the_controller():
+    base = RBFController.fit_line()
+    c = RBFController(
+        base.centres, base.width, base.weights, filter=SensorFilter(0.2), wiring="contralateral",
+        v_max=2.5,
+    )  # fmt: skip
+    new = c.with_weights(2 * base.weights_array)
+    assert (new.filter, new.wiring, new.v_max) == (SensorFilter(0.2), "contralateral", 2.5)
+    np.testing.assert_array_equal(new.weights_array, 2 * base.weights_array)

@@ -102,3 +102,27 @@ def test_a_given_philox_computes_the_words():
     assert ctr.shape == (4, 4) and keys.shape == (4, 2)
     np.testing.assert_array_equal(ctr[:, 0], [0, 1, 0, 1])
     np.testing.assert_array_equal(keys, np.repeat(keys_of(SEEDS[:2]), 2, axis=0))
+
+
+def test_the_words_and_counters_are_uint32_as_documented():
+    """Words and counters are 32-bit (the module docstring); a float64 array holding the
+    same integers would give the same uniforms, and the documented dtype would be lost."""
+    from bvphys.model.philox import step_counters, step_normals
+
+    w = philox4x32(np.zeros((3, 4), dtype=np.uint32), np.array([1, 2], dtype=np.uint32))
+    assert w.dtype == np.uint32
+    assert philox4x32([[0, 0, 0, 0]], [1, 2]).dtype == np.uint32  # lists are cast
+    ctr = step_counters(np.array([0, 5]), 2**32 + 3, 2)
+    assert ctr.dtype == np.uint32
+    np.testing.assert_array_equal(ctr[1, 1], [4, 1, 5, 0])
+    got = step_normals([7, 9], np.array([5]), 2**32 + 4, 1)
+    np.testing.assert_array_equal(
+        got[0, 0], normals(philox4x32(ctr[1, 1], np.array([7, 9], dtype=np.uint32)))
+    )
+    assert uniforms(w).dtype == np.float64
+    calls = []
+    st = Streams.of_seeds(
+        [1], purposes=1, philox=lambda c, k: calls.append(c.dtype) or philox4x32(c, k)
+    )
+    st.uniforms(0, np.array([0]))
+    assert calls == [np.dtype(np.uint32)]
