@@ -8,13 +8,15 @@ in a copy of the committed tree (an integer ``n -> n + 1`` as mutmut changes a n
 a float ``x -> x + 1``, or ``x -> 2 x`` for a bound of 100 or more, where one unit is
 below any test's resolution by design), runs a tier on it with ``-x`` (stopping at the
 first failure) and restores it. The tier is the module's own tests by the repository's
-convention (``tests/<package>/test_<module>*.py``) and the paper-number checks that
-every model constant reaches (Table I and II against the paper, the heading's spread):
-the reference pass's whole tier takes minutes per constant. A constant is *caught* when the
-tier fails, with the first failing test named; the tier must pass on the unchanged copy
-first (per module). Results go to ``.mutation-constants/constants.json`` for the report.
+convention (``tests/<package>/test_<module>*.py``), the specification's stated
+defaults (``tests/model/test_spec_defaults.py``) and the heading's one-step spread
+against eq. (5): the reference pass's whole tier takes minutes per constant. A
+constant is *caught* when the tier fails, with the first failing test named; the tier
+must pass on the unchanged copy first (per module). Results go to
+``.mutation-constants/constants.json`` for the report.
 
-    python .ci/mutation_constants.py            (from the repository root)
+    python .ci/mutation_constants.py [MODULE ...]   (from the repository root; default:
+                                                    every module of the reference pass)
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from pathlib import Path
 from mutation_copy import copy_tree
 
 COPY = Path(".mutation-constants")
+#: every default the specification states, held to its number
+SPEC = "tests/model/test_spec_defaults.py"
 
 
 def constants(path: Path) -> list[tuple[str, int, int, int, str]]:
@@ -69,15 +73,12 @@ def changed(literal: str) -> str:
 
 def tier(module: str) -> list[str]:
     """The tests of ``module`` by the repository's convention (``tests/<package>/
-    test_<module>*.py``), and the paper-number checks every model constant reaches
-    (Table I against the paper at 8 s, the heading's spread)."""
+    test_<module>*.py``), the specification's defaults (`SPEC`) and the heading's
+    one-step spread against eq. (5) (it sees the vehicle's and the field's constants in
+    a second)."""
     package, stem = Path(module).parent.name, Path(module).stem
     own = sorted(str(p) for p in Path("tests", package).glob(f"test_{stem}*.py"))
-    return [
-        *own,
-        "tests/regression/test_naive_tables.py",
-        "tests/regression/test_heading_spread.py",
-    ]
+    return [*own, SPEC, "tests/regression/test_heading_spread.py"]
 
 
 def run_tier(args: list[str], timeout: float) -> tuple[bool, str]:
@@ -95,7 +96,7 @@ def run_tier(args: list[str], timeout: float) -> tuple[bool, str]:
 
 def main() -> int:
     pyproject = tomllib.loads(Path("pyproject.toml").read_text())
-    modules = list(pyproject["tool"]["mutmut"]["only_mutate"])
+    modules = sys.argv[1:] or list(pyproject["tool"]["mutmut"]["only_mutate"])
     if not COPY.is_dir():
         copy_tree(COPY)
     results = []
@@ -142,9 +143,14 @@ def main() -> int:
                 }
             )
             print(f"{module} {name} {literal} -> {new}: {'caught' if not survived else 'SURVIVED'}")
-    (COPY / "constants.json").write_text(
-        json.dumps({"clean_seconds": round(cleans, 1), "constants": results}, indent=1)
-    )
+    out = COPY / "constants.json"
+    if out.is_file() and sys.argv[1:]:
+        # a rerun of some modules replaces their rows and keeps the others'
+        old = json.loads(out.read_text())
+        kept = [r for r in old["constants"] if r["module"] not in modules]
+        results = kept + results
+        cleans += old["clean_seconds"]
+    out.write_text(json.dumps({"clean_seconds": round(cleans, 1), "constants": results}, indent=1))
     return 0
 
 

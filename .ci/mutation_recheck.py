@@ -8,7 +8,11 @@ tests inside ``mutants/``), and records a failing run as killed (mutmut's exit c
 in the pass's ``.meta`` files; the report then counts it as any other kill. The test
 files are copied into ``mutants/tests`` first. Two mutants run at a time.
 
-    python .ci/mutation_recheck.py tests/experiments/test_claims_text.py ...
+    python .ci/mutation_recheck.py [--only NAME_PREFIX] TEST_FILE ...
+
+``--only`` restricts the recheck to the mutants whose names start with the prefix (a
+module, ``bvphys.experiments.claims``): each recheck starts a pytest process, about two
+seconds, so the tests written for one module are run against that module's survivors.
 """
 
 from __future__ import annotations
@@ -25,9 +29,13 @@ SURVIVED = {0, 33}  # survived, no tests
 
 
 def main() -> int:
-    tests = sys.argv[1:]
+    args = sys.argv[1:]
+    only = ""
+    if args[:1] == ["--only"]:
+        only, args = args[1], args[2:]
+    tests = args
     if not tests:
-        print("usage: mutation_recheck.py TEST_FILE ...", file=sys.stderr)
+        print("usage: mutation_recheck.py [--only NAME_PREFIX] TEST_FILE ...", file=sys.stderr)
         return 2
     root = Path("mutants")
     for t in tests:
@@ -39,7 +47,7 @@ def main() -> int:
     for meta in metas:
         data = json.loads(meta.read_text())
         for name, code in data["exit_code_by_key"].items():
-            if code in SURVIVED:
+            if code in SURVIVED and name.startswith(only):
                 todo.append((meta, name))
 
     def run(item: tuple[Path, str]) -> tuple[Path, str, bool]:

@@ -42,6 +42,7 @@ KILLED = {"killed", "timeout", "caught by type check", "segfault"}
 PASSES = {
     "fresh": "a fresh run of every mutant",
     "resume": "a --resume pass: the mutants whose tests changed since the last run",
+    "stopped": "a fresh run stopped before every mutant ran: see the incomplete rows",
 }
 
 
@@ -215,7 +216,12 @@ def main() -> int:
     ok = True
     for pass_name, mod, total, ran, c, score, live in rows:
         sampled = ran < total
-        if sampled and live:
+        if sampled and pass_name == "reference":
+            # a reference pass stopped before the end: mutmut runs the mutants in its own
+            # order (by their tests' time), so those run are no random sample
+            shown = f"{100 * score:.1f}% of those run"
+            verdict = "**incomplete**"
+        elif sampled and live:
             lo, hi = interval(c["killed"], live)
             shown = f"{100 * score:.1f}% ({100 * lo:.0f}-{100 * hi:.0f}%)"
             met = lo >= TARGET
@@ -239,7 +245,9 @@ def main() -> int:
         f"or a stalled integrator), {all_eq} equivalent, "
         f"{all_ran - all_killed - all_eq} not killed: "
         f"{100 * all_killed / max(all_ran - all_eq, 1):.1f}%. A sampled module's verdict is "
-        "*met* when its interval lies above the target, *open* when it straddles it.\n"
+        "*met* when its interval lies above the target, *open* when it straddles it; a "
+        "reference module is *incomplete* when the pass was stopped before all its mutants "
+        "ran (then its score covers only those, in mutmut's order, not a random sample).\n"
     )
     unargued = [s for s in survivors if s[3] is None]
     out(f"\n## Not killed and not argued equivalent ({len(unargued)})\n\n")
@@ -258,8 +266,8 @@ def main() -> int:
             "mutmut mutates code inside functions only; `.ci/mutation_constants.py` changes "
             "each named numeric constant and class-level default of the reference pass's "
             "modules (an integer n -> n + 1, a float x -> x + 1, a bound of 100 or more "
-            "doubled) and runs its module's tests and the paper-number checks on it (unchanged: "
-            f"{found['clean_seconds']:.0f} s in all). An argued survivor is keyed "
+            "doubled) and runs its module's tests and the heading's one-step spread on it "
+            f"(unchanged: {found['clean_seconds']:.0f} s in all). An argued survivor is keyed "
             "`constant:MODULE:NAME` in `docs/mutation_equivalent.toml`.\n\n"
             "| module | constant | change | verdict |\n|---|---|---|---|\n"
         )

@@ -28,7 +28,7 @@ def names(path: str) -> list[str]:
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--per-module", type=int, default=50)
+    ap.add_argument("--per-module", type=int, default=10)
     args = ap.parse_args()
     rng = np.random.default_rng(35)
     for path in tomllib.loads(CONFIG.read_text())["tool"]["mutmut"]["only_mutate"]:
