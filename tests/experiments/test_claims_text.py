@@ -14,7 +14,7 @@ import copy
 import numpy as np
 
 from bvphys.experiments import claims
-from tests.experiments.test_claims import NAIVE_T1, SIGMAS, _set, _t1, _t2, supporting
+from tests.experiments.test_claims import NAIVE_T1, SIGMAS, _claim, _set, _t1, _t2, supporting
 
 T1 = "Table I: the naive controller performs well up to sigma = 0.05, then deteriorates"
 FIG2 = "Fig. 2: with noise the learnt equilibrium lies further from the source than at sigma = 0"
@@ -118,15 +118,7 @@ def test_a_claim_missing_part_of_its_data_says_which():
     for key in ("naive@20s", "rbf_best@20s"):
         part = copy.deepcopy(d)
         del part["table1"]["evaluations"][key]
-        beats = claims._beats(
-            part,
-            "table1",
-            "table1",
-            "stimulus_at_mean_final_position",
-            "rbf_best",
-            [0.07, 0.08, 0.09, 0.1],
-            "Table I",
-        )
+        beats = _claim("beats_table1", part)
         assert (beats["claim"], beats["verdict"]) == (BEATS1, "not run")
     none_mean = [{"sigma": 0.0, "mean": 3.87}, {"sigma": 0.03, "mean": None}]
     assert fig2(_set(d, ("fig2", "equilibria"), none_mean))["verdict"] == "not run"
@@ -242,15 +234,7 @@ def test_beats_reads_only_sigma_0_07_and_above():
     loss6 = _set(d, ("table1", "evaluations", "naive@8s", "table1"), _t1(worse))
 
     def beats(data):
-        return claims._beats(
-            data,
-            "table1",
-            "table1",
-            "stimulus_at_mean_final_position",
-            "rbf_best",
-            [0.07, 0.08, 0.09, 0.1],
-            "Table I",
-        )["verdict"]
+        return _claim("beats_table1", data)["verdict"]
 
     assert beats(loss6) == "supported"
     worse = list(NAIVE_T1)
