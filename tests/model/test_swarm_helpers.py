@@ -46,3 +46,33 @@ def test_the_light_is_bounded_by_the_fields_cap():
     message = r"^swarm.light.eta must be at most 1e\+06, got 2000000.0$"
     with pytest.raises(BvphysError, match=message):
         VehicleLight(eta=2 * MAX_FIELD)
+
+
+def test_a_swarm_checks_its_size_and_its_light():
+    from bvphys.model.swarm import MAX_SWARM, Swarm
+
+    assert Swarm(size=MAX_SWARM).size == MAX_SWARM
+    with pytest.raises(
+        BvphysError, match=rf"^swarm.size must be an integer in 1..{MAX_SWARM}, got 0$"
+    ):
+        Swarm(size=0)
+    with pytest.raises(BvphysError) as err:
+        Swarm(size=3, fixed_light=False)
+    assert str(err.value) == (
+        "a swarm without the fixed light needs swarm.light: otherwise the vehicles sense "
+        "nothing at all"
+    )
+
+
+def test_the_light_peak_is_every_other_vehicle_at_one_sensor():
+    from bvphys.model.swarm import Swarm
+
+    assert Swarm(size=5, light=VehicleLight(g0=1.5)).light_peak() == 6.0  # (5 - 1) 1.5
+    assert Swarm(size=5).light_peak() == 0.0
+    assert Swarm(size=1, light=VehicleLight(g0=2.0)).light_peak() == 0.0
+
+
+def test_nearest_uses_both_coordinates():
+    # neither coordinate zero: a sum in place of a difference would show
+    xy = np.array([[1.0, 2.0], [4.0, 6.0], [1.0, 3.0]])
+    np.testing.assert_allclose(nearest(xy, 3), [[1.0, np.hypot(3.0, 3.0), 1.0]])
