@@ -41,3 +41,18 @@ def test_a_scalar_kernel_batch_beyond_one_chunk_is_the_reference():
     a = simulate(world, wide_rbf(11), p0, 1.0, 0.05, 4, engine="numpy", **kw)
     f = simulate(world, wide_rbf(11), p0, 1.0, 0.05, 4, engine="compiled", **kw)
     np.testing.assert_allclose(f.state.poses, a.state.poses, atol=1e-9, rtol=0)
+
+
+def test_the_envs_compiled_lane_noise_is_the_reference_step_noise():
+    """`lane_normals` (the environments' per-lane step noise): lane i at step t_i draws
+    the reference's step noise of column 0 at step t_i under lane i's key."""
+    from bvphys.kernels.noise import lane_normals
+    from bvphys.model.philox import keys_of, step_normals
+
+    keys = keys_of([3, 8, 2**33])
+    steps = np.array([0, 7, 2**32 + 1], dtype=np.int64)
+    got = lane_normals(np.ascontiguousarray(keys), steps)
+    assert got.shape == (3, 2)
+    for i in range(3):
+        want = step_normals(keys[i], np.array([0]), int(steps[i]), 1)[0, 0]
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-14)
