@@ -34,6 +34,14 @@ from mutation_copy import copy_tree
 COPY = Path(".mutation-constants")
 #: every default the specification states, held to its number
 SPEC = "tests/model/test_spec_defaults.py"
+#: the tests of a module's constants' users where those live elsewhere (the physics
+#: defaults of params are read by the physics backend, the swarm's size by the contact
+#: tests, the rollout's block length by the rollout's tests)
+USERS = {
+    "bvphys/model/params.py": ["tests/sim/test_physics.py", "tests/sim/test_physics_space.py"],
+    "bvphys/model/swarm.py": ["tests/sim/test_swarm_contact.py"],
+    "bvphys/sim/rollout.py": ["tests/sim/test_state.py"],
+}
 
 
 def constants(path: Path) -> list[tuple[str, int, int, int, str]]:
@@ -78,7 +86,7 @@ def tier(module: str) -> list[str]:
     a second)."""
     package, stem = Path(module).parent.name, Path(module).stem
     own = sorted(str(p) for p in Path("tests", package).glob(f"test_{stem}*.py"))
-    return [*own, SPEC, "tests/regression/test_heading_spread.py"]
+    return [*own, *USERS.get(module, []), SPEC, "tests/regression/test_heading_spread.py"]
 
 
 def run_tier(args: list[str], timeout: float) -> tuple[bool, str]:
