@@ -38,6 +38,7 @@ from bvphys.envs.params import DIFF_SCALE, OBS_LIMIT
 from bvphys.envs.swarm import SwarmVectorEnv
 from bvphys.errors import BvphysError
 from bvphys.model.filters import SensorFilter, filter_update
+from bvphys.model.params import SUCCESS_THRESHOLD
 
 F32 = NDArray[np.float32]
 
@@ -137,7 +138,7 @@ class SwarmSB3VecEnv(VecEnv):
                 infos[i] = {
                     "terminal_observation": obs[i],
                     "TimeLimit.truncated": True,
-                    "is_success": bool(s[i] >= 3.3),
+                    "is_success": bool(s[i] >= SUCCESS_THRESHOLD),
                     "stimulus": float(s[i]),
                 }
             obs = self._start(self.env.reset()[0])

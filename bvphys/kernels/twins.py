@@ -28,7 +28,7 @@ from bvphys.model.world import World
 
 #: Backends whose whole step the block kernels compile.
 BLOCK_BACKENDS = ("kinematic", "sde")
-#: Controller class -> its compiled actor (None where it cannot be built, e.g. no numba).
+#: Controller class -> the factory of its compiled actor.
 ACTORS: dict[type, Callable[[Any], Any]] = {BayesSeeker: compiled_seeker}
 
 
