@@ -91,7 +91,12 @@ def test_foreign_and_edited_checkpoints_are_refused(tmp_path: Path) -> None:
     Trainer(sc, sc.training, 3, tmp_path / "c").run()
     ck = tmp_path / "c" / "checkpoint.json"
     doc = json.loads(ck.read_text())
-    doc["history"][3]["fitness"][0] += 0.125  # one candidate's fitness edited
+    # one generation's best and worst candidates swapped: CMA-ES ranks its candidates, so
+    # an edit that kept their order would replay to the same mean (a small nudge did with
+    # cmaes 0.13's draws); this one changes which candidates the mean moves to
+    fit = doc["history"][3]["fitness"]
+    lo, hi = fit.index(min(fit)), fit.index(max(fit))
+    fit[lo], fit[hi] = fit[hi], fit[lo]
     ck.write_text(json.dumps(doc))
     with pytest.raises(BvphysError, match="does not replay"):
         Trainer(sc, sc.training, 3, tmp_path / "c").load()
