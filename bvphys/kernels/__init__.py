@@ -21,10 +21,9 @@ from bvphys.kernels.runner import (
     run_block,
     supported,
 )
-from bvphys.kernels.scalar import HAVE_NUMBA, wheel_forces
+from bvphys.kernels.scalar import wheel_forces
 
 __all__ = [
-    "HAVE_NUMBA",
     "BlockState",
     "KernelPlan",
     "Noise",

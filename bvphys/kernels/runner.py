@@ -23,7 +23,6 @@ from bvphys.kernels import simd
 from bvphys.kernels.codes import form_of
 from bvphys.kernels.rbfpoly import SHORT, horner_terms, rbf_poly, simd_form
 from bvphys.kernels.scalar import (
-    HAVE_NUMBA,
     _block_parallel,
     _block_serial,
     controller_code,
@@ -89,7 +88,7 @@ def supported(controller: Any, world: World, filtered: bool | None = None) -> bo
     kernels only (one light source); elsewhere on the numpy engine. The kernels clip
     each wheel at 0 alone: a body with a top speed (or without the clip) takes the
     numpy engine."""
-    if not HAVE_NUMBA or form_of(controller) is None:
+    if form_of(controller) is None:
         return False
     veh = world.vehicle
     if not veh.clip_wheels or veh.v_max is not None:
@@ -171,7 +170,7 @@ def plan(
     ``controller`` in ``world``, noise intensities ``sigma (B,)`` and step ``h``;
     ``gains (B,)``: the sensor filter's K per vehicle (its state goes to `run_block`)."""
     code = controller_code(controller)
-    if code is None or not HAVE_NUMBA:
+    if code is None:
         raise ValueError("controller not supported by the compiled kernels")
     if gains is not None and world.stimulus.params_array().shape[0] != 1:
         raise ValueError("filtered controllers run in the SIMD kernels only (one source)")

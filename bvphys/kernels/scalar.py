@@ -29,10 +29,6 @@ from numpy.typing import NDArray
 from bvphys.kernels.codes import LINE, RBF, form_of, uniform_spacing
 from bvphys.kernels.noise import step_pair
 
-#: numba is a core dependency (the kernels below are compiled at import's first use);
-#: the name stays for callers that ask
-HAVE_NUMBA = True
-
 FloatArray = NDArray[np.float64]
 
 

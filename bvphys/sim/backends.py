@@ -78,7 +78,7 @@ class Backend(Protocol):
 def actor(spec: RunSpec) -> Any:
     """What acts in the numpy loop: the controller, or its compiled actor where the
     kernels have one (the seeker's posterior update) and the engine allows."""
-    if spec.engine == "numpy" or not _have_numba():
+    if spec.engine == "numpy":
         return spec.controller
     from bvphys.kernels.twins import actor_twin
 
@@ -125,7 +125,7 @@ def step_noise(spec: RunSpec, state: SimState, nb: int) -> FloatArray:
     numpy reference (`SimState.normals`) with ``engine = "numpy"``, else its
     compiled twin (`bvphys.kernels.noise.step_normals`, the same words, normals
     to a few ulp; ten times faster)."""
-    if spec.engine == "numpy" or not _have_numba():
+    if spec.engine == "numpy":
         return state.normals(nb, spec.noise_index)
     return draw_normals(spec.engine, state.key(), state.columns(spec.noise_index), state.steps, nb)
 
@@ -137,7 +137,7 @@ def draw_normals(
     ``step0 ..`` under ``key (2,)``: `bvphys.model.philox.step_normals` with ``engine =
     "numpy"``, else its compiled twin (what `step_noise` draws; the swarm environment
     draws it too)."""
-    if engine == "numpy" or not _have_numba():
+    if engine == "numpy":
         from bvphys.model.philox import step_normals as reference
 
         return reference(key, columns, step0, nb)
@@ -146,12 +146,6 @@ def draw_normals(
 
     out: FloatArray = step_normals(key, owned(columns, np.uint64), step0, nb)
     return out
-
-
-def _have_numba() -> bool:
-    from bvphys.kernels.scalar import HAVE_NUMBA
-
-    return HAVE_NUMBA
 
 
 def numpy_block(
@@ -220,7 +214,7 @@ class _Reference:
 
     def compiled(self, state: SimState) -> bool:
         sp = self.spec
-        if sp.engine == "numpy" or not _have_numba():
+        if sp.engine == "numpy":
             return False
         from bvphys.kernels.twins import block_twin
 

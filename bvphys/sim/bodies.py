@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.model.world import sensed_noisy
 from bvphys.sim.contact import Lanes, colliding, top_speed
 from bvphys.sim.crowd import Crowd
@@ -42,7 +41,7 @@ class PhysicsBody:
         collide = colliding(w)
         needs = bool(w.obstacles) or collide
         top = top_speed(w, sp.controller, sp.sigma, sp.h) if needs else 0.0
-        if not needs and sp.engine != "numpy" and HAVE_NUMBA:
+        if not needs and sp.engine != "numpy":
             from bvphys.sim.freebodies import FreeBodies  # pymunk's step, compiled
 
             return FreeBodies(w, top, sp.h, poses0)

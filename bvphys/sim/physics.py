@@ -51,7 +51,7 @@ import pymunk.batch as pb
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.kernels import HAVE_NUMBA, wheel_forces
+from bvphys.kernels import wheel_forces
 from bvphys.model.obstacles import start_inside_obstacle
 from bvphys.model.world import World
 from bvphys.sim.contact import (
@@ -124,7 +124,6 @@ class Space:
         kernels: bool = True,
         lanes: Lanes | None = None,
     ) -> None:
-        kernels = kernels and HAVE_NUMBA
         self._lanes = lanes or Lanes()
         p = world.physics
         self.world, self.h, self.top_speed, self.horizon = world, h, top, horizon

@@ -107,12 +107,8 @@ def ensure_compiled(
 ) -> float | None:
     """Compile the kernels of ``parts`` once for this install (`compile_all`), saying so
     in one line before and one after (``say``; None: silently); at once when the marker
-    says it is done. Returns the seconds it took, or None when nothing was to do (no
-    numba, or already compiled)."""
-    from bvphys.kernels import HAVE_NUMBA
-
-    if not HAVE_NUMBA:
-        return None
+    says it is done. Returns the seconds it took, or None when nothing was to do (already
+    compiled)."""
     done = marker(parts)
     if done.exists() and _cached() >= _recorded(done):
         return None

@@ -31,7 +31,6 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from bvphys.errors import BvphysError
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.kernels.runner import supported
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 from bvphys.model.filters import SensorFilter, has_filter
@@ -40,8 +39,6 @@ from bvphys.model.seeker import BayesSeeker
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
-
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 
 TOL = 1e-9
 FAST = settings(

@@ -20,7 +20,6 @@ import bvphys.kernels as kernels
 import bvphys.kernels.noise as knoise
 import bvphys.kernels.twins as twins
 import bvphys.sim.loop as loop
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import VehicleParams
@@ -28,8 +27,6 @@ from bvphys.model.seeker import BayesSeeker
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 from bvphys.sim.state import SimState
-
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 
 
 @pytest.fixture

@@ -4,9 +4,7 @@ polynomial form's centre limit, and a scalar-kernel batch of more than one chunk
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.kernels.codes import RBF
 from bvphys.kernels.rbfpoly import NMAX, simd_form
 from bvphys.kernels.scalar import CHUNK
@@ -14,8 +12,6 @@ from bvphys.model.controllers import RBFController
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
-
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 
 
 def wide_rbf(n: int) -> RBFController:

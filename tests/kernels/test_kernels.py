@@ -12,8 +12,6 @@ from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
-pytestmark = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
-
 
 def perturbed_rbf(seed=0, scale=0.3):
     base = RBFController.fit_line()

@@ -25,10 +25,6 @@ import sys
 
 import pytest
 
-from bvphys.kernels import HAVE_NUMBA
-
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
-
 SCRIPT = r"""
 import json, sys
 import numba

@@ -12,14 +12,11 @@ import numpy as np
 import pytest
 
 from bvphys.analysis.evaluate import TABLE2_START
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.model import tree
 from bvphys.model.params import NoiseParams, VehicleParams
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
-
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 
 
 @pytest.mark.parametrize(

@@ -3,10 +3,6 @@
 import numpy as np
 import pytest
 
-from bvphys.kernels import scalar as fast
-
-pytestmark = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
-
 
 def ulps(got, ref):
     return np.abs(got - ref) / np.spacing(np.abs(ref))

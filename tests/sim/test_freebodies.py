@@ -16,15 +16,12 @@ import numpy as np
 import pytest
 
 import bvphys
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.model.controllers import LinearController
 from bvphys.model.params import PhysicsParams
 from bvphys.model.swarm import Swarm, VehicleLight
 from bvphys.model.world import World
 from bvphys.sim import bodies, physics
 from bvphys.sim.freebodies import FreeBodies
-
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 
 WORLDS = [
     World(),

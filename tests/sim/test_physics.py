@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from bvphys.errors import BvphysError
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.model.controllers import LinearController
 from bvphys.model.obstacles import Circle, Segment
 from bvphys.model.params import PhysicsParams
@@ -131,7 +130,7 @@ def test_lanes_are_apart_by_the_horizon_and_the_engine_picks_the_forces(horizon)
     batch = make_backend("physics", spec).init(p0, np.random.default_rng(0)).space
     pitch = np.abs(np.diff(batch.offsets, axis=0)).max(axis=1)
     assert np.all(pitch >= 2 * max(4.0, batch.top_speed) * horizon)
-    assert batch._kernels is HAVE_NUMBA
+    assert batch._kernels is True
     numpy_spec = dataclasses.replace(spec, engine="numpy")
     assert (
         make_backend("physics", numpy_spec).init(p0, np.random.default_rng(0)).space._kernels

@@ -6,10 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from bvphys.kernels import HAVE_NUMBA
 from bvphys.sim import warm
-
-pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="no numba: nothing to compile")
 
 
 def test_compiled_once_then_at_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
