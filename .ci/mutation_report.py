@@ -130,6 +130,12 @@ def collect_in(directory: Path) -> dict[str, Any]:
     return result
 
 
+def timeout_multiplier() -> float:
+    """The reference pass's ``timeout_multiplier`` (pyproject.toml's ``[tool.mutmut]``)."""
+    table = tomllib.loads(Path("pyproject.toml").read_text())["tool"]["mutmut"]
+    return float(table["timeout_multiplier"])
+
+
 def interval(k: int, n: int) -> tuple[float, float]:
     """The exact (Clopper-Pearson) 95% interval of a proportion k / n."""
     from scipy.stats import binomtest
@@ -241,7 +247,8 @@ def main() -> int:
     all_eq = sum(r[4]["equivalent"] for r in rows)
     out(
         f"\nIn all: {all_ran} mutants run, {all_killed} killed ({timeouts} of them by a "
-        "timeout: the tests ran past mutmut's limit, timeout_multiplier 3: an endless loop "
+        "timeout: the tests ran past mutmut's limit, timeout_multiplier "
+        f"{timeout_multiplier()}: an endless loop "
         f"or a stalled integrator), {all_eq} equivalent, "
         f"{all_ran - all_killed - all_eq} not killed: "
         f"{100 * all_killed / max(all_ran - all_eq, 1):.1f}%. A sampled module's verdict is "
