@@ -18,11 +18,15 @@ the first step on (the planted twins in ``test_planted_kernels.py``).
 
 Deterministic: ``derandomize=True`` draws the same examples every run (no database), so
 there is no false-alarm rate to state; 200 examples per property in the default run,
-2000 under ``pytest -m slow``.
+2000 under ``pytest -m slow``. The kernel pass of ``.ci/mutation`` runs the kernels'
+source as Python (``NUMBA_DISABLE_JIT=1``), a hundred times slower: there each property
+draws a tenth of its examples (the first ones of the same derandomized sequence), so that
+a surviving kernel mutant costs seconds, not minutes.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -41,14 +45,23 @@ from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
 TOL = 1e-9
+#: a tenth of the examples when the kernels run as Python (the kernel mutation pass)
+SCALE = 10 if os.environ.get("NUMBA_DISABLE_JIT") == "1" else 1
+
+
+def examples(n: int) -> int:
+    """``n`` examples, or a tenth of them (at least 5) when the kernels run as Python."""
+    return max(n // SCALE, 5)
+
+
 FAST = settings(
-    max_examples=200,
+    max_examples=examples(200),
     derandomize=True,
     database=None,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-MANY = settings(FAST, max_examples=2000)
+MANY = settings(FAST, max_examples=examples(2000))
 
 floats = st.floats
 
@@ -254,7 +267,7 @@ def test_filtered_controllers_run_the_same_compiled_many(data: Any) -> None:
 
 
 @given(st.data())
-@settings(FAST, max_examples=60)
+@settings(FAST, max_examples=examples(60))
 def test_the_seekers_compiled_update_runs_the_same(data: Any) -> None:
     """The seeker's compiled posterior update (60 examples: each builds a posterior of
     grid^2 hypotheses per vehicle; the slow tier 600)."""
@@ -263,7 +276,7 @@ def test_the_seekers_compiled_update_runs_the_same(data: Any) -> None:
 
 @pytest.mark.slow
 @given(st.data())
-@settings(FAST, max_examples=600)
+@settings(FAST, max_examples=examples(600))
 def test_the_seekers_compiled_update_runs_the_same_many(data: Any) -> None:
     _seeker(data)
 
@@ -288,7 +301,7 @@ def _seeker(data: Any) -> None:
 
 
 @given(st.data())
-@settings(FAST, max_examples=60)
+@settings(FAST, max_examples=examples(60))
 def test_what_the_kernels_cannot_take_runs_numpy_under_auto(data: Any) -> None:
     """An RBF with unevenly spaced centres has no compiled twin: ``auto`` runs the
     numpy loop (to the compiled step noise's few ulp) and ``compiled`` refuses it."""
