@@ -142,6 +142,8 @@ def test_episode_sigmas_fixed_spread_and_range() -> None:
 
 
 def test_episode_starts_fixed_and_drawn_as_start_poses_draws_them() -> None:
+    whole = episode_starts(np.random.default_rng(7), 2, TrainParams(start_pose=(-3, 1, 0)), World())
+    assert whole.dtype == np.float64  # integers in the settings: float64 poses
     rng = np.random.default_rng(7)
     fixed = episode_starts(rng, 3, TrainParams(start_pose=(-2.8, 1.2, 0.5)), World())
     np.testing.assert_array_equal(fixed, np.tile([-2.8, 1.2, 0.5], (3, 1)))
@@ -158,12 +160,16 @@ def test_episode_starts_fixed_and_drawn_as_start_poses_draws_them() -> None:
     np.testing.assert_array_equal(got, want)
 
 
-STARTS = np.array([[-2.8, 0.0, 0.0], [-2.8, 1.2, 0.0], [-1.0, -2.0, 1.0], [2.5, 2.5, -2.4]])
-SIGMAS = np.array([0.0, 0.05, 0.1, 0.08])
+#: five episodes (a lost fraction k / 5 is never 1 - k / 5); the last starts aimed away
+STARTS = np.array(
+    [[-2.8, 0.0, 0.0], [-2.8, 1.2, 0.0], [-1.0, -2.0, 1.0], [2.5, 2.5, -2.4], [2.0, 0.0, 0.0]]
+)
+SIGMAS = np.array([0.0, 0.05, 0.1, 0.08, 0.1])
+E = len(STARTS)
 
 
 def final_stimulus(duration: float, seed: int, terminate: bool, lost: bool = False) -> np.ndarray:
-    """The true stimulus ``(4,)`` of the naive line's vehicles at ``duration`` (or, with
+    """The true stimulus ``(E,)`` of the naive line's vehicles at ``duration`` (or, with
     ``lost``, whether each was lost), by `simulate` itself (the draws of a run of that
     length from ``seed``)."""
     world = World()
@@ -176,7 +182,7 @@ def final_stimulus(duration: float, seed: int, terminate: bool, lost: bool = Fal
         np.random.default_rng(seed),
         sigma=SIGMAS,
         terminate=terminate,
-        noise_index=np.arange(4),
+        noise_index=np.arange(E),
         record=False,
     )
     if lost:
@@ -186,7 +192,8 @@ def final_stimulus(duration: float, seed: int, terminate: bool, lost: bool = Fal
 
 
 def returns_of(**settings: object) -> tuple[np.ndarray, np.ndarray]:
-    params = TrainParams(t_f=4.0, terminate=False, **settings)  # type: ignore[arg-type]
+    settings = {"terminate": False, **settings}
+    params = TrainParams(t_f=4.0, **settings)  # type: ignore[arg-type]
     return controller_returns(
         World(), LinearController(), 1, STARTS, SIGMAS, np.random.default_rng(3), params, 0.05
     )
@@ -195,13 +202,13 @@ def returns_of(**settings: object) -> tuple[np.ndarray, np.ndarray]:
 def test_the_final_and_success_rewards_are_the_stimulus_simulate_ends_at() -> None:
     s = final_stimulus(4.0, 3, terminate=False)
     got, completed = returns_of(reward="final")
-    assert got.shape == (1, 4) and completed.shape == (1,)
+    assert got.shape == (1, E) and completed.shape == (1,)
     np.testing.assert_allclose(got[0], s, rtol=0, atol=1e-12)
     # lost is flagged without terminate too (those vehicles run on): the fraction not lost
     assert completed[0] == 1.0 - final_stimulus(4.0, 3, False, lost=True).mean()
     won, _ = returns_of(reward="success", success_threshold=3.3)
     np.testing.assert_array_equal(won[0], (s >= 3.3).astype(float))
-    assert 0 < won[0].sum() < 4  # the threshold splits these vehicles
+    assert 0 < won[0].sum() < E  # the threshold splits these vehicles
 
 
 def test_weighted_reward_times_are_the_normalised_sum_in_time_order() -> None:
@@ -213,24 +220,118 @@ def test_weighted_reward_times_are_the_normalised_sum_in_time_order() -> None:
     np.testing.assert_allclose(plain[0], 0.5 * (at2 + at4), rtol=0, atol=1e-12)
 
 
+def paper_rollout(m: int, terminate: bool, moving_only: bool) -> object:
+    return simulate(
+        World(),
+        LinearController(),
+        np.tile(STARTS, (m, 1)),
+        4.0,
+        0.05,
+        np.random.default_rng(3),
+        sigma=np.tile(SIGMAS, m),
+        terminate=terminate,
+        noise_index=np.tile(np.arange(E), m),
+        reward_moving_only=moving_only,
+        record=False,
+    )
+
+
 def test_the_paper_reward_and_the_completed_fraction_are_the_rollouts() -> None:
     params = TrainParams(t_f=4.0)  # terminate: vehicles that leave the stimulus stop
     got, completed = controller_returns(
         World(), LinearController(), 2, STARTS, SIGMAS, np.random.default_rng(3), params, 0.05
     )
-    r = simulate(
-        World(),
-        LinearController(),
-        np.tile(STARTS, (2, 1)),
-        4.0,
-        0.05,
-        np.random.default_rng(3),
-        sigma=np.tile(SIGMAS, 2),
-        terminate=True,
-        noise_index=np.tile(np.arange(4), 2),
-        reward_moving_only=True,
-        record=False,
-    )
-    np.testing.assert_array_equal(got, r.returns.reshape(2, 4))
-    np.testing.assert_array_equal(completed, (~r.lost).reshape(2, 4).mean(axis=1))
+    r = paper_rollout(2, terminate=True, moving_only=True)
+    np.testing.assert_array_equal(got, r.returns.reshape(2, E))
+    frac = (~r.lost).reshape(2, E).mean(axis=1)
+    np.testing.assert_array_equal(completed, frac)
+    assert 0 < frac[0] < 1  # some are lost, so the fraction is not its complement
     assert np.array_equal(got[0], got[1])  # the two candidates share their episodes
+    # the settings reach the run: each pair of terminate and reward_moving_only returns
+    # what simulate returns with it, and these episodes tell the pairs apart
+    runs = {}
+    for terminate in (True, False):
+        for moving_only in (True, False):
+            mine, _ = controller_returns(
+                World(),
+                LinearController(),
+                2,
+                STARTS,
+                SIGMAS,
+                np.random.default_rng(3),
+                TrainParams(t_f=4.0, terminate=terminate, reward_moving_only=moving_only),
+                0.05,
+            )
+            other = paper_rollout(2, terminate, moving_only).returns.reshape(2, E)
+            np.testing.assert_array_equal(mine, other)
+            runs[terminate, moving_only] = mine
+    assert not np.array_equal(runs[True, True], runs[True, False])  # moving_only matters
+    # eq. (11) rewards nobody after the loss, so terminate moves the paper reward not at
+    # all; it stops a lost vehicle where it was lost, which the final stimulus sees
+    stopped, _ = returns_of(reward="final", terminate=True)
+    np.testing.assert_allclose(stopped[0], final_stimulus(4.0, 3, True), rtol=0, atol=1e-12)
+    assert not np.array_equal(stopped, returns_of(reward="final")[0])
+
+
+def test_the_stayed_reward_is_success_held_over_the_window_before_each_time() -> None:
+    """``stayed``: 1 where the true S is >= the threshold at every step of the last
+    ``stay_window`` seconds before the reward time (read off the recorded path), else 0."""
+    world, h, window = World(), 0.05, 1.0
+    r = simulate(
+        world,
+        LinearController(),
+        STARTS,
+        4.0,
+        h,
+        np.random.default_rng(3),
+        sigma=SIGMAS,
+        noise_index=np.arange(E),
+    )
+    path = world.stimulus.value(r.poses[..., 0], r.poses[..., 1])  # (T + 1, E)
+    last = path[-round(window / h) - 1 :]  # the window's steps, both ends
+    want = np.all(last >= 3.3, axis=0).astype(float)
+    got, _ = returns_of(reward="stayed", stay_window=window)
+    np.testing.assert_array_equal(got[0], want)
+    plain, _ = returns_of(reward="success")
+    assert not np.array_equal(plain[0], want)  # some arrive without staying
+
+
+def test_a_learnt_tau_filters_each_candidates_rows() -> None:
+    """`episode_returns` with ``taus (M,)``: candidate m's E episodes run with the filter
+    time constant ``taus[m]``, as that candidate alone with its filter would."""
+    from bvphys.learn.objective import episode_returns
+    from bvphys.model.controllers import RBFBatch
+
+    base = RBFController.fit_line()
+    weights = np.tile(base.weights_array, (2, 1))
+    params = TrainParams(t_f=4.0)
+    got, _ = episode_returns(
+        World(),
+        base,
+        weights,
+        STARTS,
+        SIGMAS,
+        np.random.default_rng(3),
+        params,
+        0.05,
+        taus=np.array([0.1, 2.0]),
+    )
+    assert not np.array_equal(got[0], got[1])  # the time constants matter here
+    for m, tau in enumerate((0.1, 2.0)):
+        alone = RBFBatch.stack(base, weights[:1].repeat(E, axis=0), np.full(E, tau))
+        want, _ = controller_returns(
+            World(), alone, 1, STARTS, SIGMAS, np.random.default_rng(3), params, 0.05
+        )
+        np.testing.assert_array_equal(got[m], want[0])
+
+
+def test_the_monotone_start_of_a_negative_line_splits_w0_by_its_sign() -> None:
+    """A line below zero (F = -1 - s, its w_0 < 0): the non-negative least squares needs
+    w_0's negative part, and the start is still the decreasing optimum."""
+    base = RBFController.fit_line()
+    line = LinearController(a=1.0, s0=-1.0)
+    mono = start_weights(base, line, "monotone")
+    assert mono[0] < 0 and np.all(np.diff(mono) <= 0)
+    s = np.linspace(0.0, base.centres[-1], 401)
+    err = np.sqrt(np.mean((base.basis(s) @ mono - line.F(s)) ** 2))
+    assert err < 0.1, err  # as well as the line 4 - s is fitted (0.057), shifted down
