@@ -12,6 +12,7 @@ test in its tier.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -220,7 +221,7 @@ def test_weighted_reward_times_are_the_normalised_sum_in_time_order() -> None:
     np.testing.assert_allclose(plain[0], 0.5 * (at2 + at4), rtol=0, atol=1e-12)
 
 
-def paper_rollout(m: int, terminate: bool, moving_only: bool) -> object:
+def paper_rollout(m: int, terminate: bool, moving_only: bool) -> Any:
     return simulate(
         World(),
         LinearController(),
