@@ -9,7 +9,8 @@ a float ``x -> x + 1``, or ``x -> 2 x`` for a bound of 100 or more, where one un
 below any test's resolution by design), runs a tier on it with ``-x`` (stopping at the
 first failure) and restores it. The tier is the module's own tests by the repository's
 convention (``tests/<package>/test_<module>*.py``), the specification's stated
-defaults (``tests/model/test_spec_defaults.py``) and the heading's one-step spread
+defaults (``tests/model/test_spec_defaults.py``), the defaults the docstrings state
+(``tests/docs/test_documented_defaults.py``) and the heading's one-step spread
 against eq. (5): the reference pass's whole tier takes minutes per constant. A
 constant is *caught* when the tier fails, with the first failing test named; the tier
 must pass on the unchanged copy first (per module). Results go to
@@ -34,6 +35,8 @@ from mutation_copy import copy_tree
 COPY = Path(".mutation-constants")
 #: every default the specification states, held to its number
 SPEC = "tests/model/test_spec_defaults.py"
+#: every default a dataclass's docstring (the manual) states, held to it
+DOCUMENTED = "tests/docs/test_documented_defaults.py"
 #: the tests of a module's constants' users where those live elsewhere (the physics
 #: defaults of params are read by the physics backend, the swarm's size by the contact
 #: tests, the rollout's block length by the rollout's tests)
@@ -81,12 +84,19 @@ def changed(literal: str) -> str:
 
 def tier(module: str) -> list[str]:
     """The tests of ``module`` by the repository's convention (``tests/<package>/
-    test_<module>*.py``), the specification's defaults (`SPEC`) and the heading's
+    test_<module>*.py``), the specification's defaults (`SPEC`), the documented
+    defaults (`DOCUMENTED`) and the heading's
     one-step spread against eq. (5) (it sees the vehicle's and the field's constants in
     a second)."""
     package, stem = Path(module).parent.name, Path(module).stem
     own = sorted(str(p) for p in Path("tests", package).glob(f"test_{stem}*.py"))
-    return [*own, *USERS.get(module, []), SPEC, "tests/regression/test_heading_spread.py"]
+    return [
+        *own,
+        *USERS.get(module, []),
+        SPEC,
+        DOCUMENTED,
+        "tests/regression/test_heading_spread.py",
+    ]
 
 
 def run_tier(args: list[str], timeout: float) -> tuple[bool, str]:
