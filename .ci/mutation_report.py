@@ -283,9 +283,16 @@ def main() -> int:
             entry = argued.get(key)
             if r["caught"]:
                 verdict = f"caught by `{r['by']}`"
-            elif entry is not None and entry.get("change") == r["change"]:
+            elif (
+                entry is not None
+                and entry.get("change") == r["change"]
+                and (entry.get("proof") is None or digest(entry["proof"]) == entry.get("digest"))
+            ):
                 used.add(key)
-                verdict = f"equivalent: {entry['why']}"
+                proof = entry.get("proof")
+                verdict = f"equivalent: {entry['why']}" + (
+                    f" (proved by `{proof}`)" if proof else ""
+                )
             else:
                 verdict = "**survived**"
                 ok = False

@@ -95,18 +95,19 @@ def test_a_line_converges_in_two_newton_steps_whatever_its_slope():
 
 def test_the_defaults_span_zero_to_six_on_601_points():
     """A zero at 0.5 is found (not the boundary of a range starting at 1), one at 6.5 is
-    out of range, and one on the 601-point grid itself is found exactly there."""
+    out of range, and one on the 601-point grid itself is found exactly there. Found
+    without Newton's method, a zero counts no iterations (written out as 0)."""
     assert equilibrium(LinearController(s0=0.5)).s == pytest.approx(0.5, abs=1e-12)
-    assert equilibrium(LinearController(s0=6.5)) == Equilibrium(None, "none")
+    assert equilibrium(LinearController(s0=6.5)) == Equilibrium(None, "none", 0)
     s0 = float(np.linspace(0.0, 6.0, 601)[250])
     assert LinearController(s0=s0).F(np.array(s0)) == 0.0
-    assert equilibrium(LinearController(s0=s0)) == Equilibrium(s0, "exact")
+    assert equilibrium(LinearController(s0=s0)) == Equilibrium(s0, "exact", 0)
 
 
 def test_a_non_positive_start_is_the_boundary():
-    assert equilibrium(LinearController(s0=-1.0)) == Equilibrium(0.0, "boundary")
-    assert equilibrium(LinearController(s0=1.0), s_lo=2.0) == Equilibrium(2.0, "boundary")
-    assert equilibrium(LinearController(s0=0.0)) == Equilibrium(0.0, "boundary")
+    assert equilibrium(LinearController(s0=-1.0)) == Equilibrium(0.0, "boundary", 0)
+    assert equilibrium(LinearController(s0=1.0), s_lo=2.0) == Equilibrium(2.0, "boundary", 0)
+    assert equilibrium(LinearController(s0=0.0)) == Equilibrium(0.0, "boundary", 0)
 
 
 def test_a_flat_or_infinite_slope_falls_back_to_the_bracket():
@@ -126,3 +127,4 @@ def test_a_flat_or_infinite_slope_falls_back_to_the_bracket():
     for slope in (0.0, -np.inf, np.nan):
         eq = equilibrium(Odd(slope))  # type: ignore[arg-type]
         assert eq.method == "bracket" and eq.s == pytest.approx(3.4567, abs=1e-12), slope
+        assert eq.iterations == 0  # no Newton step taken: none counted

@@ -115,6 +115,10 @@ def test_values_at_the_edge_are_accepted(make):
         ),
         (lambda: PhysicsParams(radius=0.0), "physics.radius must be a positive number, got 0.0"),
         (
+            lambda: PhysicsParams(radius=10.5),  # MAX_RADIUS: the stimulus's arena, 10 units
+            "physics.radius must be at most 10 in size, got 10.5",
+        ),
+        (
             lambda: PhysicsParams(substeps=0),
             "physics.substeps must be in 1..1000 (a sub-step shorter than h / 1000 resolves "
             "nothing the servo does), got 0",
@@ -210,3 +214,21 @@ def test_steps_for_rounds_and_refuses_too_many():
         r"10000000 one run may take; use a larger h or a shorter duration$",
     ):
         steps_for(1000000, 0.0001)
+
+
+def test_the_largest_body_and_batch_are_accepted_and_one_more_refused():
+    """MAX_RADIUS (10 length units: a disc over the arena of the stimulus is no vehicle)
+    and MAX_BATCH (10 million vehicles at once) at their edges, written out (a limit
+    moved in params.py alone is caught: the constants pass's MAX_RADIUS and MAX_BATCH
+    survived the symbolic checks)."""
+    from bvphys.io.training import TrainParams
+
+    assert PhysicsParams(radius=10.0).radius == 10.0
+    # CMA-ES's population of 16 plus its mean, 588235 episodes each: 9,999,995 vehicles
+    assert TrainParams(episodes=588_235).episodes == 588_235
+    with pytest.raises(
+        BvphysError,
+        match=r"^training runs \(population \+ 1\) x episodes = 10000012 vehicles at once, "
+        r"more than 10000000; use fewer episodes or a smaller population$",
+    ):
+        TrainParams(episodes=588_236)

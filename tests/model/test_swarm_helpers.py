@@ -51,11 +51,11 @@ def test_the_light_is_bounded_by_the_fields_cap():
 def test_a_swarm_checks_its_size_and_its_light():
     from bvphys.model.swarm import MAX_SWARM, Swarm
 
-    assert Swarm(size=MAX_SWARM).size == MAX_SWARM
-    with pytest.raises(
-        BvphysError, match=rf"^swarm.size must be an integer in 1..{MAX_SWARM}, got 0$"
-    ):
+    assert MAX_SWARM == 1000 and Swarm(size=1000).size == 1000  # O(N^2) light sums
+    with pytest.raises(BvphysError, match=r"^swarm.size must be an integer in 1..1000, got 0$"):
         Swarm(size=0)
+    with pytest.raises(BvphysError, match=r"^swarm.size must be an integer in 1..1000, got 1001$"):
+        Swarm(size=1001)
     with pytest.raises(BvphysError) as err:
         Swarm(size=3, fixed_light=False)
     assert str(err.value) == (
@@ -76,3 +76,24 @@ def test_nearest_uses_both_coordinates():
     # neither coordinate zero: a sum in place of a difference would show
     xy = np.array([[1.0, 2.0], [4.0, 6.0], [1.0, 3.0]])
     np.testing.assert_allclose(nearest(xy, 3), [[1.0, np.hypot(3.0, 3.0), 1.0]])
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "physics"])
+def test_a_default_swarm_is_one_vehicle_per_world_the_ordinary_run(backend):
+    """``Swarm()`` (size 1, dark) is the world without a swarm, bit for bit, on both
+    backends (a default size of 2 would pair the vehicles: refused on kinematic, touching
+    bodies on physics)."""
+    from dataclasses import replace
+
+    from bvphys.model.controllers import LinearController
+    from bvphys.model.swarm import Swarm
+    from bvphys.model.world import World
+    from bvphys.sim.rollout import simulate
+
+    starts = np.tile([-2.8, 0.0, 0.0], (6, 1))
+    starts[:, 1] = np.linspace(-1.0, 1.0, 6)
+    args = (LinearController(), starts, 2.0, 0.05)
+    alone = simulate(World(), *args, np.random.default_rng(3), sigma=0.05, backend=backend)
+    swarm = replace(World(), swarm=Swarm())
+    one = simulate(swarm, *args, np.random.default_rng(3), sigma=0.05, backend=backend)
+    np.testing.assert_array_equal(one.poses, alone.poses)

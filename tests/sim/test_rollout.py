@@ -72,12 +72,19 @@ def test_same_seed_same_numbers_bit_for_bit(backend):
     assert not np.array_equal(a.poses, c.poses)
 
 
-def test_noise_blocks_do_not_change_the_stream(monkeypatch):
+@pytest.mark.parametrize(
+    ("noise_block", "min_steps"),
+    [(2 * 30 * 7, 4), (1, 4), (1, 5), (1, 1)],  # 7 steps a block; the floor: 4, 5, 1
+)
+def test_noise_blocks_do_not_change_the_stream(monkeypatch, noise_block, min_steps):
     """The numpy engine's blocks of step noise (counter-based) are the same draws
-    whatever their length."""
+    whatever their length, the floor `_MIN_BLOCK_STEPS` (which sets it for the largest
+    batches) included: it is a cache setting, not a number of the model (the constants
+    pass's equivalence argument for it names this test)."""
     args = (W, LinearController(), starts(30), 3.0, 0.05)
     ref = simulate(*args, np.random.default_rng(9), sigma=0.1, engine="numpy")
-    monkeypatch.setattr(simmod, "_NOISE_BLOCK", 2 * 30 * 7)  # 7 steps per block
+    monkeypatch.setattr(simmod, "_NOISE_BLOCK", noise_block)
+    monkeypatch.setattr(simmod, "_MIN_BLOCK_STEPS", min_steps)
     other = simulate(*args, np.random.default_rng(9), sigma=0.1, engine="numpy")
     np.testing.assert_array_equal(ref.poses, other.poses)
 
