@@ -69,3 +69,28 @@ def test_unicycle_update():
     )
     v = wheels[0, 0]
     np.testing.assert_allclose(new[0], [-2.0 + v * 0.05, 0.0, 0.0], atol=1e-12)
+
+
+def test_a_filtered_controller_steps_on_its_state_with_the_step_h():
+    """``kinematic_step`` hands the controller its state and the step ``h``: the filter
+    advances ``s~ + K (s - s~)`` with ``K = h / tau`` (written out) from the state given,
+    and the wheels are ``max(F(s~), 0)``; the raw readings are returned."""
+    from bvphys.model.drive import unicycle_step
+    from bvphys.model.filters import FilterState, SensorFilter
+
+    ctrl = LinearController(a=0.5, filter=SensorFilter(0.5))
+    world = World(STIM, VEH, NoiseParams())
+    poses = np.array([[-2.0, 0.5, 0.3], [1.0, -1.0, 2.0]])
+    eps = np.array([[0.3, -1.2], [0.8, 0.1]])
+    h, sigma = 0.04, 0.05
+    memory = np.array([[3.0, 2.5], [1.0, 1.2]])
+    new, readings, wheels, state = kinematic_step(
+        world, ctrl, sigma, poses, eps, h, FilterState(memory.copy())
+    )
+    s = true_readings(STIM, poses, VEH.delta) + sigma * eps / np.sqrt(h)
+    np.testing.assert_allclose(readings, s, rtol=0, atol=1e-12)
+    seen = memory + (h / 0.5) * (s - memory)
+    np.testing.assert_allclose(state.values, seen, rtol=0, atol=1e-12)
+    want = np.maximum(0.5 * (4.0 - seen), 0.0)
+    np.testing.assert_allclose(wheels, want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(new, unicycle_step(poses, want, VEH.wheelbase, h), atol=1e-12)

@@ -74,3 +74,46 @@ def test_the_servo_and_the_friction_are_bounded_both_ways():
     # heading 0: the drive is along x (two wheels), the friction along y against the slip
     np.testing.assert_allclose(f[:, 0], [2 * 0.7, -2 * 0.7])
     np.testing.assert_allclose(f[:, 1], [-2 * 0.3, 2 * 0.3])
+
+
+def test_place_keeps_the_other_vehicles_course_and_each_lanes_row():
+    """Placing some vehicles leaves the others exactly on the course they had (their
+    velocities are not restarted at the next step's commands), and a vehicle in a lane
+    of the grid's second row (a y offset: 64 lanes a row) lands at its pose too."""
+    world = World(obstacles=(Circle(centre=(3.0, 3.0), radius=0.2),))
+    poses = np.tile([-2.8, 1.2, 0.3], (70, 1))
+    poses[:, 1] += np.linspace(0.0, 1.0, 70)
+    a, b = (Space(world, 3.0, H, poses, horizon=4.0) for _ in range(2))
+    assert a.offsets[69, 1] != 0  # the second row
+    for sp in (a, b):
+        sp.drive(np.full((70, 2), 1.0))
+    new = np.array([[0.25, -0.75, 2.5]])
+    b.place(np.array([69]), new)
+    np.testing.assert_allclose(b.state()[69, :3], new[0], atol=1e-12)
+    np.testing.assert_allclose(b.current_poses()[69], new[0], atol=1e-12)
+    wheels = np.column_stack([np.full(70, 2.5), np.full(70, 0.5)])  # a new command
+    a.drive(wheels)
+    b.drive(wheels)
+    np.testing.assert_array_equal(b.state()[:69], a.state()[:69])
+
+
+def test_the_state_columns_read_x_y_theta_and_the_velocities_in_order():
+    """pymunk's batch record packs its fields in its own order (7.4: the angle first);
+    `_state_columns` puts a record in the order x, y, theta, vx, vy, omega: checked on
+    one body whose six values are all different."""
+    import pymunk
+    import pymunk.batch as pb
+
+    from bvphys.sim.physics import _STATE, _state_columns
+
+    space = pymunk.Space()
+    body = pymunk.Body(1.0, 1.0)
+    body.position, body.angle = (1.5, -2.5), 0.75
+    body.velocity, body.angular_velocity = (3.25, -4.5), 5.125
+    space.add(body, pymunk.Circle(body, 0.1))
+    buf = pb.Buffer()
+    pb.get_space_bodies(space, _STATE, buf)
+    record = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(1, 6)
+    cols = _state_columns()
+    got = record[0] if cols is None else record[0, cols]
+    np.testing.assert_array_equal(got, [1.5, -2.5, 0.75, 3.25, -4.5, 5.125])
