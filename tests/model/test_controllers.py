@@ -246,3 +246,14 @@ def test_a_filter_of_unit_gain_keeps_no_memory():
     np.testing.assert_array_equal(
         LinearController(filter=SensorFilter(0.5)).filter_gains(2, 0.05), [0.1, 0.1]
     )
+
+
+def test_top_speed_is_the_largest_command_on_201_points():
+    """``top_speed(lo, hi)`` is ``max(F(s), 0)`` on 201 points of ``[lo, hi]`` (its
+    docstring): a narrow bump of height 2 centred on the grid's middle point is found at
+    its top; on 202 points, or numpy's default 50, the grid misses the top by 0.5% and 8%."""
+    bump = RBFController((1.0,), 0.05, (2.0,))
+    assert bump.top_speed(0.0, 2.0) == 2.0
+    assert float(np.max(bump.speed(np.linspace(0.0, 2.0, 202)))) < 1.995
+    below = RBFController((1.0,), 0.05, (-2.0,))
+    assert below.top_speed(0.0, 2.0) == 0.0  # a wheel never runs backwards

@@ -97,3 +97,14 @@ def test_a_default_swarm_is_one_vehicle_per_world_the_ordinary_run(backend):
     swarm = replace(World(), swarm=Swarm())
     one = simulate(swarm, *args, np.random.default_rng(3), sigma=0.05, backend=backend)
     np.testing.assert_array_equal(one.poses, alone.poses)
+
+
+def test_a_swarm_counts_its_worlds_and_refuses_a_partial_one():
+    from bvphys.model.swarm import Swarm
+
+    assert Swarm(size=3).worlds(12) == 4 and Swarm().worlds(5) == 5
+    with pytest.raises(
+        BvphysError,
+        match=r"^a swarm world holds 3 vehicles; a batch of 10 is not a whole number of worlds$",
+    ):
+        Swarm(size=3).worlds(10)

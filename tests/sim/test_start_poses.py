@@ -33,8 +33,9 @@ def test_a_square_start_maps_each_uniform_onto_its_coordinate():
 
 
 def test_a_ring_start_is_uniform_in_area_between_its_radii():
-    got = start_poses_from(U, SHIFTED, ring=(1.0, 2.0), heading_spread=0.0)
-    r = np.sqrt(1.0 + 3.0 * U[:, 0])  # r^2 uniform on [1, 4]
+    # radii 1.5 and 2.5 (at 1 and 2, r^3 = r^2 and 2 r = r^2 would hide a wrong power)
+    got = start_poses_from(U, SHIFTED, ring=(1.5, 2.5), heading_spread=0.0)
+    r = np.sqrt(2.25 + 4.0 * U[:, 0])  # r^2 uniform on [2.25, 6.25]
     phi = -math.pi + 2 * math.pi * U[:, 1]
     np.testing.assert_allclose(got[:, 0], r * np.cos(phi) + 0.8, atol=1e-15)
     np.testing.assert_allclose(got[:, 1], r * np.sin(phi) - 0.6, atol=1e-15)
