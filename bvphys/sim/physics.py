@@ -106,12 +106,12 @@ class Space:
             obstacles it sets the sub-steps and the lanes' pitch, `top_speed`).
         h: control step (time units).
         poses0: start poses ``(B, 3)``.
-        horizon: the longest time the vehicles will drive (time units); it only sets
-            the pitch of the collision lanes, so that no vehicle can reach another
-            lane's obstacles within it (`check_horizon`).
+        horizon: the longest time the vehicles will drive (time units; default 60); it
+            only sets the pitch of the collision lanes, so that no vehicle can reach
+            another lane's obstacles within it (`check_horizon`).
         lanes: the lanes' columns and extent (`Lanes`; default the batch's own).
         kernels: compute the wheel forces in the compiled kernel of
-            `bvphys.kernels` (else the numpy reference).
+            `bvphys.kernels` (default; else the numpy reference).
     """
 
     def __init__(
@@ -147,7 +147,6 @@ class Space:
         #: speculative contacts); the collision slop is ``skin`` too, so the contact
         #: stops the approach at once and pushes apart only what overlaps beyond it
         self.skin = SKIN * top * self.dt if collide else 0.0
-        self.m = p.mass
         self.half_d = 0.5 * world.vehicle.wheelbase
         self.k, self.k_lat = servo_gains(p, self.dt)
         bad = start_inside_obstacle(world.obstacles, poses0, p.radius)

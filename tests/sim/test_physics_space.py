@@ -85,6 +85,7 @@ def test_place_keeps_the_other_vehicles_course_and_each_lanes_row():
     poses[:, 1] += np.linspace(0.0, 1.0, 70)
     a, b = (Space(world, 3.0, H, poses, horizon=4.0) for _ in range(2))
     assert a.offsets[69, 1] != 0  # the second row
+    np.testing.assert_allclose(a.state()[:, :3], poses, atol=1e-12)  # each in its lane
     for sp in (a, b):
         sp.drive(np.full((70, 2), 1.0))
     new = np.array([[0.25, -0.75, 2.5]])
@@ -117,3 +118,69 @@ def test_the_state_columns_read_x_y_theta_and_the_velocities_in_order():
     cols = _state_columns()
     got = record[0] if cols is None else record[0, cols]
     np.testing.assert_array_equal(got, [1.5, -2.5, 0.75, 3.25, -4.5, 5.125])
+
+
+def test_the_general_row_order_runs_as_the_prefix_one():
+    """The batch calls visit the space's bodies in its own order; ours come first in a
+    new space (the fast path), but the general path (each vehicle's row looked up)
+    must give the same run: a vehicle re-added after the obstacles' static body moves
+    the rows, and twenty steps, past an obstacle, are the same bit for bit."""
+    world = World(obstacles=(Circle(centre=(-2.0, 1.5), radius=0.2),))
+    a, b = (Space(world, 2.0, H, POSES, horizon=4.0) for _ in range(2))
+    body = b._bodies[0]
+    shapes = list(body.shapes)
+    b.space.remove(body, *shapes)
+    b.space.add(body, *shapes)
+    b._index()
+    assert not b._prefix and a._prefix
+    for k in range(20):
+        wheels = np.column_stack([np.full(3, 1.5), np.full(3, 1.5 + 0.1 * k)])
+        a.drive(wheels)
+        b.drive(wheels)
+    np.testing.assert_array_equal(b.state(), a.state())
+    np.testing.assert_array_equal(b.contact_counts(), a.contact_counts())
+
+
+def test_the_sub_steps_slop_and_bias_follow_their_rules():
+    """Sub-steps: ``physics.substeps`` (10), or, among obstacles, enough that one
+    sub-step's travel at the top speed stays under the chassis radius (0.03):
+    ``floor(top h / r) + 1``; where vehicles collide, twice that closing speed. Written
+    out for top 10 and 4 at h = 0.05. The collision slop is the contact skin where
+    vehicles collide (one sub-step's travel at the top speed), pymunk's small default
+    elsewhere; the crowd's bias corrects the same fraction of an overlap each sub-step."""
+    from dataclasses import replace
+
+    from bvphys.model.swarm import Swarm
+    from bvphys.sim.contact import COLLISION_SLOP, CROWD_BIAS
+
+    obstacles = World(obstacles=(Circle(centre=(3.0, 3.0), radius=0.2),))
+    assert Space(World(), 10.0, H, POSES).substeps == 10  # nothing to touch
+    assert Space(obstacles, 4.0, H, POSES, horizon=4.0).substeps == 10  # floor(6.7) + 1 = 7
+    assert Space(obstacles, 10.0, H, POSES, horizon=4.0).substeps == 17  # floor(16.7) + 1
+    crowd = replace(World(), swarm=Swarm(size=3))
+    sp = Space(crowd, 4.0, H, POSES)
+    assert sp.substeps == 14  # floor(2 x 4 x 0.05 / 0.03) + 1 = floor(13.3) + 1
+    assert Space(crowd, 1.0, H, POSES).substeps == 10  # floor(3.3) + 1 = 4 < 10
+    assert sp.skin == pytest.approx(1.0 * 4.0 * H / 14, rel=1e-15)  # SKIN top dt
+    assert sp.space.collision_slop == sp.skin
+    assert sp.space.collision_bias**sp.dt == pytest.approx(1.0 - CROWD_BIAS, rel=1e-12)
+    alone = Space(obstacles, 4.0, H, POSES, horizon=4.0)
+    assert alone.skin == 0.0 and alone.space.collision_slop == COLLISION_SLOP
+
+
+def test_a_space_drives_sixty_time_units_on_the_kernels_by_default():
+    sp = Space(World(obstacles=(Circle(centre=(3.0, 3.0), radius=0.2),)), 2.0, H, POSES)
+    assert sp._kernels
+    sp.check_horizon(60.0)
+    with pytest.raises(BvphysError, match="laid out for 60 time units; continuing to 60.5"):
+        sp.check_horizon(60.5)
+
+
+def test_a_start_inside_an_obstacle_is_refused_with_its_line():
+    world = World(obstacles=(Circle(centre=(-2.8, 1.2), radius=0.2),))
+    with pytest.raises(BvphysError) as err:
+        Space(world, 2.0, H, POSES, horizon=4.0)
+    assert str(err.value) == (
+        "start position (-2.8, 1.2) is inside an obstacle (chassis radius 0.03); move the "
+        "start or the obstacle"
+    )
