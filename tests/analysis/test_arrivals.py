@@ -68,3 +68,17 @@ def test_a_rollout_gives_the_kept_poses_and_refuses_the_others():
     assert str(err.value) == "the run kept no poses at t = 1.75: ask for it with SaveAt"
     with pytest.raises(BvphysError):
         roll.at(2.5)  # beyond every kept step
+
+
+def test_the_window_changes_the_least_stimulus_alone():
+    """The window decides which recorded steps ``low`` (and so ``stayed``) reads; the
+    poses at each time, the losses and the contacts are the same whatever it is (the
+    training objective passes 0 for the rewards that do not read it)."""
+    kw = dict(sigma=0.3, terminate=True)
+    runs = [arrivals(W, C, P0, [1.0, 3.0], H, 7, window=w, **kw) for w in (0.0, 1.0, 2.0)]
+    for other in runs[1:]:
+        np.testing.assert_array_equal(other.poses, runs[0].poses)
+        np.testing.assert_array_equal(other.lost, runs[0].lost)
+        np.testing.assert_array_equal(other.success(W), runs[0].success(W))
+        np.testing.assert_array_equal(other.contacts, runs[0].contacts)
+    assert not np.array_equal(runs[0].low, runs[2].low)

@@ -336,3 +336,26 @@ def test_the_monotone_start_of_a_negative_line_splits_w0_by_its_sign() -> None:
     s = np.linspace(0.0, base.centres[-1], 401)
     err = np.sqrt(np.mean((base.basis(s) @ mono - line.F(s)) ** 2))
     assert err < 0.1, err  # as well as the line 4 - s is fitted (0.057), shifted down
+
+
+def test_the_rewards_take_the_settings_threshold_and_window() -> None:
+    """A threshold and a window other than the defaults (3.3, 2 s) reach the rewards:
+    success at 3.6 drops the vehicle that ends at 3.59; staying 0.5 s, not 2 s, keeps
+    the two that dipped a second before the end; at 3.8 over 1 s two vehicles stay, over
+    2 s none (each against the recorded path, as above)."""
+    world, h = World(), 0.05
+    s = final_stimulus(4.0, 3, terminate=False)
+    won, _ = returns_of(reward="success", success_threshold=3.6)
+    np.testing.assert_array_equal(won[0], (s >= 3.6).astype(float))
+    assert not np.array_equal(won[0], (s >= 3.3).astype(float))
+    r = simulate(
+        world, LinearController(), STARTS, 4.0, h, np.random.default_rng(3),
+        sigma=SIGMAS, noise_index=np.arange(E),
+    )  # fmt: skip
+    path = world.stimulus.value(r.poses[..., 0], r.poses[..., 1])
+    for window, threshold in ((0.5, 3.3), (1.0, 3.8)):
+        want = np.all(path[-round(window / h) - 1 :] >= threshold, axis=0).astype(float)
+        default = np.all(path[-round(2.0 / h) - 1 :] >= threshold, axis=0).astype(float)
+        assert not np.array_equal(want, default)  # the window matters here
+        got, _ = returns_of(reward="stayed", stay_window=window, success_threshold=threshold)
+        np.testing.assert_array_equal(got[0], want)
