@@ -9,10 +9,20 @@ in the pass's ``.meta`` files; the report then counts it as any other kill. The 
 files are copied into ``mutants/tests`` first. Two mutants run at a time.
 
     python .ci/mutation_recheck.py [--only NAME_PREFIX] TEST_FILE ...
+    python .ci/mutation_recheck.py --mapped [--only NAME_PREFIX]
 
 ``--only`` restricts the recheck to the mutants whose names start with the prefix (a
 module, ``bvphys.experiments.claims``): each recheck starts a pytest process, about two
 seconds, so the tests written for one module are run against that module's survivors.
+
+``--mapped`` runs each survivor's own tests (those mutmut's traced run mapped to its
+function, ``mutants/mutmut-stats.json``), fastest first, each survivor in a fresh
+process. It is the pass's verification (issue 35): on 2026-12-25 mutmut's fork server
+reported 'survived' for mutants of the functions the kernels' warm-up in
+``tests/conftest.py`` runs before the fork (the rollout, the backends, the kernels' host
+code; 79 of rollout.py's 405) that fail their own tests when run alone, so
+``.ci/mutation`` verifies every survivor this way. A mutant that runs past four times
+its tests' traced time (plus two minutes) counts as a timeout, as mutmut counts it.
 """
 
 from __future__ import annotations
@@ -28,14 +38,64 @@ from pathlib import Path
 SURVIVED = {0, 33}  # survived, no tests
 
 
+def mapped(only: str) -> int:
+    """Verify every survivor on its own mapped tests, one fresh process each (module
+    docstring)."""
+    root = Path("mutants")
+    stats = json.loads((root / "mutmut-stats.json").read_text())
+    tests_of = stats["tests_by_mangled_function_name"]
+    took = stats["duration_by_test"]
+    todo = []
+    for meta in sorted(root.rglob("*.py.meta")):
+        for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+            if code in SURVIVED and name.startswith(only):
+                tests = sorted(tests_of.get(name.rsplit("__mutmut_", 1)[0], []), key=took.get)
+                if tests:
+                    todo.append((meta, name, tests, sum(took.get(t, 0.0) for t in tests)))
+
+    def run(item: tuple[Path, str, list[str], float]) -> tuple[Path, str, int]:
+        meta, name, tests, estimate = item
+        env = {**os.environ, "MUTANT_UNDER_TEST": name}
+        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+        try:
+            done = subprocess.run(
+                cmd, cwd=root, env=env, capture_output=True, timeout=4 * estimate + 120
+            )
+        except subprocess.TimeoutExpired:
+            return meta, name, 24  # a timeout, as mutmut records one
+        return meta, name, done.returncode
+
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(run, todo))
+    changed: dict[Path, dict[str, int]] = {}
+    for meta, name, code in results:
+        if code in (1, 24):
+            changed.setdefault(meta, {})[name] = code
+    for meta, codes in changed.items():
+        data = json.loads(meta.read_text())
+        data["exit_code_by_key"].update(codes)
+        meta.write_text(json.dumps(data, indent=4))
+    n = sum(len(v) for v in changed.values())
+    print(f"mutation recheck: {n} of {len(todo)} survivors fail their own tests run alone")
+    return 0
+
+
 def main() -> int:
     args = sys.argv[1:]
     only = ""
+    if args[:1] == ["--mapped"]:
+        args = args[1:]
+        if args[:1] == ["--only"]:
+            only = args[1]
+        return mapped(only)
     if args[:1] == ["--only"]:
         only, args = args[1], args[2:]
     tests = args
     if not tests:
-        print("usage: mutation_recheck.py [--only NAME_PREFIX] TEST_FILE ...", file=sys.stderr)
+        print(
+            "usage: mutation_recheck.py [--only NAME_PREFIX] TEST_FILE ... | --mapped",
+            file=sys.stderr,
+        )
         return 2
     root = Path("mutants")
     for t in tests:

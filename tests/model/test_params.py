@@ -224,6 +224,7 @@ def test_the_largest_body_and_batch_are_accepted_and_one_more_refused():
     from bvphys.io.training import TrainParams
 
     assert PhysicsParams(radius=10.0).radius == 10.0
+    assert PhysicsParams(substeps=1000).substeps == 1000  # MAX_SUBSTEPS itself is allowed
     # CMA-ES's population of 16 plus its mean, 588235 episodes each: 9,999,995 vehicles
     assert TrainParams(episodes=588_235).episodes == 588_235
     with pytest.raises(

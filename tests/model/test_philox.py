@@ -136,3 +136,17 @@ def test_the_compiled_twin_gives_the_same_bits():
     c = np.array([c for c, _, _ in KAT], dtype=np.uint32)
     k = np.array([k for _, k, _ in KAT], dtype=np.uint32)
     np.testing.assert_array_equal(philox_words(c, k), np.array([e for _, _, e in KAT]))
+
+
+def test_a_runs_key_is_two_32_bit_draws_of_its_generator():
+    """`run_key`: the Generator's ``integers(0, 2^32, size=2)`` as uint32 (its one use
+    of the run's Generator), and the Generator moves on by exactly those draws."""
+    from bvphys.model.philox import run_key
+
+    rng = np.random.default_rng(7)
+    key = run_key(rng)
+    ref = np.random.default_rng(7)
+    want = ref.integers(0, 1 << 32, size=2, dtype=np.uint64).astype(np.uint32)
+    assert key.dtype == np.uint32 and key.shape == (2,)
+    np.testing.assert_array_equal(key, want)
+    assert rng.integers(0, 1 << 30) == ref.integers(0, 1 << 30)  # in step after

@@ -94,3 +94,37 @@ def test_a_filtered_controller_steps_on_its_state_with_the_step_h():
     want = np.maximum(0.5 * (4.0 - seen), 0.0)
     np.testing.assert_allclose(wheels, want, rtol=0, atol=1e-12)
     np.testing.assert_allclose(new, unicycle_step(poses, want, VEH.wheelbase, h), atol=1e-12)
+
+
+def test_wheels_of_the_wrong_shape_are_refused_naming_the_controller():
+    """``sense_and_act`` hands ``act``'s wheels to the check with the controller, whose
+    name the one-line refusal gives (a user's class may return anything)."""
+    from bvphys.errors import BvphysError
+    from bvphys.sim.kinematic import sense_and_act
+
+    class ThreeWheels:
+        name = "three-wheels"
+
+        def act(self, state, readings, h):
+            return np.ones((readings.shape[0], 3)), state
+
+    with pytest.raises(BvphysError) as err:
+        sense_and_act(
+            World(STIM, VEH, NoiseParams()), ThreeWheels(), 0.0,
+            np.zeros((2, 3)), np.zeros((2, 2)), 0.05, None,
+        )  # fmt: skip
+    assert str(err.value) == (
+        "the three-wheels controller's act returned wheels of shape (2, 3); act must "
+        "return ((B, 2) = (2, 2) wheel speeds, state)"
+    )
+
+
+def test_readings_keep_any_leading_shape():
+    """``true_readings`` of poses ``(..., 3)`` is ``(..., 2)``: a (T, B) grid of poses
+    gives each pose's pair in place (stacked on the last axis)."""
+    rng = np.random.default_rng(4)
+    poses = np.column_stack([rng.uniform(-2, 2, (6, 2)), rng.uniform(-3, 3, 6)]).reshape(2, 3, 3)
+    got = true_readings(STIM, poses, VEH.delta)
+    assert got.shape == (2, 3, 2)
+    flat = true_readings(STIM, poses.reshape(6, 3), VEH.delta)
+    np.testing.assert_array_equal(got.reshape(6, 2), flat)
