@@ -55,7 +55,10 @@ def mapped(only: str) -> int:
 
     def run(item: tuple[Path, str, list[str], float]) -> tuple[Path, str, int]:
         meta, name, tests, estimate = item
+        # without the conftest's warm-up: it would run the mutant before the tests do (a
+        # crash there is a usage error, not a failure); the kernels load from the cache
         env = {**os.environ, "MUTANT_UNDER_TEST": name}
+        env.pop("BVPHYS_TEST_WARM_KERNELS", None)
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
         try:
             done = subprocess.run(
@@ -69,7 +72,7 @@ def mapped(only: str) -> int:
         results = list(pool.map(run, todo))
     changed: dict[Path, dict[str, int]] = {}
     for meta, name, code in results:
-        if code in (1, 24):
+        if code in (1, 3, 24):  # failed, an internal error (a crashed hook), a timeout
             changed.setdefault(meta, {})[name] = code
     for meta, codes in changed.items():
         data = json.loads(meta.read_text())
