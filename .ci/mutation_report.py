@@ -150,6 +150,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=int, default=None, help="the run's wall time")
     ap.add_argument("--kernel-seconds", type=int, default=None, help="the kernel pass's")
     ap.add_argument("--total-seconds", type=int, default=None, help="the three passes'")
+    ap.add_argument("--note", default=None, help="a paragraph on how this run was made")
     ap.add_argument("--mode", default="fresh", help="fresh (every mutant), fast or resume")
     ap.add_argument("--collect", action="store_true", help="print this directory's verdicts")
     ap.add_argument("--digest", default=None, help="print a test's digest (path::name)")
@@ -221,6 +222,8 @@ def main() -> int:
         + (f" ({args.kernel_seconds} s on 2 cores)" if args.kernel_seconds else "")
         + ".\n\n"
     )
+    if args.note:
+        out(f"**This run.** {args.note}\n\n")
     if args.mode == "fast":
         out(
             "**This is the fast tier** (`.ci/mutation --fast`): the reference pass too ran a "
