@@ -32,6 +32,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -68,17 +69,17 @@ def mapped(only: str) -> int:
             return meta, name, 24  # a timeout, as mutmut records one
         return meta, name, done.returncode
 
+    lock = threading.Lock()
+    n = 0
     with ThreadPoolExecutor(2) as pool:
-        results = list(pool.map(run, todo))
-    changed: dict[Path, dict[str, int]] = {}
-    for meta, name, code in results:
-        if code in (1, 3, 24):  # failed, an internal error (a crashed hook), a timeout
-            changed.setdefault(meta, {})[name] = code
-    for meta, codes in changed.items():
-        data = json.loads(meta.read_text())
-        data["exit_code_by_key"].update(codes)
-        meta.write_text(json.dumps(data, indent=4))
-    n = sum(len(v) for v in changed.values())
+        # each verdict is written as it comes (a stopped recheck keeps what it found)
+        for meta, name, code in pool.map(run, todo):
+            if code in (1, 3, 24):  # failed, an internal error (a crashed hook), a timeout
+                with lock:
+                    data = json.loads(meta.read_text())
+                    data["exit_code_by_key"][name] = code
+                    meta.write_text(json.dumps(data, indent=4))
+                    n += 1
     print(f"mutation recheck: {n} of {len(todo)} survivors fail their own tests run alone")
     return 0
 
