@@ -103,13 +103,17 @@ def test_the_ppo_example_writes_its_json_and_model(tmp_path):
     lo, hi = res["success_ci95"]
     assert lo <= res["success_rate"] <= hi
     assert PPO.load(model).num_timesteps == res["kept_timesteps"] <= res["timesteps"]
-    assert "wall_s" in res and res["validation"]  # budget mode says its wall clock
+    # budget mode says its wall clock; how many validations fit in 3 s depends on the
+    # machine's load (none, on a loaded one), so their curve is checked in step mode below
+    assert "wall_s" in res and isinstance(res["validation"], list)
 
 
 def test_the_ppo_example_is_reproducible_in_timesteps(tmp_path):
     """Issue 26: with --timesteps the run is a function of its inputs: twice the same
     JSON, bit for bit (PPO on CPU, one torch thread, seeded; the environment's streams
     seeded). A short run (16 384 steps) stands for the README's 500 000."""
+    import json
+
     from examples.sb3_ppo import main
 
     outs = []
@@ -119,6 +123,10 @@ def test_the_ppo_example_is_reproducible_in_timesteps(tmp_path):
         assert main([*argv, "--out", str(out), "--save", str(tmp_path / f"m{i}.zip")]) == 0
         outs.append(out.read_text())
     assert outs[0] == outs[1] and "wall_s" not in outs[0]
+    curve = json.loads(outs[0])["validation"]  # validations every 2 rollouts, in order
+    steps = [v["timesteps"] for v in curve]
+    assert len(steps) >= 2 and steps == sorted(steps) and steps[-1] <= 16384
+    assert all(0.0 <= v["success_rate"] <= 1.0 for v in curve)
 
 
 @pytest.mark.parametrize(
