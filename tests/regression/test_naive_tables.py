@@ -23,36 +23,22 @@ PAPER_T1 = [3.979, 3.980, 3.985, 3.991, 3.979, 3.991, 3.711, 3.647, 2.967, 2.821
 PAPER_T2 = [100, 100, 100, 100, 92, 90, 80, 68, 62, 54, 46]
 
 
+def _naive_rows(start, trajectories, seed):
+    """The naive line's figures per sigma from ``start``, kinematic, 8 s at h = 0.05."""
+    return evaluate(
+        World(), LinearController(), SIGMAS, start=start, trajectories=trajectories,
+        duration=8.0, h=0.05, rng=np.random.default_rng(seed), backend="kinematic",
+    )  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def table1():
-    rows = evaluate(
-        World(),
-        LinearController(),
-        SIGMAS,
-        start=(-2.8, 0.0, 0.0),
-        trajectories=4000,
-        duration=8.0,
-        h=0.05,
-        rng=np.random.default_rng(2019),
-        backend="kinematic",
-    )
-    return {"kinematic": rows}
+    return {"kinematic": _naive_rows((-2.8, 0.0, 0.0), 4000, 2019)}
 
 
 @pytest.fixture(scope="module")
 def table2():
-    rows = evaluate(
-        World(),
-        LinearController(),
-        SIGMAS,
-        start=(-2.8, 1.2, 0.0),
-        trajectories=2000,
-        duration=8.0,
-        h=0.05,
-        rng=np.random.default_rng(2020),
-        backend="kinematic",
-    )
-    return {"kinematic": rows}
+    return {"kinematic": _naive_rows((-2.8, 1.2, 0.0), 2000, 2020)}
 
 
 def test_table1_naive_reproduces_the_paper(table1):
