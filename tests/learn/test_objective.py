@@ -192,6 +192,23 @@ def final_stimulus(duration: float, seed: int, terminate: bool, lost: bool = Fal
     return world.stimulus.value(f[:, 0], f[:, 1])
 
 
+def recorded_stimulus() -> np.ndarray:
+    """The true stimulus ``(T + 1, E)`` along the recorded path of the run `returns_of`
+    makes (the naive line, 4 s at h = 0.05, seed 3)."""
+    world = World()
+    r = simulate(
+        world, LinearController(), STARTS, 4.0, 0.05, np.random.default_rng(3),
+        sigma=SIGMAS, noise_index=np.arange(E),
+    )  # fmt: skip
+    return world.stimulus.value(r.poses[..., 0], r.poses[..., 1])
+
+
+def stayed_by_hand(path: np.ndarray, window: float, threshold: float) -> np.ndarray:
+    """1 where ``path`` is >= ``threshold`` at every step of the last ``window`` seconds
+    (both ends: round(window / h) + 1 steps at h = 0.05), else 0."""
+    return np.all(path[-round(window / 0.05) - 1 :] >= threshold, axis=0).astype(float)
+
+
 def returns_of(**settings: object) -> tuple[np.ndarray, np.ndarray]:
     settings = {"terminate": False, **settings}
     params = TrainParams(t_f=4.0, **settings)  # type: ignore[arg-type]
@@ -277,20 +294,8 @@ def test_the_paper_reward_and_the_completed_fraction_are_the_rollouts() -> None:
 def test_the_stayed_reward_is_success_held_over_the_window_before_each_time() -> None:
     """``stayed``: 1 where the true S is >= the threshold at every step of the last
     ``stay_window`` seconds before the reward time (read off the recorded path), else 0."""
-    world, h, window = World(), 0.05, 1.0
-    r = simulate(
-        world,
-        LinearController(),
-        STARTS,
-        4.0,
-        h,
-        np.random.default_rng(3),
-        sigma=SIGMAS,
-        noise_index=np.arange(E),
-    )
-    path = world.stimulus.value(r.poses[..., 0], r.poses[..., 1])  # (T + 1, E)
-    last = path[-round(window / h) - 1 :]  # the window's steps, both ends
-    want = np.all(last >= 3.3, axis=0).astype(float)
+    window = 1.0
+    want = stayed_by_hand(recorded_stimulus(), window, 3.3)
     got, _ = returns_of(reward="stayed", stay_window=window)
     np.testing.assert_array_equal(got[0], want)
     plain, _ = returns_of(reward="success")
@@ -343,19 +348,14 @@ def test_the_rewards_take_the_settings_threshold_and_window() -> None:
     success at 3.6 drops the vehicle that ends at 3.59; staying 0.5 s, not 2 s, keeps
     the two that dipped a second before the end; at 3.8 over 1 s two vehicles stay, over
     2 s none (each against the recorded path, as above)."""
-    world, h = World(), 0.05
     s = final_stimulus(4.0, 3, terminate=False)
     won, _ = returns_of(reward="success", success_threshold=3.6)
     np.testing.assert_array_equal(won[0], (s >= 3.6).astype(float))
     assert not np.array_equal(won[0], (s >= 3.3).astype(float))
-    r = simulate(
-        world, LinearController(), STARTS, 4.0, h, np.random.default_rng(3),
-        sigma=SIGMAS, noise_index=np.arange(E),
-    )  # fmt: skip
-    path = world.stimulus.value(r.poses[..., 0], r.poses[..., 1])
+    path = recorded_stimulus()
     for window, threshold in ((0.5, 3.3), (1.0, 3.8)):
-        want = np.all(path[-round(window / h) - 1 :] >= threshold, axis=0).astype(float)
-        default = np.all(path[-round(2.0 / h) - 1 :] >= threshold, axis=0).astype(float)
+        want = stayed_by_hand(path, window, threshold)
+        default = stayed_by_hand(path, 2.0, threshold)
         assert not np.array_equal(want, default)  # the window matters here
         got, _ = returns_of(reward="stayed", stay_window=window, success_threshold=threshold)
         np.testing.assert_array_equal(got[0], want)
