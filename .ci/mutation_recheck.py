@@ -19,10 +19,11 @@ seconds, so the tests written for one module are run against that module's survi
 function, ``mutants/mutmut-stats.json``), fastest first, each survivor in a fresh
 process. It is the pass's verification (issue 35): on 2026-12-25 mutmut's fork server
 reported 'survived' for mutants of the functions the kernels' warm-up in
-``tests/conftest.py`` runs before the fork (the rollout, the backends, the kernels' host
-code; 79 of rollout.py's 405) that fail their own tests when run alone, so
-``.ci/mutation`` verifies every survivor this way. A mutant that runs past four times
-its tests' traced time (plus two minutes) counts as a timeout, as mutmut counts it.
+``tests/conftest.py`` runs before the fork that fail their own tests when run alone (16
+of runner.py's survivors, 9 of twins.py's, 44 of backends.py's; in rollout.py simulate's
+engine default made "XXautoXX"), so ``.ci/mutation`` verifies every survivor this way.
+A mutant that runs past four times its tests' traced time (plus two minutes) counts as
+a timeout, as mutmut counts it.
 """
 
 from __future__ import annotations
@@ -32,68 +33,80 @@ import os
 import shutil
 import subprocess
 import sys
-import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 SURVIVED = {0, 33}  # survived, no tests
+ROOT = Path("mutants")
+
+
+def survivors(only: str) -> list[tuple[Path, str]]:
+    """``(meta file, mutant name)`` of every survivor whose name starts with ``only``."""
+    found = []
+    for meta in sorted(ROOT.rglob("*.py.meta")):
+        for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+            if code in SURVIVED and name.startswith(only):
+                found.append((meta, name))
+    return found
+
+
+def record(meta: Path, name: str, code: int) -> None:
+    """Write mutant ``name``'s new exit code into its pass's ``meta`` file."""
+    data = json.loads(meta.read_text())
+    data["exit_code_by_key"][name] = code
+    meta.write_text(json.dumps(data, indent=4))
+
+
+def pytest_run(name: str, tests: list[str], timeout: float, warm: bool = True) -> int:
+    """pytest's exit code for ``tests`` with mutant ``name`` active, in ``mutants/``
+    (24 past ``timeout`` seconds, as mutmut records a timeout); ``warm=False`` drops the
+    conftest's kernel warm-up, which would run the mutant before the tests do (a crash
+    there is a usage error, not a failure; the kernels load from the cache)."""
+    env = {**os.environ, "MUTANT_UNDER_TEST": name}
+    if not warm:
+        env.pop("BVPHYS_TEST_WARM_KERNELS", None)
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+    try:
+        done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return 24
+    return done.returncode
 
 
 def mapped(only: str) -> int:
     """Verify every survivor on its own mapped tests, one fresh process each (module
-    docstring)."""
-    root = Path("mutants")
-    stats = json.loads((root / "mutmut-stats.json").read_text())
-    tests_of = stats["tests_by_mangled_function_name"]
-    took = stats["duration_by_test"]
+    docstring); each verdict is written as it comes (a stopped run keeps what it found)."""
+    stats = json.loads((ROOT / "mutmut-stats.json").read_text())
+    tests_of, took = stats["tests_by_mangled_function_name"], stats["duration_by_test"]
     todo = []
-    for meta in sorted(root.rglob("*.py.meta")):
-        for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
-            if code in SURVIVED and name.startswith(only):
-                tests = sorted(tests_of.get(name.rsplit("__mutmut_", 1)[0], []), key=took.get)
-                if tests:
-                    todo.append((meta, name, tests, sum(took.get(t, 0.0) for t in tests)))
+    for meta, name in survivors(only):
+        tests = sorted(tests_of.get(name.rsplit("__mutmut_", 1)[0], []), key=took.get)
+        if tests:
+            todo.append((meta, name, tests, sum(took.get(t, 0.0) for t in tests)))
 
     def run(item: tuple[Path, str, list[str], float]) -> tuple[Path, str, int]:
         meta, name, tests, estimate = item
-        # without the conftest's warm-up: it would run the mutant before the tests do (a
-        # crash there is a usage error, not a failure); the kernels load from the cache
-        env = {**os.environ, "MUTANT_UNDER_TEST": name}
-        env.pop("BVPHYS_TEST_WARM_KERNELS", None)
-        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
-        try:
-            done = subprocess.run(
-                cmd, cwd=root, env=env, capture_output=True, timeout=4 * estimate + 120
-            )
-        except subprocess.TimeoutExpired:
-            return meta, name, 24  # a timeout, as mutmut records one
-        return meta, name, done.returncode
+        return meta, name, pytest_run(name, tests, 4 * estimate + 120, warm=False)
 
-    lock = threading.Lock()
     n = 0
     with ThreadPoolExecutor(2) as pool:
-        # each verdict is written as it comes (a stopped recheck keeps what it found)
         for meta, name, code in pool.map(run, todo):
             if code in (1, 3, 24):  # failed, an internal error (a crashed hook), a timeout
-                with lock:
-                    data = json.loads(meta.read_text())
-                    data["exit_code_by_key"][name] = code
-                    meta.write_text(json.dumps(data, indent=4))
-                    n += 1
+                record(meta, name, code)
+                n += 1
     print(f"mutation recheck: {n} of {len(todo)} survivors fail their own tests run alone")
     return 0
 
 
 def main() -> int:
     args = sys.argv[1:]
+    verify = args[:1] == ["--mapped"]
+    args = args[1:] if verify else args
     only = ""
-    if args[:1] == ["--mapped"]:
-        args = args[1:]
-        if args[:1] == ["--only"]:
-            only = args[1]
-        return mapped(only)
     if args[:1] == ["--only"]:
         only, args = args[1], args[2:]
+    if verify:
+        return mapped(only)
     tests = args
     if not tests:
         print(
@@ -101,45 +114,23 @@ def main() -> int:
             file=sys.stderr,
         )
         return 2
-    root = Path("mutants")
     for t in tests:
-        dst = root / t
+        dst = ROOT / t
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(t, dst)
-    metas = sorted(root.rglob("*.py.meta"))
-    todo = []
-    for meta in metas:
-        data = json.loads(meta.read_text())
-        for name, code in data["exit_code_by_key"].items():
-            if code in SURVIVED and name.startswith(only):
-                todo.append((meta, name))
+    todo = survivors(only)
 
     def run(item: tuple[Path, str]) -> tuple[Path, str, bool]:
         meta, name = item
-        env = {**os.environ, "MUTANT_UNDER_TEST": name}
-        done = subprocess.run(
-            [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
-            cwd=root,
-            env=env,
-            capture_output=True,
-            timeout=600,
-            check=False,
-        )
-        return meta, name, done.returncode == 1
+        return meta, name, pytest_run(name, tests, 600) == 1
 
     with ThreadPoolExecutor(2) as pool:
         results = list(pool.map(run, todo))
-    killed: dict[Path, list[str]] = {}
-    for meta, name, dead in results:
-        if dead:
-            killed.setdefault(meta, []).append(name)
-    for meta, names in killed.items():
-        data = json.loads(meta.read_text())
-        for name in names:
-            data["exit_code_by_key"][name] = 1
-        meta.write_text(json.dumps(data, indent=4))
-    n = sum(len(v) for v in killed.values())
-    print(f"mutation recheck: {n} of {len(todo)} survivors killed by {len(tests)} test files")
+    killed = [(meta, name) for meta, name, dead in results if dead]
+    for meta, name in killed:
+        record(meta, name, 1)
+    n, files = len(killed), len(tests)
+    print(f"mutation recheck: {n} of {len(todo)} survivors killed by {files} test files")
     return 0
 
 
