@@ -46,11 +46,31 @@ FloatArray = NDArray[np.float64]
 INPUTS = 2
 
 
+def layout(hidden: int, odd: int) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """The flat parameter vector's blocks in order, ``(name, shape)`` each: the GRU's
+    ``wz, uz, bz, wr, ur, br, wn, un, bn`` (``(H, 2), (H, H), (H,)`` three times), the
+    odd gates ``ga (K, H), ca (K,)``, the speed ``wv (H,), uv (2,), bv (1,)`` and the
+    turn gains ``gk (K, H), kk (K,)``. The one source of the order for every
+    implementation (the numpy reference here, the imitation trainer's torch copy)."""
+    h, k, i = hidden, odd, INPUTS
+    gru = (("w", (h, i)), ("u", (h, h)), ("b", (h,)))
+    out = tuple((n + g, shape) for g in "zrn" for n, shape in gru)
+    return out + (
+        ("ga", (k, h)),
+        ("ca", (k,)),
+        ("wv", (h,)),
+        ("uv", (i,)),
+        ("bv", (1,)),
+        ("gk", (k, h)),
+        ("kk", (k,)),
+    )
+
+
 def theta_size(hidden: int, odd: int) -> int:
     """Parameters of a network of ``hidden`` even units and ``odd`` integrators: the
     GRU ``3 H (2 + H + 1)``, the gates ``K (H + 1)``, the speed ``H + 2 + 1``, the
-    turn gains ``K (H + 1)``."""
-    return 3 * hidden * (INPUTS + hidden + 1) + 2 * odd * (hidden + 1) + hidden + INPUTS + 1
+    turn gains ``K (H + 1)`` (`layout`)."""
+    return sum(int(np.prod(shape)) for _, shape in layout(hidden, odd))
 
 
 @dataclass(frozen=True)
@@ -73,23 +93,21 @@ class _Weights:
     kk: FloatArray  # (K,)
 
 
-def _split(theta: FloatArray, hidden: int, odd: int) -> _Weights:
-    h, k, i = hidden, odd, INPUTS
-    at = 0
-
-    def take(*shape: int) -> FloatArray:
-        nonlocal at
+def split(theta: Any, hidden: int, odd: int) -> dict[str, Any]:
+    """The blocks of ``theta (P,)`` by name (`layout`), views reshaped; ``theta`` a
+    numpy array or anything with ``reshape`` and slices (a torch tensor)."""
+    at, out = 0, {}
+    for name, shape in layout(hidden, odd):
         n = int(np.prod(shape))
-        out = theta[at : at + n].reshape(shape)
+        out[name] = theta[at : at + n].reshape(shape)
         at += n
-        return out
+    return out
 
-    wz, uz, bz = take(h, i), take(h, h), take(h)
-    wr, ur, br = take(h, i), take(h, h), take(h)
-    wn, un, bn = take(h, i), take(h, h), take(h)
-    ga, ca, wv, uv, bv = take(k, h), take(k), take(h), take(i), take(1)
-    gk, kk = take(k, h), take(k)
-    return _Weights(wz, uz, bz, wr, ur, br, wn, un, bn, ga, ca, wv, uv, float(bv[0]), gk, kk)
+
+def _split(theta: FloatArray, hidden: int, odd: int) -> _Weights:
+    blocks: dict[str, Any] = split(theta, hidden, odd)
+    blocks["bv"] = float(blocks["bv"][0])
+    return _Weights(**blocks)
 
 
 def _sig(x: FloatArray) -> FloatArray:
