@@ -45,7 +45,10 @@ Main entry points:
   starts), and the PettingZoo environment ``bvphys.envs.swarm_v0``.
 * The ladder (beyond the paper): `SteerController` (decoupled speed and
   steering, optionally on two timescales) and `BayesSeeker` (a grid posterior
-  over the source: the reference for what the sensors know).
+  over the source: the reference for what the sensors know); `RecurrentController`
+  (a learnt memory: a mirror-symmetric gated recurrent network) and `imitate`
+  (behaviour cloning, then DAgger, of the seeker, with its `ImitationRecipe`;
+  needs torch, the ``rl`` extra).
 
 Glossary (one name per concept):
 
@@ -112,6 +115,9 @@ _EXPORTS = {
     "SensorFilter": "bvphys.model.filters",
     "SteerController": "bvphys.model.steer",
     "BayesSeeker": "bvphys.model.seeker",
+    "RecurrentController": "bvphys.model.recurrent",
+    "ImitationRecipe": "bvphys.learn.imitation",
+    "imitate": "bvphys.learn.imitation",
     "filtered_moments": "bvphys.analysis.filtered_moments",
     "Rollout": "bvphys.sim.rollout",
     "SaveAt": "bvphys.sim.saveat",
@@ -142,11 +148,13 @@ if TYPE_CHECKING:
     from bvphys.io.controllers import build_controller, load_controller
     from bvphys.io.scenario import Scenario, load_scenario
     from bvphys.io.training import CmaesSettings, SpsaSettings, TrainParams, train_params
+    from bvphys.learn.imitation import ImitationRecipe, imitate
     from bvphys.learn.trainer import Trainer
     from bvphys.model.controllers import LinearController, RBFBatch, RBFController
     from bvphys.model.filters import SensorFilter
     from bvphys.model.params import NoiseParams, PhysicsParams, VehicleParams
     from bvphys.model.protocol import Controller, Start
+    from bvphys.model.recurrent import RecurrentController
     from bvphys.model.seeker import BayesSeeker
     from bvphys.model.steer import SteerController
     from bvphys.model.stimulus import Source, Stimulus
@@ -163,6 +171,9 @@ __getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
 
 __all__ = [
     "BayesSeeker",
+    "ImitationRecipe",
+    "RecurrentController",
+    "imitate",
     "SteerController",
     "BvphysError",
     "CmaesSettings",
