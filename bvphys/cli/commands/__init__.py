@@ -7,6 +7,7 @@ from bvphys.cli.commands import (
     baseline,
     bench,
     evaluate,
+    imitate,
     list_,
     render,
     reproduce,
@@ -16,6 +17,6 @@ from bvphys.cli.commands import (
     view,
 )
 
-COMMANDS = (run, evaluate, train, sweep, reproduce, render, view, bench, baseline, list_)
+COMMANDS = (run, evaluate, train, imitate, sweep, reproduce, render, view, bench, baseline, list_)
 
 __all__ = ["COMMANDS"]
