@@ -22,12 +22,12 @@ starts on a ring around the source with headings spread about it:
   ``max(u, 0)`` where the teacher commands 0 and ``max(v_max - u, 0)`` where it
   commands ``v_max``; zero exactly where ``clip(u, 0, v_max)`` is the teacher's wheel.
 
-The student's forward pass here is a torch copy (float64) of `RecurrentController.act`
-(the parameter order from `bvphys.model.recurrent.layout`), held to it at 1e-9 by the
-tests. Needs torch (the ``rl`` extra). Randomness: one ``SeedSequence(seed)`` spawned into
-the starts, the noise, the driver coins, the mini-batch order and the student's first
-weights, each a
-`numpy.random.Generator` of its own; the same seed gives the same student.
+The student's forward pass here is the student's own step
+(`bvphys.model.recurrent.step`) on torch arrays (float64), held to the numpy run at 1e-9
+by the tests. Needs torch (the ``rl`` extra). Randomness: one ``SeedSequence(seed)``
+spawned into the starts, the noise, the driver coins, the mini-batch order and the
+student's first weights, each a `numpy.random.Generator` of its own; the same seed
+gives the same student.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 from bvphys.errors import BvphysError
 from bvphys.model.drive import unicycle_step
 from bvphys.model.params import positive
-from bvphys.model.recurrent import RecurrentController, split
+from bvphys.model.recurrent import RecurrentController, RecurrentState, split, step
 from bvphys.model.seeker import BayesSeeker, SeekerState
 from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
@@ -70,7 +70,8 @@ class ImitationRecipe:
             saddle: with the readouts of its state zero too, no gradient reaches them).
         ring: start radii ``(r_min, r_max)`` around the source (length units).
         heading_spread: start headings within this of the direction to the source (rad).
-        hidden, odd: the student's GRU units and odd integrators (`RecurrentController`).
+        hidden, odd: the student's GRU units and odd integrators (`RecurrentController`);
+            feedback: whether its own last wheels are inputs too.
         grid: the teacher's lattice cells per side; box: its prior (length units).
     """
 
@@ -88,6 +89,7 @@ class ImitationRecipe:
     heading_spread: float = math.pi
     hidden: int = 8
     odd: int = 2
+    feedback: bool = False
     grid: int = 97
     box: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0)
 
@@ -135,34 +137,21 @@ def needs_torch() -> Any:
     return torch
 
 
-def torch_commands(student: RecurrentController, theta: Any, readings: Any) -> Any:
+def torch_commands(student: RecurrentController, theta: Any, readings: Any, h: float) -> Any:
     """The student's commands ``(T, B, 2)`` (unclipped, speed units) on readings ``(T,
-    B, 2)`` from the zero memory: `RecurrentController.act` step by step, in torch
-    (differentiable in ``theta (P,)``; float64 throughout)."""
+    B, 2)`` from the zero memory, step ``h``: `bvphys.model.recurrent.step` on torch
+    arrays (differentiable in ``theta (P,)``; float64 throughout)."""
     torch = needs_torch()
-    w = split(theta, student.hidden, student.odd)
-
-    def sig(x: Any) -> Any:
-        return 0.5 * (1.0 + torch.tanh(0.5 * x))
-
+    w = split(theta, student.hidden, student.odd, student.feedback)
     b = readings.shape[1]
-    e = readings.new_zeros((b, student.hidden))
-    q = readings.new_zeros((b, student.odd))
+    c = readings.new_zeros((b, 2)) if student.feedback else None
+    state = RecurrentState(
+        readings.new_zeros((b, student.hidden)), readings.new_zeros((b, student.odd)), c
+    )
     out = []
     for s in readings:
-        m = 0.5 * (s[:, 0] + s[:, 1])
-        g = (s[:, 0] - s[:, 1]) / student.delta
-        x = torch.stack([torch.tanh(0.5 * (m - 2.0)), torch.tanh(0.25 * g) ** 2], dim=1)
-        z = sig(x @ w["wz"].T + e @ w["uz"].T + w["bz"])
-        r = sig(x @ w["wr"].T + e @ w["ur"].T + w["br"])
-        n = torch.tanh(x @ w["wn"].T + r * (e @ w["un"].T) + w["bn"])
-        e = (1.0 - z) * n + z * e
-        a = sig(e @ w["ga"].T + w["ca"])
-        q = a * q + (1.0 - a) * g[:, None]
-        v = student.v_top * sig(e @ w["wv"] + x @ w["uv"] + w["bv"][0])
-        omega = torch.sum((e @ w["gk"].T + w["kk"]) * q, dim=1)
-        half = 0.5 * student.wheelbase * omega
-        out.append(torch.stack([v - half, v + half], dim=1))
+        commands, state = step(torch, w, student, state, s, h)
+        out.append(commands)
     return torch.stack(out)
 
 
@@ -230,7 +219,12 @@ def imitate(
     if student is None:
         body = world.vehicle
         student = RecurrentController(
-            recipe.hidden, recipe.odd, delta=body.delta, wheelbase=body.wheelbase, v_max=v_max
+            recipe.hidden,
+            recipe.odd,
+            delta=body.delta,
+            wheelbase=body.wheelbase,
+            v_max=v_max,
+            feedback=recipe.feedback,
         )
     teacher = BayesSeeker.for_world(world, grid=recipe.grid, box=recipe.box)
     starts, noise, coins, order, init = (
@@ -264,7 +258,8 @@ def imitate(
         loss = torch.tensor(math.nan)
         for _ in range(recipe.steps):
             pick = torch.from_numpy(order.choice(n, size=min(recipe.batch, n), replace=False))
-            loss = clip_loss(torch_commands(student, theta, all_r[:, pick]), all_y[:, pick], v_max)
+            commands = torch_commands(student, theta, all_r[:, pick], recipe.h)
+            loss = clip_loss(commands, all_y[:, pick], v_max)
             opt.zero_grad()
             loss.backward()
             opt.step()

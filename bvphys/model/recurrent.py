@@ -14,21 +14,29 @@ s_r) / delta`` (a gradient estimate, stimulus per length unit):
   with even gates, so ``q`` changes sign with the mirror image);
 * the **wheels**: forward speed ``v = v_top sig(w_v . e + u_v . x + b_v)`` (even) and turn rate
   ``omega = sum_k (G_k . e + k_k) q_k`` (odd), driving ``(v - omega d / 2, v + omega d /
-  2)`` (speed units), which the body clips to ``[0, v_max]`` like every ladder class.
+  2)`` (speed units), which the body clips to ``[0, v_max]`` like every ladder class;
+* with **feedback** (``feedback = True``), its own last wheels ``c = (c_l, c_r)`` (clipped
+  as the body clips them) are inputs too: the forward speed ``(c_l + c_r) / (2 v_top)``
+  and ``tanh(g / 4) tanh(dtheta)`` (a product of two odd parts: even) join ``x``, and
+  the last step's turn ``dtheta = (c_r - c_l) h / d`` (rad; odd) is carried into the
+  integrators, ``q' += (G_r e + c_r) dtheta`` (even gains times an odd turn), so that
+  the memory can follow its own rotation (path integration is learnt, not written in).
 
 Swapping the sensors therefore leaves ``e`` and ``v`` as they are and negates ``q`` and
-``omega``: the wheels swap exactly (bit for bit: the features are exact under the swap),
-the mirror symmetry a steering class has, by construction, not learnt (a learnt
-handedness fooled one rung before). It knows nothing of the field's formula, sigma or
-where the source is. Its parameters ``theta`` (one flat vector, `theta_size`) are
-what CMA-ES learns through the trainer (capability ``parameters``); its start
-(`RecurrentController.start`) is a plain steering vehicle: constant speed, turning
-towards the brighter side on a filtered gradient, the recurrent weights zero.
+``omega`` (and ``dtheta``, which swaps the last wheels): the wheels swap exactly (bit
+for bit: the features are exact under the swap), the mirror symmetry a steering class
+has, by construction, not learnt (a learnt handedness fooled one rung before). It knows
+nothing of the field's formula, sigma or where the source is. Its parameters ``theta``
+(one flat vector, `theta_size`) are what CMA-ES learns through the trainer
+(capability ``parameters``) and what `bvphys.learn.imitation` fits to the seeker's
+wheels; its start (`RecurrentController.start`) is a plain steering vehicle: constant
+speed, turning towards the brighter side on a filtered gradient, the recurrent weights
+zero.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -42,20 +50,27 @@ from bvphys.model.params import VehicleParams
 
 FloatArray = NDArray[np.float64]
 
-#: Even inputs per step (the two mirror-even features).
+#: Even inputs per step (the two mirror-even features of the readings); with feedback,
+#: two more (the last forward speed, and the product of the gradient's and the last
+#: turn's odd features).
 INPUTS = 2
+FEEDBACK_INPUTS = 4
 
 
-def layout(hidden: int, odd: int) -> tuple[tuple[str, tuple[int, ...]], ...]:
+def layout(
+    hidden: int, odd: int, feedback: bool = False
+) -> tuple[tuple[str, tuple[int, ...]], ...]:
     """The flat parameter vector's blocks in order, ``(name, shape)`` each: the GRU's
-    ``wz, uz, bz, wr, ur, br, wn, un, bn`` (``(H, 2), (H, H), (H,)`` three times), the
-    odd gates ``ga (K, H), ca (K,)``, the speed ``wv (H,), uv (2,), bv (1,)`` and the
-    turn gains ``gk (K, H), kk (K,)``. The one source of the order for every
-    implementation (the numpy reference here, the imitation trainer's torch copy)."""
-    h, k, i = hidden, odd, INPUTS
+    ``wz, uz, bz, wr, ur, br, wn, un, bn`` (``(H, I), (H, H), (H,)`` three times, ``I``
+    the even inputs), the odd gates ``ga (K, H), ca (K,)``, the speed ``wv (H,), uv
+    (I,), bv (1,)``, the turn gains ``gk (K, H), kk (K,)`` and, with ``feedback``, the
+    turn's carry into the integrators ``gr (K, H), cr (K,)``. The one source of the
+    order for every implementation (`step` on numpy or torch arrays)."""
+    h, k = hidden, odd
+    i = FEEDBACK_INPUTS if feedback else INPUTS
     gru = (("w", (h, i)), ("u", (h, h)), ("b", (h,)))
     out = tuple((n + g, shape) for g in "zrn" for n, shape in gru)
-    return out + (
+    out += (
         ("ga", (k, h)),
         ("ca", (k,)),
         ("wv", (h,)),
@@ -64,63 +79,81 @@ def layout(hidden: int, odd: int) -> tuple[tuple[str, tuple[int, ...]], ...]:
         ("gk", (k, h)),
         ("kk", (k,)),
     )
+    return out + ((("gr", (k, h)), ("cr", (k,))) if feedback else ())
 
 
-def theta_size(hidden: int, odd: int) -> int:
+def theta_size(hidden: int, odd: int, feedback: bool = False) -> int:
     """Parameters of a network of ``hidden`` even units and ``odd`` integrators: the
-    GRU ``3 H (2 + H + 1)``, the gates ``K (H + 1)``, the speed ``H + 2 + 1``, the
-    turn gains ``K (H + 1)`` (`layout`)."""
-    return sum(int(np.prod(shape)) for _, shape in layout(hidden, odd))
+    GRU ``3 H (I + H + 1)``, the gates ``K (H + 1)``, the speed ``H + I + 1``, the
+    turn gains ``K (H + 1)`` and, with ``feedback``, the carry ``K (H + 1)``; ``I`` = 2,
+    or 4 with feedback (`layout`)."""
+    return sum(int(np.prod(shape)) for _, shape in layout(hidden, odd, feedback))
 
 
-@dataclass(frozen=True)
-class _Weights:
-    wz: FloatArray
-    uz: FloatArray
-    bz: FloatArray
-    wr: FloatArray
-    ur: FloatArray
-    br: FloatArray
-    wn: FloatArray
-    un: FloatArray
-    bn: FloatArray
-    ga: FloatArray  # (K, H) the odd gates' weights
-    ca: FloatArray  # (K,)
-    wv: FloatArray  # (H,)
-    uv: FloatArray  # (2,) the speed's direct input weights
-    bv: float
-    gk: FloatArray  # (K, H) the turn gains' weights
-    kk: FloatArray  # (K,)
-
-
-def split(theta: Any, hidden: int, odd: int) -> dict[str, Any]:
+def split(theta: Any, hidden: int, odd: int, feedback: bool = False) -> dict[str, Any]:
     """The blocks of ``theta (P,)`` by name (`layout`), views reshaped; ``theta`` a
     numpy array or anything with ``reshape`` and slices (a torch tensor)."""
     at, out = 0, {}
-    for name, shape in layout(hidden, odd):
+    for name, shape in layout(hidden, odd, feedback):
         n = int(np.prod(shape))
         out[name] = theta[at : at + n].reshape(shape)
         at += n
     return out
 
 
-def _split(theta: FloatArray, hidden: int, odd: int) -> _Weights:
-    blocks: dict[str, Any] = split(theta, hidden, odd)
-    blocks["bv"] = float(blocks["bv"][0])
-    return _Weights(**blocks)
+def step(
+    xp: Any,
+    w: dict[str, Any],
+    ctrl: RecurrentController,
+    state: RecurrentState,
+    s: Any,
+    h: float,
+) -> tuple[Any, RecurrentState]:
+    """One step of the network (module docstring) on the arrays of ``xp`` (``numpy``,
+    or ``torch`` for the imitation trainer's gradients): readings ``s (B, 2)``, blocks
+    ``w`` (`split`), memory ``state``; returns the commands ``(B, 2)`` (before the
+    body's clip) and the new memory. The one implementation of the step."""
 
+    def sig(x: Any) -> Any:
+        return 0.5 * (1.0 + xp.tanh(0.5 * x))  # the logistic function, overflow-free
 
-def _sig(x: FloatArray) -> FloatArray:
-    return 0.5 * (1.0 + np.tanh(0.5 * x))  # the logistic function, overflow-free
+    m = 0.5 * (s[:, 0] + s[:, 1])
+    g = (s[:, 0] - s[:, 1]) / ctrl.delta
+    tg = xp.tanh(0.25 * g)
+    feats = [xp.tanh(0.5 * (m - 2.0)), tg * tg]
+    if ctrl.feedback:
+        c: Any = state.c
+        turned = (c[:, 1] - c[:, 0]) * (h / ctrl.wheelbase)  # the last step's turn (rad)
+        feats += [0.5 * (c[:, 0] + c[:, 1]) / ctrl.v_top, tg * xp.tanh(turned)]
+    x = xp.stack(feats, 1)
+    e = state.e
+    z = sig(x @ w["wz"].T + e @ w["uz"].T + w["bz"])
+    r = sig(x @ w["wr"].T + e @ w["ur"].T + w["br"])
+    n = xp.tanh(x @ w["wn"].T + r * (e @ w["un"].T) + w["bn"])
+    e = (1.0 - z) * n + z * e
+    a = sig(e @ w["ga"].T + w["ca"])
+    q = a * state.q + (1.0 - a) * g[:, None]
+    if ctrl.feedback:
+        q = q + (e @ w["gr"].T + w["cr"]) * turned[:, None]
+    v = ctrl.v_top * sig(e @ w["wv"] + x @ w["uv"] + w["bv"][0])
+    omega = ((e @ w["gk"].T + w["kk"]) * q).sum(1)
+    half = 0.5 * ctrl.wheelbase * omega
+    commands = xp.stack([v - half, v + half], 1)
+    carried = None
+    if ctrl.feedback:
+        carried = xp.clip(commands, 0.0, ctrl.v_max)  # the wheels the body turns
+    return commands, RecurrentState(e, q, carried)
 
 
 @dataclass(frozen=True)
 class RecurrentState:
-    """The memory of B vehicles: the even GRU state ``e (B, H)`` and the odd
-    integrators ``q (B, K)``."""
+    """The memory of B vehicles: the even GRU state ``e (B, H)``, the odd
+    integrators ``q (B, K)`` and, with feedback, the last wheels ``c (B, 2)`` (speed
+    units, clipped as the body clips them; else None)."""
 
     e: FloatArray
     q: FloatArray
+    c: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -129,7 +162,10 @@ class RecurrentController:
     gradient integrators, parameters ``weights`` (`theta_size` of them; default:
     the plain steering start), ``delta`` and ``wheelbase`` the body its features and
     turn are written for (length units), ``v_top`` its speed scale and ``v_max`` the
-    body's top wheel speed (speed units; the ladder's body: 4)."""
+    body's top wheel speed (speed units; the ladder's body: 4); with ``feedback``, its
+    own last wheels are inputs too (the forward speed an even feature, the turn carried
+    into the odd integrators: ``q' += (G_r e + c_r) dtheta``, ``dtheta`` the last
+    step's turn in rad)."""
 
     hidden: int = 4
     odd: int = 2
@@ -140,6 +176,7 @@ class RecurrentController:
     v_max: float | None = 4.0
     name: str = "recurrent"
     meta: dict[str, Any] = field(default_factory=dict, compare=False)
+    feedback: bool = False
 
     def __post_init__(self) -> None:
         if not (1 <= self.hidden <= 64 and 1 <= self.odd <= 8):
@@ -147,63 +184,54 @@ class RecurrentController:
                 f"a recurrent controller has 1-64 hidden units and 1-8 integrators, got "
                 f"{self.hidden} and {self.odd}"
             )
-        n = theta_size(self.hidden, self.odd)
+        if not isinstance(self.feedback, bool):
+            raise BvphysError(f"feedback must be true or false, got {self.feedback!r}")
+        n = theta_size(self.hidden, self.odd, self.feedback)
         if not self.weights:
-            object.__setattr__(self, "weights", tuple(self.start(self.hidden, self.odd)))
+            start = self.start(self.hidden, self.odd, self.feedback)
+            object.__setattr__(self, "weights", tuple(start))
         if len(self.weights) != n:
             raise BvphysError(
                 f"a recurrent controller of {self.hidden} units and {self.odd} integrators "
-                f"has {n} weights, got {len(self.weights)}"
+                f"{'with' if self.feedback else 'without'} feedback has {n} weights, got "
+                f"{len(self.weights)}"
             )
         if not np.all(np.isfinite(self.weights)):
             raise BvphysError("a recurrent controller's weights must be finite numbers")
         if not (self.delta > 0 and self.wheelbase > 0 and self.v_top > 0):
             raise BvphysError("delta, wheelbase and v_top must be > 0")
         check_top(self.v_max)
-        object.__setattr__(self, "_w", _split(as_float64(self.weights), self.hidden, self.odd))
+        blocks = split(as_float64(self.weights), self.hidden, self.odd, self.feedback)
+        object.__setattr__(self, "_w", blocks)
 
     @staticmethod
-    def start(hidden: int = 4, odd: int = 2) -> FloatArray:
+    def start(hidden: int = 4, odd: int = 2, feedback: bool = False) -> FloatArray:
         """The designed start: the GRU's weights zero (its state stays 0), the first
         integrator a low-pass of the gradient (gate ``sig(1) = 0.73`` per step), the
         speed falling with the mean reading, ``v_top sig(-4 tanh((m - 2) / 2))`` (3.8 in
         the dark, 0.4 at S = 3.3, 0.2 at the peak 4), the turn ``omega = 4 q_1`` (towards
-        the brighter side); the other integrators idle."""
-        w = np.zeros(theta_size(hidden, odd))
-        ca = 3 * hidden * (INPUTS + hidden + 1) + odd * hidden
-        w[ca] = 1.0  # the first gate's bias
-        uv = ca + odd + hidden
-        w[uv] = -4.0  # the speed on the mean reading
-        kk = uv + INPUTS + 1 + odd * hidden
-        w[kk] = 4.0
+        the brighter side); the other integrators idle, no feedback weight."""
+        w = np.zeros(theta_size(hidden, odd, feedback))
+        blocks = split(w, hidden, odd, feedback)  # views of w
+        blocks["ca"][0] = 1.0  # the first gate's bias
+        blocks["uv"][0] = -4.0  # the speed on the mean reading
+        blocks["kk"][0] = 4.0  # the turn on the first integrator
         return w
 
     # -- the protocol ---------------------------------------------------------------
     def init(self, readings: FloatArray, h: float) -> RecurrentState:
-        """The memory before the first step: ``e = 0``, ``q = 0`` (``B`` from readings)."""
+        """The memory before the first step: ``e = 0``, ``q = 0`` and, with feedback,
+        the wheels at rest ``c = 0`` (``B`` from readings)."""
         b = np.asarray(readings).shape[0]
-        return RecurrentState(np.zeros((b, self.hidden)), np.zeros((b, self.odd)))
+        c = np.zeros((b, 2)) if self.feedback else None
+        return RecurrentState(np.zeros((b, self.hidden)), np.zeros((b, self.odd)), c)
 
     def act(
         self, state: RecurrentState, readings: FloatArray, h: float
     ) -> tuple[FloatArray, RecurrentState]:
-        """Wheel commands ``(B, 2)`` from the readings ``(B, 2)`` and the new memory."""
-        w = self._w  # type: ignore[attr-defined]
-        s = as_float64(readings)
-        m = 0.5 * (s[:, 0] + s[:, 1])
-        g = (s[:, 0] - s[:, 1]) / self.delta
-        x = np.stack([np.tanh(0.5 * (m - 2.0)), np.tanh(0.25 * g) ** 2], axis=1)
-        e = state.e
-        z = _sig(x @ w.wz.T + e @ w.uz.T + w.bz)
-        r = _sig(x @ w.wr.T + e @ w.ur.T + w.br)
-        n = np.tanh(x @ w.wn.T + r * (e @ w.un.T) + w.bn)
-        e = (1.0 - z) * n + z * e
-        a = _sig(e @ w.ga.T + w.ca)
-        q = a * state.q + (1.0 - a) * g[:, None]
-        v = self.v_top * _sig(e @ w.wv + x @ w.uv + w.bv)
-        omega = np.sum((e @ w.gk.T + w.kk) * q, axis=1)
-        half = 0.5 * self.wheelbase * omega
-        return np.stack([v - half, v + half], axis=1), RecurrentState(e, q)
+        """Wheel commands ``(B, 2)`` from the readings ``(B, 2)`` and the new memory
+        (`step` on numpy arrays)."""
+        return step(np, self._w, self, state, as_float64(readings), h)  # type: ignore[attr-defined]
 
     # -- capabilities -----------------------------------------------------------------
     @property
@@ -219,17 +247,8 @@ class RecurrentController:
 
     def with_theta(self, theta: FloatArray) -> RecurrentController:
         """The same network with parameters ``theta (P,)``."""
-        return RecurrentController(
-            self.hidden,
-            self.odd,
-            tuple(float(v) for v in as_float64(theta)),
-            self.delta,
-            self.wheelbase,
-            self.v_top,
-            self.v_max,
-            self.name,
-            dict(self.meta),
-        )
+        weights = tuple(float(v) for v in as_float64(theta))
+        return replace(self, weights=weights, meta=dict(self.meta))
 
     def top_speed(self, lo: float, hi: float) -> float:
         """The fastest wheel command it can give (speed units; capability
@@ -243,7 +262,7 @@ class RecurrentController:
 
     def state_bytes(self, b: int) -> int:
         """Bytes of the memory of ``b`` vehicles (capability ``state_bytes``)."""
-        return 8 * b * (self.hidden + self.odd)
+        return 8 * b * (self.hidden + self.odd + (2 if self.feedback else 0))
 
     def to_json(self) -> dict[str, Any]:
         """The controller file's form (capability ``json``)."""
@@ -257,6 +276,7 @@ class RecurrentController:
             "v_top": self.v_top,
             "v_max": self.v_max,
         }
+        out |= {"feedback": True} if self.feedback else {}
         return out | ({"meta": self.meta} if self.meta else {})
 
     @classmethod
@@ -264,8 +284,11 @@ class RecurrentController:
         """``{"type": "recurrent", "hidden", "odd", "weights", ...}`` (`to_json`);
         without ``weights``, the designed start (`start`); the body from ``world``
         where the file does not say it."""
-        keys = ("hidden", "odd", "weights", "delta", "wheelbase", "v_top", "v_max")
+        keys = ("hidden", "odd", "weights", "delta", "wheelbase", "v_top", "v_max", "feedback")
         check_keys(data, keys, "", "recurrent")
+        feedback = data.get("feedback", False)
+        if not isinstance(feedback, bool):
+            raise BvphysError(f"feedback must be true or false, got {feedback!r}")
         hidden, odd = data.get("hidden", cls.hidden), data.get("odd", cls.odd)
         for key, val in (("hidden", hidden), ("odd", odd)):
             if isinstance(val, bool) or not isinstance(val, int):
@@ -280,4 +303,5 @@ class RecurrentController:
             number(data.get("v_top", cls.v_top), "", "v_top"),
             optional_number(data, "v_max", "") if "v_max" in data else cls.v_max,
             meta=dict(data.get("meta", {})),
+            feedback=feedback,
         )

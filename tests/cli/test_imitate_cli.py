@@ -22,7 +22,7 @@ def test_imitate_then_evaluate(tmp_path: Path, capsys: pytest.CaptureFixture[str
     args = ["imitate", "--sigma", "0.1", "--duration", "1", *SMALL, "--out", str(out)]
     assert main([*args, "--seed", "2", "--quiet"]) == 0
     ctrl = json.loads((out / "controller.json").read_text())
-    assert ctrl["type"] == "recurrent" and ctrl["hidden"] == 8
+    assert ctrl["type"] == "recurrent" and ctrl["hidden"] == 8 and "feedback" not in ctrl
     assert ctrl["meta"] == {
         "sigma": 0.1,
         "seed": 2,
@@ -59,3 +59,11 @@ def test_bad_imitation_options_are_refused(
     err = capsys.readouterr().err
     assert message in err and err.startswith("bvphys: error: ") and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_imitate_with_feedback_writes_a_feedback_student(tmp_path: Path) -> None:
+    out = tmp_path / "fed"
+    args = ["imitate", "--duration", "1", *SMALL, "--feedback", "--out", str(out), "--quiet"]
+    assert main(args) == 0
+    ctrl = json.loads((out / "controller.json").read_text())
+    assert ctrl["feedback"] is True and ctrl["meta"]["sigma"] == 0.0  # paper/ladder's sigma

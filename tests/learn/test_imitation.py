@@ -34,9 +34,11 @@ H = 0.05
 WORLD = World(vehicle=VehicleParams(v_max=4.0))
 
 
-def _student(seed: int, hidden: int = 5, odd: int = 3) -> RecurrentController:
-    theta = np.random.default_rng(seed).normal(0.0, 1.5, theta_size(hidden, odd))
-    return RecurrentController(hidden, odd, tuple(theta))
+def _student(
+    seed: int, feedback: bool = False, hidden: int = 5, odd: int = 3
+) -> RecurrentController:
+    theta = np.random.default_rng(seed).normal(0.0, 1.5, theta_size(hidden, odd, feedback))
+    return RecurrentController(hidden, odd, tuple(theta), feedback=feedback)
 
 
 def _numpy_commands(ctrl: RecurrentController, readings: np.ndarray) -> np.ndarray:
@@ -48,24 +50,26 @@ def _numpy_commands(ctrl: RecurrentController, readings: np.ndarray) -> np.ndarr
     return np.stack(out)
 
 
+@pytest.mark.parametrize("feedback", [False, True])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_torch_copy_is_the_numpy_student(seed: int) -> None:
-    """Random weights (seed), 80 steps of random readings for 6 vehicles: the torch
-    forward pass's commands equal `RecurrentController.act`'s to 1e-9 (both float64;
-    they differ only by the libraries' tanh rounding, ~1e-15)."""
-    ctrl = _student(seed)
+def test_the_torch_copy_is_the_numpy_student(seed: int, feedback: bool) -> None:
+    """Random weights (seed), 80 steps of random readings for 6 vehicles, with and
+    without feedback: the step on torch arrays commands what `RecurrentController.act`
+    does to 1e-9 (both float64; they differ only by the libraries' tanh rounding)."""
+    ctrl = _student(seed, feedback)
     s = np.random.default_rng(50 + seed).uniform(0.0, 4.5, (80, 6, 2))
-    got = torch_commands(ctrl, torch.tensor(ctrl.theta), torch.from_numpy(s)).numpy()
+    got = torch_commands(ctrl, torch.tensor(ctrl.theta), torch.from_numpy(s), H).numpy()
     np.testing.assert_allclose(got, _numpy_commands(ctrl, s), rtol=0, atol=1e-9)
 
 
-def test_a_misordered_torch_copy_is_caught() -> None:
-    """Planted twin: the torch pass on weights whose speed and turn blocks are rolled
-    by one (a parameter order of its own) misses the reference by far more than 1e-9."""
-    ctrl = _student(0)
+@pytest.mark.parametrize("feedback", [False, True])
+def test_a_misordered_torch_copy_is_caught(feedback: bool) -> None:
+    """Planted twin: the torch pass on the weights rolled by one (a parameter order of
+    its own) misses the reference by far more than 1e-9."""
+    ctrl = _student(0, feedback)
     s = np.random.default_rng(50).uniform(0.0, 4.5, (80, 6, 2))
     theta = np.roll(ctrl.theta, 1)
-    got = torch_commands(ctrl, torch.tensor(theta), torch.from_numpy(s)).numpy()
+    got = torch_commands(ctrl, torch.tensor(theta), torch.from_numpy(s), H).numpy()
     assert np.max(np.abs(got - _numpy_commands(ctrl, s))) > 1e-3
 
 
@@ -145,9 +149,9 @@ def test_imitation_fits_the_teacher_and_repeats_bit_for_bit() -> None:
         WORLD, start, teacher, 0.0, poses, np.ones(8, bool), np.random.default_rng(0), 60, H
     )
     r_t, y_t = torch.from_numpy(r), torch.from_numpy(y)
-    before = float(clip_loss(torch_commands(start, torch.tensor(start.theta), r_t), y_t, 4.0))
+    before = float(clip_loss(torch_commands(start, torch.tensor(start.theta), r_t, H), y_t, 4.0))
     after = float(
-        clip_loss(torch_commands(a.student, torch.tensor(a.student.theta), r_t), y_t, 4.0)
+        clip_loss(torch_commands(a.student, torch.tensor(a.student.theta), r_t, H), y_t, 4.0)
     )
     assert after < before
 

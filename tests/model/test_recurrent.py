@@ -25,17 +25,21 @@ H = 0.05
 WORLD = World(vehicle=VehicleParams(v_max=4.0))
 
 
-def _random(seed: int, hidden: int = 4, odd: int = 2, scale: float = 1.5) -> RecurrentController:
-    theta = np.random.default_rng(seed).normal(0.0, scale, theta_size(hidden, odd))
-    return RecurrentController(hidden, odd, tuple(theta))
+def _random(
+    seed: int, hidden: int = 4, odd: int = 2, scale: float = 1.5, feedback: bool = False
+) -> RecurrentController:
+    theta = np.random.default_rng(seed).normal(0.0, scale, theta_size(hidden, odd, feedback))
+    return RecurrentController(hidden, odd, tuple(theta), feedback=feedback)
 
 
+@pytest.mark.parametrize("feedback", [False, True])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_swapping_the_sensors_swaps_the_wheels_bit_for_bit(seed: int) -> None:
-    """Over 60 steps of random readings and random weights (seeded), the run on the
-    swapped readings commands the swapped wheels exactly, and its even memory is the
-    same and its odd memory negated, every step."""
-    ctrl = _random(seed)
+def test_swapping_the_sensors_swaps_the_wheels_bit_for_bit(seed: int, feedback: bool) -> None:
+    """Over 60 steps of random readings and random weights (seeded), with and without
+    its own wheels as inputs, the run on the swapped readings commands the swapped
+    wheels exactly, and its even memory is the same and its odd memory negated (its
+    last wheels swapped), every step."""
+    ctrl = _random(seed, feedback=feedback)
     s = np.random.default_rng(100 + seed).uniform(0.0, 4.5, (60, 5, 2))
     a, b = ctrl.init(s[0], H), ctrl.init(s[0, :, ::-1], H)
     for t in range(60):
@@ -44,9 +48,12 @@ def test_swapping_the_sensors_swaps_the_wheels_bit_for_bit(seed: int) -> None:
         np.testing.assert_array_equal(wb, wa[:, ::-1])
         np.testing.assert_array_equal(b.e, a.e)
         np.testing.assert_array_equal(b.q, -a.q)
+        if feedback:
+            np.testing.assert_array_equal(b.c, a.c[:, ::-1])
 
 
-def test_a_planted_handedness_is_caught() -> None:
+@pytest.mark.parametrize("feedback", [False, True])
+def test_a_planted_handedness_is_caught(feedback: bool) -> None:
     """Planted twin: a turn of its own (a bias on the right wheel) breaks the check."""
 
     class Handed(RecurrentController):
@@ -54,7 +61,7 @@ def test_a_planted_handedness_is_caught() -> None:
             w, st = super().act(state, readings, h)
             return w + [[0.0, 0.01]], st
 
-    ctrl = _random(0)
+    ctrl = _random(0, feedback=feedback)
     hd = Handed(**{f.name: getattr(ctrl, f.name) for f in dataclasses.fields(ctrl)})
     s = np.random.default_rng(5).uniform(0.0, 4.5, (1, 3, 2))
     wa, _ = hd.act(hd.init(s[0], H), s[0], H)
@@ -62,12 +69,13 @@ def test_a_planted_handedness_is_caught() -> None:
     assert not np.array_equal(wb, wa[:, ::-1])
 
 
-def test_the_mirrored_closed_loop_is_the_mirrored_run() -> None:
+@pytest.mark.parametrize("feedback", [False, True])
+def test_the_mirrored_closed_loop_is_the_mirrored_run(feedback: bool) -> None:
     """The mirror image of a run (y -> -y, theta -> -theta, the sensors' noise swapped)
     is the mirrored run, to rounding, over 80 steps of the numpy loop."""
     from bvphys.sim.backends import RunSpec, make_backend
 
-    ctrl = _random(3, scale=1.0)
+    ctrl = _random(3, scale=1.0, feedback=feedback)
     pose = np.array([[-2.8, 1.2, 0.3], [-1.0, 2.0, -0.4]])
     eps = np.random.default_rng(0).standard_normal((80, 2, 2))
 
@@ -93,12 +101,14 @@ def test_the_designed_start_reaches_the_source_without_noise() -> None:
     assert np.all(WORLD.stimulus.value(f[:, 0], f[:, 1]) >= 3.3)
 
 
-def test_files_round_trip_and_bad_ones_are_refused() -> None:
-    ctrl = _random(4, hidden=3, odd=1)
+@pytest.mark.parametrize("feedback", [False, True])
+def test_files_round_trip_and_bad_ones_are_refused(feedback: bool) -> None:
+    ctrl = _random(4, hidden=3, odd=1, feedback=feedback)
     back = controller_from_json(json.loads(json.dumps(ctrl.to_json())))
     assert back == ctrl and isinstance(back, RecurrentController)
+    assert ("feedback" in ctrl.to_json()) is feedback
     assert np.array_equal(back.with_theta(back.theta).theta, ctrl.theta)
-    assert ctrl.bounds.shape == (theta_size(3, 1), 2)
+    assert ctrl.bounds.shape == (theta_size(3, 1, feedback), 2)
     assert controller_from_json({"type": "recurrent"}) == RecurrentController()
     with pytest.raises(BvphysError, match=f"has {theta_size(4, 2)} weights, got 3"):
         RecurrentController(weights=(1.0, 2.0, 3.0))
@@ -106,6 +116,23 @@ def test_files_round_trip_and_bad_ones_are_refused() -> None:
         controller_from_json({"type": "recurrent", "gain": 1})
     with pytest.raises(BvphysError, match="finite"):
         RecurrentController(weights=(float("nan"),) * theta_size(4, 2))
+    with pytest.raises(BvphysError, match=f"with feedback has {theta_size(4, 2, True)} weights"):
+        RecurrentController(weights=tuple(RecurrentController.start()), feedback=True)
+    with pytest.raises(BvphysError, match="feedback must be true or false, got 1"):
+        controller_from_json({"type": "recurrent", "feedback": 1})
+
+
+def test_the_feedback_sizes_and_its_start_are_the_plain_vehicle() -> None:
+    """The sizes written out for H = 4, K = 2: without feedback the GRU 3H(2 + H + 1),
+    gates and turn gains 2K(H + 1), the speed H + 2 + 1 (111); with it 4 even inputs and
+    the carry K(H + 1) more (147). The designed start gives its own wheels no weight,
+    so it drives exactly as the plain start, noise and all (seed 4, 8 s, sigma 0.1)."""
+    assert theta_size(4, 2) == 3 * 4 * (2 + 4 + 1) + 2 * 2 * (4 + 1) + 4 + 2 + 1
+    assert theta_size(4, 2, True) == 3 * 4 * (4 + 4 + 1) + 3 * 2 * (4 + 1) + 4 + 4 + 1
+    start = np.tile([-2.8, 1.2, 0.0], (6, 1))
+    plain = simulate(WORLD, RecurrentController(), start, 8.0, H, 4, sigma=0.1)
+    fed = simulate(WORLD, RecurrentController(feedback=True), start, 8.0, H, 4, sigma=0.1)
+    np.testing.assert_array_equal(fed.poses, plain.poses)
 
 
 def test_it_drives_both_bodies_and_its_state_is_its_own() -> None:

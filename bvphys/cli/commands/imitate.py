@@ -50,6 +50,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=defaults["duration"],
         help="time units per episode (default: %(default)s)",
     )
+    p.add_argument(
+        "--feedback",
+        action="store_true",
+        help="the student's own last wheels as inputs too (RecurrentController feedback)",
+    )
     p.add_argument("--out", type=Path, help="run directory (default results/imitate/NAME_SIGMA)")
 
 
@@ -68,6 +73,7 @@ def main(args: argparse.Namespace) -> int:
     world = scenario.world
     sigma = world.noise.sigma if args.sigma is None else float(args.sigma)
     settings = {key: getattr(args, key) for key in OPTIONS}
+    settings["feedback"] = bool(args.feedback)
     recipe = ImitationRecipe(sigma=sigma, duration=args.duration, **settings)
     BayesSeeker(grid=recipe.grid)  # the grid's own bounds and line
     needs_torch()
