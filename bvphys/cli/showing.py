@@ -70,8 +70,10 @@ def add_what_to_show(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--compare",
-        metavar="A,B",
-        help="two controllers side by side, same noise (kinds or the scenario's)",
+        metavar="A,B[,C,D]",
+        help=f"2 to {MAX_PANELS} controllers side by side, same noise (kinds or the "
+        "scenario's; KIND=FILE gives a kind its own weights file, e.g. "
+        "trend,recurrent=student.json,bayes)",
     )
     p.add_argument(
         "--sigma",
@@ -83,6 +85,23 @@ def add_what_to_show(p: argparse.ArgumentParser) -> None:
     add_start(p, "the scenario's")
     p.add_argument("--duration", type=float, help="time units (default: the scenario's)")
     p.add_argument("--no-trails", action="store_true", help="do not draw trails")
+
+
+def compared(text: str) -> tuple[list[str], list[Path | None]]:
+    """``--compare``'s names and their own weights files (``KIND=FILE``; None where
+    the item gives none): 2 to `MAX_PANELS` items, none empty."""
+    items = [n.strip() for n in text.split(",")]
+    if not 2 <= len(items) <= MAX_PANELS or not all(items):
+        raise BvphysError(f"--compare takes 2 to {MAX_PANELS} controllers A,B[,C,D], got {text!r}")
+    names: list[str] = []
+    files: list[Path | None] = []
+    for item in items:
+        name, eq, file = (part.strip() for part in item.partition("="))
+        if not name or (eq and not file):
+            raise BvphysError(f"--compare's {item!r} must be KIND or KIND=FILE")
+        names.append(name)
+        files.append(Path(file) if eq else None)
+    return names, files
 
 
 def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: Path) -> Setup:
@@ -100,17 +119,21 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
     ex = scenario.experiment
     if args.compare is not None and args.controller is not None:
         raise BvphysError("give --controller C or --compare A,B, not both")
+    files: list[Path | None]
     if args.compare is not None:
-        names = [n.strip() for n in args.compare.split(",")]
-        if len(names) != 2 or not all(names):
-            raise BvphysError(f"--compare takes two controllers A,B, got {args.compare!r}")
+        names, files = compared(args.compare)
     else:
         names = [args.controller or (ex.controllers[0] if ex.controllers else "naive")]
-    for name in names:
+        files = [None]
+    for i, name in enumerate(names):
         if name not in scenario.controllers:
             kind = registry.kind(name)  # a known kind or a class path, else refused
-            if kind.needs_file and args.weights is None:
-                raise BvphysError(f"controller {name} needs --weights FILE.json")
+            if files[i] is None and (kind.needs_file or name == "line"):
+                files[i] = args.weights
+            if kind.needs_file and files[i] is None:
+                raise BvphysError(f"controller {name} needs --weights FILE.json (or {name}=FILE)")
+        elif files[i] is not None:
+            raise BvphysError(f"{name} is the scenario's controller: it takes no file")
     if args.sigma is not None:
         sigma_range("--sigma", args.sigma)
     positive("--duration", args.duration)
@@ -129,12 +152,11 @@ def setup_from(args: argparse.Namespace, scenario: Scenario, seed: int, cache: P
         sigma = ex.sigmas[0]
     ctx = RunContext(seed, cache)
     panels = []
-    for name in names:
+    for name, file in zip(names, files, strict=True):
         ctrl: Controller
         if name in scenario.controllers:
             ctrl, label = get_controller(scenario, name, ctx), name
         else:
-            file = args.weights if registry.kind(name).needs_file or name == "line" else None
             ctrl = chosen_controller(name, file, args.wiring, scenario.world)
             label = f"{name} ({Path(file).name})" if file is not None else name
             if wiring(ctrl) != "ipsilateral":

@@ -189,7 +189,9 @@ CASES: list[tuple[str, str]] = [
     ("render {good} --out {out}.gif --sigma -1", "--sigma must be >= 0"),
     ("render {good} --out {out}.gif --start 1", "--start: expected 3 arguments"),
     ("render {good} --out {out}.gif --controller rbf --weights {ctrl_line}", "not a rbf one"),
-    ("view {good} --compare naive", "takes two controllers"),
+    ("view {good} --compare naive", "takes 2 to 4 controllers"),
+    ("view {good} --compare naive,bayes,naive,bayes,naive", "takes 2 to 4 controllers"),
+    ("view {good} --compare naive,rbf=", "must be KIND or KIND=FILE"),
     ("render {good} --out {out}.gif --controller naive --compare naive,naive", "not both"),
     ("view {good} --duration -2", "--duration must be a positive number"),
     # view

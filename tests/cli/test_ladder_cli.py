@@ -146,3 +146,31 @@ def test_a_ladder_file_is_the_whole_vehicle_it_was_trained_as(
     assert code == 2
     err = capsys.readouterr().err
     assert "made for a body with vehicle.v_max = 4" in err and err.count("\n") == 1
+
+
+def test_render_compares_three_with_their_own_files(tmp_path: Path) -> None:
+    """Issue 36: ``--compare trend,recurrent,bayes`` with each kind's own file
+    (``KIND=FILE``): three panels, each controller the file's (the recurrent file's
+    weights, not the designed start)."""
+    from bvphys.cli.showing import compared
+    from bvphys.model.recurrent import RecurrentController, theta_size
+
+    theta = tuple(0.01 * i for i in range(theta_size(4, 2)))
+    rec = tmp_path / "student.json"
+    rec.write_text(json.dumps(RecurrentController(weights=theta).to_json()))
+    names, files = compared(f"naive, recurrent={rec} ,bayes")
+    assert names == ["naive", "recurrent", "bayes"] and files == [None, rec, None]
+    from bvphys.cli.parser import build_parser
+    from bvphys.cli.showing import setup_from
+    from bvphys.io.scenario import load_scenario
+
+    ns = build_parser().parse_args(
+        ["view", "paper/fig5", "--compare", f"naive,recurrent={rec},bayes"]
+    )
+    panels = setup_from(ns, load_scenario("paper/fig5"), 0, tmp_path).panels
+    assert [p.controller.name for p in panels] == ["naive", "recurrent", "bayes"]
+    assert panels[1].controller.weights == theta
+    out = tmp_path / "three.gif"
+    args = ["render", "paper/fig5", "--compare", f"naive,recurrent={rec},bayes"]
+    assert main([*args, "--duration", "0.5", "--out", str(out)]) == 0
+    assert out.stat().st_size > 1000

@@ -274,7 +274,7 @@ def test_with_noise_the_vehicles_of_a_frame_spread_out(tmp_path):
     [
         (["--compare", "naive,magic"], "unknown controller 'magic'"),
         (["--compare", "naive,rbf"], "needs --weights"),
-        (["--compare", "naive"], "takes two controllers"),
+        (["--compare", "naive"], "takes 2 to 4 controllers"),
         (["--every", "0"], "--every must be >= 1"),
         (["--sigma", "-1"], "--sigma must be >= 0"),
         (["--duration", "0"], "--duration must be a positive number"),
