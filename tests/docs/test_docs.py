@@ -148,3 +148,19 @@ def test_the_manuals_python_examples_run(page: str, capsys: pytest.CaptureFixtur
     assert blocks
     for i, block in enumerate(blocks):
         exec(compile(block, f"{page}[{i}]", "exec"), {"__name__": "__main__"})  # noqa: S102
+
+
+def test_every_docs_page_shell_command_parses() -> None:
+    """Every ``bvphys ...`` line of the docs site's shell blocks (continuation lines
+    joined) is accepted by the parser, as the README's are; 35 lines on 2026-12-25, so
+    at least 30 are seen (a pattern that matched none would pass vacuously)."""
+    parser = build_parser()
+    seen = 0
+    for page in sorted((ROOT / "docs").rglob("*.md")):
+        for block in re.findall(r"```(?:bash|sh)\n(.*?)```", page.read_text(), flags=re.S):
+            for line in block.replace("\\\n", " ").splitlines():
+                line = line.split(" #")[0].strip()
+                if line.startswith("bvphys "):
+                    parser.parse_args(shlex.split(line)[1:])
+                    seen += 1
+    assert seen >= 30
