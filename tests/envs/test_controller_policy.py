@@ -13,6 +13,7 @@ from bvphys.errors import BvphysError
 from bvphys.model.controllers import LinearController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import VehicleParams
+from bvphys.model.recurrent import RecurrentController, theta_size
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.steer import SteerController
 from bvphys.model.world import World
@@ -43,6 +44,13 @@ CONTROLLERS = {
     "filtered": LinearController(filter=SensorFilter(0.8)),
     "bayes": BayesSeeker.for_world(WORLD, grid=33),
     "outside": Smoothed(),
+    # the recurrent vehicle with its own wheels as inputs (random weights, seed 2)
+    "recurrent": RecurrentController(
+        4,
+        2,
+        tuple(np.random.default_rng(2).normal(0.0, 0.7, theta_size(4, 2, True))),
+        feedback=True,
+    ),
 }
 
 
