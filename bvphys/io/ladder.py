@@ -9,8 +9,9 @@ from bvphys.errors import BvphysError
 from bvphys.model.params import MAX_SIGMA
 from bvphys.model.seeker import MAX_GRID
 
-#: the learnt rungs, in ladder order (`bvphys.learn.ladder`)
-RUNGS = ("filtered", "steer", "steer2", "trend")
+#: the learnt rungs, in ladder order (`bvphys.learn.ladder`): the designed memories, then
+#: the learnt one (the recurrent vehicle, `bvphys.model.recurrent`)
+RUNGS = ("filtered", "steer", "steer2", "trend", "recurrent")
 
 
 @dataclass(frozen=True)
@@ -59,13 +60,16 @@ class Recipe:
 #: the classes a ladder may hold, in ladder order: the paper's line, the learnt rungs,
 #: the Bayesian seeker
 CLASSES = ("naive", *RUNGS, "bayes")
+#: the classes of a ladder that names none (the recurrent rung only where named)
+DEFAULT_CLASSES = ("naive", "filtered", "steer", "steer2", "trend", "bayes")
 
 
 @dataclass(frozen=True)
 class LadderParams:
     """``[ladder]``: which classes climb the ladder and how the learnt ones are trained.
 
-    - `classes` (default all six): naive, filtered, steer, steer2, trend, bayes
+    - `classes` (default all six): naive, filtered, steer, steer2, trend, bayes (and
+      recurrent, the learnt-memory rung, where named)
     - `seeds` (default 5): training seeds per learnt class and sigma
     - `generations` (default 100): CMA-ES generations per training
     - `population` (default 16): candidates per generation
@@ -84,7 +88,7 @@ class LadderParams:
     The other classes use ``experiment.trajectories`` held-out trajectories per sigma.
     """
 
-    classes: tuple[str, ...] = CLASSES
+    classes: tuple[str, ...] = DEFAULT_CLASSES
     seeds: int = 5
     generations: int = 100
     population: int = 16

@@ -10,8 +10,10 @@ for every candidate). The rungs (MODEL.md, "The ladder"):
 - ```steer2``` (controller the same, the speed on a slower filter): + log speed_tau
 - ```trend``` (controller steer2, speed and turn on the reading's trend): + the trend gains
   U, Q
+- ```recurrent``` (controller the learnt memory, `bvphys.model.recurrent`: 4 GRU units, 2
+  odd integrators): its 111 weights, from its designed start (a plain steering vehicle)
 
-Every rung starts at the naive line (its least-squares fit) with tau0 (and
+Every designed rung starts at the naive line (its least-squares fit) with tau0 (and
 speed_tau0); none knows the field's formula. The objective (to maximise) is Table II's
 task: from the Table II start, ``duration`` s, success ``S >= 3.3`` at the end plus
 ``shaping`` times the final stimulus over the peak (a slope where success is flat);
@@ -25,6 +27,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -38,6 +41,7 @@ from bvphys.model.controllers import RBFBatch, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.model.protocol import Controller
+from bvphys.model.recurrent import RecurrentController
 from bvphys.model.seeding import seed_of
 from bvphys.model.steer import SteerBatch, SteerController
 from bvphys.model.world import World
@@ -59,10 +63,21 @@ def _base() -> RBFController:
     return RBFController.fit_line()
 
 
+def _recurrent(world: World) -> RecurrentController:
+    """The recurrent rung's network on ``world``'s body (its designed start)."""
+    veh = world.vehicle
+    return RecurrentController(
+        delta=veh.delta, wheelbase=veh.wheelbase, v_max=veh.v_max if veh.v_max else 4.0
+    )
+
+
 def theta0(rung: str, world: World, recipe: Recipe) -> FloatArray:
-    """The start ``(P,)``: the naive line in the rung's parameters."""
+    """The start ``(P,)``: the naive line in the rung's parameters (the recurrent rung:
+    its designed start)."""
     if rung not in RUNGS:
         raise BvphysError(f"unknown ladder rung {rung!r}; choose one of {', '.join(RUNGS)}")
+    if rung == "recurrent":
+        return _recurrent(world).theta
     tau = [math.log(recipe.tau0)]
     if rung == "filtered":
         return np.concatenate([_base().weights_array, tau])
@@ -82,6 +97,8 @@ def _taus(col: FloatArray) -> FloatArray:
 def batch(rung: str, world: World, theta: FloatArray, repeats: int) -> Controller:
     """The controller of ``M * repeats`` vehicles, candidate m on rows ``m * repeats ...``
     of parameters ``theta (M, P)``."""
+    if rung == "recurrent":
+        return _recurrent(world).stack(theta, repeats)
     t = np.repeat(np.asarray(theta, dtype=np.float64), repeats, axis=0)
     n = _base().n
     if rung == "filtered":
@@ -107,8 +124,10 @@ def batch(rung: str, world: World, theta: FloatArray, repeats: int) -> Controlle
 
 def controller(
     rung: str, world: World, theta: FloatArray, meta: dict[str, Any]
-) -> RBFController | SteerController:
+) -> RBFController | SteerController | RecurrentController:
     """The one controller of parameters ``theta (P,)``."""
+    if rung == "recurrent":
+        return replace(_recurrent(world).with_theta(theta), meta=meta)
     n = _base().n
     theta = np.asarray(theta, dtype=np.float64)
     tau = float(_taus(theta[n : n + 1] if rung == "filtered" else theta[2 * n : 2 * n + 1])[0])
@@ -168,7 +187,9 @@ def objective(
     return np.asarray(score.reshape(m, e).mean(axis=1), dtype=np.float64)
 
 
-def _bounds(rung: str, p: int) -> FloatArray:
+def _bounds(rung: str, p: int, world: World) -> FloatArray:
+    if rung == "recurrent":
+        return _recurrent(world).bounds
     n = _base().n
     out = np.tile(WEIGHT, (p, 1)).astype(np.float64)  # weights and the trend gain
     taus = [n] if rung == "filtered" else [2 * n] if rung == "steer" else [2 * n, 2 * n + 1]
@@ -184,7 +205,7 @@ def train(
     seed: int,
     progress: Callable[[int, float], None] | None = None,
     backend: str = "kinematic",
-) -> tuple[RBFController | SteerController, list[float]]:
+) -> tuple[RBFController | SteerController | RecurrentController, list[float]]:
     """Train ``rung`` at noise ``sigma`` with training seed ``seed`` on ``backend``:
     ``(the controller of CMA-ES's final mean, the mean objective of each generation's
     candidates)``, through the trainer's optimiser protocol
@@ -193,7 +214,9 @@ def train(
     controller, bit for bit."""
     x0 = theta0(rung, world, recipe)
     sampler = seed_of(np.random.SeedSequence([seed, 0]))
-    search = Search(x0, _bounds(rung, x0.size), recipe.step, recipe.population, sampler, False)
+    search = Search(
+        x0, _bounds(rung, x0.size, world), recipe.step, recipe.population, sampler, False
+    )
     opt = Cmaes(search)
     phi = np.asarray(opt.cma.mean, dtype=np.float64).copy()
 

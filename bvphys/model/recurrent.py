@@ -91,12 +91,14 @@ def theta_size(hidden: int, odd: int, feedback: bool = False) -> int:
 
 
 def split(theta: Any, hidden: int, odd: int, feedback: bool = False) -> dict[str, Any]:
-    """The blocks of ``theta (P,)`` by name (`layout`), views reshaped; ``theta`` a
-    numpy array or anything with ``reshape`` and slices (a torch tensor)."""
+    """The blocks of ``theta (P,)`` by name (`layout`), views reshaped, or of rows
+    ``theta (B, P)`` (one vehicle's parameters a row: each block ``(B, *shape)``);
+    ``theta`` a numpy array or anything with ``reshape`` and slices (a torch tensor)."""
     at, out = 0, {}
+    lead = tuple(theta.shape[:-1])
     for name, shape in layout(hidden, odd, feedback):
         n = int(np.prod(shape))
-        out[name] = theta[at : at + n].reshape(shape)
+        out[name] = theta[..., at : at + n].reshape(lead + shape)
         at += n
     return out
 
@@ -111,11 +113,18 @@ def step(
 ) -> tuple[Any, RecurrentState]:
     """One step of the network (module docstring) on the arrays of ``xp`` (``numpy``,
     or ``torch`` for the imitation trainer's gradients): readings ``s (B, 2)``, blocks
-    ``w`` (`split`), memory ``state``; returns the commands ``(B, 2)`` (before the
-    body's clip) and the new memory. The one implementation of the step."""
+    ``w`` (`split`: shared by every vehicle, or a row each), memory ``state``; returns
+    the commands ``(B, 2)`` (before the body's clip) and the new memory. The one
+    implementation of the step."""
 
     def sig(x: Any) -> Any:
         return 0.5 * (1.0 + xp.tanh(0.5 * x))  # the logistic function, overflow-free
+
+    def lin(x: Any, a: Any) -> Any:  # x (B, I) through a (O, I), or each row its own (B, O, I)
+        return x @ a.T if a.ndim == 2 else xp.einsum("bi,boi->bo", x, a)
+
+    def dot(x: Any, a: Any) -> Any:  # x (B, I) with a (I,), or each row its own (B, I)
+        return x @ a if a.ndim == 1 else (x * a).sum(1)
 
     m = 0.5 * (s[:, 0] + s[:, 1])
     g = (s[:, 0] - s[:, 1]) / ctrl.delta
@@ -127,16 +136,16 @@ def step(
         feats += [0.5 * (c[:, 0] + c[:, 1]) / ctrl.v_top, tg * xp.tanh(turned)]
     x = xp.stack(feats, 1)
     e = state.e
-    z = sig(x @ w["wz"].T + e @ w["uz"].T + w["bz"])
-    r = sig(x @ w["wr"].T + e @ w["ur"].T + w["br"])
-    n = xp.tanh(x @ w["wn"].T + r * (e @ w["un"].T) + w["bn"])
+    z = sig(lin(x, w["wz"]) + lin(e, w["uz"]) + w["bz"])
+    r = sig(lin(x, w["wr"]) + lin(e, w["ur"]) + w["br"])
+    n = xp.tanh(lin(x, w["wn"]) + r * lin(e, w["un"]) + w["bn"])
     e = (1.0 - z) * n + z * e
-    a = sig(e @ w["ga"].T + w["ca"])
+    a = sig(lin(e, w["ga"]) + w["ca"])
     q = a * state.q + (1.0 - a) * g[:, None]
     if ctrl.feedback:
-        q = q + (e @ w["gr"].T + w["cr"]) * turned[:, None]
-    v = ctrl.v_top * sig(e @ w["wv"] + x @ w["uv"] + w["bv"][0])
-    omega = ((e @ w["gk"].T + w["kk"]) * q).sum(1)
+        q = q + (lin(e, w["gr"]) + w["cr"]) * turned[:, None]
+    v = ctrl.v_top * sig(dot(e, w["wv"]) + dot(x, w["uv"]) + w["bv"][..., 0])
+    omega = ((lin(e, w["gk"]) + w["kk"]) * q).sum(1)
     half = 0.5 * ctrl.wheelbase * omega
     commands = xp.stack([v - half, v + half], 1)
     carried = None
@@ -234,6 +243,18 @@ class RecurrentController:
         return step(np, self._w, self, state, as_float64(readings), h)  # type: ignore[attr-defined]
 
     # -- capabilities -----------------------------------------------------------------
+    def stack(self, thetas: FloatArray, repeats: int) -> RecurrentBatch:
+        """``M * repeats`` vehicles of this network, candidate ``m``'s parameters
+        ``thetas[m] (P,)`` on rows ``m * repeats ...`` (capability ``stack``: one CMA-ES
+        generation as one run)."""
+        t = as_float64(thetas)
+        n = theta_size(self.hidden, self.odd, self.feedback)
+        if t.ndim != 2 or t.shape[1] != n:
+            raise BvphysError(f"stacked recurrent parameters must be (M, {n}), got {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise BvphysError("a recurrent controller's weights must be finite numbers")
+        return RecurrentBatch(self, np.repeat(t, repeats, axis=0))
+
     @property
     def theta(self) -> FloatArray:
         """The learnt parameters ``(P,)`` (capability ``parameters``)."""
@@ -305,3 +326,46 @@ class RecurrentController:
             meta=dict(data.get("meta", {})),
             feedback=feedback,
         )
+
+
+@dataclass(frozen=True)
+class RecurrentBatch:
+    """B recurrent vehicles of one architecture (``base``), each its own parameters, a
+    row of ``thetas (B, P)`` (`RecurrentController.stack`); it steps as ``base`` does,
+    row by row (`step` with a row of blocks each)."""
+
+    base: RecurrentController
+    thetas: FloatArray = field(compare=False)
+
+    def __post_init__(self) -> None:
+        b = self.base
+        object.__setattr__(self, "_w", split(self.thetas, b.hidden, b.odd, b.feedback))
+
+    @property
+    def name(self) -> str:
+        return self.base.name
+
+    def init(self, readings: FloatArray, h: float) -> RecurrentState:
+        """As `RecurrentController.init`; the rows of ``readings (B, 2)`` are the
+        batch's."""
+        if np.asarray(readings).shape[0] != self.thetas.shape[0]:
+            raise BvphysError(
+                f"a recurrent batch of {self.thetas.shape[0]} rows got "
+                f"{np.asarray(readings).shape[0]} vehicles"
+            )
+        return self.base.init(readings, h)
+
+    def act(
+        self, state: RecurrentState, readings: FloatArray, h: float
+    ) -> tuple[FloatArray, RecurrentState]:
+        """Wheel commands ``(B, 2)``, each row by its own parameters, and the memory."""
+        return step(np, self._w, self.base, state, as_float64(readings), h)  # type: ignore[attr-defined]
+
+    def top_speed(self, lo: float, hi: float) -> float:
+        return self.base.top_speed(lo, hi)
+
+    def body_needs(self) -> dict[str, float]:
+        return self.base.body_needs()
+
+    def state_bytes(self, b: int) -> int:
+        return self.base.state_bytes(b)

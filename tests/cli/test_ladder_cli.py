@@ -174,3 +174,26 @@ def test_render_compares_three_with_their_own_files(tmp_path: Path) -> None:
     args = ["render", "paper/fig5", "--compare", f"naive,recurrent={rec},bayes"]
     assert main([*args, "--duration", "0.5", "--out", str(out)]) == 0
     assert out.stat().st_size > 1000
+
+
+def test_train_the_recurrent_rung(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--rung recurrent`` (issue 36): CMA-ES on the ladder's recipe, every candidate of
+    a generation in one run (the stacked batch); the file is the recurrent vehicle on
+    the ladder's body, not its designed start; a ladder that names the class runs it."""
+    from bvphys.model.recurrent import RecurrentController
+
+    sc = tmp_path / "s.toml"
+    sc.write_text(TINY)
+    out = tmp_path / "rec"
+    assert main(["train", str(sc), "--rung", "recurrent", "--out", str(out), "--seed", "1"]) == 0
+    ctrl = json.loads((out / "controller.json").read_text())
+    assert ctrl["type"] == "recurrent" and ctrl["v_max"] == 4.0
+    assert ctrl["weights"] != list(RecurrentController.start())
+    assert (out / "history.csv").read_text().count("\n") == 3
+    capsys.readouterr()
+    named = TINY.replace("[ladder]", '[ladder]\nclasses = ["naive", "trend", "recurrent"]')
+    named = named.replace("episodes = 8", "episodes = 8\nseeds = 1\nbodies_trajectories = 0")
+    sc.write_text(named)
+    assert main(["run", str(sc), "--out", str(tmp_path / "lad"), "--quiet"]) == 0
+    res = json.loads((tmp_path / "lad" / "results.json").read_text())
+    assert "recurrent" in json.dumps(res)

@@ -12,6 +12,7 @@ from bvphys.io.ladder import RUNGS, Recipe
 from bvphys.learn.ladder import batch, controller, objective, theta0, train
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.params import SUCCESS_THRESHOLD, VehicleParams
+from bvphys.model.recurrent import RecurrentController
 from bvphys.model.steer import SteerController
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
@@ -20,7 +21,7 @@ WORLD = World(vehicle=VehicleParams(v_max=4.0))
 RECIPE = Recipe(generations=2, population=4, episodes=12, tau0=0.5, speed_tau0=2.0)
 
 
-@pytest.mark.parametrize("rung", RUNGS)
+@pytest.mark.parametrize("rung", [r for r in RUNGS if r != "recurrent"])
 def test_the_start_is_the_naive_line(rung: str) -> None:
     """theta0 is the naive line's least-squares fit, with tau0 (and speed_tau0)."""
     ctrl = controller(rung, WORLD, theta0(rung, WORLD, RECIPE), {})
@@ -31,6 +32,14 @@ def test_the_start_is_the_naive_line(rung: str) -> None:
         naive = SteerController.naive(WORLD.vehicle)
         assert ctrl.v_weights == naive.v_weights and ctrl.k_weights == naive.k_weights
         assert (ctrl.speed_tau is not None) == (rung in ("steer2", "trend"))
+
+
+def test_the_recurrent_rung_starts_at_its_designed_start_on_the_body() -> None:
+    """The learnt-memory rung's start is the recurrent vehicle's designed start, on the
+    world's body (v_max 4), its meta kept."""
+    ctrl = controller("recurrent", WORLD, theta0("recurrent", WORLD, RECIPE), {"seed": 3})
+    assert isinstance(ctrl, RecurrentController) and ctrl.v_max == 4.0
+    assert ctrl.weights == tuple(RecurrentController.start()) and ctrl.meta == {"seed": 3}
 
 
 @pytest.mark.parametrize("rung", RUNGS)

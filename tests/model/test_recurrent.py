@@ -147,3 +147,31 @@ def test_it_drives_both_bodies_and_its_state_is_its_own() -> None:
         assert isinstance(roll.state.ctrl_state, RecurrentState)
     with pytest.raises(BvphysError, match="sde"):
         simulate(WORLD, RecurrentController(), start, 1.0, H, 0, backend="sde")
+
+
+@pytest.mark.parametrize("feedback", [False, True])
+def test_a_stacked_batch_is_each_candidate_on_its_own(feedback: bool) -> None:
+    """Three candidates (random weights, seed 9) stacked with 4 repeats each: every row
+    of the batch's 40 steps on shared readings commands what its candidate alone does, to
+    1e-12 (a per-row product instead of a shared one: rounding only). The planted twin:
+    the candidates' order reversed misses by far more."""
+    ctrl = _random(0, feedback=feedback)
+    thetas = np.random.default_rng(9).normal(0.0, 1.0, (3, len(ctrl.weights)))
+    batch = ctrl.stack(thetas, 4)
+    s = np.random.default_rng(10).uniform(0.0, 4.5, (40, 12, 2))
+    state = batch.init(s[0], H)
+    alone = [ctrl.with_theta(t) for t in thetas]
+    solo = [c.init(s[0, 4 * m : 4 * m + 4], H) for m, c in enumerate(alone)]
+    worst, planted = 0.0, 0.0
+    for t in range(40):
+        got, state = batch.act(state, s[t], H)
+        for m, c in enumerate(alone):
+            want, solo[m] = c.act(solo[m], s[t, 4 * m : 4 * m + 4], H)
+            worst = max(worst, float(np.max(np.abs(got[4 * m : 4 * m + 4] - want))))
+    flipped = ctrl.stack(thetas[::-1], 4)
+    w1, _ = flipped.act(flipped.init(s[0], H), s[0], H)
+    w0, _ = ctrl.stack(thetas, 4).act(batch.init(s[0], H), s[0], H)
+    planted = float(np.max(np.abs(w1 - w0)))
+    assert worst <= 1e-12 and planted > 1e-3
+    with pytest.raises(BvphysError, match="stacked recurrent parameters must be"):
+        ctrl.stack(thetas[:, :5], 2)

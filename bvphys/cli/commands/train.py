@@ -52,9 +52,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--rung",
         choices=RUNGS,
-        help="train a ladder class instead (filtered | steer | steer2): CMA-ES from the "
-        "Table II start at the scenario's sigma, on its [ladder] recipe (--iterations, "
-        "--episodes override generations and episodes)",
+        help="train a ladder class instead (filtered | steer | steer2 | trend | recurrent): "
+        "CMA-ES from the Table II start at the scenario's sigma, on its [ladder] recipe "
+        "(--iterations, --episodes override generations and episodes)",
     )
     p.add_argument("--out", type=Path, help="run directory (default results/train/NAME)")
     p.add_argument(
