@@ -65,10 +65,7 @@ def _base() -> RBFController:
 
 def _recurrent(world: World) -> RecurrentController:
     """The recurrent rung's network on ``world``'s body (its designed start)."""
-    veh = world.vehicle
-    return RecurrentController(
-        delta=veh.delta, wheelbase=veh.wheelbase, v_max=veh.v_max if veh.v_max else 4.0
-    )
+    return RecurrentController.for_world(world)
 
 
 def theta0(rung: str, world: World, recipe: Recipe) -> FloatArray:

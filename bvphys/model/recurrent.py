@@ -213,6 +213,17 @@ class RecurrentController:
         blocks = split(as_float64(self.weights), self.hidden, self.odd, self.feedback)
         object.__setattr__(self, "_w", blocks)
 
+    @classmethod
+    def for_world(cls, world: Any, **overrides: Any) -> RecurrentController:
+        """The network written for ``world``'s body: its ``delta`` and ``wheelbase``, and
+        its ``v_max`` where it sets one (else the class's, 4); ``overrides`` replace any
+        field (``hidden``, ``odd``, ``feedback``, ``weights``)."""
+        veh = world.vehicle
+        body: dict[str, Any] = {"delta": veh.delta, "wheelbase": veh.wheelbase}
+        if veh.v_max is not None:
+            body["v_max"] = veh.v_max
+        return cls(**(body | overrides))
+
     @staticmethod
     def start(hidden: int = 4, odd: int = 2, feedback: bool = False) -> FloatArray:
         """The designed start: the GRU's weights zero (its state stays 0), the first
@@ -307,9 +318,6 @@ class RecurrentController:
         where the file does not say it."""
         keys = ("hidden", "odd", "weights", "delta", "wheelbase", "v_top", "v_max", "feedback")
         check_keys(data, keys, "", "recurrent")
-        feedback = data.get("feedback", False)
-        if not isinstance(feedback, bool):
-            raise BvphysError(f"feedback must be true or false, got {feedback!r}")
         hidden, odd = data.get("hidden", cls.hidden), data.get("odd", cls.odd)
         for key, val in (("hidden", hidden), ("odd", odd)):
             if isinstance(val, bool) or not isinstance(val, int):
@@ -324,7 +332,7 @@ class RecurrentController:
             number(data.get("v_top", cls.v_top), "", "v_top"),
             optional_number(data, "v_max", "") if "v_max" in data else cls.v_max,
             meta=dict(data.get("meta", {})),
-            feedback=feedback,
+            feedback=data.get("feedback", False),  # checked as the constructor checks it
         )
 
 

@@ -175,3 +175,12 @@ def test_a_stacked_batch_is_each_candidate_on_its_own(feedback: bool) -> None:
     assert worst <= 1e-12 and planted > 1e-3
     with pytest.raises(BvphysError, match="stacked recurrent parameters must be"):
         ctrl.stack(thetas[:, :5], 2)
+
+
+def test_for_world_takes_the_body_and_its_top_speed() -> None:
+    """The network for a world is written for its delta, wheelbase and v_max (a world
+    without one: the class's 4); overrides set the architecture."""
+    world = World(vehicle=VehicleParams(delta=0.2, wheelbase=0.05, v_max=3.0))
+    ctrl = RecurrentController.for_world(world, hidden=3, feedback=True)
+    assert (ctrl.delta, ctrl.wheelbase, ctrl.v_max, ctrl.hidden) == (0.2, 0.05, 3.0, 3)
+    assert ctrl.feedback and RecurrentController.for_world(World()).v_max == 4.0
