@@ -42,13 +42,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bvphys.errors import BvphysError
-from bvphys.model.drive import unicycle_step
 from bvphys.model.params import positive
 from bvphys.model.recurrent import RecurrentController, RecurrentState, split, step
 from bvphys.model.seeker import BayesSeeker, SeekerState
-from bvphys.model.sensors import noisy_readings
 from bvphys.model.world import World
 from bvphys.sim.episodes import start_poses
+from bvphys.sim.loop import KinematicBody
+from bvphys.sim.rollout import fit_body
 
 FloatArray = NDArray[np.float64]
 
@@ -179,26 +179,25 @@ def gather(
     n_steps: int,
     h: float,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Drive ``B`` episodes from ``poses (B, 3)``, the teacher where ``teacher_drives
+    """Drive ``B`` episodes from ``poses (B, 3)`` on ``world``'s kinematic body
+    (`bvphys.sim.loop.KinematicBody`, its clip), the teacher where ``teacher_drives
     (B,)``, else the student; returns the readings ``(T, B, 2)``, the teacher's labels
     ``(T, B, 2)`` and the final poses ``(B, 3)``."""
     b = poses.shape[0]
-    v_max = teacher.v_max
     sig = np.full(b, float(sigma))
+    body = KinematicBody(world, sig, h)
     post = np.zeros((b, teacher.size))
     state = student.init(np.zeros((b, 2)), h)
     readings = np.empty((n_steps, b, 2))
     labels = np.empty((n_steps, b, 2))
     for t in range(n_steps):
-        s = noisy_readings(
-            world.stimulus, world.vehicle, world.noise, sig, poses, noise.standard_normal((b, 2)), h
-        )
+        s = body.sense(poses, None, noise.standard_normal((b, 2)))
         label, seen = teacher.act(SeekerState(poses, sig, post), s, h)
         post = seen.log_posterior
         own, state = student.act(state, s, h)
-        wheels = np.where(teacher_drives[:, None], label, np.clip(own, 0.0, v_max))
+        wheels = np.where(teacher_drives[:, None], label, world.vehicle.clip(own))
         readings[t], labels[t] = s, label
-        poses = unicycle_step(poses, wheels, world.vehicle.wheelbase, h)
+        poses = body.move(poses, None, wheels)
     return readings, labels, poses
 
 
@@ -212,20 +211,15 @@ def imitate(
 ) -> Imitation:
     """Behaviour cloning then DAgger of the seeker that knows ``world`` (module
     docstring), from ``student`` (default: the designed start of ``recipe.hidden`` units
-    and ``recipe.odd`` integrators on ``world``'s body); ``progress(round, loss)`` after
-    each round."""
+    and ``recipe.odd`` integrators on ``world``'s body), driven in ``world`` with the
+    body the student was made for (`bvphys.sim.rollout.fit_body`); ``progress(round,
+    loss)`` after each round."""
     torch = needs_torch()
-    v_max = world.vehicle.v_max if world.vehicle.v_max is not None else 4.0
     if student is None:
-        body = world.vehicle
-        student = RecurrentController(
-            recipe.hidden,
-            recipe.odd,
-            delta=body.delta,
-            wheelbase=body.wheelbase,
-            v_max=v_max,
-            feedback=recipe.feedback,
+        student = RecurrentController.for_world(
+            world, hidden=recipe.hidden, odd=recipe.odd, feedback=recipe.feedback
         )
+    world = fit_body(world, student)  # the body the student drives
     teacher = BayesSeeker.for_world(world, grid=recipe.grid, box=recipe.box)
     starts, noise, coins, order, init = (
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)
@@ -237,7 +231,9 @@ def imitate(
     opt = torch.optim.Adam([theta], lr=recipe.lr)
     data_r: list[FloatArray] = []
     data_y: list[FloatArray] = []
-    out = Imitation(student)
+    shares: list[float] = []
+    losses: list[float] = []
+    finals: list[float] = []
     for rnd in range(recipe.rounds):
         poses = start_poses(
             starts, recipe.episodes, world, ring=recipe.ring, heading_spread=recipe.heading_spread
@@ -250,8 +246,8 @@ def imitate(
         data_r.append(r)
         data_y.append(y)
         reach = world.stimulus.value(final[:, 0], final[:, 1])
-        out.teacher_share.append(float(drives.mean()))
-        out.student_final.append(float(reach[~drives].mean()) if (~drives).any() else math.nan)
+        shares.append(float(drives.mean()))
+        finals.append(float(reach[~drives].mean()) if (~drives).any() else math.nan)
         all_r = torch.from_numpy(np.concatenate(data_r, axis=1))
         all_y = torch.from_numpy(np.concatenate(data_y, axis=1))
         n = all_r.shape[1]
@@ -259,15 +255,15 @@ def imitate(
         for _ in range(recipe.steps):
             pick = torch.from_numpy(order.choice(n, size=min(recipe.batch, n), replace=False))
             commands = torch_commands(student, theta, all_r[:, pick], recipe.h)
-            loss = clip_loss(commands, all_y[:, pick], v_max)
+            loss = clip_loss(commands, all_y[:, pick], teacher.v_max)
             opt.zero_grad()
             loss.backward()
             opt.step()
             with torch.no_grad():
                 theta.copy_(torch.clamp(theta, lo, hi))
-        out.loss.append(float(loss.detach()))
+        losses.append(float(loss.detach()))
         if progress is not None:
-            progress(rnd, out.loss[-1])
+            progress(rnd, losses[-1])
     meta = {"sigma": recipe.sigma, "seed": seed, "meta": {"teacher": "bayes", "recipe": "dagger"}}
     taught = dataclasses.replace(student.with_theta(theta.detach().numpy().copy()), meta=meta)
-    return Imitation(taught, out.teacher_share, out.loss, out.student_final)
+    return Imitation(taught, shares, losses, finals)

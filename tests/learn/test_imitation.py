@@ -1,5 +1,5 @@
 """Imitation of the seeker (`bvphys.learn.imitation`, issue 36's third recipe): the
-torch copy of the student is the numpy reference, the loss is zero exactly where the
+student's step run on torch arrays is its numpy run, the loss is zero exactly where the
 body's clip makes the student's wheel the teacher's, the episodes are driven by whom the
 coins say, and the same seed gives the same student. Needs torch (the ``rl`` extra).
 

@@ -12,8 +12,17 @@ from bvphys.cli.args import at_least, seed_of, sigma_range
 NAME = "imitate"
 HELP = "teach a recurrent vehicle by imitating the Bayesian seeker (needs the rl extra)"
 
-#: the recipe's settings the command line may change (`ImitationRecipe`'s names)
-OPTIONS = ("rounds", "episodes", "steps", "batch", "hidden", "odd", "grid")
+#: the recipe's integer settings the command line may change (`ImitationRecipe`'s
+#: names), with their help
+OPTIONS = {
+    "rounds": "rounds: the first behaviour cloning, the rest DAgger",
+    "episodes": "episodes per round",
+    "steps": "Adam steps per round",
+    "batch": "episodes per Adam step",
+    "hidden": "the student's GRU units",
+    "odd": "the student's odd integrators",
+    "grid": "the teacher's lattice cells per side",
+}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -31,18 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         help="noise intensity of the episodes (default: the scenario's noise sigma)",
     )
-    what = {
-        "rounds": "rounds: the first behaviour cloning, the rest DAgger",
-        "episodes": "episodes per round",
-        "steps": "Adam steps per round",
-        "batch": "episodes per Adam step",
-        "hidden": "the student's GRU units",
-        "odd": "the student's odd integrators",
-        "grid": "the teacher's lattice cells per side",
-    }
-    for key in OPTIONS:
+    for key, what in OPTIONS.items():
         p.add_argument(
-            f"--{key}", type=int, default=defaults[key], help=f"{what[key]} (default: %(default)s)"
+            f"--{key}", type=int, default=defaults[key], help=f"{what} (default: %(default)s)"
         )
     p.add_argument(
         "--duration",
