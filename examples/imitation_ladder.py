@@ -72,36 +72,32 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     ok = (f"{100 * teacher[k].mean():.1f}" for k in ("ok8", "ok20"))
     print(f"| bayes (teacher) | {' | '.join(ok)} | - | {100 * t_arr[0]:.1f} | {t_arr[1]:.2f} |")
+    moved = replace(
+        world,
+        stimulus=Stimulus(tuple(replace(s, centre=SHIFT) for s in world.stimulus.sources)),
+    )
+    shifted_start = (TABLE2[0] + SHIFT[0], TABLE2[1] + SHIFT[1], TABLE2[2])
+    ahead = teacher["ok8"].astype(float)
     ok8, ok20, others, per = [], [], [], []
     for run in args.runs:
         ctrl = controller_from_json(read_json(run / "controller.json", "controller"), world=world)
         got = measure(world, ctrl, sigma, n, 1000, table1=False)
-        d = got["ok8"].astype(float) - teacher["ok8"]
+        mine = got["ok8"].astype(float)
         arr = arrival(world, ctrl, sigma, n, 1000)
-        per.append(got["ok8"].astype(float))
-        ok8.append(got["ok8"].mean())
+        per.append(mine)
+        ok8.append(mine.mean())
         ok20.append(got["ok20"].mean())
-        cells = [f"{100 * got['ok8'].mean():.1f}", f"{100 * got['ok20'].mean():.1f}"]
-        se = paired_se(got["ok8"].astype(float), teacher["ok8"].astype(float))
-        cells.append(f"{100 * d.mean():+.1f} ± {200 * se:.1f}")
+        cells = [f"{100 * mine.mean():.1f}", f"{100 * got['ok20'].mean():.1f}"]
+        cells.append(f"{100 * (mine - ahead).mean():+.1f} ± {200 * paired_se(mine, ahead):.1f}")
         cells += [f"{100 * arr[0]:.1f}", f"{arr[1]:.2f}"]
         print(f"| {run.name} | " + " | ".join(cells) + " |")
-        moved = replace(
-            world,
-            stimulus=Stimulus(tuple(replace(s, centre=SHIFT) for s in world.stimulus.sources)),
+        cases = [(world, p) for p in OTHER] + [(moved, TABLE2), (moved, shifted_start)]
+        others.append(
+            [
+                measure(w, ctrl, sigma, 1000, 1001, start=p, table1=False)["ok8"].mean()
+                for w, p in cases
+            ]
         )
-        shifted_start = (TABLE2[0] + SHIFT[0], TABLE2[1] + SHIFT[1], TABLE2[2])
-        one = [
-            measure(world, ctrl, sigma, 1000, 1001, start=p, table1=False)["ok8"].mean()
-            for p in OTHER
-        ]
-        one.append(
-            measure(moved, ctrl, sigma, 1000, 1001, start=TABLE2, table1=False)["ok8"].mean()
-        )
-        one.append(
-            measure(moved, ctrl, sigma, 1000, 1001, start=shifted_start, table1=False)["ok8"].mean()
-        )
-        others.append(one)
     k = len(ok8)
     for name, v in (("8 s", ok8), ("20 s", ok20)):
         v = np.asarray(v)
@@ -109,7 +105,7 @@ def main() -> None:
         mean = f"mean {100 * v.mean():.1f} ± {200 * se:.1f} (2 SE over {k} seeds)"
         print(f"{name}: {mean}, worst {100 * v.min():.1f}")
     mine = np.mean(per, axis=0)
-    rivals = [("bayes", teacher["ok8"].astype(float))]
+    rivals = [("bayes", ahead)]
     if args.trend:
         trend = []
         for d in args.trend:
