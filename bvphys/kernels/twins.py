@@ -8,7 +8,8 @@ Two kinds of twin:
   `bvphys.kernels.codes.FORMS` (a line, an RBF with uniform centres), by exact
   class: a user's subclass that changes F runs on the numpy engine;
 * **an actor twin** compiles a controller's ``act`` alone, which then runs inside the
-  numpy loop of any body (`ACTORS`: the Bayesian seeker's posterior update).
+  numpy loop of any body (`ACTORS`: the Bayesian seeker's posterior update, the
+  recurrent vehicle's network, alone or a row of weights per vehicle).
 
 Both are held to the numpy reference at 1e-9 (``tests/kernels``).
 """
@@ -20,16 +21,22 @@ from typing import Any
 
 import numpy as np
 
+from bvphys.kernels.recurrent import compiled_recurrent
 from bvphys.kernels.runner import supported
 from bvphys.kernels.seeker import compiled_seeker
 from bvphys.model.filters import FilterState
+from bvphys.model.recurrent import RecurrentBatch, RecurrentController
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.world import World
 
 #: Backends whose whole step the block kernels compile.
 BLOCK_BACKENDS = ("kinematic", "sde")
 #: Controller class -> the factory of its compiled actor.
-ACTORS: dict[type, Callable[[Any], Any]] = {BayesSeeker: compiled_seeker}
+ACTORS: dict[type, Callable[[Any], Any]] = {
+    BayesSeeker: compiled_seeker,
+    RecurrentController: compiled_recurrent,
+    RecurrentBatch: compiled_recurrent,
+}
 
 
 def actor_twin(controller: Any) -> Any | None:

@@ -1,4 +1,4 @@
-"""exp, log, sin and cos that the compiler can vectorise, for the SIMD kernels.
+"""exp, log, tanh, sin and cos that the compiler can vectorise, for the SIMD kernels.
 
 PyPI's llvmlite has no vector maths library, so a loop that calls ``math.exp`` or
 ``math.sin`` stays scalar: one libm call per element. The functions here are plain
@@ -22,6 +22,9 @@ Accuracy (tested against numpy in ``tests/test_vecmath.py``):
   series to ``f^23`` (truncation below ``0.1716^25 / 25 = 3e-21`` relative), plus ``e ln2``
   in two parts. About 1 ulp for positive normal ``x`` (the Box-Muller transform of the
   step noise takes it on ``[2^-53, 1]``).
+- `vtanh`: ``(1 - t) / (1 + t)``, ``t = e^(-2|x|)`` by `vexp`, signed as ``x``: within
+  1e-16 absolute (near 0 the error is ``t``'s rounding, as ``1 - t`` is exact there), a
+  few ulp elsewhere (the recurrent vehicle's kernel, whose features and gates are tanh).
 
 Rounding to an integer uses the shifter ``1.5 * 2^52``: ``(y + S) - S`` rounds ``y`` to
 the nearest integer in IEEE arithmetic, and the integer sits in the low bits of
@@ -146,6 +149,18 @@ def vexp(x: float) -> float:
 vexp = njit(**FLAGS)(vexp)
 
 
+def vtanh(x: float) -> float:
+    """``tanh x`` from `vexp`: ``(1 - t) / (1 + t)`` with ``t = e^(-2 |x|)``, signed as
+    ``x``; within 1e-16 absolute of libm (``1 - t`` is exact near 0, so the error there is
+    ``t``'s rounding; elsewhere a few ulp), and +-1 for ``|x| > 354``."""
+    t = vexp(-2.0 * abs(x))
+    y = (1.0 - t) / (1.0 + t)
+    return y if x >= 0.0 else -y
+
+
+vtanh = njit(**FLAGS)(vtanh)
+
+
 def vsincos(x: float) -> tuple[float, float]:
     """``(sin x, cos x)``, about 1-2 ulp for ``|x| < 1.6e6``."""
     t = x * _2_OVER_PI + _SHIFT
@@ -227,6 +242,15 @@ def vexp_array(x: Any, out: Any) -> None:
 
 
 vexp_array = njit(**FLAGS)(vexp_array)
+
+
+def vtanh_array(x: Any, out: Any) -> None:
+    """``out[i] = vtanh(x[i])`` for 1-D arrays (tests, benchmarks)."""
+    for i in range(x.shape[0]):
+        out[i] = vtanh(x[i])
+
+
+vtanh_array = njit(**FLAGS)(vtanh_array)
 
 
 def vsincos_array(x: Any, s_out: Any, c_out: Any) -> None:

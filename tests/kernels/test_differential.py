@@ -6,7 +6,8 @@ an anisotropic ``A`` with off-diagonal terms; constant, proportional or affine n
 the sensor separation and the wheelbase), a controller with a compiled twin (a line; an
 RBF with 3 to 24 evenly spaced centres, so both Horner loops; a batch of RBF rows, one
 per vehicle; each of these with a sensor filter in a one-source world; the Bayesian
-seeker, whose posterior update is compiled), the backend (kinematic, sde), a per-vehicle
+seeker, whose posterior update is compiled; the recurrent vehicle, whose network is),
+the backend (kinematic, sde), a per-vehicle
 noise intensity, shared noise columns (common random numbers), recorded or not,
 ``terminate`` on or off, one or two threads, the step and the length of the run. The
 same run on ``engine="numpy"`` and on ``engine="compiled"`` must agree at 1e-9 in every
@@ -39,6 +40,7 @@ from bvphys.kernels.runner import supported
 from bvphys.model.controllers import LinearController, RBFBatch, RBFController
 from bvphys.model.filters import SensorFilter, has_filter
 from bvphys.model.params import NoiseParams, VehicleParams
+from bvphys.model.recurrent import RecurrentController
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
@@ -297,6 +299,46 @@ def _seeker(data: Any) -> None:
     )
     seeker = BayesSeeker.for_world(world, grid=data.draw(st.integers(5, 21)))
     a, f, allow = _both(world, seeker, r, backend="kinematic")
+    agree(a, f, r["record"], allow)
+
+
+@given(st.data())
+@FAST
+def test_the_recurrent_vehicles_compiled_step_runs_the_same(data: Any) -> None:
+    """The recurrent vehicle's compiled step (`bvphys.kernels.recurrent`): any world,
+    1-12 units, 1-3 integrators, with or without feedback, one network or a row each
+    (the slow tier 2000)."""
+    _recurrent(data)
+
+
+@pytest.mark.slow
+@given(st.data())
+@MANY
+def test_the_recurrent_vehicles_compiled_step_runs_the_same_many(data: Any) -> None:
+    _recurrent(data)
+
+
+def _recurrent(data: Any) -> None:
+    r = data.draw(runs())
+    world = data.draw(worlds())
+    top = data.draw(st.sampled_from([4.0, None]))
+    veh = world.vehicle
+    world = World(
+        stimulus=world.stimulus,
+        vehicle=VehicleParams(veh.delta, veh.wheelbase, v_max=top),
+        noise=world.noise,
+    )
+    ctrl: Any = RecurrentController.for_world(
+        world,
+        hidden=data.draw(st.integers(1, 12)),
+        odd=data.draw(st.integers(1, 3)),
+        feedback=data.draw(st.booleans()),
+    )
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    ctrl = ctrl.with_theta(ctrl.theta + rng.normal(0.0, 0.5, ctrl.theta.size))
+    if data.draw(st.booleans()):
+        ctrl = ctrl.stack(ctrl.theta + rng.normal(0.0, 0.2, (r["b"], ctrl.theta.size)), 1)
+    a, f, allow = _both(world, ctrl, r, backend="kinematic")
     agree(a, f, r["record"], allow)
 
 

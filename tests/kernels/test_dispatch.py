@@ -2,8 +2,9 @@
 compiled, ``engine="compiled"`` (and ``auto``, where the kernels apply) the kernels.
 
 Counters wrap the entry points of each path (the numpy loop's block, the numpy step
-noise; the block kernels, the compiled step noise, the compiled seeker's factory), so no
-equivalence argument needs to assume which path a test compared. Deterministic.
+noise; the block kernels, the compiled step noise, the compiled actors' factories: the
+seeker's, the recurrent vehicle's), so no equivalence argument needs to assume which
+path a test compared. Deterministic.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import bvphys.sim.loop as loop
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import VehicleParams
+from bvphys.model.recurrent import RecurrentController
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
@@ -93,6 +95,23 @@ def test_the_seeker_runs_its_compiled_update_only_when_asked(calls: Counter[str]
     _run(seeker, "compiled", world=world)
     assert calls["compiled actor"] == 1 and calls["compiled noise"] > 0
     assert calls["numpy noise"] == 0  # the numpy loop, with the compiled twins in it
+
+
+@pytest.mark.parametrize("rows", [False, True], ids=["one network", "a row each"])
+def test_the_recurrent_vehicle_runs_its_compiled_step_only_when_asked(
+    calls: Counter[str], rows: bool
+) -> None:
+    world = World(vehicle=VehicleParams(v_max=4.0))
+    ctrl: Any = RecurrentController.for_world(world, hidden=4, feedback=True)
+    if rows:
+        ctrl = ctrl.stack(np.tile(ctrl.theta, (2, 1)), 4)
+    _run(ctrl, "numpy", world=world)
+    assert calls["compiled actor"] == calls["compiled noise"] == 0 and calls["numpy noise"] > 0
+    for engine in ("compiled", "auto"):
+        calls.clear()
+        _run(ctrl, engine, world=world)
+        assert calls["compiled actor"] == 1 and calls["compiled noise"] > 0
+        assert calls["numpy noise"] == 0 and calls["block kernels"] == 0
 
 
 # -- one compiled type per kernel -------------------------------------------------------

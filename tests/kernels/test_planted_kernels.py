@@ -40,9 +40,20 @@ PLANTS = {
     ),
     # the long Horner loop cut to 13 terms: RBFs of more than 13 centres lose terms
     "Horner beyond 12 centres": ("simd.py", ", NMAX)", ", SHORT + 1)", 2),
+    # the recurrent vehicle's carry of its last turn into the integrators, negated
+    "recurrent turn carry": (
+        "recurrent.py",
+        "q = q + sc[AN * CHUNK + i] * sc[TURN * CHUNK + i]",
+        "q = q - sc[AN * CHUNK + i] * sc[TURN * CHUNK + i]",
+        1,
+    ),
 }
 
-DEFAULT_TESTS = ["tests/kernels/test_differential.py", "tests/kernels/test_kernels.py"]
+DEFAULT_TESTS = [
+    "tests/kernels/test_differential.py",
+    "tests/kernels/test_kernels.py",
+    "tests/kernels/test_recurrent_kernel.py",
+]
 
 
 def _copy(dest: Path) -> None:

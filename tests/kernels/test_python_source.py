@@ -9,11 +9,11 @@ Python twins there (`bvphys.kernels.vecmath`), numba's wrapping int64 arithmetic
 masked, and no kernel evaluates an ``exp`` that overflows and is then unused (numba
 gives inf, Python raises). This test keeps that true: in a fresh process with
 compilation off, the SIMD kernels (one source, unrecorded), the scalar kernels (two
-sources, recorded, a filtered RBF), the sde backend and the seeker's compiled update
-each equal ``engine="numpy"`` at 1e-9 in every pose over 20 steps (the same allowance
-as the compiled kernels: rounding in a few ulp per step, ``test_kernels.py``); the
-planted twin (the reference run with another seed) must differ, so the comparison can
-fail.
+sources, recorded, a filtered RBF), the sde backend, the seeker's compiled update and
+the recurrent vehicle's compiled step each equal ``engine="numpy"`` at 1e-9 in every
+pose over 20 steps (the same allowance as the compiled kernels: rounding in a few ulp
+per step, ``test_kernels.py``); the planted twin (the reference run with another
+seed) must differ, so the comparison can fail.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ import numpy as np
 from bvphys.model.controllers import LinearController, RBFController
 from bvphys.model.filters import SensorFilter
 from bvphys.model.params import NoiseParams, VehicleParams
+from bvphys.model.recurrent import RecurrentController
 from bvphys.model.seeker import BayesSeeker
 from bvphys.model.stimulus import Source, Stimulus
 from bvphys.model.world import World
@@ -56,6 +57,7 @@ cases = {
         True,
     ),
     "seeker": (World(vehicle=VehicleParams(v_max=4.0)), None, "kinematic", True),
+    "recurrent": (World(vehicle=VehicleParams(v_max=4.0)), "recurrent", "kinematic", True),
 }
 out = {}
 rng = np.random.default_rng(3)
@@ -63,6 +65,9 @@ p0 = np.column_stack([rng.uniform(-3, 0, 9), rng.uniform(-1, 1, 9), rng.uniform(
 for name, (world, ctrl, backend, record) in cases.items():
     if ctrl is None:
         ctrl = BayesSeeker.for_world(world, grid=9)
+    if ctrl == "recurrent":
+        ctrl = RecurrentController.for_world(world, hidden=6, feedback=True)
+        ctrl = ctrl.with_theta(ctrl.theta + np.linspace(-0.4, 0.4, ctrl.theta.size))
     kw = dict(backend=backend, sigma=0.1, record=record)
     a = simulate(world, ctrl, p0, 1.0, 0.05, 5 + other, engine="numpy", **kw)
     f = simulate(world, ctrl, p0, 1.0, 0.05, 5, engine="compiled", **kw)
@@ -88,7 +93,7 @@ def run_python_source(other: int) -> dict[str, float]:
 
 def test_the_kernels_python_source_runs_as_the_reference() -> None:
     errors = run_python_source(0)
-    assert len(errors) == 5
+    assert len(errors) == 6
     assert max(errors.values()) <= 1e-9, errors
 
 

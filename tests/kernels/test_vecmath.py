@@ -81,3 +81,33 @@ def test_sincos_quadrants():
     vsincos_array(x, s, c)
     np.testing.assert_allclose(s, np.sin(x), atol=1e-15)
     np.testing.assert_allclose(c, np.cos(x), atol=1e-15)
+
+
+def test_tanh_is_within_its_derived_absolute_error():
+    """vtanh = (1 - t) / (1 + t), t = vexp(-2|x|) within 2 ulp (the test above), so |dt|
+    <= 2 eps t; y moves by |dy/dt| |dt| = 2 / (1 + t)^2 * 2 eps t <= eps (the most at
+    t = 1), and the two sums and the division round by eps / 2 each (|y| <= 1): 2.5 eps
+    absolute in all, on wide, small and saturated arguments, the sign exact."""
+    from bvphys.kernels.vecmath import vtanh_array
+
+    rng = np.random.default_rng(3)
+    x = np.concatenate(
+        [rng.uniform(-40, 40, 200_000), rng.uniform(-1e-3, 1e-3, 100_000), [0.0, 400.0, -400.0]]
+    )
+    out = np.empty_like(x)
+    vtanh_array(x, out)
+    eps = np.finfo(np.float64).eps
+    assert np.abs(out - np.tanh(x)).max() <= 2.5 * eps
+    assert np.all(np.sign(out) == np.sign(x))
+    assert out[-2] == 1.0 and out[-1] == -1.0
+
+
+def test_the_tanh_check_can_fail():
+    """Planted twin: tanh with the sign flip forgotten (``(1 - t) / (1 + t)`` alone) is
+    far off for negative arguments."""
+    from bvphys.kernels.vecmath import vexp_array
+
+    x = np.linspace(-3, -0.1, 50)
+    t = np.empty_like(x)
+    vexp_array(-2.0 * np.abs(x), t)
+    assert np.abs((1 - t) / (1 + t) - np.tanh(x)).max() > 1e3 * np.finfo(np.float64).eps
