@@ -1,7 +1,7 @@
 """Methods on equal wall-clock budgets: Table II success at 8 s from (-2.8, 1.2, 0).
 
     python benchmarks/bench_methods.py [--budgets 1 5 10] [--sigmas 0.08 0.1]
-        [--methods naive line spsa cmaes ppo sac] [--out bench_methods.jsonl]
+        [--methods naive line spsa cmaes ppo rppo sac] [--out bench_methods.jsonl]
 
 Each (method, sigma, budget) trains within ``budget`` minutes of wall clock on one core
 (numba and torch limited to one thread), then is judged on 2000 fresh episodes from the
@@ -17,6 +17,14 @@ Table II start at that sigma (seed 77, Wilson 95% interval):
   until the budget is spent.
 - ``ppo``: `examples/sb3_ppo.py`'s settings and keep-the-best validation (SB3's
   ``EvalCallback`` on 500 episodes from the Table II start every 4 rollouts).
+- ``rppo``: sb3-contrib's ``RecurrentPPO`` (issue 36's model-free RL recipe for a
+  learnt memory): ``MlpLstmPolicy`` with an LSTM of `LSTM_UNITS` units for the actor
+  and one for the critic, on the **raw** readings (``filter_tau = 0``: the memory is
+  the network's to learn, not a designed filter), PPO's settings otherwise, the same
+  keep-the-best validation; judged with its LSTM state carried and restarted where each
+  episode starts (`bvphys.envs.sb3.recurrent_policy_of`), from the Table II start and
+  from its mirror image ``(-2.8, -1.2, 0)`` (``mirror_success_rate``: the LSTM is not
+  mirror-symmetric by construction, so a learnt handedness shows as a difference).
 - ``sac``: SB3's SAC, 16 environments, buffer 10^6, batch 256, learning starts 10^4,
   one gradient step per vector step, gamma 0.995, the same keep-the-best validation
   every 1250 vector steps (20 000 env-steps).
@@ -56,7 +64,11 @@ from bvphys.learn.trainer import Trainer  # noqa: E402
 from bvphys.model.controllers import Controller, LinearController  # noqa: E402
 
 EPISODES = 2000
-METHODS = ("naive", "line", "spsa", "cmaes", "ppo", "sac")
+METHODS = ("naive", "line", "spsa", "cmaes", "ppo", "rppo", "sac")
+RL = ("ppo", "rppo", "sac")
+#: the recurrent PPO's LSTM units (actor and critic each; issue 36 asks 8-32)
+LSTM_UNITS = 32
+MIRROR_START = (TABLE2_START[0], -TABLE2_START[1], -TABLE2_START[2])
 
 
 def with_sigma(sc: Scenario, sigma: float) -> Scenario:
@@ -121,14 +133,29 @@ def run_rl(
     from stable_baselines3 import PPO, SAC
 
     from bvphys.envs.evaluation import success_in_env
-    from bvphys.envs.sb3 import SB3VecEnv, learn_keeping_best, policy_of, ppo_settings
+    from bvphys.envs.sb3 import (
+        SB3VecEnv,
+        learn_keeping_best,
+        policy_of,
+        ppo_settings,
+        recurrent_policy_of,
+    )
 
     torch.set_num_threads(1)
-
+    env_kw: dict[str, Any] = {}
     if method == "ppo":
         env = SB3VecEnv(num_envs=64, sigma=sigma)
         model: Any = PPO("MlpPolicy", env, seed=seed, device="cpu", **ppo_settings())
         every = 4 * ppo_settings()["n_steps"]
+    elif method == "rppo":
+        from sb3_contrib import RecurrentPPO
+
+        env_kw = {"filter_tau": 0.0}
+        env = SB3VecEnv(num_envs=64, sigma=sigma, **env_kw)
+        kw = ppo_settings()
+        kw["policy_kwargs"] = kw["policy_kwargs"] | {"lstm_hidden_size": LSTM_UNITS}
+        model = RecurrentPPO("MlpLstmPolicy", env, seed=seed, device="cpu", **kw)
+        every = 4 * kw["n_steps"]
     else:
         env = SB3VecEnv(num_envs=16, sigma=sigma)
         model = SAC(
@@ -144,13 +171,16 @@ def run_rl(
         )
         every = 1250
     budget = None if timesteps else budget_s
-    model, steps, curve = learn_keeping_best(model, sigma, every, seed, timesteps or None, budget)
-    res = success_in_env(policy_of(model), EPISODES, seed=77, sigma=sigma)
-    return (
-        res.rate,
-        res.ci95,
-        {"timesteps": steps, "validations": len(curve), "curve": curve},
+    model, steps, curve = learn_keeping_best(
+        model, sigma, every, seed, timesteps or None, budget, **env_kw
     )
+    policy = recurrent_policy_of(model) if method == "rppo" else policy_of(model)
+    res = success_in_env(policy, EPISODES, seed=77, sigma=sigma, **env_kw)
+    extra: dict[str, Any] = {"timesteps": steps, "validations": len(curve), "curve": curve}
+    if method == "rppo":
+        mirror = success_in_env(policy, EPISODES, 78, MIRROR_START, sigma=sigma, **env_kw)
+        extra["mirror_success_rate"] = mirror.rate
+    return res.rate, res.ci95, extra
 
 
 def main() -> None:
@@ -175,7 +205,7 @@ def main() -> None:
     for budget in args.budgets:
         for sigma in args.sigmas:
             for method in args.methods:
-                for seed in args.seeds if method in ("ppo", "sac") else [0]:
+                for seed in args.seeds if method in RL else [0]:
                     if (method, sigma, budget, seed) in done:
                         continue
                     run_one(args, method, sigma, budget, seed)
@@ -184,7 +214,7 @@ def main() -> None:
 def run_one(args: argparse.Namespace, method: str, sigma: float, budget: float, seed: int) -> None:
     """Train and judge one (method, sigma, budget, seed); append its JSON line."""
     t0 = time.perf_counter()
-    if method in ("ppo", "sac"):
+    if method in RL:
         rate, ci, extra = run_rl(method, sigma, 60 * budget, args.timesteps, seed)
     else:
         ctrl, extra = run_f(method, sigma, 60 * budget)

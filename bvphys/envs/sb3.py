@@ -194,6 +194,31 @@ def policy_of(model: Any) -> Callable[[NDArray[np.float32]], NDArray[np.float32]
     return act
 
 
+def recurrent_policy_of(model: Any) -> Any:
+    """A recurrent SB3 model's deterministic policy (sb3-contrib's ``RecurrentPPO``: its
+    LSTM state carried from step to step) for the environment a caller makes: a function
+    of the environment (marked ``needs_env``, as `bvphys.envs.evaluation.success_in_env`
+    takes it) that makes the policy of a batch of observations, its memory restarted
+    exactly where the environment starts an episode (``env.loop.started``), as SB3's
+    ``evaluate_policy`` does with ``episode_start``."""
+
+    def make(env: Any) -> Callable[[NDArray[np.float32]], NDArray[np.float32]]:
+        loop = getattr(env, "unwrapped", env).loop
+        state: Any = None
+
+        def act(obs: NDArray[np.float32]) -> NDArray[np.float32]:
+            nonlocal state
+            a, state = model.predict(
+                obs, state=state, episode_start=loop.started.copy(), deterministic=True
+            )
+            return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+        return act
+
+    make.needs_env = True  # type: ignore[attr-defined]
+    return make
+
+
 class TimeLimit(BaseCallback):
     """Stop training once ``budget_s`` seconds of wall clock have passed since the
     callback was made (SB3 has step limits only); with a step count instead
@@ -247,16 +272,18 @@ def learn_keeping_best(
     seed: int = 0,
     timesteps: int | None = None,
     budget_s: float | None = None,
+    **env_kwargs: Any,
 ) -> tuple[Any, int, list[tuple[int, float]]]:
     """Train ``model`` (an SB3 algorithm on an `SB3VecEnv`) for ``timesteps``
     env-steps (reproducible) or, without them, for ``budget_s`` seconds of wall clock,
     validating on the Table II task every ``every`` vector steps
-    (`table2_eval_callback`); returns the kept model (the best validation's, or
-    the last if none ran), the env-steps trained and the validation curve."""
+    (`table2_eval_callback`, its environment made with ``env_kwargs``: those of the
+    training env); returns the kept model (the best validation's, or the last if none
+    ran), the env-steps trained and the validation curve."""
     if (timesteps is None) == (budget_s is None):
         raise BvphysError("train for either a number of timesteps or a wall-clock budget")
     with tempfile.TemporaryDirectory() as best_dir:
-        evals = table2_eval_callback(sigma, every, seed, best_dir)
+        evals = table2_eval_callback(sigma, every, seed, best_dir, **env_kwargs)
         if timesteps is not None:
             model.learn(total_timesteps=timesteps, callback=evals)
         else:
