@@ -106,6 +106,9 @@ class Arrivals:
         contacts: ``(B,)`` steps touching an obstacle over the whole run (physics).
         state: the run's final state.
         values: ``fn`` of the controller state at each time (where asked for).
+        arrive: ``(B,)`` (where asked for) each vehicle's time to arrive (time units):
+            the first time from which the true stimulus stays >= the success threshold
+            to the run's end (0 where it starts there), NaN where it is below at the end.
     """
 
     times: tuple[float, ...]
@@ -115,6 +118,7 @@ class Arrivals:
     contacts: NDArray[np.int64]
     state: SimState
     values: tuple[Any, ...] = ()
+    arrive: FloatArray | None = None
 
     def stimulus(self, world: World) -> FloatArray:
         """``(J, B)`` the true stimulus at each vehicle's pose at each time."""
@@ -140,16 +144,19 @@ def arrivals(
     window: float = STAY_WINDOW,
     fn: Any = None,
     state: SimState | None = None,
+    arrive: bool = False,
     **kw: Any,
 ) -> Arrivals:
     """One run of B vehicles (as `simulate` takes them, ``kw`` its options) to the
     last of ``times`` (time units), keeping the poses at each time and every step of the
     ``window`` before it (clipped at the run's start): the poses, the least true
-    stimulus over each window, and ``fn`` of the controller state at each time."""
+    stimulus over each window, ``fn`` of the controller state at each time and, with
+    ``arrive``, each vehicle's time to arrive (`Arrivals.arrive`: every step kept)."""
     ts = tuple(float(t) for t in times)
     if not ts or any(t <= 0 for t in ts):
         raise BvphysError(f"arrival times must be > 0, got {list(ts)}")
-    save = SaveAt(ts=ts, spans=tuple((max(0.0, t - window), t) for t in ts), fn=fn)
+    spans = tuple((max(0.0, t - window), t) for t in ts)
+    save = SaveAt(ts=ts, spans=spans + (((0.0, max(ts)),) if arrive else ()), fn=fn)
     roll = simulate(world, controller, poses0, max(ts), h, rng, save=save, state=state, **kw)
     stim = world.stimulus
     poses = np.stack([roll.at(t) for t in ts])
@@ -162,7 +169,23 @@ def arrivals(
     # lost by time t: not alive at t (alive turns false at the first lost pose and stays)
     rows = roll.steps.searchsorted([steps_for(t, h) for t in ts])
     lost = ~roll.alive[rows]
-    return Arrivals(ts, poses, low, lost, roll.contacts, roll.state, roll.values)
+    times_in = None
+    if arrive:
+        whole = roll.between(0.0, max(ts))
+        times_in = arrival_times(stim.value(whole[..., 0], whole[..., 1]), h)
+    return Arrivals(ts, poses, low, lost, roll.contacts, roll.state, roll.values, times_in)
+
+
+def arrival_times(s: FloatArray, h: float, threshold: float = SUCCESS_THRESHOLD) -> FloatArray:
+    """Each vehicle's time to arrive from its true stimulus at every step, ``s (T + 1,
+    B)`` from time 0 by steps of ``h``: ``(B,)`` the first time from which ``s >=
+    threshold`` holds to the last step (0 where it holds throughout), NaN where the last
+    step is below it."""
+    below = s < threshold
+    n = below.shape[0]
+    # the last step below the threshold (-1 where none); arrival is the step after it
+    last = np.where(below.any(axis=0), n - 1 - np.argmax(below[::-1], axis=0), -1)
+    return np.where(last < n - 1, (last + 1) * h, np.nan)
 
 
 @dataclass(frozen=True)

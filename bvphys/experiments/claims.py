@@ -189,12 +189,16 @@ def frontier_attainable(data: Data) -> Claim:
     return _verdict(c, not beyond, evidence)
 
 
-#: the ladder's targets (issue 24): (class, sigma, success at 8 s at least, what it says)
+#: the ladder's targets (issues 24 and 36): (class, sigma, success at 8 s at least, what
+#: it says)
 LADDER_TARGETS = (
     ("bayes", 0.1, 0.99, "the Bayesian seeker reaches >= 99% at sigma = 0.1"),
     ("steer", 0.1, 0.85, "decoupled speed and steering reaches >= 85% at sigma = 0.1"),
     ("bayes", 0.2, 0.93, "the Bayesian seeker reaches >= 93% at sigma = 0.2"),
     ("trend", 0.1, 0.95, "the moonshot: a learnt controller with memory >= 95% at 0.1"),
+    ("recurrent", 0.1, 0.95, "a learnt memory (recurrent, model-free) reaches >= 95% at 0.1"),
+    ("recurrent", 0.2, 0.85, "a learnt memory (recurrent, model-free) reaches >= 85% at 0.2"),
+    ("recurrent", 0.4, 0.70, "a learnt memory (recurrent, model-free) reaches >= 70% at 0.4"),
 )
 
 

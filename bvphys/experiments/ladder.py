@@ -59,7 +59,7 @@ from bvphys.viz.plots import ladder_figure, save_figure
 H = 0.05
 DURATIONS = (8.0, 20.0)
 #: the sigmas of the quick version (those of the experiment's that it holds, else its first)
-QUICK_SIGMAS = (0.1, 0.2)
+QUICK_SIGMAS = (0.1, 0.2, 0.4)
 
 
 def measure(
@@ -76,7 +76,9 @@ def measure(
     """Table II success at 8 s and 20 s (one run from ``start``) and, with ``table1``,
     Table I's stimulus at the mean final position at 8 s, with ``n`` trajectories on
     the noise of ``seed``: ``{"ok8", "ok20"}`` per-trajectory successes ``(n,)``, the
-    Table I numbers, the contact fraction (physics) and, for a class with a position
+    Table I numbers, ``"arrive"`` each trajectory's time to arrive (s; NaN where it has
+    not by 20 s: `bvphys.analysis.evaluate.arrival_times`), the contact fraction
+    (physics) and, for a class with a position
     estimate of its own (capability ``dead_reckoning``: the seeker), its error at 8 s
     and 20 s (mean distance, length units)."""
     s2, s1 = np.random.SeedSequence(seed).spawn(2)
@@ -85,12 +87,14 @@ def measure(
     fn = ctrl.dead_reckoned if reckons else None  # type: ignore[attr-defined]
     p0 = np.tile(start, (n, 1))
     got = arrivals(
-        world, ctrl, p0, DURATIONS, h, np.random.default_rng(s2), window=0.0, fn=fn, **kw
-    )
+        world, ctrl, p0, DURATIONS, h, np.random.default_rng(s2), window=0.0, fn=fn,
+        arrive=True, **kw,
+    )  # fmt: skip
     ok = got.success(world)
     out: dict[str, Any] = {
         "ok8": ok[0],
         "ok20": ok[1],
+        "arrive": got.arrive,
         "contacts": float(np.mean(got.contacts > 0)),
     }
     if reckons:
@@ -292,8 +296,10 @@ def _summarise(
     lp: LadderParams, sigmas: list[float], measured: dict[Any, Any]
 ) -> list[dict[str, Any]]:
     """One row per class and sigma: success at 8 s and 20 s (mean over seeds, worst,
-    spread, SE), Table I, the per-trajectory successes averaged over seeds (for the
-    paired verdicts), each as fractions."""
+    spread, SE), Table I, the mean time to arrive over the trajectories that arrive by
+    20 s (s; the mean over seeds of each seed's; None where none arrives), the
+    per-trajectory successes averaged over seeds (for the paired verdicts), each as
+    fractions."""
     out = []
     for sigma in sigmas:
         for c in lp.classes:
@@ -308,6 +314,9 @@ def _summarise(
                 row[f"seeds{d:g}"] = per_seed
                 row[f"se{d:g}"] = binomial_se(row[f"success{d:g}"], row["n"])
                 row[f"_traj{d:g}"] = np.mean([r[key] for r in runs], axis=0)
+            times = [r["arrive"][np.isfinite(r["arrive"])] for r in runs]
+            means = [float(np.mean(a)) for a in times if a.size]
+            row["arrive"] = float(np.mean(means)) if means else None
             row["table1"] = float(np.mean([r["table1"] for r in runs]))
             row["table1_mean"] = float(np.mean([r["table1_mean"] for r in runs]))
             out.append(row)
@@ -357,6 +366,7 @@ def _tables(rows: list[dict[str, Any]], lp: LadderParams) -> list[Table]:
         "20 s %",
         "worst",
         "share of limit",
+        "time to arrive s",
         "Table I S",
     ]
     body = []
@@ -371,6 +381,7 @@ def _tables(rows: list[dict[str, Any]], lp: LadderParams) -> list[Table]:
                 percent(r["success20"], r["se20"]),
                 f"{100 * r['worst20']:.1f}" if learnt else "",
                 "" if r["share8"] is None else f"{100 * r['share8']:.1f}%",
+                "" if r["arrive"] is None else f"{r['arrive']:.2f}",
                 r["table1"],
             ]
         )
@@ -380,7 +391,8 @@ def _tables(rows: list[dict[str, Any]], lp: LadderParams) -> list[Table]:
             cols,
             body,
             f"learnt classes over {lp.seeds} training seeds (mean; worst seed); share = "
-            "success at 8 s over the Bayesian seeker's",
+            "success at 8 s over the Bayesian seeker's; time to arrive: from the start to "
+            "the first time from which S >= 3.3 holds to 20 s, over those that arrive",
         )
     ]
 

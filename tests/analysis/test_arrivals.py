@@ -82,3 +82,49 @@ def test_the_window_changes_the_least_stimulus_alone():
         np.testing.assert_array_equal(other.success(W), runs[0].success(W))
         np.testing.assert_array_equal(other.contacts, runs[0].contacts)
     assert not np.array_equal(runs[0].low, runs[2].low)
+
+
+def test_arrival_times_are_the_first_entry_that_stays():
+    """Written out by hand: a vehicle above from the start (0), one that enters, leaves
+    and enters again for good (the later entry), one that enters and leaves (NaN), one
+    below throughout (NaN)."""
+    from bvphys.analysis.evaluate import arrival_times
+
+    s = np.array(
+        [
+            [3.5, 3.0, 3.0, 1.0],
+            [3.6, 3.4, 3.4, 1.0],
+            [3.9, 3.2, 3.5, 1.0],
+            [3.8, 3.3, 3.1, 1.0],
+            [3.7, 3.9, 3.0, 1.0],
+        ]
+    )
+    got = arrival_times(s, 0.5)
+    np.testing.assert_array_equal(got[:2], [0.0, 1.5])
+    assert np.isnan(got[2:]).all()
+
+
+def test_arrival_times_of_a_run_are_its_recorded_ones():
+    """``arrive=True``: each vehicle's time from the recorded run of the same draws, by
+    the hand-written rule; NaN exactly where the last pose is below 3.3. Planted twin:
+    the first entry (not the one that stays) differs on this run."""
+    p0 = np.tile([-2.8, 1.2, 0.0], (40, 1))
+    got = arrivals(W, C, p0, [4.0, 10.0], H, 5, window=0.0, arrive=True, sigma=0.15)
+    full = simulate(W, C, p0, 10.0, H, 5, record=True, sigma=0.15)
+    s = W.stimulus.value(full.poses[..., 0], full.poses[..., 1])
+    want = np.full(40, np.nan)
+    first = np.full(40, np.nan)
+    for b in range(40):
+        above = s[:, b] >= 3.3
+        if above[-1]:
+            k = len(above) - 1
+            while k > 0 and above[k - 1]:
+                k -= 1
+            want[b] = k * H
+        if above.any():
+            first[b] = np.argmax(above) * H
+    np.testing.assert_array_equal(got.arrive, want)
+    np.testing.assert_array_equal(np.isnan(got.arrive), ~got.success(W)[1])
+    assert np.isfinite(got.arrive).sum() >= 10
+    assert not np.array_equal(first, want, equal_nan=True)
+    assert arrivals(W, C, p0, [1.0], H, 5).arrive is None

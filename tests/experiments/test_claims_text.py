@@ -282,8 +282,17 @@ def test_the_ladder_claims_say_their_targets_less_two_se():
             "not run",
             "no ladder trend at sigma 0.1 results",
         ),
+        *(
+            (
+                f"Ladder: a learnt memory (recurrent, model-free) reaches >= {t}% at {s} "
+                "(Table II start, 8 s)",
+                "not run",
+                f"no ladder recurrent at sigma {s} results",
+            )
+            for t, s in ((95, "0.1"), (85, "0.2"), (70, "0.4"))
+        ),
     ]
-    assert [c["verdict"] for c in claims.ladder_claims({})] == ["not run"] * 4
+    assert [c["verdict"] for c in claims.ladder_claims({})] == ["not run"] * 7
     full = claims.all_claims({**supporting(), "ladder": LADDER}, rbfs=("rbf_best",))
     assert [c["claim"] for c in full] == [c for c, _ in SUPPORTED] + [c["claim"] for c in got]
 

@@ -66,6 +66,9 @@ def test_reduced_ladder_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     assert rows[("bayes", 0.1)]["success8"] >= rows[("naive", 0.1)]["success8"]
     assert len(rows[("steer", 0.1)]["seeds8"]) == 2
     assert rows[("bayes", 0.1)]["share8"] == 1.0
+    # no noise: every naive vehicle arrives on the one noise-free path, at one time
+    assert 0.0 < rows[("naive", 0.0)]["arrive"] <= 8.0
+    assert "time to arrive s" in res.tables[0].columns
     assert {v["verdict"] for v in res.data["verdicts"]} <= {"above", "within", "below"}
     files = sorted((tmp_path / "controllers").glob("*.json"))
     assert len(files) == 4  # steer x 2 sigmas x 2 seeds

@@ -62,9 +62,10 @@ def test_quick_reproduction(tmp_path, capsys):
     # the naive line holds S up to sigma = 0.05 and deteriorates after, as the paper says
     naive = [c for c in doc["claims"] if c["claim"].startswith("Table I: the naive controller")]
     assert naive and all(c["verdict"] == "supported" for c in naive), naive
-    # issue 24: the ladder's four targets are judged (reduced run: their verdicts on 300)
+    # issues 24 and 36: the ladder's seven targets are judged (reduced run: their
+    # verdicts on 300)
     ladder = [c for c in doc["claims"] if c["claim"].startswith("Ladder:")]
-    assert len(ladder) == 4 and all(c["verdict"] != "not run" for c in ladder)
+    assert len(ladder) == 7 and all(c["verdict"] != "not run" for c in ladder)
     # issue 37: Braitenberg's four patterns are judged (reduced run: two worlds of 20)
     swarm = [c for c in doc["claims"] if c["claim"].startswith("Swarm:")]
     assert len(swarm) == 4
