@@ -154,6 +154,12 @@ def step(
     return commands, RecurrentState(e, q, carried)
 
 
+def _check_finite(weights: Any) -> None:
+    """Refuse weights that are not all finite (one network's, or a stack of rows)."""
+    if not np.all(np.isfinite(weights)):
+        raise BvphysError("a recurrent controller's weights must be finite numbers")
+
+
 @dataclass(frozen=True)
 class RecurrentState:
     """The memory of B vehicles: the even GRU state ``e (B, H)``, the odd
@@ -205,8 +211,7 @@ class RecurrentController:
                 f"{'with' if self.feedback else 'without'} feedback has {n} weights, got "
                 f"{len(self.weights)}"
             )
-        if not np.all(np.isfinite(self.weights)):
-            raise BvphysError("a recurrent controller's weights must be finite numbers")
+        _check_finite(self.weights)
         if not (self.delta > 0 and self.wheelbase > 0 and self.v_top > 0):
             raise BvphysError("delta, wheelbase and v_top must be > 0")
         check_top(self.v_max)
@@ -262,8 +267,7 @@ class RecurrentController:
         n = theta_size(self.hidden, self.odd, self.feedback)
         if t.ndim != 2 or t.shape[1] != n:
             raise BvphysError(f"stacked recurrent parameters must be (M, {n}), got {t.shape}")
-        if not np.all(np.isfinite(t)):
-            raise BvphysError("a recurrent controller's weights must be finite numbers")
+        _check_finite(t)
         return RecurrentBatch(self, np.repeat(t, repeats, axis=0))
 
     @property
