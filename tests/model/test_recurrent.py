@@ -114,8 +114,12 @@ def test_files_round_trip_and_bad_ones_are_refused(feedback: bool) -> None:
         RecurrentController(weights=(1.0, 2.0, 3.0))
     with pytest.raises(BvphysError, match="unknown key 'gain'"):
         controller_from_json({"type": "recurrent", "gain": 1})
-    with pytest.raises(BvphysError, match="finite"):
+    with pytest.raises(BvphysError, match="weights must be finite numbers"):
         RecurrentController(weights=(float("nan"),) * theta_size(4, 2))
+    rows = np.zeros((2, theta_size(4, 2)))
+    rows[1, 5] = np.inf
+    with pytest.raises(BvphysError, match="weights must be finite numbers"):
+        RecurrentController().stack(rows, 3)
     with pytest.raises(BvphysError, match=f"with feedback has {theta_size(4, 2, True)} weights"):
         RecurrentController(weights=tuple(RecurrentController.start()), feedback=True)
     with pytest.raises(BvphysError, match="feedback must be true or false, got 1"):
