@@ -13,6 +13,7 @@ negated in a copy of the source (``test_planted_kernels.py``, slow) fails these 
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -29,7 +30,13 @@ from bvphys.model.recurrent import RecurrentBatch, RecurrentController, layout, 
 from bvphys.model.world import World
 from bvphys.sim.rollout import simulate
 
-STEP = settings(max_examples=200, derandomize=True, database=None, deadline=None)
+#: 200 examples; a tenth when the kernels run as Python (the kernel mutation pass)
+STEP = settings(
+    max_examples=20 if os.environ.get("NUMBA_DISABLE_JIT") == "1" else 200,
+    derandomize=True,
+    database=None,
+    deadline=None,
+)
 
 
 def _network(rng: np.random.Generator, hidden: int, odd: int, fb: bool, v_max: Any) -> Any:
