@@ -31,7 +31,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor
 
-from bvphys.envs.sb3 import ppo_settings
+from bvphys.envs.sb3 import ppo_settings, without_log_folder
 from bvphys.envs.swarm_sb3 import SwarmSB3VecEnv
 
 SETTINGS: dict[str, Any] = {"sigma": 0.1, "h": 0.05, "t_f": 8.0}
@@ -85,7 +85,7 @@ def main() -> None:
     kw = ppo_settings() | {"n_steps": 160, "batch_size": 1280}
     model = PPO("MlpPolicy", env, seed=args.seed, device="cpu", **kw)
     t = time.perf_counter()
-    model.learn(args.timesteps)
+    without_log_folder(model).learn(args.timesteps)
     wall = time.perf_counter() - t
     rows = [judge(model, n, m, ring) for n, m, ring in JUDGED]
     for r in rows:

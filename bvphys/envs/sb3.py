@@ -184,6 +184,20 @@ def ppo_settings() -> dict[str, Any]:
     }
 
 
+def without_log_folder(model: Any) -> Any:
+    """``model`` with a logger of its own that writes no folder: SB3's default logger,
+    made at each ``learn``, creates an empty ``SB3-<time>`` folder in the system's temp
+    directory (outside any directory the user named) even when it logs nothing.
+    Stdout logging where ``model.verbose >= 1``, as SB3's default; returns ``model``."""
+    import sys
+
+    from stable_baselines3.common.logger import HumanOutputFormat, Logger
+
+    formats: list[Any] = [HumanOutputFormat(sys.stdout)] if model.verbose >= 1 else []
+    model.set_logger(Logger(folder=None, output_formats=formats))
+    return model
+
+
 def policy_of(model: Any) -> Callable[[NDArray[np.float32]], NDArray[np.float32]]:
     """An SB3 model's deterministic policy as a function of a batch of observations."""
 
@@ -282,6 +296,7 @@ def learn_keeping_best(
     ran), the env-steps trained and the validation curve."""
     if (timesteps is None) == (budget_s is None):
         raise BvphysError("train for either a number of timesteps or a wall-clock budget")
+    without_log_folder(model)
     with tempfile.TemporaryDirectory() as best_dir:
         evals = table2_eval_callback(sigma, every, seed, best_dir, **env_kwargs)
         if timesteps is not None:
@@ -292,7 +307,7 @@ def learn_keeping_best(
         steps = int(model.num_timesteps)
         best = Path(best_dir) / "best_model.zip"
         if best.is_file():  # the kept policy (EvalCallback saved it)
-            model = type(model).load(best, env=model.get_env(), device="cpu")
+            model = without_log_folder(type(model).load(best, env=model.get_env(), device="cpu"))
     return model, steps, success_curve(evals)
 
 

@@ -16,7 +16,7 @@ from sb3_contrib import RecurrentPPO  # noqa: E402
 
 from bvphys.envs import BraitenbergVectorEnv  # noqa: E402
 from bvphys.envs.evaluation import success_in_env  # noqa: E402
-from bvphys.envs.sb3 import SB3VecEnv, recurrent_policy_of  # noqa: E402
+from bvphys.envs.sb3 import SB3VecEnv, recurrent_policy_of, without_log_folder  # noqa: E402
 
 
 class Spy:
@@ -89,7 +89,7 @@ def test_a_recurrent_ppo_is_judged_in_the_environment() -> None:
         "MlpLstmPolicy", env, n_steps=16, batch_size=32, seed=0, device="cpu",
         policy_kwargs={"lstm_hidden_size": 4},
     )  # fmt: skip
-    model.learn(64)
+    without_log_folder(model).learn(64)
     a = success_in_env(recurrent_policy_of(model), 16, seed=3, sigma=0.1, filter_tau=0.0)
     b = success_in_env(recurrent_policy_of(model), 16, seed=3, sigma=0.1, filter_tau=0.0)
     assert 0.0 <= a.rate <= 1.0 and a == b

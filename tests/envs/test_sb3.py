@@ -15,7 +15,12 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E
 
 from bvphys.envs import BraitenbergEnv, BraitenbergVectorEnv  # noqa: E402
 from bvphys.envs.evaluation import line_policy, success_in_env  # noqa: E402
-from bvphys.envs.sb3 import SB3VecEnv, policy_of, ppo_settings  # noqa: E402
+from bvphys.envs.sb3 import (  # noqa: E402
+    SB3VecEnv,
+    policy_of,
+    ppo_settings,
+    without_log_folder,
+)
 from bvphys.errors import BvphysError  # noqa: E402
 
 
@@ -58,7 +63,7 @@ def test_adapter_hands_over_terminal_observations_and_resets_in_the_same_step():
 def test_sb3_wrappers_and_evaluate_policy_run_without_warnings(recwarn):
     venv = VecNormalize(VecMonitor(SB3VecEnv(num_envs=4, sigma=0.05)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, seed=0, device="cpu")
-    model.learn(256)
+    without_log_folder(model).learn(256)
     mean, _ = evaluate_policy(model, venv, n_eval_episodes=4)
     assert math.isfinite(mean)
     assert not [w for w in recwarn.list if "bvphys" in str(w.filename) or "Monitor" in str(w)]
@@ -78,7 +83,7 @@ def test_ppo_learns_beyond_the_naive_line():
     torch.set_num_threads(1)
     env = SB3VecEnv(num_envs=64, sigma=0.08)
     model = PPO("MlpPolicy", env, seed=0, device="cpu", **ppo_settings())
-    model.learn(40 * 64 * 256)
+    without_log_folder(model).learn(40 * 64 * 256)
     ppo = success_in_env(policy_of(model), 2000, seed=20_000, sigma=0.08)
     line = success_in_env(
         line_policy(), 2000, seed=20_000, sigma=0.08, action_mode="wheels", filter_tau=0
@@ -174,3 +179,21 @@ def test_evaluate_policy_on_the_adapter_itself_does_not_warn(recwarn):
     )
     assert lengths == [160] * 4 and all(math.isfinite(r) for r in rewards)
     assert not [w for w in recwarn.list if "Monitor" in str(w.message)]
+
+
+def test_training_writes_no_log_folder_outside_what_the_user_named(monkeypatch):
+    """SB3's default logger creates an empty ``SB3-<time>`` folder in the temp directory
+    at each ``learn``; with `without_log_folder` its maker is never called (made to raise
+    here). Planted twin: the plain model calls it."""
+    import stable_baselines3.common.utils as sb3_utils
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("SB3's default logger was made")
+
+    monkeypatch.setattr(sb3_utils, "configure_logger", refuse)
+    venv = SB3VecEnv(num_envs=2, sigma=0.08)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, seed=0, device="cpu")
+    without_log_folder(model).learn(32)
+    plain = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, seed=0, device="cpu")
+    with pytest.raises(AssertionError, match="default logger was made"):
+        plain.learn(32)

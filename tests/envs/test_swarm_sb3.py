@@ -13,6 +13,7 @@ pytest.importorskip("torch")
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor  # noqa: E402
 
+from bvphys.envs.sb3 import without_log_folder  # noqa: E402
 from bvphys.envs.swarm_sb3 import SwarmSB3VecEnv  # noqa: E402
 from bvphys.errors import BvphysError  # noqa: E402
 
@@ -63,7 +64,8 @@ def test_seeds_fix_every_number() -> None:
 def test_ppo_learns_through_it_and_the_refusals() -> None:
     env = VecMonitor(SwarmSB3VecEnv(2, **KW))
     model = PPO("MlpPolicy", env, n_steps=20, batch_size=40, n_epochs=1, seed=0, device="cpu")
-    model.learn(160)  # two rollouts: SB3 steps, resets and updates through the adapter
+    # two rollouts: SB3 steps, resets and updates through the adapter
+    without_log_folder(model).learn(160)
     assert model.num_timesteps >= 160
     with pytest.raises(BvphysError, match="terminate_lost"):
         SwarmSB3VecEnv(2, terminate_lost=True, **KW)
