@@ -27,6 +27,7 @@ import numpy as np
 
 from bvphys.analysis.stats import paired_se
 from bvphys.experiments.ladder import measure
+from bvphys.experiments.ladder_starts import OTHER_STARTS, SHIFT
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.files import read_json
 from bvphys.io.scenario import load_scenario
@@ -36,8 +37,7 @@ from bvphys.model.stimulus import Stimulus
 from bvphys.sim.rollout import simulate
 
 TABLE2 = (-2.8, 1.2, 0.0)
-OTHER = ((2.8, 1.2, np.pi), (0.0, -3.0, np.pi / 2), (-2.0, 2.0, -np.pi / 4), (-2.8, 1.2, 0.5))
-SHIFT = (0.8, -0.6)
+OTHER = OTHER_STARTS  # the ladder's (bvphys.experiments.ladder_starts)
 H = 0.05
 
 

@@ -118,7 +118,7 @@ def measure(
     return out
 
 
-def _measure_job(
+def measure_job(
     world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, **kw: Any
 ) -> dict[str, Any]:
     t0 = time.perf_counter()
@@ -129,7 +129,7 @@ def _measure_job(
 def _bodies_job(
     world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, start: Any, h: float
 ) -> dict[str, Any]:
-    return _measure_job(
+    return measure_job(
         world, ctrl_json, sigma, n, seed, backend="physics", start=start, table1=False, h=h
     )
 
@@ -223,13 +223,19 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
                     ev_jobs[(c, sigma, 0)] = (world, fixed[c], sigma, m, seed)
         say(f"  ladder: {len(ev_jobs)} held-out evaluations")
         measured = run_jobs(
-            pool, ev_jobs, partial(_measure_job, backend=backend, h=h), what="ladder job"
+            pool, ev_jobs, partial(measure_job, backend=backend, h=h), what="ladder job"
         )
         best = next((c for c in reversed(lp.classes) if c in RUNGS), None)
         at = lp.bodies_sigma
         top = None
         if best is not None and (best, at, 0) in controllers:
             top = {"name": best, "json": controllers[(best, at, 0)]}
+        others = []
+        if lp.other_trajectories > 0 and at in sigmas:
+            oseed = seed_of(np.random.SeedSequence([eval_root, 98]))
+            from bvphys.experiments.ladder_starts import other_starts
+
+            others = other_starts(pool, lp, world, controllers, fixed, oseed, h, backend)
         bodies = []
         if lp.bodies_trajectories > 0:
             bseed = seed_of(np.random.SeedSequence([eval_root, 99]))
@@ -261,8 +267,13 @@ def run(scenario: Scenario, ss: np.random.SeedSequence, out: Path, ctx: RunConte
         "verdicts": _verdicts(rows, sigmas, lp),
         "seconds": {"training": t_train, "total": t_total},
         "bodies": bodies,
+        "others": others,
     }
     result.tables.append(_verdict_table(result.data["verdicts"]))
+    if others:
+        from bvphys.experiments.ladder_starts import other_starts_table
+
+        result.tables.append(other_starts_table(others, rows))
     if bodies:
         result.tables.append(_bodies_table(bodies, lp))
     return result

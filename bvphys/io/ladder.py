@@ -80,7 +80,10 @@ class LadderParams:
     - `grid` (default 97): the seeker's cells per side
     - `box` (default [-6, 6, -6, 6]): the seeker's uniform prior (length units)
     - `seeker_trajectories` (default 4000): the seeker's held-out trajectories per sigma
-    - `bodies_sigma` (default 0.1): sigma of the physics-backend measurements
+    - `bodies_sigma` (default 0.1): sigma of the physics-backend measurements and of
+      the other starts
+    - `other_trajectories` (default 1000): trajectories from each of four other starts
+      and with the source moved, at `bodies_sigma` (0: none)
     - `bodies_trajectories` (default 200): trajectories per physics measurement (0: none)
     - `obstacles` (default obstacles/wall): a scenario whose obstacles and start test what
       the seeker does not know ("": none)
@@ -103,6 +106,7 @@ class LadderParams:
     bodies_sigma: float = 0.1
     bodies_trajectories: int = 200
     obstacles: str = "obstacles/wall"
+    other_trajectories: int = 1000
 
     def __post_init__(self) -> None:
         if not self.classes:
@@ -120,6 +124,8 @@ class LadderParams:
             raise BvphysError("ladder.seeker_trajectories must be in 1..100000")
         if not 0 <= self.bodies_trajectories <= 100_000:
             raise BvphysError("ladder.bodies_trajectories must be in 0..100000")
+        if not 0 <= self.other_trajectories <= 100_000:
+            raise BvphysError("ladder.other_trajectories must be in 0..100000")
         if not (math.isfinite(self.bodies_sigma) and 0 <= self.bodies_sigma <= MAX_SIGMA):
             raise BvphysError(f"ladder.bodies_sigma must be in [0, {MAX_SIGMA:g}]")
         self.recipe(8.0)  # checks the training settings
@@ -150,4 +156,5 @@ class LadderParams:
             grid=49,
             seeker_trajectories=300,
             bodies_trajectories=min(self.bodies_trajectories, 40),
+            other_trajectories=min(self.other_trajectories, 60),
         )

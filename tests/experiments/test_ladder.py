@@ -51,6 +51,7 @@ TINY = {
         "grid": 21,
         "seeker_trajectories": 30,
         "bodies_trajectories": 6,
+        "other_trajectories": 12,
     },
     "experiment": {"kind": "ladder", "sigmas": [0.0, 0.1], "trajectories": 30},
 }
@@ -69,6 +70,12 @@ def test_reduced_ladder_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     # no noise: every naive vehicle arrives on the one noise-free path, at one time
     assert 0.0 < rows[("naive", 0.0)]["arrive"] <= 8.0
     assert "time to arrive s" in res.tables[0].columns
+    # the other starts: every class, five cases, beside its Table II success
+    others = {o["class"]: o for o in res.data["others"]}
+    assert set(others) == {"naive", "steer", "bayes"}
+    assert all(len(o["success8"]) == 5 and o["n"] == 12 for o in others.values())
+    (table,) = [t for t in res.tables if t.title.startswith("Other starts")]
+    assert len(table.rows) == 3 and table.columns[-1] == "largest gap"
     assert {v["verdict"] for v in res.data["verdicts"]} <= {"above", "within", "below"}
     files = sorted((tmp_path / "controllers").glob("*.json"))
     assert len(files) == 4  # steer x 2 sigmas x 2 seeds
@@ -125,3 +132,33 @@ def test_the_ladder_targets_hold_only_beyond_the_monte_carlo_error() -> None:
     assert [v for k, v in verdicts.items() if ">= 93%" in k] == ["not run"]
     low = {"ladder": {"rows": [row("bayes", 0.1, 0.992)]}}
     assert ladder_claims(low)[0]["verdict"] == "not supported"
+
+
+def test_the_other_starts_are_what_they_say() -> None:
+    """Four starts other than Table II's in the paper's world, and the moved source with
+    the Table II start moved with it (the same offset to the source); a case's success
+    is `measure` from that start on the case's draws (naive, written out)."""
+    from bvphys.analysis.evaluate import TABLE2_START
+    from bvphys.experiments.ladder import measure
+    from bvphys.experiments.ladder_starts import SHIFT, _other_job, other_cases
+    from bvphys.model.controllers import LinearController
+    from bvphys.model.world import World
+
+    world = World()
+    cases = other_cases(world)
+    assert len(cases) == 5
+    for _, w, start in cases[:4]:
+        assert w is world and not np.allclose(start, TABLE2_START)
+    _, moved, start = cases[4]
+    (src,) = moved.stimulus.sources
+    assert src.centre == SHIFT
+    np.testing.assert_allclose(
+        np.subtract(start[:2], SHIFT), np.subtract(TABLE2_START[:2], world.centre)
+    )
+    ctrl = LinearController()
+    got = _other_job(world, ctrl.to_json(), 0.1, 20, 9, 4, 0.05, "kinematic")
+    want = measure(moved, ctrl, 0.1, 20, 9, start=start, table1=False)
+    np.testing.assert_array_equal(got["ok8"], want["ok8"])
+    first = _other_job(world, ctrl.to_json(), 0.1, 20, 9, 0, 0.05, "kinematic")
+    want0 = measure(world, ctrl, 0.1, 20, 9, start=cases[0][2], table1=False)
+    np.testing.assert_array_equal(first["ok8"], want0["ok8"])
