@@ -90,8 +90,8 @@ def _chunk(
     q1: Any,
     c1: Any,
 ) -> None:  # pragma: no cover - compiled
-    """Vehicles ``b0 <= b < b1`` (the arguments as `_step_shared`'s); ``per_row`` and ``fb``
-    are constants of each compiled variant (`_step_shared` ...), so that the loops over
+    """Vehicles ``b0 <= b < b1`` (the arguments as `_variant`'s step's); ``per_row`` and ``fb``
+    are constants of each compiled variant (`_variant`), so that the loops over
     vehicles, the innermost everywhere, are branch-free and vectorise: a weight is
     ``w[o, b]`` with a row of weights per vehicle, else ``w[o, 0]`` (hoisted)."""
     hh, kk = dims[0], dims[1]
@@ -241,41 +241,22 @@ _chunks = njit(inline="always", **FLAGS)(_chunks)
 # (`offsets`), ``dims`` = (H, K), ``par`` = (delta, wheelbase, v_top, v_max; inf for
 # none), ``sc (ROWS * CHUNK,)`` scratch (row ``r`` from ``r * CHUNK``: rows a constant
 # distance apart, which LLVM needs to vectorise the loops without a check per row).
-def _step_shared(
-    w: Any, at: Any, dims: Any, par: Any, s: Any, e0: Any, q0: Any, c0: Any,
-    h: float, sc: Any, commands: Any, e1: Any, q1: Any, c1: Any,
-) -> None:  # pragma: no cover - compiled  # fmt: skip
-    _chunks(False, False, w, at, dims, par, s, e0, q0, c0, h, sc, commands, e1, q1, c1)
+def _variant(per_row: bool, fb: bool) -> Any:
+    """The compiled step of one (a row of weights each, feedback) pair: the two flags
+    closed over, constants to numba (cached apart: the closure's values are in numba's
+    cache key), so that each variant's loops are branch-free."""
 
+    def step(
+        w: Any, at: Any, dims: Any, par: Any, s: Any, e0: Any, q0: Any, c0: Any,
+        h: float, sc: Any, commands: Any, e1: Any, q1: Any, c1: Any,
+    ) -> None:  # pragma: no cover - compiled  # fmt: skip
+        _chunks(per_row, fb, w, at, dims, par, s, e0, q0, c0, h, sc, commands, e1, q1, c1)
 
-def _step_shared_fb(
-    w: Any, at: Any, dims: Any, par: Any, s: Any, e0: Any, q0: Any, c0: Any,
-    h: float, sc: Any, commands: Any, e1: Any, q1: Any, c1: Any,
-) -> None:  # pragma: no cover - compiled  # fmt: skip
-    _chunks(False, True, w, at, dims, par, s, e0, q0, c0, h, sc, commands, e1, q1, c1)
-
-
-def _step_rows(
-    w: Any, at: Any, dims: Any, par: Any, s: Any, e0: Any, q0: Any, c0: Any,
-    h: float, sc: Any, commands: Any, e1: Any, q1: Any, c1: Any,
-) -> None:  # pragma: no cover - compiled  # fmt: skip
-    _chunks(True, False, w, at, dims, par, s, e0, q0, c0, h, sc, commands, e1, q1, c1)
-
-
-def _step_rows_fb(
-    w: Any, at: Any, dims: Any, par: Any, s: Any, e0: Any, q0: Any, c0: Any,
-    h: float, sc: Any, commands: Any, e1: Any, q1: Any, c1: Any,
-) -> None:  # pragma: no cover - compiled  # fmt: skip
-    _chunks(True, True, w, at, dims, par, s, e0, q0, c0, h, sc, commands, e1, q1, c1)
+    return njit(**NO_NRT)(step)
 
 
 #: (a row of weights each, feedback) -> its compiled step.
-STEPS = {
-    (False, False): njit(**NO_NRT)(_step_shared),
-    (False, True): njit(**NO_NRT)(_step_shared_fb),
-    (True, False): njit(**NO_NRT)(_step_rows),
-    (True, True): njit(**NO_NRT)(_step_rows_fb),
-}
+STEPS = {(rows, fb): _variant(rows, fb) for rows in (False, True) for fb in (False, True)}
 
 
 class CompiledRecurrent:
