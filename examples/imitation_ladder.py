@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from bvphys.analysis.stats import paired_se
-from bvphys.experiments.ladder import measure
+from bvphys.experiments.ladder_measure import measure
 from bvphys.experiments.ladder_starts import OTHER_STARTS, SHIFT
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.files import read_json

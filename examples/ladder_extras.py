@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bvphys.experiments.ladder import measure
+from bvphys.experiments.ladder_measure import measure
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.files import read_json
 from bvphys.io.scenario import load_scenario

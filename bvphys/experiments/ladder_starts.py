@@ -12,7 +12,7 @@ import numpy as np
 
 from bvphys.analysis.evaluate import TABLE2_START
 from bvphys.experiments.common import Table
-from bvphys.experiments.ladder import measure_job
+from bvphys.experiments.ladder_measure import measure_job
 from bvphys.experiments.trained import run_jobs
 from bvphys.io.ladder import RUNGS, LadderParams
 from bvphys.model.seeding import seed_of

@@ -139,7 +139,7 @@ def test_the_other_starts_are_what_they_say() -> None:
     the Table II start moved with it (the same offset to the source); a case's success
     is `measure` from that start on the case's draws (naive, written out)."""
     from bvphys.analysis.evaluate import TABLE2_START
-    from bvphys.experiments.ladder import measure
+    from bvphys.experiments.ladder_measure import measure
     from bvphys.experiments.ladder_starts import SHIFT, _other_job, other_cases
     from bvphys.model.controllers import LinearController
     from bvphys.model.world import World
