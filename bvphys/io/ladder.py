@@ -68,8 +68,8 @@ DEFAULT_CLASSES = ("naive", "filtered", "steer", "steer2", "trend", "bayes")
 class LadderParams:
     """``[ladder]``: which classes climb the ladder and how the learnt ones are trained.
 
-    - `classes` (default all six): naive, filtered, steer, steer2, trend, bayes (and
-      recurrent, the learnt-memory rung, where named)
+    - `classes` (default naive, filtered, steer, steer2, trend, bayes): which classes
+      climb (recurrent, the learnt-memory rung, where named: `paper/ladder` names it)
     - `seeds` (default 5): training seeds per learnt class and sigma
     - `generations` (default 100): CMA-ES generations per training
     - `population` (default 16): candidates per generation
