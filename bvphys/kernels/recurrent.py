@@ -268,10 +268,11 @@ class CompiledRecurrent:
 
     def __init__(self, controller: RecurrentController | RecurrentBatch) -> None:
         self.controller = controller
-        batch = isinstance(controller, RecurrentBatch)
-        base = controller.base if isinstance(controller, RecurrentBatch) else controller
+        if isinstance(controller, RecurrentBatch):
+            base, rows, batch = controller.base, controller.thetas, True
+        else:
+            base, rows, batch = controller, controller.theta[None], False
         self._base = base
-        rows = controller.thetas if isinstance(controller, RecurrentBatch) else base.theta[None]
         self._w = np.ascontiguousarray(np.asarray(rows, dtype=np.float64).T)  # (P, R)
         self._per_row = batch
         self._kernel = STEPS[(batch, base.feedback)]
