@@ -62,8 +62,9 @@ def _bodies_job(
     world: World, ctrl_json: dict[str, Any], sigma: float, n: int, seed: int, start: Any, h: float
 ) -> dict[str, Any]:
     return measure_job(
-        world, ctrl_json, sigma, n, seed, backend="physics", start=start, table1=False, h=h
-    )
+        world, ctrl_json, sigma, n, seed, backend="physics", start=start, table1=False, h=h,
+        arrive=False,
+    )  # fmt: skip
 
 
 def _bodies(

@@ -31,12 +31,14 @@ def measure(
     start: tuple[float, float, float] = TABLE2_START,
     table1: bool = True,
     h: float = H,
+    arrive: bool = True,
 ) -> dict[str, Any]:
     """Table II success at 8 s and 20 s (one run from ``start``) and, with ``table1``,
     Table I's stimulus at the mean final position at 8 s, with ``n`` trajectories on
     the noise of ``seed``: ``{"ok8", "ok20"}`` per-trajectory successes ``(n,)``, the
-    Table I numbers, ``"arrive"`` each trajectory's time to arrive (s; NaN where it has
-    not by 20 s: `bvphys.analysis.evaluate.arrival_times`), the contact fraction
+    Table I numbers, with ``arrive`` ``"arrive"`` each trajectory's time to arrive (s;
+    NaN where it has not by 20 s: `bvphys.analysis.evaluate.arrival_times`; every step
+    kept for it), the contact fraction
     (physics) and, for a class with a position
     estimate of its own (capability ``dead_reckoning``: the seeker), its error at 8 s
     and 20 s (mean distance, length units)."""
@@ -47,15 +49,16 @@ def measure(
     p0 = np.tile(start, (n, 1))
     got = arrivals(
         world, ctrl, p0, DURATIONS, h, np.random.default_rng(s2), window=0.0, fn=fn,
-        arrive=True, **kw,
+        arrive=arrive, **kw,
     )  # fmt: skip
     ok = got.success(world)
     out: dict[str, Any] = {
         "ok8": ok[0],
         "ok20": ok[1],
-        "arrive": got.arrive,
         "contacts": float(np.mean(got.contacts > 0)),
     }
+    if arrive:
+        out["arrive"] = got.arrive
     if reckons:
         for d, est, poses in zip(DURATIONS, got.values, got.poses):
             out[f"drift{d:g}"] = float(np.mean(np.hypot(*(est - poses[:, :2]).T)))

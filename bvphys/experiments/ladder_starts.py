@@ -43,7 +43,10 @@ def _other_job(
 ) -> dict[str, Any]:
     """Success at 8 s from other start ``case`` (`other_cases`), ``{"ok8"}``."""
     w, start = other_cases(world)[case][1:]
-    out = measure_job(w, ctrl_json, sigma, n, seed, start=start, table1=False, h=h, backend=backend)
+    out = measure_job(
+        w, ctrl_json, sigma, n, seed, start=start, table1=False, h=h, backend=backend,
+        arrive=False,
+    )  # fmt: skip
     return {"ok8": out["ok8"]}
 
 
