@@ -20,36 +20,29 @@ draws, the paired difference ± 2 paired SE.
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from bvphys.analysis.evaluate import arrival_times
 from bvphys.analysis.stats import paired_se
 from bvphys.experiments.ladder_measure import measure
-from bvphys.experiments.ladder_starts import OTHER_STARTS, SHIFT
+from bvphys.experiments.ladder_starts import SHIFT, other_cases
 from bvphys.io.controllers import controller_from_json
 from bvphys.io.files import read_json
 from bvphys.io.scenario import load_scenario
-from bvphys.model.params import SUCCESS_THRESHOLD
 from bvphys.model.seeker import BayesSeeker
-from bvphys.model.stimulus import Stimulus
 from bvphys.sim.rollout import simulate
 
 TABLE2 = (-2.8, 1.2, 0.0)
-OTHER = OTHER_STARTS  # the ladder's (bvphys.experiments.ladder_starts)
 H = 0.05
 
 
 def arrival(world, ctrl, sigma: float, n: int, seed: int) -> tuple[float, float]:
     """(share arrived by 20 s, mean time to arrive over the arrivals) from Table II."""
     roll = simulate(world, ctrl, np.tile(TABLE2, (n, 1)), 20.0, H, seed, sigma=sigma)
-    s = world.stimulus.value(roll.poses[..., 0], roll.poses[..., 1])  # (T + 1, n)
-    below = s < SUCCESS_THRESHOLD
-    # the last step below the threshold; arrival is the step after it (none below: 0)
-    last = np.where(below.any(axis=0), below.shape[0] - 1 - np.argmax(below[::-1], axis=0), -1)
-    arrived = last < below.shape[0] - 1
-    times = (last + 1) * H
+    times = arrival_times(world.stimulus.value(roll.poses[..., 0], roll.poses[..., 1]), H)
+    arrived = np.isfinite(times)
     return float(arrived.mean()), float(times[arrived].mean()) if arrived.any() else np.nan
 
 
@@ -72,11 +65,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     ok = (f"{100 * teacher[k].mean():.1f}" for k in ("ok8", "ok20"))
     print(f"| bayes (teacher) | {' | '.join(ok)} | - | {100 * t_arr[0]:.1f} | {t_arr[1]:.2f} |")
-    moved = replace(
-        world,
-        stimulus=Stimulus(tuple(replace(s, centre=SHIFT) for s in world.stimulus.sources)),
-    )
-    shifted_start = (TABLE2[0] + SHIFT[0], TABLE2[1] + SHIFT[1], TABLE2[2])
+    *starts, (_, moved, shifted_start) = other_cases(world)  # the ladder's cases
     ahead = teacher["ok8"].astype(float)
     ok8, ok20, others, per = [], [], [], []
     for run in args.runs:
@@ -91,7 +80,7 @@ def main() -> None:
         cells.append(f"{100 * (mine - ahead).mean():+.1f} ± {200 * paired_se(mine, ahead):.1f}")
         cells += [f"{100 * arr[0]:.1f}", f"{arr[1]:.2f}"]
         print(f"| {run.name} | " + " | ".join(cells) + " |")
-        cases = [(world, p) for p in OTHER] + [(moved, TABLE2), (moved, shifted_start)]
+        cases = [(w, p) for _, w, p in starts] + [(moved, TABLE2), (moved, shifted_start)]
         others.append(
             [
                 measure(w, ctrl, sigma, 1000, 1001, start=p, table1=False)["ok8"].mean()
@@ -118,8 +107,8 @@ def main() -> None:
         diff = f"{100 * (mine - other).mean():+.1f} ± {200 * paired_se(mine, other):.1f}"
         print(f"students minus {name} (8 s, paired on the draws): {diff}")
     o = 100 * np.asarray(others)
-    labels = [f"({x:g}, {y:g}, {t:.2f})" for x, y, t in OTHER]
-    labels += ["source at (0.8, -0.6), Table II start", "source and start moved together"]
+    labels = [label for label, _, _ in starts]
+    labels += [f"source at {SHIFT}, Table II start", "source and start moved together"]
     for j, label in enumerate(labels):
         print(
             f"  {label}: mean {o[:, j].mean():.1f}, range {o[:, j].min():.1f}-{o[:, j].max():.1f}"
