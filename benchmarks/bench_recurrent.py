@@ -70,14 +70,12 @@ def main() -> None:
     for hidden, fb in ((4, False), (8, True), (16, True)):
         net = RecurrentController.for_world(world, hidden=hidden, feedback=fb)
         net = net.with_theta(net.theta + rng.normal(0.0, 0.3, net.theta.size))
-        rows = net.stack(net.theta + rng.normal(0.0, 0.1, (16, net.theta.size)), -(-b // 16))
-        for what, ctrl in ((f"{hidden} units{' + feedback' if fb else ''}", net),
-                           ("  a row of weights each", rows)):  # fmt: skip
-            whole = [rate(ctrl, b if ctrl is net else 16 * -(-b // 16), world, e) for e in ENGINES]
-            step = [
-                act_rate(c, b if ctrl is net else 16 * -(-b // 16))
-                for c in (ctrl, actor_twin(ctrl))
-            ]
+        per = -(-b // 16)  # 16 candidates' rows, at least b vehicles in all
+        rows = net.stack(net.theta + rng.normal(0.0, 0.1, (16, net.theta.size)), per)
+        for what, ctrl, n in ((f"{hidden} units{' + feedback' if fb else ''}", net, b),
+                              ("  a row of weights each", rows, 16 * per)):  # fmt: skip
+            whole = [rate(ctrl, n, world, e) for e in ENGINES]
+            step = [act_rate(c, n) for c in (ctrl, actor_twin(ctrl))]
             print(f"  {what:<28} {whole[0] / 1e6:6.2f} / {whole[1] / 1e6:6.2f}    "
                   f"step {step[0] / 1e6:6.2f} / {step[1] / 1e6:6.2f}")  # fmt: skip
 
